@@ -1,0 +1,161 @@
+"""Zero-order-hold discrete-time map ``x_{k+1} = f(x_k, u_k)`` (paper section III).
+
+:class:`DiscreteModel` wraps a robot model and a sample time. One sample of
+length ``dt`` is integrated by ``substeps`` classical RK4 steps with the input
+held constant. The m-step map ``x_{k+m} = f^[m](x_k, u_k)`` (eq. 3) and its
+exact Jacobians
+
+    A = d f^[m] / d x_k       (2n, 2n)
+    S = d f^[m] / d u_k       (2n, m n_u)
+
+come from the compiled forward-sensitivity kernel
+(:func:`underact_cli.core.kernels.rollout`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import kernels
+from .models import Robot
+
+Array = NDArray[np.float64]
+
+
+class RolloutError(RuntimeError):
+    """The state became non-finite, or the mass matrix lost positive definiteness."""
+
+
+@dataclass(frozen=True)
+class DiscreteModel:
+    """Discrete-time map of a robot under zero-order hold.
+
+    Parameters
+    ----------
+    robot : PlanarArm or CartPole
+        The continuous-time model.
+    dt : float
+        Sample time [s] of one step of ``f``.
+    substeps : int
+        RK4 steps per sample; the integration step is ``dt / substeps``.
+    """
+
+    robot: Robot
+    dt: float
+    substeps: int = 4
+    _kernel_args: tuple = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.dt <= 0 or self.substeps < 1:
+            raise ValueError("dt must be > 0 and substeps >= 1")
+        r = self.robot
+        active = r.active
+        passive = np.setdiff1d(np.arange(r.n), active).astype(np.int64)
+        torque = r.input_mode == "torque"
+        free = np.arange(r.n, dtype=np.int64) if torque else passive
+        known = np.zeros(0, dtype=np.int64) if torque else active
+        inp = -np.ones(r.n, dtype=np.int64)
+        inp[active] = np.arange(active.size)
+        mode = kernels.TORQUE if torque else kernels.ACCELERATION
+        args = (r.kind, mode, r.kernel_params(), free, known, inp, r.n)
+        object.__setattr__(self, "_kernel_args", args)
+
+    # -- sizes -------------------------------------------------------------
+    @property
+    def nx(self) -> int:
+        """State dimension ``2 n``."""
+        return 2 * self.robot.n
+
+    @property
+    def n_u(self) -> int:
+        """Inputs per sample."""
+        return self.robot.n_u
+
+    @property
+    def h(self) -> float:
+        """RK4 step length [s]."""
+        return self.dt / self.substeps
+
+    def _inputs(self, u: Array) -> Array:
+        u = np.asarray(u, dtype=np.float64)
+        if u.ndim == 1 and self.n_u == 1:
+            u = u[:, None]
+        if u.ndim != 2 or u.shape[1] != self.n_u:
+            raise ValueError(f"inputs must have shape (steps, {self.n_u}), got {u.shape}")
+        return np.ascontiguousarray(u)
+
+    # -- maps ----------------------------------------------------------------
+    def rollout(self, x0: Array, u: Array, block_len: int = 1,
+                jacobians: bool = True) -> tuple[Array, Array | None, Array | None]:
+        """The m-step map ``f^[m]`` and its Jacobians (eq. 3).
+
+        Parameters
+        ----------
+        x0 : (2n,) initial state.
+        u : (m, n_u) or (m,) input sequence; each value is held for
+            ``block_len`` samples, so the map spans ``m * block_len`` samples.
+        block_len : int
+            Samples per input value (1 for the controller's map).
+        jacobians : bool
+            Compute ``A`` and ``S``.
+
+        Returns
+        -------
+        x_m : (2n,) final state.
+        A : (2n, 2n) or None.
+        S : (2n, m n_u) or None; column ``b n_u + i`` is input ``i`` of value ``b``.
+        """
+        X, Z = self._run(x0, u, block_len, jacobians)
+        if not jacobians:
+            return X[-1], None, None
+        return X[-1], Z[:, : self.nx], Z[:, self.nx:]
+
+    def trajectory(self, x0: Array, u: Array, block_len: int = 1) -> Array:
+        """States at every sample, (m * block_len + 1, 2n)."""
+        return self._run(x0, u, block_len, False)[0]
+
+    def step(self, x: Array, u: Array | float) -> Array:
+        """One sample ``f(x, u)`` (eq. 2), (2n,)."""
+        return self.rollout(x, np.atleast_1d(np.asarray(u, float))[None, :], jacobians=False)[0]
+
+    def _run(self, x0: Array, u: Array, block_len: int, jacobians: bool) -> tuple[Array, Array]:
+        u = self._inputs(u)
+        x0 = np.ascontiguousarray(x0, dtype=np.float64)
+        if x0.shape != (self.nx,):
+            raise ValueError(f"state must have shape ({self.nx},), got {x0.shape}")
+        X = np.empty((u.shape[0] * block_len + 1, self.nx))
+        Z = np.empty((self.nx, self.nx + u.size) if jacobians else (1, 1))
+        ok = kernels.rollout(*self._kernel_args, x0, u, block_len, self.substeps, self.h,
+                             jacobians, X, Z)
+        if not ok:
+            raise RolloutError("rollout failed: non-finite state or non-positive-definite mass matrix")
+        return X, Z
+
+    def lm_step(self, x0: Array, r: Array, target: Array, mu: float) -> tuple[Array, float]:
+        """One Levenberg-Marquardt step of eq. (15) on ``||f^[m](x0, r) - target||^2``.
+
+        Returns the new input sequence ``(m, n_u)`` and the residual norm
+        ``||e||`` before the step.
+        """
+        r = self._inputs(r)
+        X = np.empty((r.shape[0] + 1, self.nx))
+        Z = np.empty((self.nx, self.nx + r.size))
+        r_new = np.empty_like(r)
+        norm = kernels.lm_step(*self._kernel_args, np.ascontiguousarray(x0, dtype=np.float64), r,
+                               np.ascontiguousarray(target, dtype=np.float64), self.substeps,
+                               self.h, float(mu), X, Z, r_new)
+        if norm < 0:
+            raise RolloutError("rollout failed during a Levenberg-Marquardt step")
+        return r_new, norm
+
+    def continuous_jacobians(self, x: Array, u: Array) -> tuple[Array, Array, Array]:
+        """``x' = f_c(x, u)`` (eq. 1) and its exact Jacobians ``df_c/dx`` (2n, 2n), ``df_c/du`` (2n, n_u)."""
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        u = np.ascontiguousarray(np.atleast_1d(u), dtype=np.float64)
+        xdot, fx, fu = np.empty(self.nx), np.empty((self.nx, self.nx)), np.empty((self.nx, self.n_u))
+        if not kernels.continuous(*self._kernel_args, x, u, xdot, fx, fu):
+            raise RolloutError("mass matrix is not positive definite")
+        return xdot, fx, fu

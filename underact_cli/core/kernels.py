@@ -1,0 +1,459 @@
+"""Compiled kernels: dynamics, their exact derivatives, and RK4 with sensitivities.
+
+Everything here is ``numba.njit(cache=True)``: compiled once per machine and
+loaded from the on-disk cache by every later process. The kernels take a model
+as plain arrays (see :meth:`PlanarArm.kernel_params`), the *model arguments*:
+
+``kind``      model id (0 planar arm, 1 cart-pole)
+``mode``      0 torque input, 1 acceleration input
+``params``    flat float64 parameters, ``[b (n), c (n), eps, model-specific...]``
+``free``      joints whose accelerations are solved for (all joints in torque
+              mode, the passive ones in acceleration mode)
+``known``     joints whose accelerations are the input (none in torque mode)
+``inp``       for each joint, its input index or -1
+``n``         number of joints
+
+Derivatives are exact: the accelerations are differentiated through the
+inverse dynamics ``ID(q, q', q'') = M(q) q'' + c + g + d`` by implicit
+differentiation, and the RK4 map by the chain rule through its stages
+(forward sensitivities), so ``A = d f^[m]/d x_0`` and ``S = d f^[m]/d u`` are
+those of the discrete map actually computed, to rounding.
+
+Performance note: scratch arrays are allocated once per rollout and packed
+into a few stacked arrays indexed with named layer constants. Every array
+argument of a compiled call costs an atomic reference-count increment and
+decrement, which dominated the run time in profiling; few arguments and no
+views inside the hot loops keep that small.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+TORQUE = 0
+ACCELERATION = 1
+PLANAR_ARM = 0
+CART_POLE = 1
+
+# Fast-math without 'nnan'/'ninf', so that the finiteness checks stay meaningful.
+_FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+jit = njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+
+# layers of the matrix scratch ``mats`` (6, n, n): mass matrix, dID/dq, dID/dq',
+# Cholesky factor of M_FF, cos and sin of the absolute-angle differences
+_M, _JQ, _JQD, _LF, _CD, _SD = 0, 1, 2, 3, 4, 5
+# rows of the per-joint vector scratch ``vec`` (6, n)
+_COS, _SIN, _OMEGA, _ALPHA, _BIAS, _DFRIC = 0, 1, 2, 3, 4, 5
+
+
+# ---------------------------------------------------------------------------
+# model-specific inverse dynamics:  M(q), bias = c + g + d, and dID/dq, dID/dq'
+# ---------------------------------------------------------------------------
+@jit
+def _friction(params, n, x, vec):
+    """bias += b q' + c tanh(q'/eps), and its derivative d/dq' (diagonal)."""
+    eps = params[2 * n]
+    for i in range(n):
+        t = np.tanh(x[n + i] / eps)
+        vec[_BIAS, i] += params[i] * x[n + i] + params[n + i] * t
+        vec[_DFRIC, i] = params[i] + params[n + i] * (1.0 - t * t) / eps
+
+
+@jit
+def _suffix_both(mats, a, n):
+    """mats[a] <- L^T mats[a] L in place, L the lower-triangular matrix of ones (suffix sums)."""
+    for j in range(n):
+        acc = 0.0
+        for k in range(n - 1, -1, -1):
+            acc += mats[a, j, k]
+            mats[a, j, k] = acc
+    for k in range(n):
+        acc = 0.0
+        for j in range(n - 1, -1, -1):
+            acc += mats[a, j, k]
+            mats[a, j, k] = acc
+
+
+@jit
+def _arm_mass_bias(params, n, x, mats, vec):
+    """Planar arm in absolute angles theta = L q:
+
+    M = L^T (C o cos(theta_j - theta_k)) L,
+    bias = L^T (C o sin(theta_j - theta_k)) omega^2 + L^T (G o cos theta) + d(q').
+    """
+    oc = 2 * n + 1  # offset of C (n*n, row-major), then G (n)
+    og = oc + n * n
+    theta = 0.0
+    omega = 0.0
+    for j in range(n):
+        theta += x[j]
+        omega += x[n + j]
+        vec[_COS, j] = np.cos(theta)
+        vec[_SIN, j] = np.sin(theta)
+        vec[_OMEGA, j] = omega
+    for j in range(n):
+        for k in range(n):
+            c = vec[_COS, j] * vec[_COS, k] + vec[_SIN, j] * vec[_SIN, k]  # cos(theta_j - theta_k)
+            s = vec[_SIN, j] * vec[_COS, k] - vec[_COS, j] * vec[_SIN, k]  # sin(theta_j - theta_k)
+            mats[_CD, j, k] = c
+            mats[_SD, j, k] = s
+            mats[_M, j, k] = params[oc + j * n + k] * c
+    _suffix_both(mats, _M, n)
+    acc = 0.0
+    for j in range(n - 1, -1, -1):
+        s = params[og + j] * vec[_COS, j]
+        for k in range(n):
+            s += params[oc + j * n + k] * mats[_SD, j, k] * vec[_OMEGA, k] * vec[_OMEGA, k]
+        acc += s
+        vec[_BIAS, j] = acc
+    _friction(params, n, x, vec)
+
+
+@jit
+def _arm_id_jacobians(params, n, mats, vec, D):
+    """dID/dq and dID/dq' at fixed q'' (reuses the trig of _arm_mass_bias).
+
+    With P_jk = C_jk (sin(theta_jk) alpha_k - cos(theta_jk) omega_k^2):
+    dID_theta/dtheta = P - diag(rowsum P) - diag(G o sin theta), and
+    dID_theta/domega_jk = 2 C_jk sin(theta_jk) omega_k; both mapped by L^T (.) L.
+    """
+    oc = 2 * n + 1
+    og = oc + n * n
+    acc = 0.0
+    for j in range(n):
+        acc += D[j, 0]
+        vec[_ALPHA, j] = acc
+    for j in range(n):
+        row = 0.0
+        for k in range(n):
+            cjk = params[oc + j * n + k]
+            sd = mats[_SD, j, k]
+            p = cjk * (sd * vec[_ALPHA, k] - mats[_CD, j, k] * vec[_OMEGA, k] * vec[_OMEGA, k])
+            mats[_JQ, j, k] = p
+            row += p
+            mats[_JQD, j, k] = 2.0 * cjk * sd * vec[_OMEGA, k]
+        mats[_JQ, j, j] -= row + params[og + j] * vec[_SIN, j]
+    _suffix_both(mats, _JQ, n)
+    _suffix_both(mats, _JQD, n)
+    for i in range(n):
+        mats[_JQD, i, i] += vec[_DFRIC, i]
+
+
+@jit
+def _cartpole_mass_bias(params, x, mats, vec):
+    """Cart-pole: q = [s, phi], phi from upright."""
+    mc, mp, lc, Ip, g = params[5], params[6], params[7], params[8], params[9]
+    c, s = np.cos(x[1]), np.sin(x[1])
+    mats[_M, 0, 0] = mc + mp
+    mats[_M, 0, 1] = mp * lc * c
+    mats[_M, 1, 0] = mp * lc * c
+    mats[_M, 1, 1] = mp * lc * lc + Ip
+    vec[_BIAS, 0] = -mp * lc * s * x[3] * x[3]
+    vec[_BIAS, 1] = -mp * g * lc * s
+    _friction(params, 2, x, vec)
+
+
+@jit
+def _cartpole_id_jacobians(params, x, mats, vec, D):
+    mp, lc, g = params[6], params[7], params[9]
+    c, s = np.cos(x[1]), np.sin(x[1])
+    mats[_JQ, 0, 0] = 0.0
+    mats[_JQ, 1, 0] = 0.0
+    mats[_JQ, 0, 1] = -mp * lc * (s * D[1, 0] + c * x[3] * x[3])
+    mats[_JQ, 1, 1] = -mp * lc * (s * D[0, 0] + g * c)
+    mats[_JQD, 0, 0] = vec[_DFRIC, 0]
+    mats[_JQD, 0, 1] = -2.0 * mp * lc * s * x[3]
+    mats[_JQD, 1, 0] = 0.0
+    mats[_JQD, 1, 1] = vec[_DFRIC, 1]
+
+
+# ---------------------------------------------------------------------------
+# small dense linear algebra (Cholesky), kept inside compiled code
+# ---------------------------------------------------------------------------
+@jit
+def cholesky_inplace(A, a, n):
+    """Lower Cholesky factor of the SPD matrix A[a, :n, :n], in place; False if not SPD."""
+    for j in range(n):
+        d = A[a, j, j]
+        for k in range(j):
+            d -= A[a, j, k] * A[a, j, k]
+        if not d > 0.0:
+            return False
+        d = np.sqrt(d)
+        A[a, j, j] = d
+        for i in range(j + 1, n):
+            s = A[a, i, j]
+            for k in range(j):
+                s -= A[a, i, k] * A[a, j, k]
+            A[a, i, j] = s / d
+    return True
+
+
+@jit
+def cholesky_solve_inplace(Lf, a, n, B, c0, c1):
+    """Solve (L L^T) X = B[:n, c0:c1] in place, with L = Lf[a] from cholesky_inplace."""
+    for c in range(c0, c1):
+        for i in range(n):
+            s = B[i, c]
+            for k in range(i):
+                s -= Lf[a, i, k] * B[k, c]
+            B[i, c] = s / Lf[a, i, i]
+        for i in range(n - 1, -1, -1):
+            s = B[i, c]
+            for k in range(i + 1, n):
+                s -= Lf[a, k, i] * B[k, c]
+            B[i, c] = s / Lf[a, i, i]
+
+
+# ---------------------------------------------------------------------------
+# forward dynamics with exact Jacobians
+# ---------------------------------------------------------------------------
+@jit
+def make_scratch(n, n_u):
+    """Scratch for :func:`forward_dynamics`: ``(mats (6, n, n), vec (6, n), rhs, D)``.
+
+    ``rhs`` and ``D`` are (n, 1 + 2n + n_u); ``D`` receives the result
+    ``[q'' | dq''/dq | dq''/dq' | dq''/du]``.
+    """
+    nc = 1 + 2 * n + n_u
+    return np.zeros((6, n, n)), np.zeros((6, n)), np.zeros((n, nc)), np.zeros((n, nc))
+
+
+@jit
+def forward_dynamics(kind, mode, params, free, known, inp, n, x, u, with_jac, mats, vec, rhs, D):
+    """Accelerations q'' at state x = [q, q'] under input u, and their Jacobians.
+
+    The result is ``D[:, 0]`` = q'' (n,) and, with ``with_jac``,
+    ``D[:, 1:1+n]`` = dq''/dq, ``D[:, 1+n:1+2n]`` = dq''/dq',
+    ``D[:, 1+2n:]`` = dq''/du. Returns False if the free block of the mass
+    matrix is not positive definite.
+    """
+    n_u = u.shape[0]
+    nf = free.shape[0]
+    nk = known.shape[0]
+    nc = 1 + 2 * n + n_u
+    if kind == PLANAR_ARM:
+        _arm_mass_bias(params, n, x, mats, vec)
+    else:
+        _cartpole_mass_bias(params, x, mats, vec)
+    # known rows: q''_K = u, so dq''_K/d(q, q') = 0 and dq''_K/du = I
+    for r in range(nk):
+        i = known[r]
+        for c in range(nc):
+            D[i, c] = 0.0
+        D[i, 0] = u[r]
+        D[i, 1 + 2 * n + r] = 1.0
+    # free rows (section II):  M_FF q''_F = B_F u - bias_F - M_FK q''_K
+    for r in range(nf):
+        i = free[r]
+        s = -vec[_BIAS, i]
+        for c in range(nk):
+            s -= mats[_M, i, known[c]] * u[c]
+        if mode == TORQUE and inp[i] >= 0:
+            s += u[inp[i]]
+        rhs[r, 0] = s
+        for c in range(nf):
+            mats[_LF, r, c] = mats[_M, i, free[c]]
+    if not cholesky_inplace(mats, _LF, nf):
+        return False
+    cholesky_solve_inplace(mats, _LF, nf, rhs, 0, 1)
+    for r in range(nf):
+        D[free[r], 0] = rhs[r, 0]
+    if not with_jac:
+        return True
+    # implicit differentiation of ID_F(q, q', q'') = B_F u:
+    #   M_FF dq''_F = -dID_F/dq dq - dID_F/dq' dq' + (B_F - M_FK) du
+    if kind == PLANAR_ARM:
+        _arm_id_jacobians(params, n, mats, vec, D)
+    else:
+        _cartpole_id_jacobians(params, x, mats, vec, D)
+    for r in range(nf):
+        i = free[r]
+        for c in range(n):
+            rhs[r, 1 + c] = -mats[_JQ, i, c]
+            rhs[r, 1 + n + c] = -mats[_JQD, i, c]
+        for c in range(n_u):
+            if mode == TORQUE:
+                rhs[r, 1 + 2 * n + c] = 1.0 if inp[i] == c else 0.0
+            else:
+                rhs[r, 1 + 2 * n + c] = -mats[_M, i, known[c]]
+    cholesky_solve_inplace(mats, _LF, nf, rhs, 1, nc)
+    for r in range(nf):
+        for c in range(1, nc):
+            D[free[r], c] = rhs[r, c]
+    return True
+
+
+# ---------------------------------------------------------------------------
+# RK4 step with sensitivities and the m-step map
+# ---------------------------------------------------------------------------
+@jit
+def _rk4_step(kind, mode, params, free, known, inp, n, x, u, h, with_jac, mats, vec, rhs, D, ks, dks):
+    """One classical RK4 step of length h under constant u (zero-order hold).
+
+    ``ks`` (5, 2n) holds the stage slopes in rows 0-3; the new state is left in
+    row 4. With ``with_jac``, ``dks`` (5, 2n, 2n + n_u) holds the stage
+    derivatives ``dk_s = K_s (W + c_s h dk_{s-1}) + [0 | U_s]`` in layers 0-3
+    (``K_s`` the Jacobian of the continuous dynamics at stage s, ``W = [I | 0]``)
+    and receives ``[d x_next/d x, d x_next/d u]`` in layer 4.
+    """
+    nx = 2 * n
+    n_u = u.shape[0]
+    nz = nx + n_u
+    ok = True
+    for s in range(4):
+        c = 0.0 if s == 0 else (1.0 if s == 3 else 0.5)
+        for i in range(nx):
+            ks[4, i] = x[i] + c * h * ks[s - 1, i] if s > 0 else x[i]
+        ok &= forward_dynamics(kind, mode, params, free, known, inp, n, ks[4], u, with_jac, mats, vec, rhs, D)
+        for i in range(n):
+            ks[s, i] = ks[4, n + i]
+            ks[s, n + i] = D[i, 0]
+        if not with_jac:
+            continue
+        ch = c * h
+        for col in range(nz):
+            # Y = W + ch dk_{s-1};  K Y = [Y_bottom; Jp Y_top + Jv Y_bottom]
+            for i in range(n):
+                w = 1.0 if col == n + i else 0.0
+                dks[s, i, col] = w + (ch * dks[s - 1, n + i, col] if s > 0 else 0.0)
+            for i in range(n):
+                acc = D[i, 1 + col] if col >= nx else 0.0  # [0 | U_s]
+                for j in range(n):
+                    ytop = (1.0 if col == j else 0.0) + (ch * dks[s - 1, j, col] if s > 0 else 0.0)
+                    acc += D[i, 1 + j] * ytop + D[i, 1 + n + j] * dks[s, j, col]
+                dks[s, n + i, col] = acc
+    for i in range(nx):
+        ks[4, i] = x[i] + h / 6.0 * (ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i])
+    if with_jac:
+        for i in range(nx):
+            for col in range(nz):
+                w = 1.0 if col == i else 0.0
+                dks[4, i, col] = w + h / 6.0 * (dks[0, i, col] + 2.0 * dks[1, i, col]
+                                                + 2.0 * dks[2, i, col] + dks[3, i, col])
+    return ok
+
+
+@jit
+def rollout(kind, mode, params, free, known, inp, n, x0, u, block_len, substeps, h, with_jac, X, Z):
+    """Zero-order-hold rollout and the exact Jacobians of its final state.
+
+    Parameters
+    ----------
+    x0 : (2n,) initial state.
+    u : (n_blocks, n_u) inputs; block b is held for ``block_len`` samples.
+    block_len, substeps : samples per block and RK4 steps per sample.
+    h : RK4 step length [s] (sample time / substeps).
+    X : (n_blocks * block_len + 1, 2n) output, the state at every sample.
+    Z : (2n, 2n + n_blocks * n_u) output, ``[A, S]`` of the final state
+        (untouched unless ``with_jac``).
+
+    Returns
+    -------
+    bool : False if the state became non-finite or the mass matrix lost
+        positive definiteness on the way.
+    """
+    nx = 2 * n
+    n_blocks, n_u = u.shape
+    mats, vec, rhs, D = make_scratch(n, n_u)
+    ks = np.zeros((5, nx))
+    dks = np.zeros((5, nx, nx + n_u))
+    xcur = np.zeros(nx)
+    ucur = np.zeros(n_u)
+    tmp = np.zeros(nx)
+    for i in range(nx):
+        xcur[i] = x0[i]
+        X[0, i] = x0[i]
+    if with_jac:
+        for i in range(nx):
+            for c in range(Z.shape[1]):
+                Z[i, c] = 1.0 if i == c else 0.0
+    sample = 0
+    for b in range(n_blocks):
+        for c in range(n_u):
+            ucur[c] = u[b, c]
+        ncols = nx + (b + 1) * n_u  # columns of later blocks are still zero
+        for _ in range(block_len):
+            for _s in range(substeps):
+                if not _rk4_step(kind, mode, params, free, known, inp, n, xcur, ucur, h, with_jac,
+                                 mats, vec, rhs, D, ks, dks):
+                    return False
+                for i in range(nx):
+                    xcur[i] = ks[4, i]
+                if with_jac:
+                    # Z <- Phi_x Z + Phi_u E_b, with Phi = dks[4]
+                    for c in range(ncols):
+                        for i in range(nx):
+                            acc = 0.0
+                            for j in range(nx):
+                                acc += dks[4, i, j] * Z[j, c]
+                            tmp[i] = acc
+                        for i in range(nx):
+                            Z[i, c] = tmp[i]
+                    for c in range(n_u):
+                        for i in range(nx):
+                            Z[i, nx + b * n_u + c] += dks[4, i, nx + c]
+            sample += 1
+            for i in range(nx):
+                X[sample, i] = xcur[i]
+                if not np.isfinite(xcur[i]):
+                    return False
+    return True
+
+
+@jit
+def continuous(kind, mode, params, free, known, inp, n, x, u, xdot, fx, fu):
+    """``x' = f_c(x, u)`` (eq. 1) and its exact Jacobians ``fx`` (2n, 2n), ``fu`` (2n, n_u)."""
+    mats, vec, rhs, D = make_scratch(n, u.shape[0])
+    ok = forward_dynamics(kind, mode, params, free, known, inp, n, x, u, True, mats, vec, rhs, D)
+    fx[:, :] = 0.0
+    fu[:, :] = 0.0
+    for i in range(n):
+        xdot[i] = x[n + i]
+        xdot[n + i] = D[i, 0]
+        fx[i, n + i] = 1.0
+        for j in range(2 * n):
+            fx[n + i, j] = D[i, 1 + j]
+        for c in range(u.shape[0]):
+            fu[n + i, c] = D[i, 1 + 2 * n + c]
+    return ok
+
+
+@jit
+def lm_step(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h, mu, X, Z, r_out):
+    """One Levenberg-Marquardt step (eq. 15) on ``|| f^[m](x0, r) - target ||^2``.
+
+    ``r_out = r - S^T (S S^T + mu^2 I)^{-1} e`` with ``e = f^[m](x0, r) - target``
+    and ``S = d f^[m]/d r``. The 2n x 2n solve is done here, by Cholesky.
+    Returns ``||e||`` before the step, or -1.0 when the rollout failed.
+    """
+    nx = 2 * n
+    n_blocks, n_u = r.shape
+    nr = n_blocks * n_u
+    if not rollout(kind, mode, params, free, known, inp, n, x0, r, 1, substeps, h, True, X, Z):
+        return -1.0
+    e = np.empty((nx, 1))
+    norm2 = 0.0
+    for i in range(nx):
+        e[i, 0] = X[n_blocks, i] - target[i]
+        norm2 += e[i, 0] * e[i, 0]
+    SSt = np.empty((1, nx, nx))
+    for i in range(nx):
+        for j in range(i + 1):
+            s = 0.0
+            for c in range(nr):
+                s += Z[i, nx + c] * Z[j, nx + c]
+            SSt[0, i, j] = s
+            SSt[0, j, i] = s
+        SSt[0, i, i] += mu * mu
+    cholesky_inplace(SSt, 0, nx)
+    cholesky_solve_inplace(SSt, 0, nx, e, 0, 1)
+    for b in range(n_blocks):
+        for c in range(n_u):
+            col = nx + b * n_u + c
+            s = 0.0
+            for i in range(nx):
+                s += Z[i, col] * e[i, 0]
+            r_out[b, c] = r[b, c] - s
+    return np.sqrt(norm2)

@@ -1,0 +1,282 @@
+"""Offline feedforward planning (paper section IV; its ref. [5]).
+
+The feedforward ``u_hat`` (m values, zero-order hold at ``T``) is the
+minimum-norm rest-to-rest input sequence
+
+    min ||u||^2   subject to   f^[m](x_hat_0, u) = x_hat_m,
+
+with ``x_hat_0 = [q_start, 0]`` and ``x_hat_m = [q_goal, 0]``. Each iteration
+solves the regularised linearised problem (the form of the paper's eq. 14)
+
+    v = argmin ||e + S (v - u)||^2 + lambda ||v||^2
+      = S^T (S S^T + lambda I)^{-1} (S u - e),
+
+accepting ``v`` when it lowers the terminal residual ``||e||`` and adapting
+``lambda`` Levenberg-Marquardt style; as ``lambda -> 0`` the fixed point is a
+minimum-norm solution (``u`` in the row space of ``S``).
+
+The problem is non-convex and has several local minimum-norm solutions, and
+plain iterations from a cold start can fail (the 3-link 90 deg turn does).
+:func:`plan_feedforward` therefore tries, in order: the direct problem from
+zero and from seeded random starts, continuation in the goal (stepping the goal
+from the start to its value and reusing each solution), and continuation in the
+dry friction (stepping it from 0 to its value). It keeps the converged solution
+of smallest norm and reports how it was found.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .discretization import DiscreteModel, RolloutError
+from .models import Robot
+from .timing import Timing
+
+Array = NDArray[np.float64]
+
+
+class PlanningError(RuntimeError):
+    """Planning could not reach the goal to the requested tolerance."""
+
+
+@dataclass(frozen=True)
+class PlanningSettings:
+    """Settings of the feedforward solver.
+
+    Attributes
+    ----------
+    tolerance : float
+        Required terminal residual ``||f^[m](x_0, u) - x_goal||`` (rad, rad/s mixed).
+    max_iterations : int
+        Iterations per attempt (per continuation stage).
+    random_starts : int
+        Seeded random initial sequences tried after the zero start.
+    seed : int
+        Seed of the random starts.
+    start_scale : float or None
+        Standard deviation of the random starts, in input units; ``None``
+        derives it from a bang-bang estimate of the active-joint motion.
+    continuation_stages : int
+        Stages of the goal and friction continuations.
+    lambda0 : float
+        Initial regulariser ``lambda`` (relative to the mean of ``diag(S S^T)``).
+    """
+
+    tolerance: float = 1e-10
+    max_iterations: int = 200
+    random_starts: int = 6
+    seed: int = 0
+    start_scale: float | None = None
+    continuation_stages: int = 6
+    lambda0: float = 1e-2
+
+
+@dataclass
+class Attempt:
+    """Outcome of one solver run."""
+
+    strategy: str
+    u: Array
+    residual: float
+    iterations: int
+    converged: bool
+
+    @property
+    def norm(self) -> float:
+        return float(np.linalg.norm(self.u))
+
+
+@dataclass
+class FeedforwardPlan:
+    """The planned motion.
+
+    Attributes
+    ----------
+    u_hat : (m, n_u) feedforward input sequence.
+    x_start, x_goal : (2n,) desired start and final states.
+    residual : float
+        Terminal residual ``||f^[m](x_start, u_hat) - x_goal||``.
+    strategy : str
+        How the kept solution was found.
+    attempts : list of Attempt
+        Every solver run, in order.
+    """
+
+    u_hat: Array
+    x_start: Array
+    x_goal: Array
+    residual: float
+    strategy: str
+    attempts: list[Attempt] = field(default_factory=list)
+
+    @property
+    def iterations(self) -> int:
+        return sum(a.iterations for a in self.attempts)
+
+
+@dataclass
+class _Iterate:
+    """An input sequence with its terminal error and Jacobian."""
+
+    u: Array
+    e: Array
+    S: Array
+
+    @property
+    def residual(self) -> float:
+        return float(np.linalg.norm(self.e))
+
+
+def _evaluate(model: DiscreteModel, block_len: int, x0: Array, goal: Array, u: Array) -> _Iterate | None:
+    try:
+        xm, _, S = model.rollout(x0, u, block_len)
+    except RolloutError:
+        return None
+    if not np.all(np.isfinite(xm)):
+        return None
+    return _Iterate(u, xm - goal, S)
+
+
+def _regularised_right_solve(S: Array, b: Array, lam: float) -> Array:
+    """``S^T (S S^T + lam I)^{-1} b`` (the regularised right pseudoinverse, eq. 9-10)."""
+    return S.T @ np.linalg.solve(S @ S.T + lam * np.eye(S.shape[0]), b)
+
+
+def _feasibility(model: DiscreteModel, block_len: int, x0: Array, goal: Array, it0: _Iterate,
+                 settings: PlanningSettings, max_iterations: int) -> tuple[_Iterate, int]:
+    """Levenberg-Marquardt on the terminal error, steps ``-S^T (S S^T + lam I)^{-1} e`` (eq. 15)."""
+    cur = it0
+    scale = float(np.mean(np.sum(cur.S**2, axis=1))) or 1.0
+    lam = settings.lambda0 * scale
+    it = 0
+    while it < max_iterations and cur.residual >= settings.tolerance and lam < 1e12 * scale:
+        it += 1
+        step = -_regularised_right_solve(cur.S, cur.e, lam).reshape(cur.u.shape)
+        new = _evaluate(model, block_len, x0, goal, cur.u + step)
+        if new is not None and new.residual < cur.residual:
+            cur = new
+            lam = max(lam / 5.0, 1e-14 * scale)
+        else:
+            lam *= 8.0
+    return cur, it
+
+
+def _min_norm_solve(model: DiscreteModel, block_len: int, x0: Array, goal: Array, u0: Array,
+                    settings: PlanningSettings, strategy: str) -> Attempt:
+    """Reach the goal from ``u0``, then move along the solution set to a minimum-norm point.
+
+    The second phase takes the minimum-norm Gauss-Newton step
+    ``v = S^+ (S u - e)`` (the point of least norm on the linearised solution
+    set) and returns to the solution set by a few LM steps; it stops when the
+    norm no longer decreases.
+    """
+    cur = _evaluate(model, block_len, x0, goal, u0)
+    if cur is None:
+        return Attempt(strategy, u0, np.inf, 0, False)
+    cur, iterations = _feasibility(model, block_len, x0, goal, cur, settings, settings.max_iterations)
+    while cur.residual < settings.tolerance and iterations < 3 * settings.max_iterations:
+        scale = float(np.mean(np.sum(cur.S**2, axis=1))) or 1.0
+        v = _regularised_right_solve(cur.S, cur.S @ cur.u.ravel() - cur.e, 1e-14 * scale).reshape(cur.u.shape)
+        direction = v - cur.u
+        if np.linalg.norm(direction) <= 1e-9 * (1.0 + np.linalg.norm(cur.u)):
+            break
+        accepted = None
+        for alpha in 0.5 ** np.arange(8):
+            trial = _evaluate(model, block_len, x0, goal, cur.u + alpha * direction)
+            if trial is None:
+                continue
+            trial, it = _feasibility(model, block_len, x0, goal, trial, settings, 10)
+            iterations += it + 1
+            if trial.residual < settings.tolerance and np.linalg.norm(trial.u) < np.linalg.norm(cur.u):
+                accepted = trial
+                break
+        if accepted is None:
+            break
+        cur = accepted
+    return Attempt(strategy, cur.u, cur.residual, iterations, cur.residual < settings.tolerance)
+
+
+def _start_scale(robot: Robot, timing: Timing, q_start: Array, q_goal: Array) -> float:
+    """Input scale of a bang-bang rest-to-rest motion of the active joints."""
+    dq = np.max(np.abs(q_goal - q_start)[robot.active]) if robot.n_u else 1.0
+    accel = 4.0 * max(dq, 1e-3) / timing.duration**2
+    if robot.input_mode == "acceleration":
+        return accel
+    M = robot.mass_matrix(q_start)
+    return accel * float(np.max(np.diag(M)[robot.active]))
+
+
+def _continuation(model_for: callable, block_len: int, x0: Array, goals: list[Array], u0: Array,
+                  settings: PlanningSettings, strategy: str) -> Attempt:
+    """Solve a sequence of problems, each started from the previous solution."""
+    u, total = u0, 0
+    attempt = None
+    for stage, goal in enumerate(goals):
+        attempt = _min_norm_solve(model_for(stage), block_len, x0, goal, u, settings, strategy)
+        total += attempt.iterations
+        if not np.all(np.isfinite(attempt.u)):
+            break
+        u = attempt.u
+    assert attempt is not None
+    attempt.iterations = total
+    return attempt
+
+
+def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array,
+                     settings: PlanningSettings | None = None) -> FeedforwardPlan:
+    """Minimum-norm rest-to-rest feedforward ``u_hat`` (m values).
+
+    Parameters
+    ----------
+    robot : PlanarArm or CartPole
+    timing : Timing
+    q_start, q_goal : (n,) start and goal positions [rad, m].
+    settings : PlanningSettings
+
+    Returns
+    -------
+    FeedforwardPlan
+
+    Raises
+    ------
+    PlanningError
+        When no strategy reaches the terminal tolerance; the message gives the
+        best residual.
+    """
+    settings = settings or PlanningSettings()
+    n = robot.n
+    x0 = np.concatenate([np.asarray(q_start, float), np.zeros(n)])
+    xg = np.concatenate([np.asarray(q_goal, float), np.zeros(n)])
+    model = DiscreteModel(robot, timing.T_S, timing.substeps)
+    block_len = timing.samples_per_T
+    shape = (timing.m, robot.n_u)
+    rng = np.random.default_rng(settings.seed)
+    sigma = settings.start_scale or _start_scale(robot, timing, x0[:n], xg[:n])
+
+    attempts = [_min_norm_solve(model, block_len, x0, xg, np.zeros(shape), settings, "direct from zero")]
+    for i in range(settings.random_starts):
+        u0 = sigma * rng.standard_normal(shape)
+        attempts.append(_min_norm_solve(model, block_len, x0, xg, u0, settings, f"direct from random start {i}"))
+    stages = np.linspace(0.0, 1.0, settings.continuation_stages + 1)[1:]
+    goals = [x0 + s * (xg - x0) for s in stages]
+    attempts.append(_continuation(lambda _: model, block_len, x0, goals, np.zeros(shape), settings,
+                                  f"goal continuation in {len(goals)} stages"))
+    if not any(a.converged for a in attempts):
+        models = [DiscreteModel(robot.with_dry_friction_scaled(0.0), timing.T_S, timing.substeps)]
+        models += [DiscreteModel(robot.with_dry_friction_scaled(s), timing.T_S, timing.substeps) for s in stages]
+        goals = [x0 + s * (xg - x0) for s in stages] + [xg] * len(stages)
+        # first the goal without dry friction, then the friction up to its value
+        attempts.append(_continuation(lambda k: models[0] if k < len(stages) else models[k - len(stages) + 1],
+                                      block_len, x0, goals, np.zeros(shape), settings,
+                                      f"goal then dry-friction continuation in {len(goals)} stages"))
+    converged = [a for a in attempts if a.converged]
+    if not converged:
+        best = min(attempts, key=lambda a: a.residual)
+        raise PlanningError(
+            f"planning did not reach the goal: best terminal residual {best.residual:.3e} > tolerance "
+            f"{settings.tolerance:.1e} after {len(attempts)} attempts ({best.strategy})")
+    best = min(converged, key=lambda a: a.norm)
+    return FeedforwardPlan(best.u, x0, xg, best.residual, best.strategy, attempts)

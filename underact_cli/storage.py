@@ -1,0 +1,122 @@
+"""HDF5 result files (layout documented in ``docs/hdf5_layout.md``).
+
+Files are written atomically: into a temporary file beside the target, which
+replaces the target only when complete. An interrupted or failed write leaves
+no file (and an older file of the same name untouched).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from datetime import datetime, timezone
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from . import __version__
+from .config import ExperimentConfig, config_to_yaml
+from .core.extended_linearization import Gain
+from .core.offline import MotionPlan
+from .errors import UnderactError
+
+FORMAT = "underact"
+LAYOUT_VERSION = 1
+
+
+@contextmanager
+def atomic_h5(path: str | Path) -> Iterator[h5py.File]:
+    """Open ``path`` for writing such that it appears only once complete."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with h5py.File(tmp, "w") as f:
+            yield f
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_provenance(f: h5py.File, kind: str, config: ExperimentConfig, config_path: str) -> None:
+    """Root attributes and the resolved config."""
+    f.attrs["format"] = FORMAT
+    f.attrs["layout_version"] = LAYOUT_VERSION
+    f.attrs["kind"] = kind
+    f.attrs["underact_version"] = __version__
+    f.attrs["created_utc"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    f.attrs["command"] = " ".join(sys.argv)
+    f.attrs["config_path"] = str(config_path)
+    f["config"] = config_to_yaml(config)
+
+
+def _write_gain(group: h5py.Group, gain: Gain) -> None:
+    for name in ("A", "S", "R", "singular_values"):
+        group[name] = getattr(gain, name)
+    group.attrs["condition"] = gain.condition
+
+
+def write_plan(f: h5py.File, plan: MotionPlan) -> None:
+    """The ``/plan`` and ``/gains`` groups."""
+    ff = plan.feedforward
+    g = f.create_group("plan")
+    g["u_hat"] = ff.u_hat
+    g["t"] = plan.t
+    g["x_hat"] = plan.x_hat
+    g["u_samples"] = plan.u_samples
+    g["torque_hat"] = plan.torque_hat
+    g["x_start"] = ff.x_start
+    g["x_goal"] = ff.x_goal
+    g.attrs.update(residual=ff.residual, strategy=ff.strategy, iterations=ff.iterations,
+                   T=plan.timing.T, T_S=plan.timing.T_S, m=plan.timing.m, a=plan.timing.a,
+                   m_S=plan.timing.m_S, substeps=plan.timing.substeps, duration=plan.timing.duration)
+    att = g.create_group("attempts")
+    att["strategy"] = np.array([a.strategy for a in ff.attempts], dtype=h5py.string_dtype())
+    att["residual"] = np.array([a.residual for a in ff.attempts])
+    att["norm"] = np.array([a.norm for a in ff.attempts])
+    att["iterations"] = np.array([a.iterations for a in ff.attempts])
+    att["converged"] = np.array([a.converged for a in ff.attempts])
+
+    gains = f.create_group("gains")
+    gains.attrs["mu_EL"] = plan.mu_EL
+    gains.attrs["G"] = np.atleast_1d(np.asarray(plan.G, dtype=float))
+    gains["k"] = plan.timing.sub_interval_starts()
+    for name in ("A", "S", "R", "singular_values"):
+        gains[name] = np.stack([getattr(gn, name) for gn in plan.gains])
+    gains["condition"] = np.array([gn.condition for gn in plan.gains])
+    _write_gain(gains.create_group("initial"), plan.initial_gain)
+
+
+def save_plan(path: str | Path, config: ExperimentConfig, config_path: str, plan: MotionPlan) -> None:
+    """Write a plan file atomically."""
+    with atomic_h5(path) as f:
+        write_provenance(f, "plan", config, config_path)
+        write_plan(f, plan)
+
+
+def open_result(path: str | Path, required: tuple[str, ...] = ("config",)) -> h5py.File:
+    """Open an underact HDF5 file for reading, checking format and groups."""
+    path = Path(path)
+    if not path.exists():
+        raise UnderactError(f"{path}: no such file")
+    try:
+        f = h5py.File(path, "r")
+    except OSError:
+        raise UnderactError(f"{path}: not an HDF5 file") from None
+    fail: Callable[[str], UnderactError] = lambda msg: UnderactError(f"{path}: {msg}")  # noqa: E731
+    if f.attrs.get("format") != FORMAT:
+        f.close()
+        raise fail("not an underact result file (no format attribute)")
+    version = int(f.attrs.get("layout_version", 0))
+    if version != LAYOUT_VERSION:
+        f.close()
+        raise fail(f"layout version {version}, this underact reads version {LAYOUT_VERSION}")
+    missing = [name for name in required if name not in f]
+    if missing:
+        f.close()
+        raise fail(f"missing group or dataset /{missing[0]}")
+    return f
