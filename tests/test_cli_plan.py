@@ -1,0 +1,82 @@
+"""`underact plan` on the shipped configs writes the documented layout, atomically."""
+
+from __future__ import annotations
+
+import re
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+
+import underact_cli as ua
+
+from .conftest import CONFIGS, ROOT
+from .test_config import run_cli
+
+
+def documented_datasets() -> dict[str, str]:
+    text = (ROOT / "docs" / "hdf5_layout.md").read_text()
+    return dict(re.findall(r"^\| `(/[\w/]+)` \| (\([^)]*\)) \|", text, flags=re.M))
+
+
+def shape_of(expr: str, sizes: dict[str, int]) -> tuple[int, ...]:
+    return tuple(eval(expr, {}, dict(sizes)) if expr != "()" else ())  # noqa: S307 (our own doc)
+
+
+@pytest.mark.parametrize("name", ["paper_vi_b_2link", "paper_vi_a_3link"])
+def test_plan_file_matches_documented_layout(name, tmp_path):
+    out = tmp_path / f"{name}.h5"
+    proc = run_cli("plan", str(CONFIGS / f"{name}.yaml"), "-o", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert "terminal residual" in proc.stdout
+    config = ua.load_config(CONFIGS / f"{name}.yaml")
+    t = config.build_timing()
+    with h5py.File(out, "r") as f:
+        assert f.attrs["format"] == "underact" and f.attrs["layout_version"] == 1
+        for attr in ("kind", "underact_version", "created_utc", "command", "config_path"):
+            assert attr in f.attrs
+        P = f["plan/attempts/residual"].shape[0]
+        sizes = dict(n=config.robot.n, nx=2 * config.robot.n, n_u=1, m=t.m, J=t.n_sub_intervals,
+                     N=t.n_samples, m_S=t.m_S, P=P)
+        docs = documented_datasets()
+        assert len(docs) > 15
+        for dataset, expr in docs.items():
+            assert dataset in f, dataset
+            assert f[dataset].shape == shape_of(expr, sizes), dataset
+        # every dataset in the file is documented
+        found = []
+        f.visititems(lambda k, obj: found.append("/" + k) if isinstance(obj, h5py.Dataset) else None)
+        assert sorted(found) == sorted(docs)
+        # the stored config is the resolved one and round-trips
+        stored = yaml.safe_load(f["config"][()].decode())
+        assert stored["timing"]["m"] == t.m
+        assert f["plan"].attrs["residual"] < 1e-8
+        np.testing.assert_allclose(f["plan/t"][-1], t.duration)
+
+
+def test_failed_planning_leaves_no_file(tmp_path):
+    out = tmp_path / "never.h5"
+    proc = run_cli("plan", str(CONFIGS / "paper_vi_b_2link.yaml"), "-o", str(out), "--set", "timing.m=1",
+                   "--set", "planning.random_starts=0", "--set", "planning.max_iterations=10",
+                   "--set", "planning.continuation_stages=1")
+    assert proc.returncode != 0
+    assert "Traceback" not in proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "did not reach the goal" in lines[0] and "paper_vi_b_2link.yaml" in lines[0]
+    assert not out.exists()
+    assert not list(tmp_path.iterdir())  # no temporary left behind either
+
+
+def test_atomic_write_keeps_old_file_on_failure(tmp_path):
+    from underact_cli.storage import atomic_h5
+    target = tmp_path / "r.h5"
+    with atomic_h5(target) as f:
+        f["x"] = 1
+    with pytest.raises(RuntimeError):
+        with atomic_h5(target) as f:
+            f["x"] = 2
+            raise RuntimeError("boom")
+    with h5py.File(target, "r") as f:
+        assert f["x"][()] == 1
+    assert [p.name for p in tmp_path.iterdir()] == ["r.h5"]

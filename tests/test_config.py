@@ -1,0 +1,145 @@
+"""Config validation: every bad input gives one line naming the file and the key, and a non-zero exit."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+import underact_cli as ua
+from underact_cli.config import apply_override, load_config
+from underact_cli.errors import ConfigError
+
+from .conftest import CONFIGS
+
+BASE = CONFIGS / "paper_vi_b_2link.yaml"
+
+
+def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "underact_cli.cli", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=300)
+
+
+def mutated(tmp_path: Path, edit) -> Path:
+    data = yaml.safe_load(BASE.read_text().replace("\n    no:", "\n    'no':"))
+    edit(data)
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def set_(path, value):
+    def edit(data):
+        node = data
+        for key in path[:-1]:
+            node = node[key]
+        node[path[-1]] = value
+    return edit
+
+
+BAD_FILES = {
+    "unknown top-level key": (set_(["colour"], "red"), "colour: unknown key"),
+    "unknown nested key": (set_(["robot", "links", 0, "massss"], 1.0), "robot.links.0.massss: unknown key"),
+    "negative mass": (set_(["robot", "links", 1, "mass"], -1.0), "robot.links.1.mass: Input should be greater than 0"),
+    "m_S below 1": (set_(["timing", "m_S"], 0), "timing.m_S: Input should be greater than 0"),
+    "start of wrong length": (set_(["motion", "start"], [0, 0, 0]), "motion.start: has 3 values, the robot has 2"),
+    "goal of wrong length": (set_(["motion", "goal"], [90]), "motion.goal: has 1 values, the robot has 2"),
+    "no active joint": (set_(["robot", "links", 0, "joint"], "passive"), "robot.links: no active joint"),
+    "unknown joint type": (set_(["robot", "links", 0, "joint"], "motor"), "robot.links.0.joint: Input should be"),
+    "unknown robot kind": (set_(["robot", "kind"], "delta_robot"), "robot: Input tag 'delta_robot'"),
+    "wrong type": (set_(["timing", "m"], "six"), "timing.m: Input should be a valid integer"),
+    "unknown input mode": (set_(["robot", "input"], "velocity"), "robot.input: Input should be"),
+    "initial error length": (set_(["perturbations", "initial_error"], [1.0]),
+                             "perturbations.initial_error: has 1 values"),
+    "negative mu": (set_(["controllers", "mu_EL"], -1e-4), "controllers.mu_EL: Input should be greater than 0"),
+}
+
+
+def assert_one_line_error(proc: subprocess.CompletedProcess, *fragments: str) -> None:
+    assert proc.returncode != 0
+    assert "Traceback" not in proc.stderr + proc.stdout
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, proc.stderr
+    for fragment in fragments:
+        assert fragment in lines[0], (fragment, lines[0])
+
+
+@pytest.mark.parametrize("case", sorted(BAD_FILES))
+def test_bad_config_file(case, tmp_path):
+    edit, message = BAD_FILES[case]
+    path = mutated(tmp_path, edit)
+    with pytest.raises(ConfigError) as exc:
+        load_config(path)
+    assert str(exc.value).startswith(f"{path}: ")
+    assert message in str(exc.value)
+    assert "\n" not in str(exc.value)
+
+
+@pytest.mark.parametrize("case", ["negative mass", "unknown nested key", "start of wrong length"])
+def test_bad_config_file_on_the_command_line(case, tmp_path):
+    path = mutated(tmp_path, BAD_FILES[case][0])
+    proc = run_cli("plan", str(path), "-o", str(tmp_path / "out.h5"))
+    assert_one_line_error(proc, str(path), BAD_FILES[case][1])
+    assert not (tmp_path / "out.h5").exists()
+
+
+def test_malformed_yaml(tmp_path):
+    path = tmp_path / "broken.yaml"
+    path.write_text("name: x\nrobot: {kind: planar_arm\n  links: [\n")
+    proc = run_cli("plan", str(path))
+    assert_one_line_error(proc, str(path), "invalid YAML", "line")
+
+
+def test_top_level_must_be_a_mapping(tmp_path):
+    path = tmp_path / "list.yaml"
+    path.write_text("- 1\n- 2\n")
+    with pytest.raises(ConfigError, match="top level must be a mapping"):
+        load_config(path)
+
+
+def test_missing_file(tmp_path):
+    proc = run_cli("plan", str(tmp_path / "nope.yaml"))
+    assert_one_line_error(proc, "nope.yaml", "no such file")
+
+
+BAD_OVERRIDES = {
+    "robot.links.5.mass=1": "override robot.links.5: no such item (robot.links has 2 items)",
+    "robot.links.1.mass=-2": "robot.links.1.mass: Input should be greater than 0",
+    "timing.m_S": "expected KEY=VALUE",
+    "robot.links.1.mas=2": "robot.links.1.mas: unknown key",
+    "motion.start.0.x=1": "motion.start.0 is a value, not a mapping",
+}
+
+
+@pytest.mark.parametrize("override", sorted(BAD_OVERRIDES))
+def test_bad_override(override, tmp_path):
+    proc = run_cli("plan", str(BASE), "--set", override, "-o", str(tmp_path / "o.h5"))
+    assert_one_line_error(proc, str(BASE), BAD_OVERRIDES[override])
+
+
+def test_override_reaches_nested_list_items():
+    config = load_config(BASE, ["robot.links.1.mass=1.2", "controllers.mu_EL=1e-4",
+                                "perturbations.initial_error=[0, -10]"])
+    assert config.robot.links[1].mass == 1.2
+    assert config.controllers.mu_EL == 1e-4
+    assert config.perturbations.initial_error == [0, -10]
+
+
+def test_override_creates_optional_blocks():
+    data = {"a": {}}
+    apply_override(data, "a.b.c=3", "x")
+    assert data == {"a": {"b": {"c": 3}}}
+
+
+def test_no_key_is_a_controller_name_not_a_boolean():
+    config = ua.load_config(BASE)
+    assert set(config.reference.final_errors) == {"ff", "el", "no"}
+
+
+def test_units_are_converted_to_si():
+    config = ua.load_config(BASE)
+    assert config.q_goal == pytest.approx([1.5707963267948966, 0.7853981633974483])
+    assert config.build_timing().T_S == pytest.approx(0.032)

@@ -1,0 +1,94 @@
+"""Feedforward planning and extended-linearisation gains on the shipped paper configs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import underact_cli as ua
+from underact_cli.core.discretization import DiscreteModel
+from underact_cli.core.extended_linearization import linearization_gain, regularized_pinv
+from underact_cli.core.planning import PlanningError, PlanningSettings, plan_feedforward
+from underact_cli.core.timing import Timing
+
+from .conftest import CONFIGS
+
+PAPER_CONFIGS = ["paper_vi_b_2link.yaml", "paper_vi_a_3link.yaml"]
+
+
+@pytest.fixture(scope="module", params=PAPER_CONFIGS)
+def planned(request):
+    config = ua.load_config(CONFIGS / request.param)
+    return config, ua.plan(config)
+
+
+def test_plan_reaches_goal_rest_to_rest(planned):
+    config, plan = planned
+    n = config.robot.n
+    timing = config.build_timing()
+    assert plan.feedforward.residual < 1e-8
+    # re-simulate independently of the planner's own bookkeeping
+    model = DiscreteModel(config.build_robot(), timing.T_S, timing.substeps)
+    X = model.trajectory(plan.x_hat[0], timing.hold(plan.u_hat))
+    np.testing.assert_allclose(X[0], np.concatenate([config.q_start, np.zeros(n)]), atol=0)
+    assert np.linalg.norm(X[-1] - np.concatenate([config.q_goal, np.zeros(n)])) < 1e-8
+    assert np.max(np.abs(X[-1, n:])) < 1e-8  # at rest at the end
+    np.testing.assert_allclose(plan.x_hat, X, rtol=0, atol=1e-12)
+    assert plan.u_hat.shape == (timing.m, 1)
+    assert plan.x_hat.shape == (timing.n_samples + 1, 2 * n)
+    assert len(plan.gains) == timing.n_sub_intervals
+
+
+def test_gains_solve_the_regularised_problem(planned):
+    """R_j minimises ||A + S R||^2 + mu^2 ||R||^2 (eq. 10): its normal equation holds."""
+    config, plan = planned
+    mu = config.controllers.mu_EL
+    for gain in plan.gains[::5]:
+        normal = gain.S.T @ (gain.A + gain.S @ gain.R) + mu**2 * gain.R
+        scale = np.linalg.norm(gain.S) * (np.linalg.norm(gain.A) + np.linalg.norm(gain.S) * np.linalg.norm(gain.R))
+        assert np.linalg.norm(normal) < 1e-10 * scale
+
+
+def test_gains_match_the_svd_form_of_the_tikhonov_solution(planned):
+    """R = V diag(s / (s^2 + mu^2)) U^T (G - A), an independent formula for eq. (9)-(10)."""
+    config, plan = planned
+    mu = config.controllers.mu_EL
+    for gain in plan.gains[::7]:
+        U, s, Vt = np.linalg.svd(gain.S, full_matrices=False)
+        R = Vt.T @ np.diag(s / (s**2 + mu**2)) @ U.T @ (-gain.A)
+        np.testing.assert_allclose(gain.R, R, rtol=1e-6, atol=1e-9 * np.abs(R).max())
+
+
+def test_gains_are_about_the_ideal_motion(planned):
+    config, plan = planned
+    timing = config.build_timing()
+    model = DiscreteModel(config.build_robot(), timing.T_S, timing.substeps)
+    j = len(plan.gains) // 2
+    k = j * timing.m_S
+    xk, A, S = model.rollout(plan.x_hat[k], plan.u_samples[k:k + timing.m_S])
+    np.testing.assert_allclose(xk, plan.x_hat[k + timing.m_S], atol=1e-12)
+    np.testing.assert_allclose(plan.gains[j].A, A, rtol=1e-12)
+    np.testing.assert_allclose(plan.gains[j].S, S, rtol=1e-12)
+
+
+def test_regularised_pinv_tends_to_right_pseudoinverse(rng):
+    S = rng.normal(size=(4, 6))
+    np.testing.assert_allclose(regularized_pinv(S, 1e-8), np.linalg.pinv(S), rtol=1e-6)
+    np.testing.assert_allclose(S @ regularized_pinv(S, 1e-8), np.eye(4), atol=1e-8)
+
+
+def test_dead_beat_gain_cancels_linearised_error_when_well_conditioned(rng):
+    A, S = rng.normal(size=(4, 4)), rng.normal(size=(4, 6))
+    gain = linearization_gain(A, S, mu=1e-9, G=0.0)
+    assert np.linalg.norm(A + S @ gain.R) < 1e-7  # eq. (6) with G = 0
+    g = linearization_gain(A, S, mu=1e-9, G=0.5)
+    np.testing.assert_allclose(A + S @ g.R, 0.5 * np.eye(4), atol=1e-7)
+
+
+def test_unreachable_goal_fails_loudly_with_the_residual():
+    config = ua.load_config(CONFIGS / "paper_vi_b_2link.yaml")
+    # one feedforward value cannot steer 4 states rest to rest
+    timing = Timing(0.384, 1, 2, 6)
+    settings = PlanningSettings(max_iterations=20, random_starts=1, continuation_stages=2)
+    with pytest.raises(PlanningError, match=r"best terminal residual \d\.\d+e[+-]\d+ > tolerance"):
+        plan_feedforward(config.build_robot(), timing, config.q_start, config.q_goal, settings)
