@@ -80,3 +80,19 @@ def test_atomic_write_keeps_old_file_on_failure(tmp_path):
     with h5py.File(target, "r") as f:
         assert f["x"][()] == 1
     assert [p.name for p in tmp_path.iterdir()] == ["r.h5"]
+
+
+def test_open_result_rejects_foreign_files(tmp_path):
+    from underact_cli.errors import UnderactError
+    from underact_cli.storage import open_result
+    text = tmp_path / "a.h5"
+    text.write_text("not hdf5")
+    with pytest.raises(UnderactError, match="not an HDF5 file"):
+        open_result(text)
+    foreign = tmp_path / "b.h5"
+    with h5py.File(foreign, "w") as f:
+        f["x"] = 1
+    with pytest.raises(UnderactError, match="not an underact result file"):
+        open_result(foreign)
+    with pytest.raises(UnderactError, match="no such file"):
+        open_result(tmp_path / "c.h5")

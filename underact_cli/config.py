@@ -94,9 +94,7 @@ class CartPoleConfig(_Strict):
         return 2
 
     def build(self) -> CartPole:
-        return CartPole(self.cart_mass, self.pole_mass, self.pole_com, self.pole_inertia, self.pole_length,
-                        self.gravity, self.cart_viscous, self.cart_dry, self.pole_viscous, self.pole_dry,
-                        self.friction_smoothing, self.input)
+        return CartPole(**self.model_dump(exclude={"kind", "input"}), input_mode=self.input)
 
 
 RobotConfig = Annotated[Union[PlanarArmConfig, CartPoleConfig], Field(discriminator="kind")]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
@@ -107,16 +107,16 @@ def open_result(path: str | Path, required: tuple[str, ...] = ("config",)) -> h5
         f = h5py.File(path, "r")
     except OSError:
         raise UnderactError(f"{path}: not an HDF5 file") from None
-    fail: Callable[[str], UnderactError] = lambda msg: UnderactError(f"{path}: {msg}")  # noqa: E731
-    if f.attrs.get("format") != FORMAT:
-        f.close()
-        raise fail("not an underact result file (no format attribute)")
+    problem = None
     version = int(f.attrs.get("layout_version", 0))
-    if version != LAYOUT_VERSION:
-        f.close()
-        raise fail(f"layout version {version}, this underact reads version {LAYOUT_VERSION}")
     missing = [name for name in required if name not in f]
-    if missing:
+    if f.attrs.get("format") != FORMAT:
+        problem = "not an underact result file (no format attribute)"
+    elif version != LAYOUT_VERSION:
+        problem = f"layout version {version}, this underact reads version {LAYOUT_VERSION}"
+    elif missing:
+        problem = f"missing group or dataset /{missing[0]}"
+    if problem:
         f.close()
-        raise fail(f"missing group or dataset /{missing[0]}")
+        raise UnderactError(f"{path}: {problem}")
     return f
