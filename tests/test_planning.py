@@ -92,3 +92,13 @@ def test_unreachable_goal_fails_loudly_with_the_residual():
     settings = PlanningSettings(max_iterations=20, random_starts=1, continuation_stages=2)
     with pytest.raises(PlanningError, match=r"best terminal residual \d\.\d+e[+-]\d+ > tolerance"):
         plan_feedforward(config.build_robot(), timing, config.q_start, config.q_goal, settings)
+
+
+def test_cart_pole_transfer_plans_rest_to_rest():
+    config = ua.load_config(CONFIGS / "cart_pole_transfer.yaml")
+    plan = ua.plan(config)
+    assert plan.feedforward.residual < 1e-8
+    np.testing.assert_allclose(plan.x_hat[-1], [0.5, np.pi, 0.0, 0.0], atol=1e-8)
+    # acceleration input: the cart follows the held accelerations exactly
+    np.testing.assert_allclose(np.diff(plan.x_hat[:, 2]) / config.build_timing().T_S,
+                               plan.u_samples[:, 0], rtol=1e-9, atol=1e-9)

@@ -86,7 +86,7 @@ def _print_plan_summary(cfg: ExperimentConfig, result: Any, out: Path) -> None:
     table = Table(title=f"plan: {cfg.name}", show_header=False)
     table.add_column(style="bold")
     table.add_column()
-    table.add_row("motion", f"{cfg.motion.start} -> {cfg.motion.goal} deg, rest to rest")
+    table.add_row("motion", f"{cfg.motion.start} -> {cfg.motion.goal} (deg; m for a cart), rest to rest")
     table.add_row("duration", f"m T = {t.m} x {t.T:g} s = {t.duration:g} s")
     table.add_row("sampling", f"a = {t.a}, m_S = {t.m_S}, T_S = {t.T_S:g} s, {t.n_sub_intervals} sub-intervals")
     table.add_row("terminal residual", f"{ff.residual:.3e}")
