@@ -27,6 +27,9 @@ def test_plan_reaches_goal_rest_to_rest(planned):
     n = config.robot.n
     timing = config.build_timing()
     assert plan.feedforward.residual < 1e-8
+    # minimum norm: u_hat lies (nearly) in the row space of S. The 3-link solution is still
+    # measurably off an exact stationary point (see the issue note); guard against regressions.
+    assert plan.feedforward.stationarity < (1e-4 if n == 2 else 5e-2)
     # re-simulate independently of the planner's own bookkeeping
     model = DiscreteModel(config.build_robot(), timing.T_S, timing.substeps)
     X = model.trajectory(plan.x_hat[0], timing.hold(plan.u_hat))

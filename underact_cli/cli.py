@@ -92,7 +92,7 @@ def _print_plan_summary(cfg: ExperimentConfig, result: Any, out: Path) -> None:
     table.add_row("terminal residual", f"{ff.residual:.3e}")
     table.add_row("found by", f"{ff.strategy} ({len(ff.attempts)} attempts, {ff.iterations} iterations)")
     table.add_row("u_hat range", f"{_fmt_range(ff.u_hat)} {unit}")
-    table.add_row("|u_hat|", f"{np.linalg.norm(ff.u_hat):.4g}")
+    table.add_row("|u_hat|", f"{np.linalg.norm(ff.u_hat):.4g} (min-norm stationarity {ff.stationarity:.1e})")
     if cfg.robot.input == "acceleration":
         table.add_row("implied torque", f"{_fmt_range(result.torque_hat)} N m")
     table.add_row("cond(S_j)", f"min {cond.min():.3g}, median {np.median(cond):.3g}, max {cond.max():.3g}")

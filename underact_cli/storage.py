@@ -72,6 +72,7 @@ def write_plan(f: h5py.File, plan: MotionPlan) -> None:
     g["x_start"] = ff.x_start
     g["x_goal"] = ff.x_goal
     g.attrs.update(residual=ff.residual, strategy=ff.strategy, iterations=ff.iterations,
+                   stationarity=ff.stationarity,
                    T=plan.timing.T, T_S=plan.timing.T_S, m=plan.timing.m, a=plan.timing.a,
                    m_S=plan.timing.m_S, substeps=plan.timing.substeps, duration=plan.timing.duration)
     att = g.create_group("attempts")

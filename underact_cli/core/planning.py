@@ -101,6 +101,10 @@ class FeedforwardPlan:
         Terminal residual ``||f^[m](x_start, u_hat) - x_goal||``.
     strategy : str
         How the kept solution was found.
+    stationarity : float
+        ``||(I - S^+ S) u_hat|| / ||u_hat||``: 0 at an exact minimum-norm point
+        (``u_hat`` in the row space of ``S``), the part of ``u_hat`` the
+        solver could still remove along the solution set otherwise.
     attempts : list of Attempt
         Every solver run, in order.
     """
@@ -110,6 +114,7 @@ class FeedforwardPlan:
     x_goal: Array
     residual: float
     strategy: str
+    stationarity: float
     attempts: list[Attempt] = field(default_factory=list)
 
     @property
@@ -279,4 +284,7 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
             f"planning did not reach the goal: best terminal residual {best.residual:.3e} > tolerance "
             f"{settings.tolerance:.1e} after {len(attempts)} attempts ({best.strategy})")
     best = min(converged, key=lambda a: a.norm)
-    return FeedforwardPlan(best.u, x0, xg, best.residual, best.strategy, attempts)
+    _, _, S = model.rollout(x0, best.u, block_len)
+    u = best.u.ravel()
+    stationarity = float(np.linalg.norm(u - np.linalg.pinv(S) @ (S @ u)) / max(np.linalg.norm(u), 1e-300))
+    return FeedforwardPlan(best.u, x0, xg, best.residual, best.strategy, stationarity, attempts)
