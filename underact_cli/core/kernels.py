@@ -31,10 +31,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .models import KIND_CART_POLE as CART_POLE  # noqa: F401 (documents the model ids used below)
+from .models import KIND_PLANAR_ARM as PLANAR_ARM
+
 TORQUE = 0
 ACCELERATION = 1
-PLANAR_ARM = 0
-CART_POLE = 1
 
 # Fast-math without 'nnan'/'ninf', so that the finiteness checks stay meaningful.
 _FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}

@@ -26,6 +26,7 @@ of smallest norm and reports how it was found.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -214,7 +215,7 @@ def _start_scale(robot: Robot, timing: Timing, q_start: Array, q_goal: Array) ->
     return accel * float(np.max(np.diag(M)[robot.active]))
 
 
-def _continuation(model_for: callable, block_len: int, x0: Array, goals: list[Array], u0: Array,
+def _continuation(model_for: Callable[[int], DiscreteModel], block_len: int, x0: Array, goals: list[Array], u0: Array,
                   settings: PlanningSettings, strategy: str) -> Attempt:
     """Solve a sequence of problems, each started from the previous solution."""
     u, total = u0, 0
