@@ -8,6 +8,8 @@ The Python API in a few lines::
     robot = config.build_robot()             # PlanarArm / CartPole
     plan = ua.plan(config)                   # feedforward, ideal trajectory, EL gains
     plan.u_hat, plan.x_hat, plan.gains[0].R  # numpy arrays
+    result = ua.run_experiment(config, plan) # FF, EL, NO on the perturbed plant
+    result.runs["no"].final_error            # q(mT) - q_hat(mT) [rad]
 
 The core library (``underact_cli.core``) does no I/O; ``config``, ``storage``
 and ``cli`` are the shell around it.
@@ -21,15 +23,10 @@ from .config import ExperimentConfig, load_config  # noqa: E402
 from .core.discretization import DiscreteModel  # noqa: E402
 from .core.models import CartPole, Link, PlanarArm  # noqa: E402
 from .core.offline import MotionPlan, plan_motion  # noqa: E402
+from .core.simulation import RunResult, simulate  # noqa: E402
 from .core.timing import Timing  # noqa: E402
+from .experiment import ExperimentResult, plan, run_experiment  # noqa: E402
 
-
-def plan(config: ExperimentConfig) -> MotionPlan:
-    """Plan the experiment's motion: feedforward, ideal trajectory and EL gains."""
-    c = config.controllers
-    return plan_motion(config.build_robot(), config.build_timing(), config.q_start, config.q_goal,
-                       c.mu_EL, c.G, config.planning.settings())
-
-
-__all__ = ["CartPole", "DiscreteModel", "ExperimentConfig", "Link", "MotionPlan", "PlanarArm", "Timing",
-           "load_config", "plan", "plan_motion", "__version__"]
+__all__ = ["CartPole", "DiscreteModel", "ExperimentConfig", "ExperimentResult", "Link", "MotionPlan",
+           "PlanarArm", "RunResult", "Timing", "load_config", "plan", "plan_motion", "run_experiment",
+           "simulate", "__version__"]

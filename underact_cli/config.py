@@ -184,6 +184,13 @@ class PerturbationsConfig(_Strict):
     seed: int = 0
 
 
+class SimulationConfig(_Strict):
+    """Which controllers ``underact simulate`` runs, and when a run counts as diverged."""
+
+    controllers: list[ControllerName] = Field(default_factory=lambda: ["ff", "el", "no"], min_length=1)
+    divergence_bound: PositiveFloat = Field(180.0, description="position error beyond which a run diverged [deg]")
+
+
 class ReferenceConfig(_Strict):
     """The paper's reported results, shown beside ours."""
 
@@ -202,6 +209,7 @@ class ExperimentConfig(_Strict):
     controllers: ControllersConfig
     planning: PlanningConfig = PlanningConfig()
     perturbations: PerturbationsConfig = PerturbationsConfig()
+    simulation: SimulationConfig = SimulationConfig()
     reference: ReferenceConfig | None = None
 
     @model_validator(mode="after")
@@ -235,10 +243,10 @@ class ExperimentConfig(_Strict):
         t = self.timing
         return Timing(t.T, t.m, t.a, t.m_S, t.substeps)
 
-    def to_si(self, values: list[float]) -> np.ndarray:
-        """Positions from config units (deg, m) to SI (rad, m)."""
+    def to_si(self, values: list[float] | float) -> np.ndarray:
+        """Per-joint values from config units (deg, m; deg/s, m/s) to SI (rad, m; rad/s, m/s)."""
         angle = self.build_robot().coordinate_is_angle
-        v = np.asarray(values, dtype=float)
+        v = np.broadcast_to(np.asarray(values, dtype=float), angle.shape)
         return np.where(angle, np.deg2rad(v), v)
 
     @property

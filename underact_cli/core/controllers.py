@@ -1,0 +1,186 @@
+"""The feedback controllers of the paper, behind one interface.
+
+Every controller is called once per controller sample ``k`` with the
+measurement ``y_k`` taken at ``t = k T_S`` and returns the input ``u_k`` held
+over ``[k T_S, (k + 1) T_S)``:
+
+``ff``          the feedforward ``u_hat``, open loop.
+``el``          extended-linearisation tracking control (section IV-A): at the
+                start of sub-interval j (``k = j m_S``) apply
+                ``u_hat + R_j (y_k - x_hat_k)`` over its ``m_S`` samples.
+``el_initial``  the one-shot initial-error controller (eq. 4-9): one
+                measurement at ``t = 0``, ``u_hat + R (y_0 - x_hat_0)``.
+``no``          nonlinear online optimisation on shrinking horizons (section V).
+
+The EL controllers use ``y_k`` at once, as the paper's EL does. The NO
+controller avoids the feedback delay of its iterations by the prediction of
+section V-B: ``u_k`` is computed during the previous sample from
+``x~_k = f(y_{k-1}, u_{k-1})``, so it never depends on ``y_k``.
+"""
+
+from __future__ import annotations
+
+import time
+from abc import ABC, abstractmethod
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .discretization import DiscreteModel
+from .offline import MotionPlan
+
+Array = NDArray[np.float64]
+
+
+class Controller(ABC):
+    """One controller run over one motion."""
+
+    #: short name used in configs, files and tables
+    name: str = ""
+
+    def __init__(self, plan: MotionPlan) -> None:
+        self.plan = plan
+
+    @abstractmethod
+    def step(self, k: int, y: Array) -> Array:
+        """Input ``u_k`` (n_u,) for sample k, given the measurement ``y_k`` (2n,)."""
+
+    def statistics(self) -> dict[str, Array]:
+        """Per-sample statistics of the run (empty for controllers without online work)."""
+        return {}
+
+
+class Feedforward(Controller):
+    """Open loop: ``u_k = u_hat`` held at the controller samples."""
+
+    name = "ff"
+
+    def step(self, k: int, y: Array) -> Array:
+        return self.plan.u_samples[k]
+
+
+class ExtendedLinearization(Controller):
+    """Tracking controller of section IV-A, one gain ``R_j`` per sub-interval."""
+
+    name = "el"
+
+    def __init__(self, plan: MotionPlan) -> None:
+        super().__init__(plan)
+        self._correction = np.zeros_like(plan.u_samples[: plan.timing.m_S])
+
+    def step(self, k: int, y: Array) -> Array:
+        m_S = self.plan.timing.m_S
+        j, i = divmod(k, m_S)
+        if i == 0:  # eq. (5): r(x_k) = u_hat_k + R_j (x_k - x_hat_k)
+            delta = self.plan.gains[j].R @ (y - self.plan.x_hat[k])
+            self._correction = delta.reshape(m_S, -1)
+        return self.plan.u_samples[k] + self._correction[i]
+
+
+class InitialErrorEL(Controller):
+    """One-shot controller of eq. (4)-(9): corrects ``u_hat`` once, from ``y_0``."""
+
+    name = "el_initial"
+
+    def __init__(self, plan: MotionPlan) -> None:
+        super().__init__(plan)
+        self._u = plan.u_samples
+
+    def step(self, k: int, y: Array) -> Array:
+        if k == 0:
+            t = self.plan.timing
+            delta = self.plan.initial_gain.R @ (y - self.plan.x_hat[0])
+            self._u = t.hold(self.plan.u_hat + delta.reshape(t.m, -1))
+        return self._u[k]
+
+
+class ShrinkingHorizonNO(Controller):
+    """Nonlinear online optimisation on shrinking horizons (section V).
+
+    For sample ``k = s + j`` of the sub-interval starting at ``s``, minimise
+    ``|| f^[m_S - j](x~_k, r) - x_hat_{s + m_S} ||^2`` (eq. 20) over the
+    remaining ``m_S - j`` inputs by Levenberg-Marquardt steps (eq. 15) with
+    parameter ``mu_NO``, from
+
+    - ``j = 0``: the EL sequence ``u_hat + R_j (x~_k - x_hat_k)`` (eq. 19),
+    - ``j > 0``: the previous solution without its first element,
+
+    at most ``iterations`` steps (and ``time_budget`` seconds) per sample; a
+    step that does not lower the residual ends the iterations and is not
+    taken. Only the first element is applied. ``x~_k = f(y_{k-1}, u_{k-1})``
+    is the model's prediction (section V-B); at ``k = 0`` the robot is at rest
+    before the start, so the prediction is ``y_0`` itself.
+
+    Parameters
+    ----------
+    plan : MotionPlan
+    model : DiscreteModel at ``T_S`` (the controller's model).
+    mu : float
+        ``mu_NO``.
+    iterations : int
+        Iteration budget ``p`` per sample.
+    time_budget : float or None
+        Wall-time budget per sample [s].
+    tolerance : float
+        Residual at which the iterations stop early.
+    """
+
+    name = "no"
+
+    def __init__(self, plan: MotionPlan, model: DiscreteModel, mu: float, iterations: int,
+                 time_budget: float | None = None, tolerance: float = 1e-10) -> None:
+        super().__init__(plan)
+        self.model, self.mu, self.iterations = model, mu, iterations
+        self.time_budget, self.tolerance = time_budget, tolerance
+        N = plan.timing.n_samples
+        self._stats = {"iterations": np.zeros(N, dtype=np.int64), "residual_before": np.full(N, np.nan),
+                       "residual_after": np.full(N, np.nan), "compute_time": np.full(N, np.nan),
+                       "horizon": np.zeros(N, dtype=np.int64)}
+        self._r = np.zeros((0, model.n_u))
+        self._pending: Array | None = None
+
+    def step(self, k: int, y: Array) -> Array:
+        if k == 0:
+            self._pending = self._solve(0, y)
+        assert self._pending is not None
+        u = self._pending
+        if k + 1 < self.plan.timing.n_samples:
+            # computed during [k T_S, (k+1) T_S), ready at k + 1 (section V-B)
+            self._pending = self._solve(k + 1, self.model.step(y, u))
+        return u
+
+    def statistics(self) -> dict[str, Array]:
+        return self._stats
+
+    def _initial_sequence(self, k: int, x_pred: Array) -> Array:
+        m_S = self.plan.timing.m_S
+        j, i = divmod(k, m_S)
+        if i == 0:  # eq. (19)
+            delta = self.plan.gains[j].R @ (x_pred - self.plan.x_hat[k])
+            return self.plan.u_samples[k:k + m_S] + delta.reshape(m_S, -1)
+        return self._r[1:]
+
+    def _solve(self, k: int, x_pred: Array) -> Array:
+        t0 = time.perf_counter()
+        m_S = self.plan.timing.m_S
+        target = self.plan.x_hat[(k // m_S + 1) * m_S]
+        r = self._initial_sequence(k, x_pred)
+        r_next, res = self.model.lm_step(x_pred, r, target, self.mu)
+        res_before, done = res, 0
+        while done < self.iterations and res > self.tolerance:
+            if self.time_budget is not None and time.perf_counter() - t0 > self.time_budget:
+                break
+            r_after, res_next = self.model.lm_step(x_pred, r_next, target, self.mu)  # eq. (15)
+            if not res_next < res:
+                break
+            r, res, r_next = r_next, res_next, r_after
+            done += 1
+        self._r = r
+        s = self._stats
+        s["iterations"][k], s["residual_before"][k], s["residual_after"][k] = done, res_before, res
+        s["horizon"][k] = len(r)
+        s["compute_time"][k] = time.perf_counter() - t0
+        return r[0]
+
+
+CONTROLLER_NAMES = ("ff", "el", "el_initial", "no")

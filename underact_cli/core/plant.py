@@ -1,0 +1,100 @@
+"""The plant: the real robot that the controllers act on (paper section VI).
+
+It differs from the controller's model by declared parameter mismatch, is
+integrated with a finer RK4 step, starts with initial errors, has its sampled
+state corrupted by measurement noise, and may saturate the input.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .discretization import DiscreteModel
+from .models import CartPole, PlanarArm, Robot
+
+Array = NDArray[np.float64]
+
+#: Parameters that a mismatch may change, per joint (for the cart-pole joint 0
+#: is the cart, joint 1 the pole).
+MISMATCH_PARAMETERS = ("mass", "inertia", "length", "com", "viscous", "dry")
+
+_CART_POLE_FIELDS = {  # parameter -> (cart field, pole field); None: no such parameter
+    "mass": ("cart_mass", "pole_mass"),
+    "inertia": (None, "pole_inertia"),
+    "length": (None, "pole_length"),
+    "com": (None, "pole_com"),
+    "viscous": ("cart_viscous", "pole_viscous"),
+    "dry": ("cart_dry", "pole_dry"),
+}
+
+
+def _per_joint(value: float | list[float] | None, n: int, neutral: float) -> Array:
+    if value is None:
+        return np.full(n, neutral)
+    return np.broadcast_to(np.asarray(value, dtype=float), (n,)).copy()
+
+
+def perturbed_robot(robot: Robot, scale: dict[str, float | list[float] | None],
+                    offset: dict[str, float | list[float] | None]) -> Robot:
+    """The robot with ``p -> scale * p + offset`` for each named parameter.
+
+    ``scale`` and ``offset`` map names of :data:`MISMATCH_PARAMETERS` to a
+    number (every joint) or a list with one value per joint. An offset on
+    ``dry`` gives the plant dry friction that the model lacks.
+    """
+    n = robot.n
+    factors = {p: _per_joint(scale.get(p), n, 1.0) for p in MISMATCH_PARAMETERS}
+    adds = {p: _per_joint(offset.get(p), n, 0.0) for p in MISMATCH_PARAMETERS}
+    if isinstance(robot, PlanarArm):
+        links = tuple(replace(link, **{p: factors[p][i] * getattr(link, p) + adds[p][i]
+                                       for p in MISMATCH_PARAMETERS})
+                      for i, link in enumerate(robot.links))
+        return replace(robot, links=links)
+    assert isinstance(robot, CartPole)
+    changes = {}
+    for p, fields in _CART_POLE_FIELDS.items():
+        for i, name in enumerate(fields):
+            if name is not None:
+                changes[name] = factors[p][i] * getattr(robot, name) + adds[p][i]
+    return replace(robot, **changes)
+
+
+@dataclass(frozen=True)
+class Plant:
+    """The simulated real system, sampled at ``T_S``.
+
+    Attributes
+    ----------
+    model : DiscreteModel
+        The plant's robot at the controller sample time, with its own (finer) substeps.
+    noise : (N + 1, 2n) measurement noise of every sample, drawn once so that
+        every controller sees the same realisation.
+    input_limit : float or None
+        Saturation ``|u| <= input_limit`` of the applied input.
+    """
+
+    model: DiscreteModel
+    noise: Array
+    input_limit: float | None = None
+
+    def measure(self, k: int, x: Array) -> Array:
+        """The measured state at sample k."""
+        return x + self.noise[k]
+
+    def saturate(self, u: Array) -> Array:
+        if self.input_limit is None:
+            return u
+        return np.clip(u, -self.input_limit, self.input_limit)
+
+    def step(self, x: Array, u: Array) -> Array:
+        """The state one sample later under ``u`` (held)."""
+        return self.model.step(x, u)
+
+
+def make_noise(n_samples: int, std: Array, seed: int) -> Array:
+    """Gaussian measurement noise, (n_samples + 1, len(std)), reproducible for a seed."""
+    rng = np.random.default_rng(seed)
+    return rng.standard_normal((n_samples + 1, len(std))) * np.asarray(std, dtype=float)

@@ -1,0 +1,74 @@
+"""From a validated config to closed-loop runs: the glue of ``underact simulate`` (no I/O)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .config import ExperimentConfig
+from .core.controllers import (Controller, ExtendedLinearization, Feedforward, InitialErrorEL,
+                               ShrinkingHorizonNO)
+from .core.discretization import DiscreteModel
+from .core.offline import MotionPlan, plan_motion
+from .core.plant import Plant, make_noise, perturbed_robot
+from .core.simulation import RunResult, simulate
+
+Array = NDArray[np.float64]
+
+
+def plan(config: ExperimentConfig) -> MotionPlan:
+    """Plan the experiment's motion: feedforward, ideal trajectory and EL gains."""
+    c = config.controllers
+    return plan_motion(config.build_robot(), config.build_timing(), config.q_start, config.q_goal,
+                       c.mu_EL, c.G, config.planning.settings())
+
+
+def build_plant(config: ExperimentConfig) -> Plant:
+    """The perturbed robot, its finer integrator, the noise realisation and the input limit."""
+    p = config.perturbations
+    robot = perturbed_robot(config.build_robot(), p.plant.scale.model_dump(), p.plant.offset.model_dump())
+    timing = config.build_timing()
+    std = np.concatenate([config.to_si(p.noise.position), config.to_si(p.noise.velocity)])
+    return Plant(DiscreteModel(robot, timing.T_S, p.plant.substeps), make_noise(timing.n_samples, std, p.seed),
+                 p.input_limit)
+
+
+def initial_state(config: ExperimentConfig, plan: MotionPlan) -> Array:
+    """The plant's start: the ideal start plus the configured initial errors."""
+    p = config.perturbations
+    n = config.robot.n
+    error = np.concatenate([config.to_si(p.initial_error or [0.0] * n),
+                            config.to_si(p.initial_velocity_error or [0.0] * n)])
+    return plan.x_hat[0] + error
+
+
+def make_controller(name: str, config: ExperimentConfig, plan: MotionPlan) -> Controller:
+    """A fresh controller of the given name (``ff``, ``el``, ``el_initial``, ``no``)."""
+    c = config.controllers
+    if name == "no":
+        timing = config.build_timing()
+        model = DiscreteModel(config.build_robot(), timing.T_S, timing.substeps)
+        return ShrinkingHorizonNO(plan, model, c.mu_NO, c.iterations, c.time_budget)
+    return {"ff": Feedforward, "el": ExtendedLinearization, "el_initial": InitialErrorEL}[name](plan)
+
+
+@dataclass
+class ExperimentResult:
+    """The plan and one run per controller, on the same plant and noise."""
+
+    plan: MotionPlan
+    runs: dict[str, RunResult]
+
+
+def run_experiment(config: ExperimentConfig, motion_plan: MotionPlan | None = None,
+                   controllers: list[str] | None = None) -> ExperimentResult:
+    """Plan (unless a plan is given) and run each controller on the same perturbed plant."""
+    motion_plan = motion_plan or plan(config)
+    plant = build_plant(config)
+    x0 = initial_state(config, motion_plan)
+    bound = float(np.deg2rad(config.simulation.divergence_bound))
+    runs = {name: simulate(motion_plan, make_controller(name, config, motion_plan), plant, x0, bound)
+            for name in controllers or config.simulation.controllers}
+    return ExperimentResult(motion_plan, runs)
