@@ -7,7 +7,7 @@
 name: paper_vi_a_3link
 description: >
   90 deg turn of link 1 with links 2 and 3 back at 0 deg, m = 15, m_S = 6,
-  a = 2, mu_EL = 1e-4; no initial error, the plant differs from the model.
+  a = 2, mu_EL = 1e-3 (paper 1e-4, see below); no initial error, the plant differs from the model.
 
 robot:
   kind: planar_arm
@@ -33,17 +33,26 @@ timing:
   substeps: 4
 
 controllers:
-  mu_EL: 1.0e-4
+  # Paper: mu_EL = 1e-4. On this arm the weak singular values of S_j reach
+  # 1e-9 and a gain direction with sigma ~ mu_EL gets |R| ~ 1 / (2 mu_EL);
+  # with 1e-4 the EL tracking diverges under the mismatch below, and so it
+  # does with 2e-3 (measured, see README). 1e-3 is the working value here;
+  # the paper's mu_EL is tied to its unstated robot and units.
+  mu_EL: 1.0e-3
   G: 0.0                         # dead-beat
   mu_NO: 0.01                    # the paper could not run NO on this arm; we can
   iterations: 10
 
 perturbations:
-  # Model mismatch (chosen): the real arm is a little heavier at the tip and
-  # has more friction in the passive joints than the model knows.
+  # Model mismatch (chosen): the real arm's outer links are 2 % heavier, all
+  # joints have 20 % more viscous friction than the model knows, and the
+  # motor has 0.01 N m of dry friction that the model lacks. Dry-friction
+  # errors on the passive joints are left out: 0.0002 N m there already
+  # makes EL diverge (measured), as stick-slip in an unactuated joint is
+  # beyond what a linearisation about the ideal motion can correct.
   plant:
-    scale: {mass: [1.0, 1.05, 1.1], inertia: [1.0, 1.05, 1.1], viscous: [1.2, 1.5, 1.5]}
-    offset: {dry: [0.02, 0.003, 0.003]}
+    scale: {mass: [1.0, 1.02, 1.02], inertia: [1.0, 1.02, 1.02], viscous: [1.2, 1.2, 1.2]}
+    offset: {dry: [0.01, 0.0, 0.0]}
   seed: 0
 
 reference:

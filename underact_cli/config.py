@@ -126,6 +126,8 @@ class ControllersConfig(_Strict):
     mu_NO: PositiveFloat = Field(0.01, description="Levenberg-Marquardt parameter (eq. 15)")
     iterations: PositiveInt = Field(10, description="LM iterations per sample, p")
     time_budget: PositiveFloat | None = Field(None, description="wall time per sample for NO [s]")
+    damping: Literal["adaptive", "fixed"] = Field(
+        "adaptive", description="NO's LM damping: Marquardt's adaptive mu from mu_NO, or fixed mu_NO (the paper)")
 
 
 class PlanningConfig(_Strict):

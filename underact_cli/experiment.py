@@ -50,7 +50,8 @@ def make_controller(name: str, config: ExperimentConfig, plan: MotionPlan) -> Co
     if name == "no":
         timing = config.build_timing()
         model = DiscreteModel(config.build_robot(), timing.T_S, timing.substeps)
-        return ShrinkingHorizonNO(plan, model, c.mu_NO, c.iterations, c.time_budget)
+        return ShrinkingHorizonNO(plan, model, c.mu_NO, c.iterations, c.time_budget,
+                                  adaptive=c.damping == "adaptive")
     return {"ff": Feedforward, "el": ExtendedLinearization, "el_initial": InitialErrorEL}[name](plan)
 
 

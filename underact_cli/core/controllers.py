@@ -26,7 +26,7 @@ from abc import ABC, abstractmethod
 import numpy as np
 from numpy.typing import NDArray
 
-from .discretization import DiscreteModel
+from .discretization import DiscreteModel, RolloutError
 from .offline import MotionPlan
 
 Array = NDArray[np.float64]
@@ -105,9 +105,15 @@ class ShrinkingHorizonNO(Controller):
     - ``j = 0``: the EL sequence ``u_hat + R_j (x~_k - x_hat_k)`` (eq. 19),
     - ``j > 0``: the previous solution without its first element,
 
-    at most ``iterations`` steps (and ``time_budget`` seconds) per sample; a
-    step that does not lower the residual ends the iterations and is not
-    taken. Only the first element is applied. ``x~_k = f(y_{k-1}, u_{k-1})``
+    at most ``iterations`` steps (and ``time_budget`` seconds) per sample. A
+    step that does not lower the residual is not taken. With fixed damping
+    (the paper's LM, ``mu = mu_NO`` throughout) it ends the sample's
+    iterations; with adaptive damping (Marquardt) ``mu`` starts at ``mu_NO``
+    each sample, falls by :data:`DAMPING_FACTOR` after every successful step
+    and rises by it after a failed one, which is then retried. Adaptive
+    damping matters because the passive directions of ``S`` have singular
+    values far below any fixed ``mu`` that keeps the first steps stable.
+    Only the first element is applied. ``x~_k = f(y_{k-1}, u_{k-1})``
     is the model's prediction (section V-B); at ``k = 0`` the robot is at rest
     before the start, so the prediction is ``y_0`` itself.
 
@@ -123,14 +129,18 @@ class ShrinkingHorizonNO(Controller):
         Wall-time budget per sample [s].
     tolerance : float
         Residual at which the iterations stop early.
+    adaptive : bool
+        Marquardt's adaptive damping (True) or the fixed ``mu_NO`` (False).
     """
 
     name = "no"
 
     def __init__(self, plan: MotionPlan, model: DiscreteModel, mu: float, iterations: int,
-                 time_budget: float | None = None, tolerance: float = 1e-10) -> None:
+                 time_budget: float | None = None, tolerance: float = 1e-10, adaptive: bool = True,
+                 guarded_start: bool = True) -> None:
         super().__init__(plan)
         self.model, self.mu, self.iterations = model, mu, iterations
+        self.adaptive, self.guarded_start = adaptive, guarded_start
         self.time_budget, self.tolerance = time_budget, tolerance
         N = plan.timing.n_samples
         self._stats = {"iterations": np.zeros(N, dtype=np.int64), "residual_before": np.full(N, np.nan),
@@ -152,35 +162,66 @@ class ShrinkingHorizonNO(Controller):
     def statistics(self) -> dict[str, Array]:
         return self._stats
 
-    def _initial_sequence(self, k: int, x_pred: Array) -> Array:
+    def _initial_sequence(self, k: int, x_pred: Array, target: Array) -> Array:
         m_S = self.plan.timing.m_S
         j, i = divmod(k, m_S)
-        if i == 0:  # eq. (19)
-            delta = self.plan.gains[j].R @ (x_pred - self.plan.x_hat[k])
-            return self.plan.u_samples[k:k + m_S] + delta.reshape(m_S, -1)
-        return self._r[1:]
+        if i > 0:
+            return self._r[1:]
+        u_hat = self.plan.u_samples[k:k + m_S]
+        delta = self.plan.gains[j].R @ (x_pred - self.plan.x_hat[k])
+        r_el = u_hat + delta.reshape(m_S, -1)  # eq. (19)
+        if not self.guarded_start:
+            return r_el
+        return min((r_el, u_hat), key=lambda r: self._residual(x_pred, r, target))
+
+    def _residual(self, x: Array, r: Array, target: Array) -> float:
+        try:
+            return float(np.linalg.norm(self.model.rollout(x, r, jacobians=False)[0] - target))
+        except RolloutError:
+            return np.inf
 
     def _solve(self, k: int, x_pred: Array) -> Array:
         t0 = time.perf_counter()
         m_S = self.plan.timing.m_S
         target = self.plan.x_hat[(k // m_S + 1) * m_S]
-        r = self._initial_sequence(k, x_pred)
-        r_next, res = self.model.lm_step(x_pred, r, target, self.mu)
-        res_before, done = res, 0
-        while done < self.iterations and res > self.tolerance:
-            if self.time_budget is not None and time.perf_counter() - t0 > self.time_budget:
-                break
-            r_after, res_next = self.model.lm_step(x_pred, r_next, target, self.mu)  # eq. (15)
-            if not res_next < res:
-                break
-            r, res, r_next = r_next, res_next, r_after
-            done += 1
+        r, res_before, res_after, tried = self._iterate(x_pred, self._initial_sequence(k, x_pred, target), target, t0)
         self._r = r
         s = self._stats
-        s["iterations"][k], s["residual_before"][k], s["residual_after"][k] = done, res_before, res
+        s["iterations"][k], s["residual_before"][k], s["residual_after"][k] = tried, res_before, res_after
         s["horizon"][k] = len(r)
         s["compute_time"][k] = time.perf_counter() - t0
         return r[0]
 
+    def _iterate(self, x: Array, r: Array, target: Array, t0: float) -> tuple[Array, float, float, int]:
+        """LM steps (eq. 15) from ``r`` within the budgets.
+
+        Returns the best ``r``, the residual norms before and after, and the
+        number of LM steps computed (each one evaluation of ``f^[m_S - j]``
+        with its Jacobian and one linear solve).
+        """
+        mu = self.mu
+        r_step: Array | None
+        r_step, res = self.model.lm_step(x, r, target, mu)
+        res_before, tried = res, 0
+        while tried < self.iterations and res > self.tolerance:
+            if self.time_budget is not None and time.perf_counter() - t0 > self.time_budget:
+                break
+            if r_step is None:  # the step from r again, with the raised mu
+                r_step, _ = self.model.lm_step(x, r, target, mu)
+            mu_next = mu / DAMPING_FACTOR if self.adaptive else mu
+            r_after, res_step = self.model.lm_step(x, r_step, target, mu_next)  # eq. (15)
+            tried += 1
+            if res_step < res:
+                r, res, r_step, mu = r_step, res_step, r_after, mu_next
+            elif self.adaptive:  # Marquardt: reject, damp more, retry from r
+                mu, r_step = mu * DAMPING_FACTOR, None
+            else:  # fixed mu_NO (the paper's LM): a step that does not help ends the sample
+                break
+        return r, res_before, res, tried
+
+
+#: Marquardt's factor by which adaptive damping lowers mu after a successful
+#: step and raises it after a failed one.
+DAMPING_FACTOR = 10.0
 
 CONTROLLER_NAMES = ("ff", "el", "el_initial", "no")
