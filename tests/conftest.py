@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from pathlib import Path
 
 import numpy as np
@@ -36,3 +37,12 @@ def cart_pole(input_mode: str = "torque") -> CartPole:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
+
+
+@functools.lru_cache(maxsize=None)
+def paper_plan(name: str):
+    """The shipped config ``name`` and its plan, planned once per test session."""
+    import underact_cli as ua
+
+    config = ua.load_config(CONFIGS / name)
+    return config, ua.plan(config)

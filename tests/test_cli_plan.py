@@ -15,9 +15,14 @@ from .conftest import CONFIGS, ROOT
 from .test_config import run_cli
 
 
-def documented_datasets() -> dict[str, str]:
-    text = (ROOT / "docs" / "hdf5_layout.md").read_text()
-    return dict(re.findall(r"^\| `(/[\w/]+)` \| (\([^)]*\)) \|", text, flags=re.M))
+SIMULATION_SECTION = "## Additional datasets of a simulation file"
+
+
+def documented_datasets(section: str = "plan") -> dict[str, str]:
+    """Dataset -> shape expression from the tables of docs/hdf5_layout.md."""
+    plan_text, simulation_text = (ROOT / "docs" / "hdf5_layout.md").read_text().split(SIMULATION_SECTION)
+    text = plan_text if section == "plan" else simulation_text
+    return dict(re.findall(r"^\| `(/[\w/{}]+)` \| (\([^)]*\)) \|", text, flags=re.M))
 
 
 def shape_of(expr: str, sizes: dict[str, int]) -> tuple[int, ...]:

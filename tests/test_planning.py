@@ -11,15 +11,14 @@ from underact_cli.core.extended_linearization import linearization_gain, regular
 from underact_cli.core.planning import PlanningError, PlanningSettings, plan_feedforward
 from underact_cli.core.timing import Timing
 
-from .conftest import CONFIGS
+from .conftest import CONFIGS, paper_plan
 
 PAPER_CONFIGS = ["paper_vi_b_2link.yaml", "paper_vi_a_3link.yaml"]
 
 
 @pytest.fixture(scope="module", params=PAPER_CONFIGS)
 def planned(request):
-    config = ua.load_config(CONFIGS / request.param)
-    return config, ua.plan(config)
+    return paper_plan(request.param)
 
 
 def test_plan_reaches_goal_rest_to_rest(planned):

@@ -102,6 +102,91 @@ def _print_plan_summary(cfg: ExperimentConfig, result: Any, out: Path) -> None:
     console.print(table)
 
 
+ControllersOption = Annotated[Optional[str], typer.Option(
+    "--controllers", help="Comma-separated controllers to run: ff, el, el_initial, no (default: the config's).")]
+PlanOption = Annotated[Optional[Path], typer.Option(
+    "--plan", help="Reuse the feedforward of this plan or simulation file instead of planning.")]
+
+
+@app.command()
+@_one_line_errors
+def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAML).")],
+             controllers: ControllersOption = None, output: OutOption = None, plan_file: PlanOption = None,
+             set_: SetOption = None) -> None:
+    """Run FF, EL and NO on the perturbed plant; write every run to HDF5 and print the final errors."""
+    from .experiment import plan as plan_motion
+    from .experiment import reuse_plan, run_experiment
+    from .storage import save_simulation
+
+    overrides = list(set_ or [])
+    if controllers is not None:
+        overrides.append(f"simulation.controllers=[{controllers}]")
+    cfg = load_config(config, overrides)
+    out = output or _default_output(cfg, "simulation")
+    if plan_file is not None:
+        motion_plan = _reuse_plan(cfg, plan_file)
+    else:
+        with console.status(f"planning {cfg.name} ..."):
+            motion_plan = plan_motion(cfg)
+    with console.status(f"simulating {', '.join(cfg.simulation.controllers)} ..."):
+        result = run_experiment(cfg, motion_plan)
+    save_simulation(out, cfg, str(config), result.plan, result.plant, result.x0, list(result.runs.values()))
+    console.print(final_error_table(cfg, result.runs))
+    _print_no_timing(cfg, result.runs)
+    console.print(f"written {out}")
+
+
+def _reuse_plan(cfg: ExperimentConfig, path: Path) -> Any:
+    import yaml
+
+    from .experiment import reuse_plan
+    from .storage import open_result, read_feedforward
+
+    with open_result(path, required=("config", "plan", "plan/attempts")) as f:
+        stored = yaml.safe_load(f["config"][()].decode())
+        ff = read_feedforward(f)
+    return reuse_plan(cfg, stored, ff, str(path))
+
+
+def final_error_table(cfg: ExperimentConfig, runs: dict[str, Any]) -> Table:
+    """Final errors per joint in config units, with the paper's numbers beside them."""
+    n = cfg.robot.n
+    unit = ["deg" if a else "m" for a in cfg.build_robot().coordinate_is_angle]
+    ref = cfg.reference.final_errors if cfg.reference else {}
+    table = Table(title=f"final errors: {cfg.name}" + (f"  (paper: {cfg.reference.source})" if cfg.reference else ""))
+    table.add_column("controller", style="bold")
+    for i in range(n):
+        table.add_column(f"e{i + 1} [{unit[i]}]", justify="right")
+        if ref:
+            table.add_column("paper", justify="right", style="dim")
+    table.add_column("status")
+    for name, run in runs.items():
+        errors = cfg.from_si(run.final_error)
+        paper = ref.get(name)
+        cells = []
+        for i in range(n):
+            cells.append("-" if run.diverged else f"{errors[i]:.2f}")
+            if ref:
+                cells.append(f"{paper[i]:.1f}" if paper else "")
+        status = (f"[red]diverged at t = {run.t[run.diverged_at]:.3f} s: {run.reason}[/]" if run.diverged
+                  else "ok")
+        table.add_row(name, *cells, status)
+    return table
+
+
+def _print_no_timing(cfg: ExperimentConfig, runs: dict[str, Any]) -> None:
+    run = runs.get("no")
+    if run is None:
+        return
+    s = run.statistics
+    done = np.isfinite(s["compute_time"])
+    T_S = cfg.build_timing().T_S
+    ct = s["compute_time"][done] * 1e3
+    console.print(f"NO: {np.median(s['iterations'][done]):.0f} LM steps per sample (max {s['iterations'].max()}), "
+                  f"compute {np.median(ct):.2f} ms median, {ct.max():.2f} ms max per sample, "
+                  f"T_S = {T_S * 1e3:.1f} ms")
+
+
 def main() -> None:
     """Console-script entry point."""
     app(prog_name="underact")

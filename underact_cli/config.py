@@ -251,6 +251,11 @@ class ExperimentConfig(_Strict):
         v = np.broadcast_to(np.asarray(values, dtype=float), angle.shape)
         return np.where(angle, np.deg2rad(v), v)
 
+    def from_si(self, values: np.ndarray) -> np.ndarray:
+        """Per-joint values from SI (rad, m) to config units (deg, m); the inverse of :meth:`to_si`."""
+        angle = self.build_robot().coordinate_is_angle
+        return np.where(angle, np.degrees(values), values)
+
     @property
     def q_start(self) -> np.ndarray:
         return self.to_si(self.motion.start)

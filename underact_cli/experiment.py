@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .config import ExperimentConfig
+from .errors import ConfigError
 from .core.controllers import (Controller, ExtendedLinearization, Feedforward, InitialErrorEL,
                                ShrinkingHorizonNO)
 from .core.discretization import DiscreteModel
-from .core.offline import MotionPlan, plan_motion
+from .core.offline import MotionPlan, complete_plan, plan_motion
+from .core.planning import FeedforwardPlan
 from .core.plant import Plant, make_noise, perturbed_robot
 from .core.simulation import RunResult, simulate
 
@@ -23,6 +26,47 @@ def plan(config: ExperimentConfig) -> MotionPlan:
     c = config.controllers
     return plan_motion(config.build_robot(), config.build_timing(), config.q_start, config.q_goal,
                        c.mu_EL, c.G, config.planning.settings())
+
+
+#: Config sections that a stored feedforward depends on; a plan file is reused
+#: only if they agree (the gains are recomputed from ``controllers``).
+PLAN_SECTIONS = ("robot", "motion", "timing", "planning")
+
+
+def first_difference(a: Any, b: Any, path: str = "") -> str | None:
+    """The dotted path of the first key where two nested config dicts differ, or None."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for key in list(a) + [k for k in b if k not in a]:
+            found = first_difference(a.get(key), b.get(key), f"{path}.{key}" if path else str(key))
+            if found:
+                return found
+        return None
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b)):
+            found = first_difference(x, y, f"{path}.{i}")
+            if found:
+                return found
+        return None
+    return None if a == b else path
+
+
+def reuse_plan(config: ExperimentConfig, stored_config: dict[str, Any], ff: FeedforwardPlan,
+               source: str) -> MotionPlan:
+    """A motion plan from a stored feedforward, after checking that it fits ``config``.
+
+    Raises
+    ------
+    ConfigError
+        If the stored plan was made for a different robot, motion, timing or
+        planning setting (the message names the first differing key).
+    """
+    current = config.model_dump(mode="json")
+    for section in PLAN_SECTIONS:
+        key = first_difference(stored_config.get(section), current[section], section)
+        if key:
+            raise ConfigError(f"{source}: the plan was made for a different {key} than the config's")
+    c = config.controllers
+    return complete_plan(config.build_robot(), config.build_timing(), ff, c.mu_EL, c.G)
 
 
 def build_plant(config: ExperimentConfig) -> Plant:
@@ -57,9 +101,11 @@ def make_controller(name: str, config: ExperimentConfig, plan: MotionPlan) -> Co
 
 @dataclass
 class ExperimentResult:
-    """The plan and one run per controller, on the same plant and noise."""
+    """The plan and one run per controller, on the same plant, start and noise."""
 
     plan: MotionPlan
+    plant: Plant
+    x0: Array
     runs: dict[str, RunResult]
 
 
@@ -72,4 +118,4 @@ def run_experiment(config: ExperimentConfig, motion_plan: MotionPlan | None = No
     bound = float(np.deg2rad(config.simulation.divergence_bound))
     runs = {name: simulate(motion_plan, make_controller(name, config, motion_plan), plant, x0, bound)
             for name in controllers or config.simulation.controllers}
-    return ExperimentResult(motion_plan, runs)
+    return ExperimentResult(motion_plan, plant, x0, runs)

@@ -21,10 +21,15 @@ from . import __version__
 from .config import ExperimentConfig, config_to_yaml
 from .core.extended_linearization import Gain
 from .core.offline import MotionPlan
+from .core.planning import Attempt, FeedforwardPlan
+from .core.plant import Plant
+from .core.simulation import RunResult
 from .errors import UnderactError
 
 FORMAT = "underact"
 LAYOUT_VERSION = 1
+
+Array = np.ndarray
 
 
 @contextmanager
@@ -79,6 +84,7 @@ def write_plan(f: h5py.File, plan: MotionPlan) -> None:
     att["strategy"] = np.array([a.strategy for a in ff.attempts], dtype=h5py.string_dtype())
     att["residual"] = np.array([a.residual for a in ff.attempts])
     att["norm"] = np.array([a.norm for a in ff.attempts])
+    att["u"] = np.array([a.u for a in ff.attempts])
     att["iterations"] = np.array([a.iterations for a in ff.attempts])
     att["converged"] = np.array([a.converged for a in ff.attempts])
 
@@ -90,6 +96,52 @@ def write_plan(f: h5py.File, plan: MotionPlan) -> None:
         gains[name] = np.stack([getattr(gn, name) for gn in plan.gains])
     gains["condition"] = np.array([gn.condition for gn in plan.gains])
     _write_gain(gains.create_group("initial"), plan.initial_gain)
+
+
+def read_feedforward(f: h5py.File) -> FeedforwardPlan:
+    """The feedforward stored in ``/plan``, as planned."""
+    g, att = f["plan"], f["plan/attempts"]
+    attempts = [Attempt(strategy.decode() if isinstance(strategy, bytes) else str(strategy), u, float(res),
+                        int(it), bool(conv))
+                for strategy, u, res, it, conv in zip(att["strategy"][()], att["u"][()], att["residual"][()],
+                                                      att["iterations"][()], att["converged"][()])]
+    return FeedforwardPlan(g["u_hat"][()], g["x_start"][()], g["x_goal"][()], float(g.attrs["residual"]),
+                           str(g.attrs["strategy"]), float(g.attrs["stationarity"]), attempts)
+
+
+def write_plant(f: h5py.File, plant: Plant, x0: Array) -> None:
+    """The ``/plant`` group: what every run shared."""
+    g = f.create_group("plant")
+    g["x0"] = x0
+    g["noise"] = plant.noise
+    g.attrs["substeps"] = plant.model.substeps
+    g.attrs["input_limit"] = np.nan if plant.input_limit is None else plant.input_limit
+    g.attrs["robot"] = repr(plant.model.robot)
+
+
+def write_run(f: h5py.File, run: RunResult) -> None:
+    """One closed-loop run under ``/runs/<controller>``."""
+    g = f.require_group("runs").create_group(run.controller)
+    g["t"] = h5py.SoftLink("/plan/t")
+    g["x_hat"] = h5py.SoftLink("/plan/x_hat")
+    for name in ("x", "y", "u", "final_error"):
+        g[name] = getattr(run, name)
+    g.attrs.update(diverged=run.diverged, diverged_at=run.diverged_at, reason=run.reason,
+                   wall_time=run.wall_time)
+    stats = g.create_group("statistics")
+    for name, values in run.statistics.items():
+        stats[name] = values
+
+
+def save_simulation(path: str | Path, config: ExperimentConfig, config_path: str, plan: MotionPlan,
+                    plant: Plant, x0: Array, runs: list[RunResult]) -> None:
+    """Write a simulation file (plan, plant and every run) atomically."""
+    with atomic_h5(path) as f:
+        write_provenance(f, "simulation", config, config_path)
+        write_plan(f, plan)
+        write_plant(f, plant, x0)
+        for run in runs:
+            write_run(f, run)
 
 
 def save_plan(path: str | Path, config: ExperimentConfig, config_path: str, plan: MotionPlan) -> None:

@@ -148,6 +148,13 @@ class ShrinkingHorizonNO(Controller):
                        "horizon": np.zeros(N, dtype=np.int64)}
         self._r = np.zeros((0, model.n_u))
         self._pending: Array | None = None
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Load the compiled kernels before the motion starts, so no sample pays for it."""
+        m_S, x0 = self.plan.timing.m_S, self.plan.x_hat[0]
+        self.model.lm_solve(x0, self.plan.u_samples[:m_S], self.plan.x_hat[m_S], self.mu, 1)
+        self.model.step(x0, self.plan.u_samples[0])
 
     def step(self, k: int, y: Array) -> Array:
         if k == 0:
@@ -193,35 +200,31 @@ class ShrinkingHorizonNO(Controller):
         return r[0]
 
     def _iterate(self, x: Array, r: Array, target: Array, t0: float) -> tuple[Array, float, float, int]:
-        """LM steps (eq. 15) from ``r`` within the budgets.
+        """LM steps (eq. 15) from ``r`` within the budgets, in compiled code.
 
         Returns the best ``r``, the residual norms before and after, and the
-        number of LM steps computed (each one evaluation of ``f^[m_S - j]``
-        with its Jacobian and one linear solve).
+        number of LM steps tried (each one evaluation of ``f^[m_S - j]`` with
+        its Jacobian and one linear solve). With a time budget the steps run
+        in chunks of :data:`TIME_CHECK_STEPS`, the clock read between them.
         """
-        mu = self.mu
-        r_step: Array | None
-        r_step, res = self.model.lm_step(x, r, target, mu)
-        res_before, tried = res, 0
-        while tried < self.iterations and res > self.tolerance:
-            if self.time_budget is not None and time.perf_counter() - t0 > self.time_budget:
-                break
-            if r_step is None:  # the step from r again, with the raised mu
-                r_step, _ = self.model.lm_step(x, r, target, mu)
-            mu_next = mu / DAMPING_FACTOR if self.adaptive else mu
-            r_after, res_step = self.model.lm_step(x, r_step, target, mu_next)  # eq. (15)
-            tried += 1
-            if res_step < res:
-                r, res, r_step, mu = r_step, res_step, r_after, mu_next
-            elif self.adaptive:  # Marquardt: reject, damp more, retry from r
-                mu, r_step = mu * DAMPING_FACTOR, None
-            else:  # fixed mu_NO (the paper's LM): a step that does not help ends the sample
-                break
-        return r, res_before, res, tried
+        chunk = self.iterations if self.time_budget is None else TIME_CHECK_STEPS
+        mu, tried, before = self.mu, 0, np.nan
+        while True:
+            todo = min(chunk, self.iterations - tried)
+            r, res0, res, done, mu = self.model.lm_solve(x, r, target, mu, todo, self.tolerance, self.adaptive,
+                                                         DAMPING_FACTOR)
+            before = res0 if tried == 0 else before
+            tried += done
+            if (done < todo or tried >= self.iterations
+                    or (self.time_budget is not None and time.perf_counter() - t0 > self.time_budget)):
+                return r, before, res, tried
 
 
 #: Marquardt's factor by which adaptive damping lowers mu after a successful
 #: step and raises it after a failed one.
 DAMPING_FACTOR = 10.0
+
+#: LM steps between two readings of the clock when NO has a time budget.
+TIME_CHECK_STEPS = 4
 
 CONTROLLER_NAMES = ("ff", "el", "el_initial", "no")

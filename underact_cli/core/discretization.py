@@ -151,6 +151,38 @@ class DiscreteModel:
             raise RolloutError("rollout failed during a Levenberg-Marquardt step")
         return r_new, norm
 
+    def lm_solve(self, x0: Array, r: Array, target: Array, mu: float, max_steps: int,
+                 tolerance: float = 0.0, adaptive: bool = True,
+                 factor: float = 10.0) -> tuple[Array, float, float, int, float]:
+        """Levenberg-Marquardt iterations (eq. 15) on ``||f^[m](x0, r) - target||^2``, compiled.
+
+        At most ``max_steps`` steps are tried; a step is taken only if it lowers
+        the residual. With ``adaptive`` (Marquardt) ``mu`` falls by ``factor``
+        after a successful step and rises by it after a failed one, which is
+        retried; with fixed ``mu`` a failed step ends the iterations.
+
+        Returns
+        -------
+        r : (m, n_u) the best input sequence found.
+        residual_before, residual_after : float
+            ``||e||`` at the given and at the returned ``r``.
+        steps : int
+            Steps tried.
+        mu : float
+            The damping reached (to continue from).
+        """
+        r = self._inputs(r).copy()
+        X = np.empty((r.shape[0] + 1, self.nx))
+        Z = np.empty((self.nx, self.nx + r.size))
+        mu_io, out = np.array([float(mu)]), np.zeros(3)
+        ok = kernels.lm_solve(*self._kernel_args, np.ascontiguousarray(x0, dtype=np.float64), r,
+                              np.ascontiguousarray(target, dtype=np.float64), self.substeps, self.h, mu_io,
+                              adaptive, float(factor), int(max_steps), float(tolerance), X, Z,
+                              np.empty_like(r), np.empty_like(r), out)
+        if not ok:
+            raise RolloutError("rollout failed during a Levenberg-Marquardt step")
+        return r, float(out[0]), float(out[1]), int(out[2]), float(mu_io[0])
+
     def continuous_jacobians(self, x: Array, u: Array) -> tuple[Array, Array, Array]:
         """``x' = f_c(x, u)`` (eq. 1) and its exact Jacobians ``df_c/dx`` (2n, 2n), ``df_c/du`` (2n, n_u)."""
         x = np.ascontiguousarray(x, dtype=np.float64)

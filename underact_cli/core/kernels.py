@@ -458,3 +458,47 @@ def lm_step(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h,
                 s += Z[i, col] * e[i, 0]
             r_out[b, c] = r[b, c] - s
     return np.sqrt(norm2)
+
+
+@jit
+def lm_solve(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h, mu_io, adaptive,
+             factor, max_steps, tol, X, Z, r_try, r_next, out):
+    """Levenberg-Marquardt iterations (eq. 15) from ``r``, in place.
+
+    Tries at most ``max_steps`` steps while ``||e|| > tol``. A step is taken
+    only if it lowers ``||e||``; otherwise, with ``adaptive``, ``mu`` is
+    raised by ``factor`` and the step retried (Marquardt), and without it the
+    iterations end. After a successful step an adaptive ``mu`` falls by
+    ``factor``. ``mu_io[0]`` is the damping on entry and on exit.
+    ``out = [||e|| before, ||e|| after, steps tried]``. Returns False when
+    the rollout from the entry ``r`` failed.
+    """
+    mu = mu_io[0]
+    res = lm_step(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h, mu, X, Z, r_try)
+    if res < 0.0:
+        return False
+    out[0] = res
+    tried = 0
+    have_step = True
+    while tried < max_steps and res > tol:
+        if not have_step:
+            lm_step(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h, mu, X, Z, r_try)
+        mu_next = mu / factor if adaptive else mu
+        res_try = lm_step(kind, mode, params, free, known, inp, n, x0, r_try, target, substeps, h, mu_next,
+                          X, Z, r_next)
+        tried += 1
+        if 0.0 <= res_try < res:
+            r[:, :] = r_try
+            r_try[:, :] = r_next
+            res = res_try
+            mu = mu_next
+            have_step = True
+        elif adaptive:
+            mu *= factor
+            have_step = False
+        else:
+            break
+    mu_io[0] = mu
+    out[1] = res
+    out[2] = tried
+    return True

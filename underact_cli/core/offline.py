@@ -86,6 +86,16 @@ def plan_motion(robot: Robot, timing: Timing, q_start: Array, q_goal: Array, mu_
     settings : PlanningSettings
     """
     ff = plan_feedforward(robot, timing, q_start, q_goal, settings)
+    return complete_plan(robot, timing, ff, mu_EL, G)
+
+
+def complete_plan(robot: Robot, timing: Timing, ff: FeedforwardPlan, mu_EL: float,
+                  G: float | Array = 0.0) -> MotionPlan:
+    """The ideal trajectory and the gains of a feedforward (steps 2 and 3).
+
+    Cheap next to planning; used also to reuse a stored feedforward with new
+    ``mu_EL`` or ``G``.
+    """
     model = DiscreteModel(robot, timing.T_S, timing.substeps)
     u_samples = timing.hold(ff.u_hat)
     x_hat = model.trajectory(ff.x_start, u_samples)
