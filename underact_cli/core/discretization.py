@@ -178,7 +178,7 @@ class DiscreteModel:
         ok = kernels.lm_solve(*self._kernel_args, np.ascontiguousarray(x0, dtype=np.float64), r,
                               np.ascontiguousarray(target, dtype=np.float64), self.substeps, self.h, mu_io,
                               adaptive, float(factor), int(max_steps), float(tolerance), X, Z,
-                              np.empty_like(r), np.empty_like(r), out)
+                              np.empty_like(r), out)
         if not ok:
             raise RolloutError("rollout failed during a Levenberg-Marquardt step")
         return r, float(out[0]), float(out[1]), int(out[2]), float(mu_io[0])

@@ -422,23 +422,20 @@ def continuous(kind, mode, params, free, known, inp, n, x, u, xdot, fx, fu):
 
 
 @jit
-def lm_step(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h, mu, X, Z, r_out):
-    """One Levenberg-Marquardt step (eq. 15) on ``|| f^[m](x0, r) - target ||^2``.
-
-    ``r_out = r - S^T (S S^T + mu^2 I)^{-1} e`` with ``e = f^[m](x0, r) - target``
-    and ``S = d f^[m]/d r``. The 2n x 2n solve is done here, by Cholesky.
-    Returns ``||e||`` before the step, or -1.0 when the rollout failed.
-    """
-    nx = 2 * n
-    n_blocks, n_u = r.shape
-    nr = n_blocks * n_u
-    if not rollout(kind, mode, params, free, known, inp, n, x0, r, 1, substeps, h, True, X, Z):
-        return -1.0
-    e = np.empty((nx, 1))
+def _residual(X, n_blocks, target, nx, e):
+    """``e = X[n_blocks] - target`` (as a column) and ``||e||``."""
     norm2 = 0.0
     for i in range(nx):
         e[i, 0] = X[n_blocks, i] - target[i]
         norm2 += e[i, 0] * e[i, 0]
+    return np.sqrt(norm2)
+
+
+@jit
+def _damped_step(Z, e, r, mu, nx, r_out):
+    """``r_out = r - S^T (S S^T + mu^2 I)^{-1} e`` (eq. 15) with ``S = Z[:, nx:]``, by Cholesky."""
+    n_blocks, n_u = r.shape
+    nr = n_blocks * n_u
     SSt = np.empty((1, nx, nx))
     for i in range(nx):
         for j in range(i + 1):
@@ -448,54 +445,73 @@ def lm_step(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h,
             SSt[0, i, j] = s
             SSt[0, j, i] = s
         SSt[0, i, i] += mu * mu
+    w = e.copy()
     cholesky_inplace(SSt, 0, nx)
-    cholesky_solve_inplace(SSt, 0, nx, e, 0, 1)
+    cholesky_solve_inplace(SSt, 0, nx, w, 0, 1)
     for b in range(n_blocks):
         for c in range(n_u):
             col = nx + b * n_u + c
             s = 0.0
             for i in range(nx):
-                s += Z[i, col] * e[i, 0]
+                s += Z[i, col] * w[i, 0]
             r_out[b, c] = r[b, c] - s
-    return np.sqrt(norm2)
+
+
+@jit
+def lm_step(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h, mu, X, Z, r_out):
+    """One Levenberg-Marquardt step (eq. 15) on ``|| f^[m](x0, r) - target ||^2``.
+
+    ``r_out = r - S^T (S S^T + mu^2 I)^{-1} e`` with ``e = f^[m](x0, r) - target``
+    and ``S = d f^[m]/d r``. The 2n x 2n solve is done here, by Cholesky.
+    Returns ``||e||`` before the step, or -1.0 when the rollout failed.
+    """
+    nx = 2 * n
+    if not rollout(kind, mode, params, free, known, inp, n, x0, r, 1, substeps, h, True, X, Z):
+        return -1.0
+    e = np.empty((nx, 1))
+    norm = _residual(X, r.shape[0], target, nx, e)
+    _damped_step(Z, e, r, mu, nx, r_out)
+    return norm
 
 
 @jit
 def lm_solve(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h, mu_io, adaptive,
-             factor, max_steps, tol, X, Z, r_try, r_next, out):
+             factor, max_steps, tol, X, Z, r_try, out):
     """Levenberg-Marquardt iterations (eq. 15) from ``r``, in place.
 
-    Tries at most ``max_steps`` steps while ``||e|| > tol``. A step is taken
-    only if it lowers ``||e||``; otherwise, with ``adaptive``, ``mu`` is
-    raised by ``factor`` and the step retried (Marquardt), and without it the
-    iterations end. After a successful step an adaptive ``mu`` falls by
-    ``factor``. ``mu_io[0]`` is the damping on entry and on exit.
-    ``out = [||e|| before, ||e|| after, steps tried]``. Returns False when
-    the rollout from the entry ``r`` failed.
+    Tries at most ``max_steps`` steps while ``||e|| > tol``. Each trial costs
+    one rollout without sensitivities; only an accepted one (lower ``||e||``)
+    pays for the Jacobian at the new point. After a failed trial an
+    ``adaptive`` ``mu`` rises by ``factor`` and the step is retried from the
+    Jacobian already at hand (Marquardt); a fixed ``mu`` ends the iterations.
+    After a successful step an adaptive ``mu`` falls by ``factor``.
+    ``mu_io[0]`` is the damping of the first trial on entry and of the next
+    one on exit. ``out = [||e|| before, ||e|| after, trials]``. Returns False
+    when the rollout from the entry ``r`` failed.
     """
+    nx = 2 * n
+    n_blocks = r.shape[0]
     mu = mu_io[0]
-    res = lm_step(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h, mu, X, Z, r_try)
-    if res < 0.0:
+    if not rollout(kind, mode, params, free, known, inp, n, x0, r, 1, substeps, h, True, X, Z):
         return False
+    e = np.empty((nx, 1))
+    e_try = np.empty((nx, 1))
+    res = _residual(X, n_blocks, target, nx, e)
     out[0] = res
     tried = 0
-    have_step = True
     while tried < max_steps and res > tol:
-        if not have_step:
-            lm_step(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h, mu, X, Z, r_try)
-        mu_next = mu / factor if adaptive else mu
-        res_try = lm_step(kind, mode, params, free, known, inp, n, x0, r_try, target, substeps, h, mu_next,
-                          X, Z, r_next)
+        _damped_step(Z, e, r, mu, nx, r_try)
         tried += 1
-        if 0.0 <= res_try < res:
+        ok = rollout(kind, mode, params, free, known, inp, n, x0, r_try, 1, substeps, h, False, X, Z)
+        res_try = _residual(X, n_blocks, target, nx, e_try) if ok else np.inf
+        if res_try < res:
             r[:, :] = r_try
-            r_try[:, :] = r_next
-            res = res_try
-            mu = mu_next
-            have_step = True
+            rollout(kind, mode, params, free, known, inp, n, x0, r, 1, substeps, h, True, X, Z)
+            res = _residual(X, n_blocks, target, nx, e)
+            if adaptive:
+                mu /= factor
         elif adaptive:
             mu *= factor
-            have_step = False
         else:
             break
     mu_io[0] = mu
