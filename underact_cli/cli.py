@@ -11,6 +11,7 @@ from typing import Annotated, Any, Optional
 import numpy as np
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from .config import ExperimentConfig, load_config
@@ -153,10 +154,11 @@ def final_error_table(cfg: ExperimentConfig, runs: dict[str, Any]) -> Table:
     n = cfg.robot.n
     unit = ["deg" if a else "m" for a in cfg.build_robot().coordinate_is_angle]
     ref = cfg.reference.final_errors if cfg.reference else {}
-    table = Table(title=f"final errors: {cfg.name}" + (f"  (paper: {cfg.reference.source})" if cfg.reference else ""))
+    table = Table(title=f"final errors q(mT) - q_hat(mT): {cfg.name}",
+                  caption=f"paper: {cfg.reference.source}" if cfg.reference else None)
     table.add_column("controller", style="bold")
     for i in range(n):
-        table.add_column(f"e{i + 1} [{unit[i]}]", justify="right")
+        table.add_column(escape(f"e{i + 1} [{unit[i]}]"), justify="right")
         if ref:
             table.add_column("paper", justify="right", style="dim")
     table.add_column("status")
@@ -168,7 +170,7 @@ def final_error_table(cfg: ExperimentConfig, runs: dict[str, Any]) -> Table:
             cells.append("-" if run.diverged else f"{errors[i]:.2f}")
             if ref:
                 cells.append(f"{paper[i]:.1f}" if paper else "")
-        status = (f"[red]diverged at t = {run.t[run.diverged_at]:.3f} s: {run.reason}[/]" if run.diverged
+        status = (f"[red]diverged at t = {run.t[run.diverged_at]:.3f} s: {escape(run.reason)}[/]" if run.diverged
                   else "ok")
         table.add_row(name, *cells, status)
     return table
