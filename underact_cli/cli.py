@@ -189,6 +189,28 @@ def _print_no_timing(cfg: ExperimentConfig, runs: dict[str, Any]) -> None:
                   f"T_S = {T_S * 1e3:.1f} ms")
 
 
+FormatOption = Annotated[str, typer.Option("--format", "-f", help="table, markdown, json or csv.")]
+PlotsOption = Annotated[Optional[Path], typer.Option("--plots", help="Write the figures (PNG) into this folder.")]
+
+
+@app.command()
+@_one_line_errors
+def report(result: Annotated[Path, typer.Argument(help="Result file (HDF5) of underact plan or simulate.")],
+           plots: PlotsOption = None, format_: FormatOption = "table") -> None:
+    """Print the paper-style tables of a result file (no recomputation); optionally write its figures."""
+    from .report import FORMATS, print_report, read_result, summarize
+
+    if format_ not in FORMATS:
+        raise UnderactError(f"--format: expected one of {', '.join(FORMATS)} (got {format_!r})")
+    data = read_result(result)
+    print_report(console, summarize(data), format_)
+    if plots is not None:
+        from .figures import write_figures
+
+        for path in write_figures(data, plots):
+            err_console.print(f"wrote {path}", highlight=False)
+
+
 def main() -> None:
     """Console-script entry point."""
     app(prog_name="underact")

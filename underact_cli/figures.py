@@ -1,0 +1,221 @@
+"""Figures of a simulation file (headless matplotlib, PNG).
+
+:func:`figure_specs` turns a :class:`~underact_cli.report.ResultData` into
+:class:`FigureSpec` objects that hold exactly the data to be drawn;
+:func:`draw` renders one with matplotlib. Tests check the specs against the
+stored data, so what is plotted is what is stored.
+
+Figures (file stems are stable):
+
+``passive_over_active``  the paper's Fig. 5 / 6 view, passive joints over the
+                         active one, desired and every controller, markers at
+                         every second sub-interval start as in the paper
+``joints_over_time``     every joint's angle and error over time
+``inputs``               feedforward (solid) and applied input (dashed) per
+                         controller, sub-interval starts marked (Fig. 2-4 from data)
+``no_statistics``        NO's iterations, residuals and compute time against ``T_S``
+``arm_snapshots``        the arm in the plane at every ``T``, desired behind each controller
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .report import ResultData
+
+Array = NDArray[np.float64]
+
+#: Line style and marker per trajectory, after the paper's figures.
+STYLES = {"desired": ("-", "o", "black"), "ff": ("-.", "D", "tab:red"), "el": (":", "v", "tab:blue"),
+          "el_initial": ((0, (5, 2, 1, 2)), "^", "tab:purple"), "no": ("--", "s", "tab:green")}
+
+
+@dataclass
+class Series:
+    """One line: ``y`` over ``x``, drawn as a step function if ``step``."""
+
+    x: Array
+    y: Array
+    label: str
+    key: str = "desired"  # selects the style in STYLES
+    markevery: int | None = None
+    step: bool = False
+    dashed: bool = False
+    alpha: float = 1.0
+
+
+@dataclass
+class AxesSpec:
+    title: str
+    xlabel: str
+    ylabel: str
+    series: list[Series] = field(default_factory=list)
+    vlines: list[float] = field(default_factory=list)
+    hlines: list[tuple[float, str]] = field(default_factory=list)
+    log_y: bool = False
+    equal: bool = False
+
+
+@dataclass
+class FigureSpec:
+    name: str
+    title: str
+    axes: list[AxesSpec]
+    ncols: int = 1
+
+
+def _unit(is_angle: bool) -> str:
+    return "deg" if is_angle else "m"
+
+
+def figure_specs(data: ResultData) -> list[FigureSpec]:
+    """The figures of a simulation file, as data."""
+    specs = [_passive_over_active(data), _joints_over_time(data), _inputs(data)]
+    if "no" in data.runs:
+        specs.append(_no_statistics(data))
+    specs.append(_arm_snapshots(data))
+    return [spec for spec in specs if spec.axes]
+
+
+def _to_units(data: ResultData, q: Array) -> Array:
+    """Positions (..., n) from rad to the config's units (deg, m)."""
+    return data.config.from_si(q)
+
+
+def _passive_over_active(data: ResultData) -> FigureSpec:
+    robot = data.config.build_robot()
+    n, a = robot.n, int(robot.active[0])
+    angle = robot.coordinate_is_angle
+    every = 2 * data.plan_attrs["m_S"]
+    axes = []
+    for p in (i for i in range(n) if i not in robot.active):
+        ax = AxesSpec(f"q{p + 1}(q{a + 1})", f"q{a + 1} [{_unit(angle[a])}]", f"q{p + 1} [{_unit(angle[p])}]")
+        for key, x in [("desired", data.x_hat), *((c, r.x) for c, r in data.runs.items())]:
+            q = _to_units(data, x[:, :n])
+            ax.series.append(Series(q[:, a], q[:, p], key if key != "desired" else "desired", key, every))
+        axes.append(ax)
+    return FigureSpec("passive_over_active", f"{data.config.name}: passive joints over the active joint "
+                      f"(markers every {every} samples)", axes, ncols=len(axes))
+
+
+def _joints_over_time(data: ResultData) -> FigureSpec:
+    robot = data.config.build_robot()
+    n, angle = robot.n, robot.coordinate_is_angle
+    q_hat = _to_units(data, data.x_hat[:, :n])
+    axes = []
+    for i in range(n):
+        ax = AxesSpec(f"joint {i + 1}", "t [s]", f"q{i + 1} [{_unit(angle[i])}]",
+                      [Series(data.t, q_hat[:, i], "desired")])
+        err = AxesSpec(f"joint {i + 1} error", "t [s]", f"q{i + 1} - q_hat{i + 1} [{_unit(angle[i])}]")
+        for c, run in data.runs.items():
+            q = _to_units(data, run.x[:, :n])
+            ax.series.append(Series(data.t, q[:, i], c, c))
+            err.series.append(Series(data.t, q[:, i] - q_hat[:, i], c, c))
+        axes += [ax, err]
+    return FigureSpec("joints_over_time", f"{data.config.name}: joint angles and errors", axes, ncols=2)
+
+
+def _input_label(data: ResultData) -> str:
+    cfg = data.config
+    if cfg.robot.input == "torque":
+        return "u [N]" if cfg.robot.kind == "cart_pole" else "u [N m]"
+    return "u [m/s^2]" if cfg.robot.kind == "cart_pole" else "u [rad/s^2]"
+
+
+def _inputs(data: ResultData) -> FigureSpec:
+    T_S, m_S = data.plan_attrs["T_S"], data.plan_attrs["m_S"]
+    t_in = data.t[:-1]
+    starts = list(data.t[:-1:m_S])
+    axes = []
+    for c, run in data.runs.items():
+        ax = AxesSpec(f"{c}: feedforward (solid) and applied input (dashed)", "t [s]", _input_label(data),
+                      [Series(t_in, data.u_samples[:, 0], "u_hat", "desired", step=True),
+                       Series(t_in, run.u[:, 0], c, c, step=True, dashed=True)], vlines=starts)
+        axes.append(ax)
+    return FigureSpec("inputs", f"{data.config.name}: inputs (sub-interval starts every {m_S} T_S = "
+                      f"{m_S * T_S:g} s marked)", axes)
+
+
+def _no_statistics(data: ResultData) -> FigureSpec:
+    s, T_S = data.runs["no"].statistics, data.plan_attrs["T_S"]
+    t_in = data.t[:-1]
+    axes = [AxesSpec("LM steps per sample", "t [s]", "steps", [Series(t_in, s["iterations"].astype(float),
+                                                                       "steps", "no", step=True)]),
+            AxesSpec("residual of eq. (20)", "t [s]", "||e|| (rad, rad/s)",
+                     [Series(t_in, s["residual_before"], "before", "desired"),
+                      Series(t_in, s["residual_after"], "after", "no")], log_y=True),
+            AxesSpec("compute time per sample", "t [s]", "time [ms]",
+                     [Series(t_in, s["compute_time"] * 1e3, "NO", "no")], hlines=[(T_S * 1e3, "T_S")])]
+    return FigureSpec("no_statistics", f"{data.config.name}: NO per sample", axes)
+
+
+def arm_frames(data: ResultData, x: Array) -> list[Array]:
+    """Joint positions (n + 1, 2) [m] at every ``T`` along the states ``x``."""
+    robot = data.config.build_robot()
+    every = int(round(data.plan_attrs["T"] / data.plan_attrs["T_S"]))
+    return [robot.joint_positions(x[k, :robot.n]) for k in range(0, len(x), every) if np.all(np.isfinite(x[k]))]
+
+
+def _arm_snapshots(data: ResultData) -> FigureSpec:
+    axes = []
+    for c, run in data.runs.items():
+        ax = AxesSpec(c, "x [m]", "y [m]", equal=True)
+        for i, frame in enumerate(arm_frames(data, data.x_hat)):
+            ax.series.append(Series(frame[:, 0], frame[:, 1], "desired" if i == 0 else "", "desired", 1, alpha=0.3))
+        for i, frame in enumerate(arm_frames(data, run.x)):
+            ax.series.append(Series(frame[:, 0], frame[:, 1], c if i == 0 else "", c, 1))
+        axes.append(ax)
+    return FigureSpec("arm_snapshots", f"{data.config.name}: the arm at every T (desired faint)", axes,
+                      ncols=len(axes))
+
+
+# -- drawing -------------------------------------------------------------------
+def draw(spec: FigureSpec, path: Path) -> Path:
+    """Render one figure to ``path`` (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    nrows = -(-len(spec.axes) // spec.ncols)
+    fig, axs = plt.subplots(nrows, spec.ncols, figsize=(max(7.0, 5.0 * spec.ncols), 3.2 * nrows), squeeze=False)
+    for ax, a in zip(axs.flat, spec.axes):
+        for s in a.series:
+            style, marker, color = STYLES[s.key]
+            kw = dict(label=s.label or None, color=color, alpha=s.alpha)
+            if s.step:
+                ax.step(s.x, s.y, where="post", linestyle="--" if s.dashed else "-", **kw)
+            else:
+                ax.plot(s.x, s.y, linestyle=style, marker=marker, markevery=s.markevery, markersize=4, **kw)
+        for v in a.vlines:
+            ax.axvline(v, color="0.8", linewidth=0.6, zorder=0)
+        for value, label in a.hlines:
+            ax.axhline(value, color="tab:red", linewidth=1.0, label=label)
+        if a.log_y:
+            ax.set_yscale("log")
+        if a.equal:
+            ax.set_aspect("equal", adjustable="datalim")
+        ax.set(title=a.title, xlabel=a.xlabel, ylabel=a.ylabel)
+        ax.grid(True, linewidth=0.3)
+        if any(s.label for s in a.series) or a.hlines:
+            ax.legend(fontsize=7)
+    for ax in list(axs.flat)[len(spec.axes):]:
+        ax.set_visible(False)
+    fig.suptitle(spec.title, fontsize=10)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+    tmp.replace(path)
+    return path
+
+
+def write_figures(data: ResultData, directory: str | Path) -> list[Path]:
+    """Every figure of :func:`figure_specs` as ``DIRECTORY/<name>.png``."""
+    directory = Path(directory)
+    return [draw(spec, directory / f"{spec.name}.png") for spec in figure_specs(data)]

@@ -1,0 +1,291 @@
+"""``underact report``: the paper's tables from a result file, without recomputation.
+
+:func:`read_result` reads a plan or simulation file into :class:`ResultData`;
+:func:`summarize` turns it into one nested dict of plain values (the report's
+content), which :func:`render` prints as a rich table, markdown, JSON or CSV.
+Every format carries the same content.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+from numpy.typing import NDArray
+from rich.console import Console, Group
+from rich.markup import escape
+from rich.table import Table
+
+from .config import ExperimentConfig, _load_yaml, validate_config
+from .core.controllers import CONTROLLER_NAMES
+from .errors import UnderactError
+from .storage import open_result
+
+Array = NDArray[np.float64]
+
+FORMATS = ("table", "markdown", "json", "csv")
+KINDS = {"plan": ("config", "plan", "gains"), "simulation": ("config", "plan", "gains", "plant", "runs")}
+
+
+@dataclass
+class RunData:
+    """One stored closed-loop run (SI units, as in the file)."""
+
+    controller: str
+    x: Array
+    y: Array
+    u: Array
+    final_error: Array
+    diverged: bool
+    diverged_at: int
+    reason: str
+    wall_time: float
+    statistics: dict[str, Array] = field(default_factory=dict)
+
+
+@dataclass
+class ResultData:
+    """What a plan or simulation file holds, as arrays."""
+
+    path: Path
+    kind: str
+    attrs: dict[str, Any]
+    config: ExperimentConfig
+    plan_attrs: dict[str, Any]
+    t: Array
+    x_hat: Array
+    u_hat: Array
+    u_samples: Array
+    condition: Array
+    runs: dict[str, RunData] = field(default_factory=dict)
+
+
+def _attrs(obj: h5py.HLObject) -> dict[str, Any]:
+    return {k: (v.item() if isinstance(v, np.generic) else v) for k, v in obj.attrs.items()}
+
+
+def read_result(path: str | Path) -> ResultData:
+    """Read a result file of any kind that ``underact`` writes (except sweeps).
+
+    Raises
+    ------
+    UnderactError
+        One line naming the file and what is wrong with it.
+    """
+    path = Path(path)
+    with open_result(path) as f:
+        kind = str(f.attrs.get("kind", ""))
+        if kind not in KINDS:
+            raise UnderactError(f"{path}: cannot report a file of kind {kind!r}")
+        missing = [name for name in KINDS[kind] if name not in f]
+        if missing:
+            raise UnderactError(f"{path}: missing group or dataset /{missing[0]}")
+        try:
+            return _read(f, path, kind)
+        except KeyError as exc:
+            raise UnderactError(f"{path}: incomplete {kind} file ({exc.args[0]})") from None
+
+
+def _read(f: h5py.File, path: Path, kind: str) -> ResultData:
+    config = validate_config(_load_yaml(f["config"][()].decode()), f"{path}:/config")
+    plan = f["plan"]
+    runs = {}
+    stored = list(f["runs"]) if "runs" in f else []
+    for name in sorted(stored, key=lambda c: (CONTROLLER_NAMES + (c,)).index(c)):  # the paper's order
+        g = f["runs"][name]
+        stats = {k: v[()] for k, v in g["statistics"].items()}
+        runs[name] = RunData(name, g["x"][()], g["y"][()], g["u"][()], g["final_error"][()],
+                             bool(g.attrs["diverged"]), int(g.attrs["diverged_at"]), str(g.attrs["reason"]),
+                             float(g.attrs["wall_time"]), stats)
+    return ResultData(path, kind, _attrs(f), config, _attrs(plan), plan["t"][()], plan["x_hat"][()],
+                      plan["u_hat"][()], plan["u_samples"][()], f["gains/condition"][()], runs)
+
+
+# -- content -------------------------------------------------------------------
+def _number(x: float) -> float | None:
+    """A JSON-safe float (None for NaN)."""
+    return None if not np.isfinite(x) else float(x)
+
+
+def summarize(data: ResultData) -> dict[str, Any]:
+    """The report's content as a nested dict of plain values (degrees where the paper uses them)."""
+    cfg, p = data.config, data.plan_attrs
+    c, pert = cfg.controllers, cfg.perturbations
+    out: dict[str, Any] = {
+        "experiment": {"name": cfg.name, "file": str(data.path), "kind": data.kind,
+                       "created_utc": data.attrs.get("created_utc"),
+                       "underact_version": data.attrs.get("underact_version")},
+        "settings": {"robot": f"{cfg.robot.kind}, {cfg.robot.n} joints, active {_active(cfg)}, "
+                              f"{cfg.robot.input} input",
+                     "motion": f"{cfg.motion.start} -> {cfg.motion.goal}",
+                     "T": p["T"], "T_S": p["T_S"], "a": p["a"], "m": p["m"], "m_S": p["m_S"],
+                     "duration": p["duration"], "mu_EL": c.mu_EL, "G": c.G, "mu_NO": c.mu_NO,
+                     "iterations": c.iterations, "damping": c.damping,
+                     "plan_residual": p["residual"], "cond_S_max": float(np.max(data.condition))},
+        "perturbations": {"initial_error": pert.initial_error, "initial_velocity_error": pert.initial_velocity_error,
+                          "plant_scale": pert.plant.scale.model_dump(exclude_none=True),
+                          "plant_offset": pert.plant.offset.model_dump(exclude_none=True),
+                          "plant_substeps": pert.plant.substeps,
+                          "noise_position": pert.noise.position, "noise_velocity": pert.noise.velocity,
+                          "input_limit": pert.input_limit, "seed": pert.seed},
+    }
+    if data.kind == "simulation":
+        out["final_errors"] = _final_errors(data)
+        out["runs"] = [{"controller": r.controller, "diverged": r.diverged,
+                        "diverged_at_s": _number(data.t[r.diverged_at]) if r.diverged else None,
+                        "reason": r.reason, "wall_time_s": r.wall_time} for r in data.runs.values()]
+        if "no" in data.runs:
+            out["no"] = _no_statistics(data.runs["no"], float(p["T_S"]))
+    return out
+
+
+def _active(cfg: ExperimentConfig) -> list[int]:
+    return [int(i) + 1 for i in cfg.build_robot().active]
+
+
+def _final_errors(data: ResultData) -> list[dict[str, Any]]:
+    cfg = data.config
+    unit = ["deg" if a else "m" for a in cfg.build_robot().coordinate_is_angle]
+    ref = cfg.reference.final_errors if cfg.reference else {}
+    rows = []
+    for name, run in data.runs.items():
+        ours = cfg.from_si(run.final_error)
+        paper = ref.get(name)
+        for i in range(cfg.robot.n):
+            value = _number(ours[i])
+            ref_value = float(paper[i]) if paper else None
+            rows.append({"controller": name, "joint": i + 1, "unit": unit[i], "error": value,
+                         "paper": ref_value,
+                         "difference": (value - ref_value) if value is not None and ref_value is not None else None})
+    return rows
+
+
+def _no_statistics(run: RunData, T_S: float) -> dict[str, Any]:
+    s = run.statistics
+    done = np.isfinite(s["compute_time"])
+    ct, it = s["compute_time"][done], s["iterations"][done]
+    return {"iterations_median": float(np.median(it)), "iterations_max": int(np.max(it)),
+            "compute_median_ms": float(np.median(ct) * 1e3), "compute_max_ms": float(np.max(ct) * 1e3),
+            "T_S_ms": T_S * 1e3, "real_time_margin": float(T_S / np.max(ct)),
+            "residual_after_median": float(np.median(s["residual_after"][done]))}
+
+
+# -- rendering -----------------------------------------------------------------
+def render(content: dict[str, Any], fmt: str) -> str | Group:
+    """The content in one of :data:`FORMATS` (a rich renderable for ``table``)."""
+    return {"table": _as_rich, "markdown": _as_markdown, "json": _as_json, "csv": _as_csv}[fmt](content)
+
+
+def _fmt(v: Any) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def _error_rows(content: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
+    """The final-error table: one row per controller, per joint ours | paper | difference."""
+    rows_in = content["final_errors"]
+    has_ref = any(r["paper"] is not None for r in rows_in)
+    joints = sorted({(r["joint"], r["unit"]) for r in rows_in})
+    header = ["controller"]
+    for j, unit in joints:
+        header += [f"e{j} [{unit}]"] + (["paper", "diff"] if has_ref else [])
+    header.append("status")
+    status = {r["controller"]: ("diverged at t = {:.3f} s: {}".format(r["diverged_at_s"], r["reason"])
+                                if r["diverged"] else "ok") for r in content["runs"]}
+    rows = []
+    for name in dict.fromkeys(r["controller"] for r in rows_in):
+        cells = [name]
+        for r in (r for r in rows_in if r["controller"] == name):
+            cells.append("-" if r["error"] is None else f"{r['error']:.2f}")
+            if has_ref:
+                cells += ["" if r["paper"] is None else f"{r['paper']:.1f}",
+                          "" if r["difference"] is None else f"{r['difference']:+.2f}"]
+        rows.append(cells + [status[name]])
+    return header, rows
+
+
+def _sections(content: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
+    out = [("NO per sample", content["no"])] if "no" in content else []
+    return out + [("settings", content["settings"]), ("perturbations", content["perturbations"]),
+                  ("experiment", content["experiment"])]
+
+
+def _as_rich(content: dict[str, Any]) -> Group:
+    parts: list[Any] = []
+    if "final_errors" in content:
+        header, rows = _error_rows(content)
+        t = Table(title=f"final errors q(mT) - q_hat(mT): {content['experiment']['name']}", title_justify="left")
+        for i, h in enumerate(header):
+            t.add_column(escape(h), justify="left" if i in (0, len(header) - 1) else "right")
+        for row in rows:
+            t.add_row(*(escape(c) for c in row))
+        parts.append(t)
+    for title, values in _sections(content):
+        t = Table(title=title, show_header=False, title_justify="left")
+        t.add_column(style="bold")
+        t.add_column()
+        for k, v in values.items():
+            t.add_row(k, escape(_fmt(v)))
+        parts.append(t)
+    return Group(*parts)
+
+
+def _md_table(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def _as_markdown(content: dict[str, Any]) -> str:
+    parts = [f"# {content['experiment']['name']}"]
+    if "final_errors" in content:
+        parts.append("## Final errors\n\n" + _md_table(*_error_rows(content)))
+    for title, values in _sections(content):
+        parts.append(f"## {title}\n\n" + _md_table(["key", "value"], [[k, _fmt(v)] for k, v in values.items()]))
+    return "\n\n".join(parts) + "\n"
+
+
+def _as_json(content: dict[str, Any]) -> str:
+    return json.dumps(content, indent=2, default=_fmt) + "\n"
+
+
+def _full(v: Any) -> str:
+    """A value for CSV: numbers at full precision."""
+    return "" if v is None else (f"{v:.12g}" if isinstance(v, float) else str(v))
+
+
+def _as_csv(content: dict[str, Any]) -> str:
+    """Long form: ``section, key, value``; final errors as ``final_errors, <controller>.e<j>, ...``."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["section", "key", "value"])
+    for r in content.get("final_errors", []):
+        key = f"{r['controller']}.e{r['joint']}"
+        w.writerow(["final_errors", key, _full(r["error"])])
+        if r["paper"] is not None:
+            w.writerow(["paper", key, _full(r["paper"])])
+            w.writerow(["difference", key, _full(r["difference"])])
+    for r in content.get("runs", []):
+        w.writerow(["runs", f"{r['controller']}.diverged", r["diverged"]])
+    for title, values in _sections(content):
+        for k, v in values.items():
+            w.writerow([title, k, _full(v)])
+    return buf.getvalue()
+
+
+def print_report(console: Console, content: dict[str, Any], fmt: str) -> None:
+    """Print the content; plain text formats go out unstyled, for pipes and files."""
+    out = render(content, fmt)
+    if isinstance(out, str):
+        console.file.write(out)
+    else:
+        console.print(out)
