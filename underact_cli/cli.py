@@ -19,7 +19,8 @@ from .errors import UnderactError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Discrete-time control of underactuated manipulators (FF, EL, NO).")
-console = Console()
+# tables piped to a file or a test keep all their columns (rich would squeeze them to 80)
+console = Console(width=None if sys.stdout.isatty() else 160)
 err_console = Console(stderr=True)
 
 SetOption = Annotated[Optional[list[str]], typer.Option(

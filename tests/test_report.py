@@ -1,0 +1,178 @@
+"""`underact report`: the same numbers as the file in every format, figures from the stored data, bad files."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+import h5py
+import numpy as np
+import pytest
+
+import underact_cli as ua
+from underact_cli.core.controllers import CONTROLLER_NAMES
+from underact_cli.errors import UnderactError
+from underact_cli.figures import arm_frames, figure_specs, write_figures
+from underact_cli.report import read_result, render, summarize
+from underact_cli.storage import save_simulation
+
+from .conftest import CONFIGS, paper_plan
+from .test_config import run_cli
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module", params=["paper_vi_b_2link", "paper_vi_a_3link"])
+def simulated(request, tmp_path_factory):
+    """A freshly simulated paper config, written as ``underact simulate`` writes it."""
+    config, plan = paper_plan(f"{request.param}.yaml")
+    result = ua.run_experiment(config, plan)
+    path = tmp_path_factory.mktemp("sim") / f"{request.param}.h5"
+    save_simulation(path, config, str(CONFIGS / f"{request.param}.yaml"), plan, result.plant, result.x0,
+                    list(result.runs.values()))
+    return config, path
+
+
+def _stored_final_errors_deg(config, path) -> dict[str, np.ndarray]:
+    with h5py.File(path, "r") as f:
+        order = sorted(f["runs"], key=CONTROLLER_NAMES.index)  # the paper's order: ff, el, (el_initial), no
+        return {c: config.from_si(f[f"runs/{c}/final_error"][()]) for c in order}
+
+
+def test_every_format_carries_the_stored_final_errors(simulated):
+    config, path = simulated
+    stored = _stored_final_errors_deg(config, path)
+    content = summarize(read_result(path))
+    # json: full precision
+    rows = json.loads(render(content, "json"))["final_errors"]
+    for r in rows:
+        assert r["error"] == pytest.approx(stored[r["controller"]][r["joint"] - 1], abs=1e-9)
+        paper = config.reference.final_errors.get(r["controller"])
+        if paper:
+            assert r["difference"] == pytest.approx(r["error"] - paper[r["joint"] - 1])
+    assert {r["controller"] for r in rows} == set(stored)
+    # csv: full precision, long form
+    table = list(csv.DictReader(io.StringIO(render(content, "csv"))))
+    errors = {row["key"]: float(row["value"]) for row in table if row["section"] == "final_errors"}
+    for c, values in stored.items():
+        for j, v in enumerate(values):
+            assert errors[f"{c}.e{j + 1}"] == pytest.approx(v, abs=1e-9)
+    # markdown and the rich table: two decimals, one row per controller in the paper's order
+    md = render(content, "markdown")
+    lines = [line for line in md.splitlines() if line.startswith("| ff ") or line.startswith("| el ")
+             or line.startswith("| no ")]
+    assert [line.split("|")[1].strip() for line in lines] == list(stored)
+    for line, (c, values) in zip(lines, stored.items()):
+        for v in values:
+            assert f"{v:.2f}" in line
+
+
+def test_cli_report_formats_and_settings(simulated):
+    config, path = simulated
+    stored = _stored_final_errors_deg(config, path)
+    proc = run_cli("report", str(path))
+    assert proc.returncode == 0, proc.stderr
+    for c, values in stored.items():
+        row = next(line for line in proc.stdout.splitlines() if line.strip("│ ").startswith(c + " "))
+        assert all(f"{v:.2f}" in row for v in values)
+    for key in ("T_S", "mu_EL", "mu_NO", "m_S", "real_time_margin", "initial_error"):
+        assert key in proc.stdout
+    proc = run_cli("report", str(path), "--format", "json")
+    content = json.loads(proc.stdout)
+    assert content["settings"]["T_S"] == pytest.approx(config.build_timing().T_S)
+    assert content["no"]["T_S_ms"] == pytest.approx(32.0)
+    with h5py.File(path, "r") as f:
+        ct = f["runs/no/statistics/compute_time"][()]
+    assert content["no"]["compute_max_ms"] == pytest.approx(ct.max() * 1e3)
+    assert content["no"]["real_time_margin"] == pytest.approx(config.build_timing().T_S / ct.max())
+
+
+def test_figures_plot_the_stored_data(simulated, tmp_path):
+    config, path = simulated
+    data = read_result(path)
+    specs = {s.name: s for s in figure_specs(data)}
+    assert set(specs) == {"passive_over_active", "joints_over_time", "inputs", "no_statistics", "arm_snapshots"}
+    n = config.robot.n
+    with h5py.File(path, "r") as f:
+        x_hat = f["plan/x_hat"][()]
+        runs = {c: (f[f"runs/{c}/x"][()], f[f"runs/{c}/u"][()]) for c in sorted(f["runs"], key=CONTROLLER_NAMES.index)}
+        stats = {k: v[()] for k, v in f["runs/no/statistics"].items()}
+        t, u_samples, m_S = f["plan/t"][()], f["plan/u_samples"][()], f["plan"].attrs["m_S"]
+    # Fig. 5 / 6: q_p over q_1 in degrees, one axes per passive joint
+    poa = specs["passive_over_active"]
+    assert len(poa.axes) == n - 1
+    for p, ax in enumerate(poa.axes, start=1):
+        by_label = {s.label: s for s in ax.series}
+        np.testing.assert_array_equal(by_label["desired"].x, np.degrees(x_hat[:, 0]))
+        np.testing.assert_array_equal(by_label["desired"].y, np.degrees(x_hat[:, p]))
+        for c, (x, _) in runs.items():
+            np.testing.assert_array_equal(by_label[c].y, np.degrees(x[:, p]))
+        assert by_label["desired"].markevery == 2 * m_S
+    jt = specs["joints_over_time"]
+    for i in range(n):
+        err = {s.label: s for s in jt.axes[2 * i + 1].series}
+        for c, (x, _) in runs.items():
+            np.testing.assert_allclose(err[c].y, np.degrees(x[:, i] - x_hat[:, i]), rtol=0, atol=1e-9)
+            np.testing.assert_array_equal(err[c].x, t)
+    for ax, (c, (_, u)) in zip(specs["inputs"].axes, runs.items()):
+        ff, applied = ax.series
+        np.testing.assert_array_equal(ff.y, u_samples[:, 0])
+        np.testing.assert_array_equal(applied.y, u[:, 0])
+        np.testing.assert_allclose(ax.vlines, t[:-1:m_S])
+    no = specs["no_statistics"].axes
+    np.testing.assert_array_equal(no[0].series[0].y, stats["iterations"])
+    np.testing.assert_array_equal(no[2].series[0].y, stats["compute_time"] * 1e3)
+    assert no[2].hlines[0][0] == pytest.approx(32.0)
+    # arm snapshots: the tip is where the stored angles put it
+    frames = arm_frames(data, x_hat)
+    lengths = [link.length for link in config.robot.links]
+    theta = np.cumsum(x_hat[-1, :n])
+    np.testing.assert_allclose(frames[-1][-1], [np.sum(lengths * np.cos(theta)), np.sum(lengths * np.sin(theta))])
+    written = write_figures(data, tmp_path / "plots")
+    assert sorted(p.name for p in written) == sorted(f"{name}.png" for name in specs)
+    for p in written:
+        blob = p.read_bytes()
+        assert blob[:8] == PNG and len(blob) > 20_000
+
+
+def test_plan_file_reports_settings_without_runs(tmp_path):
+    out = tmp_path / "plan.h5"
+    from underact_cli.storage import save_plan
+    config, plan = paper_plan("paper_vi_b_2link.yaml")
+    save_plan(out, config, "x.yaml", plan)
+    content = summarize(read_result(out))
+    assert "final_errors" not in content and content["experiment"]["kind"] == "plan"
+    assert content["settings"]["plan_residual"] < 1e-8
+
+
+def _one_line(proc) -> str:
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert proc.returncode == 2 and len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    return lines[0]
+
+
+def test_bad_result_files_give_one_line(simulated, tmp_path):
+    _, path = simulated
+    text = tmp_path / "a.h5"
+    text.write_text("hello")
+    assert "not an HDF5 file" in _one_line(run_cli("report", str(text)))
+    assert "no such file" in _one_line(run_cli("report", str(tmp_path / "none.h5")))
+    old = tmp_path / "old.h5"
+    old.write_bytes(path.read_bytes())
+    with h5py.File(old, "a") as f:
+        f.attrs["layout_version"] = 0
+    assert "layout version 0" in _one_line(run_cli("report", str(old)))
+    broken = tmp_path / "broken.h5"
+    broken.write_bytes(path.read_bytes())
+    with h5py.File(broken, "a") as f:
+        del f["runs"]
+    assert "missing group or dataset /runs" in _one_line(run_cli("report", str(broken)))
+    partial = tmp_path / "partial.h5"
+    partial.write_bytes(path.read_bytes())
+    with h5py.File(partial, "a") as f:
+        del f["runs/ff/u"]
+    assert "incomplete simulation file" in _one_line(run_cli("report", str(partial)))
+    assert "--format" in _one_line(run_cli("report", str(path), "--format", "xml"))
+    with pytest.raises(UnderactError):
+        read_result(text)
