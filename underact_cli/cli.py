@@ -15,7 +15,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from .config import ExperimentConfig, load_config
-from .errors import UnderactError
+from .errors import Interrupted, UnderactError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Discrete-time control of underactuated manipulators (FF, EL, NO).")
@@ -199,17 +199,72 @@ PlotsOption = Annotated[Optional[Path], typer.Option("--plots", help="Write the 
 def report(result: Annotated[Path, typer.Argument(help="Result file (HDF5) of underact plan or simulate.")],
            plots: PlotsOption = None, format_: FormatOption = "table") -> None:
     """Print the paper-style tables of a result file (no recomputation); optionally write its figures."""
-    from .report import FORMATS, print_report, read_result, summarize
+    from .report import FORMATS, emit, read_result, read_sweep, render, render_sweep, result_kind, summarize, \
+        sweep_summary
 
     if format_ not in FORMATS:
         raise UnderactError(f"--format: expected one of {', '.join(FORMATS)} (got {format_!r})")
-    data = read_result(result)
-    print_report(console, summarize(data), format_)
+    if result_kind(result) == "sweep":
+        data: Any = read_sweep(result)
+        emit(console, render_sweep(sweep_summary(data), format_))
+    else:
+        data = read_result(result)
+        emit(console, render(summarize(data), format_))
     if plots is not None:
         from .figures import write_figures
 
         for path in write_figures(data, plots):
             err_console.print(f"wrote {path}", highlight=False)
+
+
+@app.command()
+@_one_line_errors
+def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")],
+          output: OutOption = None,
+          workers: Annotated[Optional[int], typer.Option("--workers", "-j", min=1,
+                                                         help="Parallel workers (default: the cores).")] = None,
+          executor: Annotated[str, typer.Option("--executor", help="local (processes) or dask.")] = "local",
+          scheduler: Annotated[Optional[str], typer.Option(
+              "--scheduler", help="Dask scheduler address, e.g. tcp://host:8786 (default: a local cluster).")] = None,
+          resume: Annotated[bool, typer.Option("--resume", help="Run only the points the journal lacks.")] = False,
+          keep_signals: Annotated[bool, typer.Option("--keep-signals", help="Store every run's states and inputs.")]
+          = False) -> None:
+    """Run every point of a sweep (grid and/or Monte Carlo) in parallel; store them in one HDF5 file."""
+    import os
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, \
+        TimeRemainingColumn
+
+    from .sweep import load_sweep, run_sweep
+
+    if executor not in ("local", "dask"):
+        raise UnderactError(f"--executor: expected local or dask (got {executor!r})")
+    if scheduler is not None and executor != "dask":
+        raise UnderactError("--scheduler: needs --executor dask")
+    sw = load_sweep(sweep_file)
+    out = output or Path("results") / f"{sw.config.name}_sweep.h5"
+    n_workers = workers or os.cpu_count() or 1
+    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+               TextColumn("[red]{task.fields[failures]} failed[/]"), TimeElapsedColumn(), TextColumn("eta"),
+               TimeRemainingColumn())
+    with Progress(*columns, console=err_console, transient=False) as bar:
+        task = bar.add_task(f"{sw.config.name} ({executor}, {n_workers} workers)", total=len(sw.points),
+                            failures=0)
+
+        def update(p: Any) -> None:
+            bar.update(task, completed=p.done, failures=p.failures)
+
+        try:
+            records = run_sweep(sw, out, n_workers, executor, scheduler, resume, keep_signals, on_progress=update)
+        except KeyboardInterrupt:
+            bar.stop()
+            raise Interrupted(f"interrupted; the completed points are in {out} and its journal; "
+                                f"continue with --resume") from None
+    failed = sum(r["status"] != "ok" for r in records.values())
+    from .report import read_sweep, render_sweep, sweep_summary
+
+    console.print(f"{len(records)} points, {failed} failed; written {out}")
+    console.print(render_sweep(sweep_summary(read_sweep(out)), "table"))
 
 
 def main() -> None:

@@ -13,3 +13,9 @@ class UnderactError(Exception):
 
 class ConfigError(UnderactError):
     """A configuration file or override is malformed or invalid."""
+
+
+class Interrupted(UnderactError):
+    """The user stopped a run (Ctrl-C); the message says what was kept."""
+
+    exit_code = 130

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .report import ResultData
+from .report import ResultData, SweepData, max_abs_error
 
 Array = NDArray[np.float64]
 
@@ -58,6 +58,12 @@ class AxesSpec:
     hlines: list[tuple[float, str]] = field(default_factory=list)
     log_y: bool = False
     equal: bool = False
+    image: Array | None = None  # heat map, (len(image_y), len(image_x)), drawn over the grid values
+    image_x: Array | None = None
+    image_y: Array | None = None
+    clabel: str = ""
+    log_color: bool = False
+    box: dict[str, Array] = field(default_factory=dict)  # box plot, one box per label
 
 
 @dataclass
@@ -184,6 +190,10 @@ def draw(spec: FigureSpec, path: Path) -> Path:
     nrows = -(-len(spec.axes) // spec.ncols)
     fig, axs = plt.subplots(nrows, spec.ncols, figsize=(max(7.0, 5.0 * spec.ncols), 3.2 * nrows), squeeze=False)
     for ax, a in zip(axs.flat, spec.axes):
+        if a.image is not None:
+            _draw_image(fig, ax, a)
+        if a.box:
+            ax.boxplot(list(a.box.values()), tick_labels=list(a.box.keys()))
         for s in a.series:
             style, marker, color = STYLES[s.key]
             kw = dict(label=s.label or None, color=color, alpha=s.alpha)
@@ -215,7 +225,85 @@ def draw(spec: FigureSpec, path: Path) -> Path:
     return path
 
 
-def write_figures(data: ResultData, directory: str | Path) -> list[Path]:
-    """Every figure of :func:`figure_specs` as ``DIRECTORY/<name>.png``."""
+def _draw_image(fig, ax, a: AxesSpec) -> None:
+    from matplotlib.colors import LogNorm
+
+    image = np.ma.masked_invalid(a.image)
+    norm = None
+    if a.log_color and image.count() and np.ma.min(image) > 0:
+        norm = LogNorm(vmin=float(np.ma.min(image)), vmax=float(np.ma.max(image)))
+    mesh = ax.pcolormesh(_edges(a.image_x), _edges(a.image_y), image, norm=norm, shading="flat",
+                         cmap="viridis" if a.log_color else "RdYlGn")
+    fig.colorbar(mesh, ax=ax, label=a.clabel)
+
+
+def _edges(centres: Array) -> Array:
+    """Cell edges around grid values (for pcolormesh)."""
+    c = np.asarray(centres, dtype=float)
+    if len(c) == 1:
+        return np.array([c[0] - 0.5, c[0] + 0.5])
+    mid = (c[1:] + c[:-1]) / 2
+    return np.concatenate([[2 * c[0] - mid[0]], mid, [2 * c[-1] - mid[-1]]])
+
+
+def write_figures(data: ResultData | SweepData, directory: str | Path) -> list[Path]:
+    """Every figure of :func:`figure_specs` (or :func:`sweep_figure_specs`) as ``DIRECTORY/<name>.png``."""
     directory = Path(directory)
-    return [draw(spec, directory / f"{spec.name}.png") for spec in figure_specs(data)]
+    specs = sweep_figure_specs(data) if isinstance(data, SweepData) else figure_specs(data)
+    return [draw(spec, directory / f"{spec.name}.png") for spec in specs]
+
+
+# -- sweeps ----------------------------------------------------------------------
+def sweep_figure_specs(data: SweepData) -> list[FigureSpec]:
+    """Region-of-convergence maps for a 2-axis grid, error against the value for one axis,
+    box plots of the errors for Monte Carlo."""
+    axes = data.sweep.get("axes") or []
+    specs = []
+    if len(axes) == 2 and not data.sweep.get("random"):
+        specs.append(_roc_maps(data))
+    elif len(axes) == 1 and not data.sweep.get("random"):
+        specs.append(_error_over_value(data))
+    specs.append(_error_boxes(data))
+    return specs
+
+
+def _label(key: str) -> str:
+    return key.removeprefix("perturbations.").removeprefix("controllers.")
+
+
+def _roc_maps(data: SweepData) -> FigureSpec:
+    kx, ky = data.keys[:2]
+    xs, ys = np.unique(data.values[:, 0]), np.unique(data.values[:, 1])
+    ix, iy = np.searchsorted(xs, data.values[:, 0]), np.searchsorted(ys, data.values[:, 1])
+    axes = []
+    for c, d in data.controllers.items():
+        success = np.full((len(ys), len(xs)), np.nan)
+        error = np.full((len(ys), len(xs)), np.nan)
+        ran = data.done
+        success[iy[ran], ix[ran]] = d["success"][ran].astype(float)
+        error[iy[ran], ix[ran]] = max_abs_error(d["final_error"])[ran]
+        axes.append(AxesSpec(f"{c}: success (every |e| < {data.success_bound:g})", _label(kx), _label(ky),
+                             image=success, image_x=xs, image_y=ys, clabel="success"))
+        axes.append(AxesSpec(f"{c}: max |final error| (blank: diverged)", _label(kx), _label(ky), image=error,
+                             image_x=xs, image_y=ys, clabel="max |e| [deg]", log_color=True))
+    return FigureSpec("roc_map", f"{data.attrs.get('name')}: region of convergence", axes, ncols=2)
+
+
+def _error_over_value(data: SweepData) -> FigureSpec:
+    x = data.values[:, 0]
+    order = np.argsort(x)
+    ax = AxesSpec("max |final error| against the swept value", _label(data.keys[0]), "max |e| [deg]", log_y=True)
+    for c, d in data.controllers.items():
+        ax.series.append(Series(x[order], max_abs_error(d["final_error"])[order], c, c if c in STYLES else "no"))
+    ax.hlines.append((data.success_bound, "success bound"))
+    return FigureSpec("error_over_value", f"{data.attrs.get('name')}: final error over {data.keys[0]}", [ax])
+
+
+def _error_boxes(data: SweepData) -> FigureSpec:
+    ax = AxesSpec("max |final error| per point (diverged points left out)", "controller", "max |e| [deg]",
+                  log_y=True)
+    for c, d in data.controllers.items():
+        e = max_abs_error(d["final_error"])
+        ax.box[c] = e[data.done & np.isfinite(e)]
+    ax.hlines.append((data.success_bound, "success bound"))
+    return FigureSpec("error_distribution", f"{data.attrs.get('name')}: final errors", [ax])

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 import h5py
+import yaml
 import numpy as np
 from numpy.typing import NDArray
 from rich.console import Console, Group
@@ -240,9 +241,10 @@ def _as_rich(content: dict[str, Any]) -> Group:
 
 
 def _md_table(header: list[str], rows: list[list[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(row) + " |" for row in rows]
-    return "\n".join(lines)
+    def cells(values: list[str]) -> str:
+        return "| " + " | ".join(str(v).replace("|", "\\|") for v in values) + " |"
+
+    return "\n".join([cells(header), "|" + "---|" * len(header)] + [cells(row) for row in rows])
 
 
 def _as_markdown(content: dict[str, Any]) -> str:
@@ -282,10 +284,127 @@ def _as_csv(content: dict[str, Any]) -> str:
     return buf.getvalue()
 
 
-def print_report(console: Console, content: dict[str, Any], fmt: str) -> None:
-    """Print the content; plain text formats go out unstyled, for pipes and files."""
-    out = render(content, fmt)
+def emit(console: Console, out: str | Group) -> None:
+    """Print a rendered report; plain text formats go out unstyled, for pipes and files."""
     if isinstance(out, str):
         console.file.write(out)
     else:
         console.print(out)
+
+
+# -- sweeps ----------------------------------------------------------------------
+@dataclass
+class SweepData:
+    """What a sweep file holds (final errors in degrees, m for a cart)."""
+
+    path: Path
+    attrs: dict[str, Any]
+    keys: list[str]
+    values: Array
+    overrides: list[str]
+    done: NDArray[np.bool_]
+    status: list[str]
+    error: list[str]
+    controllers: dict[str, dict[str, Array]]
+    sweep: dict[str, Any]
+
+    @property
+    def success_bound(self) -> float:
+        return float(self.attrs["success_bound"])
+
+
+def result_kind(path: str | Path) -> str:
+    """The ``kind`` attribute of a result file (after the format checks of :func:`open_result`)."""
+    with open_result(path) as f:
+        return str(f.attrs.get("kind", ""))
+
+
+def _strings(ds: h5py.Dataset) -> list[str]:
+    return [v.decode() if isinstance(v, bytes) else str(v) for v in ds[()]]
+
+
+def read_sweep(path: str | Path) -> SweepData:
+    """Read a sweep file; one-line :class:`UnderactError` when it is not one or is incomplete."""
+    path = Path(path)
+    with open_result(path, required=("config", "sweep", "points")) as f:
+        if f.attrs.get("kind") != "sweep":
+            raise UnderactError(f"{path}: not a sweep file (kind {f.attrs.get('kind')!r})")
+        try:
+            g = f["points"]
+            controllers = {c: {k: v[()] for k, v in g[c].items()}
+                           for c in sorted((k for k in g if isinstance(g[k], h5py.Group)),
+                                           key=lambda c: (CONTROLLER_NAMES + (c,)).index(c))}
+            return SweepData(path, _attrs(f), _strings(g["keys"]), g["values"][()], _strings(g["overrides"]),
+                             g["done"][()], _strings(g["status"]), _strings(g["error"]), controllers,
+                             yaml.safe_load(f["sweep"][()].decode()))
+        except KeyError as exc:
+            raise UnderactError(f"{path}: incomplete sweep file ({exc.args[0]})") from None
+
+
+def max_abs_error(final_error: Array) -> Array:
+    """Per point, the largest |final error| over the joints (NaN where it did not run or diverged)."""
+    with np.errstate(invalid="ignore"):
+        return np.max(np.abs(final_error), axis=1)
+
+
+def sweep_summary(data: SweepData) -> dict[str, Any]:
+    """Success rate per controller, error quantiles and the failed points."""
+    ran = data.done & np.array([s == "ok" for s in data.status])
+    out: dict[str, Any] = {"name": data.attrs.get("name"), "file": str(data.path), "points": len(data.done),
+                           "done": int(data.done.sum()), "failed": int(sum(s == "failed" for s in data.status)),
+                           "success_bound": data.success_bound, "keys": data.keys, "controllers": {}}
+    for c, d in data.controllers.items():
+        e = max_abs_error(d["final_error"])[ran & ~d["diverged"]]
+        q = (lambda p: float(np.percentile(e, p)) if e.size else None)  # noqa: E731
+        out["controllers"][c] = {"success_rate": float(d["success"][ran].mean()) if ran.any() else 0.0,
+                                 "diverged": int(d["diverged"][ran].sum()), "median": q(50), "p90": q(90),
+                                 "max": q(100)}
+        if c == "no" and ran.any():
+            out["controllers"][c]["compute_max_ms"] = float(np.nanmax(d["compute_max_ms"][ran]))
+    out["failures"] = [{"index": i, "overrides": data.overrides[i], "error": data.error[i]}
+                       for i, s in enumerate(data.status) if s == "failed"]
+    return out
+
+
+def render_sweep(content: dict[str, Any], fmt: str) -> str | Group:
+    """The sweep summary in one of :data:`FORMATS`."""
+    header = ["controller", "success rate", "diverged", "median max|e|", "90 % max|e|", "max max|e|"]
+    rows = [[c, f"{s['success_rate']:.3f}", str(s["diverged"]), _fmt(s["median"]), _fmt(s["p90"]), _fmt(s["max"])]
+            for c, s in content["controllers"].items()]
+    info = {k: content[k] for k in ("name", "file", "points", "done", "failed", "success_bound", "keys")}
+    if fmt == "json":
+        return _as_json(content)
+    if fmt == "csv":
+        buf = io.StringIO()
+        w = csv.writer(buf, lineterminator="\n")
+        w.writerow(["section", "key", "value"])
+        for c, s in content["controllers"].items():
+            for k, v in s.items():
+                w.writerow(["controllers", f"{c}.{k}", _full(v)])
+        for k, v in info.items():
+            w.writerow(["sweep", k, _full(v) if not isinstance(v, list) else ";".join(v)])
+        for fl in content["failures"]:
+            w.writerow(["failures", fl["index"], fl["error"]])
+        return buf.getvalue()
+    failures = [[str(fl["index"]), fl["overrides"], fl["error"]] for fl in content["failures"]]
+    if fmt == "markdown":
+        parts = [f"# sweep {content['name']}", _md_table(header, rows),
+                 _md_table(["key", "value"], [[k, _fmt(v)] for k, v in info.items()])]
+        if failures:
+            parts.append("## failed points\n\n" + _md_table(["point", "overrides", "error"], failures))
+        return "\n\n".join(parts) + "\n"
+    t = Table(title=f"sweep {content['name']}: {content['done']} of {content['points']} points done, "
+                    f"success = every |e| < {content['success_bound']:g}", title_justify="left")
+    for i, h in enumerate(header):
+        t.add_column(escape(h), justify="left" if i == 0 else "right")
+    for row in rows:
+        t.add_row(*(escape(c) for c in row))
+    parts_rich: list[Any] = [t]
+    if failures:
+        ft = Table(title=f"{len(failures)} failed points", title_justify="left")
+        for h in ("point", "overrides", "error"):
+            ft.add_column(h)
+        for row in failures[:20]:
+            ft.add_row(*(escape(c) for c in row))
+        parts_rich.append(ft)
+    return Group(*parts_rich)

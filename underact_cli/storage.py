@@ -7,12 +7,14 @@ no file (and an older file of the same name untouched).
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import Any
 
 import h5py
 import numpy as np
@@ -173,3 +175,47 @@ def open_result(path: str | Path, required: tuple[str, ...] = ("config",)) -> h5
         f.close()
         raise UnderactError(f"{path}: {problem}")
     return f
+
+
+def save_sweep(path: str | Path, sweep: Any, records: dict[int, dict[str, Any]]) -> None:
+    """Write a sweep file atomically from the records completed so far (layout in docs/hdf5_layout.md)."""
+    from .sweep import base_to_yaml, sweep_to_yaml
+
+    P, n = len(sweep.points), sweep.base.robot.n
+    keys = sweep.config.keys
+    str_dt = h5py.string_dtype()
+    with atomic_h5(path) as f:
+        f.attrs.update(format=FORMAT, layout_version=LAYOUT_VERSION, kind="sweep", underact_version=__version__,
+                       created_utc=datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                       command=" ".join(sys.argv), sweep_path=str(sweep.path), name=sweep.config.name,
+                       success_bound=sweep.config.success.max_final_error)
+        f["sweep"] = sweep_to_yaml(sweep)
+        f["config"] = base_to_yaml(sweep)
+        g = f.create_group("points")
+        g["keys"] = np.array(keys, dtype=str_dt)
+        g["values"] = np.array([[_as_float(p.get(k)) for k in keys] for p in sweep.points]).reshape(P, len(keys))
+        g["overrides"] = np.array([json.dumps(p) for p in sweep.points], dtype=str_dt)
+        rec = [records.get(i) for i in range(P)]
+        g["done"] = np.array([r is not None for r in rec])
+        g["status"] = np.array(["missing" if r is None else r["status"] for r in rec], dtype=str_dt)
+        g["error"] = np.array(["" if r is None else r["error"] for r in rec], dtype=str_dt)
+        g["wall_time"] = np.array([np.nan if r is None else r["wall_time"] for r in rec])
+        for c in sweep.config.controllers:
+            runs = [None if r is None else r["controllers"].get(c) for r in rec]
+            cg = g.create_group(c)
+            cg["final_error"] = np.array([np.full(n, np.nan) if x is None else x["final_error"] for x in runs])
+            cg["diverged"] = np.array([x is not None and x["diverged"] for x in runs])
+            cg["success"] = np.array([x is not None and x["success"] for x in runs])
+            if c == "no":
+                for stat in ("iterations_median", "compute_median_ms", "compute_max_ms"):
+                    cg[stat] = np.array([np.nan if x is None else x[stat] for x in runs])
+        signals = [(i, r) for i, r in enumerate(rec) if r is not None and r["status"] == "ok"
+                   and any("x" in x for x in r["controllers"].values())]
+        for i, r in signals:
+            for c, x in r["controllers"].items():
+                sg = f.create_group(f"signals/{i}/{c}")
+                sg["x"], sg["u"] = x["x"], x["u"]
+
+
+def _as_float(value: Any) -> float:
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else np.nan
