@@ -15,13 +15,14 @@ from .conftest import CONFIGS, ROOT
 from .test_config import run_cli
 
 
-SIMULATION_SECTION = "## Additional datasets of a simulation file"
+SECTIONS = {"plan": "## Datasets of a plan file", "simulation": "## Additional datasets of a simulation file",
+            "sweep": "## Datasets of a sweep file"}
 
 
 def documented_datasets(section: str = "plan") -> dict[str, str]:
-    """Dataset -> shape expression from the tables of docs/hdf5_layout.md."""
-    plan_text, simulation_text = (ROOT / "docs" / "hdf5_layout.md").read_text().split(SIMULATION_SECTION)
-    text = plan_text if section == "plan" else simulation_text
+    """Dataset -> shape expression from one section's table of docs/hdf5_layout.md."""
+    text = (ROOT / "docs" / "hdf5_layout.md").read_text()
+    text = text.split(SECTIONS[section], 1)[1].split("\n## ", 1)[0]
     return dict(re.findall(r"^\| `(/[\w/{}]+)` \| (\([^)]*\)) \|", text, flags=re.M))
 
 

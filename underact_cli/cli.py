@@ -252,6 +252,9 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
                             failures=0)
 
         def update(p: Any) -> None:
+            if p.record is None and p.resumed:
+                bar.console.print(f"resuming: {p.resumed} of {p.total} points were done; running the other "
+                                  f"{p.total - p.resumed}", highlight=False)
             bar.update(task, completed=p.done, failures=p.failures)
 
         try:

@@ -200,6 +200,7 @@ def save_sweep(path: str | Path, sweep: Any, records: dict[int, dict[str, Any]])
         g["status"] = np.array(["missing" if r is None else r["status"] for r in rec], dtype=str_dt)
         g["error"] = np.array(["" if r is None else r["error"] for r in rec], dtype=str_dt)
         g["wall_time"] = np.array([np.nan if r is None else r["wall_time"] for r in rec])
+        g["pid"] = np.array([-1 if r is None else r["pid"] for r in rec], dtype=np.int64)
         for c in sweep.config.controllers:
             runs = [None if r is None else r["controllers"].get(c) for r in rec]
             cg = g.create_group(c)

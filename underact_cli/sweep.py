@@ -226,8 +226,6 @@ class PointJob:
     configs: list[ExperimentConfig]
     success_bound: float
     keep_signals: bool
-    base_feedforward: Any = None  # FeedforwardPlan of the base motion, planned once
-    base_plan_key: str = ""
 
 
 _PLAN_CACHE: dict[str, Any] = {}
@@ -240,14 +238,15 @@ def _plan_key(config: ExperimentConfig) -> str:
     return json.dumps({s: data[s] for s in PLAN_SECTIONS}, sort_keys=True)
 
 
-def _motion_plan(job: PointJob, config: ExperimentConfig) -> Any:
-    """The point's plan: the base feedforward when its motion is the base's, else planned (cached)."""
+def _motion_plan(config: ExperimentConfig, base: tuple[str, Any] | None) -> Any:
+    """The point's plan: the base feedforward ``(key, plan)`` when its motion is the base's, else planned
+    (and cached in this process)."""
     from .core.offline import complete_plan
     from .core.planning import plan_feedforward
 
     key = _plan_key(config)
-    if key == job.base_plan_key and job.base_feedforward is not None:
-        ff = job.base_feedforward
+    if base is not None and key == base[0]:
+        ff = base[1]
     elif key in _PLAN_CACHE:
         ff = _PLAN_CACHE[key]
     else:
@@ -258,15 +257,18 @@ def _motion_plan(job: PointJob, config: ExperimentConfig) -> Any:
     return complete_plan(config.build_robot(), config.build_timing(), ff, c.mu_EL, c.G)
 
 
-def run_point(job: PointJob, index: int) -> dict[str, Any]:
-    """Run one point; never raises: a failure is recorded with its message."""
+def run_point(job: PointJob, index: int, base: tuple[str, Any] | None = None) -> dict[str, Any]:
+    """Run one point; never raises: a failure is recorded with its message.
+
+    ``base`` is the base motion's ``(plan key, FeedforwardPlan)``, planned once for the sweep.
+    """
     from .experiment import run_experiment
 
     t0 = time.perf_counter()
     record: dict[str, Any] = {"index": index, "status": "ok", "error": "", "pid": os.getpid(), "controllers": {}}
     try:
         config = job.configs[index]
-        result = run_experiment(config, _motion_plan(job, config))
+        result = run_experiment(config, _motion_plan(config, base))
         for name, run in result.runs.items():
             errors = config.from_si(run.final_error)
             rec: dict[str, Any] = {"final_error": errors, "diverged": run.diverged,
@@ -352,21 +354,39 @@ def _init_worker(job: PointJob) -> None:
     _JOB = job
 
 
-def _run_in_worker(index: int) -> dict[str, Any]:
+def _run_in_worker(index: int, base: tuple[str, Any] | None) -> dict[str, Any]:
     assert _JOB is not None
-    return run_point(_JOB, index)
+    return run_point(_JOB, index, base)
 
 
-def _local(job: PointJob, todo: list[int], workers: int) -> Iterator[dict[str, Any]]:
+def _plan_base(sweep: Sweep, todo: list[int], parallel_map: Callable[..., Any]) -> tuple[str, Any] | None:
+    """The base motion's feedforward, its attempts spread over the workers; None if no point needs it
+    or it cannot be planned (then every point that needs it fails with the planner's message)."""
+    from .core.planning import PlanningError, plan_feedforward
+
+    base = sweep.base
+    key = _plan_key(base)
+    if not any(_plan_key(sweep.configs[i]) == key for i in todo):
+        return None
+    try:
+        return key, plan_feedforward(base.build_robot(), base.build_timing(), base.q_start, base.q_goal,
+                                     base.planning.settings(), parallel_map)
+    except PlanningError:
+        return None
+
+
+def _local(sweep: Sweep, job: PointJob, todo: list[int], workers: int) -> Iterator[dict[str, Any]]:
     if workers == 1:
+        base = _plan_base(sweep, todo, map)
         for i in todo:
-            yield run_point(job, i)
+            yield run_point(job, i, base)
         return
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     # the job (every point's config) goes to each worker once, not with every task
     with ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(job,)) as pool:
-        futures = [pool.submit(_run_in_worker, i) for i in todo]
+        base = _plan_base(sweep, todo, pool.map)
+        futures = [pool.submit(_run_in_worker, i, base) for i in todo]
         try:
             for fut in as_completed(futures):
                 yield fut.result()
@@ -375,7 +395,8 @@ def _local(job: PointJob, todo: list[int], workers: int) -> Iterator[dict[str, A
                 fut.cancel()
 
 
-def _dask(job: PointJob, todo: list[int], workers: int, scheduler: str | None) -> Iterator[dict[str, Any]]:
+def _dask(sweep: Sweep, job: PointJob, todo: list[int], workers: int,
+          scheduler: str | None) -> Iterator[dict[str, Any]]:
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError:
@@ -389,8 +410,9 @@ def _dask(job: PointJob, todo: list[int], workers: int, scheduler: str | None) -
     except OSError as exc:
         raise UnderactError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
     try:
+        base = _plan_base(sweep, todo, lambda fn, items: client.gather(client.map(fn, list(items), pure=False)))
         shared = client.scatter(job, broadcast=True)
-        futures = [client.submit(run_point, shared, i, pure=False) for i in todo]
+        futures = [client.submit(run_point, shared, i, base, pure=False) for i in todo]
         try:
             for fut in as_completed(futures):
                 yield fut.result()
@@ -419,7 +441,6 @@ def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local",
               resume: bool = False, keep_signals: bool = False, checkpoint_seconds: float = 5.0,
               on_progress: Callable[[SweepProgress], None] | None = None) -> dict[int, dict[str, Any]]:
     """Run every missing point of ``sweep`` and write ``output``; returns every record by index."""
-    from .core.planning import plan_feedforward
     from .storage import save_sweep
 
     journal = Journal(output, sweep.fingerprint)
@@ -427,16 +448,12 @@ def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local",
     total = len(sweep.points)
     todo = [i for i in range(total) if i not in records]
     job = PointJob(sweep.configs, sweep.config.success.max_final_error, keep_signals)
-    base = sweep.base
-    if todo and any(_plan_key(sweep.configs[i]) == _plan_key(base) for i in todo):
-        job.base_feedforward = plan_feedforward(base.build_robot(), base.build_timing(), base.q_start,
-                                                base.q_goal, base.planning.settings())
-        job.base_plan_key = _plan_key(base)
     failures = sum(r["status"] != "ok" for r in records.values())
     resumed = len(records)
     if on_progress:
         on_progress(SweepProgress(len(records), total, failures, resumed=resumed))
-    stream = _dask(job, todo, workers, scheduler) if executor == "dask" else _local(job, todo, workers)
+    stream = (_dask(sweep, job, todo, workers, scheduler) if executor == "dask"
+              else _local(sweep, job, todo, workers))
     last = time.monotonic()
     try:
         for record in stream:

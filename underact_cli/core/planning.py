@@ -28,6 +28,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -215,13 +216,25 @@ def _start_scale(robot: Robot, timing: Timing, q_start: Array, q_goal: Array) ->
     return accel * float(np.max(np.diag(M)[robot.active]))
 
 
-def _continuation(model_for: Callable[[int], DiscreteModel], block_len: int, x0: Array, goals: list[Array], u0: Array,
-                  settings: PlanningSettings, strategy: str) -> Attempt:
-    """Solve a sequence of problems, each started from the previous solution."""
-    u, total = u0, 0
+@dataclass
+class _AttemptSpec:
+    """One independent solver run: a sequence of (model, goal) stages from ``u0``; picklable."""
+
+    models: list[DiscreteModel]
+    goals: list[Array]
+    block_len: int
+    x0: Array
+    u0: Array
+    settings: PlanningSettings
+    strategy: str
+
+
+def _continuation(spec: _AttemptSpec) -> Attempt:
+    """Solve a sequence of problems, each started from the previous solution (one stage: a direct solve)."""
+    u, total = spec.u0, 0
     attempt = None
-    for stage, goal in enumerate(goals):
-        attempt = _min_norm_solve(model_for(stage), block_len, x0, goal, u, settings, strategy)
+    for model, goal in zip(spec.models, spec.goals):
+        attempt = _min_norm_solve(model, spec.block_len, spec.x0, goal, u, spec.settings, spec.strategy)
         total += attempt.iterations
         if not np.all(np.isfinite(attempt.u)):
             break
@@ -232,7 +245,8 @@ def _continuation(model_for: Callable[[int], DiscreteModel], block_len: int, x0:
 
 
 def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array,
-                     settings: PlanningSettings | None = None) -> FeedforwardPlan:
+                     settings: PlanningSettings | None = None,
+                     parallel_map: Callable[..., Any] = map) -> FeedforwardPlan:
     """Minimum-norm rest-to-rest feedforward ``u_hat`` (m values).
 
     Parameters
@@ -241,6 +255,10 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
     timing : Timing
     q_start, q_goal : (n,) start and goal positions [rad, m].
     settings : PlanningSettings
+    parallel_map : ``map``-like callable
+        Runs the independent attempts (zero start, random starts, goal
+        continuation), e.g. a process pool's ``map``; the result does not
+        depend on it.
 
     Returns
     -------
@@ -262,22 +280,25 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
     rng = np.random.default_rng(settings.seed)
     sigma = settings.start_scale or _start_scale(robot, timing, x0[:n], xg[:n])
 
-    attempts = [_min_norm_solve(model, block_len, x0, xg, np.zeros(shape), settings, "direct from zero")]
-    for i in range(settings.random_starts):
-        u0 = sigma * rng.standard_normal(shape)
-        attempts.append(_min_norm_solve(model, block_len, x0, xg, u0, settings, f"direct from random start {i}"))
+    def direct(u0: Array, strategy: str) -> _AttemptSpec:
+        return _AttemptSpec([model], [xg], block_len, x0, u0, settings, strategy)
+
     stages = np.linspace(0.0, 1.0, settings.continuation_stages + 1)[1:]
     goals = [x0 + s * (xg - x0) for s in stages]
-    attempts.append(_continuation(lambda _: model, block_len, x0, goals, np.zeros(shape), settings,
-                                  f"goal continuation in {len(goals)} stages"))
+    specs = [direct(np.zeros(shape), "direct from zero")]
+    specs += [direct(sigma * rng.standard_normal(shape), f"direct from random start {i}")
+              for i in range(settings.random_starts)]
+    specs.append(_AttemptSpec([model] * len(goals), goals, block_len, x0, np.zeros(shape), settings,
+                              f"goal continuation in {len(goals)} stages"))
+    attempts = list(parallel_map(_continuation, specs))
     if not any(a.converged for a in attempts):
-        models = [DiscreteModel(robot.with_dry_friction_scaled(0.0), timing.T_S, timing.substeps)]
-        models += [DiscreteModel(robot.with_dry_friction_scaled(s), timing.T_S, timing.substeps) for s in stages]
-        goals = [x0 + s * (xg - x0) for s in stages] + [xg] * len(stages)
         # first the goal without dry friction, then the friction up to its value
-        attempts.append(_continuation(lambda k: models[0] if k < len(stages) else models[k - len(stages) + 1],
-                                      block_len, x0, goals, np.zeros(shape), settings,
-                                      f"goal then dry-friction continuation in {len(goals)} stages"))
+        frictionless = DiscreteModel(robot.with_dry_friction_scaled(0.0), timing.T_S, timing.substeps)
+        models = [frictionless] * len(stages)
+        models += [DiscreteModel(robot.with_dry_friction_scaled(s), timing.T_S, timing.substeps) for s in stages]
+        attempts.append(_continuation(_AttemptSpec(models, goals + [xg] * len(stages), block_len, x0,
+                                                   np.zeros(shape), settings,
+                                                   f"goal then dry-friction continuation in {2 * len(stages)} stages")))
     converged = [a for a in attempts if a.converged]
     if not converged:
         best = min(attempts, key=lambda a: a.residual)

@@ -1,0 +1,81 @@
+"""Benchmark: a 400-point sweep of the VI-B config (EL and NO), serially and on 2 local workers.
+
+Prints points per second for each and the speed-up, measured in the same run.
+Planning the base motion (once per sweep) is included in both.
+
+    python bench/bench_sweep.py
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+from underact_cli.sweep import load_sweep, run_sweep
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+
+
+def _kernel_work(_: int) -> float:
+    """CPU time-bound work with no I/O: 3000 evaluations of the 3-link f^[m_S], A, S [s]."""
+    import numpy as np
+
+    import underact_cli as ua
+    from underact_cli.core.discretization import DiscreteModel
+
+    config = ua.load_config(CONFIGS / "paper_vi_a_3link.yaml")
+    model = DiscreteModel(config.build_robot(), 0.032, 4)
+    x0, r = np.zeros(6), np.full((6, 1), 0.1)
+    model.rollout(x0, r)
+    t0 = time.perf_counter()
+    for _ in range(3000):
+        model.rollout(x0, r)
+    return time.perf_counter() - t0
+
+
+def ceiling() -> None:
+    """How much two busy cores of this machine give for pure compiled work, the sweep's ceiling."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    one = _kernel_work(0)
+    with ProcessPoolExecutor(2) as pool:
+        two = list(pool.map(_kernel_work, [0, 1]))
+    print(f"  ceiling: the same compiled work takes {one:.2f} s alone and {two[0]:.2f} s, {two[1]:.2f} s on two "
+          f"busy cores: at most {2 * one / max(two):.2f}x from 2 workers on this machine")
+
+
+def main() -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.yaml"
+        grid = {"start": -30, "stop": 30, "num": 20}
+        path.write_text(yaml.safe_dump({
+            "name": "bench_vi_b", "base": str(CONFIGS / "paper_vi_b_2link.yaml"), "controllers": ["el", "no"],
+            "axes": [{"key": "perturbations.initial_error.0", "linspace": grid},
+                     {"key": "perturbations.initial_error.1", "linspace": grid}]}))
+        sweep = load_sweep(path)
+        print(f"{len(sweep.points)}-point sweep of paper_vi_b_2link, controllers el + no")
+        print(f"  {'workers':>8} {'wall [s]':>9} {'points/s':>9} {'planning [s]':>13} {'points phase [s]':>17} "
+              f"{'points/s there':>15}")
+        rates, phase_rates = {}, {}
+        for workers in (1, 2):
+            marks: list[float] = []
+            t0 = time.perf_counter()
+            run_sweep(sweep, Path(tmp) / f"out{workers}.h5", workers,
+                      on_progress=lambda p: marks.append(time.perf_counter() - t0))
+            wall = time.perf_counter() - t0
+            rates[workers] = len(sweep.points) / wall
+            # marks[0]: before planning; marks[1]: first point done (planning and one point behind)
+            phase = marks[-1] - marks[1]
+            phase_rates[workers] = (len(sweep.points) - 1) / phase
+            print(f"  {workers:>8} {wall:>9.1f} {rates[workers]:>9.2f} {marks[1]:>13.1f} {phase:>17.1f} "
+                  f"{phase_rates[workers]:>15.2f}")
+        print(f"  speed-up of 2 workers: {rates[2] / rates[1]:.2f}x in all, "
+              f"{phase_rates[2] / phase_rates[1]:.2f}x once the base motion is planned")
+        ceiling()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,211 @@
+"""Sweeps: expansion, validation before running, failures, resume after a kill, Dask = local."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+
+from underact_cli.errors import ConfigError
+from underact_cli.figures import sweep_figure_specs
+from underact_cli.report import read_sweep, sweep_summary
+from underact_cli.sweep import load_sweep, run_sweep
+
+from .conftest import CONFIGS
+from .test_config import run_cli
+
+VI_B = str(CONFIGS / "paper_vi_b_2link.yaml")
+
+
+def write_sweep(tmp_path: Path, **body) -> Path:
+    data = {"name": "t", "base": VI_B, "controllers": ["ff", "el"], **body}
+    path = tmp_path / "sweep.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_grid_expansion_counts_and_values(tmp_path):
+    sw = load_sweep(write_sweep(tmp_path, axes=[
+        {"key": "perturbations.initial_error.1", "linspace": {"start": -10, "stop": 10, "num": 5}},
+        {"key": "controllers.mu_EL", "logspace": {"start": 1e-4, "stop": 1e-1, "num": 4}},
+        {"key": "perturbations.seed", "values": [1, 2]}]))
+    assert len(sw.points) == 5 * 4 * 2
+    np.testing.assert_allclose(sorted({p["perturbations.initial_error.1"] for p in sw.points}), [-10, -5, 0, 5, 10])
+    np.testing.assert_allclose(sorted({p["controllers.mu_EL"] for p in sw.points}), [1e-4, 1e-3, 1e-2, 1e-1])
+    # dotted keys reach nested list items; the rest of the base stays
+    for p, cfg in zip(sw.points, sw.configs):
+        assert cfg.perturbations.initial_error == [0.0, p["perturbations.initial_error.1"]]
+        assert cfg.controllers.mu_EL == pytest.approx(p["controllers.mu_EL"])
+        assert cfg.perturbations.seed == p["perturbations.seed"]
+        assert cfg.simulation.controllers == ["ff", "el"]
+
+
+def test_random_samples_are_reproducible_for_a_seed(tmp_path):
+    body = {"random": {"samples": 200, "seed": 3, "keys": [
+        {"key": "perturbations.initial_error.1", "uniform": [-5, 5]},
+        {"key": "controllers.mu_NO", "log_uniform": [1e-3, 1e-1]},
+        {"key": "perturbations.initial_error.0", "normal": [1.0, 0.5]}]}}
+    a = load_sweep(write_sweep(tmp_path, **body)).points
+    b = load_sweep(write_sweep(tmp_path, **body)).points
+    assert a == b and len(a) == 200
+    e1 = np.array([p["perturbations.initial_error.1"] for p in a])
+    mu = np.array([p["controllers.mu_NO"] for p in a])
+    e0 = np.array([p["perturbations.initial_error.0"] for p in a])
+    assert e1.min() >= -5 and e1.max() <= 5 and mu.min() >= 1e-3 and mu.max() <= 1e-1
+    assert abs(np.mean(np.log10(mu)) + 2) < 0.15  # uniform in log
+    assert abs(e0.mean() - 1.0) < 0.15 and abs(e0.std() - 0.5) < 0.1
+    body["random"]["seed"] = 4
+    assert load_sweep(write_sweep(tmp_path, **body)).points != a
+    # grid x random: the product
+    body["axes"] = [{"key": "perturbations.seed", "values": [0, 1, 2]}]
+    assert len(load_sweep(write_sweep(tmp_path, **body)).points) == 600
+
+
+@pytest.mark.parametrize(("body", "message"), [
+    ({"axes": [{"key": "perturbations.initial_eror.1", "values": [1]}]}, "perturbations.initial_eror.1: no such key"),
+    ({"axes": [{"key": "perturbations.initial_error.5", "values": [1]}]}, "perturbations.initial_error.5: no such key"),
+    ({"axes": [{"key": "robot.links.0.mass", "values": [1.0, -1.0]}]}, "point 1: robot.links.0.mass"),
+    ({"axes": [{"key": "controllers.mu_EL", "linspace": {"start": 0, "stop": 1, "num": 2},
+                "values": [1]}]}, "exactly one of values"),
+    ({}, "give axes, random samples or both"),
+])
+def test_bad_sweeps_are_rejected_before_any_point_runs(tmp_path, body, message):
+    path = write_sweep(tmp_path, **body)
+    with pytest.raises(ConfigError, match=message):
+        load_sweep(path)
+    out = tmp_path / "out.h5"
+    proc = run_cli("sweep", str(path), "-o", str(out))
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert proc.returncode == 2 and len(lines) == 1 and message in lines[0] and str(path) in lines[0], proc.stderr
+    assert not out.exists() and not list(tmp_path.glob("*.parts"))
+
+
+def test_a_failing_point_is_recorded_and_the_others_complete(tmp_path):
+    path = write_sweep(tmp_path, controllers=["ff"], axes=[{"key": "timing.m", "values": [6, 1]}])
+    out = tmp_path / "fail.h5"
+    records = run_sweep(load_sweep(path), out, workers=1)
+    assert records[0]["status"] == "ok" and records[1]["status"] == "failed"
+    data = read_sweep(out)
+    assert data.status == ["ok", "failed"] and "planning did not reach the goal" in data.error[1]
+    assert np.all(np.isfinite(data.controllers["ff"]["final_error"][0]))
+    assert np.all(np.isnan(data.controllers["ff"]["final_error"][1]))
+    assert sweep_summary(data)["failures"][0]["index"] == 1
+    assert not out.with_name(out.name + ".parts").exists()  # journal gone once complete
+
+
+def _resume_sweep(tmp_path: Path) -> Path:
+    # NO with 100 LM steps per sample: slow enough points (~0.3 s) to kill the sweep in the middle
+    return write_sweep(tmp_path, controllers=["ff", "el", "no"], set=["controllers.iterations=100"],
+                       axes=[{"key": "perturbations.initial_error.1", "linspace": {"start": -20, "stop": 20, "num": 16}}])
+
+
+def _final(path: Path) -> dict[str, np.ndarray]:
+    with h5py.File(path, "r") as f:
+        return {c: f[f"points/{c}/final_error"][()] for c in f["points"] if isinstance(f["points"][c], h5py.Group)} \
+            | {"done": f["points/done"][()]}
+
+
+def test_resume_after_a_kill_runs_only_the_missing_points(tmp_path):
+    sweep_path = _resume_sweep(tmp_path)
+    ref = tmp_path / "ref.h5"
+    run_sweep(load_sweep(sweep_path), ref, workers=1)
+    out = tmp_path / "killed.h5"
+    parts = out.with_name(out.name + ".parts")
+    proc = subprocess.Popen([sys.executable, "-m", "underact_cli.cli", "sweep", str(sweep_path), "-o", str(out),
+                             "-j", "2"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    deadline = time.monotonic() + 120
+    while len(list(parts.glob("point_*.pkl"))) < 4 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    done_before = {int(p.stem.split("_")[1]) for p in parts.glob("point_*.pkl")}
+    assert 4 <= len(done_before) < 16, "the kill came too late to test a resume"
+    pids_before = {}
+    for i in done_before:
+        with (parts / f"point_{i:06d}.pkl").open("rb") as f:
+            pids_before[i] = __import__("pickle").load(f)["pid"]
+    resumed = run_cli("sweep", str(sweep_path), "-o", str(out), "--resume", "-j", "2")
+    assert resumed.returncode == 0, resumed.stderr
+    assert f"resuming: {len(done_before)} of 16 points were done" in resumed.stderr
+    a, b = _final(ref), _final(out)
+    assert b["done"].all()
+    for c in ("ff", "el", "no"):
+        np.testing.assert_allclose(b[c], a[c], rtol=0, atol=1e-10)
+    with h5py.File(out, "r") as f:
+        pids = f["points/pid"][()]
+    for i, pid in pids_before.items():  # journaled points were not run again
+        assert pids[i] == pid
+    assert not set(pids[sorted(set(range(16)) - done_before)]) & set(pids_before.values())
+    assert not parts.exists()
+
+
+def test_unfinished_journal_needs_resume(tmp_path):
+    sweep_path = _resume_sweep(tmp_path)
+    out = tmp_path / "x.h5"
+    out.with_name(out.name + ".parts").mkdir()
+    proc = run_cli("sweep", str(sweep_path), "-o", str(out))
+    assert proc.returncode == 2 and "--resume" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_dask_executor_on_a_local_cluster_matches_local(tmp_path):
+    pytest.importorskip("distributed")
+    path = write_sweep(tmp_path, axes=[{"key": "perturbations.initial_error.1", "values": [-5, 0, 5]}])
+    local, dask = tmp_path / "local.h5", tmp_path / "dask.h5"
+    run_sweep(load_sweep(path), local, workers=2)
+    proc = run_cli("sweep", str(path), "-o", str(dask), "--executor", "dask", "-j", "2")
+    assert proc.returncode == 0, proc.stderr
+    a, b = _final(local), _final(dask)
+    for c in ("ff", "el"):
+        np.testing.assert_allclose(b[c], a[c], rtol=0, atol=1e-12)
+
+
+def test_roc_map_shows_the_stored_success_and_errors(tmp_path):
+    path = write_sweep(tmp_path, controllers=["el"], axes=[
+        {"key": "perturbations.initial_error.0", "values": [-1, 1]},
+        {"key": "perturbations.initial_error.1", "values": [-2, 0, 2]}])
+    out = tmp_path / "roc.h5"
+    run_sweep(load_sweep(path), out, workers=1)
+    data = read_sweep(out)
+    (spec, boxes) = sweep_figure_specs(data)
+    success, error = spec.axes
+    with h5py.File(out, "r") as f:
+        values, ok = f["points/values"][()], f["points/el/success"][()]
+        final = f["points/el/final_error"][()]
+    np.testing.assert_array_equal(success.image_x, [-1, 1])
+    np.testing.assert_array_equal(success.image_y, [-2, 0, 2])
+    for (x, y), s, e in zip(values, ok, final):
+        i, j = list(success.image_y).index(y), list(success.image_x).index(x)
+        assert success.image[i, j] == float(s)
+        assert error.image[i, j] == pytest.approx(np.max(np.abs(e)))
+    np.testing.assert_allclose(np.sort(boxes.axes[0].box["el"]), np.sort(np.max(np.abs(final), axis=1)))
+    proc = run_cli("report", str(out), "--plots", str(tmp_path / "plots"), "--format", "json")
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in (tmp_path / "plots").iterdir()) == ["error_distribution.png", "roc_map.png"]
+
+
+def test_sweep_file_matches_documented_layout(tmp_path):
+    from .test_cli_plan import documented_datasets, shape_of
+
+    path = write_sweep(tmp_path, controllers=["el", "no"], axes=[
+        {"key": "perturbations.initial_error.1", "values": [-1, 1]}, {"key": "perturbations.seed", "values": [0, 1]}])
+    out = tmp_path / "layout.h5"
+    run_sweep(load_sweep(path), out, workers=1)
+    expected = {}
+    for dataset, expr in documented_datasets("sweep").items():
+        for c in (["el", "no"] if "{c}" in dataset else [None]):
+            expected[dataset.replace("{c}", c) if c else dataset] = expr
+    with h5py.File(out, "r") as f:
+        assert f.attrs["kind"] == "sweep"
+        found = []
+        f.visititems(lambda k, obj: found.append("/" + k) if isinstance(obj, h5py.Dataset) else None)
+        assert sorted(found) == sorted(expected)
+        for dataset, expr in expected.items():
+            assert f[dataset].shape == shape_of(expr, {"P": 4, "K": 2, "n": 2}), dataset
