@@ -1,9 +1,9 @@
-# Monte Carlo robustness of FF and EL on the 3-link VI-A motion: 60 plants
+# Monte Carlo robustness of FF, EL and NO on the 3-link VI-A motion: 60 plants
 # whose outer-link masses and inertias, joint viscous friction and motor dry
 # friction are drawn around the shipped mismatch (seeded, reproducible).
 name: mismatch_vi_a
 base: ../paper_vi_a_3link.yaml
-controllers: [ff, el]
+controllers: [ff, el, no]            # the issue asks FF vs EL; NO shows what EL cannot do
 random:
   samples: 60
   seed: 1
