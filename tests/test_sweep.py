@@ -209,3 +209,22 @@ def test_sweep_file_matches_documented_layout(tmp_path):
         assert sorted(found) == sorted(expected)
         for dataset, expr in expected.items():
             assert f[dataset].shape == shape_of(expr, {"P": 4, "K": 2, "n": 2}), dataset
+
+
+def test_keep_signals_stores_every_run(tmp_path):
+    path = write_sweep(tmp_path, axes=[{"key": "perturbations.initial_error.1", "values": [-3, 3]}])
+    out = tmp_path / "signals.h5"
+    records = run_sweep(load_sweep(path), out, workers=1, keep_signals=True)
+    with h5py.File(out, "r") as f:
+        for i in (0, 1):
+            for c in ("ff", "el"):
+                x = f[f"signals/{i}/{c}/x"][()]
+                np.testing.assert_array_equal(x, records[i]["controllers"][c]["x"])
+                assert x.shape == (73, 4) and f[f"signals/{i}/{c}/u"].shape == (72, 1)
+                # the stored final error is the stored trajectory's (x_hat(mT) is the goal to 1e-10)
+                np.testing.assert_allclose(np.radians(f[f"points/{c}/final_error"][i]),
+                                           x[-1, :2] - _goal(), atol=1e-9)
+
+
+def _goal() -> np.ndarray:
+    return np.radians([90.0, 45.0])
