@@ -228,7 +228,11 @@ class PointJob:
     keep_signals: bool
 
 
-_PLAN_CACHE: dict[str, Any] = {}
+#: Per process: feedforwards by plan key, and completed motion plans by (plan key, mu_EL, G); points of
+#: one motion share them (a plan's trajectory and gains cost a third of a VI-B point).
+_FEEDFORWARDS: dict[str, Any] = {}
+_MOTION_PLANS: dict[str, Any] = {}
+MOTION_PLAN_CACHE_SIZE = 64
 
 
 def _plan_key(config: ExperimentConfig) -> str:
@@ -239,22 +243,28 @@ def _plan_key(config: ExperimentConfig) -> str:
 
 
 def _motion_plan(config: ExperimentConfig, base: tuple[str, Any] | None) -> Any:
-    """The point's plan: the base feedforward ``(key, plan)`` when its motion is the base's, else planned
-    (and cached in this process)."""
+    """The point's plan: the base feedforward ``(key, plan)`` when its motion is the base's, else planned;
+    both completed with the point's gains, cached in this process."""
     from .core.offline import complete_plan
     from .core.planning import plan_feedforward
 
     key = _plan_key(config)
+    c = config.controllers
+    full_key = json.dumps([key, c.mu_EL, c.G])
+    if full_key in _MOTION_PLANS:
+        return _MOTION_PLANS[full_key]
     if base is not None and key == base[0]:
         ff = base[1]
-    elif key in _PLAN_CACHE:
-        ff = _PLAN_CACHE[key]
+    elif key in _FEEDFORWARDS:
+        ff = _FEEDFORWARDS[key]
     else:
         ff = plan_feedforward(config.build_robot(), config.build_timing(), config.q_start, config.q_goal,
                               config.planning.settings())
-        _PLAN_CACHE[key] = ff
-    c = config.controllers
-    return complete_plan(config.build_robot(), config.build_timing(), ff, c.mu_EL, c.G)
+        _FEEDFORWARDS[key] = ff
+    if len(_MOTION_PLANS) >= MOTION_PLAN_CACHE_SIZE:
+        _MOTION_PLANS.pop(next(iter(_MOTION_PLANS)))
+    plan = _MOTION_PLANS[full_key] = complete_plan(config.build_robot(), config.build_timing(), ff, c.mu_EL, c.G)
+    return plan
 
 
 def run_point(job: PointJob, index: int, base: tuple[str, Any] | None = None) -> dict[str, Any]:
