@@ -1,7 +1,9 @@
 """Benchmark: a 400-point sweep of the VI-B config (EL and NO), serially and on 2 local workers.
 
-Prints points per second for each and the speed-up, measured in the same run.
-Planning the base motion (once per sweep) is included in both.
+Prints points per second for each and the speed-up, measured in the same run;
+each figure is the best of ``REPEATS`` runs, as this machine's timing varies by
+tens of percent from run to run. Planning the base motion (once per sweep) is
+included in both.
 
     python bench/bench_sweep.py
 """
@@ -17,10 +19,12 @@ import yaml
 from underact_cli.sweep import load_sweep, run_sweep
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+REPEATS = 2
 
 
 def _kernel_work(_: int) -> float:
-    """CPU time-bound work with no I/O: 3000 evaluations of the 3-link f^[m_S], A, S [s]."""
+    """CPU-bound work with no I/O, long enough for sustained clocks: 20000 evaluations of the 3-link
+    f^[m_S], A, S [s]."""
     import numpy as np
 
     import underact_cli as ua
@@ -31,7 +35,7 @@ def _kernel_work(_: int) -> float:
     x0, r = np.zeros(6), np.full((6, 1), 0.1)
     model.rollout(x0, r)
     t0 = time.perf_counter()
-    for _ in range(3000):
+    for _ in range(20000):
         model.rollout(x0, r)
     return time.perf_counter() - t0
 
@@ -61,16 +65,18 @@ def main() -> None:
               f"{'points/s there':>15}")
         rates, phase_rates = {}, {}
         for workers in (1, 2):
-            marks: list[float] = []
-            t0 = time.perf_counter()
-            run_sweep(sweep, Path(tmp) / f"out{workers}.h5", workers,
-                      on_progress=lambda p: marks.append(time.perf_counter() - t0))
-            wall = time.perf_counter() - t0
+            runs = []
+            for repeat in range(REPEATS):
+                marks: list[float] = []
+                t0 = time.perf_counter()
+                run_sweep(sweep, Path(tmp) / f"out{workers}_{repeat}.h5", workers,
+                          on_progress=lambda p: marks.append(time.perf_counter() - t0))
+                # marks[0]: before planning; marks[1]: first point done (planning and one point behind)
+                runs.append((time.perf_counter() - t0, marks[1], marks[-1] - marks[1]))
+            wall, planning, phase = min(runs)
             rates[workers] = len(sweep.points) / wall
-            # marks[0]: before planning; marks[1]: first point done (planning and one point behind)
-            phase = marks[-1] - marks[1]
-            phase_rates[workers] = (len(sweep.points) - 1) / phase
-            print(f"  {workers:>8} {wall:>9.1f} {rates[workers]:>9.2f} {marks[1]:>13.1f} {phase:>17.1f} "
+            phase_rates[workers] = (len(sweep.points) - 1) / min(r[2] for r in runs)
+            print(f"  {workers:>8} {wall:>9.1f} {rates[workers]:>9.2f} {planning:>13.1f} {phase:>17.1f} "
                   f"{phase_rates[workers]:>15.2f}")
         print(f"  speed-up of 2 workers: {rates[2] / rates[1]:.2f}x in all, "
               f"{phase_rates[2] / phase_rates[1]:.2f}x once the base motion is planned")
