@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import functools
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated, Any, Optional
 
@@ -57,6 +58,20 @@ def _one_line_errors(func: Callable[..., Any]) -> Callable[..., Any]:
     return wrapper
 
 
+@contextmanager
+def _planning_map() -> Iterator[Callable[..., Any]]:
+    """A process pool's ``map`` over the cores for the planner's independent attempts (plain ``map`` on one)."""
+    import os
+    from concurrent.futures import ProcessPoolExecutor
+
+    cores = os.cpu_count() or 1
+    if cores == 1:
+        yield map
+        return
+    with ProcessPoolExecutor(cores) as pool:
+        yield pool.map
+
+
 def _default_output(config: ExperimentConfig, suffix: str) -> Path:
     return Path("results") / f"{config.name}_{suffix}.h5"
 
@@ -75,8 +90,8 @@ def plan(config: Annotated[Path, typer.Argument(help="Experiment config (YAML)."
 
     cfg = load_config(config, set_ or [])
     out = output or _default_output(cfg, "plan")
-    with console.status(f"planning {cfg.name} ..."):
-        result = plan_motion(cfg)
+    with console.status(f"planning {cfg.name} ..."), _planning_map() as parallel_map:
+        result = plan_motion(cfg, parallel_map)
     save_plan(out, cfg, str(config), result)
     _print_plan_summary(cfg, result, out)
 
@@ -128,8 +143,8 @@ def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAM
     if plan_file is not None:
         motion_plan = _reuse_plan(cfg, plan_file)
     else:
-        with console.status(f"planning {cfg.name} ..."):
-            motion_plan = plan_motion(cfg)
+        with console.status(f"planning {cfg.name} ..."), _planning_map() as parallel_map:
+            motion_plan = plan_motion(cfg, parallel_map)
     with console.status(f"simulating {', '.join(cfg.simulation.controllers)} ..."):
         result = run_experiment(cfg, motion_plan)
     save_simulation(out, cfg, str(config), result.plan, result.plant, result.x0, list(result.runs.values()))

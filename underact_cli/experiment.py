@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,11 +22,14 @@ from .core.simulation import RunResult, simulate
 Array = NDArray[np.float64]
 
 
-def plan(config: ExperimentConfig) -> MotionPlan:
-    """Plan the experiment's motion: feedforward, ideal trajectory and EL gains."""
+def plan(config: ExperimentConfig, parallel_map: Callable[..., Any] = map) -> MotionPlan:
+    """Plan the experiment's motion: feedforward, ideal trajectory and EL gains.
+
+    ``parallel_map`` runs the independent planning attempts (e.g. a process pool's ``map``).
+    """
     c = config.controllers
     return plan_motion(config.build_robot(), config.build_timing(), config.q_start, config.q_goal,
-                       c.mu_EL, c.G, config.planning.settings())
+                       c.mu_EL, c.G, config.planning.settings(), parallel_map)
 
 
 #: Config sections that a stored feedforward depends on; a plan file is reused

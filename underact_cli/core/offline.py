@@ -8,7 +8,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -72,7 +74,8 @@ def ideal_torque(robot: Robot, x_hat: Array, u_samples: Array) -> Array:
 
 
 def plan_motion(robot: Robot, timing: Timing, q_start: Array, q_goal: Array, mu_EL: float,
-                G: float | Array = 0.0, settings: PlanningSettings | None = None) -> MotionPlan:
+                G: float | Array = 0.0, settings: PlanningSettings | None = None,
+                parallel_map: Callable[..., Any] = map) -> MotionPlan:
     """Plan the feedforward, the ideal trajectory and the EL gains of one motion.
 
     Parameters
@@ -84,8 +87,10 @@ def plan_motion(robot: Robot, timing: Timing, q_start: Array, q_goal: Array, mu_
         Tikhonov parameter of the gains (eq. 10).
     G : error dynamics (scalar, diagonal or matrix); 0 is dead-beat.
     settings : PlanningSettings
+    parallel_map : ``map``-like callable for the independent planning attempts
+        (see :func:`~.planning.plan_feedforward`).
     """
-    ff = plan_feedforward(robot, timing, q_start, q_goal, settings)
+    ff = plan_feedforward(robot, timing, q_start, q_goal, settings, parallel_map)
     return complete_plan(robot, timing, ff, mu_EL, G)
 
 
