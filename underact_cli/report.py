@@ -25,6 +25,7 @@ from rich.table import Table
 
 from .config import ExperimentConfig, _load_yaml, validate_config
 from .core.controllers import CONTROLLER_NAMES
+from .core.simulation import RunResult
 from .errors import UnderactError
 from .storage import open_result
 
@@ -32,22 +33,6 @@ Array = NDArray[np.float64]
 
 FORMATS = ("table", "markdown", "json", "csv")
 KINDS = {"plan": ("config", "plan", "gains"), "simulation": ("config", "plan", "gains", "plant", "runs")}
-
-
-@dataclass
-class RunData:
-    """One stored closed-loop run (SI units, as in the file)."""
-
-    controller: str
-    x: Array
-    y: Array
-    u: Array
-    final_error: Array
-    diverged: bool
-    diverged_at: int
-    reason: str
-    wall_time: float
-    statistics: dict[str, Array] = field(default_factory=dict)
 
 
 @dataclass
@@ -64,7 +49,7 @@ class ResultData:
     u_hat: Array
     u_samples: Array
     condition: Array
-    runs: dict[str, RunData] = field(default_factory=dict)
+    runs: dict[str, RunResult] = field(default_factory=dict)
 
 
 def _attrs(obj: h5py.HLObject) -> dict[str, Any]:
@@ -101,9 +86,9 @@ def _read(f: h5py.File, path: Path, kind: str) -> ResultData:
     for name in sorted(stored, key=lambda c: (CONTROLLER_NAMES + (c,)).index(c)):  # the paper's order
         g = f["runs"][name]
         stats = {k: v[()] for k, v in g["statistics"].items()}
-        runs[name] = RunData(name, g["x"][()], g["y"][()], g["u"][()], g["final_error"][()],
-                             bool(g.attrs["diverged"]), int(g.attrs["diverged_at"]), str(g.attrs["reason"]),
-                             float(g.attrs["wall_time"]), stats)
+        runs[name] = RunResult(name, plan["t"][()], g["x"][()], g["y"][()], g["u"][()], g["final_error"][()],
+                               bool(g.attrs["diverged"]), int(g.attrs["diverged_at"]), str(g.attrs["reason"]),
+                               stats, float(g.attrs["wall_time"]))
     return ResultData(path, kind, _attrs(f), config, _attrs(plan), plan["t"][()], plan["x_hat"][()],
                       plan["u_hat"][()], plan["u_samples"][()], f["gains/condition"][()], runs)
 
@@ -167,7 +152,7 @@ def _final_errors(data: ResultData) -> list[dict[str, Any]]:
     return rows
 
 
-def _no_statistics(run: RunData, T_S: float) -> dict[str, Any]:
+def _no_statistics(run: RunResult, T_S: float) -> dict[str, Any]:
     s = run.statistics
     done = np.isfinite(s["compute_time"])
     ct, it = s["compute_time"][done], s["iterations"][done]
