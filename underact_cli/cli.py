@@ -132,7 +132,7 @@ def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAM
              set_: SetOption = None) -> None:
     """Run FF, EL and NO on the perturbed plant; write every run to HDF5 and print the final errors."""
     from .experiment import plan as plan_motion
-    from .experiment import reuse_plan, run_experiment
+    from .experiment import run_experiment
     from .storage import save_simulation
 
     overrides = list(set_ or [])

@@ -24,7 +24,7 @@ import pickle
 import time
 import traceback
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -444,7 +444,6 @@ class SweepProgress:
     failures: int
     record: dict[str, Any] | None = None
     resumed: int = 0
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local", scheduler: str | None = None,

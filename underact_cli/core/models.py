@@ -158,13 +158,6 @@ class PlanarArm(_RigidBodyDynamics):
         """True for revolute coordinates, shape (n,)."""
         return np.ones(self.n, dtype=bool)
 
-    def joint_positions(self, q: Array) -> Array:
-        """Base, joints and tip in the plane, (n + 1, 2) [m], for relative angles ``q`` (n,) [rad]."""
-        theta = np.cumsum(q)
-        lengths = np.array([link.length for link in self.links])
-        steps = lengths[:, None] * np.stack([np.cos(theta), np.sin(theta)], axis=1)
-        return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
-
     def with_input_mode(self, input_mode: InputMode) -> PlanarArm:
         """The same arm with another input mode."""
         return replace(self, input_mode=input_mode)
@@ -310,11 +303,6 @@ class CartPole(_RigidBodyDynamics):
     @property
     def coordinate_is_angle(self) -> NDArray[np.bool_]:
         return np.array([False, True])
-
-    def joint_positions(self, q: Array) -> Array:
-        """Cart (pivot) and pole tip in the plane, (2, 2) [m], for ``q = [s, phi]``."""
-        s, phi = q
-        return np.array([[s, 0.0], [s + self.pole_length * np.sin(phi), self.pole_length * np.cos(phi)]])
 
     def with_input_mode(self, input_mode: InputMode) -> CartPole:
         return replace(self, input_mode=input_mode)
