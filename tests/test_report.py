@@ -176,3 +176,27 @@ def test_bad_result_files_give_one_line(simulated, tmp_path):
     assert "--format" in _one_line(run_cli("report", str(path), "--format", "xml"))
     with pytest.raises(UnderactError):
         read_result(text)
+
+
+def test_animated_gif_frames_follow_the_stored_states(tmp_path):
+    from PIL import Image
+
+    from underact_cli.figures import animation_frames, write_animation
+
+    config, plan = paper_plan("paper_vi_b_2link.yaml")
+    result = ua.run_experiment(config, plan, ["ff", "no"])
+    path = tmp_path / "sim.h5"
+    save_simulation(path, config, "x.yaml", plan, result.plant, result.x0, list(result.runs.values()))
+    data = read_result(path)
+    frames = animation_frames(data, every=4)
+    assert len(frames) == len(range(0, len(data.t), 4))
+    with h5py.File(path, "r") as f:
+        x = f["runs/no/x"][()]
+    l1, l2 = (link.length for link in config.robot.links)
+    q1, q2 = x[8, :2]  # frame 2 is sample 8
+    np.testing.assert_allclose(frames[2]["no"][-1], [l1 * np.cos(q1) + l2 * np.cos(q1 + q2),
+                                                     l1 * np.sin(q1) + l2 * np.sin(q1 + q2)])
+    gif = write_animation(data, tmp_path / "arm.gif", every=4)
+    assert gif.read_bytes()[:6] == b"GIF89a"
+    with Image.open(gif) as im:
+        assert im.n_frames == len(frames)

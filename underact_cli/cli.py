@@ -212,10 +212,12 @@ PlotsOption = Annotated[Optional[Path], typer.Option("--plots", help="Write the 
 @app.command()
 @_one_line_errors
 def report(result: Annotated[Path, typer.Argument(help="Result file (HDF5) of underact plan or simulate.")],
-           plots: PlotsOption = None, format_: FormatOption = "table") -> None:
+           plots: PlotsOption = None, format_: FormatOption = "table",
+           gif: Annotated[bool, typer.Option("--gif", help="With --plots: also an animated GIF of the arm.")]
+           = False) -> None:
     """Print the paper-style tables of a result file (no recomputation); optionally write its figures."""
-    from .report import FORMATS, emit, read_result, read_sweep, render, render_sweep, result_kind, summarize, \
-        sweep_summary
+    from .report import FORMATS, SweepData, emit, read_result, read_sweep, render, render_sweep, result_kind, \
+        summarize, sweep_summary
 
     if format_ not in FORMATS:
         raise UnderactError(f"--format: expected one of {', '.join(FORMATS)} (got {format_!r})")
@@ -228,8 +230,15 @@ def report(result: Annotated[Path, typer.Argument(help="Result file (HDF5) of un
     if plots is not None:
         from .figures import write_figures
 
-        for path in write_figures(data, plots):
+        paths = write_figures(data, plots)
+        if gif and not isinstance(data, SweepData):
+            from .figures import write_animation
+
+            paths.append(write_animation(data, plots / "arm_motion.gif"))
+        for path in paths:
             err_console.print(f"wrote {path}", highlight=False)
+    elif gif:
+        raise UnderactError("--gif: needs --plots DIR")
 
 
 @app.command()

@@ -15,6 +15,7 @@ Figures (file stems are stable):
                          controller, sub-interval starts marked (Fig. 2-4 from data)
 ``no_statistics``        NO's iterations, residuals and compute time against ``T_S``
 ``arm_snapshots``        the arm in the plane at every ``T``, desired behind each controller
+``arm_motion.gif``       (:func:`write_animation`, optional) the arm moving
 """
 
 from __future__ import annotations
@@ -307,3 +308,51 @@ def _error_boxes(data: SweepData) -> FigureSpec:
         ax.box[c] = e[data.done & np.isfinite(e)]
     ax.hlines.append((data.success_bound, "success bound"))
     return FigureSpec("error_distribution", f"{data.attrs.get('name')}: final errors", [ax])
+
+
+def animation_frames(data: ResultData, every: int = 2) -> list[dict[str, Array]]:
+    """Per frame (every ``every`` samples), the joint positions (n + 1, 2) of the desired arm and of
+    each controller's run that is still finite."""
+    robot = data.config.build_robot()
+    n = robot.n
+    trajectories = {"desired": data.x_hat, **{c: r.x for c, r in data.runs.items()}}
+    return [{k: robot.joint_positions(x[i, :n]) for k, x in trajectories.items() if np.all(np.isfinite(x[i]))}
+            for i in range(0, len(data.t), every)]
+
+
+def write_animation(data: ResultData, path: str | Path, every: int = 2, fps: int = 15) -> Path:
+    """An animated GIF of the arm: desired (faint) and every controller, one frame every ``every`` samples."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    frames = animation_frames(data, every)
+    reach = max(np.max(np.abs(p)) for f in frames for p in f.values()) * 1.1
+    fig, ax = plt.subplots(figsize=(5, 5))
+    ax.set(xlim=(-reach, reach), ylim=(-reach, reach), xlabel="x [m]", ylabel="y [m]", aspect="equal")
+    ax.grid(True, linewidth=0.3)
+    lines = {}
+    for key in frames[0]:
+        style, marker, color = STYLES[key]
+        (lines[key],) = ax.plot([], [], linestyle=style, marker=marker, color=color, label=key,
+                                alpha=0.4 if key == "desired" else 1.0)
+    ax.legend(fontsize=7, loc="upper left")
+    title = ax.set_title("")
+
+    def update(i: int) -> list:
+        for key, line in lines.items():
+            p = frames[i].get(key)
+            line.set_data(([], []) if p is None else (p[:, 0], p[:, 1]))
+        title.set_text(f"{data.config.name}: t = {data.t[i * every]:.2f} s")
+        return [*lines.values(), title]
+
+    anim = FuncAnimation(fig, update, frames=len(frames), blit=False)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp.gif")
+    anim.save(tmp, writer=PillowWriter(fps=fps))
+    plt.close(fig)
+    tmp.replace(path)
+    return path
