@@ -405,6 +405,10 @@ def _local(sweep: Sweep, job: PointJob, todo: list[int], workers: int) -> Iterat
                 fut.cancel()
 
 
+#: Seconds to wait for a Dask scheduler.
+CONNECT_TIMEOUT = 10
+
+
 def _dask(sweep: Sweep, job: PointJob, todo: list[int], workers: int,
           scheduler: str | None) -> Iterator[dict[str, Any]]:
     try:
@@ -416,7 +420,7 @@ def _dask(sweep: Sweep, job: PointJob, todo: list[int], workers: int,
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                                dashboard_address=None)
     try:
-        client = Client(cluster if cluster is not None else scheduler, timeout=30)
+        client = Client(cluster if cluster is not None else scheduler, timeout=CONNECT_TIMEOUT)
     except OSError as exc:
         raise UnderactError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
     try:
@@ -474,8 +478,11 @@ def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local",
             if time.monotonic() - last > checkpoint_seconds:
                 save_sweep(output, sweep, records)
                 last = time.monotonic()
-    finally:
-        save_sweep(output, sweep, records)  # also after Ctrl-C or a crash of the executor
+    finally:  # also after Ctrl-C, a crash of the executor or a scheduler that cannot be reached
+        if records:
+            save_sweep(output, sweep, records)
+        else:
+            journal.remove()  # nothing ran: leave nothing behind
     journal.remove()
     return records
 
