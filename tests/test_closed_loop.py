@@ -211,3 +211,22 @@ def test_make_controller_names():
     config, plan = paper_plan(VI_B)
     for name in ("ff", "el", "el_initial", "no"):
         assert make_controller(name, config, plan).name == name
+
+
+def test_time_budget_cuts_the_iterations_and_the_paper_start_is_eq_19():
+    config, plan = paper_plan(VI_B)
+    tight = _no(plan, config, iterations=1000, time_budget=1e-9)
+    y = plan.x_hat[0] + np.array([0.0, np.deg2rad(-5), 0.0, 0.0])
+    tight.step(0, y)
+    from underact_cli.core.controllers import TIME_CHECK_STEPS
+    assert 0 < tight.statistics()["iterations"][0] <= TIME_CHECK_STEPS
+    # eq. (19) always (the paper) vs the guarded start: with the paper's mu_EL the EL value is far off
+    cfg = _config(VI_B, "controllers.mu_EL=1e-6")
+    p6 = _replan(cfg, VI_B)
+    y = p6.x_hat[0] + np.array([0.0, np.deg2rad(-20), 0.0, 0.0])
+    m_S = p6.timing.m_S
+    el = _no(p6, cfg, 10, guarded_start=False)._initial_sequence(0, y, p6.x_hat[m_S])
+    guarded = _no(p6, cfg, 10)._initial_sequence(0, y, p6.x_hat[m_S])
+    np.testing.assert_allclose(el, p6.u_samples[:m_S] + (p6.gains[0].R @ (y - p6.x_hat[0])).reshape(m_S, -1))
+    assert np.abs(el).max() > 1e3  # eq. (19) asks for thousands of rad/s^2
+    np.testing.assert_array_equal(guarded, p6.u_samples[:m_S])  # u_hat is closer

@@ -128,6 +128,9 @@ class ControllersConfig(_Strict):
     time_budget: PositiveFloat | None = Field(None, description="wall time per sample for NO [s]")
     damping: Literal["adaptive", "fixed"] = Field(
         "adaptive", description="NO's LM damping: Marquardt's adaptive mu from mu_NO, or fixed mu_NO (the paper)")
+    no_start: Literal["guarded", "el"] = Field(
+        "guarded", description="NO's initial value at a sub-interval start: eq. (19) or u_hat, whichever has the "
+                               "smaller predicted residual, or eq. (19) always (the paper)")
 
 
 class PlanningConfig(_Strict):

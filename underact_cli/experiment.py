@@ -99,7 +99,7 @@ def make_controller(name: str, config: ExperimentConfig, plan: MotionPlan) -> Co
         timing = config.build_timing()
         model = DiscreteModel(config.build_robot(), timing.T_S, timing.substeps)
         return ShrinkingHorizonNO(plan, model, c.mu_NO, c.iterations, c.time_budget,
-                                  adaptive=c.damping == "adaptive")
+                                  adaptive=c.damping == "adaptive", guarded_start=c.no_start == "guarded")
     return {"ff": Feedforward, "el": ExtendedLinearization, "el_initial": InitialErrorEL}[name](plan)
 
 

@@ -102,7 +102,10 @@ class ShrinkingHorizonNO(Controller):
     remaining ``m_S - j`` inputs by Levenberg-Marquardt steps (eq. 15) with
     parameter ``mu_NO``, from
 
-    - ``j = 0``: the EL sequence ``u_hat + R_j (x~_k - x_hat_k)`` (eq. 19),
+    - ``j = 0``: the EL sequence ``u_hat + R_j (x~_k - x_hat_k)`` (eq. 19), or
+      with ``guarded_start`` ``u_hat`` itself when its predicted residual is
+      smaller (for large errors the linearised correction can be far worse
+      than none),
     - ``j > 0``: the previous solution without its first element,
 
     at most ``iterations`` steps (and ``time_budget`` seconds) per sample. A
@@ -131,6 +134,9 @@ class ShrinkingHorizonNO(Controller):
         Residual at which the iterations stop early.
     adaptive : bool
         Marquardt's adaptive damping (True) or the fixed ``mu_NO`` (False).
+    guarded_start : bool
+        Start a sub-interval from eq. (19) or ``u_hat``, whichever is closer
+        (True), or from eq. (19) always (False, the paper).
     """
 
     name = "no"
@@ -203,9 +209,9 @@ class ShrinkingHorizonNO(Controller):
         """LM steps (eq. 15) from ``r`` within the budgets, in compiled code.
 
         Returns the best ``r``, the residual norms before and after, and the
-        number of LM steps tried (each one evaluation of ``f^[m_S - j]`` with
-        its Jacobian and one linear solve). With a time budget the steps run
-        in chunks of :data:`TIME_CHECK_STEPS`, the clock read between them.
+        number of LM steps tried (see :meth:`DiscreteModel.lm_solve`). With a
+        time budget the steps run in chunks of :data:`TIME_CHECK_STEPS`, the
+        clock read between them.
         """
         chunk = self.iterations if self.time_budget is None else TIME_CHECK_STEPS
         mu, tried, before = self.mu, 0, np.nan

@@ -159,7 +159,9 @@ class DiscreteModel:
         At most ``max_steps`` steps are tried; a step is taken only if it lowers
         the residual. With ``adaptive`` (Marquardt) ``mu`` falls by ``factor``
         after a successful step and rises by it after a failed one, which is
-        retried; with fixed ``mu`` a failed step ends the iterations.
+        retried; with fixed ``mu`` a failed step ends the iterations. A trial
+        costs one rollout without sensitivities and a small solve; an accepted
+        step also one rollout with ``S`` at its new point.
 
         Returns
         -------
