@@ -239,3 +239,16 @@ def test_unreachable_dask_scheduler_gives_one_line_and_leaves_nothing(tmp_path):
     assert proc.returncode == 2 and len(lines) == 1 and "cannot connect" in lines[0], proc.stderr
     assert "Traceback" not in proc.stderr
     assert not out.exists() and not out.with_name(out.name + ".parts").exists()
+
+
+def test_one_axis_sweep_plots_error_over_the_value(tmp_path):
+    path = write_sweep(tmp_path, controllers=["el"], axes=[
+        {"key": "controllers.mu_EL", "logspace": {"start": 1e-3, "stop": 1e-1, "num": 3}}])
+    out = tmp_path / "mu.h5"
+    run_sweep(load_sweep(path), out, workers=1)
+    spec = sweep_figure_specs(read_sweep(out))[0]
+    (ax,) = spec.axes
+    assert spec.name == "error_over_value" and ax.log_x
+    with h5py.File(out, "r") as f:
+        np.testing.assert_allclose(ax.series[0].x, f["points/values"][:, 0])
+        np.testing.assert_allclose(ax.series[0].y, np.max(np.abs(f["points/el/final_error"][()]), axis=1))

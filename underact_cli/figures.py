@@ -58,6 +58,7 @@ class AxesSpec:
     vlines: list[float] = field(default_factory=list)
     hlines: list[tuple[float, str]] = field(default_factory=list)
     log_y: bool = False
+    log_x: bool = False
     equal: bool = False
     image: Array | None = None  # heat map, (len(image_y), len(image_x)), drawn over the grid values
     image_x: Array | None = None
@@ -208,6 +209,8 @@ def draw(spec: FigureSpec, path: Path) -> Path:
             ax.axhline(value, color="tab:red", linewidth=1.0, label=label)
         if a.log_y:
             ax.set_yscale("log")
+        if a.log_x:
+            ax.set_xscale("log")
         if a.equal:
             ax.set_aspect("equal", adjustable="datalim")
         ax.set(title=a.title, xlabel=a.xlabel, ylabel=a.ylabel)
@@ -293,9 +296,11 @@ def _roc_maps(data: SweepData) -> FigureSpec:
 def _error_over_value(data: SweepData) -> FigureSpec:
     x = data.values[:, 0]
     order = np.argsort(x)
-    ax = AxesSpec("max |final error| against the swept value", _label(data.keys[0]), "max |e| [deg]", log_y=True)
+    ax = AxesSpec("max |final error| against the swept value (diverged runs not drawn)", _label(data.keys[0]),
+                  "max |e| [deg]", log_y=True,
+                  log_x=data.sweep["axes"][0].get("logspace") is not None)
     for c, d in data.controllers.items():
-        ax.series.append(Series(x[order], max_abs_error(d["final_error"])[order], c, c if c in STYLES else "no"))
+        ax.series.append(Series(x[order], max_abs_error(d["final_error"])[order], c, c))
     ax.hlines.append((data.success_bound, "success bound"))
     return FigureSpec("error_over_value", f"{data.attrs.get('name')}: final error over {data.keys[0]}", [ax])
 
