@@ -17,6 +17,7 @@ the HDF5 file.
 
 from __future__ import annotations
 
+import copy
 import itertools
 import json
 import os
@@ -194,13 +195,13 @@ def load_sweep(path: str | Path) -> Sweep:
     base = validate_config(base_data, f"{path}: base {sweep.base}")
     base = base.model_copy(update={"simulation": base.simulation.model_copy(update={"controllers": sweep.controllers})})
     resolved = base.model_dump(mode="json")
+    for key in sweep.keys:
+        if not _key_exists(resolved, key):
+            raise ConfigError(f"{path}: {key}: no such key in the base config {sweep.base}")
     points, configs = sweep.points(), []
     for i, point in enumerate(points):
-        data = json.loads(json.dumps(resolved))
+        data = copy.deepcopy(resolved)
         for assignment in point_overrides(point):
-            key = assignment.split("=", 1)[0]
-            if not _key_exists(resolved, key):
-                raise ConfigError(f"{path}: {key}: no such key in the base config {sweep.base}")
             apply_override(data, assignment, f"{path}: point {i}")
         configs.append(validate_config(data, f"{path}: point {i}"))
     return Sweep(path, sweep, base, points, configs)
