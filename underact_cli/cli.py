@@ -72,6 +72,14 @@ def _planning_map() -> Iterator[Callable[..., Any]]:
         yield pool.map
 
 
+def _plan(cfg: ExperimentConfig) -> Any:
+    """Plan the config's motion, its attempts over the cores, with a status line."""
+    from .experiment import plan
+
+    with console.status(f"planning {cfg.name} ..."), _planning_map() as parallel_map:
+        return plan(cfg, parallel_map)
+
+
 def _default_output(config: ExperimentConfig, suffix: str) -> Path:
     return Path("results") / f"{config.name}_{suffix}.h5"
 
@@ -85,13 +93,11 @@ def _fmt_range(values: np.ndarray) -> str:
 def plan(config: Annotated[Path, typer.Argument(help="Experiment config (YAML).")],
          output: OutOption = None, set_: SetOption = None) -> None:
     """Plan the feedforward, the ideal trajectory and the EL gains; write them to HDF5."""
-    from . import plan as plan_motion
     from .storage import save_plan
 
     cfg = load_config(config, set_ or [])
     out = output or _default_output(cfg, "plan")
-    with console.status(f"planning {cfg.name} ..."), _planning_map() as parallel_map:
-        result = plan_motion(cfg, parallel_map)
+    result = _plan(cfg)
     save_plan(out, cfg, str(config), result)
     _print_plan_summary(cfg, result, out)
 
@@ -131,7 +137,6 @@ def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAM
              controllers: ControllersOption = None, output: OutOption = None, plan_file: PlanOption = None,
              set_: SetOption = None) -> None:
     """Run FF, EL and NO on the perturbed plant; write every run to HDF5 and print the final errors."""
-    from .experiment import plan as plan_motion
     from .experiment import run_experiment
     from .storage import save_simulation
 
@@ -143,8 +148,7 @@ def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAM
     if plan_file is not None:
         motion_plan = _reuse_plan(cfg, plan_file)
     else:
-        with console.status(f"planning {cfg.name} ..."), _planning_map() as parallel_map:
-            motion_plan = plan_motion(cfg, parallel_map)
+        motion_plan = _plan(cfg)
     with console.status(f"simulating {', '.join(cfg.simulation.controllers)} ..."):
         result = run_experiment(cfg, motion_plan)
     save_simulation(out, cfg, str(config), result.plan, result.plant, result.x0, list(result.runs.values()))
