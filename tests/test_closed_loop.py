@@ -230,3 +230,18 @@ def test_time_budget_cuts_the_iterations_and_the_paper_start_is_eq_19():
     np.testing.assert_allclose(el, p6.u_samples[:m_S] + (p6.gains[0].R @ (y - p6.x_hat[0])).reshape(m_S, -1))
     assert np.abs(el).max() > 1e3  # eq. (19) asks for thousands of rad/s^2
     np.testing.assert_array_equal(guarded, p6.u_samples[:m_S])  # u_hat is closer
+
+
+def test_four_link_example_with_two_active_joints_tracks():
+    import runpy
+
+    from .conftest import ROOT
+
+    example = runpy.run_path(str(ROOT / "examples" / "four_link_arm.py"))
+    config = example["four_link_config"]()
+    assert [link.joint for link in config.robot.links] == ["active", "passive", "active", "passive"]
+    plan = ua.plan(config)
+    assert plan.u_hat.shape == (config.timing.m, 2) and plan.feedforward.residual < 1e-8
+    runs = ua.run_experiment(config, plan, ["ff", "el", "no"]).runs
+    ff, el, no = (np.abs(np.degrees(runs[c].final_error)) for c in ("ff", "el", "no"))
+    assert ff.max() > 10 and el.max() < 3 and no.max() < 3
