@@ -40,6 +40,9 @@ ACCELERATION = 1
 # Fast-math without 'nnan'/'ninf', so that the finiteness checks stay meaningful.
 _FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
 jit = njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+# Small helpers of the dynamics are inlined into their callers at numba's IR level: a call
+# between compiled functions still pays reference counting for each array argument.
+inline = njit(cache=True, fastmath=_FASTMATH, error_model="numpy", inline="always")
 
 # layers of the matrix scratch ``mats`` (6, n, n): mass matrix, dID/dq, dID/dq',
 # Cholesky factor of M_FF, cos and sin of the absolute-angle differences
@@ -51,7 +54,7 @@ _COS, _SIN, _OMEGA, _ALPHA, _BIAS, _DFRIC = 0, 1, 2, 3, 4, 5
 # ---------------------------------------------------------------------------
 # model-specific inverse dynamics:  M(q), bias = c + g + d, and dID/dq, dID/dq'
 # ---------------------------------------------------------------------------
-@jit
+@inline
 def _friction(params, n, x, vec):
     """bias += b q' + c tanh(q'/eps), and its derivative d/dq' (diagonal)."""
     eps = params[2 * n]
@@ -61,7 +64,7 @@ def _friction(params, n, x, vec):
         vec[_DFRIC, i] = params[i] + params[n + i] * (1.0 - t * t) / eps
 
 
-@jit
+@inline
 def _suffix_both(mats, a, n):
     """mats[a] <- L^T mats[a] L in place, L the lower-triangular matrix of ones (suffix sums)."""
     for j in range(n):
@@ -76,7 +79,7 @@ def _suffix_both(mats, a, n):
             mats[a, j, k] = acc
 
 
-@jit
+@inline
 def _arm_mass_bias(params, n, x, mats, vec):
     """Planar arm in absolute angles theta = L q:
 
@@ -111,7 +114,7 @@ def _arm_mass_bias(params, n, x, mats, vec):
     _friction(params, n, x, vec)
 
 
-@jit
+@inline
 def _arm_id_jacobians(params, n, mats, vec, D):
     """dID/dq and dID/dq' at fixed q'' (reuses the trig of _arm_mass_bias).
 
@@ -141,7 +144,7 @@ def _arm_id_jacobians(params, n, mats, vec, D):
         mats[_JQD, i, i] += vec[_DFRIC, i]
 
 
-@jit
+@inline
 def _cartpole_mass_bias(params, x, mats, vec):
     """Cart-pole: q = [s, phi], phi from upright."""
     mc, mp, lc, Ip, g = params[5], params[6], params[7], params[8], params[9]
@@ -155,7 +158,7 @@ def _cartpole_mass_bias(params, x, mats, vec):
     _friction(params, 2, x, vec)
 
 
-@jit
+@inline
 def _cartpole_id_jacobians(params, x, mats, vec, D):
     mp, lc, g = params[6], params[7], params[9]
     c, s = np.cos(x[1]), np.sin(x[1])
@@ -172,7 +175,7 @@ def _cartpole_id_jacobians(params, x, mats, vec, D):
 # ---------------------------------------------------------------------------
 # small dense linear algebra (Cholesky), kept inside compiled code
 # ---------------------------------------------------------------------------
-@jit
+@inline
 def cholesky_inplace(A, a, n):
     """Lower Cholesky factor of the SPD matrix A[a, :n, :n], in place; False if not SPD."""
     for j in range(n):
@@ -191,7 +194,7 @@ def cholesky_inplace(A, a, n):
     return True
 
 
-@jit
+@inline
 def cholesky_solve_inplace(Lf, a, n, B, c0, c1):
     """Solve (L L^T) X = B[:n, c0:c1] in place, with L = Lf[a] from cholesky_inplace."""
     for c in range(c0, c1):
