@@ -9,9 +9,8 @@ from scipy.optimize import least_squares
 import underact_cli as ua
 from underact_cli.core.controllers import ShrinkingHorizonNO
 from underact_cli.core.discretization import DiscreteModel
-from underact_cli.core.offline import complete_plan
 from underact_cli.core.plant import make_noise, perturbed_robot
-from underact_cli.experiment import build_plant, make_controller
+from underact_cli.experiment import build_plant, make_controller, plan_from_feedforward
 
 from .conftest import CONFIGS, paper_plan
 
@@ -26,9 +25,7 @@ def _config(name: str, *overrides: str) -> ua.ExperimentConfig:
 
 def _replan(config: ua.ExperimentConfig, name: str) -> ua.MotionPlan:
     """The shipped plan of ``name`` with the gains of ``config`` (its mu_EL and G)."""
-    c = config.controllers
-    return complete_plan(config.build_robot(), config.build_timing(), paper_plan(name)[1].feedforward,
-                         c.mu_EL, c.G)
+    return plan_from_feedforward(config, paper_plan(name)[1].feedforward)
 
 
 def _errors(overrides: tuple[str, ...], plan: ua.MotionPlan, eps_deg: float) -> dict[str, ua.RunResult]:

@@ -14,8 +14,8 @@ from .errors import ConfigError
 from .core.controllers import (Controller, ExtendedLinearization, Feedforward, InitialErrorEL,
                                ShrinkingHorizonNO)
 from .core.discretization import DiscreteModel
-from .core.offline import MotionPlan, complete_plan, plan_motion
-from .core.planning import FeedforwardPlan
+from .core.offline import MotionPlan, complete_plan
+from .core.planning import FeedforwardPlan, plan_feedforward
 from .core.plant import Plant, make_noise, perturbed_robot
 from .core.simulation import RunResult, simulate
 
@@ -27,9 +27,13 @@ def plan(config: ExperimentConfig, parallel_map: Callable[..., Any] = map) -> Mo
 
     ``parallel_map`` runs the independent planning attempts (e.g. a process pool's ``map``).
     """
-    c = config.controllers
-    return plan_motion(config.build_robot(), config.build_timing(), config.q_start, config.q_goal,
-                       c.mu_EL, c.G, config.planning.settings(), parallel_map)
+    return plan_from_feedforward(config, feedforward(config, parallel_map))
+
+
+def feedforward(config: ExperimentConfig, parallel_map: Callable[..., Any] = map) -> FeedforwardPlan:
+    """The config's minimum-norm rest-to-rest feedforward (the expensive part of a plan)."""
+    return plan_feedforward(config.build_robot(), config.build_timing(), config.q_start, config.q_goal,
+                            config.planning.settings(), parallel_map)
 
 
 #: Config sections that a stored feedforward depends on; a plan file is reused
@@ -69,6 +73,11 @@ def reuse_plan(config: ExperimentConfig, stored_config: dict[str, Any], ff: Feed
         key = first_difference(stored_config.get(section), current[section], section)
         if key:
             raise ConfigError(f"{source}: the plan was made for a different {key} than the config's")
+    return plan_from_feedforward(config, ff)
+
+
+def plan_from_feedforward(config: ExperimentConfig, ff: FeedforwardPlan) -> MotionPlan:
+    """The ideal trajectory and the config's gains (``mu_EL``, ``G``) about a planned feedforward."""
     c = config.controllers
     return complete_plan(config.build_robot(), config.build_timing(), ff, c.mu_EL, c.G)
 

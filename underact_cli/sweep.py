@@ -246,8 +246,7 @@ def _plan_key(config: ExperimentConfig) -> str:
 def _motion_plan(config: ExperimentConfig, base: tuple[str, Any] | None) -> Any:
     """The point's plan: the base feedforward ``(key, plan)`` when its motion is the base's, else planned;
     both completed with the point's gains, cached in this process."""
-    from .core.offline import complete_plan
-    from .core.planning import plan_feedforward
+    from .experiment import feedforward, plan_from_feedforward
 
     key = _plan_key(config)
     c = config.controllers
@@ -259,12 +258,10 @@ def _motion_plan(config: ExperimentConfig, base: tuple[str, Any] | None) -> Any:
     elif key in _FEEDFORWARDS:
         ff = _FEEDFORWARDS[key]
     else:
-        ff = plan_feedforward(config.build_robot(), config.build_timing(), config.q_start, config.q_goal,
-                              config.planning.settings())
-        _FEEDFORWARDS[key] = ff
+        ff = _FEEDFORWARDS[key] = feedforward(config)
     if len(_MOTION_PLANS) >= MOTION_PLAN_CACHE_SIZE:
         _MOTION_PLANS.pop(next(iter(_MOTION_PLANS)))
-    plan = _MOTION_PLANS[full_key] = complete_plan(config.build_robot(), config.build_timing(), ff, c.mu_EL, c.G)
+    plan = _MOTION_PLANS[full_key] = plan_from_feedforward(config, ff)
     return plan
 
 
@@ -373,15 +370,14 @@ def _run_in_worker(index: int, base: tuple[str, Any] | None) -> dict[str, Any]:
 def _plan_base(sweep: Sweep, todo: list[int], parallel_map: Callable[..., Any]) -> tuple[str, Any] | None:
     """The base motion's feedforward, its attempts spread over the workers; None if no point needs it
     or it cannot be planned (then every point that needs it fails with the planner's message)."""
-    from .core.planning import PlanningError, plan_feedforward
+    from .core.planning import PlanningError
+    from .experiment import feedforward
 
-    base = sweep.base
-    key = _plan_key(base)
+    key = _plan_key(sweep.base)
     if not any(_plan_key(sweep.configs[i]) == key for i in todo):
         return None
     try:
-        return key, plan_feedforward(base.build_robot(), base.build_timing(), base.q_start, base.q_goal,
-                                     base.planning.settings(), parallel_map)
+        return key, feedforward(sweep.base, parallel_map)
     except PlanningError:
         return None
 
