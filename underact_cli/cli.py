@@ -12,7 +12,6 @@ from typing import Annotated, Any, Optional
 import numpy as np
 import typer
 from rich.console import Console
-from rich.markup import escape
 from rich.table import Table
 
 from .config import ExperimentConfig, load_config
@@ -152,8 +151,17 @@ def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAM
     with console.status(f"simulating {', '.join(cfg.simulation.controllers)} ..."):
         result = run_experiment(cfg, motion_plan)
     save_simulation(out, cfg, str(config), result.plan, result.plant, result.x0, list(result.runs.values()))
-    console.print(final_error_table(cfg, result.runs))
-    _print_no_timing(cfg, result.runs)
+    from .report import error_table, run_content
+
+    content = run_content(cfg, result.runs)
+    console.print(error_table(content, cfg.name))
+    if cfg.reference:
+        console.print(f"paper: {cfg.reference.source}", highlight=False)
+    if "no" in content:
+        no = content["no"]
+        console.print(f"NO: {no['iterations_median']:.0f} LM steps per sample (max {no['iterations_max']}), "
+                      f"compute {no['compute_median_ms']:.2f} ms median, {no['compute_max_ms']:.2f} ms max per "
+                      f"sample, T_S = {no['T_S_ms']:.1f} ms")
     console.print(f"written {out}")
 
 
@@ -167,46 +175,6 @@ def _reuse_plan(cfg: ExperimentConfig, path: Path) -> Any:
         stored = yaml.safe_load(f["config"][()].decode())
         ff = read_feedforward(f)
     return reuse_plan(cfg, stored, ff, str(path))
-
-
-def final_error_table(cfg: ExperimentConfig, runs: dict[str, Any]) -> Table:
-    """Final errors per joint in config units, with the paper's numbers beside them."""
-    n = cfg.robot.n
-    unit = ["deg" if a else "m" for a in cfg.build_robot().coordinate_is_angle]
-    ref = cfg.reference.final_errors if cfg.reference else {}
-    table = Table(title=f"final errors q(mT) - q_hat(mT): {cfg.name}",
-                  caption=f"paper: {cfg.reference.source}" if cfg.reference else None)
-    table.add_column("controller", style="bold")
-    for i in range(n):
-        table.add_column(escape(f"e{i + 1} [{unit[i]}]"), justify="right")
-        if ref:
-            table.add_column("paper", justify="right", style="dim")
-    table.add_column("status")
-    for name, run in runs.items():
-        errors = cfg.from_si(run.final_error)
-        paper = ref.get(name)
-        cells = []
-        for i in range(n):
-            cells.append("-" if run.diverged else f"{errors[i]:.2f}")
-            if ref:
-                cells.append(f"{paper[i]:.1f}" if paper else "")
-        status = (f"[red]diverged at t = {run.t[run.diverged_at]:.3f} s: {escape(run.reason)}[/]" if run.diverged
-                  else "ok")
-        table.add_row(name, *cells, status)
-    return table
-
-
-def _print_no_timing(cfg: ExperimentConfig, runs: dict[str, Any]) -> None:
-    run = runs.get("no")
-    if run is None:
-        return
-    s = run.statistics
-    done = np.isfinite(s["compute_time"])
-    T_S = cfg.build_timing().T_S
-    ct = s["compute_time"][done] * 1e3
-    console.print(f"NO: {np.median(s['iterations'][done]):.0f} LM steps per sample (max {s['iterations'].max()}), "
-                  f"compute {np.median(ct):.2f} ms median, {ct.max():.2f} ms max per sample, "
-                  f"T_S = {T_S * 1e3:.1f} ms")
 
 
 FormatOption = Annotated[str, typer.Option("--format", "-f", help="table, markdown, json or csv.")]

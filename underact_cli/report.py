@@ -122,12 +122,19 @@ def summarize(data: ResultData) -> dict[str, Any]:
                           "input_limit": pert.input_limit, "seed": pert.seed},
     }
     if data.kind == "simulation":
-        out["final_errors"] = _final_errors(data)
-        out["runs"] = [{"controller": r.controller, "diverged": r.diverged,
-                        "diverged_at_s": _number(data.t[r.diverged_at]) if r.diverged else None,
-                        "reason": r.reason, "wall_time_s": r.wall_time} for r in data.runs.values()]
-        if "no" in data.runs:
-            out["no"] = _no_statistics(data.runs["no"], float(p["T_S"]))
+        out.update(run_content(cfg, data.runs))
+    return out
+
+
+def run_content(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> dict[str, Any]:
+    """The part of the content that the runs give: final errors (with the paper's), status, NO statistics."""
+    out: dict[str, Any] = {
+        "final_errors": _final_errors(cfg, runs),
+        "runs": [{"controller": r.controller, "diverged": r.diverged,
+                  "diverged_at_s": _number(r.t[r.diverged_at]) if r.diverged else None,
+                  "reason": r.reason, "wall_time_s": r.wall_time} for r in runs.values()]}
+    if "no" in runs:
+        out["no"] = no_statistics(runs["no"].statistics, cfg.build_timing().T_S)
     return out
 
 
@@ -135,12 +142,11 @@ def _active(cfg: ExperimentConfig) -> list[int]:
     return [int(i) + 1 for i in cfg.build_robot().active]
 
 
-def _final_errors(data: ResultData) -> list[dict[str, Any]]:
-    cfg = data.config
+def _final_errors(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> list[dict[str, Any]]:
     unit = ["deg" if a else "m" for a in cfg.build_robot().coordinate_is_angle]
     ref = cfg.reference.final_errors if cfg.reference else {}
     rows = []
-    for name, run in data.runs.items():
+    for name, run in runs.items():
         ours = cfg.from_si(run.final_error)
         paper = ref.get(name)
         for i in range(cfg.robot.n):
@@ -152,8 +158,9 @@ def _final_errors(data: ResultData) -> list[dict[str, Any]]:
     return rows
 
 
-def _no_statistics(run: RunResult, T_S: float) -> dict[str, Any]:
-    s = run.statistics
+def no_statistics(s: dict[str, Array], T_S: float) -> dict[str, Any]:
+    """Summary of NO's per-sample statistics over the samples it ran: LM steps, compute time against
+    ``T_S`` [s] (the real-time margin is ``T_S`` over the longest sample), residual after."""
     done = np.isfinite(s["compute_time"])
     ct, it = s["compute_time"][done], s["iterations"][done]
     return {"iterations_median": float(np.median(it)), "iterations_max": int(np.max(it)),
@@ -205,16 +212,21 @@ def _sections(content: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
                   ("experiment", content["experiment"])]
 
 
+def error_table(content: dict[str, Any], name: str) -> Table:
+    """The final-error table of :func:`run_content` as a rich table."""
+    header, rows = _error_rows(content)
+    t = Table(title=f"final errors q(mT) - q_hat(mT): {name}", title_justify="left")
+    for i, h in enumerate(header):
+        t.add_column(escape(h), justify="left" if i in (0, len(header) - 1) else "right")
+    for row in rows:
+        t.add_row(*(escape(c) for c in row))
+    return t
+
+
 def _as_rich(content: dict[str, Any]) -> Group:
     parts: list[Any] = []
     if "final_errors" in content:
-        header, rows = _error_rows(content)
-        t = Table(title=f"final errors q(mT) - q_hat(mT): {content['experiment']['name']}", title_justify="left")
-        for i, h in enumerate(header):
-            t.add_column(escape(h), justify="left" if i in (0, len(header) - 1) else "right")
-        for row in rows:
-            t.add_row(*(escape(c) for c in row))
-        parts.append(t)
+        parts.append(error_table(content, content["experiment"]["name"]))
     for title, values in _sections(content):
         t = Table(title=title, show_header=False, title_justify="left")
         t.add_column(style="bold")

@@ -271,6 +271,7 @@ def run_point(job: PointJob, index: int, base: tuple[str, Any] | None = None) ->
     ``base`` is the base motion's ``(plan key, FeedforwardPlan)``, planned once for the sweep.
     """
     from .experiment import run_experiment
+    from .report import no_statistics
 
     t0 = time.perf_counter()
     record: dict[str, Any] = {"index": index, "status": "ok", "error": "", "pid": os.getpid(), "controllers": {}}
@@ -282,11 +283,8 @@ def run_point(job: PointJob, index: int, base: tuple[str, Any] | None = None) ->
             rec: dict[str, Any] = {"final_error": errors, "diverged": run.diverged,
                                    "success": bool(not run.diverged and np.all(np.abs(errors) < job.success_bound))}
             if name == "no":
-                s = run.statistics
-                ok = np.isfinite(s["compute_time"])
-                rec.update(iterations_median=float(np.median(s["iterations"][ok])),
-                           compute_median_ms=float(np.median(s["compute_time"][ok]) * 1e3),
-                           compute_max_ms=float(np.max(s["compute_time"][ok]) * 1e3))
+                no = no_statistics(run.statistics, config.build_timing().T_S)
+                rec.update({k: no[k] for k in ("iterations_median", "compute_median_ms", "compute_max_ms")})
             if job.keep_signals:
                 rec.update(x=run.x, u=run.u)
             record["controllers"][name] = rec
