@@ -179,18 +179,15 @@ def open_result(path: str | Path, required: tuple[str, ...] = ("config",)) -> h5
 
 def save_sweep(path: str | Path, sweep: Any, records: dict[int, dict[str, Any]]) -> None:
     """Write a sweep file atomically from the records completed so far (layout in docs/hdf5_layout.md)."""
-    from .sweep import base_to_yaml, sweep_to_yaml
+    from .sweep import sweep_to_yaml
 
     P, n = len(sweep.points), sweep.base.robot.n
     keys = sweep.config.keys
     str_dt = h5py.string_dtype()
     with atomic_h5(path) as f:
-        f.attrs.update(format=FORMAT, layout_version=LAYOUT_VERSION, kind="sweep", underact_version=__version__,
-                       created_utc=datetime.now(timezone.utc).isoformat(timespec="seconds"),
-                       command=" ".join(sys.argv), sweep_path=str(sweep.path), name=sweep.config.name,
-                       success_bound=sweep.config.success.max_final_error)
+        write_provenance(f, "sweep", sweep.base, str(sweep.path))  # /config: the base config
+        f.attrs.update(name=sweep.config.name, success_bound=sweep.config.success.max_final_error)
         f["sweep"] = sweep_to_yaml(sweep)
-        f["config"] = base_to_yaml(sweep)
         g = f.create_group("points")
         g["keys"] = np.array(keys, dtype=str_dt)
         g["values"] = np.array([[_as_float(p.get(k)) for k in keys] for p in sweep.points]).reshape(P, len(keys))

@@ -34,7 +34,7 @@ import yaml
 from pydantic import Field, PositiveFloat, PositiveInt, ValidationError, model_validator
 
 from .config import (ControllerName, ExperimentConfig, _format_validation_error, _Strict, apply_override,
-                     config_to_yaml, read_yaml, validate_config)
+                     read_yaml, validate_config)
 from .errors import ConfigError, UnderactError
 
 
@@ -484,7 +484,3 @@ def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local",
 
 def sweep_to_yaml(sweep: Sweep) -> str:
     return yaml.safe_dump(sweep.config.model_dump(mode="json"), sort_keys=False)
-
-
-def base_to_yaml(sweep: Sweep) -> str:
-    return config_to_yaml(sweep.base)
