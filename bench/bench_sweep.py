@@ -1,8 +1,10 @@
 """Benchmark: a 400-point sweep of the VI-B config (EL and NO), serially and on 2 local workers.
 
 Prints points per second for each and the speed-up, measured in the same run;
-each figure is the best of ``REPEATS`` runs, as this machine's timing varies by
-tens of percent from run to run. Planning the base motion (once per sweep) is
+each figure is the best of ``REPEATS`` runs, serial and parallel interleaved, as
+this machine's timing varies by tens of percent from run to run. The machine's
+ceiling (pure compiled work alone and on two busy cores) is measured before and
+after. Planning the base motion (once per sweep) is
 included in both.
 
     python bench/bench_sweep.py
@@ -19,7 +21,7 @@ import yaml
 from underact_cli.sweep import load_sweep, run_sweep
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
-REPEATS = 2
+REPEATS = 3
 
 
 def _kernel_work(_: int) -> float:
@@ -60,25 +62,28 @@ def main() -> None:
             "axes": [{"key": "perturbations.initial_error.0", "linspace": grid},
                      {"key": "perturbations.initial_error.1", "linspace": grid}]}))
         sweep = load_sweep(path)
+        ceiling()
         print(f"{len(sweep.points)}-point sweep of paper_vi_b_2link, controllers el + no")
         print(f"  {'workers':>8} {'wall [s]':>9} {'points/s':>9} {'planning [s]':>13} {'points phase [s]':>17} "
               f"{'points/s there':>15}")
-        rates, phase_rates = {}, {}
-        for workers in (1, 2):
-            runs = []
-            for repeat in range(REPEATS):
+        runs: dict[int, list[tuple[float, float, float]]] = {1: [], 2: []}
+        for repeat in range(REPEATS):  # interleaved, so that a drift of the machine's speed hits both
+            for workers in (1, 2):
                 marks: list[float] = []
                 t0 = time.perf_counter()
                 run_sweep(sweep, Path(tmp) / f"out{workers}_{repeat}.h5", workers,
                           on_progress=lambda p: marks.append(time.perf_counter() - t0))
                 # marks[0]: before planning; marks[1]: first point done (planning and one point behind)
-                runs.append((time.perf_counter() - t0, marks[1], marks[-1] - marks[1]))
-            wall, planning, phase = min(runs)
+                runs[workers].append((time.perf_counter() - t0, marks[1], marks[-1] - marks[1]))
+        rates, phase_rates = {}, {}
+        for workers in (1, 2):
+            wall, planning, phase = min(runs[workers])
             rates[workers] = len(sweep.points) / wall
-            phase_rates[workers] = (len(sweep.points) - 1) / min(r[2] for r in runs)
+            phase_rates[workers] = (len(sweep.points) - 1) / min(r[2] for r in runs[workers])
             print(f"  {workers:>8} {wall:>9.1f} {rates[workers]:>9.2f} {planning:>13.1f} {phase:>17.1f} "
                   f"{phase_rates[workers]:>15.2f}")
-        print(f"  speed-up of 2 workers: {rates[2] / rates[1]:.2f}x in all, "
+        pairs = ", ".join(f"{one[0] / two[0]:.2f}x" for one, two in zip(runs[1], runs[2]))
+        print(f"  speed-up of 2 workers: {rates[2] / rates[1]:.2f}x in all (best against best; run by run {pairs}), "
               f"{phase_rates[2] / phase_rates[1]:.2f}x once the base motion is planned")
         ceiling()
 
