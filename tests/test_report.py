@@ -86,6 +86,7 @@ def test_cli_report_formats_and_settings(simulated):
         ct = f["runs/no/statistics/compute_time"][()]
     assert content["no"]["compute_max_ms"] == pytest.approx(ct.max() * 1e3)
     assert content["no"]["real_time_margin"] == pytest.approx(config.build_timing().T_S / ct.max())
+    assert content["no"]["deadline_misses"] == int(np.sum(ct > config.build_timing().T_S))
 
 
 def test_figures_plot_the_stored_data(simulated, tmp_path):

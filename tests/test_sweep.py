@@ -252,3 +252,34 @@ def test_one_axis_sweep_plots_error_over_the_value(tmp_path):
     with h5py.File(out, "r") as f:
         np.testing.assert_allclose(ax.series[0].x, f["points/values"][:, 0])
         np.testing.assert_allclose(ax.series[0].y, np.max(np.abs(f["points/el/final_error"][()]), axis=1))
+
+
+def test_one_axis_sweep_with_no_plots_its_timing_over_the_value(tmp_path):
+    path = write_sweep(tmp_path, controllers=["no"], axes=[{"key": "controllers.iterations", "values": [1, 100]}])
+    out = tmp_path / "iterations.h5"
+    run_sweep(load_sweep(path), out, workers=1)
+    specs = {s.name: s for s in sweep_figure_specs(read_sweep(out))}
+    assert set(specs) == {"error_over_value", "no_timing_over_value", "error_distribution"}
+    time_ax, miss_ax = specs["no_timing_over_value"].axes
+    assert time_ax.log_x and specs["error_over_value"].axes[0].log_x  # values span two decades
+    with h5py.File(out, "r") as f:
+        no = {k: f[f"points/no/{k}"][()] for k in f["points/no"]}
+    median, longest, deadline = time_ax.series
+    np.testing.assert_array_equal(median.y, no["compute_median_ms"])
+    np.testing.assert_array_equal(longest.y, no["compute_max_ms"])
+    np.testing.assert_array_equal(deadline.y, [32.0, 32.0])  # T_S of VI-B
+    np.testing.assert_array_equal(miss_ax.series[0].y, no["deadline_misses"])
+    assert no["iterations_median"][0] == 1 and no["iterations_median"][1] <= 100  # the budget bounds the steps
+    assert np.all(no["compute_median_ms"] <= no["compute_max_ms"])
+    content = sweep_summary(read_sweep(out))["controllers"]["no"]
+    assert content["compute_max_ms"] == pytest.approx(no["compute_max_ms"].max())
+    assert content["points_missing_deadlines"] == int(np.sum(no["deadline_misses"] > 0))
+
+
+@pytest.mark.parametrize("name, points", [("roc_vi_b", 121), ("mismatch_vi_a", 60), ("mu_vi_b", 11),
+                                          ("iterations_vi_a", 8)])
+def test_shipped_sweeps_validate_every_point(name, points):
+    sweep = load_sweep(CONFIGS / "sweeps" / f"{name}.yaml")
+    assert len(sweep.points) == len(sweep.configs) == points
+    assert sorted(p.stem for p in (CONFIGS / "sweeps").glob("*.yaml")) == ["iterations_vi_a", "mismatch_vi_a",
+                                                                          "mu_vi_b", "roc_vi_b"]

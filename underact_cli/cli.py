@@ -244,7 +244,8 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
                TextColumn("[red]{task.fields[failures]} failed[/]"), TimeElapsedColumn(), TextColumn("eta"),
                TimeRemainingColumn())
     with Progress(*columns, console=err_console, transient=False) as bar:
-        task = bar.add_task(f"{sw.config.name} ({executor}, {n_workers} workers)", total=len(sw.points),
+        plural = "s" * (n_workers != 1)
+        task = bar.add_task(f"{sw.config.name} ({executor}, {n_workers} worker{plural})", total=len(sw.points),
                             failures=0)
 
         def update(p: Any) -> None:

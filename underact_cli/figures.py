@@ -16,6 +16,14 @@ Figures (file stems are stable):
 ``no_statistics``        NO's iterations, residuals and compute time against ``T_S``
 ``arm_snapshots``        the arm in the plane at every ``T``, desired behind each controller
 ``arm_motion.gif``       (:func:`write_animation`, optional) the arm moving
+
+Figures of a sweep file (:func:`sweep_figure_specs`):
+
+``roc_map``               2-axis grid: success and final-error maps per controller
+``error_over_value``      1 axis: max |final error| per controller against the value
+``no_timing_over_value``  1 axis, with NO: compute time (median, longest) against
+                          ``T_S`` and deadline misses against the value
+``error_distribution``    every sweep: box plots of the final errors per controller
 """
 
 from __future__ import annotations
@@ -267,6 +275,8 @@ def sweep_figure_specs(data: SweepData) -> list[FigureSpec]:
         specs.append(_roc_maps(data))
     elif len(axes) == 1 and not data.sweep.get("random"):
         specs.append(_error_over_value(data))
+        if "no" in data.controllers:
+            specs.append(_no_timing_over_value(data))
     specs.append(_error_boxes(data))
     return specs
 
@@ -293,16 +303,38 @@ def _roc_maps(data: SweepData) -> FigureSpec:
     return FigureSpec("roc_map", f"{data.attrs.get('name')}: region of convergence", axes, ncols=2)
 
 
+def _log_x(data: SweepData) -> bool:
+    """A logarithmic value axis for a ``logspace`` axis or positive values spanning two decades or more."""
+    x = data.values[:, 0]
+    spans_decades = bool(np.all(x > 0) and x.max() >= 100 * x.min())
+    return data.sweep["axes"][0].get("logspace") is not None or spans_decades
+
+
 def _error_over_value(data: SweepData) -> FigureSpec:
     x = data.values[:, 0]
     order = np.argsort(x)
     ax = AxesSpec("max |final error| against the swept value (diverged runs not drawn)", _label(data.keys[0]),
-                  "max |e| [deg]", log_y=True,
-                  log_x=data.sweep["axes"][0].get("logspace") is not None)
+                  "max |e| [deg]", log_y=True, log_x=_log_x(data))
     for c, d in data.controllers.items():
         ax.series.append(Series(x[order], max_abs_error(d["final_error"])[order], c, c))
     ax.hlines.append((data.success_bound, "success bound"))
     return FigureSpec("error_over_value", f"{data.attrs.get('name')}: final error over {data.keys[0]}", [ax])
+
+
+def _no_timing_over_value(data: SweepData) -> FigureSpec:
+    """NO's compute time per sample (median, longest) and deadline misses against the swept value."""
+    x = data.values[:, 0]
+    order = np.argsort(x)
+    no = {k: v[order] for k, v in data.controllers["no"].items()}
+    log_x = _log_x(data)
+    time_ax = AxesSpec("NO compute time per sample (the deadline is T_S)", _label(data.keys[0]), "time [ms]",
+                       [Series(x[order], no["compute_median_ms"], "median", "desired"),
+                        Series(x[order], no["compute_max_ms"], "longest", "no"),
+                        Series(x[order], no["T_S_ms"], "T_S", "ff", dashed=True)], log_y=True, log_x=log_x)
+    miss_ax = AxesSpec("samples whose optimisation took longer than T_S", _label(data.keys[0]), "samples",
+                       [Series(x[order], no["deadline_misses"], "deadline misses", "no")], log_x=log_x)
+    return FigureSpec("no_timing_over_value", f"{data.attrs.get('name')}: NO timing over {data.keys[0]}",
+                      [time_ax, miss_ax])
 
 
 def _error_boxes(data: SweepData) -> FigureSpec:

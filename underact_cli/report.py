@@ -22,6 +22,7 @@ from numpy.typing import NDArray
 from rich.console import Console, Group
 from rich.markup import escape
 from rich.table import Table
+from rich.text import Text
 
 from .config import ExperimentConfig, _load_yaml, validate_config
 from .core.controllers import CONTROLLER_NAMES
@@ -160,12 +161,14 @@ def _final_errors(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> list[dic
 
 def no_statistics(s: dict[str, Array], T_S: float) -> dict[str, Any]:
     """Summary of NO's per-sample statistics over the samples it ran: LM steps, compute time against
-    ``T_S`` [s] (the real-time margin is ``T_S`` over the longest sample), residual after."""
+    ``T_S`` [s] (the real-time margin is ``T_S`` over the longest sample; a deadline miss is a sample
+    whose optimisation took longer than ``T_S``), residual after."""
     done = np.isfinite(s["compute_time"])
     ct, it = s["compute_time"][done], s["iterations"][done]
     return {"iterations_median": float(np.median(it)), "iterations_max": int(np.max(it)),
             "compute_median_ms": float(np.median(ct) * 1e3), "compute_max_ms": float(np.max(ct) * 1e3),
             "T_S_ms": T_S * 1e3, "real_time_margin": float(T_S / np.max(ct)),
+            "deadline_misses": int(np.sum(ct > T_S)),
             "residual_after_median": float(np.median(s["residual_after"][done]))}
 
 
@@ -357,7 +360,8 @@ def sweep_summary(data: SweepData) -> dict[str, Any]:
                                  "diverged": int(d["diverged"][ran].sum()), "median": q(50), "p90": q(90),
                                  "max": q(100)}
         if c == "no" and ran.any():
-            out["controllers"][c]["compute_max_ms"] = float(np.nanmax(d["compute_max_ms"][ran]))
+            out["controllers"][c].update(compute_max_ms=float(np.nanmax(d["compute_max_ms"][ran])),
+                                         points_missing_deadlines=int(np.sum(d["deadline_misses"][ran] > 0)))
     out["failures"] = [{"index": i, "overrides": data.overrides[i], "error": data.error[i]}
                        for i, s in enumerate(data.status) if s == "failed"]
     return out
@@ -384,9 +388,14 @@ def render_sweep(content: dict[str, Any], fmt: str) -> str | Group:
             w.writerow(["failures", fl["index"], fl["error"]])
         return buf.getvalue()
     failures = [[str(fl["index"]), fl["overrides"], fl["error"]] for fl in content["failures"]]
+    no = content["controllers"].get("no", {})
+    timing = (f"NO: longest sample {no['compute_max_ms']:.2f} ms; {no['points_missing_deadlines']} points with "
+              "samples over T_S" if "compute_max_ms" in no else "")
     if fmt == "markdown":
         parts = [f"# sweep {content['name']}", _md_table(header, rows),
                  _md_table(["key", "value"], [[k, _fmt(v)] for k, v in info.items()])]
+        if timing:
+            parts.insert(2, timing)
         if failures:
             parts.append("## failed points\n\n" + _md_table(["point", "overrides", "error"], failures))
         return "\n\n".join(parts) + "\n"
@@ -396,7 +405,7 @@ def render_sweep(content: dict[str, Any], fmt: str) -> str | Group:
         t.add_column(escape(h), justify="left" if i == 0 else "right")
     for row in rows:
         t.add_row(*(escape(c) for c in row))
-    parts_rich: list[Any] = [t]
+    parts_rich: list[Any] = [t] + ([Text(timing)] if timing else [])
     if failures:
         ft = Table(title=f"{len(failures)} failed points", title_justify="left")
         for h in ("point", "overrides", "error"):

@@ -179,7 +179,7 @@ def open_result(path: str | Path, required: tuple[str, ...] = ("config",)) -> h5
 
 def save_sweep(path: str | Path, sweep: Any, records: dict[int, dict[str, Any]]) -> None:
     """Write a sweep file atomically from the records completed so far (layout in docs/hdf5_layout.md)."""
-    from .sweep import sweep_to_yaml
+    from .sweep import SWEEP_NO_STATISTICS, sweep_to_yaml
 
     P, n = len(sweep.points), sweep.base.robot.n
     keys = sweep.config.keys
@@ -205,8 +205,8 @@ def save_sweep(path: str | Path, sweep: Any, records: dict[int, dict[str, Any]])
             cg["diverged"] = np.array([x is not None and x["diverged"] for x in runs])
             cg["success"] = np.array([x is not None and x["success"] for x in runs])
             if c == "no":
-                for stat in ("iterations_median", "compute_median_ms", "compute_max_ms"):
-                    cg[stat] = np.array([np.nan if x is None else x[stat] for x in runs])
+                for stat in SWEEP_NO_STATISTICS:
+                    cg[stat] = np.array([np.nan if x is None else x.get(stat, np.nan) for x in runs])
         signals = [(i, r) for i, r in enumerate(rec) if r is not None and r["status"] == "ok"
                    and any("x" in x for x in r["controllers"].values())]
         for i, r in signals:

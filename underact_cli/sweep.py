@@ -235,6 +235,9 @@ _FEEDFORWARDS: dict[str, Any] = {}
 _MOTION_PLANS: dict[str, Any] = {}
 MOTION_PLAN_CACHE_SIZE = 64
 
+#: The NO statistics (of :func:`report.no_statistics`) a sweep keeps per point, ``/points/no/...``.
+SWEEP_NO_STATISTICS = ("iterations_median", "compute_median_ms", "compute_max_ms", "T_S_ms", "deadline_misses")
+
 
 def _plan_key(config: ExperimentConfig) -> str:
     from .experiment import PLAN_SECTIONS
@@ -284,7 +287,7 @@ def run_point(job: PointJob, index: int, base: tuple[str, Any] | None = None) ->
                                    "success": bool(not run.diverged and np.all(np.abs(errors) < job.success_bound))}
             if name == "no":
                 no = no_statistics(run.statistics, config.build_timing().T_S)
-                rec.update({k: no[k] for k in ("iterations_median", "compute_median_ms", "compute_max_ms")})
+                rec.update({k: no[k] for k in SWEEP_NO_STATISTICS})
             if job.keep_signals:
                 rec.update(x=run.x, u=run.u)
             record["controllers"][name] = rec
