@@ -161,7 +161,7 @@ def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAM
         no = content["no"]
         console.print(f"NO: {no['iterations_median']:.0f} LM steps per sample (max {no['iterations_max']}), "
                       f"compute {no['compute_median_ms']:.2f} ms median, {no['compute_max_ms']:.2f} ms max per "
-                      f"sample, T_S = {no['T_S_ms']:.1f} ms")
+                      f"sample, T_S = {no['T_S_ms']:.1f} ms ({no['deadline_misses']} samples over it)")
     console.print(f"written {out}")
 
 
