@@ -34,3 +34,13 @@ controllers:
   mu_EL: 1.0e-4
   mu_NO: 0.01
   iterations: 10
+
+perturbations:
+  # Chosen: the pendulum starts 5 deg off (pushed), and the real pole is 10 %
+  # heavier, its centre of mass 5 % further out, its pivot friction twice what
+  # the model knows. The cart's mass and friction do not matter here: the
+  # input is its acceleration.
+  initial_error: [0.0, 5.0]      # m, deg
+  plant:
+    scale: {mass: [1.0, 1.1], com: [1.0, 1.05], dry: [1.0, 2.0]}
+  seed: 0

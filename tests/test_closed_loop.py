@@ -196,6 +196,15 @@ def test_vi_a_ff_misses_by_tens_of_degrees_el_by_a_few():
     assert el.max() < 3
 
 
+def test_cart_pole_el_and_no_remove_the_swing_that_ff_leaves():
+    config = _config("cart_pole_transfer.yaml")  # pole 5 deg off at t = 0, heavier and longer than modelled
+    runs = ua.run_experiment(config, ua.plan(config)).runs
+    pole = {c: abs(np.degrees(run.final_error[1])) for c, run in runs.items()}
+    assert pole["ff"] > 3  # open loop, the pendulum still swings at the goal
+    assert pole["el"] < 1 and pole["no"] < 1
+    assert all(abs(run.final_error[0]) < 0.05 for run in runs.values())  # cart within 5 cm
+
+
 def test_a_diverging_run_is_reported_not_raised():
     config = _config(VI_B, "controllers.mu_EL=1e-6")  # the paper's value: R_0 ~ 1e5 on this arm
     run = ua.run_experiment(config, _replan(config, VI_B), ["el"]).runs["el"]
