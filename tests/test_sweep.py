@@ -283,3 +283,52 @@ def test_shipped_sweeps_validate_every_point(name, points):
     assert len(sweep.points) == len(sweep.configs) == points
     assert sorted(p.stem for p in (CONFIGS / "sweeps").glob("*.yaml")) == ["iterations_vi_a", "mismatch_vi_a",
                                                                           "mu_vi_b", "roc_vi_b"]
+
+
+def _datasets(path: Path) -> dict[str, np.ndarray]:
+    with h5py.File(path, "r") as f:
+        out = {}
+        f.visititems(lambda k, obj: out.update({k: obj[()]}) if isinstance(obj, h5py.Dataset) else None)
+        return out
+
+
+def test_resume_from_a_file_without_journal_runs_only_its_missing_points(tmp_path):
+    from underact_cli.storage import save_sweep
+
+    path = write_sweep(tmp_path, controllers=["el", "no"],
+                       axes=[{"key": "perturbations.initial_error.1", "values": [-4, -1, 1, 4]}])
+    sweep = load_sweep(path)
+    ref = tmp_path / "ref.h5"
+    records = run_sweep(sweep, ref, workers=1, keep_signals=True)
+    out = tmp_path / "partial.h5"
+    save_sweep(out, sweep, {i: records[i] for i in (0, 2)})  # as a checkpoint leaves it, no journal
+    ran = []
+    resumed = run_sweep(sweep, out, workers=1, keep_signals=True, resume=True,
+                        on_progress=lambda p: ran.append(p.record["index"]) if p.record else None)
+    assert ran == [1, 3] and resumed.keys() == records.keys()
+    a, b = _datasets(ref), _datasets(out)
+    assert a.keys() == b.keys() and any(k.startswith("signals/") for k in a)
+    for k in a:
+        if k in ("sweep", "config") or k.startswith("points/") and k.split("/")[-1] in ("pid", "wall_time") \
+                or "compute" in k:
+            continue  # what differs between two runs of the same points: process and timing
+        np.testing.assert_array_equal(b[k], a[k], err_msg=k)
+    np.testing.assert_array_equal(b["points/pid"][[0, 2]], a["points/pid"][[0, 2]])  # kept, not rerun
+    # a finished sweep resumed runs nothing and rewrites the same points
+    again = []
+    run_sweep(sweep, ref, workers=1, keep_signals=True, resume=True,
+              on_progress=lambda p: again.append(p.record) if p.record else None)
+    assert again == []
+    for k, v in _datasets(ref).items():
+        np.testing.assert_array_equal(v, a[k], err_msg=k)
+
+
+def test_resume_from_the_file_of_another_sweep_is_refused(tmp_path):
+    path = write_sweep(tmp_path, controllers=["el"], axes=[{"key": "perturbations.initial_error.1", "values": [0]}])
+    out = tmp_path / "a.h5"
+    run_sweep(load_sweep(path), out, workers=1)
+    other = write_sweep(tmp_path, controllers=["el"], axes=[{"key": "perturbations.initial_error.1", "values": [1]}])
+    proc = run_cli("sweep", str(other), "-o", str(out), "--resume")
+    assert proc.returncode == 2 and "different sweep" in proc.stderr and "Traceback" not in proc.stderr
+    assert not out.with_name(out.name + ".parts").exists()
+    assert _datasets(out)["points/values"][0, 0] == 0  # the file is untouched

@@ -7,6 +7,7 @@ no file (and an older file of the same name untouched).
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import sys
@@ -186,7 +187,8 @@ def save_sweep(path: str | Path, sweep: Any, records: dict[int, dict[str, Any]])
     str_dt = h5py.string_dtype()
     with atomic_h5(path) as f:
         write_provenance(f, "sweep", sweep.base, str(sweep.path))  # /config: the base config
-        f.attrs.update(name=sweep.config.name, success_bound=sweep.config.success.max_final_error)
+        f.attrs.update(name=sweep.config.name, success_bound=sweep.config.success.max_final_error,
+                       sweep_sha256=sweep_hash(sweep))
         f["sweep"] = sweep_to_yaml(sweep)
         g = f.create_group("points")
         g["keys"] = np.array(keys, dtype=str_dt)
@@ -213,6 +215,46 @@ def save_sweep(path: str | Path, sweep: Any, records: dict[int, dict[str, Any]])
             for c, x in r["controllers"].items():
                 sg = f.create_group(f"signals/{i}/{c}")
                 sg["x"], sg["u"] = x["x"], x["u"]
+
+
+def sweep_hash(sweep: Any) -> str:
+    """SHA-256 of the sweep's fingerprint (its file and base config, resolved)."""
+    return hashlib.sha256(sweep.fingerprint.encode()).hexdigest()
+
+
+def read_sweep_records(path: str | Path, sweep: Any) -> dict[int, dict[str, Any]]:
+    """The completed points of a sweep file written by :func:`save_sweep` for ``sweep``, as the
+    records it was written from (a failed point keeps its message, not partial runs).
+
+    Raises
+    ------
+    UnderactError
+        When the file is not a sweep file of this very sweep.
+    """
+    from .sweep import SWEEP_NO_STATISTICS
+
+    path = Path(path)
+    with open_result(path, required=("points",)) as f:
+        if f.attrs.get("kind") != "sweep" or f.attrs.get("sweep_sha256") != sweep_hash(sweep):
+            raise UnderactError(f"{path}: holds a different sweep or base config; cannot resume from it")
+        g = f["points"]
+        status, error = g["status"].asstr()[()], g["error"].asstr()[()]
+        columns = {c: {k: v[()] for k, v in g[c].items()} for c in sweep.config.controllers}
+        records = {}
+        for i in np.flatnonzero(g["done"][()]):
+            i = int(i)
+            rec: dict[str, Any] = {"index": i, "status": str(status[i]), "error": str(error[i]),
+                                   "pid": int(g["pid"][i]), "wall_time": float(g["wall_time"][i]), "controllers": {}}
+            if rec["status"] == "ok":
+                for c, col in columns.items():
+                    run = {"final_error": col["final_error"][i], "diverged": bool(col["diverged"][i]),
+                           "success": bool(col["success"][i])}
+                    run.update({k: float(col[k][i]) for k in SWEEP_NO_STATISTICS if k in col})
+                    if f"signals/{i}/{c}" in f:
+                        run.update(x=f[f"signals/{i}/{c}/x"][()], u=f[f"signals/{i}/{c}/u"][()])
+                    rec["controllers"][c] = run
+            records[i] = rec
+    return records
 
 
 def _as_float(value: Any) -> float:

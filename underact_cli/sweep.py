@@ -451,11 +451,20 @@ class SweepProgress:
 def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local", scheduler: str | None = None,
               resume: bool = False, keep_signals: bool = False, checkpoint_seconds: float = 5.0,
               on_progress: Callable[[SweepProgress], None] | None = None) -> dict[int, dict[str, Any]]:
-    """Run every missing point of ``sweep`` and write ``output``; returns every record by index."""
-    from .storage import save_sweep
+    """Run every missing point of ``sweep`` and write ``output``; returns every record by index.
+
+    With ``resume``, the points already done are taken from the journal ``OUTPUT.parts/`` of an
+    unfinished run or, when there is none, from ``output`` itself (it must hold this sweep).
+    """
+    from .storage import read_sweep_records, save_sweep
 
     journal = Journal(output, sweep.fingerprint)
+    # --resume without a journal (the sweep finished, or its journal was removed): from the file itself
+    from_file = read_sweep_records(output, sweep) if resume and not journal.dir.exists() and output.exists() else {}
     records = journal.open(resume)
+    for record in from_file.values():
+        journal.add(record)
+    records.update(from_file)
     total = len(sweep.points)
     todo = [i for i in range(total) if i not in records]
     job = PointJob(sweep.configs, sweep.config.success.max_final_error, keep_signals)
