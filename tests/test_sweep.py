@@ -332,3 +332,17 @@ def test_resume_from_the_file_of_another_sweep_is_refused(tmp_path):
     assert proc.returncode == 2 and "different sweep" in proc.stderr and "Traceback" not in proc.stderr
     assert not out.with_name(out.name + ".parts").exists()
     assert _datasets(out)["points/values"][0, 0] == 0  # the file is untouched
+
+
+def test_a_rerun_does_not_replace_the_results_without_overwrite(tmp_path):
+    path = write_sweep(tmp_path, controllers=["el"], axes=[{"key": "perturbations.initial_error.1", "values": [0]}])
+    out = tmp_path / "a.h5"
+    run_sweep(load_sweep(path), out, workers=1)
+    before = out.stat().st_mtime_ns
+    proc = run_cli("sweep", str(path), "-o", str(out))
+    lines = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
+    assert proc.returncode == 2 and len(lines) == 1 and "--overwrite" in lines[0], proc.stderr
+    assert out.stat().st_mtime_ns == before
+    proc = run_cli("sweep", str(path), "-o", str(out), "--overwrite", "-j", "1")
+    assert proc.returncode == 0, proc.stderr
+    assert out.stat().st_mtime_ns > before

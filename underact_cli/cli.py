@@ -224,6 +224,8 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
               "--scheduler", help="Dask scheduler address, e.g. tcp://host:8786 (default: a local cluster).")] = None,
           resume: Annotated[bool, typer.Option("--resume", help="Run only the points the journal lacks.")] = False,
           keep_signals: Annotated[bool, typer.Option("--keep-signals", help="Store every run's states and inputs.")]
+          = False,
+          overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace an existing results file.")]
           = False) -> None:
     """Run every point of a sweep (grid and/or Monte Carlo) in parallel; store them in one HDF5 file."""
     import os
@@ -255,7 +257,8 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
             bar.update(task, completed=p.done, failures=p.failures)
 
         try:
-            records = run_sweep(sw, out, n_workers, executor, scheduler, resume, keep_signals, on_progress=update)
+            records = run_sweep(sw, out, n_workers, executor, scheduler, resume, keep_signals, on_progress=update,
+                                overwrite=overwrite)
         except KeyboardInterrupt:
             bar.stop()
             raise Interrupted(f"interrupted; the completed points are in {out} and its journal; "

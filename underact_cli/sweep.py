@@ -450,14 +450,18 @@ class SweepProgress:
 
 def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local", scheduler: str | None = None,
               resume: bool = False, keep_signals: bool = False, checkpoint_seconds: float = 5.0,
-              on_progress: Callable[[SweepProgress], None] | None = None) -> dict[int, dict[str, Any]]:
+              on_progress: Callable[[SweepProgress], None] | None = None,
+              overwrite: bool = False) -> dict[int, dict[str, Any]]:
     """Run every missing point of ``sweep`` and write ``output``; returns every record by index.
 
     With ``resume``, the points already done are taken from the journal ``OUTPUT.parts/`` of an
-    unfinished run or, when there is none, from ``output`` itself (it must hold this sweep).
+    unfinished run or, when there is none, from ``output`` itself (it must hold this sweep). An
+    existing ``output`` is replaced only with ``overwrite``: a sweep's results are not lost to a rerun.
     """
     from .storage import read_sweep_records, save_sweep
 
+    if output.exists() and not (resume or overwrite):
+        raise UnderactError(f"{output}: exists; pass --resume to continue its sweep, or --overwrite to run it again")
     journal = Journal(output, sweep.fingerprint)
     # --resume without a journal (the sweep finished, or its journal was removed): from the file itself
     from_file = read_sweep_records(output, sweep) if resume and not journal.dir.exists() and output.exists() else {}
