@@ -346,3 +346,14 @@ def test_a_rerun_does_not_replace_the_results_without_overwrite(tmp_path):
     proc = run_cli("sweep", str(path), "-o", str(out), "--overwrite", "-j", "1")
     assert proc.returncode == 0, proc.stderr
     assert out.stat().st_mtime_ns > before
+
+
+def test_dry_run_lists_the_validated_points_and_writes_nothing(tmp_path):
+    out = tmp_path / "dry.h5"
+    proc = run_cli("sweep", str(CONFIGS / "sweeps" / "roc_vi_b.yaml"), "-o", str(out), "--dry-run")
+    assert proc.returncode == 0, proc.stderr
+    assert "121 points, every one valid" in proc.stdout and "and 101 more" in proc.stdout
+    sweep = load_sweep(CONFIGS / "sweeps" / "roc_vi_b.yaml")
+    assert all(f"perturbations.initial_error.0={p['perturbations.initial_error.0']}" in proc.stdout
+               for p in sweep.points[:20])
+    assert not out.exists() and not out.with_name(out.name + ".parts").exists()

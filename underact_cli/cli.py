@@ -11,8 +11,9 @@ from typing import Annotated, Any, Optional
 
 import numpy as np
 import typer
-from rich.console import Console
+from rich.console import Console, Group
 from rich.table import Table
+from rich.text import Text
 
 from .config import ExperimentConfig, load_config
 from .errors import Interrupted, UnderactError
@@ -226,6 +227,8 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
           keep_signals: Annotated[bool, typer.Option("--keep-signals", help="Store every run's states and inputs.")]
           = False,
           overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace an existing results file.")]
+          = False,
+          dry_run: Annotated[bool, typer.Option("--dry-run", help="Validate every point and list them; run nothing.")]
           = False) -> None:
     """Run every point of a sweep (grid and/or Monte Carlo) in parallel; store them in one HDF5 file."""
     import os
@@ -241,6 +244,9 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
         raise UnderactError("--scheduler: needs --executor dask")
     sw = load_sweep(sweep_file)
     out = output or Path("results") / f"{sw.config.name}_sweep.h5"
+    if dry_run:
+        console.print(_points_table(sw, out))
+        return
     n_workers = workers or os.cpu_count() or 1
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                TextColumn("[red]{task.fields[failures]} failed[/]"), TimeElapsedColumn(), TextColumn("eta"),
@@ -268,6 +274,27 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
 
     console.print(f"{len(records)} points, {failed} failed; written {out}")
     console.print(render_sweep(sweep_summary(read_sweep(out)), "table"))
+
+
+#: Points listed by ``underact sweep --dry-run``; the rest are counted.
+DRY_RUN_ROWS = 20
+
+
+def _points_table(sw: Any, out: Path) -> Group:
+    """What ``--dry-run`` prints: the sweep in a line, its fixed overrides, and its first points."""
+    from rich.markup import escape
+
+    from .sweep import point_overrides
+
+    lines = [f"sweep {sw.config.name}: {len(sw.points)} points, every one valid; controllers "
+             f"{', '.join(sw.config.controllers)}; would write {out}"]
+    lines += [f"every point: {assignment}" for assignment in sw.config.set]
+    t = Table("point", "overrides")
+    for i, point in enumerate(sw.points[:DRY_RUN_ROWS]):
+        t.add_row(str(i), escape(" ".join(point_overrides(point))))
+    if len(sw.points) > DRY_RUN_ROWS:
+        t.add_row("...", f"and {len(sw.points) - DRY_RUN_ROWS} more")
+    return Group(*(Text(line) for line in lines), t)
 
 
 def main() -> None:
