@@ -76,6 +76,8 @@ def test_random_samples_are_reproducible_for_a_seed(tmp_path):
     ({"axes": [{"key": "controllers.mu_EL", "linspace": {"start": 0, "stop": 1, "num": 2},
                 "values": [1]}]}, "exactly one of values"),
     ({}, "give axes, random samples or both"),
+    ({"base": "missing.yaml", "axes": [{"key": "perturbations.seed", "values": [0]}]}, "base: "),
+    ({"axes": [{"key": "perturbations.seed", "values": [0]}], "sucess": {"max_final_error": 1}}, "sucess: unknown key"),
 ])
 def test_bad_sweeps_are_rejected_before_any_point_runs(tmp_path, body, message):
     path = write_sweep(tmp_path, **body)

@@ -189,6 +189,8 @@ def load_sweep(path: str | Path) -> Sweep:
     except ValidationError as err:
         raise ConfigError(_format_validation_error(str(path), err)) from None
     base_path = (path.parent / sweep.base).resolve()
+    if not base_path.is_file():
+        raise ConfigError(f"{path}: base: {base_path}: no such file")
     base_data = read_yaml(base_path)
     for assignment in sweep.set:
         apply_override(base_data, assignment, f"{path}: set")
