@@ -347,15 +347,15 @@ def test_resume_from_the_file_of_another_sweep_is_refused(tmp_path):
 def test_a_rerun_does_not_replace_the_results_without_overwrite(tmp_path):
     path = write_sweep(tmp_path, controllers=["el"], axes=[{"key": "perturbations.initial_error.1", "values": [0]}])
     out = tmp_path / "a.h5"
-    run_sweep(load_sweep(path), out, workers=1)
+    out.write_bytes(b"earlier results")
     before = out.stat().st_mtime_ns
     proc = run_cli("sweep", str(path), "-o", str(out))
     lines = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
     assert proc.returncode == 2 and len(lines) == 1 and "--overwrite" in lines[0], proc.stderr
-    assert out.stat().st_mtime_ns == before
+    assert out.read_bytes() == b"earlier results"
     proc = run_cli("sweep", str(path), "-o", str(out), "--overwrite", "-j", "1")
     assert proc.returncode == 0, proc.stderr
-    assert out.stat().st_mtime_ns > before
+    assert read_sweep(out).done.all()
 
 
 def test_dry_run_lists_the_validated_points_and_writes_nothing(tmp_path):

@@ -450,6 +450,21 @@ class SweepProgress:
     resumed: int = 0
 
 
+def _points_done(sweep: Sweep, output: Path, journal: Journal, resume: bool,
+                 overwrite: bool) -> dict[int, dict[str, Any]]:
+    """Open the journal; the points already done (none unless ``resume``), all in the journal."""
+    from .storage import read_sweep_records
+
+    if output.exists() and not (resume or overwrite):
+        raise UnderactError(f"{output}: exists; pass --resume to continue its sweep, or --overwrite to run it again")
+    # --resume without a journal (the sweep finished, or its journal was removed): from the file itself
+    from_file = read_sweep_records(output, sweep) if resume and not journal.dir.exists() and output.exists() else {}
+    records = journal.open(resume)
+    for record in from_file.values():
+        journal.add(record)
+    return records | from_file
+
+
 def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local", scheduler: str | None = None,
               resume: bool = False, keep_signals: bool = False, checkpoint_seconds: float = 5.0,
               on_progress: Callable[[SweepProgress], None] | None = None,
@@ -460,17 +475,10 @@ def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local",
     unfinished run or, when there is none, from ``output`` itself (it must hold this sweep). An
     existing ``output`` is replaced only with ``overwrite``: a sweep's results are not lost to a rerun.
     """
-    from .storage import read_sweep_records, save_sweep
+    from .storage import save_sweep
 
-    if output.exists() and not (resume or overwrite):
-        raise UnderactError(f"{output}: exists; pass --resume to continue its sweep, or --overwrite to run it again")
     journal = Journal(output, sweep.fingerprint)
-    # --resume without a journal (the sweep finished, or its journal was removed): from the file itself
-    from_file = read_sweep_records(output, sweep) if resume and not journal.dir.exists() and output.exists() else {}
-    records = journal.open(resume)
-    for record in from_file.values():
-        journal.add(record)
-    records.update(from_file)
+    records = _points_done(sweep, output, journal, resume, overwrite)
     total = len(sweep.points)
     todo = [i for i in range(total) if i not in records]
     job = PointJob(sweep.configs, sweep.config.success.max_final_error, keep_signals)
