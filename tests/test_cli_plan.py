@@ -102,3 +102,23 @@ def test_open_result_rejects_foreign_files(tmp_path):
         open_result(foreign)
     with pytest.raises(UnderactError, match="no such file"):
         open_result(tmp_path / "c.h5")
+
+
+def test_ctrl_c_while_planning_leaves_no_file_and_one_line(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "plan.h5"
+    proc = subprocess.Popen([sys.executable, "-m", "underact_cli.cli", "plan", str(CONFIGS / "paper_vi_a_3link.yaml"),
+                             "-o", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    time.sleep(3.0)  # VI-A plans for 8 s or more: the pool of planning attempts is running
+    assert proc.poll() is None, "planning ended before the interrupt"
+    os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C: to the process group, the pool's workers too
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "Traceback" not in stderr, stderr
+    assert [line for line in stderr.splitlines() if line.strip()] == ["error: interrupted; no result file was written"]
+    assert list(tmp_path.iterdir()) == []  # neither the file nor a temporary one
