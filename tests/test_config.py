@@ -143,3 +143,43 @@ def test_units_are_converted_to_si():
     config = ua.load_config(BASE)
     assert config.q_goal == pytest.approx([1.5707963267948966, 0.7853981633974483])
     assert config.build_timing().T_S == pytest.approx(0.032)
+
+
+def _accepts(schema: dict, defs: dict, value: object) -> bool:
+    """Whether every key of ``value`` is one the JSON Schema allows (types are pydantic's to check)."""
+    if "$ref" in schema:
+        return _accepts(defs[schema["$ref"].split("/")[-1]], defs, value)
+    branches = schema.get("anyOf") or schema.get("oneOf")
+    if branches:
+        return any(_accepts(b, defs, value) for b in branches)
+    if isinstance(value, dict) and schema.get("type") == "object" and "properties" in schema:
+        assert schema.get("additionalProperties") is False  # editors flag unknown keys, as underact does
+        return all(k in schema["properties"] and _accepts(schema["properties"][k], defs, v) for k, v in value.items())
+    if isinstance(value, dict):
+        return schema.get("type") == "object" and all(_accepts(schema.get("additionalProperties", {}), defs, v)
+                                                      for v in value.values())
+    if isinstance(value, list) and "items" in schema:
+        return all(_accepts(schema["items"], defs, v) for v in value)
+    return not isinstance(value, dict)
+
+
+@pytest.mark.parametrize("kind, pattern", [("config", "*.yaml"), ("sweep", "sweeps/*.yaml")])
+def test_json_schema_takes_every_key_of_the_shipped_files_and_no_other(kind, pattern):
+    import json
+
+    from underact_cli.config import read_yaml
+
+    proc = run_cli("schema", kind)
+    assert proc.returncode == 0, proc.stderr
+    schema = json.loads(proc.stdout)
+    files = sorted(CONFIGS.glob(pattern))
+    assert files
+    for path in files:
+        data = read_yaml(path)
+        assert _accepts(schema, schema.get("$defs", {}), data), path
+        nested = next(v for v in data.values() if isinstance(v, dict))
+        nested["misspelt_key"] = 1
+        assert not _accepts(schema, schema.get("$defs", {}), data), path
+        del nested["misspelt_key"]
+        data["naem"] = "misspelt"
+        assert not _accepts(schema, schema.get("$defs", {}), data), path

@@ -276,6 +276,21 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
     console.print(render_sweep(sweep_summary(read_sweep(out)), "table"))
 
 
+@app.command()
+@_one_line_errors
+def schema(kind: Annotated[str, typer.Argument(help="config (experiment configs) or sweep (sweep files).")]
+           = "config") -> None:
+    """Print the JSON Schema of experiment configs or sweep files, for editors that check YAML as it is typed."""
+    import json
+
+    from .sweep import SweepConfig
+
+    models = {"config": ExperimentConfig, "sweep": SweepConfig}
+    if kind not in models:
+        raise UnderactError(f"schema: expected config or sweep (got {kind!r})")
+    sys.stdout.write(json.dumps(models[kind].model_json_schema(), indent=2) + "\n")
+
+
 #: Points listed by ``underact sweep --dry-run``; the rest are counted.
 DRY_RUN_ROWS = 20
 
