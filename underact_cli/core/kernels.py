@@ -316,26 +316,29 @@ def _rk4_step(kind, mode, params, free, known, inp, n, x, u, h, with_jac, mats, 
             ks[s, n + i] = D[i, 0]
         if not with_jac:
             continue
+        # Y = W + c_s h dk_{s-1}, built in layer 4 (free until the end of the step)
         ch = c * h
-        for col in range(nz):
-            # Y = W + ch dk_{s-1};  K Y = [Y_bottom; Jp Y_top + Jv Y_bottom]
-            for i in range(n):
-                w = 1.0 if col == n + i else 0.0
-                dks[s, i, col] = w + (ch * dks[s - 1, n + i, col] if s > 0 else 0.0)
-            for i in range(n):
-                acc = D[i, 1 + col] if col >= nx else 0.0  # [0 | U_s]
-                for j in range(n):
-                    ytop = (1.0 if col == j else 0.0) + (ch * dks[s - 1, j, col] if s > 0 else 0.0)
-                    acc += D[i, 1 + j] * ytop + D[i, 1 + n + j] * dks[s, j, col]
-                dks[s, n + i, col] = acc
+        for i in range(nx):
+            for col in range(nz):
+                dks[4, i, col] = ch * dks[s - 1, i, col] if s > 0 else 0.0
+            dks[4, i, i] += 1.0
+        # dk_s = K_s Y + [0 | U_s],  K_s Y = [Y_bottom; Jq Y_top + Jv Y_bottom]
+        for i in range(n):
+            for col in range(nz):
+                dks[s, i, col] = dks[4, n + i, col]
+                dks[s, n + i, col] = D[i, 1 + col] if col >= nx else 0.0
+            for j in range(n):
+                jq, jv = D[i, 1 + j], D[i, 1 + n + j]
+                for col in range(nz):
+                    dks[s, n + i, col] += jq * dks[4, j, col] + jv * dks[4, n + j, col]
     for i in range(nx):
         ks[4, i] = x[i] + h / 6.0 * (ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i])
     if with_jac:
         for i in range(nx):
             for col in range(nz):
-                w = 1.0 if col == i else 0.0
-                dks[4, i, col] = w + h / 6.0 * (dks[0, i, col] + 2.0 * dks[1, i, col]
-                                                + 2.0 * dks[2, i, col] + dks[3, i, col])
+                dks[4, i, col] = h / 6.0 * (dks[0, i, col] + 2.0 * dks[1, i, col] + 2.0 * dks[2, i, col]
+                                            + dks[3, i, col])
+            dks[4, i, i] += 1.0
     return ok
 
 
@@ -365,7 +368,7 @@ def rollout(kind, mode, params, free, known, inp, n, x0, u, block_len, substeps,
     dks = np.zeros((5, nx, nx + n_u))
     xcur = np.zeros(nx)
     ucur = np.zeros(n_u)
-    tmp = np.zeros(nx)
+    tmp = np.zeros((nx, Z.shape[1]) if with_jac else (1, 1))
     for i in range(nx):
         xcur[i] = x0[i]
         X[0, i] = x0[i]
@@ -387,16 +390,17 @@ def rollout(kind, mode, params, free, known, inp, n, x0, u, block_len, substeps,
                     xcur[i] = ks[4, i]
                 if with_jac:
                     # Z <- Phi_x Z + Phi_u E_b, with Phi = dks[4]
-                    for c in range(ncols):
-                        for i in range(nx):
-                            acc = 0.0
-                            for j in range(nx):
-                                acc += dks[4, i, j] * Z[j, c]
-                            tmp[i] = acc
-                        for i in range(nx):
-                            Z[i, c] = tmp[i]
-                    for c in range(n_u):
-                        for i in range(nx):
+                    for i in range(nx):
+                        for c in range(ncols):
+                            tmp[i, c] = 0.0
+                        for j in range(nx):
+                            phi = dks[4, i, j]
+                            for c in range(ncols):
+                                tmp[i, c] += phi * Z[j, c]
+                    for i in range(nx):
+                        for c in range(ncols):
+                            Z[i, c] = tmp[i, c]
+                        for c in range(n_u):
                             Z[i, nx + b * n_u + c] += dks[4, i, nx + c]
             sample += 1
             for i in range(nx):
