@@ -65,6 +65,10 @@ class PlanningSettings:
         Stages of the goal and friction continuations.
     lambda0 : float
         Initial regulariser ``lambda`` (relative to the mean of ``diag(S S^T)``).
+    stall_window, stall_decrease : int, float
+        An attempt stops as stalled (at a local minimum of the residual) when
+        ``stall_window`` iterations lowered the residual by less than the
+        fraction ``stall_decrease``.
     """
 
     tolerance: float = 1e-10
@@ -74,6 +78,8 @@ class PlanningSettings:
     start_scale: float | None = None
     continuation_stages: int = 6
     lambda0: float = 1e-2
+    stall_window: int = 25
+    stall_decrease: float = 1e-3
 
 
 @dataclass
@@ -159,7 +165,11 @@ def _feasibility(model: DiscreteModel, block_len: int, x0: Array, goal: Array, i
     scale = float(np.mean(np.sum(cur.S**2, axis=1))) or 1.0
     lam = settings.lambda0 * scale
     it = 0
+    history = [cur.residual]
     while it < max_iterations and cur.residual >= settings.tolerance and lam < 1e12 * scale:
+        if len(history) > settings.stall_window and \
+                cur.residual > (1.0 - settings.stall_decrease) * history[-1 - settings.stall_window]:
+            break  # stalled at a local minimum of the residual
         it += 1
         step = -_regularised_right_solve(cur.S, cur.e, lam).reshape(cur.u.shape)
         new = _evaluate(model, block_len, x0, goal, cur.u + step)
@@ -168,6 +178,7 @@ def _feasibility(model: DiscreteModel, block_len: int, x0: Array, goal: Array, i
             lam = max(lam / 5.0, 1e-14 * scale)
         else:
             lam *= 8.0
+        history.append(cur.residual)
     return cur, it
 
 
@@ -230,16 +241,20 @@ class _AttemptSpec:
 
 
 def _continuation(spec: _AttemptSpec) -> Attempt:
-    """Solve a sequence of problems, each started from the previous solution (one stage: a direct solve)."""
+    """Solve a sequence of problems, each started from the previous solution (one stage: a direct solve);
+    stops at the first stage that does not converge, with the residual to the last stage's goal."""
     u, total = spec.u0, 0
     attempt = None
     for model, goal in zip(spec.models, spec.goals):
         attempt = _min_norm_solve(model, spec.block_len, spec.x0, goal, u, spec.settings, spec.strategy)
         total += attempt.iterations
-        if not np.all(np.isfinite(attempt.u)):
+        if not attempt.converged:  # the path of solutions is lost: later stages start from a non-solution
             break
         u = attempt.u
     assert attempt is not None
+    if not attempt.converged and len(spec.goals) > 1:
+        final = _evaluate(spec.models[-1], spec.block_len, spec.x0, spec.goals[-1], attempt.u)
+        attempt.residual = final.residual if final is not None else np.inf  # against the final goal
     attempt.iterations = total
     return attempt
 
