@@ -62,13 +62,14 @@ def _one_line_errors(func: Callable[..., Any]) -> Callable[..., Any]:
 def _planning_map() -> Iterator[Callable[..., Any]]:
     """A process pool's ``map`` over the cores for the planner's independent attempts (plain ``map`` on one)."""
     import os
-    from concurrent.futures import ProcessPoolExecutor
+
+    from .workers import worker_pool
 
     cores = os.cpu_count() or 1
     if cores == 1:
         yield map
         return
-    with ProcessPoolExecutor(cores) as pool:
+    with worker_pool(cores) as pool:
         yield pool.map
 
 

@@ -391,18 +391,16 @@ def _local(sweep: Sweep, job: PointJob, todo: list[int], workers: int) -> Iterat
         for i in todo:
             yield run_point(job, i, base)
         return
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import as_completed
+
+    from .workers import worker_pool
 
     # the job (every point's config) goes to each worker once, not with every task
-    with ProcessPoolExecutor(workers, initializer=_init_worker, initargs=(job,)) as pool:
+    with worker_pool(workers, initializer=_init_worker, initargs=(job,)) as pool:
         base = _plan_base(sweep, todo, pool.map)
         futures = [pool.submit(_run_in_worker, i, base) for i in todo]
-        try:
-            for fut in as_completed(futures):
-                yield fut.result()
-        finally:
-            for fut in futures:
-                fut.cancel()
+        for fut in as_completed(futures):  # on an interrupt, worker_pool cancels the rest
+            yield fut.result()
 
 
 #: Seconds to wait for a Dask scheduler.

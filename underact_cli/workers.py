@@ -1,0 +1,50 @@
+"""Local worker processes that leave Ctrl-C to the main process.
+
+Ctrl-C in a terminal signals the whole process group. Workers of a plain
+``ProcessPoolExecutor`` then raise ``KeyboardInterrupt`` too, and an idle one
+prints its traceback. The workers here ignore SIGINT; the main process gets
+the ``KeyboardInterrupt``, cancels what has not started and stops the workers
+at once instead of waiting for their running tasks.
+"""
+
+from __future__ import annotations
+
+import signal
+from collections.abc import Callable, Iterator
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
+from typing import Any
+
+
+def _ignore_sigint_then(initializer: Callable[..., Any] | None, *initargs: Any) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if initializer is not None:
+        initializer(*initargs)
+
+
+@contextmanager
+def worker_pool(workers: int, initializer: Callable[..., Any] | None = None,
+                initargs: tuple[Any, ...] = ()) -> Iterator[ProcessPoolExecutor]:
+    """A process pool of ``workers`` processes whose workers ignore SIGINT.
+
+    On leaving the block by an exception (a ``KeyboardInterrupt`` among them),
+    pending tasks are cancelled and the workers terminated; on a normal exit
+    the pool shuts down as usual.
+    """
+    pool = ProcessPoolExecutor(workers, initializer=_ignore_sigint_then, initargs=(initializer, *initargs))
+    try:
+        yield pool
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        _terminate(pool)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _terminate(pool: ProcessPoolExecutor) -> None:
+    terminate_workers = getattr(pool, "terminate_workers", None)  # Python >= 3.14
+    if terminate_workers is not None:
+        terminate_workers()
+        return
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
+        process.terminate()
