@@ -104,3 +104,35 @@ def test_cart_pole_transfer_plans_rest_to_rest():
     # acceleration input: the cart follows the held accelerations exactly
     np.testing.assert_allclose(np.diff(plan.x_hat[:, 2]) / config.build_timing().T_S,
                                plan.u_samples[:, 0], rtol=1e-9, atol=1e-9)
+
+
+def _vi_a_problem():
+    config = ua.load_config(CONFIGS / "paper_vi_a_3link.yaml")
+    timing = config.build_timing()
+    model = DiscreteModel(config.build_robot(), timing.T_S, timing.substeps)
+    n = config.robot.n
+    x0 = np.concatenate([config.q_start, np.zeros(n)])
+    xg = np.concatenate([config.q_goal, np.zeros(n)])
+    return model, timing, x0, xg
+
+
+def test_a_stalled_attempt_stops_early_where_running_on_would_not_get_further():
+    from underact_cli.core.planning import _min_norm_solve
+
+    model, timing, x0, xg = _vi_a_problem()  # from zero, the 3-link turn sticks at a local minimum
+    u0 = np.zeros((timing.m, 1))
+    stopped = _min_norm_solve(model, timing.samples_per_T, x0, xg, u0, PlanningSettings(), "zero")
+    full = _min_norm_solve(model, timing.samples_per_T, x0, xg, u0, PlanningSettings(stall_decrease=0.0), "zero")
+    assert not stopped.converged and not full.converged
+    assert stopped.iterations < 0.5 * full.iterations == 0.5 * PlanningSettings().max_iterations
+    assert stopped.residual == pytest.approx(full.residual, rel=1e-2)  # 175 more iterations: < 1 % lower
+
+
+def test_a_continuation_stops_at_its_first_unconverged_stage_with_the_final_goal_residual():
+    config, plan = paper_plan("paper_vi_a_3link.yaml")
+    (cont,) = [a for a in plan.feedforward.attempts if a.strategy.startswith("goal continuation")]
+    assert not cont.converged
+    assert cont.iterations <= 3 * PlanningSettings().max_iterations  # one stage, not six
+    model, timing, x0, xg = _vi_a_problem()
+    x_end = model.rollout(x0, cont.u, timing.samples_per_T, jacobians=False)[0]
+    assert cont.residual == pytest.approx(np.linalg.norm(x_end - xg), rel=1e-12)

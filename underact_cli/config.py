@@ -142,10 +142,14 @@ class PlanningConfig(_Strict):
     seed: int = 0
     start_scale: PositiveFloat | None = None
     continuation_stages: PositiveInt = 6
+    stall_window: PositiveInt = Field(25, description="iterations over which a stalled attempt is detected")
+    stall_decrease: float = Field(1e-3, ge=0, lt=1, description="least relative residual decrease in that "
+                                  "window; 0 never stops an attempt as stalled")
 
     def settings(self) -> PlanningSettings:
         return PlanningSettings(self.tolerance, self.max_iterations, self.random_starts, self.seed,
-                                self.start_scale, self.continuation_stages)
+                                self.start_scale, self.continuation_stages, stall_window=self.stall_window,
+                                stall_decrease=self.stall_decrease)
 
 
 # -- perturbations and reference -------------------------------------------------
