@@ -47,6 +47,7 @@ class DiscreteModel:
     dt: float
     substeps: int = 4
     _kernel_args: tuple = field(init=False, repr=False, compare=False)
+    _sizes: tuple[int, int] = field(init=False, repr=False, compare=False)  # (nx, n_u), read per call
 
     def __post_init__(self) -> None:
         if self.dt <= 0 or self.substeps < 1:
@@ -62,17 +63,18 @@ class DiscreteModel:
         mode = kernels.TORQUE if torque else kernels.ACCELERATION
         args = (r.kind, mode, r.kernel_params(), free, known, inp, r.n)
         object.__setattr__(self, "_kernel_args", args)
+        object.__setattr__(self, "_sizes", (2 * r.n, int(active.size)))
 
     # -- sizes -------------------------------------------------------------
     @property
     def nx(self) -> int:
         """State dimension ``2 n``."""
-        return 2 * self.robot.n
+        return self._sizes[0]
 
     @property
     def n_u(self) -> int:
         """Inputs per sample."""
-        return self.robot.n_u
+        return self._sizes[1]
 
     @property
     def h(self) -> float:

@@ -151,7 +151,7 @@ class PlanarArm(_RigidBodyDynamics):
     @property
     def n_u(self) -> int:
         """Number of inputs (one per active joint)."""
-        return int(self.active.size)
+        return sum(link.active for link in self.links)
 
     @property
     def coordinate_is_angle(self) -> NDArray[np.bool_]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -52,9 +53,9 @@ class RunResult:
 
 
 def _divergence(x: Array, x_hat: Array, n: int, bound: float) -> str:
-    if not np.all(np.isfinite(x)):
+    if not math.isfinite(float(x.sum())):  # a NaN or an infinity anywhere makes the sum non-finite
         return "non-finite state"
-    err = np.max(np.abs(x[:n] - x_hat[:n]))
+    err = float(np.abs(x[:n] - x_hat[:n]).max())
     return f"position error {np.degrees(err):.1f} deg beyond the bound" if err > bound else ""
 
 
