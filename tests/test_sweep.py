@@ -339,7 +339,8 @@ def test_resume_from_the_file_of_another_sweep_is_refused(tmp_path):
     run_sweep(load_sweep(path), out, workers=1)
     other = write_sweep(tmp_path, controllers=["el"], axes=[{"key": "perturbations.initial_error.1", "values": [1]}])
     proc = run_cli("sweep", str(other), "-o", str(out), "--resume")
-    assert proc.returncode == 2 and "different sweep" in proc.stderr and "Traceback" not in proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert proc.returncode == 2 and len(lines) == 1 and "different sweep" in lines[0], proc.stderr
     assert not out.with_name(out.name + ".parts").exists()
     assert _datasets(out)["points/values"][0, 0] == 0  # the file is untouched
 
@@ -350,7 +351,7 @@ def test_a_rerun_does_not_replace_the_results_without_overwrite(tmp_path):
     out.write_bytes(b"earlier results")
     before = out.stat().st_mtime_ns
     proc = run_cli("sweep", str(path), "-o", str(out))
-    lines = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]  # no progress bar before the check
     assert proc.returncode == 2 and len(lines) == 1 and "--overwrite" in lines[0], proc.stderr
     assert out.read_bytes() == b"earlier results"
     proc = run_cli("sweep", str(path), "-o", str(out), "--overwrite", "-j", "1")

@@ -252,24 +252,29 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                TextColumn("[red]{task.fields[failures]} failed[/]"), TimeElapsedColumn(), TextColumn("eta"),
                TimeRemainingColumn())
-    with Progress(*columns, console=err_console, transient=False) as bar:
-        plural = "s" * (n_workers != 1)
-        task = bar.add_task(f"{sw.config.name} ({executor}, {n_workers} worker{plural})", total=len(sw.points),
-                            failures=0)
+    # the bar appears with the first progress report, after the checks of the output and journal
+    bar = Progress(*columns, console=err_console, transient=False)
+    plural = "s" * (n_workers != 1)
+    task = bar.add_task(f"{sw.config.name} ({executor}, {n_workers} worker{plural})", total=len(sw.points),
+                        failures=0)
 
-        def update(p: Any) -> None:
-            if p.record is None and p.resumed:
-                bar.console.print(f"resuming: {p.resumed} of {p.total} points were done; running the other "
-                                  f"{p.total - p.resumed}", highlight=False)
-            bar.update(task, completed=p.done, failures=p.failures)
+    def update(p: Any) -> None:
+        if not bar.live.is_started:
+            bar.start()
+        if p.record is None and p.resumed:
+            bar.console.print(f"resuming: {p.resumed} of {p.total} points were done; running the other "
+                              f"{p.total - p.resumed}", highlight=False)
+        bar.update(task, completed=p.done, failures=p.failures)
 
-        try:
-            records = run_sweep(sw, out, n_workers, executor, scheduler, resume, keep_signals, on_progress=update,
-                                overwrite=overwrite)
-        except KeyboardInterrupt:
+    try:
+        records = run_sweep(sw, out, n_workers, executor, scheduler, resume, keep_signals, on_progress=update,
+                            overwrite=overwrite)
+    except KeyboardInterrupt:
+        raise Interrupted(f"interrupted; the completed points are in {out} and its journal; "
+                          f"continue with --resume") from None
+    finally:
+        if bar.live.is_started:
             bar.stop()
-            raise Interrupted(f"interrupted; the completed points are in {out} and its journal; "
-                                f"continue with --resume") from None
     failed = sum(r["status"] != "ok" for r in records.values())
     from .report import read_sweep, render_sweep, sweep_summary
 

@@ -235,7 +235,12 @@ def read_sweep_records(path: str | Path, sweep: Any) -> dict[int, dict[str, Any]
 
     path = Path(path)
     with open_result(path, required=("points",)) as f:
-        if f.attrs.get("kind") != "sweep" or f.attrs.get("sweep_sha256") != sweep_hash(sweep):
+        if f.attrs.get("kind") != "sweep":
+            raise UnderactError(f"{path}: not a sweep file; cannot resume from it")
+        if "sweep_sha256" not in f.attrs:
+            raise UnderactError(f"{path}: written by an underact that did not record the sweep's hash; "
+                                "cannot resume from it (run it again with --overwrite)")
+        if f.attrs["sweep_sha256"] != sweep_hash(sweep):
             raise UnderactError(f"{path}: holds a different sweep or base config; cannot resume from it")
         g = f["points"]
         status, error = g["status"].asstr()[()], g["error"].asstr()[()]
