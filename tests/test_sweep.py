@@ -115,16 +115,19 @@ def _final(path: Path) -> dict[str, np.ndarray]:
             | {"done": f["points/done"][()]}
 
 
-@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["crash", "ctrl-c"])  # Ctrl-C: to the group
-def test_resume_after_a_kill_runs_only_the_missing_points(tmp_path, sig):
+@pytest.mark.parametrize("sig, executor", [(signal.SIGKILL, "local"), (signal.SIGINT, "local"),
+                                           (signal.SIGINT, "dask")], ids=["crash", "ctrl-c", "ctrl-c-dask"])
+def test_resume_after_a_kill_runs_only_the_missing_points(tmp_path, sig, executor):
+    if executor == "dask":
+        pytest.importorskip("distributed")
     sweep_path = _resume_sweep(tmp_path)
     ref = tmp_path / "ref.h5"
     run_sweep(load_sweep(sweep_path), ref, workers=1)
     out = tmp_path / "killed.h5"
     parts = out.with_name(out.name + ".parts")
     proc = subprocess.Popen([sys.executable, "-m", "underact_cli.cli", "sweep", str(sweep_path), "-o", str(out),
-                             "-j", "2"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                             "-j", "2", "--executor", executor], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                            text=True, start_new_session=True)  # Ctrl-C: SIGINT to the process group
     deadline = time.monotonic() + 120
     while len(list(parts.glob("point_*.pkl"))) < 4 and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
@@ -134,7 +137,7 @@ def test_resume_after_a_kill_runs_only_the_missing_points(tmp_path, sig):
     assert 4 <= len(done_before) < 16, "the kill came too late to test a resume"
     if sig == signal.SIGINT:
         errors = [line for line in stderr.splitlines() if line.startswith("error:")]
-        assert proc.returncode == 130 and "Traceback" not in stderr, stderr
+        assert proc.returncode == 130 and "Traceback" not in stderr and "WARNING" not in stderr, stderr
         assert len(errors) == 1 and "--resume" in errors[0]
         with h5py.File(out, "r") as f:  # written on the way out: every journaled point, nothing else
             assert set(np.flatnonzero(f["points/done"][()])) == done_before

@@ -20,6 +20,7 @@ from __future__ import annotations
 import copy
 import itertools
 import json
+import logging
 import os
 import pickle
 import time
@@ -36,6 +37,7 @@ from pydantic import Field, PositiveFloat, PositiveInt, ValidationError, model_v
 from .config import (ControllerName, ExperimentConfig, _format_validation_error, _Strict, apply_override,
                      read_yaml, validate_config)
 from .errors import ConfigError, UnderactError
+from .workers import ignoring_sigint, worker_pool
 
 
 # -- sweep files -----------------------------------------------------------------
@@ -393,8 +395,6 @@ def _local(sweep: Sweep, job: PointJob, todo: list[int], workers: int) -> Iterat
         return
     from concurrent.futures import as_completed
 
-    from .workers import worker_pool
-
     # the job (every point's config) goes to each worker once, not with every task
     with worker_pool(workers, initializer=_init_worker, initargs=(job,)) as pool:
         base = _plan_base(sweep, todo, pool.map)
@@ -415,8 +415,9 @@ def _dask(sweep: Sweep, job: PointJob, todo: list[int], workers: int,
         raise UnderactError("--executor dask: needs dask.distributed (pip install 'dask[distributed]')") from None
     cluster = None
     if scheduler is None:
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address=None)
+        with ignoring_sigint():  # its worker processes inherit it: Ctrl-C is the main process's to handle
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   dashboard_address=None, silence_logs=logging.ERROR)
     try:
         client = Client(cluster if cluster is not None else scheduler, timeout=CONNECT_TIMEOUT)
     except OSError as exc:

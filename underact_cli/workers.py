@@ -1,4 +1,4 @@
-"""Local worker processes that leave Ctrl-C to the main process.
+"""Worker processes that leave Ctrl-C to the main process.
 
 Ctrl-C in a terminal signals the whole process group. Workers of a plain
 ``ProcessPoolExecutor`` then raise ``KeyboardInterrupt`` too, and an idle one
@@ -10,10 +10,25 @@ at once instead of waiting for their running tasks.
 from __future__ import annotations
 
 import signal
+import threading
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from typing import Any
+
+
+@contextmanager
+def ignoring_sigint() -> Iterator[None]:
+    """SIGINT ignored in this process for the block, and so in the processes started in it
+    (a child inherits an ignored signal; Python then leaves it ignored). A no-op off the main thread."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _ignore_sigint_then(initializer: Callable[..., Any] | None, *initargs: Any) -> None:
