@@ -50,16 +50,19 @@ def worker_pool(workers: int, initializer: Callable[..., Any] | None = None,
     try:
         yield pool
     except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
         _terminate(pool)
         raise
     pool.shutdown(wait=True)
 
 
 def _terminate(pool: ProcessPoolExecutor) -> None:
+    """Cancel the pending tasks and stop the workers without waiting for their running tasks."""
     terminate_workers = getattr(pool, "terminate_workers", None)  # Python >= 3.14
     if terminate_workers is not None:
         terminate_workers()
         return
-    for process in list((getattr(pool, "_processes", None) or {}).values()):
+    # before Python 3.14 the processes are only reachable privately, and only until shutdown
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
         process.terminate()

@@ -1,0 +1,47 @@
+"""Worker pools: Ctrl-C is the main process's; an interrupt stops the workers at once."""
+
+from __future__ import annotations
+
+import signal
+import time
+
+import pytest
+
+from underact_cli.workers import ignoring_sigint, worker_pool
+
+
+def _sigint_disposition(_: int) -> object:
+    return signal.getsignal(signal.SIGINT)
+
+
+def _spin(seconds: float) -> float:
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < seconds:
+        pass
+    return seconds
+
+
+def test_workers_ignore_sigint():
+    with worker_pool(2) as pool:
+        assert list(pool.map(_sigint_disposition, range(4))) == [signal.SIG_IGN] * 4
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # the main process keeps its handler
+
+
+def test_an_exception_in_the_block_terminates_running_workers():
+    with pytest.raises(KeyboardInterrupt):
+        with worker_pool(2) as pool:
+            futures = [pool.submit(_spin, 60.0) for _ in range(4)]
+            _spin(0.5)  # the first two are running
+            processes = list(pool._processes.values())
+            raise KeyboardInterrupt
+    for process in processes:
+        process.join(timeout=20)  # far less than the 60 s the tasks would take
+        assert not process.is_alive()
+    assert not any(f.done() and not f.cancelled() and f.exception() is None for f in futures)
+
+
+def test_ignoring_sigint_restores_the_handler():
+    before = signal.getsignal(signal.SIGINT)
+    with ignoring_sigint():
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    assert signal.getsignal(signal.SIGINT) is before
