@@ -70,6 +70,7 @@ def test_failed_planning_leaves_no_file(tmp_path):
     assert "Traceback" not in proc.stderr
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "did not reach the goal" in lines[0] and "paper_vi_b_2link.yaml" in lines[0]
+    assert "motion.goal [90.0, 45.0] not reached in m T = 0.384 s" in lines[0] and "timing.m" in lines[0]
     assert not out.exists()
     assert not list(tmp_path.iterdir())  # no temporary left behind either
 

@@ -15,7 +15,7 @@ from .core.controllers import (Controller, ExtendedLinearization, Feedforward, I
                                ShrinkingHorizonNO)
 from .core.discretization import DiscreteModel
 from .core.offline import MotionPlan, complete_plan
-from .core.planning import FeedforwardPlan, plan_feedforward
+from .core.planning import FeedforwardPlan, PlanningError, plan_feedforward
 from .core.plant import Plant, make_noise, perturbed_robot
 from .core.simulation import RunResult, simulate
 
@@ -31,9 +31,21 @@ def plan(config: ExperimentConfig, parallel_map: Callable[..., Any] = map) -> Mo
 
 
 def feedforward(config: ExperimentConfig, parallel_map: Callable[..., Any] = map) -> FeedforwardPlan:
-    """The config's minimum-norm rest-to-rest feedforward (the expensive part of a plan)."""
-    return plan_feedforward(config.build_robot(), config.build_timing(), config.q_start, config.q_goal,
-                            config.planning.settings(), parallel_map)
+    """The config's minimum-norm rest-to-rest feedforward (the expensive part of a plan).
+
+    Raises
+    ------
+    PlanningError
+        Naming the config keys that decide whether the goal is reachable.
+    """
+    timing = config.build_timing()
+    try:
+        return plan_feedforward(config.build_robot(), timing, config.q_start, config.q_goal,
+                                config.planning.settings(), parallel_map)
+    except PlanningError as exc:
+        raise PlanningError(f"motion.goal {config.motion.goal} not reached in m T = {timing.duration:g} s "
+                            f"({exc}); a longer motion (timing.m, timing.T) or more planning.random_starts "
+                            "may reach it") from None
 
 
 #: Config sections that a stored feedforward depends on; a plan file is reused
