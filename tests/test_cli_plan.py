@@ -123,3 +123,14 @@ def test_ctrl_c_while_planning_leaves_no_file_and_one_line(tmp_path):
     assert proc.returncode == 130 and "Traceback" not in stderr, stderr
     assert [line for line in stderr.splitlines() if line.strip()] == ["error: interrupted; no result file was written"]
     assert list(tmp_path.iterdir()) == []  # neither the file nor a temporary one
+
+
+def test_planning_does_not_depend_on_the_number_of_workers(tmp_path):
+    files = {}
+    for workers in ("1", "2"):
+        files[workers] = tmp_path / f"plan_{workers}.h5"
+        proc = run_cli("plan", str(CONFIGS / "cart_pole_transfer.yaml"), "-o", str(files[workers]), "-j", workers)
+        assert proc.returncode == 0, proc.stderr
+    with h5py.File(files["1"], "r") as a, h5py.File(files["2"], "r") as b:
+        np.testing.assert_array_equal(a["plan/u_hat"][()], b["plan/u_hat"][()])
+        np.testing.assert_array_equal(a["plan/attempts/u"][()], b["plan/attempts/u"][()])

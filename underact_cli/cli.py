@@ -58,26 +58,33 @@ def _one_line_errors(func: Callable[..., Any]) -> Callable[..., Any]:
     return wrapper
 
 
-@contextmanager
-def _planning_map() -> Iterator[Callable[..., Any]]:
-    """A process pool's ``map`` over the cores for the planner's independent attempts (plain ``map`` on one)."""
+WorkersOption = Annotated[Optional[int], typer.Option("--workers", "-j", min=1,
+                                                      help="Parallel worker processes (default: the cores).")]
+
+
+def _workers(workers: int | None) -> int:
     import os
 
+    return workers or os.cpu_count() or 1
+
+
+@contextmanager
+def _planning_map(workers: int) -> Iterator[Callable[..., Any]]:
+    """A process pool's ``map`` for the planner's independent attempts (plain ``map`` for one worker)."""
     from .workers import worker_pool
 
-    cores = os.cpu_count() or 1
-    if cores == 1:
+    if workers == 1:
         yield map
         return
-    with worker_pool(cores) as pool:
+    with worker_pool(workers) as pool:
         yield pool.map
 
 
-def _plan(cfg: ExperimentConfig) -> Any:
-    """Plan the config's motion, its attempts over the cores, with a status line."""
+def _plan(cfg: ExperimentConfig, workers: int) -> Any:
+    """Plan the config's motion, its attempts over ``workers`` processes, with a status line."""
     from .experiment import plan
 
-    with console.status(f"planning {cfg.name} ..."), _planning_map() as parallel_map:
+    with console.status(f"planning {cfg.name} ..."), _planning_map(workers) as parallel_map:
         return plan(cfg, parallel_map)
 
 
@@ -92,13 +99,13 @@ def _fmt_range(values: np.ndarray) -> str:
 @app.command()
 @_one_line_errors
 def plan(config: Annotated[Path, typer.Argument(help="Experiment config (YAML).")],
-         output: OutOption = None, set_: SetOption = None) -> None:
+         output: OutOption = None, set_: SetOption = None, workers: WorkersOption = None) -> None:
     """Plan the feedforward, the ideal trajectory and the EL gains; write them to HDF5."""
     from .storage import save_plan
 
     cfg = load_config(config, set_ or [])
     out = output or _default_output(cfg, "plan")
-    result = _plan(cfg)
+    result = _plan(cfg, _workers(workers))
     save_plan(out, cfg, str(config), result)
     _print_plan_summary(cfg, result, out)
 
@@ -136,7 +143,7 @@ PlanOption = Annotated[Optional[Path], typer.Option(
 @_one_line_errors
 def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAML).")],
              controllers: ControllersOption = None, output: OutOption = None, plan_file: PlanOption = None,
-             set_: SetOption = None) -> None:
+             set_: SetOption = None, workers: WorkersOption = None) -> None:
     """Run FF, EL and NO on the perturbed plant; write every run to HDF5 and print the final errors."""
     from .experiment import run_experiment
     from .storage import save_simulation
@@ -149,7 +156,7 @@ def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAM
     if plan_file is not None:
         motion_plan = _reuse_plan(cfg, plan_file)
     else:
-        motion_plan = _plan(cfg)
+        motion_plan = _plan(cfg, _workers(workers))
     with console.status(f"simulating {', '.join(cfg.simulation.controllers)} ..."):
         result = run_experiment(cfg, motion_plan)
     save_simulation(out, cfg, str(config), result.plan, result.plant, result.x0, list(result.runs.values()))
@@ -219,8 +226,7 @@ def report(result: Annotated[Path, typer.Argument(help="Result file (HDF5) of un
 @_one_line_errors
 def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")],
           output: OutOption = None,
-          workers: Annotated[Optional[int], typer.Option("--workers", "-j", min=1,
-                                                         help="Parallel workers (default: the cores).")] = None,
+          workers: WorkersOption = None,
           executor: Annotated[str, typer.Option("--executor", help="local (processes) or dask.")] = "local",
           scheduler: Annotated[Optional[str], typer.Option(
               "--scheduler", help="Dask scheduler address, e.g. tcp://host:8786 (default: a local cluster).")] = None,
@@ -232,8 +238,6 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
           dry_run: Annotated[bool, typer.Option("--dry-run", help="Validate every point and list them; run nothing.")]
           = False) -> None:
     """Run every point of a sweep (grid and/or Monte Carlo) in parallel; store them in one HDF5 file."""
-    import os
-
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, \
         TimeRemainingColumn
 
@@ -248,7 +252,7 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
     if dry_run:
         console.print(_points_table(sw, out))
         return
-    n_workers = workers or os.cpu_count() or 1
+    n_workers = _workers(workers)
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                TextColumn("[red]{task.fields[failures]} failed[/]"), TimeElapsedColumn(), TextColumn("eta"),
                TimeRemainingColumn())
