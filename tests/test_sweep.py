@@ -371,3 +371,16 @@ def test_dry_run_lists_the_validated_points_and_writes_nothing(tmp_path):
     assert all(f"perturbations.initial_error.0={p['perturbations.initial_error.0']}" in proc.stdout
                for p in sweep.points[:20])
     assert not out.exists() and not out.with_name(out.name + ".parts").exists()
+
+
+def test_a_sweep_file_without_the_deadline_statistics_still_reports(tmp_path):
+    path = write_sweep(tmp_path, controllers=["no"], axes=[{"key": "controllers.iterations", "values": [1, 2]}])
+    out = tmp_path / "older.h5"
+    run_sweep(load_sweep(path), out, workers=1)
+    with h5py.File(out, "a") as f:  # as written before T_S_ms and deadline_misses were recorded
+        del f["points/no/T_S_ms"], f["points/no/deadline_misses"]
+    data = read_sweep(out)
+    assert [s.name for s in sweep_figure_specs(data)] == ["error_over_value", "error_distribution"]
+    assert "points_missing_deadlines" not in sweep_summary(data)["controllers"]["no"]
+    proc = run_cli("report", str(out))
+    assert proc.returncode == 0 and "NO: longest sample" in proc.stdout and "over T_S" not in proc.stdout, proc.stderr

@@ -275,7 +275,7 @@ def sweep_figure_specs(data: SweepData) -> list[FigureSpec]:
         specs.append(_roc_maps(data))
     elif len(axes) == 1 and not data.sweep.get("random"):
         specs.append(_error_over_value(data))
-        if "no" in data.controllers:
+        if "deadline_misses" in data.controllers.get("no", {}):  # NO ran, in a file that records its deadlines
             specs.append(_no_timing_over_value(data))
     specs.append(_error_boxes(data))
     return specs

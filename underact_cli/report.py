@@ -360,8 +360,9 @@ def sweep_summary(data: SweepData) -> dict[str, Any]:
                                  "diverged": int(d["diverged"][ran].sum()), "median": q(50), "p90": q(90),
                                  "max": q(100)}
         if c == "no" and ran.any():
-            out["controllers"][c].update(compute_max_ms=float(np.nanmax(d["compute_max_ms"][ran])),
-                                         points_missing_deadlines=int(np.sum(d["deadline_misses"][ran] > 0)))
+            out["controllers"][c]["compute_max_ms"] = float(np.nanmax(d["compute_max_ms"][ran]))
+            if "deadline_misses" in d:  # not in sweep files of session 2
+                out["controllers"][c]["points_missing_deadlines"] = int(np.sum(d["deadline_misses"][ran] > 0))
     out["failures"] = [{"index": i, "overrides": data.overrides[i], "error": data.error[i]}
                        for i, s in enumerate(data.status) if s == "failed"]
     return out
@@ -389,8 +390,9 @@ def render_sweep(content: dict[str, Any], fmt: str) -> str | Group:
         return buf.getvalue()
     failures = [[str(fl["index"]), fl["overrides"], fl["error"]] for fl in content["failures"]]
     no = content["controllers"].get("no", {})
-    timing = (f"NO: longest sample {no['compute_max_ms']:.2f} ms; {no['points_missing_deadlines']} points with "
-              "samples over T_S" if "compute_max_ms" in no else "")
+    misses = (f"; {no['points_missing_deadlines']} points with samples over T_S"
+              if "points_missing_deadlines" in no else "")
+    timing = f"NO: longest sample {no['compute_max_ms']:.2f} ms{misses}" if "compute_max_ms" in no else ""
     if fmt == "markdown":
         parts = [f"# sweep {content['name']}", _md_table(header, rows),
                  _md_table(["key", "value"], [[k, _fmt(v)] for k, v in info.items()])]
