@@ -56,13 +56,17 @@ def worker_pool(workers: int, initializer: Callable[..., Any] | None = None,
 
 
 def _terminate(pool: ProcessPoolExecutor) -> None:
-    """Cancel the pending tasks and stop the workers without waiting for their running tasks."""
-    terminate_workers = getattr(pool, "terminate_workers", None)  # Python >= 3.14
-    if terminate_workers is not None:
-        terminate_workers()
+    """Cancel the pending tasks and stop the workers without waiting for their running tasks.
+
+    The workers are killed (SIGKILL): they hold nothing to clean up, and a forked worker may not act on
+    SIGTERM at once (seen in the test suite's process, where one outlived a 20 s join).
+    """
+    kill_workers = getattr(pool, "kill_workers", None)  # Python >= 3.14
+    if kill_workers is not None:
+        kill_workers()
         return
     # before Python 3.14 the processes are only reachable privately, and only until shutdown
     processes = list((getattr(pool, "_processes", None) or {}).values())
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
-        process.terminate()
+        process.kill()
