@@ -34,10 +34,21 @@ def test_an_exception_in_the_block_terminates_running_workers():
             _spin(0.5)  # the first two are running
             processes = list(pool._processes.values())
             raise KeyboardInterrupt
-    for process in processes:
-        process.join(timeout=20)  # far less than the 60 s the tasks would take
-        assert not process.is_alive()
+    deadline = time.monotonic() + 20  # far less than the 60 s the tasks would take
+    while not all(_gone(p.pid) for p in processes) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert all(_gone(p.pid) for p in processes)
     assert not any(f.done() and not f.cancelled() and f.exception() is None for f in futures)
+
+
+def _gone(pid: int) -> bool:
+    """The process has ended: no longer listed, or a zombie. (Not ``Process.is_alive``: in the test suite's
+    process something else may reap the child first, and ``is_alive`` then stays True.)"""
+    try:
+        with open(f"/proc/{pid}/status") as f:
+            return any(line.startswith("State:") and "Z" in line for line in f)
+    except FileNotFoundError:
+        return True
 
 
 def test_ignoring_sigint_restores_the_handler():

@@ -58,8 +58,7 @@ def worker_pool(workers: int, initializer: Callable[..., Any] | None = None,
 def _terminate(pool: ProcessPoolExecutor) -> None:
     """Cancel the pending tasks and stop the workers without waiting for their running tasks.
 
-    The workers are killed (SIGKILL): they hold nothing to clean up, and a forked worker may not act on
-    SIGTERM at once (seen in the test suite's process, where one outlived a 20 s join).
+    The workers are killed (SIGKILL, which they cannot handle or ignore): they hold nothing to clean up.
     """
     kill_workers = getattr(pool, "kill_workers", None)  # Python >= 3.14
     if kill_workers is not None:
