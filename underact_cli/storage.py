@@ -7,7 +7,6 @@ no file (and an older file of the same name untouched).
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import sys
@@ -188,7 +187,7 @@ def save_sweep(path: str | Path, sweep: Any, records: dict[int, dict[str, Any]])
     with atomic_h5(path) as f:
         write_provenance(f, "sweep", sweep.base, str(sweep.path))  # /config: the base config
         f.attrs.update(name=sweep.config.name, success_bound=sweep.config.success.max_final_error,
-                       sweep_sha256=sweep_hash(sweep))
+                       sweep_sha256=sweep.sha256)
         f["sweep"] = sweep_to_yaml(sweep)
         g = f.create_group("points")
         g["keys"] = np.array(keys, dtype=str_dt)
@@ -217,11 +216,6 @@ def save_sweep(path: str | Path, sweep: Any, records: dict[int, dict[str, Any]])
                 sg["x"], sg["u"] = x["x"], x["u"]
 
 
-def sweep_hash(sweep: Any) -> str:
-    """SHA-256 of the sweep's fingerprint (its file and base config, resolved)."""
-    return hashlib.sha256(sweep.fingerprint.encode()).hexdigest()
-
-
 def read_sweep_records(path: str | Path, sweep: Any) -> dict[int, dict[str, Any]]:
     """The completed points of a sweep file written by :func:`save_sweep` for ``sweep``, as the
     records it was written from (a failed point keeps its message, not partial runs).
@@ -240,7 +234,7 @@ def read_sweep_records(path: str | Path, sweep: Any) -> dict[int, dict[str, Any]
         if "sweep_sha256" not in f.attrs:
             raise UnderactError(f"{path}: written by an underact that did not record the sweep's hash; "
                                 "cannot resume from it (run it again with --overwrite)")
-        if f.attrs["sweep_sha256"] != sweep_hash(sweep):
+        if f.attrs["sweep_sha256"] != sweep.sha256:
             raise UnderactError(f"{path}: holds a different sweep or base config; cannot resume from it")
         g = f["points"]
         status, error = g["status"].asstr()[()], g["error"].asstr()[()]

@@ -18,6 +18,7 @@ the HDF5 file.
 from __future__ import annotations
 
 import copy
+import hashlib
 import itertools
 import json
 import logging
@@ -175,6 +176,11 @@ class Sweep:
         """What must not change between a run and its ``--resume``."""
         return json.dumps({"sweep": self.config.model_dump(mode="json"), "base": self.base.model_dump(mode="json")},
                           sort_keys=True)
+
+    @property
+    def sha256(self) -> str:
+        """SHA-256 of the fingerprint, stored in the sweep file (``sweep_sha256``) for ``--resume``."""
+        return hashlib.sha256(self.fingerprint.encode()).hexdigest()
 
 
 def load_sweep(path: str | Path) -> Sweep:
