@@ -3,8 +3,8 @@
 Ctrl-C in a terminal signals the whole process group. Workers of a plain
 ``ProcessPoolExecutor`` then raise ``KeyboardInterrupt`` too, and an idle one
 prints its traceback. The workers here ignore SIGINT; the main process gets
-the ``KeyboardInterrupt``, cancels what has not started and stops the workers
-at once instead of waiting for their running tasks.
+the ``KeyboardInterrupt`` and kills the workers at once instead of waiting
+for their running tasks.
 """
 
 from __future__ import annotations
@@ -43,8 +43,8 @@ def worker_pool(workers: int, initializer: Callable[..., Any] | None = None,
     """A process pool of ``workers`` processes whose workers ignore SIGINT.
 
     On leaving the block by an exception (a ``KeyboardInterrupt`` among them),
-    pending tasks are cancelled and the workers terminated; on a normal exit
-    the pool shuts down as usual.
+    the workers are killed and the pending tasks fail; on a normal exit the
+    pool shuts down as usual.
     """
     pool = ProcessPoolExecutor(workers, initializer=_ignore_sigint_then, initargs=(initializer, *initargs))
     try:
@@ -56,16 +56,18 @@ def worker_pool(workers: int, initializer: Callable[..., Any] | None = None,
 
 
 def _terminate(pool: ProcessPoolExecutor) -> None:
-    """Cancel the pending tasks and stop the workers without waiting for their running tasks.
+    """Stop the workers without waiting for their running tasks; the pending tasks fail with it.
 
     The workers are killed (SIGKILL, which they cannot handle or ignore): they hold nothing to clean up.
+    They are killed before the pool shuts down, and the pending tasks are not cancelled: the pool's
+    manager thread then fails every pending task as broken. Cancelling them as well races with it
+    (before Python 3.12 it raises ``InvalidStateError`` on a cancelled task and prints a traceback).
     """
     kill_workers = getattr(pool, "kill_workers", None)  # Python >= 3.14
     if kill_workers is not None:
         kill_workers()
         return
     # before Python 3.14 the processes are only reachable privately, and only until shutdown
-    processes = list((getattr(pool, "_processes", None) or {}).values())
-    pool.shutdown(wait=False, cancel_futures=True)
-    for process in processes:
+    for process in list((getattr(pool, "_processes", None) or {}).values()):
         process.kill()
+    pool.shutdown(wait=False)
