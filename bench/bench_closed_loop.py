@@ -49,8 +49,8 @@ def no_compute_times() -> None:
     for name in NAMES:
         base = ua.load_config(CONFIGS / f"{name}.yaml")
         plan = ua.plan(base)
-        for steps in (base.controllers.iterations, 100):
-            config = ua.load_config(CONFIGS / f"{name}.yaml", [f"controllers.iterations={steps}"])
+        for steps in (base.controllers.no.iterations, 100):
+            config = ua.load_config(CONFIGS / f"{name}.yaml", [f"controllers.no.iterations={steps}"])
             run = ua.run_experiment(config, plan, ["no"]).runs["no"]
             ct = run.statistics["compute_time"] * 1e3
             err = np.array2string(np.abs(config.from_si(run.final_error)), precision=2)

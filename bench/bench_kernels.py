@@ -14,9 +14,9 @@ from pathlib import Path
 
 import numpy as np
 
+import reference  # bench/reference.py, beside this file
+
 import underact_cli as ua
-from underact_cli.core import reference
-from underact_cli.core.discretization import DiscreteModel
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 
@@ -36,13 +36,13 @@ def median_time(func, min_time: float = 1.0, max_runs: int = 20000) -> float:
 def bench(config_name: str) -> None:
     config = ua.load_config(CONFIGS / config_name)
     robot, timing = config.build_robot(), config.build_timing()
-    model = DiscreteModel(robot, timing.T_S, timing.substeps)
+    model = ua.DiscreteModel(robot, timing.T_S, timing.substeps)
     rng = np.random.default_rng(0)
     n = robot.n
     x0 = np.concatenate([rng.uniform(-1, 1, n), rng.normal(scale=0.5, size=n)])
     r = rng.normal(scale=0.3, size=(timing.m_S, robot.n_u))
     target = model.rollout(x0, r + 0.01, jacobians=False)[0]
-    mu = config.controllers.mu_NO
+    mu = config.controllers.no.mu
 
     rows = [
         ("f^[m_S], A, S", lambda: model.rollout(x0, r),

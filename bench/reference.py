@@ -1,9 +1,10 @@
 """Plain-numpy reference of the discrete map with finite-difference Jacobians.
 
-The baseline that ``bench/`` measures the compiled kernels against: the same
-model equations (:func:`underact_cli.core.models.forward_dynamics`), RK4 in a
-Python loop, and ``A``, ``S`` by central differences (``2 (2n + m n_u)`` extra
-rollouts). Slow by construction; not used by the controllers.
+The baseline that the benchmarks here measure the compiled kernels against:
+the same model equations (:func:`underact_cli.core.models.forward_dynamics`),
+RK4 in a Python loop, and ``A``, ``S`` by central differences
+(``2 (2n + m n_u)`` extra rollouts). Slow by construction; not part of the
+library.
 """
 
 from __future__ import annotations
@@ -11,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from .models import Robot, forward_dynamics
+from underact_cli.core.models import Robot, forward_dynamics
+from underact_cli.core.pseudoinverse import regularized_solve
 
 Array = NDArray[np.float64]
 
@@ -58,4 +60,4 @@ def lm_step_fd(robot: Robot, x0: Array, r: Array, target: Array, mu: float, dt: 
     """One Levenberg-Marquardt step (eq. 15) with the finite-difference ``S``."""
     xm, _, S = rollout_fd(robot, x0, r, dt, substeps)
     e = xm - target
-    return r - (S.T @ np.linalg.solve(S @ S.T + mu**2 * np.eye(len(e)), e)).reshape(r.shape)
+    return r - regularized_solve(S, e, mu).reshape(r.shape)

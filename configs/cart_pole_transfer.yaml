@@ -31,9 +31,11 @@ timing:
   substeps: 4
 
 controllers:
-  mu_EL: 1.0e-4
-  mu_NO: 0.01
-  iterations: 10
+  el:
+    mu: 1.0e-4                   # mu_EL
+  no:
+    mu: 0.01                     # mu_NO
+    iterations: 10
 
 perturbations:
   # Chosen: the pendulum starts 5 deg off (pushed), and the real pole is 10 %

@@ -38,10 +38,12 @@ controllers:
   # with 1e-4 the EL tracking diverges under the mismatch below, and so it
   # does with 2e-3 (measured, see README). 1e-3 is the working value here;
   # the paper's mu_EL is tied to its unstated robot and units.
-  mu_EL: 1.0e-3
-  G: 0.0                         # dead-beat
-  mu_NO: 0.01                    # the paper could not run NO on this arm; we can
-  iterations: 10
+  el:
+    mu: 1.0e-3                   # mu_EL
+    G: 0.0                       # dead-beat
+  no:                            # the paper could not run NO on this arm; we can
+    mu: 0.01                     # mu_NO
+    iterations: 10               # LM iterations per sample (p)
 
 perturbations:
   # Model mismatch (chosen): the real arm's outer links are 2 % heavier, all

@@ -40,11 +40,13 @@ controllers:
   # does not give; 3e-2 gives EL the paper's behaviour (large errors on both
   # joints). NO starts from eq. (19) with these gains, or from u_hat when that
   # is closer (see ShrinkingHorizonNO).
-  mu_EL: 3.0e-2
-  G: 0.0                         # dead-beat
-  mu_NO: 0.01
-  iterations: 10                 # LM iterations per sample (p)
-  damping: adaptive              # Marquardt's mu from mu_NO; "fixed" is the paper's LM
+  el:
+    mu: 3.0e-2                   # mu_EL
+    G: 0.0                       # dead-beat
+  no:
+    mu: 0.01                     # mu_NO
+    iterations: 10               # LM iterations per sample (p)
+    damping: adaptive            # Marquardt's mu from mu_NO; "fixed" is the paper's LM
 
 perturbations:
   initial_error: [0, -20]        # deg (paper: e1(0) = 0, e2(0) = -20 deg)

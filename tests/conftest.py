@@ -1,8 +1,12 @@
-"""Shared fixtures: robots of the paper's kind and random states."""
+"""Shared fixtures and helpers: robots of the paper's kind, the shipped plans, the command line, the documented
+file layout."""
 
 from __future__ import annotations
 
 import functools
+import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -46,3 +50,44 @@ def paper_plan(name: str):
 
     config = ua.load_config(CONFIGS / name)
     return config, ua.plan(config)
+
+
+# -- the command line ------------------------------------------------------------------
+def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    """``underact ARGS`` in a fresh process, its output captured."""
+    return subprocess.run([sys.executable, "-m", "underact_cli.cli", *args], capture_output=True, text=True,
+                          cwd=cwd, timeout=300)
+
+
+def assert_one_line_error(proc: subprocess.CompletedProcess, *fragments: str) -> None:
+    """A non-zero exit with one line on stderr, no traceback, holding every fragment."""
+    assert proc.returncode != 0
+    assert "Traceback" not in proc.stderr + proc.stdout
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, proc.stderr
+    for fragment in fragments:
+        assert fragment in lines[0], (fragment, lines[0])
+
+
+def one_line(proc: subprocess.CompletedProcess, returncode: int = 2) -> str:
+    """The one line on stderr of a command that failed with ``returncode`` and no traceback."""
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert proc.returncode == returncode and len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    return lines[0]
+
+
+# -- the documented HDF5 layout ----------------------------------------------------------
+SECTIONS = {"plan": "## Datasets of a plan file", "simulation": "## Additional datasets of a simulation file",
+            "sweep": "## Datasets of a sweep file"}
+
+
+def documented_datasets(section: str = "plan") -> dict[str, str]:
+    """Dataset -> shape expression from one section's table of docs/hdf5_layout.md."""
+    text = (ROOT / "docs" / "hdf5_layout.md").read_text()
+    text = text.split(SECTIONS[section], 1)[1].split("\n## ", 1)[0]
+    return dict(re.findall(r"^\| `(/[\w/{}]+)` \| (\([^)]*\)) \|", text, flags=re.M))
+
+
+def shape_of(expr: str, sizes: dict[str, int]) -> tuple[int, ...]:
+    """A documented shape expression, ``(N + 1, nx)``, evaluated for the given sizes."""
+    return tuple(eval(expr, {}, dict(sizes)) if expr != "()" else ())  # noqa: S307 (our own doc)

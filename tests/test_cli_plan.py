@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import re
-
 import h5py
 import numpy as np
 import pytest
@@ -11,23 +9,9 @@ import yaml
 
 import underact_cli as ua
 
-from .conftest import CONFIGS, ROOT
-from .test_config import run_cli
+from .conftest import CONFIGS, documented_datasets, run_cli, shape_of
 
-
-SECTIONS = {"plan": "## Datasets of a plan file", "simulation": "## Additional datasets of a simulation file",
-            "sweep": "## Datasets of a sweep file"}
-
-
-def documented_datasets(section: str = "plan") -> dict[str, str]:
-    """Dataset -> shape expression from one section's table of docs/hdf5_layout.md."""
-    text = (ROOT / "docs" / "hdf5_layout.md").read_text()
-    text = text.split(SECTIONS[section], 1)[1].split("\n## ", 1)[0]
-    return dict(re.findall(r"^\| `(/[\w/{}]+)` \| (\([^)]*\)) \|", text, flags=re.M))
-
-
-def shape_of(expr: str, sizes: dict[str, int]) -> tuple[int, ...]:
-    return tuple(eval(expr, {}, dict(sizes)) if expr != "()" else ())  # noqa: S307 (our own doc)
+pytestmark = pytest.mark.slow  # the command line on whole experiments
 
 
 @pytest.mark.parametrize("name", ["paper_vi_b_2link", "paper_vi_a_3link"])

@@ -10,9 +10,9 @@ import yaml
 import underact_cli as ua
 from underact_cli.storage import save_plan
 
-from .conftest import CONFIGS, paper_plan
-from .test_cli_plan import documented_datasets, shape_of
-from .test_config import run_cli
+from .conftest import CONFIGS, documented_datasets, paper_plan, run_cli, shape_of
+
+pytestmark = pytest.mark.slow  # the command line on whole experiments
 
 NAMES = ["paper_vi_b_2link", "paper_vi_a_3link"]
 
@@ -95,7 +95,7 @@ def test_reused_plan_gives_the_same_runs_as_planning_afresh(plan_files, tmp_path
 def test_reused_plan_recomputes_gains_for_a_new_mu_el(plan_files, tmp_path):
     out = tmp_path / "mu.h5"
     proc = _simulate("paper_vi_b_2link", out, "--plan", plan_files["paper_vi_b_2link"], "--controllers", "el",
-                     "--set", "controllers.mu_EL=0.1")
+                     "--set", "controllers.el.mu=0.1")
     assert proc.returncode == 0, proc.stderr
     with h5py.File(out, "r") as f, h5py.File(plan_files["paper_vi_b_2link"], "r") as p:
         assert f["gains"].attrs["mu_EL"] == 0.1
@@ -118,7 +118,7 @@ def test_plan_for_another_robot_is_refused_in_one_line(plan_files, tmp_path):
 def test_diverging_run_is_stored_and_reported(plan_files, tmp_path):
     out = tmp_path / "div.h5"
     proc = _simulate("paper_vi_b_2link", out, "--plan", plan_files["paper_vi_b_2link"], "--controllers", "ff,el",
-                     "--set", "controllers.mu_EL=1e-6")
+                     "--set", "controllers.el.mu=1e-6")
     assert proc.returncode == 0, proc.stderr
     assert "diverged" in proc.stdout
     with h5py.File(out, "r") as f:

@@ -10,7 +10,7 @@ import underact_cli as ua
 from underact_cli.core.controllers import ShrinkingHorizonNO
 from underact_cli.core.discretization import DiscreteModel
 from underact_cli.core.plant import make_noise, perturbed_robot
-from underact_cli.experiment import build_plant, make_controller, plan_from_feedforward
+from underact_cli.experiment import build_plant, make_controller
 
 from .conftest import CONFIGS, paper_plan
 
@@ -25,7 +25,7 @@ def _config(name: str, *overrides: str) -> ua.ExperimentConfig:
 
 def _replan(config: ua.ExperimentConfig, name: str) -> ua.MotionPlan:
     """The shipped plan of ``name`` with the gains of ``config`` (its mu_EL and G)."""
-    return plan_from_feedforward(config, paper_plan(name)[1].feedforward)
+    return ua.plan(config, paper_plan(name)[1].feedforward)
 
 
 def _errors(overrides: tuple[str, ...], plan: ua.MotionPlan, eps_deg: float) -> dict[str, ua.RunResult]:
@@ -37,7 +37,7 @@ def _slope(eps: list[float], err: list[float]) -> float:
     return float(np.polyfit(np.log(eps), np.log(err), 1)[0])
 
 
-@pytest.mark.parametrize("name", [VI_B, VI_A])
+@pytest.mark.parametrize("name", [VI_B, pytest.param(VI_A, marks=pytest.mark.slow)])
 def test_unperturbed_plant_under_u_hat_reaches_the_goal(name):
     config, plan = paper_plan(name)
     quiet = ["perturbations.plant.scale={}", "perturbations.plant.offset={}", "perturbations.initial_error=null"]
@@ -71,16 +71,19 @@ def test_noise_is_reproducible_and_shared_by_all_controllers():
     cfg = _config(VI_B, "perturbations.noise.position=0.1", "perturbations.noise.velocity=1.0", "perturbations.seed=7")
     a, b = build_plant(cfg), build_plant(cfg)
     np.testing.assert_array_equal(a.noise, b.noise)
-    assert not np.array_equal(a.noise, make_noise(len(a.noise) - 1, np.ones(4), 8))
-    std = np.std(a.noise, axis=0)
-    np.testing.assert_allclose(std, np.deg2rad([0.1, 0.1, 1.0, 1.0]), rtol=0.3)
+    std = np.deg2rad([0.1, 0.1, 1.0, 1.0])
+    np.testing.assert_array_equal(a.noise, make_noise(len(a.noise) - 1, std, 7))  # the config's std and seed
+    other_seed = make_noise(len(a.noise) - 1, std, 8)  # the seed alone changes the realisation, not its scale
+    assert not np.array_equal(a.noise, other_seed)
+    np.testing.assert_allclose(np.std(other_seed, axis=0), std, rtol=0.3)
+    np.testing.assert_allclose(np.std(a.noise, axis=0), std, rtol=0.3)
     runs = ua.run_experiment(cfg, paper_plan(VI_B)[1], ["ff", "el"]).runs
     np.testing.assert_array_equal(runs["ff"].y[0], runs["el"].y[0])  # same start, same noise
 
 
 def test_dead_beat_el_leaves_a_second_order_error_ff_a_first_order_one():
     G = 0.0
-    overrides = (*EXACT_PLANT, "controllers.mu_EL=1e-8", f"controllers.G={G}")
+    overrides = (*EXACT_PLANT, "controllers.el.mu=1e-8", f"controllers.el.G={G}")
     plan = _replan(_config(VI_B, *overrides), VI_B)
     eps = [1e-4, 3e-4, 1e-3]  # deg
     m_S = plan.timing.m_S
@@ -99,7 +102,7 @@ def test_dead_beat_el_leaves_a_second_order_error_ff_a_first_order_one():
 
 def test_error_dynamics_g_contracts_each_sub_interval_by_g():
     g = 0.5
-    overrides = (*EXACT_PLANT, "controllers.mu_EL=1e-8", f"controllers.G={g}")
+    overrides = (*EXACT_PLANT, "controllers.el.mu=1e-8", f"controllers.el.G={g}")
     plan = _replan(_config(VI_B, *overrides), VI_B)
     run = _errors(overrides, plan, 1e-5)["el"]  # small: the linearisation holds (eq. 6)
     m_S = plan.timing.m_S
@@ -110,7 +113,7 @@ def test_error_dynamics_g_contracts_each_sub_interval_by_g():
 
 def _no(plan: ua.MotionPlan, config: ua.ExperimentConfig, iterations: int, **kw) -> ShrinkingHorizonNO:
     t = config.build_timing()
-    return ShrinkingHorizonNO(plan, DiscreteModel(config.build_robot(), t.T_S, t.substeps), config.controllers.mu_NO,
+    return ShrinkingHorizonNO(plan, DiscreteModel(config.build_robot(), t.T_S, t.substeps), config.controllers.no.mu,
                               iterations, **kw)
 
 
@@ -129,12 +132,17 @@ def test_lm_iterations_converge_to_the_least_squares_solution_of_scipy(horizon, 
 
     # independent: MINPACK's LM with its own finite-difference Jacobian (horizon <= nx)
     ref = least_squares(residual, r0[:, 0], method="lm", xtol=1e-15, ftol=1e-15, gtol=1e-15)
-    r, before, after, steps, _ = model.lm_solve(x, r0, target, config.controllers.mu_NO, 2000, 1e-13, adaptive)
+    result = model.lm_solve(x, r0, target, config.controllers.no.mu, 2000, 1e-13, adaptive)
+    r, before, after = result.r, result.residual_before, result.residual_after
     assert before == pytest.approx(np.linalg.norm(residual(r0[:, 0])))
     assert after == pytest.approx(np.linalg.norm(ref.fun), rel=1e-6, abs=1e-12)
     assert after == pytest.approx(np.linalg.norm(residual(r[:, 0])))
     if horizon < 4:  # overdetermined: one local minimum near the start; square (4 = nx): many roots
-        np.testing.assert_allclose(r[:, 0], ref.x, rtol=0, atol=1e-5)
+        # the same minimiser: the final states agree to first order; along the weakest direction of S
+        # (singular value 1.3e-4 at horizon 3) the inputs themselves are resolved only to ~1e-5
+        _, _, S = model.rollout(x, ref.x[:, None])
+        assert np.linalg.norm(S @ (r[:, 0] - ref.x)) < 1e-7
+        np.testing.assert_allclose(r[:, 0], ref.x, rtol=0, atol=1e-3)
 
 
 def test_no_controller_with_large_budget_reaches_the_minimum_of_eq_20():
@@ -166,7 +174,7 @@ def test_prediction_step_input_at_k_ignores_the_measurement_at_k():
 
 
 def test_shrinking_horizon_reaches_each_sub_interval_end_on_an_exact_model():
-    config = _config(VI_B, *EXACT_PLANT, "perturbations.initial_error=[0,-2]", "controllers.iterations=200")
+    config = _config(VI_B, *EXACT_PLANT, "perturbations.initial_error=[0,-2]", "controllers.no.iterations=200")
     _, plan = paper_plan(VI_B)
     run = ua.run_experiment(config, plan, ["no"]).runs["no"]
     m_S = plan.timing.m_S
@@ -185,9 +193,10 @@ def test_vi_b_ordering_no_beats_el_beats_ff():
     assert e2["no"] < e2["el"] < e2["ff"]
     assert np.all(np.abs(np.degrees(runs["no"].final_error)) < 2.5)  # paper: NO within about 2 deg
     assert e2["el"] > 10 and e2["ff"] > 40  # both leave large errors
-    assert np.all(runs["no"].statistics["iterations"] <= config.controllers.iterations)
+    assert np.all(runs["no"].statistics["iterations"] <= config.controllers.no.iterations)
 
 
+@pytest.mark.slow
 def test_vi_a_ff_misses_by_tens_of_degrees_el_by_a_few():
     config, plan = paper_plan(VI_A)
     runs = ua.run_experiment(config, plan, ["ff", "el"]).runs
@@ -196,6 +205,7 @@ def test_vi_a_ff_misses_by_tens_of_degrees_el_by_a_few():
     assert el.max() < 3
 
 
+@pytest.mark.slow
 def test_cart_pole_el_and_no_remove_the_swing_that_ff_leaves():
     config = _config("cart_pole_transfer.yaml")  # pole 5 deg off at t = 0, heavier and longer than modelled
     runs = ua.run_experiment(config, ua.plan(config)).runs
@@ -206,7 +216,7 @@ def test_cart_pole_el_and_no_remove_the_swing_that_ff_leaves():
 
 
 def test_a_diverging_run_is_reported_not_raised():
-    config = _config(VI_B, "controllers.mu_EL=1e-6")  # the paper's value: R_0 ~ 1e5 on this arm
+    config = _config(VI_B, "controllers.el.mu=1e-6")  # the paper's value: R_0 ~ 1e5 on this arm
     run = ua.run_experiment(config, _replan(config, VI_B), ["el"]).runs["el"]
     assert run.diverged and run.diverged_at > 0 and "deg" in run.reason
     assert np.all(np.isnan(run.final_error)) and np.all(np.isnan(run.x[run.diverged_at:]))
@@ -227,7 +237,7 @@ def test_time_budget_cuts_the_iterations_and_the_paper_start_is_eq_19():
     from underact_cli.core.controllers import TIME_CHECK_STEPS
     assert 0 < tight.statistics()["iterations"][0] <= TIME_CHECK_STEPS
     # eq. (19) always (the paper) vs the guarded start: with the paper's mu_EL the EL value is far off
-    cfg = _config(VI_B, "controllers.mu_EL=1e-6")
+    cfg = _config(VI_B, "controllers.el.mu=1e-6")
     p6 = _replan(cfg, VI_B)
     y = p6.x_hat[0] + np.array([0.0, np.deg2rad(-20), 0.0, 0.0])
     m_S = p6.timing.m_S
@@ -238,16 +248,16 @@ def test_time_budget_cuts_the_iterations_and_the_paper_start_is_eq_19():
     np.testing.assert_array_equal(guarded, p6.u_samples[:m_S])  # u_hat is closer
 
 
+@pytest.mark.slow
 def test_four_link_example_with_two_active_joints_tracks():
     import runpy
 
     from .conftest import ROOT
 
     example = runpy.run_path(str(ROOT / "examples" / "four_link_arm.py"))
-    config = example["four_link_config"]()
-    assert [link.joint for link in config.robot.links] == ["active", "passive", "active", "passive"]
-    plan = ua.plan(config)
-    assert plan.u_hat.shape == (config.timing.m, 2) and plan.feedforward.residual < 1e-8
-    runs = ua.run_experiment(config, plan, ["ff", "el", "no"]).runs
+    arm = example["four_link_arm"]()
+    assert [link.active for link in arm.links] == [True, False, True, False]
+    plan, runs = example["run"]()
+    assert plan.u_hat.shape == (plan.timing.m, 2) and plan.feedforward.residual < 1e-8
     ff, el, no = (np.abs(np.degrees(runs[c].final_error)) for c in ("ff", "el", "no"))
     assert ff.max() > 10 and el.max() < 3 and no.max() < 3

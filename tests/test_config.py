@@ -2,29 +2,22 @@
 
 from __future__ import annotations
 
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
 
 import underact_cli as ua
-from underact_cli.config import apply_override, load_config
+from underact_cli.config import apply_override, load_config, parse_yaml
 from underact_cli.errors import ConfigError
 
-from .conftest import CONFIGS
+from .conftest import CONFIGS, assert_one_line_error, run_cli
 
 BASE = CONFIGS / "paper_vi_b_2link.yaml"
 
 
-def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "underact_cli.cli", *args], capture_output=True, text=True,
-                          cwd=cwd, timeout=300)
-
-
 def mutated(tmp_path: Path, edit) -> Path:
-    data = yaml.safe_load(BASE.read_text().replace("\n    no:", "\n    'no':"))
+    data = parse_yaml(BASE.read_text())
     edit(data)
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(data))
@@ -54,17 +47,8 @@ BAD_FILES = {
     "unknown input mode": (set_(["robot", "input"], "velocity"), "robot.input: Input should be"),
     "initial error length": (set_(["perturbations", "initial_error"], [1.0]),
                              "perturbations.initial_error: has 1 values"),
-    "negative mu": (set_(["controllers", "mu_EL"], -1e-4), "controllers.mu_EL: Input should be greater than 0"),
+    "negative mu": (set_(["controllers", "el", "mu"], -1e-4), "controllers.el.mu: Input should be greater than 0"),
 }
-
-
-def assert_one_line_error(proc: subprocess.CompletedProcess, *fragments: str) -> None:
-    assert proc.returncode != 0
-    assert "Traceback" not in proc.stderr + proc.stdout
-    lines = [line for line in proc.stderr.splitlines() if line.strip()]
-    assert len(lines) == 1, proc.stderr
-    for fragment in fragments:
-        assert fragment in lines[0], (fragment, lines[0])
 
 
 @pytest.mark.parametrize("case", sorted(BAD_FILES))
@@ -121,10 +105,10 @@ def test_bad_override(override, tmp_path):
 
 
 def test_override_reaches_nested_list_items():
-    config = load_config(BASE, ["robot.links.1.mass=1.2", "controllers.mu_EL=1e-4",
+    config = load_config(BASE, ["robot.links.1.mass=1.2", "controllers.el.mu=1e-4",
                                 "perturbations.initial_error=[0, -10]"])
     assert config.robot.links[1].mass == 1.2
-    assert config.controllers.mu_EL == 1e-4
+    assert config.controllers.el.mu == 1e-4
     assert config.perturbations.initial_error == [0, -10]
 
 
@@ -183,3 +167,28 @@ def test_json_schema_takes_every_key_of_the_shipped_files_and_no_other(kind, pat
         del nested["misspelt_key"]
         data["naem"] = "misspelt"
         assert not _accepts(schema, schema.get("$defs", {}), data), path
+
+
+@pytest.mark.parametrize(("old", "new"), [("controllers.mu_EL", "controllers.el.mu"),
+                                          ("controllers.iterations", "controllers.no.iterations"),
+                                          ("controllers.no_start", "controllers.no.start")])
+def test_a_key_of_the_older_layout_names_its_new_place(old, new, tmp_path):
+    with pytest.raises(ConfigError) as exc:
+        load_config(BASE, [f"{old}=1"])
+    assert str(exc.value) == f"{BASE}: {old}: unknown key; it is now {new}"
+    data = parse_yaml(BASE.read_text())
+    data["controllers"][old.split(".")[1]] = 1
+    path = tmp_path / "old.yaml"
+    path.write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match=f"{old}: unknown key; it is now {new}"):
+        load_config(path)
+
+
+def test_a_sweep_over_a_moved_key_names_its_new_place(tmp_path):
+    from underact_cli.sweep import load_sweep
+
+    path = tmp_path / "sweep.yaml"
+    path.write_text(yaml.safe_dump({"name": "s", "base": str(BASE), "controllers": ["el"],
+                                    "axes": [{"key": "controllers.mu_EL", "values": [0.1]}]}))
+    with pytest.raises(ConfigError, match="controllers.mu_EL: no such key; it is now controllers.el.mu"):
+        load_sweep(path)

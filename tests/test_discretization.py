@@ -120,3 +120,24 @@ def test_non_physical_parameters_are_reported():
     bad = PlanarArm((Link(0.3, 1.0, 0.1, -1.0, True), Link(0.3, 1.0, 0.1, -1.0, False)))
     with pytest.raises(RolloutError):
         DiscreteModel(bad, 0.01).step(np.zeros(4), 0.0)
+
+
+@pytest.mark.parametrize("shape", [(4, 6), (6, 6), (6, 18)])
+def test_the_compiled_regularized_solve_is_the_numpy_one(shape, rng):
+    """kernels.regularized_solve is the compiled twin of pseudoinverse.regularized_solve (eq. 10, 15)."""
+    from underact_cli.core import kernels
+    from underact_cli.core.pseudoinverse import regularized_solve
+
+    p, q = shape
+    S = rng.normal(size=(p, q)) * np.logspace(0, -3, q)  # weak directions, like the passive joints'
+    e = rng.normal(size=p)
+    Z = np.hstack([rng.normal(size=(p, p)), S])  # the kernels keep [A | S] side by side
+    for mu in (1e-4, 1e-2, 1.0):
+        out = np.empty(q)
+        kernels.regularized_solve(Z, p, e[:, None].copy(), mu, out)
+        ref = regularized_solve(S, e, mu)
+        cond = np.linalg.cond(S @ S.T + mu**2 * np.eye(p))
+        np.testing.assert_allclose(out, ref, rtol=0, atol=1e-13 * cond * np.linalg.norm(ref))
+        # both solve the regularised problem: its normal equation S^T (S v - e) + mu^2 v = 0
+        normal = S.T @ (S @ out - e) + mu**2 * out
+        assert np.linalg.norm(normal) < 1e-13 * cond * np.linalg.norm(S) * np.linalg.norm(e)

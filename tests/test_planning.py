@@ -7,8 +7,9 @@ import pytest
 
 import underact_cli as ua
 from underact_cli.core.discretization import DiscreteModel
-from underact_cli.core.extended_linearization import linearization_gain, regularized_pinv
-from underact_cli.core.planning import PlanningError, PlanningSettings, plan_feedforward
+from underact_cli.core.feedforward import PlanningError, PlanningSettings, plan_feedforward
+from underact_cli.core.gains import linearization_gain
+from underact_cli.core.pseudoinverse import regularized_solve
 from underact_cli.core.timing import Timing
 
 from .conftest import CONFIGS, paper_plan
@@ -16,7 +17,7 @@ from .conftest import CONFIGS, paper_plan
 PAPER_CONFIGS = ["paper_vi_b_2link.yaml", "paper_vi_a_3link.yaml"]
 
 
-@pytest.fixture(scope="module", params=PAPER_CONFIGS)
+@pytest.fixture(scope="module", params=[PAPER_CONFIGS[0], pytest.param(PAPER_CONFIGS[1], marks=pytest.mark.slow)])
 def planned(request):
     return paper_plan(request.param)
 
@@ -44,7 +45,7 @@ def test_plan_reaches_goal_rest_to_rest(planned):
 def test_gains_solve_the_regularised_problem(planned):
     """R_j minimises ||A + S R||^2 + mu^2 ||R||^2 (eq. 10): its normal equation holds."""
     config, plan = planned
-    mu = config.controllers.mu_EL
+    mu = config.controllers.el.mu
     for gain in plan.gains[::5]:
         normal = gain.S.T @ (gain.A + gain.S @ gain.R) + mu**2 * gain.R
         scale = np.linalg.norm(gain.S) * (np.linalg.norm(gain.A) + np.linalg.norm(gain.S) * np.linalg.norm(gain.R))
@@ -54,7 +55,7 @@ def test_gains_solve_the_regularised_problem(planned):
 def test_gains_match_the_svd_form_of_the_tikhonov_solution(planned):
     """R = V diag(s / (s^2 + mu^2)) U^T (G - A), an independent formula for eq. (9)-(10)."""
     config, plan = planned
-    mu = config.controllers.mu_EL
+    mu = config.controllers.el.mu
     for gain in plan.gains[::7]:
         U, s, Vt = np.linalg.svd(gain.S, full_matrices=False)
         R = Vt.T @ np.diag(s / (s**2 + mu**2)) @ U.T @ (-gain.A)
@@ -75,8 +76,9 @@ def test_gains_are_about_the_ideal_motion(planned):
 
 def test_regularised_pinv_tends_to_right_pseudoinverse(rng):
     S = rng.normal(size=(4, 6))
-    np.testing.assert_allclose(regularized_pinv(S, 1e-8), np.linalg.pinv(S), rtol=1e-6)
-    np.testing.assert_allclose(S @ regularized_pinv(S, 1e-8), np.eye(4), atol=1e-8)
+    pinv = regularized_solve(S, np.eye(4), 1e-8)
+    np.testing.assert_allclose(pinv, np.linalg.pinv(S), rtol=1e-6)
+    np.testing.assert_allclose(S @ pinv, np.eye(4), atol=1e-8)
 
 
 def test_dead_beat_gain_cancels_linearised_error_when_well_conditioned(rng):
@@ -96,6 +98,7 @@ def test_unreachable_goal_fails_loudly_with_the_residual():
         plan_feedforward(config.build_robot(), timing, config.q_start, config.q_goal, settings)
 
 
+@pytest.mark.slow
 def test_cart_pole_transfer_plans_rest_to_rest():
     config = ua.load_config(CONFIGS / "cart_pole_transfer.yaml")
     plan = ua.plan(config)
@@ -116,8 +119,9 @@ def _vi_a_problem():
     return model, timing, x0, xg
 
 
+@pytest.mark.slow
 def test_a_stalled_attempt_stops_early_where_running_on_would_not_get_further():
-    from underact_cli.core.planning import _min_norm_solve
+    from underact_cli.core.feedforward import _min_norm_solve
 
     model, timing, x0, xg = _vi_a_problem()  # from zero, the 3-link turn sticks at a local minimum
     u0 = np.zeros((timing.m, 1))
@@ -128,6 +132,7 @@ def test_a_stalled_attempt_stops_early_where_running_on_would_not_get_further():
     assert stopped.residual == pytest.approx(full.residual, rel=1e-2)  # 175 more iterations: < 1 % lower
 
 
+@pytest.mark.slow
 def test_a_continuation_stops_at_its_first_unconverged_stage_with_the_final_goal_residual():
     config, plan = paper_plan("paper_vi_a_3link.yaml")
     (cont,) = [a for a in plan.feedforward.attempts if a.strategy.startswith("goal continuation")]

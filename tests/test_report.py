@@ -7,20 +7,21 @@ import io
 import json
 
 import h5py
+import matplotlib.pyplot
 import numpy as np
 import pytest
+from PIL import Image
 
 import underact_cli as ua
-from underact_cli.core.controllers import CONTROLLER_NAMES
-from underact_cli.errors import UnderactError
-from underact_cli.figures import arm_frames, figure_specs, write_figures
-from underact_cli.report import read_result, render, summarize
-from underact_cli.storage import save_simulation
+from underact_cli.errors import ResultFileError
+from underact_cli.figures import DPI, arm_frames, build_figure, figure_specs, style, write_figures
+from underact_cli.registry import CONTROLLER_NAMES
+from underact_cli.report import render, summarize
+from underact_cli.storage import read_result, save_plan, save_simulation
 
-from .conftest import CONFIGS, paper_plan
-from .test_config import run_cli
+from .conftest import CONFIGS, one_line, paper_plan, run_cli
 
-PNG = b"\x89PNG\r\n\x1a\n"
+pytestmark = pytest.mark.slow  # the command line on whole experiments
 
 
 @pytest.fixture(scope="module", params=["paper_vi_b_2link", "paper_vi_a_3link"])
@@ -76,8 +77,16 @@ def test_cli_report_formats_and_settings(simulated):
     for c, values in stored.items():
         row = next(line for line in proc.stdout.splitlines() if line.strip("│ ").startswith(c + " "))
         assert all(f"{v:.2f}" in row for v in values)
-    for key in ("T_S", "mu_EL", "mu_NO", "m_S", "real_time_margin", "initial_error"):
-        assert key in proc.stdout
+    rows = _key_value_rows(proc.stdout)  # the settings, perturbations and NO tables
+    t = config.build_timing()
+    assert float(rows["T_S"]) == pytest.approx(t.T_S, rel=1e-3) and int(rows["m_S"]) == t.m_S
+    assert float(rows["mu_EL"]) == pytest.approx(config.controllers.el.mu, rel=1e-3)
+    assert float(rows["mu_NO"]) == pytest.approx(config.controllers.no.mu, rel=1e-3)
+    assert rows["initial_error"] == str(config.perturbations.initial_error if config.perturbations.initial_error
+                                        else "-")
+    with h5py.File(path, "r") as f:
+        longest = f["runs/no/statistics/compute_time"][()].max()
+    assert float(rows["real_time_margin"]) == pytest.approx(t.T_S / longest, rel=1e-3)  # printed to 4 digits
     proc = run_cli("report", str(path), "--format", "json")
     content = json.loads(proc.stdout)
     assert content["settings"]["T_S"] == pytest.approx(config.build_timing().T_S)
@@ -87,6 +96,16 @@ def test_cli_report_formats_and_settings(simulated):
     assert content["no"]["compute_max_ms"] == pytest.approx(ct.max() * 1e3)
     assert content["no"]["real_time_margin"] == pytest.approx(config.build_timing().T_S / ct.max())
     assert content["no"]["deadline_misses"] == int(np.sum(ct > config.build_timing().T_S))
+
+
+def _key_value_rows(text: str) -> dict[str, str]:
+    """``key -> value`` of the two-column rich tables in a printed report."""
+    rows = {}
+    for line in text.splitlines():
+        cells = [c.strip() for c in line.strip().strip("│").split("│")]
+        if len(cells) == 2 and cells[0]:
+            rows[cells[0]] = cells[1]
+    return rows
 
 
 def test_figures_plot_the_stored_data(simulated, tmp_path):
@@ -130,16 +149,30 @@ def test_figures_plot_the_stored_data(simulated, tmp_path):
     lengths = [link.length for link in config.robot.links]
     theta = np.cumsum(x_hat[-1, :n])
     np.testing.assert_allclose(frames[-1][-1], [np.sum(lengths * np.cos(theta)), np.sum(lengths * np.sin(theta))])
+    # what matplotlib draws is the spec's data: every line of every axes, in order
+    for spec in specs.values():
+        fig = build_figure(spec)
+        for ax, a in zip(fig.axes, spec.axes):
+            drawn = ax.get_lines()[:len(a.series)]  # one line per series, before the marker lines
+            assert len(drawn) == len(a.series)
+            for line, series in zip(drawn, a.series):
+                np.testing.assert_array_equal(line.get_xdata(), series.x)
+                np.testing.assert_array_equal(line.get_ydata(), series.y)
+                assert line.get_color() == style(series.key).color
+        matplotlib.pyplot.close(fig)
     written = write_figures(data, tmp_path / "plots")
     assert sorted(p.name for p in written) == sorted(f"{name}.png" for name in specs)
     for p in written:
-        blob = p.read_bytes()
-        assert blob[:8] == PNG and len(blob) > 20_000
+        with Image.open(p) as im:  # a PNG of the spec's size at the figures' resolution
+            spec = specs[p.stem]
+            nrows = -(-len(spec.axes) // spec.ncols)
+            assert im.format == "PNG"
+            assert im.size == (round(max(7.0, 5.0 * spec.ncols) * DPI), round(3.2 * nrows * DPI))
+            assert len(im.convert("RGB").getcolors(maxcolors=1 << 20)) > 50  # drawn, not blank
 
 
 def test_plan_file_reports_settings_without_runs(tmp_path):
     out = tmp_path / "plan.h5"
-    from underact_cli.storage import save_plan
     config, plan = paper_plan("paper_vi_b_2link.yaml")
     save_plan(out, config, "x.yaml", plan)
     content = summarize(read_result(out))
@@ -147,41 +180,33 @@ def test_plan_file_reports_settings_without_runs(tmp_path):
     assert content["settings"]["plan_residual"] < 1e-8
 
 
-def _one_line(proc) -> str:
-    lines = [line for line in proc.stderr.splitlines() if line.strip()]
-    assert proc.returncode == 2 and len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
-    return lines[0]
-
-
 def test_bad_result_files_give_one_line(simulated, tmp_path):
     _, path = simulated
     text = tmp_path / "a.h5"
     text.write_text("hello")
-    assert "not an HDF5 file" in _one_line(run_cli("report", str(text)))
-    assert "no such file" in _one_line(run_cli("report", str(tmp_path / "none.h5")))
+    assert "not an HDF5 file" in one_line(run_cli("report", str(text)))
+    assert "no such file" in one_line(run_cli("report", str(tmp_path / "none.h5")))
     old = tmp_path / "old.h5"
     old.write_bytes(path.read_bytes())
     with h5py.File(old, "a") as f:
         f.attrs["layout_version"] = 0
-    assert "layout version 0" in _one_line(run_cli("report", str(old)))
+    assert "layout version 0" in one_line(run_cli("report", str(old)))
     broken = tmp_path / "broken.h5"
     broken.write_bytes(path.read_bytes())
     with h5py.File(broken, "a") as f:
         del f["runs"]
-    assert "missing group or dataset /runs" in _one_line(run_cli("report", str(broken)))
+    assert "missing group or dataset /runs" in one_line(run_cli("report", str(broken)))
     partial = tmp_path / "partial.h5"
     partial.write_bytes(path.read_bytes())
     with h5py.File(partial, "a") as f:
         del f["runs/ff/u"]
-    assert "incomplete simulation file" in _one_line(run_cli("report", str(partial)))
-    assert "--format" in _one_line(run_cli("report", str(path), "--format", "xml"))
-    with pytest.raises(UnderactError):
+    assert "incomplete simulation file" in one_line(run_cli("report", str(partial)))
+    assert "--format" in one_line(run_cli("report", str(path), "--format", "xml"))
+    with pytest.raises(ResultFileError, match="not an HDF5 file"):
         read_result(text)
 
 
 def test_animated_gif_frames_follow_the_stored_states(tmp_path):
-    from PIL import Image
-
     from underact_cli.figures import animation_frames, write_animation
 
     config, plan = paper_plan("paper_vi_b_2link.yaml")

@@ -16,11 +16,13 @@ import yaml
 
 from underact_cli.errors import ConfigError
 from underact_cli.figures import sweep_figure_specs
-from underact_cli.report import read_sweep, sweep_summary
+from underact_cli.report import sweep_summary
+from underact_cli.storage import read_sweep
 from underact_cli.sweep import load_sweep, run_sweep
 
-from .conftest import CONFIGS
-from .test_config import run_cli
+from .conftest import CONFIGS, documented_datasets, run_cli, shape_of
+
+pytestmark = pytest.mark.slow  # the command line on whole experiments
 
 VI_B = str(CONFIGS / "paper_vi_b_2link.yaml")
 
@@ -35,15 +37,15 @@ def write_sweep(tmp_path: Path, **body) -> Path:
 def test_grid_expansion_counts_and_values(tmp_path):
     sw = load_sweep(write_sweep(tmp_path, axes=[
         {"key": "perturbations.initial_error.1", "linspace": {"start": -10, "stop": 10, "num": 5}},
-        {"key": "controllers.mu_EL", "logspace": {"start": 1e-4, "stop": 1e-1, "num": 4}},
+        {"key": "controllers.el.mu", "logspace": {"start": 1e-4, "stop": 1e-1, "num": 4}},
         {"key": "perturbations.seed", "values": [1, 2]}]))
     assert len(sw.points) == 5 * 4 * 2
     np.testing.assert_allclose(sorted({p["perturbations.initial_error.1"] for p in sw.points}), [-10, -5, 0, 5, 10])
-    np.testing.assert_allclose(sorted({p["controllers.mu_EL"] for p in sw.points}), [1e-4, 1e-3, 1e-2, 1e-1])
+    np.testing.assert_allclose(sorted({p["controllers.el.mu"] for p in sw.points}), [1e-4, 1e-3, 1e-2, 1e-1])
     # dotted keys reach nested list items; the rest of the base stays
     for p, cfg in zip(sw.points, sw.configs):
         assert cfg.perturbations.initial_error == [0.0, p["perturbations.initial_error.1"]]
-        assert cfg.controllers.mu_EL == pytest.approx(p["controllers.mu_EL"])
+        assert cfg.controllers.el.mu == pytest.approx(p["controllers.el.mu"])
         assert cfg.perturbations.seed == p["perturbations.seed"]
         assert cfg.simulation.controllers == ["ff", "el"]
 
@@ -51,13 +53,13 @@ def test_grid_expansion_counts_and_values(tmp_path):
 def test_random_samples_are_reproducible_for_a_seed(tmp_path):
     body = {"random": {"samples": 200, "seed": 3, "keys": [
         {"key": "perturbations.initial_error.1", "uniform": [-5, 5]},
-        {"key": "controllers.mu_NO", "log_uniform": [1e-3, 1e-1]},
+        {"key": "controllers.no.mu", "log_uniform": [1e-3, 1e-1]},
         {"key": "perturbations.initial_error.0", "normal": [1.0, 0.5]}]}}
     a = load_sweep(write_sweep(tmp_path, **body)).points
     b = load_sweep(write_sweep(tmp_path, **body)).points
     assert a == b and len(a) == 200
     e1 = np.array([p["perturbations.initial_error.1"] for p in a])
-    mu = np.array([p["controllers.mu_NO"] for p in a])
+    mu = np.array([p["controllers.no.mu"] for p in a])
     e0 = np.array([p["perturbations.initial_error.0"] for p in a])
     assert e1.min() >= -5 and e1.max() <= 5 and mu.min() >= 1e-3 and mu.max() <= 1e-1
     assert abs(np.mean(np.log10(mu)) + 2) < 0.15  # uniform in log
@@ -70,10 +72,10 @@ def test_random_samples_are_reproducible_for_a_seed(tmp_path):
 
 
 @pytest.mark.parametrize(("body", "message"), [
-    ({"axes": [{"key": "perturbations.initial_eror.1", "values": [1]}]}, "perturbations.initial_eror.1: no such key"),
-    ({"axes": [{"key": "perturbations.initial_error.5", "values": [1]}]}, "perturbations.initial_error.5: no such key"),
+    ({"axes": [{"key": "perturbations.initial_eror.1", "values": [1]}]}, "perturbations.initial_eror: no such key"),
+    ({"axes": [{"key": "perturbations.initial_error.5", "values": [1]}]}, "perturbations.initial_error.5: no such item"),
     ({"axes": [{"key": "robot.links.0.mass", "values": [1.0, -1.0]}]}, "point 1: robot.links.0.mass"),
-    ({"axes": [{"key": "controllers.mu_EL", "linspace": {"start": 0, "stop": 1, "num": 2},
+    ({"axes": [{"key": "controllers.el.mu", "linspace": {"start": 0, "stop": 1, "num": 2},
                 "values": [1]}]}, "exactly one of values"),
     ({}, "give axes, random samples or both"),
     ({"base": "missing.yaml", "axes": [{"key": "perturbations.seed", "values": [0]}]}, "base: "),
@@ -105,7 +107,7 @@ def test_a_failing_point_is_recorded_and_the_others_complete(tmp_path):
 
 def _resume_sweep(tmp_path: Path) -> Path:
     # NO with 100 LM steps per sample: slow enough points (~0.3 s) to kill the sweep in the middle
-    return write_sweep(tmp_path, controllers=["ff", "el", "no"], set=["controllers.iterations=100"],
+    return write_sweep(tmp_path, controllers=["ff", "el", "no"], set=["controllers.no.iterations=100"],
                        axes=[{"key": "perturbations.initial_error.1", "linspace": {"start": -20, "stop": 20, "num": 16}}])
 
 
@@ -205,8 +207,7 @@ def test_roc_map_shows_the_stored_success_and_errors(tmp_path):
 
 
 def test_sweep_file_matches_documented_layout(tmp_path):
-    from .test_cli_plan import documented_datasets, shape_of
-
+    
     path = write_sweep(tmp_path, controllers=["el", "no"], axes=[
         {"key": "perturbations.initial_error.1", "values": [-1, 1]}, {"key": "perturbations.seed", "values": [0, 1]}])
     out = tmp_path / "layout.h5"
@@ -256,7 +257,7 @@ def test_unreachable_dask_scheduler_gives_one_line_and_leaves_nothing(tmp_path):
 
 def test_one_axis_sweep_plots_error_over_the_value(tmp_path):
     path = write_sweep(tmp_path, controllers=["el"], axes=[
-        {"key": "controllers.mu_EL", "logspace": {"start": 1e-3, "stop": 1e-1, "num": 3}}])
+        {"key": "controllers.el.mu", "logspace": {"start": 1e-3, "stop": 1e-1, "num": 3}}])
     out = tmp_path / "mu.h5"
     run_sweep(load_sweep(path), out, workers=1)
     spec = sweep_figure_specs(read_sweep(out))[0]
@@ -268,7 +269,7 @@ def test_one_axis_sweep_plots_error_over_the_value(tmp_path):
 
 
 def test_one_axis_sweep_with_no_plots_its_timing_over_the_value(tmp_path):
-    path = write_sweep(tmp_path, controllers=["no"], axes=[{"key": "controllers.iterations", "values": [1, 100]}])
+    path = write_sweep(tmp_path, controllers=["no"], axes=[{"key": "controllers.no.iterations", "values": [1, 100]}])
     out = tmp_path / "iterations.h5"
     run_sweep(load_sweep(path), out, workers=1)
     specs = {s.name: s for s in sweep_figure_specs(read_sweep(out))}
@@ -307,6 +308,7 @@ def _datasets(path: Path) -> dict[str, np.ndarray]:
 
 def test_resume_from_a_file_without_journal_runs_only_its_missing_points(tmp_path):
     from underact_cli.storage import save_sweep
+    from underact_cli.sweep.runner import header
 
     path = write_sweep(tmp_path, controllers=["el", "no"],
                        axes=[{"key": "perturbations.initial_error.1", "values": [-4, -1, 1, 4]}])
@@ -314,7 +316,7 @@ def test_resume_from_a_file_without_journal_runs_only_its_missing_points(tmp_pat
     ref = tmp_path / "ref.h5"
     records = run_sweep(sweep, ref, workers=1, keep_signals=True)
     out = tmp_path / "partial.h5"
-    save_sweep(out, sweep, {i: records[i] for i in (0, 2)})  # as a checkpoint leaves it, no journal
+    save_sweep(out, header(sweep), {i: records[i] for i in (0, 2)})  # as a checkpoint leaves it, no journal
     ran = []
     resumed = run_sweep(sweep, out, workers=1, keep_signals=True, resume=True,
                         on_progress=lambda p: ran.append(p.record["index"]) if p.record else None)
@@ -352,7 +354,6 @@ def test_a_rerun_does_not_replace_the_results_without_overwrite(tmp_path):
     path = write_sweep(tmp_path, controllers=["el"], axes=[{"key": "perturbations.initial_error.1", "values": [0]}])
     out = tmp_path / "a.h5"
     out.write_bytes(b"earlier results")
-    before = out.stat().st_mtime_ns
     proc = run_cli("sweep", str(path), "-o", str(out))
     lines = [line for line in proc.stderr.splitlines() if line.strip()]  # no progress bar before the check
     assert proc.returncode == 2 and len(lines) == 1 and "--overwrite" in lines[0], proc.stderr
@@ -374,7 +375,7 @@ def test_dry_run_lists_the_validated_points_and_writes_nothing(tmp_path):
 
 
 def test_a_sweep_file_without_the_deadline_statistics_still_reports(tmp_path):
-    path = write_sweep(tmp_path, controllers=["no"], axes=[{"key": "controllers.iterations", "values": [1, 2]}])
+    path = write_sweep(tmp_path, controllers=["no"], axes=[{"key": "controllers.no.iterations", "values": [1, 2]}])
     out = tmp_path / "older.h5"
     run_sweep(load_sweep(path), out, workers=1)
     with h5py.File(out, "a") as f:  # as written before T_S_ms and deadline_misses were recorded

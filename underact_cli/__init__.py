@@ -1,18 +1,29 @@
 """underact: discrete-time control of underactuated manipulators.
 
-The Python API in a few lines::
+The config level, as the command line uses it::
 
     import underact_cli as ua
 
-    config = ua.load_config("configs/paper_vi_b_2link.yaml")
-    robot = config.build_robot()             # PlanarArm / CartPole
-    plan = ua.plan(config)                   # feedforward, ideal trajectory, EL gains
-    plan.u_hat, plan.x_hat, plan.gains[0].R  # numpy arrays
-    result = ua.run_experiment(config, plan) # FF, EL, NO on the perturbed plant
-    result.runs["no"].final_error            # q(mT) - q_hat(mT) [rad]
+    config = ua.load_config("configs/paper_vi_b_2link.yaml", ["controllers.el.mu=0.05"])
+    plan = ua.plan(config)                    # feedforward, ideal trajectory, EL gains
+    result = ua.run_experiment(config, plan)  # FF, EL, NO on the perturbed plant
+    result.runs["no"].final_error             # q(mT) - q_hat(mT) [rad]
 
-The core library (``underact_cli.core``) does no I/O; ``config``, ``storage``
-and ``cli`` are the shell around it.
+The object level, for your own robots and loops::
+
+    arm = ua.PlanarArm((ua.Link(0.4, 2.0, 0.2, 0.027, active=True),
+                        ua.Link(0.4, 1.0, 0.2, 0.013, active=False)), input_mode="acceleration")
+    timing = ua.Timing(T=0.384, m=6, a=2, m_S=6)
+    ff = ua.plan_feedforward(arm, timing, q_start, q_goal)            # min-norm u_hat
+    plan = ua.MotionPlan.from_feedforward(arm, timing, ff, mu_EL=0.03)
+    model = ua.DiscreteModel(arm, timing.T_S)                         # f, f^[m], A, S
+    no = ua.ShrinkingHorizonNO(plan, model, mu=0.01, iterations=10)
+    plant = ua.Plant(ua.DiscreteModel(arm, timing.T_S, 16), noise)
+    run = ua.simulate(plan, no, plant, x0)
+
+The core (``underact_cli.core``) does no I/O; ``config``, ``storage``,
+``report``, ``figures``, ``sweep`` and ``cli`` are the shell around it. Every
+error a user can cause is an :class:`UnderactError`.
 """
 
 from __future__ import annotations
@@ -20,13 +31,31 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 from .config import ExperimentConfig, load_config  # noqa: E402
-from .core.discretization import DiscreteModel  # noqa: E402
+from .core.controllers import (Controller, ExtendedLinearization, Feedforward, InitialErrorEL,  # noqa: E402
+                               ShrinkingHorizonNO)
+from .core.discretization import DiscreteModel, LMResult  # noqa: E402
+from .core.feedforward import FeedforwardPlan, PlanningSettings, plan_feedforward  # noqa: E402
 from .core.models import CartPole, Link, PlanarArm  # noqa: E402
-from .core.offline import MotionPlan, plan_motion  # noqa: E402
-from .core.simulation import RunResult, simulate  # noqa: E402
+from .core.motion_plan import MotionPlan  # noqa: E402
+from .core.plant import Plant, make_noise, perturbed_robot  # noqa: E402
+from .core.pseudoinverse import regularized_solve  # noqa: E402
+from .core.simulation import RunResult, simulate, solver_statistics  # noqa: E402
 from .core.timing import Timing  # noqa: E402
+from .errors import (ConfigError, Interrupted, PlanningError, ResultFileError, RolloutError,  # noqa: E402
+                     UnderactError)
 from .experiment import ExperimentResult, plan, run_experiment  # noqa: E402
 
-__all__ = ["CartPole", "DiscreteModel", "ExperimentConfig", "ExperimentResult", "Link", "MotionPlan",
-           "PlanarArm", "RunResult", "Timing", "load_config", "plan", "plan_motion", "run_experiment",
-           "simulate", "__version__"]
+__all__ = [
+    # config level
+    "ExperimentConfig", "ExperimentResult", "load_config", "plan", "run_experiment",
+    # robots and their discrete map
+    "CartPole", "Link", "PlanarArm", "DiscreteModel", "LMResult", "Timing",
+    # offline: feedforward and gains
+    "FeedforwardPlan", "MotionPlan", "PlanningSettings", "plan_feedforward", "regularized_solve",
+    # online: controllers, plant, closed loop
+    "Controller", "ExtendedLinearization", "Feedforward", "InitialErrorEL", "ShrinkingHorizonNO",
+    "Plant", "RunResult", "make_noise", "perturbed_robot", "simulate", "solver_statistics",
+    # errors
+    "ConfigError", "Interrupted", "PlanningError", "ResultFileError", "RolloutError", "UnderactError",
+    "__version__",
+]

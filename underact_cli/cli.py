@@ -17,6 +17,7 @@ from rich.text import Text
 
 from .config import ExperimentConfig, load_config
 from .errors import Interrupted, UnderactError
+from .registry import CONTROLLER_NAMES
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Discrete-time control of underactuated manipulators (FF, EL, NO).")
@@ -39,18 +40,13 @@ def _one_line_errors(func: Callable[..., Any]) -> Callable[..., Any]:
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        from .core.discretization import RolloutError
-        from .core.planning import PlanningError
-
         try:
             return func(*args, **kwargs)
         except UnderactError as exc:
-            err_console.print(f"[bold red]error:[/] {exc}", highlight=False, soft_wrap=True)
+            source = kwargs.get("config")  # the core's errors know no file: name the config's
+            prefix = f"{source}: " if source is not None and not exc.names_file else ""
+            err_console.print(f"[bold red]error:[/] {prefix}{exc}", highlight=False, soft_wrap=True)
             raise typer.Exit(exc.exit_code) from None
-        except (PlanningError, RolloutError) as exc:
-            source = kwargs.get("config", "")
-            err_console.print(f"[bold red]error:[/] {source}: {exc}", highlight=False, soft_wrap=True)
-            raise typer.Exit(3) from None
         except KeyboardInterrupt:
             err_console.print("[bold red]error:[/] interrupted; no result file was written", highlight=False)
             raise typer.Exit(130) from None
@@ -85,7 +81,7 @@ def _plan(cfg: ExperimentConfig, workers: int) -> Any:
     from .experiment import plan
 
     with console.status(f"planning {cfg.name} ..."), _planning_map(workers) as parallel_map:
-        return plan(cfg, parallel_map)
+        return plan(cfg, parallel_map=parallel_map)
 
 
 def _default_output(config: ExperimentConfig, suffix: str) -> Path:
@@ -134,7 +130,7 @@ def _print_plan_summary(cfg: ExperimentConfig, result: Any, out: Path) -> None:
 
 
 ControllersOption = Annotated[Optional[str], typer.Option(
-    "--controllers", help="Comma-separated controllers to run: ff, el, el_initial, no (default: the config's).")]
+    "--controllers", help=f"Comma-separated controllers to run: {', '.join(CONTROLLER_NAMES)} (default: the config's).")]
 PlanOption = Annotated[Optional[Path], typer.Option(
     "--plan", help="Reuse the feedforward of this plan or simulation file instead of planning.")]
 
@@ -160,30 +156,28 @@ def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAM
     with console.status(f"simulating {', '.join(cfg.simulation.controllers)} ..."):
         result = run_experiment(cfg, motion_plan)
     save_simulation(out, cfg, str(config), result.plan, result.plant, result.x0, list(result.runs.values()))
-    from .report import error_table, run_content
+    from .report import error_table, online_sections, run_content
 
     content = run_content(cfg, result.runs)
     console.print(error_table(content, cfg.name))
     if cfg.reference:
         console.print(f"paper: {cfg.reference.source}", highlight=False)
-    if "no" in content:
-        no = content["no"]
-        console.print(f"NO: {no['iterations_median']:.0f} LM steps per sample (max {no['iterations_max']}), "
-                      f"compute {no['compute_median_ms']:.2f} ms median, {no['compute_max_ms']:.2f} ms max per "
-                      f"sample, T_S = {no['T_S_ms']:.1f} ms ({no['deadline_misses']} samples over it)")
+    for name in online_sections(content):
+        s = content[name]
+        console.print(f"{name.upper()}: {s['iterations_median']:.0f} LM steps per sample (max {s['iterations_max']}), "
+                      f"compute {s['compute_median_ms']:.2f} ms median, {s['compute_max_ms']:.2f} ms max per "
+                      f"sample, T_S = {s['T_S_ms']:.1f} ms ({s['deadline_misses']} samples over it)")
     console.print(f"written {out}")
 
 
 def _reuse_plan(cfg: ExperimentConfig, path: Path) -> Any:
-    import yaml
+    """The plan of ``cfg`` from the feedforward stored in ``path``, after checking it is this motion's."""
+    from .experiment import check_same_motion, plan
+    from .storage import read_plan_file
 
-    from .experiment import reuse_plan
-    from .storage import open_result, read_feedforward
-
-    with open_result(path, required=("config", "plan", "plan/attempts")) as f:
-        stored = yaml.safe_load(f["config"][()].decode())
-        ff = read_feedforward(f)
-    return reuse_plan(cfg, stored, ff, str(path))
+    stored = read_plan_file(path)
+    check_same_motion(cfg, stored.config, str(path))
+    return plan(cfg, stored.feedforward)
 
 
 FormatOption = Annotated[str, typer.Option("--format", "-f", help="table, markdown, json or csv.")]
@@ -197,8 +191,8 @@ def report(result: Annotated[Path, typer.Argument(help="Result file (HDF5) of un
            gif: Annotated[bool, typer.Option("--gif", help="With --plots: also an animated GIF of the arm.")]
            = False) -> None:
     """Print the paper-style tables of a result file (no recomputation); optionally write its figures."""
-    from .report import FORMATS, SweepData, emit, read_result, read_sweep, render, render_sweep, result_kind, \
-        summarize, sweep_summary
+    from .report import FORMATS, emit, render, render_sweep, summarize, sweep_summary
+    from .storage import SweepData, read_result, read_sweep, result_kind
 
     if format_ not in FORMATS:
         raise UnderactError(f"--format: expected one of {', '.join(FORMATS)} (got {format_!r})")
@@ -280,7 +274,8 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
         if bar.live.is_started:
             bar.stop()
     failed = sum(r["status"] != "ok" for r in records.values())
-    from .report import read_sweep, render_sweep, sweep_summary
+    from .report import render_sweep, sweep_summary
+    from .storage import read_sweep
 
     console.print(f"{len(records)} points, {failed} failed; written {out}")
     console.print(render_sweep(sweep_summary(read_sweep(out)), "table"))

@@ -18,24 +18,20 @@ from typing import Annotated, Any, Literal, Union
 
 import numpy as np
 import yaml
-from pydantic import (BaseModel, ConfigDict, Field, NonNegativeFloat, PositiveFloat, PositiveInt,
-                      ValidationError, model_validator)
+from pydantic import (Field, NonNegativeFloat, PositiveFloat, PositiveInt, ValidationError, create_model,
+                      model_validator)
 
+from .core.feedforward import PlanningSettings
 from .core.models import CartPole, Link, PlanarArm, Robot
-from .core.planning import PlanningSettings
 from .core.timing import Timing
 from .errors import ConfigError
+from .registry import CONTROLLERS, ControllerName
+from .schema import Strict
 
 InputModeName = Literal["torque", "acceleration"]
-ControllerName = Literal["ff", "el", "el_initial", "no"]
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
 
 # -- robot -------------------------------------------------------------------
-class LinkConfig(_Strict):
+class LinkConfig(Strict):
     """One link of a planar arm and its joint."""
 
     length: PositiveFloat = Field(description="joint to next joint [m]")
@@ -47,7 +43,7 @@ class LinkConfig(_Strict):
     dry: NonNegativeFloat = Field(0.0, description="Coulomb friction [N m]")
 
 
-class PlanarArmConfig(_Strict):
+class PlanarArmConfig(Strict):
     """A planar serial arm; ``links`` from base to tip."""
 
     kind: Literal["planar_arm"]
@@ -72,7 +68,7 @@ class PlanarArmConfig(_Strict):
         return PlanarArm(links, self.friction_smoothing, self.gravity, self.input)
 
 
-class CartPoleConfig(_Strict):
+class CartPoleConfig(Strict):
     """A cart-pole; the pole angle is measured from upright."""
 
     kind: Literal["cart_pole"]
@@ -101,14 +97,14 @@ RobotConfig = Annotated[Union[PlanarArmConfig, CartPoleConfig], Field(discrimina
 
 
 # -- motion, timing, controllers, planning --------------------------------------
-class MotionConfig(_Strict):
+class MotionConfig(Strict):
     """Rest-to-rest motion; angles in degrees (the cart position in metres)."""
 
     start: list[float]
     goal: list[float]
 
 
-class TimingConfig(_Strict):
+class TimingConfig(Strict):
     """``T`` [s], ``m``, ``a``, ``m_S`` (DESIGN.md section 1) and RK4 substeps per ``T_S``."""
 
     T: PositiveFloat
@@ -118,22 +114,22 @@ class TimingConfig(_Strict):
     substeps: PositiveInt = 4
 
 
-class ControllersConfig(_Strict):
-    """Parameters of the EL and NO controllers."""
+#: The controllers' settings, one section per controller of the registry that has settings
+#: (``controllers.el``, ``controllers.no``); which controllers run is ``simulation.controllers``.
+ControllersConfig = create_model(
+    "ControllersConfig", __base__=Strict,
+    __doc__="The settings of each controller, one section per controller (see underact_cli.registry).",
+    **{e.name: (e.settings, Field(... if e.settings_required else e.settings(), description=e.title))
+       for e in CONTROLLERS.values() if e.settings is not None})
 
-    mu_EL: PositiveFloat = Field(description="Tikhonov parameter of the EL gains (eq. 10)")
-    G: float | list[float] = Field(0.0, description="error dynamics: g (G = g I) or diag(G); 0 = dead-beat")
-    mu_NO: PositiveFloat = Field(0.01, description="Levenberg-Marquardt parameter (eq. 15)")
-    iterations: PositiveInt = Field(10, description="LM iterations per sample, p")
-    time_budget: PositiveFloat | None = Field(None, description="wall time per sample for NO [s]")
-    damping: Literal["adaptive", "fixed"] = Field(
-        "adaptive", description="NO's LM damping: Marquardt's adaptive mu from mu_NO, or fixed mu_NO (the paper)")
-    no_start: Literal["guarded", "el"] = Field(
-        "guarded", description="NO's initial value at a sub-interval start: eq. (19) or u_hat, whichever has the "
-                               "smaller predicted residual, or eq. (19) always (the paper)")
+#: Keys of an older config layout and where they are now.
+MOVED_KEYS = {"controllers.mu_EL": "controllers.el.mu", "controllers.G": "controllers.el.G",
+              "controllers.mu_NO": "controllers.no.mu", "controllers.iterations": "controllers.no.iterations",
+              "controllers.time_budget": "controllers.no.time_budget",
+              "controllers.damping": "controllers.no.damping", "controllers.no_start": "controllers.no.start"}
 
 
-class PlanningConfig(_Strict):
+class PlanningConfig(Strict):
     """Settings of the feedforward solver, see :class:`PlanningSettings`."""
 
     tolerance: PositiveFloat = 1e-10
@@ -156,7 +152,7 @@ class PlanningConfig(_Strict):
 PerLink = float | list[float]
 
 
-class ParameterChange(_Strict):
+class ParameterChange(Strict):
     """Per-parameter factors (``scale``) or additions (``offset``); a number applies to every link."""
 
     mass: PerLink | None = None
@@ -167,7 +163,7 @@ class ParameterChange(_Strict):
     dry: PerLink | None = None
 
 
-class PlantConfig(_Strict):
+class PlantConfig(Strict):
     """How the plant differs from the controller's model."""
 
     scale: ParameterChange = ParameterChange()
@@ -175,14 +171,14 @@ class PlantConfig(_Strict):
     substeps: PositiveInt = Field(16, description="RK4 steps of the plant per T_S")
 
 
-class NoiseConfig(_Strict):
+class NoiseConfig(Strict):
     """Gaussian measurement noise (standard deviations)."""
 
     position: NonNegativeFloat = Field(0.0, description="[deg]")
     velocity: NonNegativeFloat = Field(0.0, description="[deg/s]")
 
 
-class PerturbationsConfig(_Strict):
+class PerturbationsConfig(Strict):
     """Initial errors, plant mismatch, measurement noise and input limits."""
 
     initial_error: list[float] | None = Field(None, description="position errors at t = 0 [deg]")
@@ -193,21 +189,21 @@ class PerturbationsConfig(_Strict):
     seed: int = 0
 
 
-class SimulationConfig(_Strict):
+class SimulationConfig(Strict):
     """Which controllers ``underact simulate`` runs, and when a run counts as diverged."""
 
     controllers: list[ControllerName] = Field(default_factory=lambda: ["ff", "el", "no"], min_length=1)
     divergence_bound: PositiveFloat = Field(180.0, description="position error beyond which a run diverged [deg]")
 
 
-class ReferenceConfig(_Strict):
+class ReferenceConfig(Strict):
     """The paper's reported results, shown beside ours."""
 
     source: str
     final_errors: dict[ControllerName, list[float]] = Field(description="final error per joint [deg]")
 
 
-class ExperimentConfig(_Strict):
+class ExperimentConfig(Strict):
     """One experiment: robot, motion, timing, controllers and perturbations."""
 
     name: str
@@ -215,7 +211,7 @@ class ExperimentConfig(_Strict):
     robot: RobotConfig
     motion: MotionConfig
     timing: TimingConfig
-    controllers: ControllersConfig
+    controllers: ControllersConfig  # type: ignore[valid-type]
     planning: PlanningConfig = PlanningConfig()
     perturbations: PerturbationsConfig = PerturbationsConfig()
     simulation: SimulationConfig = SimulationConfig()
@@ -232,8 +228,9 @@ class ExperimentConfig(_Strict):
         for key, values in per_joint.items():
             if values is not None and len(values) != n:
                 raise ValueError(f"{key}: has {len(values)} values, the robot has {n} joints")
-        if isinstance(self.controllers.G, list) and len(self.controllers.G) != 2 * n:
-            raise ValueError(f"controllers.G: has {len(self.controllers.G)} values, the state has {2 * n}")
+        G = self.controllers.el.G
+        if isinstance(G, list) and len(G) != 2 * n:
+            raise ValueError(f"controllers.el.G: has {len(G)} values, the state has {2 * n}")
         if isinstance(self.robot, PlanarArmConfig):
             for part in ("scale", "offset"):
                 change = getattr(self.perturbations.plant, part)
@@ -245,21 +242,44 @@ class ExperimentConfig(_Strict):
 
     # -- derived objects --------------------------------------------------------
     def build_robot(self) -> Robot:
-        """The controller's model."""
+        """The controller's model (a :class:`PlanarArm` or :class:`CartPole`)."""
         return self.robot.build()
 
     def build_timing(self) -> Timing:
+        """The motion's time grid (``T``, ``m``, ``a``, ``m_S``, substeps)."""
         t = self.timing
         return Timing(t.T, t.m, t.a, t.m_S, t.substeps)
 
     def to_si(self, values: list[float] | float) -> np.ndarray:
-        """Per-joint values from config units (deg, m; deg/s, m/s) to SI (rad, m; rad/s, m/s)."""
+        """Per-joint values from config units to SI.
+
+        Parameters
+        ----------
+        values : float or list of float
+            One value per joint (or one for all) in deg, m (deg/s, m/s).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            In rad, m (rad/s, m/s).
+        """
         angle = self.build_robot().coordinate_is_angle
         v = np.broadcast_to(np.asarray(values, dtype=float), angle.shape)
         return np.where(angle, np.deg2rad(v), v)
 
     def from_si(self, values: np.ndarray) -> np.ndarray:
-        """Per-joint values from SI (rad, m) to config units (deg, m); the inverse of :meth:`to_si`."""
+        """Per-joint values from SI to config units; the inverse of :meth:`to_si`.
+
+        Parameters
+        ----------
+        values : ndarray, shape (..., n)
+            In rad, m.
+
+        Returns
+        -------
+        ndarray, shape (..., n)
+            In deg, m.
+        """
         angle = self.build_robot().coordinate_is_angle
         return np.where(angle, np.degrees(values), values)
 
@@ -286,15 +306,69 @@ _Loader.add_implicit_resolver("tag:yaml.org,2002:bool", re.compile(r"^(?:true|Tr
                               list("tTfF"))
 
 
-def _load_yaml(text: str) -> Any:
+def parse_yaml(text: str) -> Any:
+    """YAML text as Python data, with YAML 1.2 booleans (see :class:`_Loader`)."""
     return yaml.load(text, Loader=_Loader)  # noqa: S506 (a SafeLoader subclass)
 
 
 def _parse_value(text: str) -> Any:
     try:
-        return _load_yaml(text)
+        return parse_yaml(text)
     except yaml.YAMLError:
         return text
+
+
+def resolve_key(data: Any, path: str, prefix: str, create: bool = False) -> tuple[Any, str | int]:
+    """Walk a dotted key into nested mappings and lists.
+
+    Parameters
+    ----------
+    data : dict
+        The raw config mapping.
+    path : str
+        Dotted key, list items by index (``robot.links.1.mass``).
+    prefix : str
+        Start of every error message (the file, and what the key is for).
+    create : bool
+        Create missing mapping keys on the way, the last one included (validation then rejects
+        unknown ones); without it a missing key is an error. List indices must exist either way.
+
+    Returns
+    -------
+    container : dict or list
+        What holds the last key.
+    key : str or int
+        The last key (an index for a list).
+
+    Raises
+    ------
+    ConfigError
+        Naming the part of the key that does not exist.
+    """
+    keys = path.strip().split(".")
+    if not all(keys):
+        raise ConfigError(f"{prefix}{path!r}: empty key in {path!r}")
+    node: Any = data
+    for depth, key in enumerate(keys):
+        where, parent = ".".join(keys[:depth + 1]), ".".join(keys[:depth])
+        step: str | int = key
+        if isinstance(node, list):
+            if not key.lstrip("-").isdigit() or not -len(node) <= int(key) < len(node):
+                raise ConfigError(f"{prefix}{where}: no such item ({parent or 'top level'} has {len(node)} items)")
+            step = int(key)
+        elif not isinstance(node, dict):
+            raise ConfigError(f"{prefix}{where}: {parent} is a value, not a mapping")
+        elif key not in node and not create:
+            raise ConfigError(f"{prefix}{where}: no such key{moved_key_hint(where)}")
+        if depth == len(keys) - 1:
+            return node, step
+        node = node.setdefault(step, {}) if isinstance(node, dict) else node[step]
+    raise AssertionError("unreachable")
+
+
+def moved_key_hint(key: str) -> str:
+    """``"; it is now NEW"`` for a key of an older layout (:data:`MOVED_KEYS`), else ``""``."""
+    return f"; it is now {MOVED_KEYS[key]}" if key in MOVED_KEYS else ""
 
 
 def apply_override(data: dict, assignment: str, source: str) -> None:
@@ -303,45 +377,39 @@ def apply_override(data: dict, assignment: str, source: str) -> None:
     List items are addressed by index (``robot.links.1.mass=1.2``). Missing
     mapping keys are created (validation then rejects unknown ones); list
     indices must exist. The value is parsed as YAML (``1e-4``, ``[0, -20]``).
+
+    Parameters
+    ----------
+    data : dict
+        The raw config mapping.
+    assignment : str
+        ``KEY=VALUE``.
+    source : str
+        The config's file, named in errors.
+
+    Raises
+    ------
+    ConfigError
+        For a malformed assignment or a key that cannot exist.
     """
     if "=" not in assignment:
         raise ConfigError(f"{source}: override {assignment!r}: expected KEY=VALUE")
     path, text = assignment.split("=", 1)
-    keys = path.strip().split(".")
-    if not all(keys):
-        raise ConfigError(f"{source}: override {assignment!r}: empty key in {path!r}")
-    node: Any = data
-    for depth, key in enumerate(keys):
-        where = ".".join(keys[:depth + 1])
-        last = depth == len(keys) - 1
-        if isinstance(node, list):
-            if not key.lstrip("-").isdigit() or not -len(node) <= int(key) < len(node):
-                raise ConfigError(f"{source}: override {where}: no such item "
-                                  f"({'.'.join(keys[:depth]) or 'top level'} has {len(node)} items)")
-            if last:
-                node[int(key)] = _parse_value(text)
-            else:
-                node = node[int(key)]
-        elif isinstance(node, dict):
-            if last:
-                node[key] = _parse_value(text)
-            else:
-                node = node.setdefault(key, {})
-        else:
-            raise ConfigError(f"{source}: override {where}: {'.'.join(keys[:depth])} is a value, not a mapping")
+    container, key = resolve_key(data, path, f"{source}: override ", create=True)
+    container[key] = _parse_value(text)
 
 
-def _format_validation_error(source: str, err: ValidationError) -> str:
+def validation_message(source: str, err: ValidationError) -> str:
+    """One line for a pydantic error: the source, the key path and what is wrong (and a moved key's place)."""
     first = err.errors()[0]
     loc = [str(p) for p in first["loc"] if p not in ("planar_arm", "cart_pole")]
     msg = first["msg"].removeprefix("Value error, ")
     if first["type"] == "extra_forbidden":
-        msg = "unknown key"
+        msg = "unknown key" + moved_key_hint(".".join(loc))
     elif "input" in first and first["type"] not in ("missing",) and not isinstance(first["input"], dict):
         msg = f"{msg} (got {first['input']!r})"
     more = f" (+{len(err.errors()) - 1} more)" if len(err.errors()) > 1 else ""
     return f"{source}: {'.'.join(loc) + ': ' if loc else ''}{msg}{more}"
-
 
 def read_yaml(path: str | Path) -> dict:
     """Read a YAML mapping; errors name the file (and line)."""
@@ -353,7 +421,7 @@ def read_yaml(path: str | Path) -> dict:
     except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
         raise ConfigError(f"{path}: cannot read ({exc.__class__.__name__})") from None
     try:
-        data = _load_yaml(text)
+        data = parse_yaml(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f"line {mark.line + 1}, column {mark.column + 1}: " if mark else ""
@@ -369,7 +437,7 @@ def validate_config(data: dict, source: str) -> ExperimentConfig:
     try:
         return ExperimentConfig.model_validate(data)
     except ValidationError as err:
-        raise ConfigError(_format_validation_error(source, err)) from None
+        raise ConfigError(validation_message(source, err)) from None
 
 
 def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> ExperimentConfig:

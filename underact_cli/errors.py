@@ -1,18 +1,22 @@
-"""Errors that the command line reports as one line, without a traceback."""
+"""The library's errors, all under :class:`UnderactError`; the command line reports them as one line.
 
+:class:`PlanningError` and :class:`RolloutError` come from the core, which
+knows no file; the errors defined here name the file and the key.
+"""
 
-class UnderactError(Exception):
-    """A user-facing error: bad input, an unreachable goal, an unreadable file.
+from __future__ import annotations
 
-    The message is complete on its own (it names the file and the key where
-    there is one); the CLI prints it as ``error: <message>`` and exits non-zero.
-    """
+from .core.errors import PlanningError, RolloutError, UnderactError
 
-    exit_code = 2
+__all__ = ["ConfigError", "Interrupted", "PlanningError", "ResultFileError", "RolloutError", "UnderactError"]
 
 
 class ConfigError(UnderactError):
-    """A configuration file or override is malformed or invalid."""
+    """A configuration file, sweep file or override is malformed or invalid."""
+
+
+class ResultFileError(UnderactError):
+    """A result file is missing, not underact's, of another layout, or lacks a dataset."""
 
 
 class Interrupted(UnderactError):

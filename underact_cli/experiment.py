@@ -1,7 +1,13 @@
-"""From a validated config to closed-loop runs: the glue of ``underact simulate`` (no I/O)."""
+"""From a validated config to a plan and closed-loop runs: the config level of the API (no I/O).
+
+:func:`plan` and :func:`run_experiment` are what ``underact plan`` and
+``underact simulate`` compute; :func:`build_plant`, :func:`initial_state` and
+:func:`make_controller` build the objects of one experiment from its config.
+"""
 
 from __future__ import annotations
 
+import json
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -10,92 +16,125 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .config import ExperimentConfig
-from .errors import ConfigError
-from .core.controllers import (Controller, ExtendedLinearization, Feedforward, InitialErrorEL,
-                               ShrinkingHorizonNO)
+from .core.controllers import Controller
 from .core.discretization import DiscreteModel
-from .core.offline import MotionPlan, complete_plan
-from .core.planning import FeedforwardPlan, PlanningError, plan_feedforward
+from .core.feedforward import FeedforwardPlan, plan_feedforward
+from .core.motion_plan import MotionPlan
 from .core.plant import Plant, make_noise, perturbed_robot
 from .core.simulation import RunResult, simulate
+from .errors import ConfigError, PlanningError
+from .registry import CONTROLLERS
 
 Array = NDArray[np.float64]
 
+#: Config sections that a feedforward depends on: two configs that agree on them have the same
+#: feedforward (the gains are recomputed from ``controllers``).
+PLAN_SECTIONS = ("robot", "motion", "timing", "planning")
 
-def plan(config: ExperimentConfig, parallel_map: Callable[..., Any] = map) -> MotionPlan:
+
+def plan(config: ExperimentConfig, feedforward: FeedforwardPlan | None = None,
+         parallel_map: Callable[..., Any] = map) -> MotionPlan:
     """Plan the experiment's motion: feedforward, ideal trajectory and EL gains.
 
-    ``parallel_map`` runs the independent planning attempts (e.g. a process pool's ``map``).
-    """
-    return plan_from_feedforward(config, feedforward(config, parallel_map))
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment.
+    feedforward : FeedforwardPlan, optional
+        A feedforward planned before for this motion (see :func:`check_same_motion`);
+        planned here when not given.
+    parallel_map : callable
+        ``map``-like; runs the independent planning attempts (e.g. a process pool's ``map``).
 
-
-def feedforward(config: ExperimentConfig, parallel_map: Callable[..., Any] = map) -> FeedforwardPlan:
-    """The config's minimum-norm rest-to-rest feedforward (the expensive part of a plan).
+    Returns
+    -------
+    MotionPlan
 
     Raises
     ------
     PlanningError
-        Naming the config keys that decide whether the goal is reachable.
+        When the goal is not reached, naming the config keys that decide whether it can be.
     """
     timing = config.build_timing()
-    try:
-        return plan_feedforward(config.build_robot(), timing, config.q_start, config.q_goal,
-                                config.planning.settings(), parallel_map)
-    except PlanningError as exc:
-        raise PlanningError(f"motion.goal {config.motion.goal} not reached in m T = {timing.duration:g} s "
-                            f"({exc}); a longer motion (timing.m, timing.T) or more planning.random_starts "
-                            "may reach it") from None
+    robot = config.build_robot()
+    if feedforward is None:
+        try:
+            feedforward = plan_feedforward(robot, timing, config.q_start, config.q_goal,
+                                           config.planning.settings(), parallel_map)
+        except PlanningError as exc:
+            raise PlanningError(f"motion.goal {config.motion.goal} not reached in m T = {timing.duration:g} s "
+                                f"({exc}); a longer motion (timing.m, timing.T) or more planning.random_starts "
+                                "may reach it") from None
+    el = config.controllers.el
+    return MotionPlan.from_feedforward(robot, timing, feedforward, el.mu, el.G)
 
 
-#: Config sections that a stored feedforward depends on; a plan file is reused
-#: only if they agree (the gains are recomputed from ``controllers``).
-PLAN_SECTIONS = ("robot", "motion", "timing", "planning")
+def motion_key(config: ExperimentConfig | dict[str, Any]) -> str:
+    """The identity of a config's feedforward: its :data:`PLAN_SECTIONS` as canonical JSON.
+
+    Parameters
+    ----------
+    config : ExperimentConfig or dict
+        A config, or a resolved config as stored in a result file.
+
+    Returns
+    -------
+    str
+        Equal for two configs exactly when they have the same feedforward.
+    """
+    data = config.model_dump(mode="json") if isinstance(config, ExperimentConfig) else config
+    return json.dumps({s: data.get(s) for s in PLAN_SECTIONS}, sort_keys=True)
 
 
-def first_difference(a: Any, b: Any, path: str = "") -> str | None:
-    """The dotted path of the first key where two nested config dicts differ, or None."""
-    if isinstance(a, dict) and isinstance(b, dict):
-        for key in list(a) + [k for k in b if k not in a]:
-            found = first_difference(a.get(key), b.get(key), f"{path}.{key}" if path else str(key))
-            if found:
-                return found
-        return None
-    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
-        for i, (x, y) in enumerate(zip(a, b)):
-            found = first_difference(x, y, f"{path}.{i}")
-            if found:
-                return found
-        return None
-    return None if a == b else path
+def check_same_motion(config: ExperimentConfig, stored_config: dict[str, Any], source: str) -> None:
+    """Check that a stored feedforward was planned for this config's motion.
 
-
-def reuse_plan(config: ExperimentConfig, stored_config: dict[str, Any], ff: FeedforwardPlan,
-               source: str) -> MotionPlan:
-    """A motion plan from a stored feedforward, after checking that it fits ``config``.
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The config the feedforward is to be used with.
+    stored_config : dict
+        The resolved config stored beside the feedforward.
+    source : str
+        The file it comes from, named in the error.
 
     Raises
     ------
     ConfigError
-        If the stored plan was made for a different robot, motion, timing or
-        planning setting (the message names the first differing key).
+        If it was made for a different robot, motion, timing or planning
+        setting; the message names the first differing key.
     """
-    current = config.model_dump(mode="json")
-    for section in PLAN_SECTIONS:
-        key = first_difference(stored_config.get(section), current[section], section)
-        if key:
-            raise ConfigError(f"{source}: the plan was made for a different {key} than the config's")
-    return plan_from_feedforward(config, ff)
+    if motion_key(config) == motion_key(stored_config):
+        return
+    current = config.model_dump(mode="json")  # the key decides; the first difference explains
+    key = next(filter(None, (_first_difference(stored_config.get(s), current[s], s) for s in PLAN_SECTIONS)),
+               " / ".join(PLAN_SECTIONS))
+    raise ConfigError(f"{source}: the plan was made for a different {key} than the config's")
 
 
-def plan_from_feedforward(config: ExperimentConfig, ff: FeedforwardPlan) -> MotionPlan:
-    """The ideal trajectory and the config's gains (``mu_EL``, ``G``) about a planned feedforward."""
-    c = config.controllers
-    return complete_plan(config.build_robot(), config.build_timing(), ff, c.mu_EL, c.G)
+def _first_difference(a: Any, b: Any, path: str) -> str | None:
+    """The dotted path of the first key where two nested config values differ, or None."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        keys = list(a) + [k for k in b if k not in a]
+        return next(filter(None, (_first_difference(a.get(k), b.get(k), f"{path}.{k}") for k in keys)), None)
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        return next(filter(None, (_first_difference(x, y, f"{path}.{i}") for i, (x, y) in enumerate(zip(a, b)))),
+                    None)
+    return None if a == b else path
 
 
 def build_plant(config: ExperimentConfig) -> Plant:
-    """The perturbed robot, its finer integrator, the noise realisation and the input limit."""
+    """The perturbed robot, its finer integrator, the noise realisation and the input limit.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment; its ``perturbations`` section.
+
+    Returns
+    -------
+    Plant
+    """
     p = config.perturbations
     robot = perturbed_robot(config.build_robot(), p.plant.scale.model_dump(), p.plant.offset.model_dump())
     timing = config.build_timing()
@@ -104,29 +143,65 @@ def build_plant(config: ExperimentConfig) -> Plant:
                  p.input_limit)
 
 
-def initial_state(config: ExperimentConfig, plan: MotionPlan) -> Array:
-    """The plant's start: the ideal start plus the configured initial errors."""
+def initial_state(config: ExperimentConfig, motion_plan: MotionPlan) -> Array:
+    """The plant's start: the ideal start plus the configured initial errors.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment; its ``perturbations`` section.
+    motion_plan : MotionPlan
+        The plan, for the ideal start.
+
+    Returns
+    -------
+    ndarray, shape (2n,)
+    """
     p = config.perturbations
     n = config.robot.n
     error = np.concatenate([config.to_si(p.initial_error or [0.0] * n),
                             config.to_si(p.initial_velocity_error or [0.0] * n)])
-    return plan.x_hat[0] + error
+    return motion_plan.x_hat[0] + error
 
 
-def make_controller(name: str, config: ExperimentConfig, plan: MotionPlan) -> Controller:
-    """A fresh controller of the given name (``ff``, ``el``, ``el_initial``, ``no``)."""
-    c = config.controllers
-    if name == "no":
-        timing = config.build_timing()
-        model = DiscreteModel(config.build_robot(), timing.T_S, timing.substeps)
-        return ShrinkingHorizonNO(plan, model, c.mu_NO, c.iterations, c.time_budget,
-                                  adaptive=c.damping == "adaptive", guarded_start=c.no_start == "guarded")
-    return {"ff": Feedforward, "el": ExtendedLinearization, "el_initial": InitialErrorEL}[name](plan)
+def make_controller(name: str, config: ExperimentConfig, motion_plan: MotionPlan) -> Controller:
+    """A fresh controller of the registry (:data:`~underact_cli.registry.CONTROLLERS`) for one run.
+
+    Parameters
+    ----------
+    name : str
+        The controller's name (``ff``, ``el``, ``el_initial``, ``no``).
+    config : ExperimentConfig
+        The experiment; the controller's section ``controllers.<name>``.
+    motion_plan : MotionPlan
+        The plan the controller tracks.
+
+    Returns
+    -------
+    Controller
+    """
+    entry = CONTROLLERS[name]
+    timing = config.build_timing()
+    model = DiscreteModel(config.build_robot(), timing.T_S, timing.substeps)
+    settings = getattr(config.controllers, name) if entry.settings is not None else None
+    return entry.build(motion_plan, model, settings)
 
 
 @dataclass
 class ExperimentResult:
-    """The plan and one run per controller, on the same plant, start and noise."""
+    """The plan and one run per controller, on the same plant, start and noise.
+
+    Attributes
+    ----------
+    plan : MotionPlan
+        The motion.
+    plant : Plant
+        The plant every run shared.
+    x0 : ndarray, shape (2n,)
+        The plant's initial state.
+    runs : dict of str to RunResult
+        One run per controller, in the order run.
+    """
 
     plan: MotionPlan
     plant: Plant
@@ -136,7 +211,21 @@ class ExperimentResult:
 
 def run_experiment(config: ExperimentConfig, motion_plan: MotionPlan | None = None,
                    controllers: list[str] | None = None) -> ExperimentResult:
-    """Plan (unless a plan is given) and run each controller on the same perturbed plant."""
+    """Plan (unless a plan is given) and run each controller on the same perturbed plant.
+
+    Parameters
+    ----------
+    config : ExperimentConfig
+        The experiment.
+    motion_plan : MotionPlan, optional
+        A plan of this config's motion (from :func:`plan`); planned here when not given.
+    controllers : list of str, optional
+        The controllers to run; ``simulation.controllers`` when not given.
+
+    Returns
+    -------
+    ExperimentResult
+    """
     motion_plan = motion_plan or plan(config)
     plant = build_plant(config)
     x0 = initial_state(config, motion_plan)

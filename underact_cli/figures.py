@@ -1,6 +1,6 @@
 """Figures of a simulation file (headless matplotlib, PNG).
 
-:func:`figure_specs` turns a :class:`~underact_cli.report.ResultData` into
+:func:`figure_specs` turns a :class:`~underact_cli.storage.ResultData` into
 :class:`FigureSpec` objects that hold exactly the data to be drawn;
 :func:`draw` renders one with matplotlib. Tests check the specs against the
 stored data, so what is plotted is what is stored.
@@ -14,6 +14,7 @@ Figures (file stems are stable):
 ``inputs``               feedforward (solid) and applied input (dashed) per
                          controller, sub-interval starts marked (Fig. 2-4 from data)
 ``no_statistics``        NO's iterations, residuals and compute time against ``T_S``
+                         (``<c>_statistics`` for every online controller)
 ``arm_snapshots``        the arm in the plane at every ``T``, desired behind each controller
 ``arm_motion.gif``       (:func:`write_animation`, optional) the arm moving
 
@@ -34,13 +35,16 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from .report import ResultData, SweepData, max_abs_error
+from .registry import CONTROLLERS, DESIRED_STYLE, Style
+from .report import max_abs_error
+from .storage import ResultData, SweepData
 
 Array = NDArray[np.float64]
 
-#: Line style and marker per trajectory, after the paper's figures.
-STYLES = {"desired": ("-", "o", "black"), "ff": ("-.", "D", "tab:red"), "el": (":", "v", "tab:blue"),
-          "el_initial": ((0, (5, 2, 1, 2)), "^", "tab:purple"), "no": ("--", "s", "tab:green")}
+
+def style(key: str) -> Style:
+    """The line of a trajectory: the desired one, or a controller's from the registry."""
+    return DESIRED_STYLE if key == "desired" else CONTROLLERS[key].style
 
 
 @dataclass
@@ -50,7 +54,7 @@ class Series:
     x: Array
     y: Array
     label: str
-    key: str = "desired"  # selects the style in STYLES
+    key: str = "desired"  # selects the style: "desired" or a controller's name
     markevery: int | None = None
     step: bool = False
     dashed: bool = False
@@ -91,8 +95,7 @@ def _unit(is_angle: bool) -> str:
 def figure_specs(data: ResultData) -> list[FigureSpec]:
     """The figures of a simulation file, as data."""
     specs = [_passive_over_active(data), _joints_over_time(data), _inputs(data)]
-    if "no" in data.runs:
-        specs.append(_no_statistics(data))
+    specs += [_solver_statistics(data, c) for c in data.runs if CONTROLLERS[c].online]
     specs.append(_arm_snapshots(data))
     return [spec for spec in specs if spec.axes]
 
@@ -156,17 +159,17 @@ def _inputs(data: ResultData) -> FigureSpec:
                       f"{m_S * T_S:g} s marked)", axes)
 
 
-def _no_statistics(data: ResultData) -> FigureSpec:
-    s, T_S = data.runs["no"].statistics, data.plan_attrs["T_S"]
+def _solver_statistics(data: ResultData, c: str) -> FigureSpec:
+    s, T_S = data.runs[c].statistics, data.plan_attrs["T_S"]
     t_in = data.t[:-1]
     axes = [AxesSpec("LM steps per sample", "t [s]", "steps", [Series(t_in, s["iterations"].astype(float),
-                                                                       "steps", "no", step=True)]),
+                                                                       "steps", c, step=True)]),
             AxesSpec("residual of eq. (20)", "t [s]", "||e|| (rad, rad/s)",
                      [Series(t_in, s["residual_before"], "before", "desired"),
-                      Series(t_in, s["residual_after"], "after", "no")], log_y=True),
+                      Series(t_in, s["residual_after"], "after", c)], log_y=True),
             AxesSpec("compute time per sample", "t [s]", "time [ms]",
-                     [Series(t_in, s["compute_time"] * 1e3, "NO", "no")], hlines=[(T_S * 1e3, "T_S")])]
-    return FigureSpec("no_statistics", f"{data.config.name}: NO per sample", axes)
+                     [Series(t_in, s["compute_time"] * 1e3, c.upper(), c)], hlines=[(T_S * 1e3, "T_S")])]
+    return FigureSpec(f"{c}_statistics", f"{data.config.name}: {c.upper()} per sample", axes)
 
 
 def arm_frames(data: ResultData, x: Array) -> list[Array]:
@@ -190,8 +193,47 @@ def _arm_snapshots(data: ResultData) -> FigureSpec:
 
 
 # -- drawing -------------------------------------------------------------------
+#: Resolution of the PNG files [dots per inch].
+DPI = 110
+
+
 def draw(spec: FigureSpec, path: Path) -> Path:
-    """Render one figure to ``path`` (PNG)."""
+    """Render one figure to ``path`` (PNG), atomically.
+
+    Parameters
+    ----------
+    spec : FigureSpec
+        What to draw.
+    path : Path
+        The PNG file.
+
+    Returns
+    -------
+    Path
+    """
+    import matplotlib.pyplot as plt
+
+    fig = build_figure(spec)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    fig.savefig(tmp, dpi=DPI, format="png")
+    plt.close(fig)
+    tmp.replace(path)
+    return path
+
+
+def build_figure(spec: FigureSpec):  # -> matplotlib.figure.Figure
+    """The matplotlib figure of one spec (headless); :func:`draw` saves it.
+
+    Parameters
+    ----------
+    spec : FigureSpec
+        What to draw.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -205,12 +247,13 @@ def draw(spec: FigureSpec, path: Path) -> Path:
         if a.box:
             ax.boxplot(list(a.box.values()), tick_labels=list(a.box.keys()))
         for s in a.series:
-            style, marker, color = STYLES[s.key]
-            kw = dict(label=s.label or None, color=color, alpha=s.alpha)
+            line = style(s.key)
+            kw = dict(label=s.label or None, color=line.color, alpha=s.alpha)
             if s.step:
                 ax.step(s.x, s.y, where="post", linestyle="--" if s.dashed else "-", **kw)
             else:
-                ax.plot(s.x, s.y, linestyle=style, marker=marker, markevery=s.markevery, markersize=4, **kw)
+                ax.plot(s.x, s.y, linestyle=line.linestyle, marker=line.marker, markevery=s.markevery, markersize=4,
+                        **kw)
         for v in a.vlines:
             ax.axvline(v, color="0.8", linewidth=0.6, zorder=0)
         for value, label in a.hlines:
@@ -229,12 +272,7 @@ def draw(spec: FigureSpec, path: Path) -> Path:
         ax.set_visible(False)
     fig.suptitle(spec.title, fontsize=10)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    return fig
 
 
 def _draw_image(fig, ax, a: AxesSpec) -> None:
@@ -275,8 +313,8 @@ def sweep_figure_specs(data: SweepData) -> list[FigureSpec]:
         specs.append(_roc_maps(data))
     elif len(axes) == 1 and not data.sweep.get("random"):
         specs.append(_error_over_value(data))
-        if "deadline_misses" in data.controllers.get("no", {}):  # NO ran, in a file that records its deadlines
-            specs.append(_no_timing_over_value(data))
+        specs += [_solver_timing_over_value(data, c) for c, d in data.controllers.items()
+                  if CONTROLLERS[c].online and "deadline_misses" in d]  # in a file that records deadlines
     specs.append(_error_boxes(data))
     return specs
 
@@ -321,19 +359,21 @@ def _error_over_value(data: SweepData) -> FigureSpec:
     return FigureSpec("error_over_value", f"{data.attrs.get('name')}: final error over {data.keys[0]}", [ax])
 
 
-def _no_timing_over_value(data: SweepData) -> FigureSpec:
-    """NO's compute time per sample (median, longest) and deadline misses against the swept value."""
+def _solver_timing_over_value(data: SweepData, c: str) -> FigureSpec:
+    """An online controller's compute time per sample (median, longest) and deadline misses against the
+    swept value."""
     x = data.values[:, 0]
     order = np.argsort(x)
-    no = {k: v[order] for k, v in data.controllers["no"].items()}
+    d = {k: v[order] for k, v in data.controllers[c].items()}
     log_x = _log_x(data)
-    time_ax = AxesSpec("NO compute time per sample (the deadline is T_S)", _label(data.keys[0]), "time [ms]",
-                       [Series(x[order], no["compute_median_ms"], "median", "desired"),
-                        Series(x[order], no["compute_max_ms"], "longest", "no"),
-                        Series(x[order], no["T_S_ms"], "T_S", "ff", dashed=True)], log_y=True, log_x=log_x)
+    time_ax = AxesSpec(f"{c.upper()} compute time per sample (the deadline is T_S)", _label(data.keys[0]),
+                       "time [ms]", [Series(x[order], d["compute_median_ms"], "median", "desired"),
+                                     Series(x[order], d["compute_max_ms"], "longest", c),
+                                     Series(x[order], d["T_S_ms"], "T_S", "ff", dashed=True)],
+                       log_y=True, log_x=log_x)
     miss_ax = AxesSpec("samples whose optimisation took longer than T_S", _label(data.keys[0]), "samples",
-                       [Series(x[order], no["deadline_misses"], "deadline misses", "no")], log_x=log_x)
-    return FigureSpec("no_timing_over_value", f"{data.attrs.get('name')}: NO timing over {data.keys[0]}",
+                       [Series(x[order], d["deadline_misses"], "deadline misses", c)], log_x=log_x)
+    return FigureSpec(f"{c}_timing_over_value", f"{data.attrs.get('name')}: {c.upper()} timing over {data.keys[0]}",
                       [time_ax, miss_ax])
 
 
@@ -372,8 +412,8 @@ def write_animation(data: ResultData, path: str | Path, every: int = 2, fps: int
     ax.grid(True, linewidth=0.3)
     lines = {}
     for key in frames[0]:
-        style, marker, color = STYLES[key]
-        (lines[key],) = ax.plot([], [], linestyle=style, marker=marker, color=color, label=key,
+        line = style(key)
+        (lines[key],) = ax.plot([], [], linestyle=line.linestyle, marker=line.marker, color=line.color, label=key,
                                 alpha=0.4 if key == "desired" else 1.0)
     ax.legend(fontsize=7, loc="upper left")
     title = ax.set_title("")

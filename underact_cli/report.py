@@ -1,9 +1,11 @@
 """``underact report``: the paper's tables from a result file, without recomputation.
 
-:func:`read_result` reads a plan or simulation file into :class:`ResultData`;
-:func:`summarize` turns it into one nested dict of plain values (the report's
-content), which :func:`render` prints as a rich table, markdown, JSON or CSV.
-Every format carries the same content.
+:func:`summarize` turns what :func:`underact_cli.storage.read_result`
+returns into one nested dict of plain values (the report's content), which
+:func:`render` prints as a rich table, markdown, JSON or CSV; every format
+carries the same content. :func:`sweep_summary` and :func:`render_sweep` do the
+same for a sweep file (:func:`underact_cli.storage.read_sweep`). Nothing here
+reads or writes a file.
 """
 
 from __future__ import annotations
@@ -11,12 +13,8 @@ from __future__ import annotations
 import csv
 import io
 import json
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
-import h5py
-import yaml
 import numpy as np
 from numpy.typing import NDArray
 from rich.console import Console, Group
@@ -24,74 +22,14 @@ from rich.markup import escape
 from rich.table import Table
 from rich.text import Text
 
-from .config import ExperimentConfig, _load_yaml, validate_config
-from .core.controllers import CONTROLLER_NAMES
-from .core.simulation import RunResult
-from .errors import UnderactError
-from .storage import open_result
+from .config import ExperimentConfig
+from .core.simulation import RunResult, solver_statistics
+from .registry import CONTROLLERS
+from .storage import ResultData, SweepData
 
 Array = NDArray[np.float64]
 
 FORMATS = ("table", "markdown", "json", "csv")
-KINDS = {"plan": ("config", "plan", "gains"), "simulation": ("config", "plan", "gains", "plant", "runs")}
-
-
-@dataclass
-class ResultData:
-    """What a plan or simulation file holds, as arrays."""
-
-    path: Path
-    kind: str
-    attrs: dict[str, Any]
-    config: ExperimentConfig
-    plan_attrs: dict[str, Any]
-    t: Array
-    x_hat: Array
-    u_hat: Array
-    u_samples: Array
-    condition: Array
-    runs: dict[str, RunResult] = field(default_factory=dict)
-
-
-def _attrs(obj: h5py.HLObject) -> dict[str, Any]:
-    return {k: (v.item() if isinstance(v, np.generic) else v) for k, v in obj.attrs.items()}
-
-
-def read_result(path: str | Path) -> ResultData:
-    """Read a result file of any kind that ``underact`` writes (except sweeps).
-
-    Raises
-    ------
-    UnderactError
-        One line naming the file and what is wrong with it.
-    """
-    path = Path(path)
-    with open_result(path) as f:
-        kind = str(f.attrs.get("kind", ""))
-        if kind not in KINDS:
-            raise UnderactError(f"{path}: cannot report a file of kind {kind!r}")
-        missing = [name for name in KINDS[kind] if name not in f]
-        if missing:
-            raise UnderactError(f"{path}: missing group or dataset /{missing[0]}")
-        try:
-            return _read(f, path, kind)
-        except KeyError as exc:
-            raise UnderactError(f"{path}: incomplete {kind} file ({exc.args[0]})") from None
-
-
-def _read(f: h5py.File, path: Path, kind: str) -> ResultData:
-    config = validate_config(_load_yaml(f["config"][()].decode()), f"{path}:/config")
-    plan = f["plan"]
-    runs = {}
-    stored = list(f["runs"]) if "runs" in f else []
-    for name in sorted(stored, key=lambda c: (CONTROLLER_NAMES + (c,)).index(c)):  # the paper's order
-        g = f["runs"][name]
-        stats = {k: v[()] for k, v in g["statistics"].items()}
-        runs[name] = RunResult(name, plan["t"][()], g["x"][()], g["y"][()], g["u"][()], g["final_error"][()],
-                               bool(g.attrs["diverged"]), int(g.attrs["diverged_at"]), str(g.attrs["reason"]),
-                               stats, float(g.attrs["wall_time"]))
-    return ResultData(path, kind, _attrs(f), config, _attrs(plan), plan["t"][()], plan["x_hat"][()],
-                      plan["u_hat"][()], plan["u_samples"][()], f["gains/condition"][()], runs)
 
 
 # -- content -------------------------------------------------------------------
@@ -101,9 +39,21 @@ def _number(x: float) -> float | None:
 
 
 def summarize(data: ResultData) -> dict[str, Any]:
-    """The report's content as a nested dict of plain values (degrees where the paper uses them)."""
+    """The report's content as a nested dict of plain values (degrees where the paper uses them).
+
+    Parameters
+    ----------
+    data : ResultData
+        A plan or simulation file, as read by :func:`underact_cli.storage.read_result`.
+
+    Returns
+    -------
+    dict
+        Sections ``experiment``, ``settings``, ``perturbations`` and, for a
+        simulation, those of :func:`run_content`.
+    """
     cfg, p = data.config, data.plan_attrs
-    c, pert = cfg.controllers, cfg.perturbations
+    el, no, pert = cfg.controllers.el, cfg.controllers.no, cfg.perturbations
     out: dict[str, Any] = {
         "experiment": {"name": cfg.name, "file": str(data.path), "kind": data.kind,
                        "created_utc": data.attrs.get("created_utc"),
@@ -112,8 +62,8 @@ def summarize(data: ResultData) -> dict[str, Any]:
                               f"{cfg.robot.input} input",
                      "motion": f"{cfg.motion.start} -> {cfg.motion.goal}",
                      "T": p["T"], "T_S": p["T_S"], "a": p["a"], "m": p["m"], "m_S": p["m_S"],
-                     "duration": p["duration"], "mu_EL": c.mu_EL, "G": c.G, "mu_NO": c.mu_NO,
-                     "iterations": c.iterations, "damping": c.damping,
+                     "duration": p["duration"], "mu_EL": el.mu, "G": el.G, "mu_NO": no.mu,
+                     "iterations": no.iterations, "damping": no.damping,
                      "plan_residual": p["residual"], "cond_S_max": float(np.max(data.condition))},
         "perturbations": {"initial_error": pert.initial_error, "initial_velocity_error": pert.initial_velocity_error,
                           "plant_scale": pert.plant.scale.model_dump(exclude_none=True),
@@ -128,15 +78,35 @@ def summarize(data: ResultData) -> dict[str, Any]:
 
 
 def run_content(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> dict[str, Any]:
-    """The part of the content that the runs give: final errors (with the paper's), status, NO statistics."""
+    """The part of the content that the runs give.
+
+    Parameters
+    ----------
+    cfg : ExperimentConfig
+        The experiment.
+    runs : dict of str to RunResult
+        Its runs.
+
+    Returns
+    -------
+    dict
+        ``final_errors`` (with the paper's), ``runs`` (status) and, per online
+        controller (NO), its solver statistics under its name.
+    """
     out: dict[str, Any] = {
         "final_errors": _final_errors(cfg, runs),
         "runs": [{"controller": r.controller, "diverged": r.diverged,
                   "diverged_at_s": _number(r.t[r.diverged_at]) if r.diverged else None,
                   "reason": r.reason, "wall_time_s": r.wall_time} for r in runs.values()]}
-    if "no" in runs:
-        out["no"] = no_statistics(runs["no"].statistics, cfg.build_timing().T_S)
+    for name, run in runs.items():
+        if CONTROLLERS[name].online:
+            out[name] = solver_statistics(run.statistics, cfg.build_timing().T_S)
     return out
+
+
+def online_sections(content: dict[str, Any]) -> list[str]:
+    """The online controllers whose solver statistics the content holds, in its order."""
+    return [name for name in CONTROLLERS if CONTROLLERS[name].online and name in content]
 
 
 def _active(cfg: ExperimentConfig) -> list[int]:
@@ -157,19 +127,6 @@ def _final_errors(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> list[dic
                          "paper": ref_value,
                          "difference": (value - ref_value) if value is not None and ref_value is not None else None})
     return rows
-
-
-def no_statistics(s: dict[str, Array], T_S: float) -> dict[str, Any]:
-    """Summary of NO's per-sample statistics over the samples it ran: LM steps, compute time against
-    ``T_S`` [s] (the real-time margin is ``T_S`` over the longest sample; a deadline miss is a sample
-    whose optimisation took longer than ``T_S``), residual after."""
-    done = np.isfinite(s["compute_time"])
-    ct, it = s["compute_time"][done], s["iterations"][done]
-    return {"iterations_median": float(np.median(it)), "iterations_max": int(np.max(it)),
-            "compute_median_ms": float(np.median(ct) * 1e3), "compute_max_ms": float(np.max(ct) * 1e3),
-            "T_S_ms": T_S * 1e3, "real_time_margin": float(T_S / np.max(ct)),
-            "deadline_misses": int(np.sum(ct > T_S)),
-            "residual_after_median": float(np.median(s["residual_after"][done]))}
 
 
 # -- rendering -----------------------------------------------------------------
@@ -210,7 +167,7 @@ def _error_rows(content: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
 
 
 def _sections(content: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
-    out = [("NO per sample", content["no"])] if "no" in content else []
+    out = [(f"{name.upper()} per sample", content[name]) for name in online_sections(content)]
     return out + [("settings", content["settings"]), ("perturbations", content["perturbations"]),
                   ("experiment", content["experiment"])]
 
@@ -293,54 +250,6 @@ def emit(console: Console, out: str | Group) -> None:
 
 
 # -- sweeps ----------------------------------------------------------------------
-@dataclass
-class SweepData:
-    """What a sweep file holds (final errors in degrees, m for a cart)."""
-
-    path: Path
-    attrs: dict[str, Any]
-    keys: list[str]
-    values: Array
-    overrides: list[str]
-    done: NDArray[np.bool_]
-    status: list[str]
-    error: list[str]
-    controllers: dict[str, dict[str, Array]]
-    sweep: dict[str, Any]
-
-    @property
-    def success_bound(self) -> float:
-        return float(self.attrs["success_bound"])
-
-
-def result_kind(path: str | Path) -> str:
-    """The ``kind`` attribute of a result file (after the format checks of :func:`open_result`)."""
-    with open_result(path) as f:
-        return str(f.attrs.get("kind", ""))
-
-
-def _strings(ds: h5py.Dataset) -> list[str]:
-    return [v.decode() if isinstance(v, bytes) else str(v) for v in ds[()]]
-
-
-def read_sweep(path: str | Path) -> SweepData:
-    """Read a sweep file; one-line :class:`UnderactError` when it is not one or is incomplete."""
-    path = Path(path)
-    with open_result(path, required=("config", "sweep", "points")) as f:
-        if f.attrs.get("kind") != "sweep":
-            raise UnderactError(f"{path}: not a sweep file (kind {f.attrs.get('kind')!r})")
-        try:
-            g = f["points"]
-            controllers = {c: {k: v[()] for k, v in g[c].items()}
-                           for c in sorted((k for k in g if isinstance(g[k], h5py.Group)),
-                                           key=lambda c: (CONTROLLER_NAMES + (c,)).index(c))}
-            return SweepData(path, _attrs(f), _strings(g["keys"]), g["values"][()], _strings(g["overrides"]),
-                             g["done"][()], _strings(g["status"]), _strings(g["error"]), controllers,
-                             yaml.safe_load(f["sweep"][()].decode()))
-        except KeyError as exc:
-            raise UnderactError(f"{path}: incomplete sweep file ({exc.args[0]})") from None
-
-
 def max_abs_error(final_error: Array) -> Array:
     """Per point, the largest |final error| over the joints (NaN where it did not run or diverged)."""
     with np.errstate(invalid="ignore"):
@@ -348,7 +257,20 @@ def max_abs_error(final_error: Array) -> Array:
 
 
 def sweep_summary(data: SweepData) -> dict[str, Any]:
-    """Success rate per controller, error quantiles and the failed points."""
+    """Success rate per controller, error quantiles and the failed points.
+
+    Parameters
+    ----------
+    data : SweepData
+        A sweep file, as read by :func:`underact_cli.storage.read_sweep`.
+
+    Returns
+    -------
+    dict
+        ``name``, ``file``, point counts, ``success_bound``, ``keys``,
+        ``controllers`` (per controller: success rate, divergences, quantiles
+        of max |e|, and an online controller's longest sample) and ``failures``.
+    """
     ran = data.done & np.array([s == "ok" for s in data.status])
     out: dict[str, Any] = {"name": data.attrs.get("name"), "file": str(data.path), "points": len(data.done),
                            "done": int(data.done.sum()), "failed": int(sum(s == "failed" for s in data.status)),
@@ -359,13 +281,19 @@ def sweep_summary(data: SweepData) -> dict[str, Any]:
         out["controllers"][c] = {"success_rate": float(d["success"][ran].mean()) if ran.any() else 0.0,
                                  "diverged": int(d["diverged"][ran].sum()), "median": q(50), "p90": q(90),
                                  "max": q(100)}
-        if c == "no" and ran.any():
+        if CONTROLLERS[c].online and ran.any():
             out["controllers"][c]["compute_max_ms"] = float(np.nanmax(d["compute_max_ms"][ran]))
-            if "deadline_misses" in d:  # not in sweep files of session 2
+            if "deadline_misses" in d:  # not in files written before deadlines were recorded
                 out["controllers"][c]["points_missing_deadlines"] = int(np.sum(d["deadline_misses"][ran] > 0))
     out["failures"] = [{"index": i, "overrides": data.overrides[i], "error": data.error[i]}
                        for i, s in enumerate(data.status) if s == "failed"]
     return out
+
+
+def _timing_line(controller: str, s: dict[str, Any]) -> str:
+    misses = (f"; {s['points_missing_deadlines']} points with samples over T_S"
+              if "points_missing_deadlines" in s else "")
+    return f"{controller.upper()}: longest sample {s['compute_max_ms']:.2f} ms{misses}"
 
 
 def render_sweep(content: dict[str, Any], fmt: str) -> str | Group:
@@ -389,15 +317,10 @@ def render_sweep(content: dict[str, Any], fmt: str) -> str | Group:
             w.writerow(["failures", fl["index"], fl["error"]])
         return buf.getvalue()
     failures = [[str(fl["index"]), fl["overrides"], fl["error"]] for fl in content["failures"]]
-    no = content["controllers"].get("no", {})
-    misses = (f"; {no['points_missing_deadlines']} points with samples over T_S"
-              if "points_missing_deadlines" in no else "")
-    timing = f"NO: longest sample {no['compute_max_ms']:.2f} ms{misses}" if "compute_max_ms" in no else ""
+    timing = [_timing_line(c, s) for c, s in content["controllers"].items() if "compute_max_ms" in s]
     if fmt == "markdown":
-        parts = [f"# sweep {content['name']}", _md_table(header, rows),
+        parts = [f"# sweep {content['name']}", _md_table(header, rows), *timing,
                  _md_table(["key", "value"], [[k, _fmt(v)] for k, v in info.items()])]
-        if timing:
-            parts.insert(2, timing)
         if failures:
             parts.append("## failed points\n\n" + _md_table(["point", "overrides", "error"], failures))
         return "\n\n".join(parts) + "\n"
@@ -407,7 +330,7 @@ def render_sweep(content: dict[str, Any], fmt: str) -> str | Group:
         t.add_column(escape(h), justify="left" if i == 0 else "right")
     for row in rows:
         t.add_row(*(escape(c) for c in row))
-    parts_rich: list[Any] = [t] + ([Text(timing)] if timing else [])
+    parts_rich: list[Any] = [t, *(Text(line) for line in timing)]
     if failures:
         ft = Table(title=f"{len(failures)} failed points", title_justify="left")
         for h in ("point", "overrides", "error"):

@@ -1,8 +1,15 @@
-"""HDF5 result files (layout documented in ``docs/hdf5_layout.md``).
+"""HDF5 result files: the one place that writes and reads every layout (``docs/hdf5_layout.md``).
+
+Plan and simulation files (``save_plan``, ``save_simulation``, read back by
+:func:`read_result` as :class:`ResultData` and by :func:`read_plan_file` for a
+reused feedforward) and sweep files (:func:`save_sweep`, read back by
+:func:`read_sweep` as :class:`SweepData` and by :func:`read_sweep_records`
+for ``--resume``).
 
 Files are written atomically: into a temporary file beside the target, which
 replaces the target only when complete. An interrupted or failed write leaves
-no file (and an older file of the same name untouched).
+no file (and an older file of the same name untouched). Every reader checks
+the layout it needs and names the file and what is missing.
 """
 
 from __future__ import annotations
@@ -12,26 +19,38 @@ import os
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
 import h5py
 import numpy as np
+import yaml
+from numpy.typing import NDArray
 
 from . import __version__
-from .config import ExperimentConfig, config_to_yaml
-from .core.extended_linearization import Gain
-from .core.offline import MotionPlan
-from .core.planning import Attempt, FeedforwardPlan
+from .config import ExperimentConfig, config_to_yaml, parse_yaml, validate_config
+from .core.feedforward import Attempt, FeedforwardPlan
+from .core.gains import Gain
+from .core.motion_plan import MotionPlan
 from .core.plant import Plant
 from .core.simulation import RunResult
-from .errors import UnderactError
+from .errors import ResultFileError
+from .registry import CONTROLLERS, paper_order
 
 FORMAT = "underact"
 LAYOUT_VERSION = 1
 
-Array = np.ndarray
+Array = NDArray[np.float64]
+
+#: Groups a file of each kind must hold.
+KINDS = {"plan": ("config", "plan", "gains"), "simulation": ("config", "plan", "gains", "plant", "runs"),
+         "sweep": ("config", "sweep", "points")}
+
+#: The solver statistics (of :func:`~underact_cli.core.simulation.solver_statistics`) that a sweep file
+#: keeps per point for an online controller, as ``/points/<controller>/<statistic>``.
+SWEEP_SOLVER_STATISTICS = ("iterations_median", "compute_median_ms", "compute_max_ms", "T_S_ms", "deadline_misses")
 
 
 @contextmanager
@@ -100,8 +119,44 @@ def write_plan(f: h5py.File, plan: MotionPlan) -> None:
     _write_gain(gains.create_group("initial"), plan.initial_gain)
 
 
-def read_feedforward(f: h5py.File) -> FeedforwardPlan:
-    """The feedforward stored in ``/plan``, as planned."""
+@dataclass(frozen=True)
+class StoredPlan:
+    """The feedforward of a plan or simulation file and the resolved config it was planned for.
+
+    Attributes
+    ----------
+    config : dict
+        The stored resolved config (``/config``).
+    feedforward : FeedforwardPlan
+        ``/plan``, as planned.
+    """
+
+    config: dict[str, Any]
+    feedforward: FeedforwardPlan
+
+
+def read_plan_file(path: str | Path) -> StoredPlan:
+    """The feedforward of a plan or simulation file, to reuse (``underact simulate --plan``).
+
+    Parameters
+    ----------
+    path : str or Path
+        A file of ``underact plan`` or ``underact simulate``.
+
+    Returns
+    -------
+    StoredPlan
+
+    Raises
+    ------
+    ResultFileError
+        Naming the file and what is missing.
+    """
+    with open_result(path, required=("config", "plan", "plan/attempts")) as f:
+        return StoredPlan(yaml.safe_load(f["config"][()].decode()), _read_feedforward(f))
+
+
+def _read_feedforward(f: h5py.File) -> FeedforwardPlan:
     g, att = f["plan"], f["plan/attempts"]
     attempts = [Attempt(strategy.decode() if isinstance(strategy, bytes) else str(strategy), u, float(res),
                         int(it), bool(conv))
@@ -154,14 +209,32 @@ def save_plan(path: str | Path, config: ExperimentConfig, config_path: str, plan
 
 
 def open_result(path: str | Path, required: tuple[str, ...] = ("config",)) -> h5py.File:
-    """Open an underact HDF5 file for reading, checking format and groups."""
+    """Open an underact HDF5 file for reading, checking its format, layout version and groups.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    required : tuple of str
+        Groups or datasets that must exist.
+
+    Returns
+    -------
+    h5py.File
+        Open for reading; the caller closes it.
+
+    Raises
+    ------
+    ResultFileError
+        Naming the file and what is wrong with it.
+    """
     path = Path(path)
     if not path.exists():
-        raise UnderactError(f"{path}: no such file")
+        raise ResultFileError(f"{path}: no such file")
     try:
         f = h5py.File(path, "r")
     except OSError:
-        raise UnderactError(f"{path}: not an HDF5 file") from None
+        raise ResultFileError(f"{path}: not an HDF5 file") from None
     problem = None
     version = int(f.attrs.get("layout_version", 0))
     missing = [name for name in required if name not in f]
@@ -173,40 +246,201 @@ def open_result(path: str | Path, required: tuple[str, ...] = ("config",)) -> h5
         problem = f"missing group or dataset /{missing[0]}"
     if problem:
         f.close()
-        raise UnderactError(f"{path}: {problem}")
+        raise ResultFileError(f"{path}: {problem}")
     return f
 
 
-def save_sweep(path: str | Path, sweep: Any, records: dict[int, dict[str, Any]]) -> None:
-    """Write a sweep file atomically from the records completed so far (layout in docs/hdf5_layout.md)."""
-    from .sweep import SWEEP_NO_STATISTICS, sweep_to_yaml
+def result_kind(path: str | Path) -> str:
+    """The ``kind`` attribute of a result file (``plan``, ``simulation`` or ``sweep``).
 
-    P, n = len(sweep.points), sweep.base.robot.n
-    keys = sweep.config.keys
+    Parameters
+    ----------
+    path : str or Path
+        The file, checked as by :func:`open_result`.
+
+    Returns
+    -------
+    str
+    """
+    with open_result(path) as f:
+        return str(f.attrs.get("kind", ""))
+
+
+def _attrs(obj: h5py.HLObject) -> dict[str, Any]:
+    return {k: (v.item() if isinstance(v, np.generic) else v) for k, v in obj.attrs.items()}
+
+
+def _strings(ds: h5py.Dataset) -> list[str]:
+    return [v.decode() if isinstance(v, bytes) else str(v) for v in ds[()]]
+
+
+@contextmanager
+def _reading(path: Path, kinds: tuple[str, ...]) -> Iterator[h5py.File]:
+    """Open a file of one of ``kinds`` with its groups; a dataset missing deeper down is named in one line."""
+    with open_result(path) as f:
+        found = str(f.attrs.get("kind", ""))
+        if found not in kinds:
+            raise ResultFileError(f"{path}: a file of kind {found!r}; expected {' or '.join(kinds)}")
+        missing = [name for name in KINDS[found] if name not in f]
+        if missing:
+            raise ResultFileError(f"{path}: missing group or dataset /{missing[0]}")
+        try:
+            yield f
+        except KeyError as exc:
+            raise ResultFileError(f"{path}: incomplete {found} file ({exc.args[0]})") from None
+
+
+# -- plan and simulation files, read back --------------------------------------------
+@dataclass
+class ResultData:
+    """What a plan or simulation file holds, as arrays.
+
+    Attributes
+    ----------
+    path : Path
+        The file.
+    kind : str
+        ``plan`` or ``simulation``.
+    attrs : dict
+        Root attributes (provenance).
+    config : ExperimentConfig
+        The stored resolved config.
+    plan_attrs : dict
+        Attributes of ``/plan`` (timing, residual, ...).
+    t : ndarray, shape (N + 1,)
+        Controller sample times [s].
+    x_hat : ndarray, shape (N + 1, 2n)
+        Ideal states.
+    u_hat : ndarray, shape (m, n_u)
+        Feedforward.
+    u_samples : ndarray, shape (N, n_u)
+        Feedforward held at every controller sample.
+    condition : ndarray, shape (a m,)
+        Condition numbers of ``S_j``.
+    runs : dict of str to RunResult
+        The runs of a simulation file, in the registry's order.
+    """
+
+    path: Path
+    kind: str
+    attrs: dict[str, Any]
+    config: ExperimentConfig
+    plan_attrs: dict[str, Any]
+    t: Array
+    x_hat: Array
+    u_hat: Array
+    u_samples: Array
+    condition: Array
+    runs: dict[str, RunResult] = field(default_factory=dict)
+
+
+def read_result(path: str | Path) -> ResultData:
+    """Read a plan or simulation file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A file of ``underact plan`` or ``underact simulate``.
+
+    Returns
+    -------
+    ResultData
+
+    Raises
+    ------
+    ResultFileError
+        One line naming the file and what is wrong with it.
+    """
+    path = Path(path)
+    with _reading(path, ("plan", "simulation")) as f:
+        config = validate_config(parse_yaml(f["config"][()].decode()), f"{path}:/config")
+        plan = f["plan"]
+        runs = {}
+        for name in paper_order(f["runs"] if "runs" in f else []):
+            g = f["runs"][name]
+            stats = {k: v[()] for k, v in g["statistics"].items()}
+            runs[name] = RunResult(name, plan["t"][()], g["x"][()], g["y"][()], g["u"][()], g["final_error"][()],
+                                   bool(g.attrs["diverged"]), int(g.attrs["diverged_at"]), str(g.attrs["reason"]),
+                                   stats, float(g.attrs["wall_time"]))
+        return ResultData(path, str(f.attrs["kind"]), _attrs(f), config, _attrs(plan), plan["t"][()],
+                          plan["x_hat"][()], plan["u_hat"][()], plan["u_samples"][()], f["gains/condition"][()], runs)
+
+
+# -- sweep files --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SweepHeader:
+    """What a sweep file records of its sweep besides the points' results.
+
+    Attributes
+    ----------
+    name : str
+        The sweep's name.
+    text : str
+        The sweep file, resolved, as YAML (``/sweep``).
+    base : ExperimentConfig
+        The base config with the sweep's fixed overrides (``/config``).
+    base_path : str
+        The sweep file's path (``config_path``).
+    success_bound : float
+        Every |final error| below it is a success [deg; m for a cart].
+    sha256 : str
+        The sweep's hash, checked by ``--resume``.
+    keys : list of str
+        The swept keys.
+    points : list of dict
+        Every point's ``{key: value}``.
+    controllers : list of str
+        The controllers every point runs.
+    """
+
+    name: str
+    text: str
+    base: ExperimentConfig
+    base_path: str
+    success_bound: float
+    sha256: str
+    keys: list[str]
+    points: list[dict[str, Any]]
+    controllers: list[str]
+
+
+def save_sweep(path: str | Path, header: SweepHeader, records: dict[int, dict[str, Any]]) -> None:
+    """Write a sweep file atomically from the records completed so far (layout in docs/hdf5_layout.md).
+
+    Parameters
+    ----------
+    path : str or Path
+        The sweep file.
+    header : SweepHeader
+        The sweep.
+    records : dict of int to dict
+        The completed points' records (of :func:`underact_cli.sweep.runner.run_point`), by index.
+    """
+    P, n = len(header.points), header.base.robot.n
+    keys = header.keys
     str_dt = h5py.string_dtype()
     with atomic_h5(path) as f:
-        write_provenance(f, "sweep", sweep.base, str(sweep.path))  # /config: the base config
-        f.attrs.update(name=sweep.config.name, success_bound=sweep.config.success.max_final_error,
-                       sweep_sha256=sweep.sha256)
-        f["sweep"] = sweep_to_yaml(sweep)
+        write_provenance(f, "sweep", header.base, header.base_path)  # /config: the base config
+        f.attrs.update(name=header.name, success_bound=header.success_bound, sweep_sha256=header.sha256)
+        f["sweep"] = header.text
         g = f.create_group("points")
         g["keys"] = np.array(keys, dtype=str_dt)
-        g["values"] = np.array([[_as_float(p.get(k)) for k in keys] for p in sweep.points]).reshape(P, len(keys))
-        g["overrides"] = np.array([json.dumps(p) for p in sweep.points], dtype=str_dt)
+        g["values"] = np.array([[_as_float(p.get(k)) for k in keys] for p in header.points]).reshape(P, len(keys))
+        g["overrides"] = np.array([json.dumps(p) for p in header.points], dtype=str_dt)
         rec = [records.get(i) for i in range(P)]
         g["done"] = np.array([r is not None for r in rec])
         g["status"] = np.array(["missing" if r is None else r["status"] for r in rec], dtype=str_dt)
         g["error"] = np.array(["" if r is None else r["error"] for r in rec], dtype=str_dt)
         g["wall_time"] = np.array([np.nan if r is None else r["wall_time"] for r in rec])
         g["pid"] = np.array([-1 if r is None else r["pid"] for r in rec], dtype=np.int64)
-        for c in sweep.config.controllers:
+        for c in header.controllers:
             runs = [None if r is None else r["controllers"].get(c) for r in rec]
             cg = g.create_group(c)
             cg["final_error"] = np.array([np.full(n, np.nan) if x is None else x["final_error"] for x in runs])
             cg["diverged"] = np.array([x is not None and x["diverged"] for x in runs])
             cg["success"] = np.array([x is not None and x["success"] for x in runs])
-            if c == "no":
-                for stat in SWEEP_NO_STATISTICS:
+            if CONTROLLERS[c].online:
+                for stat in SWEEP_SOLVER_STATISTICS:
                     cg[stat] = np.array([np.nan if x is None else x.get(stat, np.nan) for x in runs])
         signals = [(i, r) for i, r in enumerate(rec) if r is not None and r["status"] == "ok"
                    and any("x" in x for x in r["controllers"].values())]
@@ -216,44 +450,134 @@ def save_sweep(path: str | Path, sweep: Any, records: dict[int, dict[str, Any]])
                 sg["x"], sg["u"] = x["x"], x["u"]
 
 
-def read_sweep_records(path: str | Path, sweep: Any) -> dict[int, dict[str, Any]]:
-    """The completed points of a sweep file written by :func:`save_sweep` for ``sweep``, as the
-    records it was written from (a failed point keeps its message, not partial runs).
+def read_sweep_records(path: str | Path, header: SweepHeader) -> dict[int, dict[str, Any]]:
+    """The completed points of a sweep file written by :func:`save_sweep` for this sweep, as the records
+    it was written from (a failed point keeps its message, not partial runs).
+
+    Parameters
+    ----------
+    path : str or Path
+        The sweep file.
+    header : SweepHeader
+        The sweep that is to continue; the file must hold this very sweep.
+
+    Returns
+    -------
+    dict of int to dict
+        Records by point index.
 
     Raises
     ------
-    UnderactError
-        When the file is not a sweep file of this very sweep.
+    ResultFileError
+        When the file is not a sweep file of this sweep, or is incomplete.
     """
-    from .sweep import SWEEP_NO_STATISTICS
-
     path = Path(path)
     with open_result(path, required=("points",)) as f:
         if f.attrs.get("kind") != "sweep":
-            raise UnderactError(f"{path}: not a sweep file; cannot resume from it")
+            raise ResultFileError(f"{path}: not a sweep file; cannot resume from it")
         if "sweep_sha256" not in f.attrs:
-            raise UnderactError(f"{path}: written by an underact that did not record the sweep's hash; "
-                                "cannot resume from it (run it again with --overwrite)")
-        if f.attrs["sweep_sha256"] != sweep.sha256:
-            raise UnderactError(f"{path}: holds a different sweep or base config; cannot resume from it")
-        g = f["points"]
-        status, error = g["status"].asstr()[()], g["error"].asstr()[()]
-        columns = {c: {k: v[()] for k, v in g[c].items()} for c in sweep.config.controllers}
-        records = {}
-        for i in np.flatnonzero(g["done"][()]):
-            i = int(i)
-            rec: dict[str, Any] = {"index": i, "status": str(status[i]), "error": str(error[i]),
-                                   "pid": int(g["pid"][i]), "wall_time": float(g["wall_time"][i]), "controllers": {}}
-            if rec["status"] == "ok":
-                for c, col in columns.items():
-                    run = {"final_error": col["final_error"][i], "diverged": bool(col["diverged"][i]),
-                           "success": bool(col["success"][i])}
-                    run.update({k: float(col[k][i]) for k in SWEEP_NO_STATISTICS if k in col})
-                    if f"signals/{i}/{c}" in f:
-                        run.update(x=f[f"signals/{i}/{c}/x"][()], u=f[f"signals/{i}/{c}/u"][()])
-                    rec["controllers"][c] = run
-            records[i] = rec
+            raise ResultFileError(f"{path}: written by an underact that did not record the sweep's hash; "
+                                  "cannot resume from it (run it again with --overwrite)")
+        if f.attrs["sweep_sha256"] != header.sha256:
+            raise ResultFileError(f"{path}: holds a different sweep or base config; cannot resume from it")
+        try:
+            return _records(f, header.controllers)
+        except KeyError as exc:
+            raise ResultFileError(f"{path}: incomplete sweep file ({exc.args[0]}); cannot resume from it") from None
+
+
+def _records(f: h5py.File, controllers: list[str]) -> dict[int, dict[str, Any]]:
+    g = f["points"]
+    status, error = g["status"].asstr()[()], g["error"].asstr()[()]
+    columns = {c: {k: v[()] for k, v in g[c].items()} for c in controllers}
+    records = {}
+    for i in np.flatnonzero(g["done"][()]):
+        i = int(i)
+        rec: dict[str, Any] = {"index": i, "status": str(status[i]), "error": str(error[i]),
+                               "pid": int(g["pid"][i]), "wall_time": float(g["wall_time"][i]), "controllers": {}}
+        if rec["status"] == "ok":
+            for c, col in columns.items():
+                run = {"final_error": col["final_error"][i], "diverged": bool(col["diverged"][i]),
+                       "success": bool(col["success"][i])}
+                run.update({k: float(col[k][i]) for k in SWEEP_SOLVER_STATISTICS if k in col})
+                if f"signals/{i}/{c}" in f:
+                    run.update(x=f[f"signals/{i}/{c}/x"][()], u=f[f"signals/{i}/{c}/u"][()])
+                rec["controllers"][c] = run
+        records[i] = rec
     return records
+
+
+@dataclass
+class SweepData:
+    """What a sweep file holds (final errors in degrees, m for a cart).
+
+    Attributes
+    ----------
+    path : Path
+        The file.
+    attrs : dict
+        Root attributes (provenance, name, success bound).
+    keys : list of str
+        The swept keys (K).
+    values : ndarray, shape (P, K)
+        Each point's numeric values of the keys (NaN for a non-numeric one).
+    overrides : list of str
+        Each point's overrides as JSON.
+    done : ndarray of bool, shape (P,)
+        Whether the point has run.
+    status : list of str
+        ``ok``, ``failed`` or ``missing`` per point.
+    error : list of str
+        A failed point's message.
+    controllers : dict of str to dict of str to ndarray
+        Per controller, ``final_error`` (P, n), ``diverged``, ``success`` and, for
+        an online controller, its solver statistics, each (P,).
+    sweep : dict
+        The sweep file, resolved.
+    """
+
+    path: Path
+    attrs: dict[str, Any]
+    keys: list[str]
+    values: Array
+    overrides: list[str]
+    done: NDArray[np.bool_]
+    status: list[str]
+    error: list[str]
+    controllers: dict[str, dict[str, Array]]
+    sweep: dict[str, Any]
+
+    @property
+    def success_bound(self) -> float:
+        """Every |final error| below it is a success [deg; m for a cart]."""
+        return float(self.attrs["success_bound"])
+
+
+def read_sweep(path: str | Path) -> SweepData:
+    """Read a sweep file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A file of ``underact sweep``.
+
+    Returns
+    -------
+    SweepData
+
+    Raises
+    ------
+    ResultFileError
+        One line naming the file and what is missing.
+    """
+    path = Path(path)
+    with _reading(path, ("sweep",)) as f:
+        g = f["points"]
+        controllers = {c: {k: v[()] for k, v in g[c].items()}
+                       for c in paper_order(k for k in g if isinstance(g[k], h5py.Group))}
+        return SweepData(path, _attrs(f), _strings(g["keys"]), g["values"][()], _strings(g["overrides"]),
+                         g["done"][()], _strings(g["status"]), _strings(g["error"]), controllers,
+                         yaml.safe_load(f["sweep"][()].decode()))
 
 
 def _as_float(value: Any) -> float:

@@ -9,7 +9,7 @@ controllers: [no]
 set:
   - "perturbations.initial_error=[0, -10, 0]"
 axes:
-  - key: controllers.iterations
+  - key: controllers.no.iterations         # p
     values: [1, 2, 3, 5, 10, 20, 50, 100]
 success:
   max_final_error: 1.0                      # deg, every joint

@@ -5,7 +5,7 @@ name: mu_vi_b
 base: ../paper_vi_b_2link.yaml
 controllers: [el, no]
 axes:
-  - key: controllers.mu_EL
+  - key: controllers.el.mu                  # mu_EL
     logspace: {start: 1.0e-6, stop: 1.0e-1, num: 11}
 success:
   max_final_error: 2.0

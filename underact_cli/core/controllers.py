@@ -26,14 +26,21 @@ from abc import ABC, abstractmethod
 import numpy as np
 from numpy.typing import NDArray
 
-from .discretization import DiscreteModel, RolloutError
-from .offline import MotionPlan
+from .discretization import DiscreteModel
+from .errors import RolloutError
+from .motion_plan import MotionPlan
 
 Array = NDArray[np.float64]
 
 
 class Controller(ABC):
-    """One controller run over one motion."""
+    """One controller run over one motion.
+
+    Parameters
+    ----------
+    plan : MotionPlan
+        The motion it tracks (``u_hat``, ``x_hat``, the gains ``R_j``).
+    """
 
     #: short name used in configs, files and tables
     name: str = ""
@@ -43,15 +50,39 @@ class Controller(ABC):
 
     @abstractmethod
     def step(self, k: int, y: Array) -> Array:
-        """Input ``u_k`` (n_u,) for sample k, given the measurement ``y_k`` (2n,)."""
+        """The input of sample k.
+
+        Parameters
+        ----------
+        k : int
+            Controller sample, ``0 <= k < a m m_S``.
+        y : ndarray, shape (2n,)
+            The measurement ``y_k``.
+
+        Returns
+        -------
+        ndarray, shape (n_u,)
+            ``u_k``, held over ``[k T_S, (k + 1) T_S)``.
+        """
 
     def statistics(self) -> dict[str, Array]:
-        """Per-sample statistics of the run (empty for controllers without online work)."""
+        """Per-sample statistics of the run (empty for controllers without online work).
+
+        Returns
+        -------
+        dict of str to ndarray, shape (a m m_S,)
+        """
         return {}
 
 
 class Feedforward(Controller):
-    """Open loop: ``u_k = u_hat`` held at the controller samples."""
+    """Open loop: ``u_k = u_hat`` held at the controller samples.
+
+    Parameters
+    ----------
+    plan : MotionPlan
+        The motion.
+    """
 
     name = "ff"
 
@@ -60,7 +91,13 @@ class Feedforward(Controller):
 
 
 class ExtendedLinearization(Controller):
-    """Tracking controller of section IV-A, one gain ``R_j`` per sub-interval."""
+    """Tracking controller of section IV-A, one gain ``R_j`` per sub-interval.
+
+    Parameters
+    ----------
+    plan : MotionPlan
+        The motion with its gains ``R_j``.
+    """
 
     name = "el"
 
@@ -78,7 +115,13 @@ class ExtendedLinearization(Controller):
 
 
 class InitialErrorEL(Controller):
-    """One-shot controller of eq. (4)-(9): corrects ``u_hat`` once, from ``y_0``."""
+    """One-shot controller of eq. (4)-(9): corrects ``u_hat`` once, from ``y_0``.
+
+    Parameters
+    ----------
+    plan : MotionPlan
+        The motion with its one-shot gain.
+    """
 
     name = "el_initial"
 
@@ -123,7 +166,9 @@ class ShrinkingHorizonNO(Controller):
     Parameters
     ----------
     plan : MotionPlan
-    model : DiscreteModel at ``T_S`` (the controller's model).
+        The motion with its gains (for eq. 19).
+    model : DiscreteModel
+        The controller's model at ``T_S``.
     mu : float
         ``mu_NO``.
     iterations : int
@@ -217,13 +262,13 @@ class ShrinkingHorizonNO(Controller):
         mu, tried, before = self.mu, 0, np.nan
         while True:
             todo = min(chunk, self.iterations - tried)
-            r, res0, res, done, mu = self.model.lm_solve(x, r, target, mu, todo, self.tolerance, self.adaptive,
-                                                         DAMPING_FACTOR)
-            before = res0 if tried == 0 else before
-            tried += done
-            if (done < todo or tried >= self.iterations
+            result = self.model.lm_solve(x, r, target, mu, todo, self.tolerance, self.adaptive, DAMPING_FACTOR)
+            r, mu = result.r, result.mu
+            before = result.residual_before if tried == 0 else before
+            tried += result.steps
+            if (result.steps < todo or tried >= self.iterations
                     or (self.time_budget is not None and time.perf_counter() - t0 > self.time_budget)):
-                return r, before, res, tried
+                return r, before, result.residual_after, tried
 
 
 #: Marquardt's factor by which adaptive damping lowers mu after a successful
@@ -232,5 +277,3 @@ DAMPING_FACTOR = 10.0
 
 #: LM steps between two readings of the clock when NO has a time budget.
 TIME_CHECK_STEPS = 4
-
-CONTROLLER_NAMES = ("ff", "el", "el_initial", "no")

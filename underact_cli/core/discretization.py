@@ -20,13 +20,33 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import kernels
+from .errors import RolloutError
 from .models import Robot
 
 Array = NDArray[np.float64]
 
 
-class RolloutError(RuntimeError):
-    """The state became non-finite, or the mass matrix lost positive definiteness."""
+@dataclass(frozen=True)
+class LMResult:
+    """Outcome of :meth:`DiscreteModel.lm_solve`.
+
+    Attributes
+    ----------
+    r : ndarray, shape (m, n_u)
+        The best input sequence found.
+    residual_before, residual_after : float
+        ``||e||`` at the given and at the returned ``r``.
+    steps : int
+        Steps tried.
+    mu : float
+        The damping reached (to continue from).
+    """
+
+    r: Array
+    residual_before: float
+    residual_after: float
+    steps: int
+    mu: float
 
 
 @dataclass(frozen=True)
@@ -96,9 +116,11 @@ class DiscreteModel:
 
         Parameters
         ----------
-        x0 : (2n,) initial state.
-        u : (m, n_u) or (m,) input sequence; each value is held for
-            ``block_len`` samples, so the map spans ``m * block_len`` samples.
+        x0 : ndarray, shape (2n,)
+            Initial state.
+        u : ndarray, shape (m, n_u) or (m,)
+            Input sequence; each value is held for ``block_len`` samples, so
+            the map spans ``m * block_len`` samples.
         block_len : int
             Samples per input value (1 for the controller's map).
         jacobians : bool
@@ -106,9 +128,11 @@ class DiscreteModel:
 
         Returns
         -------
-        x_m : (2n,) final state.
-        A : (2n, 2n) or None.
-        S : (2n, m n_u) or None; column ``b n_u + i`` is input ``i`` of value ``b``.
+        x_m : ndarray, shape (2n,)
+            Final state.
+        A : ndarray, shape (2n, 2n), or None
+        S : ndarray, shape (2n, m n_u), or None
+            Column ``b n_u + i`` is input ``i`` of value ``b``.
         """
         X, Z = self._run(x0, u, block_len, jacobians)
         if not jacobians:
@@ -116,11 +140,37 @@ class DiscreteModel:
         return X[-1], Z[:, : self.nx], Z[:, self.nx:]
 
     def trajectory(self, x0: Array, u: Array, block_len: int = 1) -> Array:
-        """States at every sample, (m * block_len + 1, 2n)."""
+        """States at every sample.
+
+        Parameters
+        ----------
+        x0 : ndarray, shape (2n,)
+            Initial state.
+        u : ndarray, shape (m, n_u) or (m,)
+            Input sequence, each value held for ``block_len`` samples.
+        block_len : int
+            Samples per input value.
+
+        Returns
+        -------
+        ndarray, shape (m * block_len + 1, 2n)
+        """
         return self._run(x0, u, block_len, False)[0]
 
     def step(self, x: Array, u: Array | float) -> Array:
-        """One sample ``f(x, u)`` (eq. 2), (2n,)."""
+        """One sample ``f(x, u)`` (eq. 2).
+
+        Parameters
+        ----------
+        x : ndarray, shape (2n,)
+            State.
+        u : ndarray, shape (n_u,), or float
+            Input, held over the sample.
+
+        Returns
+        -------
+        ndarray, shape (2n,)
+        """
         return self.rollout(x, np.atleast_1d(np.asarray(u, float))[None, :], jacobians=False)[0]
 
     def _run(self, x0: Array, u: Array, block_len: int, jacobians: bool) -> tuple[Array, Array]:
@@ -139,8 +189,23 @@ class DiscreteModel:
     def lm_step(self, x0: Array, r: Array, target: Array, mu: float) -> tuple[Array, float]:
         """One Levenberg-Marquardt step of eq. (15) on ``||f^[m](x0, r) - target||^2``.
 
-        Returns the new input sequence ``(m, n_u)`` and the residual norm
-        ``||e||`` before the step.
+        Parameters
+        ----------
+        x0 : ndarray, shape (2n,)
+            Initial state.
+        r : ndarray, shape (m, n_u)
+            Current input sequence.
+        target : ndarray, shape (2n,)
+            Desired final state.
+        mu : float
+            Damping ``mu``.
+
+        Returns
+        -------
+        r_new : ndarray, shape (m, n_u)
+            ``r - S_mu^+ e``.
+        residual : float
+            ``||e||`` before the step.
         """
         r = self._inputs(r)
         X = np.empty((r.shape[0] + 1, self.nx))
@@ -155,7 +220,7 @@ class DiscreteModel:
 
     def lm_solve(self, x0: Array, r: Array, target: Array, mu: float, max_steps: int,
                  tolerance: float = 0.0, adaptive: bool = True,
-                 factor: float = 10.0) -> tuple[Array, float, float, int, float]:
+                 factor: float = 10.0) -> LMResult:
         """Levenberg-Marquardt iterations (eq. 15) on ``||f^[m](x0, r) - target||^2``, compiled.
 
         At most ``max_steps`` steps are tried; a step is taken only if it lowers
@@ -165,15 +230,28 @@ class DiscreteModel:
         costs one rollout without sensitivities and a small solve; an accepted
         step also one rollout with ``S`` at its new point.
 
+        Parameters
+        ----------
+        x0 : ndarray, shape (2n,)
+            Initial state.
+        r : ndarray, shape (m, n_u)
+            Initial input sequence.
+        target : ndarray, shape (2n,)
+            Desired final state.
+        mu : float
+            Damping of the first step.
+        max_steps : int
+            Most steps tried.
+        tolerance : float
+            Residual at which the iterations stop.
+        adaptive : bool
+            Marquardt's adaptive damping (True) or a fixed ``mu`` (False).
+        factor : float
+            Factor of the adaptive damping.
+
         Returns
         -------
-        r : (m, n_u) the best input sequence found.
-        residual_before, residual_after : float
-            ``||e||`` at the given and at the returned ``r``.
-        steps : int
-            Steps tried.
-        mu : float
-            The damping reached (to continue from).
+        LMResult
         """
         r = self._inputs(r).copy()
         X = np.empty((r.shape[0] + 1, self.nx))
@@ -185,10 +263,26 @@ class DiscreteModel:
                               np.empty_like(r), out)
         if not ok:
             raise RolloutError("rollout failed during a Levenberg-Marquardt step")
-        return r, float(out[0]), float(out[1]), int(out[2]), float(mu_io[0])
+        return LMResult(r, float(out[0]), float(out[1]), int(out[2]), float(mu_io[0]))
 
     def continuous_jacobians(self, x: Array, u: Array) -> tuple[Array, Array, Array]:
-        """``x' = f_c(x, u)`` (eq. 1) and its exact Jacobians ``df_c/dx`` (2n, 2n), ``df_c/du`` (2n, n_u)."""
+        """``x' = f_c(x, u)`` (eq. 1) and its exact Jacobians.
+
+        Parameters
+        ----------
+        x : ndarray, shape (2n,)
+            State.
+        u : ndarray, shape (n_u,)
+            Input.
+
+        Returns
+        -------
+        xdot : ndarray, shape (2n,)
+        fx : ndarray, shape (2n, 2n)
+            ``df_c/dx``.
+        fu : ndarray, shape (2n, n_u)
+            ``df_c/du``.
+        """
         x = np.ascontiguousarray(x, dtype=np.float64)
         u = np.ascontiguousarray(np.atleast_1d(u), dtype=np.float64)
         xdot, fx, fu = np.empty(self.nx), np.empty((self.nx, self.nx)), np.empty((self.nx, self.n_u))

@@ -6,14 +6,14 @@ minimum-norm rest-to-rest input sequence
     min ||u||^2   subject to   f^[m](x_hat_0, u) = x_hat_m,
 
 with ``x_hat_0 = [q_start, 0]`` and ``x_hat_m = [q_goal, 0]``. Each iteration
-solves the regularised linearised problem (the form of the paper's eq. 14)
+takes the Levenberg-Marquardt step of eq. (15) on the terminal error ``e``,
 
-    v = argmin ||e + S (v - u)||^2 + lambda ||v||^2
-      = S^T (S S^T + lambda I)^{-1} (S u - e),
+    u <- u - S_mu^+ e,    S_mu^+ = S^T (S S^T + mu^2 I)^{-1},
 
-accepting ``v`` when it lowers the terminal residual ``||e||`` and adapting
-``lambda`` Levenberg-Marquardt style; as ``lambda -> 0`` the fixed point is a
-minimum-norm solution (``u`` in the row space of ``S``).
+accepting it when it lowers the terminal residual ``||e||`` and adapting
+``mu``; once the goal is reached, minimum-norm steps
+``v = S_mu^+ (S u - e)`` with a vanishing ``mu`` move along the solution set
+to a point of least norm (``u`` in the row space of ``S``).
 
 The problem is non-convex and has several local minimum-norm solutions, and
 plain iterations from a cold start can fail (the 3-link 90 deg turn does).
@@ -33,15 +33,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .discretization import DiscreteModel, RolloutError
+from .discretization import DiscreteModel
+from .errors import PlanningError, RolloutError
 from .models import Robot
+from .pseudoinverse import regularized_solve
 from .timing import Timing
 
 Array = NDArray[np.float64]
 
 
-class PlanningError(RuntimeError):
-    """Planning could not reach the goal to the requested tolerance."""
+#: Factors by which the planner's LM damping ``mu`` falls after an accepted step and rises after a
+#: rejected one.
+_DAMPING_DOWN = np.sqrt(5.0)
+_DAMPING_UP = np.sqrt(8.0)
 
 
 @dataclass(frozen=True)
@@ -63,8 +67,8 @@ class PlanningSettings:
         derives it from a bang-bang estimate of the active-joint motion.
     continuation_stages : int
         Stages of the goal and friction continuations.
-    lambda0 : float
-        Initial regulariser ``lambda`` (relative to the mean of ``diag(S S^T)``).
+    mu0 : float
+        Initial damping ``mu`` of the LM steps, relative to the RMS row norm of ``S``.
     stall_window, stall_decrease : int, float
         An attempt stops as stalled (at a local minimum of the residual) when
         ``stall_window`` iterations lowered the residual by less than the
@@ -77,7 +81,7 @@ class PlanningSettings:
     seed: int = 0
     start_scale: float | None = None
     continuation_stages: int = 6
-    lambda0: float = 1e-2
+    mu0: float = 0.1
     stall_window: int = 25
     stall_decrease: float = 1e-3
 
@@ -153,31 +157,31 @@ def _evaluate(model: DiscreteModel, block_len: int, x0: Array, goal: Array, u: A
     return _Iterate(u, xm - goal, S)
 
 
-def _regularised_right_solve(S: Array, b: Array, lam: float) -> Array:
-    """``S^T (S S^T + lam I)^{-1} b`` (the regularised right pseudoinverse, eq. 9-10)."""
-    return S.T @ np.linalg.solve(S @ S.T + lam * np.eye(S.shape[0]), b)
+def _row_scale(S: Array) -> float:
+    """RMS row norm of ``S``: the unit of the planner's damping ``mu``."""
+    return float(np.sqrt(np.mean(np.sum(S**2, axis=1)))) or 1.0
 
 
 def _feasibility(model: DiscreteModel, block_len: int, x0: Array, goal: Array, it0: _Iterate,
                  settings: PlanningSettings, max_iterations: int) -> tuple[_Iterate, int]:
-    """Levenberg-Marquardt on the terminal error, steps ``-S^T (S S^T + lam I)^{-1} e`` (eq. 15)."""
+    """Levenberg-Marquardt on the terminal error, steps ``-S_mu^+ e`` (eq. 15)."""
     cur = it0
-    scale = float(np.mean(np.sum(cur.S**2, axis=1))) or 1.0
-    lam = settings.lambda0 * scale
+    scale = _row_scale(cur.S)
+    mu = settings.mu0 * scale
     it = 0
     history = [cur.residual]
-    while it < max_iterations and cur.residual >= settings.tolerance and lam < 1e12 * scale:
+    while it < max_iterations and cur.residual >= settings.tolerance and mu < 1e6 * scale:
         if len(history) > settings.stall_window and \
                 cur.residual > (1.0 - settings.stall_decrease) * history[-1 - settings.stall_window]:
             break  # stalled at a local minimum of the residual
         it += 1
-        step = -_regularised_right_solve(cur.S, cur.e, lam).reshape(cur.u.shape)
+        step = -regularized_solve(cur.S, cur.e, mu).reshape(cur.u.shape)  # eq. (15)
         new = _evaluate(model, block_len, x0, goal, cur.u + step)
         if new is not None and new.residual < cur.residual:
             cur = new
-            lam = max(lam / 5.0, 1e-14 * scale)
+            mu = max(mu / _DAMPING_DOWN, 1e-7 * scale)
         else:
-            lam *= 8.0
+            mu *= _DAMPING_UP
         history.append(cur.residual)
     return cur, it
 
@@ -187,17 +191,16 @@ def _min_norm_solve(model: DiscreteModel, block_len: int, x0: Array, goal: Array
     """Reach the goal from ``u0``, then move along the solution set to a minimum-norm point.
 
     The second phase takes the minimum-norm Gauss-Newton step
-    ``v = S^+ (S u - e)`` (the point of least norm on the linearised solution
-    set) and returns to the solution set by a few LM steps; it stops when the
-    norm no longer decreases.
+    ``v = S_mu^+ (S u - e)`` with a vanishing ``mu`` (the point of least norm on
+    the linearised solution set) and returns to the solution set by a few LM
+    steps; it stops when the norm no longer decreases.
     """
     cur = _evaluate(model, block_len, x0, goal, u0)
     if cur is None:
         return Attempt(strategy, u0, np.inf, 0, False)
     cur, iterations = _feasibility(model, block_len, x0, goal, cur, settings, settings.max_iterations)
     while cur.residual < settings.tolerance and iterations < 3 * settings.max_iterations:
-        scale = float(np.mean(np.sum(cur.S**2, axis=1))) or 1.0
-        v = _regularised_right_solve(cur.S, cur.S @ cur.u.ravel() - cur.e, 1e-14 * scale).reshape(cur.u.shape)
+        v = regularized_solve(cur.S, cur.S @ cur.u.ravel() - cur.e, 1e-7 * _row_scale(cur.S)).reshape(cur.u.shape)
         direction = v - cur.u
         if np.linalg.norm(direction) <= 1e-9 * (1.0 + np.linalg.norm(cur.u)):
             break

@@ -4,7 +4,7 @@ About the ideal motion ``(x_hat, u_hat)`` the m-step error obeys, to first
 order, ``e_m = (A + S R) e_0`` (eq. 6). Choosing the error dynamics ``G`` and
 solving the Tikhonov-regularised problem (eq. 10) gives the gain
 
-    R = S_mu^+ (G - A),    S_mu^+ = S^T (S S^T + mu_EL^2 I)^{-1}    (eq. 9)
+    R = S_mu^+ (G - A),    S_mu^+ = S^T (S S^T + mu_EL^2 I)^{-1}    (eq. 9-10)
 
 ``G = 0`` is dead-beat. :func:`tracking_gains` computes one gain per
 controller sub-interval (the tracking controller of section IV-A), and
@@ -19,18 +19,26 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .discretization import DiscreteModel
+from .pseudoinverse import regularized_solve
 from .timing import Timing
 
 Array = NDArray[np.float64]
 
 
-def regularized_pinv(S: Array, mu: float) -> Array:
-    """Regularised right pseudoinverse ``S^T (S S^T + mu^2 I)^{-1}``, (cols, rows)."""
-    return np.linalg.solve(S @ S.T + mu**2 * np.eye(S.shape[0]), S).T
-
-
 def error_dynamics(G: float | Array, nx: int) -> Array:
-    """The matrix ``G`` (nx, nx) from a scalar ``g`` (``g I``), a diagonal, or a full matrix."""
+    """The error dynamics ``G`` of eq. (6) as a matrix.
+
+    Parameters
+    ----------
+    G : float or ndarray, shape (nx,) or (nx, nx)
+        A scalar ``g`` (``G = g I``), a diagonal, or a full matrix.
+    nx : int
+        State dimension.
+
+    Returns
+    -------
+    ndarray, shape (nx, nx)
+    """
     G = np.asarray(G, dtype=float)
     if G.ndim == 0:
         return float(G) * np.eye(nx)
@@ -45,10 +53,14 @@ class Gain:
 
     Attributes
     ----------
-    A : (2n, 2n) ``d f^[m]/d x_0`` about the ideal motion.
-    S : (2n, m n_u) ``d f^[m]/d u`` about the ideal motion.
-    R : (m n_u, 2n) controller matrix of eq. (9) with the regularised pseudoinverse.
-    singular_values : (2n,) singular values of ``S``, largest first.
+    A : ndarray, shape (2n, 2n)
+        ``d f^[m]/d x_0`` about the ideal motion.
+    S : ndarray, shape (2n, m n_u)
+        ``d f^[m]/d u`` about the ideal motion.
+    R : ndarray, shape (m n_u, 2n)
+        Controller matrix of eq. (9) with the regularised pseudoinverse.
+    singular_values : ndarray, shape (2n,)
+        Singular values of ``S``, largest first.
     """
 
     A: Array
@@ -64,24 +76,49 @@ class Gain:
 
 
 def linearization_gain(A: Array, S: Array, mu: float, G: float | Array = 0.0) -> Gain:
-    """``R = S_mu^+ (G - A)`` (eq. 9-10) for given Jacobians."""
-    Gm = error_dynamics(G, A.shape[0])
-    return Gain(A, S, regularized_pinv(S, mu) @ (Gm - A), np.linalg.svd(S, compute_uv=False))
+    """``R = S_mu^+ (G - A)`` (eq. 9-10) for given Jacobians.
+
+    Parameters
+    ----------
+    A : ndarray, shape (2n, 2n)
+        ``d f^[m]/d x_0``.
+    S : ndarray, shape (2n, m n_u)
+        ``d f^[m]/d u``.
+    mu : float
+        ``mu_EL``.
+    G : float or ndarray
+        Error dynamics, see :func:`error_dynamics`; 0 is dead-beat.
+
+    Returns
+    -------
+    Gain
+    """
+    R = regularized_solve(S, error_dynamics(G, A.shape[0]) - A, mu)  # eq. (9) with S_mu^+ of eq. (10)
+    return Gain(A, S, R, np.linalg.svd(S, compute_uv=False))
 
 
 def tracking_gains(model: DiscreteModel, timing: Timing, x_hat: Array, u_samples: Array,
                    mu: float, G: float | Array = 0.0) -> list[Gain]:
-    """One gain per sub-interval ``j`` about ``(x_hat_k, u_hat_k..k+m_S-1)``, ``k = j m_S``.
+    """One gain per sub-interval ``j`` about ``(x_hat_k, u_hat_k..k+m_S-1)``, ``k = j m_S`` (section IV-A).
 
     Parameters
     ----------
-    model : DiscreteModel at the controller sample time ``T_S``.
+    model : DiscreteModel
+        The controller's model at the sample time ``T_S``.
     timing : Timing
-    x_hat : (a m m_S + 1, 2n) ideal states at every controller sample.
-    u_samples : (a m m_S, n_u) feedforward held at every controller sample.
+        The motion's time grid.
+    x_hat : ndarray, shape (a m m_S + 1, 2n)
+        Ideal states at every controller sample.
+    u_samples : ndarray, shape (a m m_S, n_u)
+        Feedforward held at every controller sample.
     mu : float
         ``mu_EL``.
-    G : error dynamics, see :func:`error_dynamics`.
+    G : float or ndarray
+        Error dynamics, see :func:`error_dynamics`.
+
+    Returns
+    -------
+    list of Gain, one per sub-interval (a m)
     """
     gains = []
     for k in timing.sub_interval_starts():
@@ -97,6 +134,25 @@ def initial_error_gain(model: DiscreteModel, timing: Timing, x_start: Array, u_h
     ``S`` is taken with respect to the ``m`` feedforward values, each held for
     ``T``, so ``R`` is (m n_u, 2n) and corrects ``u_hat`` from one measurement
     at ``t = 0``.
+
+    Parameters
+    ----------
+    model : DiscreteModel
+        The controller's model at the sample time ``T_S``.
+    timing : Timing
+        The motion's time grid.
+    x_start : ndarray, shape (2n,)
+        Ideal start state.
+    u_hat : ndarray, shape (m, n_u)
+        Feedforward.
+    mu : float
+        ``mu_EL``.
+    G : float or ndarray
+        Error dynamics, see :func:`error_dynamics`.
+
+    Returns
+    -------
+    Gain
     """
     _, A, S = model.rollout(x_start, u_hat, timing.samples_per_T)
     return linearization_gain(A, S, mu, G)

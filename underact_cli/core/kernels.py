@@ -439,36 +439,49 @@ def _residual(X, n_blocks, target, nx, e):
 
 
 @jit
-def _damped_step(Z, e, r, mu, nx, r_out):
-    """``r_out = r - S^T (S S^T + mu^2 I)^{-1} e`` (eq. 15) with ``S = Z[:, nx:]``, by Cholesky."""
-    n_blocks, n_u = r.shape
-    nr = n_blocks * n_u
-    SSt = np.empty((1, nx, nx))
-    for i in range(nx):
+def regularized_solve(Z, c0, e, mu, out):
+    """``out = S^T (S S^T + mu^2 I)^{-1} e`` (eq. 10, 15) with ``S = Z[:, c0:]``, by Cholesky.
+
+    The compiled twin of :func:`underact_cli.core.pseudoinverse.regularized_solve`
+    (tested against it). ``e`` is a column (p, 1); ``out`` has ``Z.shape[1] - c0`` entries.
+    """
+    p = Z.shape[0]
+    nr = Z.shape[1] - c0
+    SSt = np.empty((1, p, p))
+    for i in range(p):
         for j in range(i + 1):
             s = 0.0
             for c in range(nr):
-                s += Z[i, nx + c] * Z[j, nx + c]
+                s += Z[i, c0 + c] * Z[j, c0 + c]
             SSt[0, i, j] = s
             SSt[0, j, i] = s
         SSt[0, i, i] += mu * mu
     w = e.copy()
-    cholesky_inplace(SSt, 0, nx)
-    cholesky_solve_inplace(SSt, 0, nx, w, 0, 1)
+    cholesky_inplace(SSt, 0, p)
+    cholesky_solve_inplace(SSt, 0, p, w, 0, 1)
+    for c in range(nr):
+        s = 0.0
+        for i in range(p):
+            s += Z[i, c0 + c] * w[i, 0]
+        out[c] = s
+
+
+@jit
+def _damped_step(Z, e, r, mu, nx, r_out):
+    """``r_out = r - S_mu^+ e`` (eq. 15) with ``S = Z[:, nx:]``."""
+    n_blocks, n_u = r.shape
+    step = np.empty(n_blocks * n_u)
+    regularized_solve(Z, nx, e, mu, step)
     for b in range(n_blocks):
         for c in range(n_u):
-            col = nx + b * n_u + c
-            s = 0.0
-            for i in range(nx):
-                s += Z[i, col] * w[i, 0]
-            r_out[b, c] = r[b, c] - s
+            r_out[b, c] = r[b, c] - step[b * n_u + c]
 
 
 @jit
 def lm_step(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h, mu, X, Z, r_out):
     """One Levenberg-Marquardt step (eq. 15) on ``|| f^[m](x0, r) - target ||^2``.
 
-    ``r_out = r - S^T (S S^T + mu^2 I)^{-1} e`` with ``e = f^[m](x0, r) - target``
+    ``r_out = r - S_mu^+ e`` with ``e = f^[m](x0, r) - target``
     and ``S = d f^[m]/d r``. The 2n x 2n solve is done here, by Cholesky.
     Returns ``||e||`` before the step, or -1.0 when the rollout failed.
     """

@@ -33,6 +33,7 @@ other.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field, replace
 from typing import Literal
 
@@ -85,21 +86,203 @@ def _smoothed_friction(qd: Array, viscous: Array, dry: Array, eps: float) -> Arr
     return viscous * qd + dry * np.tanh(qd / eps)
 
 
-class _RigidBodyDynamics:
-    """Methods shared by the models, built on ``mass_matrix``, ``coriolis``,
-    ``gravity_torque`` and ``friction``."""
+class _RigidBodyDynamics(ABC):
+    """The interface of the models (documented once, here) and the methods built on it."""
+
+    @property
+    @abstractmethod
+    def n(self) -> int:
+        """Number of joints (degrees of freedom)."""
+
+    @property
+    @abstractmethod
+    def active(self) -> NDArray[np.int64]:
+        """Indices of the active joints, shape (n_u,)."""
+
+    @property
+    @abstractmethod
+    def n_u(self) -> int:
+        """Number of inputs (one per active joint)."""
+
+    @property
+    @abstractmethod
+    def coordinate_is_angle(self) -> NDArray[np.bool_]:
+        """True for revolute coordinates, False for the cart's position, shape (n,)."""
+
+    @abstractmethod
+    def with_input_mode(self, input_mode: InputMode) -> Robot:
+        """The same robot with another input mode.
+
+        Parameters
+        ----------
+        input_mode : {"torque", "acceleration"}
+            What the input ``u`` is.
+
+        Returns
+        -------
+        PlanarArm or CartPole
+        """
+
+    @abstractmethod
+    def with_dry_friction_scaled(self, scale: float) -> Robot:
+        """The same robot with every dry friction multiplied by ``scale``.
+
+        Parameters
+        ----------
+        scale : float
+            Factor on the dry friction of every joint (0 removes it).
+
+        Returns
+        -------
+        PlanarArm or CartPole
+        """
+
+    @abstractmethod
+    def mass_matrix(self, q: Array) -> Array:
+        """The mass matrix ``M(q)``.
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Joint positions [rad; m for a cart].
+
+        Returns
+        -------
+        ndarray, shape (n, n)
+            [kg m^2; kg m, kg for a cart].
+        """
+
+    @abstractmethod
+    def coriolis(self, q: Array, qd: Array) -> Array:
+        """Centrifugal and Coriolis torques ``c(q, q')``.
+
+        Parameters
+        ----------
+        q, qd : ndarray, shape (n,)
+            Joint positions [rad; m] and velocities [rad/s; m/s].
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            [N m; N for a cart].
+        """
+
+    @abstractmethod
+    def gravity_torque(self, q: Array) -> Array:
+        """Gravity torques ``g(q)`` (zero in the horizontal plane).
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Joint positions [rad; m].
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            [N m; N for a cart].
+        """
+
+    @abstractmethod
+    def friction(self, qd: Array) -> Array:
+        """Viscous plus smoothed dry friction ``d(q')`` (module docstring).
+
+        Parameters
+        ----------
+        qd : ndarray, shape (n,)
+            Joint velocities [rad/s; m/s].
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            [N m; N for a cart].
+        """
+
+    @abstractmethod
+    def joint_positions(self, q: Array) -> Array:
+        """Points to draw the robot in the plane.
+
+        Parameters
+        ----------
+        q : ndarray, shape (n,)
+            Joint positions [rad; m].
+
+        Returns
+        -------
+        ndarray, shape (p, 2)
+            A planar arm: the base, every joint and the tip (p = n + 1); a
+            cart-pole: the cart centre and the pole tip (p = 2) [m].
+        """
+
+    @abstractmethod
+    def kernel_params(self) -> Array:
+        """Flat parameter vector read by the compiled kernels (:mod:`.kernels`).
+
+        Returns
+        -------
+        ndarray, shape (p,)
+        """
+
+    def kinetic_energy(self, q: Array, qd: Array) -> float:
+        """Kinetic energy ``1/2 q'^T M(q) q'``.
+
+        Parameters
+        ----------
+        q, qd : ndarray, shape (n,)
+            Joint positions [rad; m] and velocities [rad/s; m/s].
+
+        Returns
+        -------
+        float
+            [J].
+        """
+        return 0.5 * float(qd @ self.mass_matrix(q) @ qd)
 
     def bias(self, q: Array, qd: Array) -> Array:
-        """``c(q, q') + g(q) + d(q')``, (n,)."""
-        return self.coriolis(q, qd) + self.gravity_torque(q) + self.friction(qd)  # type: ignore[attr-defined]
+        """``c(q, q') + g(q) + d(q')``.
+
+        Parameters
+        ----------
+        q, qd : ndarray, shape (n,)
+            Joint positions [rad; m] and velocities [rad/s; m/s].
+
+        Returns
+        -------
+        ndarray, shape (n,)
+        """
+        return self.coriolis(q, qd) + self.gravity_torque(q) + self.friction(qd)
 
     def accelerations(self, q: Array, qd: Array, u: Array) -> Array:
-        """Joint accelerations ``q''`` for input ``u`` in this model's input mode, (n,)."""
+        """Joint accelerations ``q''`` for input ``u`` in this model's input mode.
+
+        Parameters
+        ----------
+        q, qd : ndarray, shape (n,)
+            Joint positions [rad; m] and velocities [rad/s; m/s].
+        u : ndarray, shape (n_u,)
+            Input (torques or active accelerations).
+
+        Returns
+        -------
+        ndarray, shape (n,)
+        """
         return forward_dynamics(self, q, qd, u)  # type: ignore[arg-type]
 
     def implied_torque(self, q: Array, qd: Array, qdd: Array) -> Array:
-        """Torques (forces) of the active joints that produce ``qdd``, (n_u,) [N m or N]."""
-        return (self.mass_matrix(q) @ qdd + self.bias(q, qd))[self.active]  # type: ignore[attr-defined]
+        """Torques (forces) of the active joints that produce the accelerations ``qdd``.
+
+        Parameters
+        ----------
+        q, qd : ndarray, shape (n,)
+            Joint positions [rad; m] and velocities [rad/s; m/s].
+        qdd : ndarray, shape (n,)
+            Joint accelerations [rad/s^2; m/s^2].
+
+        Returns
+        -------
+        ndarray, shape (n_u,)
+            [N m; N for a cart].
+        """
+        return (self.mass_matrix(q) @ qdd + self.bias(q, qd))[self.active]
 
 
 @dataclass(frozen=True)
@@ -140,30 +323,24 @@ class PlanarArm(_RigidBodyDynamics):
     # -- structure -------------------------------------------------------
     @property
     def n(self) -> int:
-        """Number of joints (degrees of freedom)."""
         return len(self.links)
 
     @property
     def active(self) -> NDArray[np.int64]:
-        """Indices of the active joints, shape (n_u,)."""
         return np.array([i for i, link in enumerate(self.links) if link.active], dtype=np.int64)
 
     @property
     def n_u(self) -> int:
-        """Number of inputs (one per active joint)."""
         return sum(link.active for link in self.links)
 
     @property
     def coordinate_is_angle(self) -> NDArray[np.bool_]:
-        """True for revolute coordinates, shape (n,)."""
         return np.ones(self.n, dtype=bool)
 
     def with_input_mode(self, input_mode: InputMode) -> PlanarArm:
-        """The same arm with another input mode."""
         return replace(self, input_mode=input_mode)
 
     def with_dry_friction_scaled(self, scale: float) -> PlanarArm:
-        """The same arm with every dry friction multiplied by ``scale``."""
         return replace(self, links=tuple(replace(link, dry=scale * link.dry) for link in self.links))
 
     # -- closed-form dynamics ---------------------------------------------
@@ -196,35 +373,26 @@ class PlanarArm(_RigidBodyDynamics):
         return lever
 
     def mass_matrix(self, q: Array) -> Array:
-        """Mass matrix ``M(q)`` in relative joint angles, (n, n) [kg m^2]."""
         theta = np.cumsum(q)
         H = self.coupling_matrix() * np.cos(theta[:, None] - theta[None, :])
         L = np.tril(np.ones((self.n, self.n)))
         return L.T @ H @ L
 
     def coriolis(self, q: Array, qd: Array) -> Array:
-        """Centrifugal and Coriolis torques ``c(q, q')``, (n,) [N m]."""
         theta, omega = np.cumsum(q), np.cumsum(qd)
         s = (self.coupling_matrix() * np.sin(theta[:, None] - theta[None, :])) @ omega**2
         return np.cumsum(s[::-1])[::-1]  # L^T s
 
     def gravity_torque(self, q: Array) -> Array:
-        """Gravity torques ``g(q)``, (n,) [N m]; zero in the horizontal plane."""
         g_theta = self.gravity_coefficients() * np.cos(np.cumsum(q))
         return np.cumsum(g_theta[::-1])[::-1]
 
     def friction(self, qd: Array) -> Array:
-        """Viscous plus smoothed dry friction ``d(q')``, (n,) [N m]."""
         viscous = np.array([link.viscous for link in self.links])
         dry = np.array([link.dry for link in self.links])
         return _smoothed_friction(qd, viscous, dry, self.friction_smoothing)
 
-    def kinetic_energy(self, q: Array, qd: Array) -> float:
-        """Kinetic energy ``1/2 q'^T M(q) q'`` [J]."""
-        return 0.5 * float(qd @ self.mass_matrix(q) @ qd)
-
     def joint_positions(self, q: Array) -> Array:
-        """Positions of the base, every joint and the tip in the plane, (n + 1, 2) [m]."""
         theta = np.cumsum(q)
         lengths = np.array([link.length for link in self.links])
         steps = lengths[:, None] * np.stack([np.cos(theta), np.sin(theta)], axis=1)
@@ -232,10 +400,7 @@ class PlanarArm(_RigidBodyDynamics):
 
     # -- kernel data ---------------------------------------------------------
     def kernel_params(self) -> Array:
-        """Flat parameter vector read by the compiled kernels.
-
-        Layout: ``[b (n), c (n), eps, C (n*n, row-major), G (n)]``.
-        """
+        # layout: [b (n), c (n), eps, C (n*n, row-major), G (n)]
         viscous = [link.viscous for link in self.links]
         dry = [link.dry for link in self.links]
         return np.concatenate(
@@ -311,18 +476,15 @@ class CartPole(_RigidBodyDynamics):
         return replace(self, cart_dry=scale * self.cart_dry, pole_dry=scale * self.pole_dry)
 
     def mass_matrix(self, q: Array) -> Array:
-        """``M(q)``, (2, 2) [kg, kg m, kg m^2]."""
         mp, lc = self.pole_mass, self.pole_com
         coupling = mp * lc * np.cos(q[1])
         return np.array([[self.cart_mass + mp, coupling],
                          [coupling, mp * lc**2 + self.pole_inertia]])
 
     def coriolis(self, q: Array, qd: Array) -> Array:
-        """Centrifugal force on the cart, (2,) [N, N m]."""
         return np.array([-self.pole_mass * self.pole_com * np.sin(q[1]) * qd[1] ** 2, 0.0])
 
     def gravity_torque(self, q: Array) -> Array:
-        """Gravity torque on the pole (``phi = 0`` upright is unstable), (2,)."""
         return np.array([0.0, -self.pole_mass * self.gravity * self.pole_com * np.sin(q[1])])
 
     def friction(self, qd: Array) -> Array:
@@ -330,16 +492,12 @@ class CartPole(_RigidBodyDynamics):
         dry = np.array([self.cart_dry, self.pole_dry])
         return _smoothed_friction(qd, viscous, dry, self.friction_smoothing)
 
-    def kinetic_energy(self, q: Array, qd: Array) -> float:
-        return 0.5 * float(qd @ self.mass_matrix(q) @ qd)
-
     def joint_positions(self, q: Array) -> Array:
-        """Cart centre and pole tip in the plane, (2, 2) [m]."""
         tip = [q[0] + self.pole_length * np.sin(q[1]), self.pole_length * np.cos(q[1])]
         return np.array([[q[0], 0.0], tip])
 
     def kernel_params(self) -> Array:
-        """Layout: ``[b (2), c (2), eps, m_cart, m_pole, l_com, I_pole, g]``."""
+        # layout: [b (2), c (2), eps, m_cart, m_pole, l_com, I_pole, g]
         return np.array([self.cart_viscous, self.pole_viscous, self.cart_dry, self.pole_dry,
                          self.friction_smoothing, self.cart_mass, self.pole_mass,
                          self.pole_com, self.pole_inertia, self.gravity], dtype=np.float64)

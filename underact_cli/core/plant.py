@@ -41,9 +41,21 @@ def perturbed_robot(robot: Robot, scale: dict[str, float | list[float] | None],
                     offset: dict[str, float | list[float] | None]) -> Robot:
     """The robot with ``p -> scale * p + offset`` for each named parameter.
 
-    ``scale`` and ``offset`` map names of :data:`MISMATCH_PARAMETERS` to a
-    number (every joint) or a list with one value per joint. An offset on
-    ``dry`` gives the plant dry friction that the model lacks.
+    An offset on ``dry`` gives the plant dry friction that the model lacks.
+
+    Parameters
+    ----------
+    robot : PlanarArm or CartPole
+        The controller's model.
+    scale : dict of str to float or list of float
+        Factors by name of :data:`MISMATCH_PARAMETERS`: a number (every
+        joint) or one value per joint; missing or None is 1.
+    offset : dict of str to float or list of float
+        Additions, as ``scale``; missing or None is 0.
+
+    Returns
+    -------
+    PlanarArm or CartPole
     """
     n = robot.n
     factors = {p: _per_joint(scale.get(p), n, 1.0) for p in MISMATCH_PARAMETERS}
@@ -70,8 +82,9 @@ class Plant:
     ----------
     model : DiscreteModel
         The plant's robot at the controller sample time, with its own (finer) substeps.
-    noise : (N + 1, 2n) measurement noise of every sample, drawn once so that
-        every controller sees the same realisation.
+    noise : ndarray, shape (N + 1, 2n)
+        Measurement noise of every sample, drawn once so that every
+        controller sees the same realisation.
     input_limit : float or None
         Saturation ``|u| <= input_limit`` of the applied input.
     """
@@ -81,20 +94,71 @@ class Plant:
     input_limit: float | None = None
 
     def measure(self, k: int, x: Array) -> Array:
-        """The measured state at sample k."""
+        """The measured state at sample k.
+
+        Parameters
+        ----------
+        k : int
+            Sample.
+        x : ndarray, shape (2n,)
+            The plant's state.
+
+        Returns
+        -------
+        ndarray, shape (2n,)
+            ``x`` plus the noise of sample k.
+        """
         return x + self.noise[k]
 
     def saturate(self, u: Array) -> Array:
+        """The input the actuators apply.
+
+        Parameters
+        ----------
+        u : ndarray, shape (n_u,)
+            The controller's input.
+
+        Returns
+        -------
+        ndarray, shape (n_u,)
+            ``u`` clipped to ``|u| <= input_limit``.
+        """
         if self.input_limit is None:
             return u
         return np.clip(u, -self.input_limit, self.input_limit)
 
     def step(self, x: Array, u: Array) -> Array:
-        """The state one sample later under ``u`` (held)."""
+        """The state one sample later.
+
+        Parameters
+        ----------
+        x : ndarray, shape (2n,)
+            The plant's state.
+        u : ndarray, shape (n_u,)
+            The applied input, held over the sample.
+
+        Returns
+        -------
+        ndarray, shape (2n,)
+        """
         return self.model.step(x, u)
 
 
 def make_noise(n_samples: int, std: Array, seed: int) -> Array:
-    """Gaussian measurement noise, (n_samples + 1, len(std)), reproducible for a seed."""
+    """Gaussian measurement noise, reproducible for a seed.
+
+    Parameters
+    ----------
+    n_samples : int
+        Controller samples ``N``.
+    std : ndarray, shape (2n,)
+        Standard deviation per state component [rad, rad/s; m, m/s].
+    seed : int
+        Seed of the generator.
+
+    Returns
+    -------
+    ndarray, shape (N + 1, 2n)
+    """
     rng = np.random.default_rng(seed)
     return rng.standard_normal((n_samples + 1, len(std))) * np.asarray(std, dtype=float)

@@ -9,9 +9,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from typing import Any
+
 from .controllers import Controller
-from .discretization import RolloutError
-from .offline import MotionPlan
+from .errors import RolloutError
+from .motion_plan import MotionPlan
 from .plant import Plant
 
 Array = NDArray[np.float64]
@@ -19,22 +21,31 @@ Array = NDArray[np.float64]
 
 @dataclass
 class RunResult:
-    """One closed-loop run.
+    """One closed-loop run of ``N = a m m_S`` samples.
 
     Attributes
     ----------
     controller : str
-    t : (N + 1,) sample times [s].
-    x : (N + 1, 2n) plant states; NaN after a divergence.
-    y : (N + 1, 2n) measured states.
-    u : (N, n_u) inputs applied (after saturation); NaN after a divergence.
-    final_error : (n,) ``q(m T) - q_hat(m T)`` [rad, m]; NaN if diverged.
+        The controller's name.
+    t : ndarray, shape (N + 1,)
+        Sample times [s].
+    x : ndarray, shape (N + 1, 2n)
+        Plant states; NaN after a divergence.
+    y : ndarray, shape (N + 1, 2n)
+        Measured states.
+    u : ndarray, shape (N, n_u)
+        Inputs applied (after saturation); NaN after a divergence.
+    final_error : ndarray, shape (n,)
+        ``q(m T) - q_hat(m T)`` [rad, m]; NaN if diverged.
     diverged : bool
+        Whether the run diverged.
     diverged_at : int
         First sample at which the run diverged, -1 if it did not.
     reason : str
         Why it diverged ("" otherwise).
-    statistics : dict of per-sample arrays (NO: iterations, residuals, compute time).
+    statistics : dict of str to ndarray, shape (N,)
+        Per-sample statistics of the controller (NO: iterations, residuals,
+        compute time, horizon), see :func:`solver_statistics`.
     wall_time : float
         Wall time of the whole run [s].
     """
@@ -66,12 +77,20 @@ def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
     Parameters
     ----------
     plan : MotionPlan
+        The motion the controller tracks.
     controller : Controller
+        A fresh controller for this run.
     plant : Plant
-    x0 : (2n,) initial plant state (the ideal start plus the initial error).
+        The simulated real system.
+    x0 : ndarray, shape (2n,)
+        Initial plant state (the ideal start plus the initial error).
     divergence_bound : float
         A run whose position error leaves ``|q - q_hat| <= bound`` [rad], or
         whose state becomes non-finite, stops and is reported as diverged.
+
+    Returns
+    -------
+    RunResult
     """
     t_start = time.perf_counter()
     N, nx = plan.timing.n_samples, len(x0)
@@ -99,3 +118,33 @@ def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
     final = np.full(n, np.nan) if diverged else X[N, :n] - plan.x_hat[N, :n]
     return RunResult(controller.name, plan.t, X, Y, U, final, diverged, diverged_at, reason,
                      controller.statistics(), time.perf_counter() - t_start)
+
+
+def solver_statistics(statistics: dict[str, Array], T_S: float) -> dict[str, Any]:
+    """Summary of an online controller's per-sample statistics over the samples it ran.
+
+    The real-time margin is ``T_S`` over the longest sample; a deadline miss is
+    a sample whose optimisation took longer than ``T_S``.
+
+    Parameters
+    ----------
+    statistics : dict of str to ndarray, shape (N,)
+        :attr:`RunResult.statistics` of a controller that records
+        ``compute_time`` [s], ``iterations`` and ``residual_after``.
+    T_S : float
+        Controller sample time [s].
+
+    Returns
+    -------
+    dict
+        ``iterations_median``, ``iterations_max``, ``compute_median_ms``,
+        ``compute_max_ms``, ``T_S_ms``, ``real_time_margin``,
+        ``deadline_misses``, ``residual_after_median``.
+    """
+    done = np.isfinite(statistics["compute_time"])
+    ct, it = statistics["compute_time"][done], statistics["iterations"][done]
+    return {"iterations_median": float(np.median(it)), "iterations_max": int(np.max(it)),
+            "compute_median_ms": float(np.median(ct) * 1e3), "compute_max_ms": float(np.max(ct) * 1e3),
+            "T_S_ms": T_S * 1e3, "real_time_margin": float(T_S / np.max(ct)),
+            "deadline_misses": int(np.sum(ct > T_S)),
+            "residual_after_median": float(np.median(statistics["residual_after"][done]))}

@@ -85,5 +85,15 @@ class Timing:
         return np.arange(self.n_sub_intervals, dtype=np.int64) * self.m_S
 
     def hold(self, u_hat: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Feedforward values held at every controller sample, (a m m_S, n_u)."""
+        """Feedforward values held at every controller sample.
+
+        Parameters
+        ----------
+        u_hat : ndarray, shape (m, n_u) or (m,)
+            One value per feedforward interval ``T``.
+
+        Returns
+        -------
+        ndarray, shape (a m m_S, n_u)
+        """
         return np.repeat(np.asarray(u_hat, dtype=float).reshape(self.m, -1), self.samples_per_T, axis=0)

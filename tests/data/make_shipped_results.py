@@ -1,0 +1,114 @@
+"""Writes ``shipped_results.json``: the final errors of every shipped config and sweep.
+
+The suite (``tests/test_shipped_results.py``) checks that the code still gives these results.
+Regenerate them, after a change that is meant to change results, with
+
+    python tests/data/make_shipped_results.py              # final errors
+    python tests/data/make_shipped_results.py sensitivity  # NO's rounding sensitivity per sweep point
+
+The first runs the command line as a user does: ``underact simulate`` of every shipped config with
+every controller, and ``underact sweep`` of every shipped sweep, and reads the final errors [deg; m
+for a cart] from the files written.
+
+The second measures, for every sweep point, how far NO's final error moves when the plan changes at
+the level of rounding: ``u_hat`` scaled by ``1 + k 1e-15`` (k = -2, 1, 3), its trajectory and gains
+recomputed. Where NO iterates on a problem whose minimum is not unique (large errors that a
+sub-interval cannot remove), its result moves by far more than the printed digits under such a
+change; the suite allows those points their measured spread.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import h5py
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parents[2]
+CONTROLLERS = "ff,el,el_initial,no"
+
+
+def underact(*args: str) -> None:
+    subprocess.run([sys.executable, "-m", "underact_cli.cli", *args], check=True, capture_output=True)
+
+
+def degrees(is_angle: list[bool], values: np.ndarray) -> list[float]:
+    """Per joint: degrees for an angle, metres for the cart."""
+    return [float(np.degrees(v)) if angle else float(v) for v, angle in zip(values, is_angle)]
+
+
+def collect(tmp: Path) -> dict:
+    """Every shipped config's and sweep's final errors, run by the command line into ``tmp``."""
+    out: dict = {"configs": {}, "sweeps": {}}
+    for config in sorted((ROOT / "configs").glob("*.yaml")):
+        path = tmp / f"{config.stem}.h5"
+        underact("simulate", str(config), "--controllers", CONTROLLERS, "-o", str(path))
+        with h5py.File(path, "r") as f:
+            n = f["plan/x_start"].shape[0] // 2
+            angle = [False, True] if yaml.safe_load(f["config"][()])["robot"]["kind"] == "cart_pole" else [True] * n
+            out["configs"][config.stem] = {
+                "u_hat_norm": float((f["plan/u_hat"][()] ** 2).sum() ** 0.5),
+                "final_errors": {c: degrees(angle, f[f"runs/{c}/final_error"][()]) for c in f["runs"]}}
+    for sweep in sorted((ROOT / "configs" / "sweeps").glob("*.yaml")):
+        path = tmp / f"{sweep.stem}.h5"
+        underact("sweep", str(sweep), "-o", str(path), "-j", "2")
+        with h5py.File(path, "r") as f:
+            points = f["points"]
+            out["sweeps"][sweep.stem] = {
+                c: points[f"{c}/final_error"][()].tolist() for c in points if isinstance(points[c], h5py.Group)}
+    return out
+
+
+#: Relative perturbations of ``u_hat`` at the level of rounding.
+ROUNDING = (-2e-15, 1e-15, 3e-15)
+
+
+def _point_spread(config: object) -> float:
+    """The largest move of NO's final error [deg] under the :data:`ROUNDING` perturbations of the plan."""
+    from dataclasses import replace
+
+    import underact_cli as ua
+
+    plan = ua.plan(config)
+    base = ua.run_experiment(config, plan, ["no"]).runs["no"].final_error
+    spread = 0.0
+    for k in ROUNDING:
+        ff = replace(plan.feedforward, u_hat=plan.u_hat * (1.0 + k))
+        moved = ua.run_experiment(config, ua.plan(config, ff), ["no"]).runs["no"].final_error
+        spread = max(spread, float(np.nanmax(np.abs(np.degrees(moved - base)))))
+    return spread
+
+
+def sensitivity() -> dict:
+    """Per shipped sweep with NO, every point's :func:`_point_spread`."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from underact_cli.sweep import load_sweep
+
+    out = {}
+    with ProcessPoolExecutor(2) as pool:
+        for path in sorted((ROOT / "configs" / "sweeps").glob("*.yaml")):
+            sweep = load_sweep(path)
+            if "no" in sweep.config.controllers:
+                out[path.stem] = list(pool.map(_point_spread, sweep.configs))
+    return out
+
+
+def main() -> None:
+    target = Path(__file__).with_name("shipped_results.json")
+    if sys.argv[1:] == ["sensitivity"]:
+        out = json.loads(target.read_text()) | {"no_sensitivity": sensitivity()}
+    else:
+        with tempfile.TemporaryDirectory() as tmp:
+            out = collect(Path(tmp)) | {"no_sensitivity": json.loads(target.read_text()).get("no_sensitivity", {})}
+    target.write_text(json.dumps(out, indent=1) + "\n")
+    print(f"wrote {target}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,130 @@
+"""The controllers that a config can select: one entry each.
+
+An entry names the controller (in configs, result files and tables), gives
+its config section ``controllers.<name>`` (if it has settings), builds it, and
+says how its trajectories are drawn. The config schema
+(:mod:`underact_cli.config`), the factory
+(:func:`underact_cli.experiment.make_controller`), the figure styles and the
+order of the report's tables all derive from :data:`CONTROLLERS`, so adding a
+controller is one entry here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any, Literal
+
+from pydantic import Field, PositiveFloat, PositiveInt, ValidationError
+
+from .core.controllers import (Controller, ExtendedLinearization, Feedforward, InitialErrorEL,
+                               ShrinkingHorizonNO)
+from .core.discretization import DiscreteModel
+from .core.motion_plan import MotionPlan
+from .schema import Strict
+
+
+class ELSettings(Strict):
+    """``controllers.el``: the extended-linearisation gains (section IV), also used by ``el_initial`` and
+    by NO's initial value (eq. 19)."""
+
+    mu: PositiveFloat = Field(description="mu_EL, the Tikhonov parameter of the gains (eq. 10)")
+    G: float | list[float] = Field(0.0, description="error dynamics (eq. 6): g (G = g I) or diag(G); 0 = dead-beat")
+
+
+class NOSettings(Strict):
+    """``controllers.no``: the nonlinear online optimisation on shrinking horizons (section V)."""
+
+    mu: PositiveFloat = Field(0.01, description="mu_NO, the Levenberg-Marquardt parameter (eq. 15)")
+    iterations: PositiveInt = Field(10, description="LM iterations per sample, p")
+    time_budget: PositiveFloat | None = Field(None, description="wall time per sample [s]")
+    damping: Literal["adaptive", "fixed"] = Field(
+        "adaptive", description="LM damping: Marquardt's adaptive mu from mu_NO, or fixed mu_NO (the paper)")
+    start: Literal["guarded", "el"] = Field(
+        "guarded", description="initial value at a sub-interval start: eq. (19) or u_hat, whichever has the "
+                               "smaller predicted residual, or eq. (19) always (the paper)")
+
+
+@dataclass(frozen=True)
+class Style:
+    """How a trajectory is drawn (after the paper's figures)."""
+
+    linestyle: Any
+    marker: str
+    color: str
+
+
+@dataclass(frozen=True)
+class ControllerEntry:
+    """One controller.
+
+    Attributes
+    ----------
+    name : str
+        Its name in configs, result files and tables.
+    title : str
+        What it is, in a few words.
+    build : callable
+        ``build(plan, model, settings) -> Controller``: a fresh controller for
+        one run, given the motion plan, the controller's model at ``T_S`` and
+        its settings section (None for a controller without one).
+    style : Style
+        Its line in the figures.
+    settings : type or None
+        The pydantic model of its section ``controllers.<name>``.
+    online : bool
+        Whether it optimises online and records per-sample solver statistics
+        (``iterations``, ``compute_time``, ``residual_after``).
+    """
+
+    name: str
+    title: str
+    build: Callable[[MotionPlan, DiscreteModel, Any], Controller]
+    style: Style
+    settings: type[Strict] | None = None
+    online: bool = False
+
+    @property
+    def settings_required(self) -> bool:
+        """Whether a config must give the section (it has a key without a default)."""
+        if self.settings is None:
+            return False
+        try:
+            self.settings()
+        except ValidationError:
+            return True
+        return False
+
+
+def _no(plan: MotionPlan, model: DiscreteModel, s: NOSettings) -> Controller:
+    return ShrinkingHorizonNO(plan, model, s.mu, s.iterations, s.time_budget, adaptive=s.damping == "adaptive",
+                              guarded_start=s.start == "guarded")
+
+
+#: Every controller, in the paper's order (the order of the tables).
+CONTROLLERS: dict[str, ControllerEntry] = {e.name: e for e in (
+    ControllerEntry("ff", "feedforward u_hat, open loop", lambda plan, model, s: Feedforward(plan),
+                    Style("-.", "D", "tab:red")),
+    ControllerEntry("el", "extended-linearisation tracking controller (section IV-A)",
+                    lambda plan, model, s: ExtendedLinearization(plan), Style(":", "v", "tab:blue"), ELSettings),
+    ControllerEntry("el_initial", "one-shot initial-error controller (eq. 4-9)",
+                    lambda plan, model, s: InitialErrorEL(plan), Style((0, (5, 2, 1, 2)), "^", "tab:purple")),
+    ControllerEntry("no", "nonlinear online optimisation on shrinking horizons (section V)", _no,
+                    Style("--", "s", "tab:green"), NOSettings, online=True),
+)}
+
+#: The controllers' names, in the paper's order.
+CONTROLLER_NAMES: tuple[str, ...] = tuple(CONTROLLERS)
+
+#: The type of a controller name in configs and sweep files.
+ControllerName = Literal[CONTROLLER_NAMES]  # type: ignore[valid-type]
+
+#: The style of the ideal (desired) trajectory in the figures.
+DESIRED_STYLE = Style("-", "o", "black")
+
+
+def paper_order(names: Any) -> list[str]:
+    """Controller names sorted in the registry's order (unknown names last, as given)."""
+    names = list(names)
+    return sorted(names, key=lambda c: (CONTROLLER_NAMES.index(c) if c in CONTROLLERS else len(CONTROLLERS),
+                                        names.index(c)))

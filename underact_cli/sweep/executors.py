@@ -1,0 +1,122 @@
+"""Where the points of a sweep run: local worker processes, or a Dask cluster.
+
+Both plan the base motion once (its attempts spread over the workers), send
+every worker the :class:`~.point.PointJob` once, and yield each point's
+record as it completes. An interrupt stops the workers at once.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterator
+from typing import Any
+
+from ..errors import UnderactError
+from ..workers import ignoring_sigint, worker_pool
+from .point import BaseMotion, PointJob, plan_base, run_point
+from .spec import Sweep
+
+#: Seconds to wait for a Dask scheduler.
+CONNECT_TIMEOUT = 10
+
+_JOB: PointJob | None = None
+
+
+def _init_worker(job: PointJob) -> None:
+    global _JOB
+    _JOB = job
+
+
+def _run_in_worker(index: int, base: BaseMotion | None) -> dict[str, Any]:
+    assert _JOB is not None
+    return run_point(_JOB, index, base)
+
+
+def local(sweep: Sweep, job: PointJob, todo: list[int], workers: int) -> Iterator[dict[str, Any]]:
+    """Run the points ``todo`` on ``workers`` local processes (in this process for one).
+
+    Parameters
+    ----------
+    sweep : Sweep
+        The sweep.
+    job : PointJob
+        Its points.
+    todo : list of int
+        The points to run.
+    workers : int
+        Worker processes.
+
+    Yields
+    ------
+    dict
+        Each point's record (of :func:`~.point.run_point`), in the order completed.
+    """
+    if workers == 1:
+        base = plan_base(sweep.base, sweep.configs, todo, map)
+        for i in todo:
+            yield run_point(job, i, base)
+        return
+    from concurrent.futures import as_completed
+
+    # the job (every point's config) goes to each worker once, not with every task
+    with worker_pool(workers, initializer=_init_worker, initargs=(job,)) as pool:
+        base = plan_base(sweep.base, sweep.configs, todo, pool.map)
+        futures = [pool.submit(_run_in_worker, i, base) for i in todo]
+        for fut in as_completed(futures):  # on an interrupt, worker_pool kills the workers
+            yield fut.result()
+
+
+def dask(sweep: Sweep, job: PointJob, todo: list[int], workers: int,
+         scheduler: str | None) -> Iterator[dict[str, Any]]:
+    """Run the points ``todo`` on a Dask cluster: the one at ``scheduler``, or a local one of ``workers``.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        The sweep.
+    job : PointJob
+        Its points.
+    todo : list of int
+        The points to run.
+    workers : int
+        Worker processes of a local cluster.
+    scheduler : str or None
+        Address of a running scheduler (``tcp://host:8786``); None starts a local cluster.
+
+    Yields
+    ------
+    dict
+        Each point's record (of :func:`~.point.run_point`), in the order completed.
+
+    Raises
+    ------
+    UnderactError
+        When dask.distributed is not installed or the scheduler cannot be reached.
+    """
+    try:
+        from distributed import Client, LocalCluster, as_completed
+    except ImportError:
+        raise UnderactError("--executor dask: needs dask.distributed (pip install 'dask[distributed]')") from None
+    cluster = None
+    if scheduler is None:
+        with ignoring_sigint():  # its worker processes inherit it: Ctrl-C is the main process's to handle
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   dashboard_address=None, silence_logs=logging.ERROR)
+    try:
+        client = Client(cluster if cluster is not None else scheduler, timeout=CONNECT_TIMEOUT)
+    except OSError as exc:
+        raise UnderactError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+    try:
+        base = plan_base(sweep.base, sweep.configs, todo,
+                         lambda fn, items: client.gather(client.map(fn, list(items), pure=False)))
+        shared = client.scatter(job, broadcast=True)
+        futures = [client.submit(run_point, shared, i, base, pure=False) for i in todo]
+        try:
+            for fut in as_completed(futures):
+                yield fut.result()
+        finally:
+            client.cancel(futures)
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

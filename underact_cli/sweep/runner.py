@@ -1,0 +1,136 @@
+"""Running a sweep: every missing point, journaled as it completes, checkpointed into one HDF5 file.
+
+Every point is validated before any runs (:func:`~.spec.load_sweep`); then
+the points run on local processes or a Dask cluster (:mod:`.executors`). Each
+completed point is journaled at once (:class:`~.journal.Journal`), and the
+HDF5 file is rewritten atomically from the records every few seconds and at
+the end, so a crash or Ctrl-C loses no completed point; ``--resume`` runs only
+the points the journal (or the file) lacks. The journal is removed once every
+point is in the HDF5 file.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from ..errors import UnderactError
+from ..storage import SweepHeader, read_sweep_records, save_sweep
+from . import executors
+from .journal import Journal
+from .point import PointJob
+from .spec import Sweep, sweep_to_yaml
+
+
+@dataclass
+class SweepProgress:
+    """What the caller learns after every completed point.
+
+    Attributes
+    ----------
+    done, total, failures : int
+        Points done, in all, and failed.
+    record : dict or None
+        The point just completed (None for the report before the first).
+    resumed : int
+        Points that were done before this run.
+    """
+
+    done: int
+    total: int
+    failures: int
+    record: dict[str, Any] | None = None
+    resumed: int = 0
+
+
+def header(sweep: Sweep) -> SweepHeader:
+    """What the sweep file records of ``sweep`` besides the points' results."""
+    return SweepHeader(sweep.config.name, sweep_to_yaml(sweep), sweep.base, str(sweep.path),
+                       sweep.config.success.max_final_error, sweep.sha256, sweep.config.keys, sweep.points,
+                       list(sweep.config.controllers))
+
+
+def _points_done(head: SweepHeader, output: Path, journal: Journal, resume: bool,
+                 overwrite: bool) -> dict[int, dict[str, Any]]:
+    """Open the journal; the points already done (none unless ``resume``), all in the journal."""
+    if output.exists() and not (resume or overwrite):
+        raise UnderactError(f"{output}: exists; pass --resume to continue its sweep, or --overwrite to run it again")
+    # --resume without a journal (the sweep finished, or its journal was removed): from the file itself
+    from_file = read_sweep_records(output, head) if resume and not journal.dir.exists() and output.exists() else {}
+    records = journal.open(resume)
+    for record in from_file.values():
+        journal.add(record)
+    return records | from_file
+
+
+def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local", scheduler: str | None = None,
+              resume: bool = False, keep_signals: bool = False, checkpoint_seconds: float = 5.0,
+              on_progress: Callable[[SweepProgress], None] | None = None,
+              overwrite: bool = False) -> dict[int, dict[str, Any]]:
+    """Run every missing point of ``sweep`` and write ``output``.
+
+    With ``resume``, the points already done are taken from the journal ``OUTPUT.parts/`` of an
+    unfinished run or, when there is none, from ``output`` itself (it must hold this sweep). An
+    existing ``output`` is replaced only with ``overwrite``: a sweep's results are not lost to a rerun.
+
+    Parameters
+    ----------
+    sweep : Sweep
+        From :func:`~.spec.load_sweep`.
+    output : Path
+        The sweep's HDF5 file.
+    workers : int
+        Worker processes.
+    executor : {"local", "dask"}
+        Where the points run.
+    scheduler : str or None
+        A Dask scheduler's address (``executor="dask"``); None starts a local cluster.
+    resume : bool
+        Run only the points not done yet.
+    keep_signals : bool
+        Store every run's states and inputs.
+    checkpoint_seconds : float
+        Seconds between two rewrites of ``output``.
+    on_progress : callable, optional
+        Called with a :class:`SweepProgress` before the first point and after each.
+    overwrite : bool
+        Replace an existing ``output``.
+
+    Returns
+    -------
+    dict of int to dict
+        Every point's record, by index.
+    """
+    head = header(sweep)
+    journal = Journal(output, sweep.fingerprint)
+    records = _points_done(head, output, journal, resume, overwrite)
+    total = len(sweep.points)
+    todo = [i for i in range(total) if i not in records]
+    job = PointJob(sweep.configs, sweep.config.success.max_final_error, keep_signals)
+    failures = sum(r["status"] != "ok" for r in records.values())
+    resumed = len(records)
+    if on_progress:
+        on_progress(SweepProgress(len(records), total, failures, resumed=resumed))
+    stream = (executors.dask(sweep, job, todo, workers, scheduler) if executor == "dask"
+              else executors.local(sweep, job, todo, workers))
+    last = time.monotonic()
+    try:
+        for record in stream:
+            journal.add(record)
+            records[record["index"]] = record
+            failures += record["status"] != "ok"
+            if on_progress:
+                on_progress(SweepProgress(len(records), total, failures, record, resumed))
+            if time.monotonic() - last > checkpoint_seconds:
+                save_sweep(output, head, records)
+                last = time.monotonic()
+    finally:  # also after Ctrl-C, a crash of the executor or a scheduler that cannot be reached
+        if records:
+            save_sweep(output, head, records)
+        else:
+            journal.remove()  # nothing ran: leave nothing behind
+    journal.remove()
+    return records
