@@ -349,21 +349,24 @@ def resolve_key(data: Any, path: str, prefix: str, create: bool = False) -> tupl
     if not all(keys):
         raise ConfigError(f"{prefix}{path!r}: empty key in {path!r}")
     node: Any = data
-    for depth, key in enumerate(keys):
-        where, parent = ".".join(keys[:depth + 1]), ".".join(keys[:depth])
-        step: str | int = key
-        if isinstance(node, list):
-            if not key.lstrip("-").isdigit() or not -len(node) <= int(key) < len(node):
-                raise ConfigError(f"{prefix}{where}: no such item ({parent or 'top level'} has {len(node)} items)")
-            step = int(key)
-        elif not isinstance(node, dict):
-            raise ConfigError(f"{prefix}{where}: {parent} is a value, not a mapping")
-        elif key not in node and not create:
-            raise ConfigError(f"{prefix}{where}: no such key{moved_key_hint(where)}")
-        if depth == len(keys) - 1:
-            return node, step
-        node = node.setdefault(step, {}) if isinstance(node, dict) else node[step]
-    raise AssertionError("unreachable")
+    for depth in range(len(keys) - 1):
+        key = _checked_key(node, keys, depth, prefix, create)
+        node = node.setdefault(key, {}) if isinstance(node, dict) else node[key]
+    return node, _checked_key(node, keys, len(keys) - 1, prefix, create)
+
+
+def _checked_key(node: Any, keys: list[str], depth: int, prefix: str, create: bool) -> str | int:
+    """``keys[depth]`` as a key of ``node`` (an index for a list), or the error that it is not one."""
+    key, where, parent = keys[depth], ".".join(keys[:depth + 1]), ".".join(keys[:depth])
+    if isinstance(node, list):
+        if not key.lstrip("-").isdigit() or not -len(node) <= int(key) < len(node):
+            raise ConfigError(f"{prefix}{where}: no such item ({parent or 'top level'} has {len(node)} items)")
+        return int(key)
+    if not isinstance(node, dict):
+        raise ConfigError(f"{prefix}{where}: {parent} is a value, not a mapping")
+    if key not in node and not create:
+        raise ConfigError(f"{prefix}{where}: no such key{moved_key_hint(where)}")
+    return key
 
 
 def moved_key_hint(key: str) -> str:

@@ -72,12 +72,8 @@ def dask(sweep: Sweep, job: PointJob, todo: list[int], workers: int,
 
     Parameters
     ----------
-    sweep : Sweep
-        The sweep.
-    job : PointJob
-        Its points.
-    todo : list of int
-        The points to run.
+    sweep, job, todo : Sweep, PointJob, list of int
+        As for :func:`local`.
     workers : int
         Worker processes of a local cluster.
     scheduler : str or None
@@ -86,7 +82,7 @@ def dask(sweep: Sweep, job: PointJob, todo: list[int], workers: int,
     Yields
     ------
     dict
-        Each point's record (of :func:`~.point.run_point`), in the order completed.
+        As :func:`local`.
 
     Raises
     ------
