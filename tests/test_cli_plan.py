@@ -28,7 +28,7 @@ def test_plan_file_matches_documented_layout(name, tmp_path):
             assert attr in f.attrs
         P = f["plan/attempts/residual"].shape[0]
         sizes = dict(n=config.robot.n, nx=2 * config.robot.n, n_u=1, m=t.m, J=t.n_sub_intervals,
-                     N=t.n_samples, m_S=t.m_S, P=P)
+                     N=t.n_samples, m_S=t.m_S, P=P, L=f["plan/solutions/norm"].shape[0])
         docs = documented_datasets()
         assert len(docs) > 15
         for dataset, expr in docs.items():

@@ -52,7 +52,8 @@ def test_simulation_file_matches_documented_layout_and_table(name, plan_files, t
     with h5py.File(out, "r") as f:
         assert f.attrs["kind"] == "simulation"
         sizes = dict(n=config.robot.n, nx=2 * config.robot.n, n_u=1, m=t.m, J=t.n_sub_intervals,
-                     N=t.n_samples, m_S=t.m_S, P=f["plan/attempts/residual"].shape[0])
+                     N=t.n_samples, m_S=t.m_S, P=f["plan/attempts/residual"].shape[0],
+                     L=f["plan/solutions/norm"].shape[0])
         docs = {**documented_datasets("plan"), **documented_datasets("simulation")}
         expected = {d: expr for doc, expr in docs.items() for d in _expected(doc, controllers)}
         for dataset, expr in expected.items():

@@ -27,9 +27,9 @@ def test_plan_reaches_goal_rest_to_rest(planned):
     n = config.robot.n
     timing = config.build_timing()
     assert plan.feedforward.residual < 1e-8
-    # minimum norm: u_hat lies (nearly) in the row space of S. The 3-link solution is still
-    # measurably off an exact stationary point (see the issue note); guard against regressions.
-    assert plan.feedforward.stationarity < (1e-4 if n == 2 else 5e-2)
+    # minimum norm: u_hat lies in the row space of S (a KKT point), for every converged attempt
+    assert plan.feedforward.stationarity <= 1e-8
+    assert all(a.stationarity <= 1e-8 for a in plan.feedforward.attempts if a.converged)
     # re-simulate independently of the planner's own bookkeeping
     model = DiscreteModel(config.build_robot(), timing.T_S, timing.substeps)
     X = model.trajectory(plan.x_hat[0], timing.hold(plan.u_hat))
@@ -141,3 +141,109 @@ def test_a_continuation_stops_at_its_first_unconverged_stage_with_the_final_goal
     model, timing, x0, xg = _vi_a_problem()
     x_end = model.rollout(x0, cont.u, timing.samples_per_T, jacobians=False)[0]
     assert cont.residual == pytest.approx(np.linalg.norm(x_end - xg), rel=1e-12)
+
+
+def _constraint(config):
+    timing = config.build_timing()
+    model = DiscreteModel(config.build_robot(), timing.T_S, timing.substeps)
+    n = config.robot.n
+    x0, xg = np.concatenate([config.q_start, np.zeros(n)]), np.concatenate([config.q_goal, np.zeros(n)])
+    shape = (timing.m, config.build_robot().n_u)
+
+    def c(u):
+        return model.rollout(x0, u.reshape(shape), timing.samples_per_T, jacobians=False)[0] - xg
+
+    def jac(u):
+        return model.rollout(x0, u.reshape(shape), timing.samples_per_T)[2]
+
+    return c, jac
+
+
+def test_u_hat_is_a_local_minimum_norm_point_for_an_independent_solver():
+    """SLSQP (its own quasi-Newton Hessian, the exact S as the constraint Jacobian) started at u_hat finds
+    no feasible point of lower norm, and started beside it comes back to it."""
+    from scipy.optimize import minimize
+
+    config, plan = paper_plan(PAPER_CONFIGS[0])
+    c, jac = _constraint(config)
+    u_hat = plan.u_hat.ravel()
+    for start in (u_hat, u_hat * (1 + 0.02 * np.random.default_rng(1).standard_normal(u_hat.size))):
+        res = minimize(lambda u: 0.5 * u @ u, start, jac=lambda u: u, method="SLSQP",
+                       constraints={"type": "eq", "fun": c, "jac": jac}, options={"ftol": 1e-14, "maxiter": 500})
+        assert np.linalg.norm(c(res.x)) < 1e-7
+        assert np.linalg.norm(res.x) >= np.linalg.norm(u_hat) * (1 - 1e-7)
+        np.testing.assert_allclose(res.x, u_hat, rtol=0, atol=1e-4 * np.linalg.norm(u_hat))
+
+
+def test_local_solutions_are_distinct_and_ordered(planned):
+    from underact_cli.core.feedforward import SAME_SOLUTION, implied_torques
+
+    config, plan = planned
+    ff = plan.feedforward
+    norms = [s.norm for s in ff.solutions]
+    assert norms == sorted(norms) and ff.solutions[0].norm == pytest.approx(np.linalg.norm(ff.u_hat))
+    np.testing.assert_array_equal(ff.solutions[0].u, ff.u_hat)
+    assert sum(s.attempts for s in ff.solutions) == sum(a.converged for a in ff.attempts)
+    for i, a in enumerate(ff.solutions):
+        for b in ff.solutions[i + 1:]:
+            assert np.linalg.norm(a.u - b.u) > SAME_SOLUTION * a.norm
+    assert ff.solutions[0].peak_input == pytest.approx(np.max(np.abs(plan.u_hat)))
+    assert ff.solutions[0].peak_torque == pytest.approx(np.max(np.abs(plan.torque_hat)))
+    # the torque along the ideal motion, sample by sample, from the closed-form model
+    robot, n = config.build_robot(), config.robot.n
+    for k in (0, len(plan.u_samples) // 2, len(plan.u_samples) - 1):
+        x, u = plan.x_hat[k], plan.u_samples[k]
+        qdd = robot.accelerations(x[:n], x[n:], u)
+        np.testing.assert_allclose(implied_torques(robot, plan.x_hat, plan.u_samples)[k],
+                                   robot.mass_matrix(x[:n])[robot.active] @ qdd + robot.bias(x[:n], x[n:])[robot.active])
+
+
+def test_the_integrators_share_falls_as_rk4_does():
+    """The plan's integration error is the final state with 4x the substeps minus x_hat(mT). Without the
+    stiff dry-friction smoothing it falls 16-fold when the substeps double (RK4 is fourth order); with it,
+    4 substeps are not yet in RK4's asymptotic range on VI-B (the error halves, then falls 21-fold)."""
+    config, plan = paper_plan(PAPER_CONFIGS[0])
+    timing = config.build_timing()
+    fine = DiscreteModel(config.build_robot(), timing.T_S, 4 * timing.substeps)
+    np.testing.assert_allclose(plan.integration_error,
+                               fine.trajectory(plan.x_hat[0], plan.u_samples)[-1] - plan.x_hat[-1], rtol=0, atol=1e-15)
+    no_dry = [f"robot.links.{i}.dry=0" for i in range(config.robot.n)]
+    errors = [np.linalg.norm(ua.plan(ua.load_config(CONFIGS / PAPER_CONFIGS[0], [*no_dry, f"timing.substeps={k}"]),
+                                     plan.feedforward).integration_error) for k in (4, 8, 16)]
+    for coarse, finer in zip(errors, errors[1:]):
+        assert 12 < coarse / finer < 20
+
+
+PASSIVE_BASE = [f"robot.links={[dict(length=0.3, mass=1.0, com=0.15, inertia=0.0075, joint=j) for j in ('passive', 'active')]}",
+                "perturbations.initial_error=null", "reference=null"]
+
+
+def test_a_passive_base_goal_off_the_momentum_curve_is_refused_with_the_reachable_q1():
+    """With a frictionless passive first joint in the horizontal plane, q1 follows from q2 (zero angular
+    momentum about joint 1); the message says where q1 ends, and planning to that q1 succeeds."""
+    from underact_cli.core.feedforward import passive_base_reach
+
+    config = ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", [*PASSIVE_BASE, "motion.goal=[30, 20]"])
+    with pytest.raises(PlanningError) as exc:
+        ua.plan(config)
+    reach = float(np.degrees(passive_base_reach(config.build_robot(), np.zeros(2), np.radians([30.0, 20.0]))))
+    message = str(exc.value)
+    assert exc.value.unreachable and f"ends at q1 = {reach:.2f} deg (the goal cannot be reached)" in message
+    assert "worth trying" not in message  # more iterations or starts cannot help
+    reachable = ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", [*PASSIVE_BASE, f"motion.goal=[{reach!r}, 20]"])
+    plan = ua.plan(reachable)
+    np.testing.assert_allclose(np.degrees(plan.x_hat[-1, :2]), [reach, 20.0], atol=1e-7)
+
+
+def test_a_failed_plan_names_the_keys_worth_trying_in_order_and_each_strategys_best():
+    config = ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", ["timing.m=1", "planning.random_starts=2",
+                                                               "planning.max_iterations=20"])
+    with pytest.raises(PlanningError) as exc:
+        ua.plan(config)
+    message = str(exc.value)
+    assert not exc.value.unreachable and "\n" not in message
+    keys = ["planning.max_iterations (now 20)", "planning.random_starts (now 2)", "timing.m (now 1)"]
+    assert all(k in message for k in keys) and [message.index(k) for k in keys] == sorted(message.index(k) for k in keys)
+    attempts = message.split("best of each: ", 1)[1]
+    for kind in ("direct from zero", "random starts", "goal continuation"):
+        assert kind in attempts

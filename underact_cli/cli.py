@@ -107,6 +107,8 @@ def plan(config: Annotated[Path, typer.Argument(help="Experiment config (YAML)."
 
 
 def _print_plan_summary(cfg: ExperimentConfig, result: Any, out: Path) -> None:
+    from .core.motion_plan import FINER
+
     t, ff = result.timing, result.feedforward
     cond = np.array([g.condition for g in result.gains])
     unit = "rad/s^2 (acceleration)" if cfg.robot.input == "acceleration" else "N m (torque)"
@@ -125,8 +127,29 @@ def _print_plan_summary(cfg: ExperimentConfig, result: Any, out: Path) -> None:
     table.add_row("cond(S_j)", f"min {cond.min():.3g}, median {np.median(cond):.3g}, max {cond.max():.3g}")
     table.add_row("cond(S) one-shot", f"{result.initial_gain.condition:.3g}")
     table.add_row("mu_EL", f"{result.mu_EL:g}")
+    n = cfg.robot.n
+    error = cfg.from_si(np.abs(result.integration_error[:n]))
+    table.add_row("integrator's error", f"{np.max(error):.2g} (deg; m for a cart) at m T against {FINER}x the "
+                                        f"substeps (timing.substeps = {t.substeps})")
     table.add_row("written", str(out))
     console.print(table)
+    console.print(_solutions_table(ff, unit.split()[0], "N" if cfg.robot.kind == "cart_pole" else "N m"))
+
+
+#: Local solutions that ``underact plan`` lists.
+SOLUTIONS_LISTED = 5
+
+
+def _solutions_table(ff: Any, unit: str, torque_unit: str) -> Table:
+    """The best distinct local solutions that the attempts found."""
+    t = Table(title=f"local solutions: {len(ff.solutions)} distinct among "
+                    f"{sum(a.converged for a in ff.attempts)} converged attempts", title_justify="left")
+    for column in ("", "|u|", f"peak |u| [{unit}]", f"peak |torque| [{torque_unit}]", "attempts"):
+        t.add_column(column, justify="right")
+    for i, s in enumerate(ff.solutions[:SOLUTIONS_LISTED]):
+        t.add_row("u_hat" if i == 0 else str(i + 1), f"{s.norm:.5g}", f"{s.peak_input:.4g}", f"{s.peak_torque:.4g}",
+                  str(s.attempts))
+    return t
 
 
 ControllersOption = Annotated[Optional[str], typer.Option(

@@ -62,9 +62,12 @@ def plan(config: ExperimentConfig, feedforward: FeedforwardPlan | None = None,
             feedforward = plan_feedforward(robot, timing, config.q_start, config.q_goal,
                                            config.planning.settings(), parallel_map)
         except PlanningError as exc:
+            p = config.planning
+            advice = ("" if exc.unreachable else
+                      f"; worth trying, in this order: planning.max_iterations (now {p.max_iterations}), "
+                      f"planning.random_starts (now {p.random_starts}), a longer motion timing.m (now {timing.m})")
             raise PlanningError(f"motion.goal {config.motion.goal} not reached in m T = {timing.duration:g} s "
-                                f"({exc}); a longer motion (timing.m, timing.T) or more planning.random_starts "
-                                "may reach it") from None
+                                f"({exc}){advice}", exc.unreachable) from None
     el = config.controllers.el
     return MotionPlan.from_feedforward(robot, timing, feedforward, el.mu, el.G)
 

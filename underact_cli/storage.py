@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 
 from . import __version__
 from .config import ExperimentConfig, config_to_yaml, parse_yaml, validate_config
-from .core.feedforward import Attempt, FeedforwardPlan
+from .core.feedforward import Attempt, FeedforwardPlan, LocalSolution
 from .core.gains import Gain
 from .core.motion_plan import MotionPlan
 from .core.plant import Plant
@@ -97,6 +97,7 @@ def write_plan(f: h5py.File, plan: MotionPlan) -> None:
     g["torque_hat"] = plan.torque_hat
     g["x_start"] = ff.x_start
     g["x_goal"] = ff.x_goal
+    g["integration_error"] = plan.integration_error
     g.attrs.update(residual=ff.residual, strategy=ff.strategy, iterations=ff.iterations,
                    stationarity=ff.stationarity,
                    T=plan.timing.T, T_S=plan.timing.T_S, m=plan.timing.m, a=plan.timing.a,
@@ -108,6 +109,11 @@ def write_plan(f: h5py.File, plan: MotionPlan) -> None:
     att["u"] = np.array([a.u for a in ff.attempts])
     att["iterations"] = np.array([a.iterations for a in ff.attempts])
     att["converged"] = np.array([a.converged for a in ff.attempts])
+    att["stationarity"] = np.array([a.stationarity for a in ff.attempts])
+    sol = g.create_group("solutions")
+    sol["u"] = np.array([s.u for s in ff.solutions]).reshape(len(ff.solutions), *ff.u_hat.shape)
+    for name in ("norm", "peak_input", "peak_torque", "attempts"):
+        sol[name] = np.array([getattr(s, name) for s in ff.solutions])
 
     gains = f.create_group("gains")
     gains.attrs["mu_EL"] = plan.mu_EL
@@ -158,12 +164,21 @@ def read_plan_file(path: str | Path) -> StoredPlan:
 
 def _read_feedforward(f: h5py.File) -> FeedforwardPlan:
     g, att = f["plan"], f["plan/attempts"]
+    P = att["residual"].shape[0]
+    stationarities = att["stationarity"][()] if "stationarity" in att else np.full(P, np.nan)  # older files
     attempts = [Attempt(strategy.decode() if isinstance(strategy, bytes) else str(strategy), u, float(res),
-                        int(it), bool(conv))
-                for strategy, u, res, it, conv in zip(att["strategy"][()], att["u"][()], att["residual"][()],
-                                                      att["iterations"][()], att["converged"][()])]
+                        int(it), bool(conv), float(stat))
+                for strategy, u, res, it, conv, stat in zip(att["strategy"][()], att["u"][()], att["residual"][()],
+                                                            att["iterations"][()], att["converged"][()],
+                                                            stationarities)]
+    solutions = []
+    if "solutions" in g:  # not in older files
+        sol = g["solutions"]
+        solutions = [LocalSolution(u, float(norm), float(peak_u), float(peak_t), int(count))
+                     for u, norm, peak_u, peak_t, count in zip(sol["u"][()], sol["norm"][()], sol["peak_input"][()],
+                                                               sol["peak_torque"][()], sol["attempts"][()])]
     return FeedforwardPlan(g["u_hat"][()], g["x_start"][()], g["x_goal"][()], float(g.attrs["residual"]),
-                           str(g.attrs["strategy"]), float(g.attrs["stationarity"]), attempts)
+                           str(g.attrs["strategy"]), float(g.attrs["stationarity"]), attempts, solutions)
 
 
 def write_plant(f: h5py.File, plant: Plant, x0: Array) -> None:

@@ -68,13 +68,19 @@ def collect(tmp: Path) -> dict:
 ROUNDING = (-2e-15, 1e-15, 3e-15)
 
 
+#: Feedforwards of this process, by motion (the points of a sweep share a few motions).
+_FEEDFORWARDS: dict = {}
+
+
 def _point_spread(config: object) -> float:
     """The largest move of NO's final error [deg] under the :data:`ROUNDING` perturbations of the plan."""
     from dataclasses import replace
 
     import underact_cli as ua
+    from underact_cli.experiment import motion_key
 
-    plan = ua.plan(config)
+    plan = ua.plan(config, _FEEDFORWARDS.get(motion_key(config)))
+    _FEEDFORWARDS[motion_key(config)] = plan.feedforward
     base = ua.run_experiment(config, plan, ["no"]).runs["no"].final_error
     spread = 0.0
     for k in ROUNDING:

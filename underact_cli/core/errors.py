@@ -24,10 +24,21 @@ class UnderactError(Exception):
 
 
 class PlanningError(UnderactError):
-    """Planning could not reach the goal to the requested tolerance."""
+    """Planning could not reach the goal to the requested tolerance.
+
+    Attributes
+    ----------
+    unreachable : bool
+        No attempt lowered the terminal residual to a fraction of where it
+        started: more iterations or starts are unlikely to help.
+    """
 
     exit_code = 3
     names_file = False
+
+    def __init__(self, message: str, unreachable: bool = False) -> None:
+        super().__init__(message)
+        self.unreachable = unreachable
 
 
 class RolloutError(UnderactError):

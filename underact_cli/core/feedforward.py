@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 
 from .discretization import DiscreteModel
 from .errors import PlanningError, RolloutError
-from .models import Robot
+from .models import PlanarArm, Robot
 from .pseudoinverse import regularized_solve
 from .timing import Timing
 
@@ -73,6 +73,11 @@ class PlanningSettings:
         An attempt stops as stalled (at a local minimum of the residual) when
         ``stall_window`` iterations lowered the residual by less than the
         fraction ``stall_decrease``.
+    stationarity_tolerance : float
+        First-order optimality (:func:`stationarity`) at which the minimum-norm
+        iterations stop.
+    kkt_iterations : int
+        Most minimum-norm (Newton-KKT) iterations per attempt.
     """
 
     tolerance: float = 1e-10
@@ -84,21 +89,66 @@ class PlanningSettings:
     mu0: float = 0.1
     stall_window: int = 25
     stall_decrease: float = 1e-3
+    stationarity_tolerance: float = 1e-10
+    kkt_iterations: int = 50
 
 
 @dataclass
 class Attempt:
-    """Outcome of one solver run."""
+    """Outcome of one solver run.
+
+    Attributes
+    ----------
+    strategy : str
+        How it started (zero, a random start, a continuation).
+    u : ndarray, shape (m, n_u)
+        Where it ended.
+    residual : float
+        Terminal residual there.
+    iterations : int
+        Iterations it took.
+    converged : bool
+        Whether it reached the terminal tolerance.
+    stationarity : float
+        :func:`stationarity` where it ended (NaN if it never got a Jacobian).
+    """
 
     strategy: str
     u: Array
     residual: float
     iterations: int
     converged: bool
+    stationarity: float = np.nan
 
     @property
     def norm(self) -> float:
         return float(np.linalg.norm(self.u))
+
+
+@dataclass(frozen=True)
+class LocalSolution:
+    """One distinct local solution of the minimum-norm problem, as the attempts found it.
+
+    Attributes
+    ----------
+    u : ndarray, shape (m, n_u)
+        The input sequence.
+    norm : float
+        ``||u||``.
+    peak_input : float
+        ``max |u|`` [input units].
+    peak_torque : float
+        Largest |active-joint torque| along the motion [N m; N for a cart]
+        (the input itself in torque mode).
+    attempts : int
+        How many attempts ended at it.
+    """
+
+    u: Array
+    norm: float
+    peak_input: float
+    peak_torque: float
+    attempts: int
 
 
 @dataclass
@@ -119,6 +169,9 @@ class FeedforwardPlan:
         solver could still remove along the solution set otherwise.
     attempts : list of Attempt
         Every solver run, in order.
+    solutions : list of LocalSolution
+        The distinct local solutions the converged attempts found, least norm first
+        (``u_hat`` is the first).
     """
 
     u_hat: Array
@@ -128,6 +181,7 @@ class FeedforwardPlan:
     strategy: str
     stationarity: float
     attempts: list[Attempt] = field(default_factory=list)
+    solutions: list[LocalSolution] = field(default_factory=list)
 
     @property
     def iterations(self) -> int:
@@ -188,36 +242,138 @@ def _feasibility(model: DiscreteModel, block_len: int, x0: Array, goal: Array, i
 
 def _min_norm_solve(model: DiscreteModel, block_len: int, x0: Array, goal: Array, u0: Array,
                     settings: PlanningSettings, strategy: str) -> Attempt:
-    """Reach the goal from ``u0``, then move along the solution set to a minimum-norm point.
-
-    The second phase takes the minimum-norm Gauss-Newton step
-    ``v = S_mu^+ (S u - e)`` with a vanishing ``mu`` (the point of least norm on
-    the linearised solution set) and returns to the solution set by a few LM
-    steps; it stops when the norm no longer decreases.
-    """
+    """Reach the goal from ``u0`` (:func:`_feasibility`), then a minimum-norm point of the solution set
+    (:func:`_kkt_point`)."""
     cur = _evaluate(model, block_len, x0, goal, u0)
     if cur is None:
-        return Attempt(strategy, u0, np.inf, 0, False)
+        return Attempt(strategy, u0, np.inf, 0, False, np.nan)
     cur, iterations = _feasibility(model, block_len, x0, goal, cur, settings, settings.max_iterations)
-    while cur.residual < settings.tolerance and iterations < 3 * settings.max_iterations:
-        v = regularized_solve(cur.S, cur.S @ cur.u.ravel() - cur.e, 1e-7 * _row_scale(cur.S)).reshape(cur.u.shape)
-        direction = v - cur.u
-        if np.linalg.norm(direction) <= 1e-9 * (1.0 + np.linalg.norm(cur.u)):
+    if cur.residual < settings.tolerance:
+        cur, kkt_iterations = _kkt_point(model, block_len, x0, goal, cur, settings)
+        iterations += kkt_iterations
+    converged = cur.residual < settings.tolerance
+    return Attempt(strategy, cur.u, cur.residual, iterations, converged, stationarity(cur.S, cur.u))
+
+
+def stationarity(S: Array, u: Array) -> float:
+    """First-order optimality of ``min ||u||^2 s.t. f^[m](x_0, u) = x_goal`` at a feasible ``u``.
+
+    At a KKT point ``u = -S^T lambda`` lies in the row space of ``S``; the
+    measure is the part of ``u`` outside it, relative to ``u``.
+
+    Parameters
+    ----------
+    S : ndarray, shape (2n, m n_u)
+        ``d f^[m] / d u`` at ``u``.
+    u : ndarray, shape (m, n_u)
+        The input sequence.
+
+    Returns
+    -------
+    float
+        ``||(I - S^+ S) u|| / ||u||`` (0 at a KKT point).
+    """
+    u = np.ravel(u)
+    return float(np.linalg.norm(u - np.linalg.pinv(S) @ (S @ u)) / max(np.linalg.norm(u), 1e-300))
+
+
+def _project(model: DiscreteModel, block_len: int, x0: Array, goal: Array, it: _Iterate,
+             tolerance: float) -> _Iterate | None:
+    """Back onto the solution set ``f^[m](x_0, u) = x_goal`` by minimum-norm Newton corrections
+    ``u <- u - S^+ e`` (quadratic near it); None if they do not get there."""
+    for _ in range(_PROJECTION_STEPS):
+        if it.residual < tolerance:
+            return it
+        step = np.linalg.lstsq(it.S, it.e, rcond=None)[0]
+        new = _evaluate(model, block_len, x0, goal, it.u - step.reshape(it.u.shape))
+        if new is None or new.residual >= it.residual:
+            return None
+        it = new
+    return it if it.residual < tolerance else None
+
+
+def _reduced_hessian(model: DiscreteModel, block_len: int, x0: Array, goal: Array, it: _Iterate,
+                     lam: Array, Z: Array) -> Array | None:
+    """``Z^T (I + sum_i lambda_i d^2 f_i / du^2) Z``: the Hessian of the Lagrangian on the tangent space,
+    by central differences of its exact gradient ``u + S(u)^T lambda`` along the columns of ``Z``."""
+    u = it.u.ravel()
+    h = _HESSIAN_STEP * max(1.0, float(np.linalg.norm(u)))
+    HZ = Z.copy()
+    for j in range(Z.shape[1]):
+        sides = [_evaluate(model, block_len, x0, goal, (u + sign * h * Z[:, j]).reshape(it.u.shape))
+                 for sign in (1.0, -1.0)]
+        if sides[0] is None or sides[1] is None:
+            return None
+        HZ[:, j] += (sides[0].S - sides[1].S).T @ lam / (2.0 * h)
+    M = Z.T @ HZ
+    return 0.5 * (M + M.T)
+
+
+def _kkt_point(model: DiscreteModel, block_len: int, x0: Array, goal: Array, cur: _Iterate,
+               settings: PlanningSettings) -> tuple[_Iterate, int]:
+    """From a feasible ``cur``, a KKT point of ``min 1/2 ||u||^2 s.t. f^[m](x_0, u) = x_goal``.
+
+    Newton's method on the solution set (SQP with a second-order correction):
+    the multipliers ``lambda`` solve ``u + S^T lambda = 0`` in least squares,
+    the step ``d = -Z M^{-1} Z^T u`` lies in the null space ``Z`` of ``S``
+    with ``M`` the reduced Hessian of the Lagrangian (its eigenvalues kept
+    positive, so that ``d`` descends, and its length at most half of
+    ``||u||``), and the trial ``u + alpha d`` is
+    projected back onto the solution set (:func:`_project`). A trial is
+    accepted when it lowers ``||u||`` (:func:`_better`); the iterations stop at a stationarity
+    (:func:`stationarity`) of :attr:`PlanningSettings.stationarity_tolerance`.
+    Every iterate stays feasible, so ``||u||`` is the merit function.
+    """
+    iterations = 0
+    while iterations < settings.kkt_iterations and stationarity(cur.S, cur.u) > settings.stationarity_tolerance:
+        iterations += 1
+        u = cur.u.ravel()
+        _, sv, Vt = np.linalg.svd(cur.S)
+        rank = int(np.sum(sv > sv[0] * 1e-13))
+        Z = Vt[rank:].T  # null space of S: the tangent space of the solution set
+        lam = -np.linalg.lstsq(cur.S.T, u, rcond=None)[0]  # multipliers: u + S^T lambda = 0
+        M = _reduced_hessian(model, block_len, x0, goal, cur, lam, Z)
+        if M is None:
             break
+        w, V = np.linalg.eigh(M)  # negative curvature: the step follows it with the curvature's magnitude
+        w = np.maximum(np.abs(w), _MIN_CURVATURE * max(1.0, float(np.max(np.abs(w)))))
+        d = -Z @ (V @ ((V.T @ (Z.T @ u)) / w))
+        d *= min(1.0, _MAX_STEP * float(np.linalg.norm(u)) / max(float(np.linalg.norm(d)), 1e-300))
         accepted = None
-        for alpha in 0.5 ** np.arange(8):
-            trial = _evaluate(model, block_len, x0, goal, cur.u + alpha * direction)
-            if trial is None:
-                continue
-            trial, it = _feasibility(model, block_len, x0, goal, trial, settings, 10)
-            iterations += it + 1
-            if trial.residual < settings.tolerance and np.linalg.norm(trial.u) < np.linalg.norm(cur.u):
+        for alpha in 0.5 ** np.arange(_STEP_HALVINGS):
+            trial = _evaluate(model, block_len, x0, goal, (u + alpha * d).reshape(cur.u.shape))
+            if trial is not None:
+                trial = _project(model, block_len, x0, goal, trial, settings.tolerance)
+            if trial is not None and _better(trial, cur):
                 accepted = trial
                 break
         if accepted is None:
             break
         cur = accepted
-    return Attempt(strategy, cur.u, cur.residual, iterations, cur.residual < settings.tolerance)
+    return cur, iterations
+
+
+def _better(trial: _Iterate, cur: _Iterate) -> bool:
+    """A lower ``||u||``; or, where the decrease is below rounding (near a KKT point), a lower
+    stationarity at a norm that rounding cannot tell apart."""
+    norm, cur_norm = float(np.linalg.norm(trial.u)), float(np.linalg.norm(cur.u))
+    if norm < cur_norm * (1.0 - _ROUNDING):
+        return True
+    return norm <= cur_norm * (1.0 + _ROUNDING) and stationarity(trial.S, trial.u) < stationarity(cur.S, cur.u)
+
+
+#: Minimum-norm Newton corrections that :func:`_project` takes at most.
+_PROJECTION_STEPS = 8
+#: Relative step of the central differences of the Lagrangian's gradient.
+_HESSIAN_STEP = 1e-6
+#: Smallest curvature kept in the reduced Hessian, relative to its largest.
+_MIN_CURVATURE = 1e-3
+#: Longest KKT step, relative to ``||u||``.
+_MAX_STEP = 0.5
+#: Relative change of ``||u||`` below which it is rounding.
+_ROUNDING = 1e-13
+#: Step halvings of a KKT iteration before it gives up.
+_STEP_HALVINGS = 20
 
 
 def _start_scale(robot: Robot, timing: Timing, q_start: Array, q_goal: Array) -> float:
@@ -319,12 +475,134 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
                                                    f"goal then dry-friction continuation in {2 * len(stages)} stages")))
     converged = [a for a in attempts if a.converged]
     if not converged:
-        best = min(attempts, key=lambda a: a.residual)
-        raise PlanningError(
-            f"planning did not reach the goal: best terminal residual {best.residual:.3e} > tolerance "
-            f"{settings.tolerance:.1e} after {len(attempts)} attempts ({best.strategy})")
+        raise _failure(robot, attempts, x0[:n], xg[:n], settings.tolerance)
     best = min(converged, key=lambda a: a.norm)
-    _, _, S = model.rollout(x0, best.u, block_len)
-    u = best.u.ravel()
-    stationarity = float(np.linalg.norm(u - np.linalg.pinv(S) @ (S @ u)) / max(np.linalg.norm(u), 1e-300))
-    return FeedforwardPlan(best.u, x0, xg, best.residual, best.strategy, stationarity, attempts)
+    solutions = local_solutions(robot, timing, model, x0, converged)
+    return FeedforwardPlan(best.u, x0, xg, best.residual, best.strategy, best.stationarity, attempts, solutions)
+
+
+def _failure(robot: Robot, attempts: list[Attempt], q_start: Array, q_goal: Array,
+             tolerance: float) -> PlanningError:
+    """The error of a plan that no attempt converged: the best residual of each kind of attempt and,
+    where the model shows it, why the goal cannot be reached."""
+    kinds: dict[str, float] = {}
+    for a in attempts:
+        kind = "random starts" if "random start" in a.strategy else a.strategy
+        kinds[kind] = min(kinds.get(kind, np.inf), a.residual)
+    best = min(attempts, key=lambda a: a.residual)
+    per_kind = ", ".join(f"{kind} {r:.2e}" for kind, r in kinds.items())
+    message = (f"planning did not reach the goal: best terminal residual {best.residual:.3e} > tolerance "
+               f"{tolerance:.1e} after {len(attempts)} attempts (best of each: {per_kind})")
+    reach = passive_base_reach(robot, q_start, q_goal)
+    if reach is None or abs(reach - q_goal[0]) < 1e-6:
+        return PlanningError(message)
+    frictionless = robot.links[0].viscous == 0 and robot.links[0].dry == 0  # type: ignore[union-attr]
+    why = (f"; with a passive first joint in the horizontal plane the arm's angular momentum about joint 1 stays "
+           f"zero from rest{'' if frictionless else ' but for that joint friction'}, which ties q1 to q2: for this "
+           f"q2 goal a rest-to-rest motion ends at q1 = {np.degrees(reach):.2f} deg "
+           f"{'(the goal cannot be reached)' if frictionless else 'without the friction'}")
+    return PlanningError(message + why, unreachable=frictionless)
+
+
+def passive_base_reach(robot: Robot, q_start: Array, q_goal: Array) -> float | None:
+    """Where a 2-link arm with a passive first joint in the horizontal plane can put joint 1.
+
+    Without friction at joint 1 its generalised momentum ``M_11(q_2) q_1' + M_12(q_2) q_2'`` is conserved
+    (``q_1`` is cyclic and carries no torque), so from rest it stays 0 and
+    ``q_1 = q_1(0) - int M_12 / M_11 dq_2`` along any motion: the final ``q_1`` follows from the final ``q_2``.
+
+    Parameters
+    ----------
+    robot : PlanarArm or CartPole
+        The model.
+    q_start, q_goal : ndarray, shape (n,)
+        Start and goal positions [rad].
+
+    Returns
+    -------
+    float or None
+        The final ``q_1`` [rad] for ``q_goal[1]``; None for any other robot.
+    """
+    from scipy.integrate import quad
+
+    if not (isinstance(robot, PlanarArm) and robot.n == 2 and not robot.links[0].active and robot.gravity == 0):
+        return None
+
+    def slope(q2: float) -> float:
+        M = robot.mass_matrix(np.array([0.0, q2]))
+        return -M[0, 1] / M[0, 0]
+
+    return float(q_start[0] + quad(slope, float(q_start[1]), float(q_goal[1]))[0])
+
+
+def local_solutions(robot: Robot, timing: Timing, model: DiscreteModel, x0: Array,
+                    converged: list[Attempt]) -> list[LocalSolution]:
+    """The distinct local solutions among converged attempts, least norm first.
+
+    Two attempts found the same solution when their inputs agree to
+    :data:`SAME_SOLUTION` relative to its norm.
+
+    Parameters
+    ----------
+    robot : PlanarArm or CartPole
+        The controller's model.
+    timing : Timing
+        The motion's time grid.
+    model : DiscreteModel
+        ``robot`` at ``T_S``.
+    x0 : ndarray, shape (2n,)
+        Start state.
+    converged : list of Attempt
+        Attempts that reached the goal.
+
+    Returns
+    -------
+    list of LocalSolution
+    """
+    groups: list[list[Attempt]] = []
+    for attempt in sorted(converged, key=lambda a: a.norm):
+        same = next((g for g in groups if np.linalg.norm(attempt.u - g[0].u) <= SAME_SOLUTION * g[0].norm), None)
+        if same is None:
+            groups.append([attempt])
+        else:
+            same.append(attempt)
+    out = []
+    for group in groups:
+        u = group[0].u
+        samples = timing.hold(u)
+        torque = implied_torques(robot, model.trajectory(x0, samples), samples)
+        out.append(LocalSolution(u, group[0].norm, float(np.max(np.abs(u))), float(np.max(np.abs(torque))),
+                                 len(group)))
+    return out
+
+
+#: Relative distance of two inputs below which they are one local solution.
+SAME_SOLUTION = 1e-6
+
+
+def implied_torques(robot: Robot, x: Array, u_samples: Array) -> Array:
+    """Active-joint torques along a motion (the input itself in torque mode).
+
+    The input of sample k acts from sample k on; the last state takes the last input.
+
+    Parameters
+    ----------
+    robot : PlanarArm or CartPole
+        The model.
+    x : ndarray, shape (N + 1, 2n)
+        States at every sample.
+    u_samples : ndarray, shape (N, n_u)
+        Inputs at every sample.
+
+    Returns
+    -------
+    ndarray, shape (N + 1, n_u)
+        [N m; N for a cart].
+    """
+    n = robot.n
+    u_at = np.vstack([u_samples, u_samples[-1:]])
+    out = np.empty((len(x), robot.n_u))
+    for k, (xk, u) in enumerate(zip(x, u_at)):
+        qdd = robot.accelerations(xk[:n], xk[n:], u)
+        out[k] = robot.implied_torque(xk[:n], xk[n:], qdd)
+    return out

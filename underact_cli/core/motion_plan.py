@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .discretization import DiscreteModel
-from .feedforward import FeedforwardPlan
+from .feedforward import FeedforwardPlan, implied_torques
 from .gains import Gain, initial_error_gain, tracking_gains
 from .models import Robot
 from .timing import Timing
@@ -51,6 +51,10 @@ class MotionPlan:
         Tikhonov parameter of the gains (eq. 10).
     G : float or ndarray
         The error dynamics of the gains (eq. 6).
+    integration_error : ndarray, shape (2n,)
+        The controller's integrator's share of the model error: the final
+        state under ``u_hat`` integrated with :data:`FINER` times the
+        substeps, minus ``x_hat`` at ``m T`` [rad, rad/s; m, m/s].
     """
 
     timing: Timing
@@ -63,6 +67,7 @@ class MotionPlan:
     initial_gain: Gain
     mu_EL: float
     G: float | Array
+    integration_error: Array
 
     @property
     def u_hat(self) -> Array:
@@ -99,19 +104,11 @@ class MotionPlan:
         x_hat = model.trajectory(feedforward.x_start, u_samples)
         gains = tracking_gains(model, timing, x_hat, u_samples, mu_EL, G)
         initial = initial_error_gain(model, timing, feedforward.x_start, feedforward.u_hat, mu_EL, G)
+        finer = DiscreteModel(robot, timing.T_S, FINER * timing.substeps)
+        x_end = finer.rollout(feedforward.x_start, u_samples, jacobians=False)[0]
         return cls(timing, feedforward, timing.sample_times(), x_hat, u_samples,
-                   _ideal_torque(robot, x_hat, u_samples), gains, initial, mu_EL, G)
+                   implied_torques(robot, x_hat, u_samples), gains, initial, mu_EL, G, x_end - x_hat[-1])
 
 
-def _ideal_torque(robot: Robot, x_hat: Array, u_samples: Array) -> Array:
-    """Active-joint torque along the ideal motion, (samples + 1, n_u).
-
-    The input of sample k acts from sample k on; the last state takes the last input.
-    """
-    n = robot.n
-    u_at = np.vstack([u_samples, u_samples[-1:]])
-    out = np.empty((len(x_hat), robot.n_u))
-    for k, (x, u) in enumerate(zip(x_hat, u_at)):
-        qdd = robot.accelerations(x[:n], x[n:], u)
-        out[k] = robot.implied_torque(x[:n], x[n:], qdd)
-    return out
+#: How many times the substeps the integrator's share of the model error is measured against.
+FINER = 4
