@@ -12,6 +12,7 @@ from typing import Annotated, Any, Optional
 import numpy as np
 import typer
 from rich.console import Console, Group
+from rich.markup import escape
 from rich.table import Table
 from rich.text import Text
 
@@ -129,8 +130,7 @@ def _print_plan_summary(cfg: ExperimentConfig, result: Any, out: Path) -> None:
     table.add_row("mu_EL", f"{result.mu_EL:g}")
     n = cfg.robot.n
     error = cfg.from_si(np.abs(result.integration_error[:n]))
-    table.add_row("integrator's error", f"{np.max(error):.2g} (deg; m for a cart) at m T against {FINER}x the "
-                                        f"substeps (timing.substeps = {t.substeps})")
+    table.add_row("RK4 error at m T", f"{np.max(error):.2g} (deg; m for a cart) against {FINER}x timing.substeps")
     table.add_row("written", str(out))
     console.print(table)
     console.print(_solutions_table(ff, unit.split()[0], "N" if cfg.robot.kind == "cart_pole" else "N m"))
@@ -145,7 +145,7 @@ def _solutions_table(ff: Any, unit: str, torque_unit: str) -> Table:
     t = Table(title=f"local solutions: {len(ff.solutions)} distinct among "
                     f"{sum(a.converged for a in ff.attempts)} converged attempts", title_justify="left")
     for column in ("", "|u|", f"peak |u| [{unit}]", f"peak |torque| [{torque_unit}]", "attempts"):
-        t.add_column(column, justify="right")
+        t.add_column(escape(column), justify="right")
     for i, s in enumerate(ff.solutions[:SOLUTIONS_LISTED]):
         t.add_row("u_hat" if i == 0 else str(i + 1), f"{s.norm:.5g}", f"{s.peak_input:.4g}", f"{s.peak_torque:.4g}",
                   str(s.attempts))
@@ -325,8 +325,6 @@ DRY_RUN_ROWS = 20
 
 def _points_table(sw: Any, out: Path) -> Group:
     """What ``--dry-run`` prints: the sweep in a line, its fixed overrides, and its first points."""
-    from rich.markup import escape
-
     from .sweep import point_overrides
 
     lines = [f"sweep {sw.config.name}: {len(sw.points)} points, every one valid; controllers "
