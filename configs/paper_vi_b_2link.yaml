@@ -32,9 +32,9 @@ timing:
   substeps: 4                    # RK4 steps per T_S in the controller's model
 
 controllers:
-  # Paper: mu_EL = 1e-6. On this arm S_0 has singular values down to 4.7e-6,
+  # Paper: mu_EL = 1e-6. On this arm S_0 has singular values down to 4.5e-6,
   # so with 1e-6 R_0 reaches 1e5 and the EL answers the 20 deg error with
-  # 1.2e4 rad/s^2 and diverges, even from a 0.1 deg error (measured, see
+  # 1.6e4 rad/s^2 and diverges, even from a 0.1 deg error (measured, see
   # README). The regularisation that matters is mu_EL against the weak
   # singular values of S_j, which depend on the robot and on units the paper
   # does not give; 3e-2 gives EL the paper's behaviour (large errors on both

@@ -65,14 +65,19 @@ def test_simulation_file_matches_documented_layout_and_table(name, plan_files, t
             run = f[f"runs/{c}"]
             np.testing.assert_array_equal(run["t"][()], f["plan/t"][()])  # soft links resolve
             np.testing.assert_array_equal(run["x_hat"][()], f["plan/x_hat"][()])
-            assert not run.attrs["diverged"]
             final = run["final_error"][()]
+            row = next(line for line in proc.stdout.splitlines() if line.strip("│ ").startswith(c + " "))
+            if run.attrs["diverged"]:  # VI-B's feedforward: the passive joint swings beyond the bound
+                k = run.attrs["diverged_at"]
+                assert np.all(np.isnan(final)) and np.all(np.isnan(run["x"][k:])) and np.all(np.isfinite(run["x"][:k]))
+                assert f"diverged at t = {f['plan/t'][k]:.3f} s" in row
+                continue
             np.testing.assert_allclose(final, run["x"][-1, :config.robot.n] - f["plan/x_hat"][-1, :config.robot.n])
             # the printed table shows the stored final errors in degrees
-            row = next(line for line in proc.stdout.splitlines() if line.strip("│ ").startswith(c + " "))
             for value in np.degrees(final):
                 assert f"{value:.2f}" in row
-        np.testing.assert_array_equal(f["runs/ff/y"][()] - f["runs/ff/x"][()], f["plant/noise"][()])
+        kept = next(c for c in controllers if not f[f"runs/{c}"].attrs["diverged"])
+        np.testing.assert_array_equal(f[f"runs/{kept}/y"][()] - f[f"runs/{kept}/x"][()], f["plant/noise"][()])
     for c, values in config.reference.final_errors.items():  # the paper's numbers beside ours
         row = next(line for line in proc.stdout.splitlines() if line.strip("│ ").startswith(c + " "))
         for value in values:
@@ -118,12 +123,12 @@ def test_plan_for_another_robot_is_refused_in_one_line(plan_files, tmp_path):
 
 def test_diverging_run_is_stored_and_reported(plan_files, tmp_path):
     out = tmp_path / "div.h5"
-    proc = _simulate("paper_vi_b_2link", out, "--plan", plan_files["paper_vi_b_2link"], "--controllers", "ff,el",
+    proc = _simulate("paper_vi_b_2link", out, "--plan", plan_files["paper_vi_b_2link"], "--controllers", "el,no",
                      "--set", "controllers.el.mu=1e-6")
     assert proc.returncode == 0, proc.stderr
     assert "diverged" in proc.stdout
     with h5py.File(out, "r") as f:
-        assert f["runs/el"].attrs["diverged"] and not f["runs/ff"].attrs["diverged"]
+        assert f["runs/el"].attrs["diverged"] and not f["runs/no"].attrs["diverged"]
         assert np.all(np.isnan(f["runs/el/final_error"][()]))
         assert "beyond the bound" in f["runs/el"].attrs["reason"]
 

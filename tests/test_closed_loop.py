@@ -178,9 +178,9 @@ def test_shrinking_horizon_reaches_each_sub_interval_end_on_an_exact_model():
     _, plan = paper_plan(VI_B)
     run = ua.run_experiment(config, plan, ["no"]).runs["no"]
     m_S = plan.timing.m_S
-    # from the second sub-interval on; the first starts at rest, where S_0's weakest
-    # singular value (4.7e-6) leaves part of the 2 deg (see the previous test)
-    ends = np.arange(2 * m_S, plan.timing.n_samples + 1, m_S)
+    # from the third sub-interval on; the first two start at or near rest, where the weakest singular
+    # values of S_0 and S_1 (4.5e-6, 3.8e-5) leave part of the 2 deg (see the previous test)
+    ends = np.arange(3 * m_S, plan.timing.n_samples + 1, m_S)
     assert np.max(np.abs(run.x[ends] - plan.x_hat[ends])) < 1e-6
     horizon = run.statistics["horizon"]
     np.testing.assert_array_equal(horizon, m_S - np.arange(plan.timing.n_samples) % m_S)
@@ -189,7 +189,8 @@ def test_shrinking_horizon_reaches_each_sub_interval_end_on_an_exact_model():
 def test_vi_b_ordering_no_beats_el_beats_ff():
     config, plan = paper_plan(VI_B)
     runs = ua.run_experiment(config, plan).runs
-    e2 = {name: abs(np.degrees(run.final_error[1])) for name, run in runs.items()}
+    # a run that diverged (the passive joint swung beyond the bound) missed by more than any other
+    e2 = {name: np.inf if run.diverged else abs(np.degrees(run.final_error[1])) for name, run in runs.items()}
     assert e2["no"] < e2["el"] < e2["ff"]
     assert np.all(np.abs(np.degrees(runs["no"].final_error)) < 2.5)  # paper: NO within about 2 deg
     assert e2["el"] > 10 and e2["ff"] > 40  # both leave large errors

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -12,7 +14,7 @@ from underact_cli.core.gains import linearization_gain
 from underact_cli.core.pseudoinverse import regularized_solve
 from underact_cli.core.timing import Timing
 
-from .conftest import CONFIGS, paper_plan
+from .conftest import CONFIGS, ROOT, paper_plan
 
 PAPER_CONFIGS = ["paper_vi_b_2link.yaml", "paper_vi_a_3link.yaml"]
 
@@ -247,3 +249,21 @@ def test_a_failed_plan_names_the_keys_worth_trying_in_order_and_each_strategys_b
     attempts = message.split("best of each: ", 1)[1]
     for kind in ("direct from zero", "random starts", "goal continuation"):
         assert kind in attempts
+
+
+REFERENCE = json.loads((ROOT / "tests" / "data" / "planning_reference.json").read_text())
+REFERENCE_CONFIGS = {name: (CONFIGS / f"{name}.yaml" if (CONFIGS / f"{name}.yaml").exists()
+                            else ROOT / "tests" / "data" / "arms" / f"{name}.yaml")
+                     for name, ref in REFERENCE["configs"].items() if ref["solutions"]}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", sorted(REFERENCE_CONFIGS))
+def test_default_planning_finds_the_best_solution_of_the_exhaustive_search(name):
+    """tests/data/planning_reference.json holds the distinct local solutions of a search of hundreds of
+    seeded starts (its command is in the file); a default plan reaches the best of them to 0.1 %."""
+    config = ua.load_config(REFERENCE_CONFIGS[name])
+    best = REFERENCE["configs"][name]["solutions"][0]["norm"]
+    plan = ua.plan(config)
+    assert np.linalg.norm(plan.u_hat) <= best * 1.001
+    assert plan.feedforward.stationarity <= 1e-8

@@ -48,17 +48,21 @@ def test_every_format_carries_the_stored_final_errors(simulated):
     # json: full precision
     rows = json.loads(render(content, "json"))["final_errors"]
     for r in rows:
-        assert r["error"] == pytest.approx(stored[r["controller"]][r["joint"] - 1], abs=1e-9)
+        value = stored[r["controller"]][r["joint"] - 1]
+        if not np.isfinite(value):  # a diverged run has no final error: null, and no difference
+            assert r["error"] is None and r["difference"] is None
+            continue
+        assert r["error"] == pytest.approx(value, abs=1e-9)
         paper = config.reference.final_errors.get(r["controller"])
         if paper:
             assert r["difference"] == pytest.approx(r["error"] - paper[r["joint"] - 1])
     assert {r["controller"] for r in rows} == set(stored)
     # csv: full precision, long form
     table = list(csv.DictReader(io.StringIO(render(content, "csv"))))
-    errors = {row["key"]: float(row["value"]) for row in table if row["section"] == "final_errors"}
+    errors = {row["key"]: float(row["value"] or "nan") for row in table if row["section"] == "final_errors"}
     for c, values in stored.items():
         for j, v in enumerate(values):
-            assert errors[f"{c}.e{j + 1}"] == pytest.approx(v, abs=1e-9)
+            assert errors[f"{c}.e{j + 1}"] == pytest.approx(v, abs=1e-9, nan_ok=True)
     # markdown and the rich table: two decimals, one row per controller in the paper's order
     md = render(content, "markdown")
     lines = [line for line in md.splitlines() if line.startswith("| ff ") or line.startswith("| el ")
@@ -66,7 +70,7 @@ def test_every_format_carries_the_stored_final_errors(simulated):
     assert [line.split("|")[1].strip() for line in lines] == list(stored)
     for line, (c, values) in zip(lines, stored.items()):
         for v in values:
-            assert f"{v:.2f}" in line
+            assert (f"{v:.2f}" if np.isfinite(v) else "| - |") in line
 
 
 def test_cli_report_formats_and_settings(simulated):
@@ -76,7 +80,7 @@ def test_cli_report_formats_and_settings(simulated):
     assert proc.returncode == 0, proc.stderr
     for c, values in stored.items():
         row = next(line for line in proc.stdout.splitlines() if line.strip("│ ").startswith(c + " "))
-        assert all(f"{v:.2f}" in row for v in values)
+        assert all(f"{v:.2f}" in row if np.isfinite(v) else "diverged" in row for v in values)
     rows = _key_value_rows(proc.stdout)  # the settings, perturbations and NO tables
     t = config.build_timing()
     assert float(rows["T_S"]) == pytest.approx(t.T_S, rel=1e-3) and int(rows["m_S"]) == t.m_S

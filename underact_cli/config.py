@@ -141,11 +141,17 @@ class PlanningConfig(Strict):
     stall_window: PositiveInt = Field(25, description="iterations over which a stalled attempt is detected")
     stall_decrease: float = Field(1e-3, ge=0, lt=1, description="least relative residual decrease in that "
                                   "window; 0 never stops an attempt as stalled")
+    stationarity_tolerance: PositiveFloat = Field(1e-10, description="first-order optimality at which the "
+                                                  "minimum-norm (Newton-KKT) iterations stop")
+    kkt_iterations: PositiveInt = Field(50, description="most minimum-norm iterations per attempt")
+    search_rounds: int = Field(4, ge=0, description="rounds of the search for a lower-norm local solution "
+                               "(hops from the best and random starts); 0 searches no further")
+    round_starts: PositiveInt = Field(8, description="attempts per search round")
+    patience: PositiveInt = Field(2, description="search rounds without a lower norm that end the search")
 
     def settings(self) -> PlanningSettings:
-        return PlanningSettings(self.tolerance, self.max_iterations, self.random_starts, self.seed,
-                                self.start_scale, self.continuation_stages, stall_window=self.stall_window,
-                                stall_decrease=self.stall_decrease)
+        """The solver's settings."""
+        return PlanningSettings(**self.model_dump())
 
 
 # -- perturbations and reference -------------------------------------------------

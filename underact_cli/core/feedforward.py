@@ -76,6 +76,10 @@ class PlanningSettings:
     stationarity_tolerance : float
         First-order optimality (:func:`stationarity`) at which the minimum-norm
         iterations stop.
+    search_rounds, round_starts, patience : int
+        The search for a lower-norm local solution (:func:`_search`): at most
+        ``search_rounds`` rounds of ``round_starts`` attempts, ending after
+        ``patience`` rounds without a lower norm.
     kkt_iterations : int
         Most minimum-norm (Newton-KKT) iterations per attempt.
     """
@@ -91,6 +95,9 @@ class PlanningSettings:
     stall_decrease: float = 1e-3
     stationarity_tolerance: float = 1e-10
     kkt_iterations: int = 50
+    search_rounds: int = 4
+    round_starts: int = 8
+    patience: int = 2
 
 
 @dataclass
@@ -319,7 +326,8 @@ def _kkt_point(model: DiscreteModel, block_len: int, x0: Array, goal: Array, cur
     with ``M`` the reduced Hessian of the Lagrangian (its eigenvalues kept
     positive, so that ``d`` descends, and its length at most half of
     ``||u||``), and the trial ``u + alpha d`` is
-    projected back onto the solution set (:func:`_project`). A trial is
+    projected back onto the solution set (:func:`_project`); where no step
+    length of it helps, steepest descent on the solution set is tried. A trial is
     accepted when it lowers ``||u||`` (:func:`_better`); the iterations stop at a stationarity
     (:func:`stationarity`) of :attr:`PlanningSettings.stationarity_tolerance`.
     Every iterate stays feasible, so ``||u||`` is the merit function.
@@ -337,20 +345,30 @@ def _kkt_point(model: DiscreteModel, block_len: int, x0: Array, goal: Array, cur
             break
         w, V = np.linalg.eigh(M)  # negative curvature: the step follows it with the curvature's magnitude
         w = np.maximum(np.abs(w), _MIN_CURVATURE * max(1.0, float(np.max(np.abs(w)))))
-        d = -Z @ (V @ ((V.T @ (Z.T @ u)) / w))
-        d *= min(1.0, _MAX_STEP * float(np.linalg.norm(u)) / max(float(np.linalg.norm(d)), 1e-300))
+        newton = -Z @ (V @ ((V.T @ (Z.T @ u)) / w))
         accepted = None
-        for alpha in 0.5 ** np.arange(_STEP_HALVINGS):
-            trial = _evaluate(model, block_len, x0, goal, (u + alpha * d).reshape(cur.u.shape))
-            if trial is not None:
-                trial = _project(model, block_len, x0, goal, trial, settings.tolerance)
-            if trial is not None and _better(trial, cur):
-                accepted = trial
+        for d in (newton, -Z @ (Z.T @ u)):  # the Newton step, else steepest descent on the solution set
+            d = d * min(1.0, _MAX_STEP * float(np.linalg.norm(u)) / max(float(np.linalg.norm(d)), 1e-300))
+            accepted = _line_search(model, block_len, x0, goal, cur, d, settings.tolerance)
+            if accepted is not None:
                 break
         if accepted is None:
             break
         cur = accepted
     return cur, iterations
+
+
+def _line_search(model: DiscreteModel, block_len: int, x0: Array, goal: Array, cur: _Iterate, d: Array,
+                 tolerance: float) -> _Iterate | None:
+    """The first of ``u + d, u + d / 2, ...`` that, projected back onto the solution set, is
+    :func:`_better`; None if none of :data:`_STEP_HALVINGS` is."""
+    for alpha in 0.5 ** np.arange(_STEP_HALVINGS):
+        trial = _evaluate(model, block_len, x0, goal, (cur.u.ravel() + alpha * d).reshape(cur.u.shape))
+        if trial is not None:
+            trial = _project(model, block_len, x0, goal, trial, tolerance)
+        if trial is not None and _better(trial, cur):
+            return trial
+    return None
 
 
 def _better(trial: _Iterate, cur: _Iterate) -> bool:
@@ -473,12 +491,50 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
         attempts.append(_continuation(_AttemptSpec(models, goals + [xg] * len(stages), block_len, x0,
                                                    np.zeros(shape), settings,
                                                    f"goal then dry-friction continuation in {2 * len(stages)} stages")))
+    attempts += _search(attempts, direct, sigma, rng, settings, parallel_map)
     converged = [a for a in attempts if a.converged]
     if not converged:
         raise _failure(robot, attempts, x0[:n], xg[:n], settings.tolerance)
     best = min(converged, key=lambda a: a.norm)
     solutions = local_solutions(robot, timing, model, x0, converged)
     return FeedforwardPlan(best.u, x0, xg, best.residual, best.strategy, best.stationarity, attempts, solutions)
+
+
+def _search(attempts: list[Attempt], direct: Callable[[Array, str], _AttemptSpec], sigma: float,
+            rng: np.random.Generator, settings: PlanningSettings, parallel_map: Callable[..., Any]) -> list[Attempt]:
+    """Rounds of further attempts that look for a local solution of lower norm than the best so far.
+
+    Each round of :attr:`PlanningSettings.round_starts` attempts mixes hops from the best solution
+    (relative perturbations of 30 % and 100 %) with random starts at 0.3 and 3 times the start scale;
+    the search ends after :attr:`PlanningSettings.search_rounds` rounds, or after
+    :attr:`PlanningSettings.patience` rounds that did not lower the best norm. Nothing is searched
+    before a first attempt converged. Deterministic for a seed: a round depends only on the ones before.
+    """
+    found: list[Attempt] = []
+    best = min((a for a in attempts if a.converged), key=lambda a: a.norm, default=None)
+    idle = 0
+    for r in range(settings.search_rounds):
+        if best is None or idle >= settings.patience:
+            break
+        specs = []
+        for i in range(settings.round_starts):
+            kind, scale = _SEARCH_KINDS[i % len(_SEARCH_KINDS)]
+            noise = rng.standard_normal(best.u.shape)
+            u0 = best.u * (1.0 + scale * noise) if kind == "hop" else scale * sigma * noise
+            what = f"{scale:.0%} hop from the best" if kind == "hop" else f"random start at {scale:g} sigma"
+            specs.append(direct(u0, f"search round {r + 1}: {what}"))
+        round_attempts = list(parallel_map(_continuation, specs))
+        found += round_attempts
+        better = min((a for a in round_attempts if a.converged and a.norm < best.norm * (1 - 1e-9)),
+                     key=lambda a: a.norm, default=None)
+        idle = 0 if better is not None else idle + 1
+        best = better or best
+    return found
+
+
+#: The kinds of start in a search round: hops from the best by a relative scale, random starts at a
+#: multiple of the start scale.
+_SEARCH_KINDS = (("hop", 0.3), ("hop", 1.0), ("random", 0.3), ("random", 3.0))
 
 
 def _failure(robot: Robot, attempts: list[Attempt], q_start: Array, q_goal: Array,
@@ -577,7 +633,7 @@ def local_solutions(robot: Robot, timing: Timing, model: DiscreteModel, x0: Arra
 
 
 #: Relative distance of two inputs below which they are one local solution.
-SAME_SOLUTION = 1e-6
+SAME_SOLUTION = 1e-4
 
 
 def implied_torques(robot: Robot, x: Array, u_samples: Array) -> Array:
