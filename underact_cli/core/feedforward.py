@@ -11,17 +11,19 @@ takes the Levenberg-Marquardt step of eq. (15) on the terminal error ``e``,
     u <- u - S_mu^+ e,    S_mu^+ = S^T (S S^T + mu^2 I)^{-1},
 
 accepting it when it lowers the terminal residual ``||e||`` and adapting
-``mu``; once the goal is reached, minimum-norm steps
-``v = S_mu^+ (S u - e)`` with a vanishing ``mu`` move along the solution set
-to a point of least norm (``u`` in the row space of ``S``).
+``mu``; once the goal is reached, Newton's method on the solution set
+(:func:`_kkt_point`) moves to a first-order optimal point of least norm
+(``u`` in the row space of ``S``).
 
 The problem is non-convex and has several local minimum-norm solutions, and
 plain iterations from a cold start can fail (the 3-link 90 deg turn does).
-:func:`plan_feedforward` therefore tries, in order: the direct problem from
-zero and from seeded random starts, continuation in the goal (stepping the goal
-from the start to its value and reusing each solution), and continuation in the
-dry friction (stepping it from 0 to its value). It keeps the converged solution
-of smallest norm and reports how it was found.
+:func:`plan_feedforward` therefore tries: the direct problem from zero and
+from seeded random starts, continuation in the goal (stepping the goal from
+the start to its value and reusing each solution), continuation in the dry
+friction (stepping it from 0 to its value) when nothing else converged, and
+then rounds of hops from the best solution (:func:`_search`). It keeps the
+converged solution of smallest norm, reports how it was found, and lists the
+distinct local solutions.
 """
 
 from __future__ import annotations
@@ -164,16 +166,16 @@ class FeedforwardPlan:
 
     Attributes
     ----------
-    u_hat : (m, n_u) feedforward input sequence.
-    x_start, x_goal : (2n,) desired start and final states.
+    u_hat : ndarray, shape (m, n_u)
+        Feedforward input sequence.
+    x_start, x_goal : ndarray, shape (2n,)
+        Desired start and final states.
     residual : float
         Terminal residual ``||f^[m](x_start, u_hat) - x_goal||``.
     strategy : str
         How the kept solution was found.
     stationarity : float
-        ``||(I - S^+ S) u_hat|| / ||u_hat||``: 0 at an exact minimum-norm point
-        (``u_hat`` in the row space of ``S``), the part of ``u_hat`` the
-        solver could still remove along the solution set otherwise.
+        :func:`stationarity` of ``u_hat``: 0 at an exact minimum-norm (KKT) point.
     attempts : list of Attempt
         Every solver run, in order.
     solutions : list of LocalSolution
@@ -444,13 +446,16 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
     Parameters
     ----------
     robot : PlanarArm or CartPole
+        The controller's model.
     timing : Timing
-    q_start, q_goal : (n,) start and goal positions [rad, m].
-    settings : PlanningSettings
-    parallel_map : ``map``-like callable
-        Runs the independent attempts (zero start, random starts, goal
-        continuation), e.g. a process pool's ``map``; the result does not
-        depend on it.
+        The motion's time grid.
+    q_start, q_goal : ndarray, shape (n,)
+        Start and goal positions [rad; m for a cart].
+    settings : PlanningSettings, optional
+        The solver's settings; the defaults when not given.
+    parallel_map : callable
+        ``map``-like; runs the independent attempts of each round, e.g. a
+        process pool's ``map``; the result does not depend on it.
 
     Returns
     -------
@@ -459,8 +464,8 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
     Raises
     ------
     PlanningError
-        When no strategy reaches the terminal tolerance; the message gives the
-        best residual.
+        When no attempt reaches the terminal tolerance; the message gives each
+        kind of attempt's best residual and, for a passive base, why.
     """
     settings = settings or PlanningSettings()
     n = robot.n
