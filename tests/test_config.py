@@ -48,6 +48,21 @@ BAD_FILES = {
     "initial error length": (set_(["perturbations", "initial_error"], [1.0]),
                              "perturbations.initial_error: has 1 values"),
     "negative mu": (set_(["controllers", "el", "mu"], -1e-4), "controllers.el.mu: Input should be greater than 0"),
+    "NaN goal": (set_(["motion", "goal"], [float("nan"), 0.0]), "motion.goal.0: Input should be a finite number"),
+    "infinite initial error": (set_(["perturbations", "initial_error"], [0.0, float("inf")]),
+                               "perturbations.initial_error.1: Input should be a finite number"),
+    "infinite noise": (set_(["perturbations", "noise"], {"position": float("inf")}),
+                       "perturbations.noise.position: Input should be a finite number"),
+    "infinite link length": (set_(["robot", "links", 0, "length"], float("inf")),
+                             "robot.links.0.length: Input should be a finite number"),
+    "input limit per joint of the wrong length": (set_(["robot", "input_limit"], [1.0, 2.0]),
+                                                  "robot.input_limit: has 2 values, the robot has 1 active joint"),
+    "negative input limit in a list": (set_(["robot", "input_limit"], [-1.0]),
+                                       "robot.input_limit.0: Input should be greater than 0"),
+    "fewer input values than states": (set_(["timing", "m"], 3),
+                                       "timing.m: 3 input values of 1 active joint cannot steer the 4 states"),
+    "zero planning time budget": (set_(["planning"], {"time_budget": 0}),
+                                  "planning.time_budget: Input should be greater than 0"),
 }
 
 

@@ -238,16 +238,18 @@ def test_a_passive_base_goal_off_the_momentum_curve_is_refused_with_the_reachabl
 
 
 def test_a_failed_plan_names_the_keys_worth_trying_in_order_and_each_strategys_best():
-    config = ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", ["timing.m=1", "planning.random_starts=2",
-                                                               "planning.max_iterations=20"])
+    config = ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", ["timing.m=4", "planning.random_starts=2",
+                                                               "planning.max_iterations=2", "planning.wide_rounds=1",
+                                                               "planning.wide_iterations=2"])
     with pytest.raises(PlanningError) as exc:
         ua.plan(config)
     message = str(exc.value)
     assert not exc.value.unreachable and "\n" not in message
-    keys = ["planning.max_iterations (now 20)", "planning.random_starts (now 2)", "timing.m (now 1)"]
+    keys = ["planning.wide_rounds (now 1)", "planning.wide_iterations (now 2)", "planning.time_budget (now 120 s)",
+            "planning.random_starts (now 2)", "timing.m (now 4)"]
     assert all(k in message for k in keys) and [message.index(k) for k in keys] == sorted(message.index(k) for k in keys)
     attempts = message.split("best of each: ", 1)[1]
-    for kind in ("direct from zero", "random starts", "goal continuation"):
+    for kind in ("direct from zero", "random starts", "goal continuation", "wide search"):
         assert kind in attempts
 
 

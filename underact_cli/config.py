@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import TYPE_CHECKING, Annotated, Any, Literal, Union
 
 import numpy as np
 import yaml
@@ -22,6 +22,7 @@ from pydantic import (Field, NonNegativeFloat, PositiveFloat, PositiveInt, Valid
                       model_validator)
 
 from .core.feedforward import PlanningSettings
+from .core.limits import InputLimits
 from .core.models import CartPole, Link, PlanarArm, Robot
 from .core.timing import Timing
 from .errors import ConfigError
@@ -43,7 +44,39 @@ class LinkConfig(Strict):
     dry: NonNegativeFloat = Field(0.0, description="Coulomb friction [N m]")
 
 
-class PlanarArmConfig(Strict):
+PerActive = PositiveFloat | list[PositiveFloat]
+
+
+_INPUT_LIMIT = Field(None, description="bound on |input| per active joint, one value for all or one each [N m, "
+                     "N in torque mode; rad/s^2, m/s^2 in acceleration mode]; the plan, EL and NO respect it and "
+                     "the plant saturates at it")
+
+
+class _LimitsMixin(Strict):
+    """Actuator limits of the active joints (the field ``input_limit`` of each robot kind)."""
+
+    if TYPE_CHECKING:  # a field of each subclass, declared there to follow its own fields
+        input_limit: PerActive | None
+
+    @model_validator(mode="after")
+    def _limits(self) -> _LimitsMixin:
+        if isinstance(self.input_limit, list) and len(self.input_limit) != self.n_active:
+            raise ValueError(f"robot.input_limit: has {len(self.input_limit)} values, the robot has "
+                             f"{self.n_active} active joint{'s' if self.n_active > 1 else ''}")
+        return self
+
+    @property
+    def n_active(self) -> int:
+        return 1
+
+    def build_limits(self) -> InputLimits:
+        """The :class:`InputLimits` of the active joints."""
+        if self.input_limit is None:
+            return InputLimits()
+        return InputLimits(np.broadcast_to(self.input_limit, (self.n_active,)).astype(float))
+
+
+class PlanarArmConfig(_LimitsMixin):
     """A planar serial arm; ``links`` from base to tip."""
 
     kind: Literal["planar_arm"]
@@ -51,6 +84,7 @@ class PlanarArmConfig(Strict):
     friction_smoothing: PositiveFloat = Field(0.05, description="dry-friction smoothing velocity [rad/s]")
     gravity: NonNegativeFloat = Field(0.0, description="in-plane gravity [m/s^2]; 0 = horizontal plane")
     input: InputModeName = "torque"
+    input_limit: PerActive | None = _INPUT_LIMIT
 
     @model_validator(mode="after")
     def _one_active(self) -> PlanarArmConfig:
@@ -62,13 +96,17 @@ class PlanarArmConfig(Strict):
     def n(self) -> int:
         return len(self.links)
 
+    @property
+    def n_active(self) -> int:
+        return sum(link.joint == "active" for link in self.links)
+
     def build(self) -> PlanarArm:
         links = tuple(Link(l.length, l.mass, l.com, l.inertia, l.joint == "active", l.viscous, l.dry)
                       for l in self.links)
         return PlanarArm(links, self.friction_smoothing, self.gravity, self.input)
 
 
-class CartPoleConfig(Strict):
+class CartPoleConfig(_LimitsMixin):
     """A cart-pole; the pole angle is measured from upright."""
 
     kind: Literal["cart_pole"]
@@ -84,13 +122,14 @@ class CartPoleConfig(Strict):
     pole_dry: NonNegativeFloat = 0.0
     friction_smoothing: PositiveFloat = 0.05
     input: InputModeName = "torque"
+    input_limit: PerActive | None = _INPUT_LIMIT
 
     @property
     def n(self) -> int:
         return 2
 
     def build(self) -> CartPole:
-        return CartPole(**self.model_dump(exclude={"kind", "input"}), input_mode=self.input)
+        return CartPole(**self.model_dump(exclude={"kind", "input", "input_limit"}), input_mode=self.input)
 
 
 RobotConfig = Annotated[Union[PlanarArmConfig, CartPoleConfig], Field(discriminator="kind")]
@@ -148,6 +187,11 @@ class PlanningConfig(Strict):
                                "(hops from the best and random starts); 0 searches no further")
     round_starts: PositiveInt = Field(8, description="attempts per search round")
     patience: PositiveInt = Field(2, description="search rounds without a lower norm that end the search")
+    wide_rounds: int = Field(4, ge=0, description="rounds of random starts at larger scales where no first "
+                             "attempt converged (round_starts each)")
+    wide_iterations: PositiveInt = Field(1000, description="iterations per attempt of those rounds")
+    time_budget: PositiveFloat = Field(120.0, description="seconds after which no further search round starts "
+                                       "(the first attempts always run)")
 
     def settings(self) -> PlanningSettings:
         """The solver's settings."""
@@ -234,6 +278,11 @@ class ExperimentConfig(Strict):
         for key, values in per_joint.items():
             if values is not None and len(values) != n:
                 raise ValueError(f"{key}: has {len(values)} values, the robot has {n} joints")
+        n_u = self.robot.n_active
+        if self.timing.m * n_u < 2 * n:
+            raise ValueError(f"timing.m: {self.timing.m} input value{'s' if self.timing.m * n_u > 1 else ''} of "
+                             f"{n_u} active joint{'s' if n_u > 1 else ''} cannot steer the {2 * n} states rest to rest "
+                             f"(m n_u >= 2 n: timing.m >= {-(-2 * n // n_u)})")
         G = self.controllers.el.G
         if isinstance(G, list) and len(G) != 2 * n:
             raise ValueError(f"controllers.el.G: has {len(G)} values, the state has {2 * n}")
@@ -250,6 +299,10 @@ class ExperimentConfig(Strict):
     def build_robot(self) -> Robot:
         """The controller's model (a :class:`PlanarArm` or :class:`CartPole`)."""
         return self.robot.build()
+
+    def build_limits(self) -> InputLimits:
+        """The actuator limits (:class:`InputLimits`; none set by default)."""
+        return self.robot.build_limits()
 
     def build_timing(self) -> Timing:
         """The motion's time grid (``T``, ``m``, ``a``, ``m_S``, substeps)."""
@@ -408,17 +461,30 @@ def apply_override(data: dict, assignment: str, source: str) -> None:
     container[key] = _parse_value(text)
 
 
+def _union_member(part: str | int) -> bool:
+    """Whether a part of an error's location names a member of a union type (``constrained-float``,
+    ``list[float]``), not a key: config keys are snake_case names and indices."""
+    return isinstance(part, str) and (any(c in part for c in "-[") or part in ("float", "int", "str", "bool"))
+
+
 def validation_message(source: str, err: ValidationError) -> str:
     """One line for a pydantic error: the source, the key path and what is wrong (and a moved key's place)."""
-    first = err.errors()[0]
-    loc = [str(p) for p in first["loc"] if p not in ("planar_arm", "cart_pole")]
+    errors = err.errors()
+
+    def keys(e: Any) -> list[str]:
+        return [str(p) for p in e["loc"] if p not in ("planar_arm", "cart_pole") and not _union_member(p)]
+
+    # of a union's branches, the one that got furthest into the value (the list branch for a list)
+    first = max((e for e in errors if keys(e)[:len(keys(errors[0]))] == keys(errors[0])), key=lambda e: len(e["loc"]))
+    loc = keys(first)
     msg = first["msg"].removeprefix("Value error, ")
     if first["type"] == "extra_forbidden":
         msg = "unknown key" + moved_key_hint(".".join(loc))
     elif "input" in first and first["type"] not in ("missing",) and not isinstance(first["input"], dict):
         msg = f"{msg} (got {first['input']!r})"
-    more = f" (+{len(err.errors()) - 1} more)" if len(err.errors()) > 1 else ""
+    more = f" (+{len(errors) - 1} more)" if len(errors) > 1 else ""
     return f"{source}: {'.'.join(loc) + ': ' if loc else ''}{msg}{more}"
+
 
 def read_yaml(path: str | Path) -> dict:
     """Read a YAML mapping; errors name the file (and line)."""

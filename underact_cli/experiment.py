@@ -19,6 +19,7 @@ from .config import ExperimentConfig
 from .core.controllers import Controller
 from .core.discretization import DiscreteModel
 from .core.feedforward import FeedforwardPlan, plan_feedforward
+from .core.limits import InputLimits
 from .core.motion_plan import MotionPlan
 from .core.plant import Plant, make_noise, perturbed_robot
 from .core.simulation import RunResult, simulate
@@ -60,16 +61,25 @@ def plan(config: ExperimentConfig, feedforward: FeedforwardPlan | None = None,
     if feedforward is None:
         try:
             feedforward = plan_feedforward(robot, timing, config.q_start, config.q_goal,
-                                           config.planning.settings(), parallel_map)
+                                           config.planning.settings(), parallel_map, config.build_limits())
         except PlanningError as exc:
-            p = config.planning
-            advice = ("" if exc.unreachable else
-                      f"; worth trying, in this order: planning.max_iterations (now {p.max_iterations}), "
-                      f"planning.random_starts (now {p.random_starts}), a longer motion timing.m (now {timing.m})")
             raise PlanningError(f"motion.goal {config.motion.goal} not reached in m T = {timing.duration:g} s "
-                                f"({exc}){advice}", exc.unreachable) from None
+                                f"({exc}){_advice(config, exc)}", exc.unreachable, exc.limited) from None
     el = config.controllers.el
     return MotionPlan.from_feedforward(robot, timing, feedforward, el.mu, el.G)
+
+
+def _advice(config: ExperimentConfig, exc: PlanningError) -> str:
+    """The keys worth trying after a failed plan, in order, with their values."""
+    if exc.unreachable:
+        return ""
+    p, t, r = config.planning, config.timing, config.robot
+    keys = ([f"a longer motion timing.m (now {t.m})"]
+            + [f"a higher robot.input_limit (now {r.input_limit})"] if exc.limited else
+            [f"planning.wide_rounds (now {p.wide_rounds})", f"planning.wide_iterations (now {p.wide_iterations})",
+             f"planning.time_budget (now {p.time_budget:g} s)", f"planning.random_starts (now {p.random_starts})",
+             f"a longer motion timing.m (now {t.m})"])
+    return "; worth trying, in this order: " + ", ".join(keys)
 
 
 def motion_key(config: ExperimentConfig | dict[str, Any]) -> str:
@@ -127,7 +137,8 @@ def _first_difference(a: Any, b: Any, path: str) -> str | None:
 
 
 def build_plant(config: ExperimentConfig) -> Plant:
-    """The perturbed robot, its finer integrator, the noise realisation and the input limit.
+    """The perturbed robot, its finer integrator, the noise realisation and the actuator limits
+    (``perturbations.input_limit`` where given, else ``robot.input_limit``).
 
     Parameters
     ----------
@@ -142,8 +153,9 @@ def build_plant(config: ExperimentConfig) -> Plant:
     robot = perturbed_robot(config.build_robot(), p.plant.scale.model_dump(), p.plant.offset.model_dump())
     timing = config.build_timing()
     std = np.concatenate([config.to_si(p.noise.position), config.to_si(p.noise.velocity)])
+    limits = config.build_limits() if p.input_limit is None else InputLimits(np.full(robot.n_u, p.input_limit))
     return Plant(DiscreteModel(robot, timing.T_S, p.plant.substeps), make_noise(timing.n_samples, std, p.seed),
-                 p.input_limit)
+                 limits)
 
 
 def initial_state(config: ExperimentConfig, motion_plan: MotionPlan) -> Array:

@@ -97,11 +97,15 @@ def run_content(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> dict[str, 
         "final_errors": _final_errors(cfg, runs),
         "runs": [{"controller": r.controller, "diverged": r.diverged,
                   "diverged_at_s": _number(r.t[r.diverged_at]) if r.diverged else None,
-                  "reason": r.reason, "wall_time_s": r.wall_time} for r in runs.values()]}
+                  "reason": r.reason, "wall_time_s": r.wall_time, "clipped": r.clipped} for r in runs.values()]}
     for name, run in runs.items():
         if CONTROLLERS[name].online:
             out[name] = solver_statistics(run.statistics, cfg.build_timing().T_S)
     return out
+
+
+def _clipped(samples: int) -> str:
+    return f" ({samples} samples clipped to robot.input_limit)" if samples else ""
 
 
 def online_sections(content: dict[str, Any]) -> list[str]:
@@ -153,7 +157,7 @@ def _error_rows(content: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
         header += [f"e{j} [{unit}]"] + (["paper", "diff"] if has_ref else [])
     header.append("status")
     status = {r["controller"]: ("diverged at t = {:.3f} s: {}".format(r["diverged_at_s"], r["reason"])
-                                if r["diverged"] else "ok") for r in content["runs"]}
+                                if r["diverged"] else "ok") + _clipped(r.get("clipped", 0)) for r in content["runs"]}
     rows = []
     for name in dict.fromkeys(r["controller"] for r in rows_in):
         cells = [name]

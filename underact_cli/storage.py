@@ -33,6 +33,7 @@ from . import __version__
 from .config import ExperimentConfig, config_to_yaml, parse_yaml, validate_config
 from .core.feedforward import Attempt, FeedforwardPlan, LocalSolution
 from .core.gains import Gain
+from .core.limits import InputLimits
 from .core.motion_plan import MotionPlan
 from .core.plant import Plant
 from .core.simulation import RunResult
@@ -99,7 +100,7 @@ def write_plan(f: h5py.File, plan: MotionPlan) -> None:
     g["x_goal"] = ff.x_goal
     g["integration_error"] = plan.integration_error
     g.attrs.update(residual=ff.residual, strategy=ff.strategy, iterations=ff.iterations,
-                   stationarity=ff.stationarity,
+                   stationarity=ff.stationarity, input_limit=np.nan if ff.limits.input is None else ff.limits.input,
                    T=plan.timing.T, T_S=plan.timing.T_S, m=plan.timing.m, a=plan.timing.a,
                    m_S=plan.timing.m_S, substeps=plan.timing.substeps, duration=plan.timing.duration)
     att = g.create_group("attempts")
@@ -177,8 +178,10 @@ def _read_feedforward(f: h5py.File) -> FeedforwardPlan:
         solutions = [LocalSolution(u, float(norm), float(peak_u), float(peak_t), int(count))
                      for u, norm, peak_u, peak_t, count in zip(sol["u"][()], sol["norm"][()], sol["peak_input"][()],
                                                                sol["peak_torque"][()], sol["attempts"][()])]
+    limit = np.atleast_1d(g.attrs.get("input_limit", np.nan)).astype(float)
+    limits = InputLimits() if np.all(np.isnan(limit)) else InputLimits(limit)
     return FeedforwardPlan(g["u_hat"][()], g["x_start"][()], g["x_goal"][()], float(g.attrs["residual"]),
-                           str(g.attrs["strategy"]), float(g.attrs["stationarity"]), attempts, solutions)
+                           str(g.attrs["strategy"]), float(g.attrs["stationarity"]), attempts, solutions, limits)
 
 
 def write_plant(f: h5py.File, plant: Plant, x0: Array) -> None:
@@ -187,7 +190,7 @@ def write_plant(f: h5py.File, plant: Plant, x0: Array) -> None:
     g["x0"] = x0
     g["noise"] = plant.noise
     g.attrs["substeps"] = plant.model.substeps
-    g.attrs["input_limit"] = np.nan if plant.input_limit is None else plant.input_limit
+    g.attrs["input_limit"] = np.nan if plant.limits.input is None else plant.limits.input
     g.attrs["robot"] = repr(plant.model.robot)
 
 
@@ -199,7 +202,7 @@ def write_run(f: h5py.File, run: RunResult) -> None:
     for name in ("x", "y", "u", "final_error"):
         g[name] = getattr(run, name)
     g.attrs.update(diverged=run.diverged, diverged_at=run.diverged_at, reason=run.reason,
-                   wall_time=run.wall_time)
+                   wall_time=run.wall_time, clipped=run.clipped)
     stats = g.create_group("statistics")
     for name, values in run.statistics.items():
         stats[name] = values
@@ -376,7 +379,7 @@ def read_result(path: str | Path) -> ResultData:
             stats = {k: v[()] for k, v in g["statistics"].items()}
             runs[name] = RunResult(name, plan["t"][()], g["x"][()], g["y"][()], g["u"][()], g["final_error"][()],
                                    bool(g.attrs["diverged"]), int(g.attrs["diverged_at"]), str(g.attrs["reason"]),
-                                   stats, float(g.attrs["wall_time"]))
+                                   stats, float(g.attrs["wall_time"]), int(g.attrs.get("clipped", 0)))
         return ResultData(path, str(f.attrs["kind"]), _attrs(f), config, _attrs(plan), plan["t"][()],
                           plan["x_hat"][()], plan["u_hat"][()], plan["u_samples"][()], f["gains/condition"][()], runs)
 

@@ -42,13 +42,18 @@ def worker_pool(workers: int, initializer: Callable[..., Any] | None = None,
                 initargs: tuple[Any, ...] = ()) -> Iterator[ProcessPoolExecutor]:
     """A process pool of ``workers`` processes whose workers ignore SIGINT.
 
-    On leaving the block by an exception (a ``KeyboardInterrupt`` among them),
-    the workers are killed and the pending tasks fail; on a normal exit the
-    pool shuts down as usual.
+    On leaving the block by an interrupt (``KeyboardInterrupt``, ``SystemExit``)
+    the workers are killed and the pending tasks fail; by an error, the pending
+    tasks are cancelled and the running ones finish (killing the workers of a
+    pool that is still in use races with its manager thread); on a normal exit
+    the pool shuts down as usual.
     """
     pool = ProcessPoolExecutor(workers, initializer=_ignore_sigint_then, initargs=(initializer, *initargs))
     try:
         yield pool
+    except Exception:
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
     except BaseException:
         _terminate(pool)
         raise

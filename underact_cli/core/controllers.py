@@ -47,6 +47,15 @@ class Controller(ABC):
 
     def __init__(self, plan: MotionPlan) -> None:
         self.plan = plan
+        #: samples whose input the controller clipped to the plan's actuator limits
+        self.clipped = 0
+
+    def _within_limits(self, u: Array) -> Array:
+        """``u`` saturated at the plan's actuator limits, counted in :attr:`clipped` where that changes it."""
+        limited = self.plan.limits.saturate(u)
+        if not np.array_equal(limited, u):
+            self.clipped += 1
+        return limited
 
     @abstractmethod
     def step(self, k: int, y: Array) -> Array:
@@ -91,7 +100,8 @@ class Feedforward(Controller):
 
 
 class ExtendedLinearization(Controller):
-    """Tracking controller of section IV-A, one gain ``R_j`` per sub-interval.
+    """Tracking controller of section IV-A, one gain ``R_j`` per sub-interval; its input saturates at
+    the plan's actuator limits.
 
     Parameters
     ----------
@@ -111,11 +121,12 @@ class ExtendedLinearization(Controller):
         if i == 0:  # eq. (5): r(x_k) = u_hat_k + R_j (x_k - x_hat_k)
             delta = self.plan.gains[j].R @ (y - self.plan.x_hat[k])
             self._correction = delta.reshape(m_S, -1)
-        return self.plan.u_samples[k] + self._correction[i]
+        return self._within_limits(self.plan.u_samples[k] + self._correction[i])
 
 
 class InitialErrorEL(Controller):
-    """One-shot controller of eq. (4)-(9): corrects ``u_hat`` once, from ``y_0``.
+    """One-shot controller of eq. (4)-(9): corrects ``u_hat`` once, from ``y_0``; its input saturates at
+    the plan's actuator limits.
 
     Parameters
     ----------
@@ -134,7 +145,7 @@ class InitialErrorEL(Controller):
             t = self.plan.timing
             delta = self.plan.initial_gain.R @ (y - self.plan.x_hat[0])
             self._u = t.hold(self.plan.u_hat + delta.reshape(t.m, -1))
-        return self._u[k]
+        return self._within_limits(self._u[k])
 
 
 class ShrinkingHorizonNO(Controller):
@@ -151,8 +162,9 @@ class ShrinkingHorizonNO(Controller):
       than none),
     - ``j > 0``: the previous solution without its first element,
 
-    at most ``iterations`` steps (and ``time_budget`` seconds) per sample. A
-    step that does not lower the residual is not taken. With fixed damping
+    at most ``iterations`` steps (and ``time_budget`` seconds) per sample,
+    within the plan's actuator limits (the start is clipped to them and every
+    step projected onto them). A step that does not lower the residual is not taken. With fixed damping
     (the paper's LM, ``mu = mu_NO`` throughout) it ends the sample's
     iterations; with adaptive damping (Marquardt) ``mu`` starts at ``mu_NO``
     each sample, falls by :data:`DAMPING_FACTOR` after every successful step
@@ -262,7 +274,8 @@ class ShrinkingHorizonNO(Controller):
         mu, tried, before = self.mu, 0, np.nan
         while True:
             todo = min(chunk, self.iterations - tried)
-            result = self.model.lm_solve(x, r, target, mu, todo, self.tolerance, self.adaptive, DAMPING_FACTOR)
+            result = self.model.lm_solve(x, r, target, mu, todo, self.tolerance, self.adaptive, DAMPING_FACTOR,
+                                         self.plan.limits)
             r, mu = result.r, result.mu
             before = result.residual_before if tried == 0 else before
             tried += result.steps

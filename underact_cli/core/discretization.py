@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from . import kernels
 from .errors import RolloutError
+from .limits import InputLimits
 from .models import Robot
 
 Array = NDArray[np.float64]
@@ -220,11 +221,12 @@ class DiscreteModel:
 
     def lm_solve(self, x0: Array, r: Array, target: Array, mu: float, max_steps: int,
                  tolerance: float = 0.0, adaptive: bool = True,
-                 factor: float = 10.0) -> LMResult:
+                 factor: float = 10.0, limits: InputLimits | None = None) -> LMResult:
         """Levenberg-Marquardt iterations (eq. 15) on ``||f^[m](x0, r) - target||^2``, compiled.
 
         At most ``max_steps`` steps are tried; a step is taken only if it lowers
-        the residual. With ``adaptive`` (Marquardt) ``mu`` falls by ``factor``
+        the residual. With ``limits`` every iterate stays within them: ``r`` is
+        clipped to them first and every step is projected onto them. With ``adaptive`` (Marquardt) ``mu`` falls by ``factor``
         after a successful step and rises by it after a failed one, which is
         retried; with fixed ``mu`` a failed step ends the iterations. A trial
         costs one rollout without sensitivities and a small solve; an accepted
@@ -248,18 +250,22 @@ class DiscreteModel:
             Marquardt's adaptive damping (True) or a fixed ``mu`` (False).
         factor : float
             Factor of the adaptive damping.
+        limits : InputLimits, optional
+            Bounds on every input.
 
         Returns
         -------
         LMResult
         """
-        r = self._inputs(r).copy()
+        limits = limits or InputLimits()
+        lower, upper = limits.bounds(self.n_u)
+        r = limits.saturate(self._inputs(r))
         X = np.empty((r.shape[0] + 1, self.nx))
         Z = np.empty((self.nx, self.nx + r.size))
         mu_io, out = np.array([float(mu)]), np.zeros(3)
         ok = kernels.lm_solve(*self._kernel_args, np.ascontiguousarray(x0, dtype=np.float64), r,
                               np.ascontiguousarray(target, dtype=np.float64), self.substeps, self.h, mu_io,
-                              adaptive, float(factor), int(max_steps), float(tolerance), X, Z,
+                              adaptive, float(factor), int(max_steps), float(tolerance), lower, upper, X, Z,
                               np.empty_like(r), out)
         if not ok:
             raise RolloutError("rollout failed during a Levenberg-Marquardt step")

@@ -29,16 +29,20 @@ class PlanningError(UnderactError):
     Attributes
     ----------
     unreachable : bool
-        No attempt lowered the terminal residual to a fraction of where it
-        started: more iterations or starts are unlikely to help.
+        The goal cannot be reached by any input (the model shows why): more
+        iterations or starts do not help.
+    limited : bool
+        The goal is reached without the actuator limits but no plan within
+        them was found.
     """
 
     exit_code = 3
     names_file = False
 
-    def __init__(self, message: str, unreachable: bool = False) -> None:
+    def __init__(self, message: str, unreachable: bool = False, limited: bool = False) -> None:
         super().__init__(message)
         self.unreachable = unreachable
+        self.limited = limited
 
 
 class RolloutError(UnderactError):

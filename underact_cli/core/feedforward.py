@@ -28,8 +28,9 @@ distinct local solutions.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -37,6 +38,7 @@ from numpy.typing import NDArray
 
 from .discretization import DiscreteModel
 from .errors import PlanningError, RolloutError
+from .limits import InputLimits
 from .models import PlanarArm, Robot
 from .pseudoinverse import regularized_solve
 from .timing import Timing
@@ -82,6 +84,13 @@ class PlanningSettings:
         The search for a lower-norm local solution (:func:`_search`): at most
         ``search_rounds`` rounds of ``round_starts`` attempts, ending after
         ``patience`` rounds without a lower norm.
+    wide_rounds, wide_iterations : int
+        Where no first attempt converged, the wider search (:func:`_wide_search`): at most
+        ``wide_rounds`` rounds of ``round_starts`` random starts at larger scales, each
+        with ``wide_iterations`` iterations.
+    time_budget : float
+        Seconds after which no further round of the wider search or of the search is started
+        (the first attempts always run).
     kkt_iterations : int
         Most minimum-norm (Newton-KKT) iterations per attempt.
     """
@@ -100,6 +109,9 @@ class PlanningSettings:
     search_rounds: int = 4
     round_starts: int = 8
     patience: int = 2
+    wide_rounds: int = 4
+    wide_iterations: int = 1000
+    time_budget: float = 120.0
 
 
 @dataclass
@@ -179,8 +191,10 @@ class FeedforwardPlan:
     attempts : list of Attempt
         Every solver run, in order.
     solutions : list of LocalSolution
-        The distinct local solutions the converged attempts found, least norm first
-        (``u_hat`` is the first).
+        The distinct local solutions the converged attempts found without the limits, least norm
+        first (without limits ``u_hat`` is the first).
+    limits : InputLimits
+        The actuator limits ``u_hat`` respects (none by default).
     """
 
     u_hat: Array
@@ -191,6 +205,7 @@ class FeedforwardPlan:
     stationarity: float
     attempts: list[Attempt] = field(default_factory=list)
     solutions: list[LocalSolution] = field(default_factory=list)
+    limits: InputLimits = field(default_factory=InputLimits)
 
     @property
     def iterations(self) -> int:
@@ -440,8 +455,12 @@ def _continuation(spec: _AttemptSpec) -> Attempt:
 
 def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array,
                      settings: PlanningSettings | None = None,
-                     parallel_map: Callable[..., Any] = map) -> FeedforwardPlan:
+                     parallel_map: Callable[..., Any] = map,
+                     limits: InputLimits | None = None) -> FeedforwardPlan:
     """Minimum-norm rest-to-rest feedforward ``u_hat`` (m values).
+
+    With actuator limits, the least-norm local solutions found without them are
+    the starts of the limited problem (:func:`_within_limits`).
 
     Parameters
     ----------
@@ -456,6 +475,8 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
     parallel_map : callable
         ``map``-like; runs the independent attempts of each round, e.g. a
         process pool's ``map``; the result does not depend on it.
+    limits : InputLimits, optional
+        Actuator limits that ``u_hat`` must respect at every sample.
 
     Returns
     -------
@@ -464,8 +485,9 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
     Raises
     ------
     PlanningError
-        When no attempt reaches the terminal tolerance; the message gives each
-        kind of attempt's best residual and, for a passive base, why.
+        When no attempt reaches the terminal tolerance (the message gives each
+        kind of attempt's best residual and, for a passive base, why), or when
+        no plan within the limits does.
     """
     settings = settings or PlanningSettings()
     n = robot.n
@@ -478,7 +500,7 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
     sigma = settings.start_scale or _start_scale(robot, timing, x0[:n], xg[:n])
 
     def direct(u0: Array, strategy: str) -> _AttemptSpec:
-        return _AttemptSpec([model], [xg], block_len, x0, u0, settings, strategy)
+        return _AttemptSpec([model], [xg], block_len, x0, u0, settings, strategy)  # late binding: the current settings
 
     stages = np.linspace(0.0, 1.0, settings.continuation_stages + 1)[1:]
     goals = [x0 + s * (xg - x0) for s in stages]
@@ -496,30 +518,71 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
         attempts.append(_continuation(_AttemptSpec(models, goals + [xg] * len(stages), block_len, x0,
                                                    np.zeros(shape), settings,
                                                    f"goal then dry-friction continuation in {2 * len(stages)} stages")))
-    attempts += _search(attempts, direct, sigma, rng, settings, parallel_map)
+    deadline = time.monotonic() + settings.time_budget
+    if not any(a.converged for a in attempts):
+        # a hard problem: wider starts, and long attempts from here on
+        settings = replace(settings, max_iterations=settings.wide_iterations)
+        attempts += _wide_search(direct, shape, sigma, rng, settings, parallel_map, deadline)
+    attempts += _search(attempts, direct, sigma, rng, settings, parallel_map, deadline)
     converged = [a for a in attempts if a.converged]
     if not converged:
-        raise _failure(robot, attempts, x0[:n], xg[:n], settings.tolerance)
+        at_zero = _evaluate(model, block_len, x0, xg, np.zeros(shape))
+        raise _failure(robot, attempts, x0[:n], xg[:n], settings.tolerance,
+                       at_zero.residual if at_zero is not None else np.inf)
     best = min(converged, key=lambda a: a.norm)
     solutions = local_solutions(robot, timing, model, x0, converged)
-    return FeedforwardPlan(best.u, x0, xg, best.residual, best.strategy, best.stationarity, attempts, solutions)
+    plan = FeedforwardPlan(best.u, x0, xg, best.residual, best.strategy, best.stationarity, attempts, solutions)
+    if limits is None or not limits.any:
+        return plan
+    return _within_limits(robot, timing, model, plan, limits, settings)
+
+
+def _wide_search(direct: Callable[[Array, str], _AttemptSpec], shape: tuple[int, int], sigma: float,
+                 rng: np.random.Generator, settings: PlanningSettings, parallel_map: Callable[..., Any],
+                 deadline: float) -> list[Attempt]:
+    """Rounds of random starts at 1 and 3 times the start scale, until one converges.
+
+    For motions whose solutions lie far from the small inputs of the first attempts, which then end
+    in a local minimum of the residual (a highly underactuated arm that must swing its passive
+    links to bring them to rest). The attempts take :attr:`PlanningSettings.wide_iterations`
+    iterations, as do those of the search that follows. At most
+    :attr:`PlanningSettings.wide_rounds` rounds of :attr:`PlanningSettings.round_starts`, none
+    started after ``deadline``.
+    """
+    found: list[Attempt] = []
+    for r in range(settings.wide_rounds):
+        if time.monotonic() > deadline:
+            break
+        scales = [_WIDE_SCALES[i % len(_WIDE_SCALES)] for i in range(settings.round_starts)]
+        specs = [direct(scale * sigma * rng.standard_normal(shape),
+                        f"wide search round {r + 1}: random start at {scale:g} sigma") for scale in scales]
+        found += list(parallel_map(_continuation, specs))
+        if any(a.converged for a in found):
+            break
+    return found
+
+
+#: Scales of the wider search's random starts, relative to the start scale.
+_WIDE_SCALES = (1.0, 3.0)
 
 
 def _search(attempts: list[Attempt], direct: Callable[[Array, str], _AttemptSpec], sigma: float,
-            rng: np.random.Generator, settings: PlanningSettings, parallel_map: Callable[..., Any]) -> list[Attempt]:
+            rng: np.random.Generator, settings: PlanningSettings, parallel_map: Callable[..., Any],
+            deadline: float) -> list[Attempt]:
     """Rounds of further attempts that look for a local solution of lower norm than the best so far.
 
     Each round of :attr:`PlanningSettings.round_starts` attempts mixes hops from the best solution
     (relative perturbations of 30 % and 100 %) with random starts at 0.3 and 3 times the start scale;
     the search ends after :attr:`PlanningSettings.search_rounds` rounds, or after
-    :attr:`PlanningSettings.patience` rounds that did not lower the best norm. Nothing is searched
-    before a first attempt converged. Deterministic for a seed: a round depends only on the ones before.
+    :attr:`PlanningSettings.patience` rounds that did not lower the best norm, or at ``deadline``. Nothing
+    is searched before a first attempt converged. Deterministic for a seed (a round depends only on the
+    ones before) unless the deadline cuts it short.
     """
     found: list[Attempt] = []
     best = min((a for a in attempts if a.converged), key=lambda a: a.norm, default=None)
     idle = 0
     for r in range(settings.search_rounds):
-        if best is None or idle >= settings.patience:
+        if best is None or idle >= settings.patience or time.monotonic() > deadline:
             break
         specs = []
         for i in range(settings.round_starts):
@@ -543,17 +606,22 @@ _SEARCH_KINDS = (("hop", 0.3), ("hop", 1.0), ("random", 0.3), ("random", 3.0))
 
 
 def _failure(robot: Robot, attempts: list[Attempt], q_start: Array, q_goal: Array,
-             tolerance: float) -> PlanningError:
-    """The error of a plan that no attempt converged: the best residual of each kind of attempt and,
-    where the model shows it, why the goal cannot be reached."""
+             tolerance: float, at_zero: float) -> PlanningError:
+    """The error of a plan that no attempt converged: the best residual of each kind of attempt, whether
+    any lowered it much below its value at zero input ``at_zero`` and, where the model shows it, why the
+    goal cannot be reached."""
     kinds: dict[str, float] = {}
     for a in attempts:
-        kind = "random starts" if "random start" in a.strategy else a.strategy
+        kind = ("wide search" if a.strategy.startswith("wide search") else
+                "random starts" if "random start" in a.strategy else a.strategy)
         kinds[kind] = min(kinds.get(kind, np.inf), a.residual)
     best = min(attempts, key=lambda a: a.residual)
     per_kind = ", ".join(f"{kind} {r:.2e}" for kind, r in kinds.items())
     message = (f"planning did not reach the goal: best terminal residual {best.residual:.3e} > tolerance "
                f"{tolerance:.1e} after {len(attempts)} attempts (best of each: {per_kind})")
+    if best.residual > _NO_PROGRESS * at_zero:
+        message += (f"; no strategy lowered the residual below {_NO_PROGRESS:.0%} of its value at zero input "
+                    f"({at_zero:.3e}): the goal is likely out of reach in m T")
     reach = passive_base_reach(robot, q_start, q_goal)
     if reach is None or abs(reach - q_goal[0]) < 1e-6:
         return PlanningError(message)
@@ -563,6 +631,10 @@ def _failure(robot: Robot, attempts: list[Attempt], q_start: Array, q_goal: Arra
            f"q2 goal a rest-to-rest motion ends at q1 = {np.degrees(reach):.2f} deg "
            f"{'(the goal cannot be reached)' if frictionless else 'without the friction'}")
     return PlanningError(message + why, unreachable=frictionless)
+
+
+#: Fraction of the zero-input residual above which a failed plan made no real progress.
+_NO_PROGRESS = 0.5
 
 
 def passive_base_reach(robot: Robot, q_start: Array, q_goal: Array) -> float | None:
@@ -667,3 +739,93 @@ def implied_torques(robot: Robot, x: Array, u_samples: Array) -> Array:
         qdd = robot.accelerations(xk[:n], xk[n:], u)
         out[k] = robot.implied_torque(xk[:n], xk[n:], qdd)
     return out
+
+
+def _within_limits(robot: Robot, timing: Timing, model: DiscreteModel, plan: FeedforwardPlan, limits: InputLimits,
+                   settings: PlanningSettings) -> FeedforwardPlan:
+    """The least-norm plan within actuator limits, from the local solutions found without them.
+
+    A local solution within the limits is kept as it is; from each of the others (clipped to the
+    limits) and from zero, SLSQP solves ``min ||u||^2`` subject to the terminal constraint (with its
+    exact Jacobian ``S``) and the input bounds. The least-norm result within the limits and at the
+    terminal tolerance becomes ``u_hat``; its stationarity is measured on the active set (the rows
+    of ``S`` and of the bounds it is at).
+
+    Raises
+    ------
+    PlanningError
+        When none is within the limits at the terminal tolerance.
+    """
+    candidates: list[tuple[Array, str]] = []
+    starts: list[tuple[Array, str]] = []
+    for i, solution in enumerate(plan.solutions[:_LIMITED_STARTS]):
+        if limits.excess(solution.u) == 0.0:
+            candidates.append((solution.u, f"local solution {i + 1}, within the limits"))
+        else:
+            starts.append((solution.u, f"limited problem from local solution {i + 1}"))
+    starts.append((np.zeros_like(plan.u_hat), "limited problem from zero"))
+    residuals = []
+    for u0, strategy in starts:
+        it = _limited_solve(model, timing.samples_per_T, plan.x_start, plan.x_goal, u0, limits)
+        residuals.append(np.inf if it is None else it.residual)
+        if it is not None and it.residual < settings.tolerance and limits.excess(it.u) <= _LIMIT_SLACK:
+            candidates.append((it.u, strategy))
+    if not candidates:
+        raise PlanningError(f"no plan within the actuator limits reaches the goal: the least-norm plan without them "
+                            f"needs peak |u| {plan.solutions[0].peak_input:.4g}, and the limited problem from "
+                            f"{len(starts)} starts ended at best at terminal residual {min(residuals):.2e}",
+                            limited=True)
+    u, strategy = min(candidates, key=lambda c: float(np.linalg.norm(c[0])))
+    it = _evaluate(model, timing.samples_per_T, plan.x_start, plan.x_goal, u)
+    assert it is not None
+    G = np.vstack([it.S, _active_bound_rows(u, limits)])
+    return replace(plan, u_hat=u, residual=it.residual, strategy=strategy, stationarity=stationarity(G, u),
+                   limits=limits)
+
+
+#: Local solutions tried as starts of the limited problem.
+_LIMITED_STARTS = 5
+#: Relative excess over a limit that rounding may leave.
+_LIMIT_SLACK = 1e-12
+
+
+def _active_bound_rows(u: Array, limits: InputLimits) -> Array:
+    """Unit rows of the input bounds that ``u`` is at: with ``S`` they span the active constraints' gradients."""
+    lower, upper = limits.bounds(u.shape[1])
+    flat = u.ravel()
+    at = np.flatnonzero((flat <= np.tile(lower, len(u)) * (1 - 1e-9)) | (flat >= np.tile(upper, len(u)) * (1 - 1e-9)))
+    return np.eye(flat.size)[at]
+
+
+def _limited_solve(model: DiscreteModel, block_len: int, x0: Array, goal: Array, u0: Array,
+                   limits: InputLimits) -> _Iterate | None:
+    """SLSQP on ``min 1/2 ||u||^2`` s.t. ``f^[m](x_0, u) = x_goal`` and the input bounds, from ``u0``
+    clipped to them; None if a rollout fails."""
+    from scipy.optimize import minimize
+
+    shape = u0.shape
+    lower, upper = (np.tile(b, shape[0]) for b in limits.bounds(shape[1]))
+    cache: dict[bytes, _Iterate] = {}
+
+    def terminal(v: Array) -> _Iterate:
+        key = v.tobytes()
+        if key not in cache:
+            it = _evaluate(model, block_len, x0, goal, v.reshape(shape))
+            if it is None:
+                raise RolloutError("a rollout failed inside the limited problem")
+            cache.clear()
+            cache[key] = it
+        return cache[key]
+
+    try:
+        result = minimize(lambda v: 0.5 * float(v @ v), np.clip(u0.ravel(), lower, upper), jac=lambda v: v,
+                          method="SLSQP", bounds=list(zip(lower, upper)),
+                          constraints=[{"type": "eq", "fun": lambda v: terminal(v).e, "jac": lambda v: terminal(v).S}],
+                          options={"ftol": 1e-16, "maxiter": _SLSQP_ITERATIONS})
+        return terminal(np.clip(np.asarray(result.x), lower, upper))
+    except RolloutError:
+        return None
+
+
+#: Iterations of SLSQP on the limited problem.
+_SLSQP_ITERATIONS = 300

@@ -496,8 +496,8 @@ def lm_step(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h,
 
 @jit
 def lm_solve(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h, mu_io, adaptive,
-             factor, max_steps, tol, X, Z, r_try, out):
-    """Levenberg-Marquardt iterations (eq. 15) from ``r``, in place.
+             factor, max_steps, tol, lower, upper, X, Z, r_try, out):
+    """Levenberg-Marquardt iterations (eq. 15) from ``r``, in place, within ``lower <= r[:, i] <= upper[i]``.
 
     Tries at most ``max_steps`` steps while ``||e|| > tol``. Each trial costs
     one rollout without sensitivities; only an accepted one (lower ``||e||``)
@@ -507,7 +507,8 @@ def lm_solve(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h
     After a successful step an adaptive ``mu`` falls by ``factor``.
     ``mu_io[0]`` is the damping of the first trial on entry and of the next
     one on exit. ``out = [||e|| before, ||e|| after, trials]``. Returns False
-    when the rollout from the entry ``r`` failed.
+    when the rollout from the entry ``r`` failed. Each trial is projected onto
+    the bounds (a projected LM step; ``r`` on entry must lie within them).
     """
     nx = 2 * n
     n_blocks = r.shape[0]
@@ -521,6 +522,9 @@ def lm_solve(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h
     tried = 0
     while tried < max_steps and res > tol:
         _damped_step(Z, e, r, mu, nx, r_try)
+        for b in range(n_blocks):
+            for i in range(r.shape[1]):
+                r_try[b, i] = min(max(r_try[b, i], lower[i]), upper[i])
         tried += 1
         ok = rollout(kind, mode, params, free, known, inp, n, x0, r_try, 1, substeps, h, False, X, Z)
         res_try = _residual(X, n_blocks, target, nx, e_try) if ok else np.inf

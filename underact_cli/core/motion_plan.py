@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from .discretization import DiscreteModel
 from .feedforward import FeedforwardPlan, implied_torques
 from .gains import Gain, initial_error_gain, tracking_gains
+from .limits import InputLimits
 from .models import Robot
 from .timing import Timing
 
@@ -73,6 +74,11 @@ class MotionPlan:
     def u_hat(self) -> Array:
         """The feedforward ``u_hat``, shape (m, n_u)."""
         return self.feedforward.u_hat
+
+    @property
+    def limits(self) -> InputLimits:
+        """The actuator limits the motion was planned within."""
+        return self.feedforward.limits
 
     @classmethod
     def from_feedforward(cls, robot: Robot, timing: Timing, feedforward: FeedforwardPlan, mu_EL: float,

@@ -7,12 +7,13 @@ state corrupted by measurement noise, and may saturate the input.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .discretization import DiscreteModel
+from .limits import InputLimits
 from .models import CartPole, PlanarArm, Robot
 
 Array = NDArray[np.float64]
@@ -85,13 +86,13 @@ class Plant:
     noise : ndarray, shape (N + 1, 2n)
         Measurement noise of every sample, drawn once so that every
         controller sees the same realisation.
-    input_limit : float or None
-        Saturation ``|u| <= input_limit`` of the applied input.
+    limits : InputLimits
+        The actuators' limits, at which the applied input saturates.
     """
 
     model: DiscreteModel
     noise: Array
-    input_limit: float | None = None
+    limits: InputLimits = field(default_factory=InputLimits)
 
     def measure(self, k: int, x: Array) -> Array:
         """The measured state at sample k.
@@ -121,11 +122,9 @@ class Plant:
         Returns
         -------
         ndarray, shape (n_u,)
-            ``u`` clipped to ``|u| <= input_limit``.
+            ``u`` clipped to the limits.
         """
-        if self.input_limit is None:
-            return u
-        return np.clip(u, -self.input_limit, self.input_limit)
+        return self.limits.saturate(u)
 
     def step(self, x: Array, u: Array) -> Array:
         """The state one sample later.

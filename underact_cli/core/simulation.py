@@ -48,6 +48,8 @@ class RunResult:
         compute time, horizon), see :func:`solver_statistics`.
     wall_time : float
         Wall time of the whole run [s].
+    clipped : int
+        Samples whose input the controller clipped to the plan's actuator limits.
     """
 
     controller: str
@@ -61,6 +63,7 @@ class RunResult:
     reason: str
     statistics: dict[str, Array] = field(default_factory=dict)
     wall_time: float = 0.0
+    clipped: int = 0
 
 
 def _divergence(x: Array, x_hat: Array, n: int, bound: float) -> str:
@@ -117,7 +120,7 @@ def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
     diverged = diverged_at >= 0
     final = np.full(n, np.nan) if diverged else X[N, :n] - plan.x_hat[N, :n]
     return RunResult(controller.name, plan.t, X, Y, U, final, diverged, diverged_at, reason,
-                     controller.statistics(), time.perf_counter() - t_start)
+                     controller.statistics(), time.perf_counter() - t_start, controller.clipped)
 
 
 def solver_statistics(statistics: dict[str, Array], T_S: float) -> dict[str, Any]:

@@ -1,0 +1,122 @@
+"""Actuator limits: the plan respects them as constraints at a KKT point, EL saturates and counts, NO
+optimises within them, and VI-B under an input limit converges once the model knows the limit."""
+
+from __future__ import annotations
+
+import functools
+
+import h5py
+import numpy as np
+import pytest
+
+import underact_cli as ua
+from underact_cli.core.discretization import DiscreteModel
+from underact_cli.core.limits import InputLimits
+from underact_cli.experiment import run_experiment
+from underact_cli.storage import read_plan_file, read_result
+
+from .conftest import CONFIGS, run_cli
+
+VI_B = CONFIGS / "paper_vi_b_2link.yaml"
+
+
+@functools.lru_cache(maxsize=None)
+def vi_b(*overrides: str):
+    config = ua.load_config(VI_B, list(overrides))
+    return config, ua.plan(config)
+
+
+def test_limits_saturate_per_joint_and_measure_the_excess():
+    limits = InputLimits(np.array([1.0, 2.0]))
+    u = np.array([[1.5, -3.0], [0.5, 1.0]])
+    assert np.array_equal(limits.saturate(u), [[1.0, -2.0], [0.5, 1.0]])
+    assert limits.excess(u) == pytest.approx(0.5)
+    assert limits.excess(limits.saturate(u)) == 0.0
+    assert InputLimits().saturate(u) is not u and np.array_equal(InputLimits().saturate(u), u)
+    with pytest.raises(ValueError):
+        InputLimits(np.array([1.0, 0.0]))
+
+
+@pytest.mark.slow
+def test_a_binding_limit_gives_a_kkt_point_of_the_limited_problem():
+    """VI-B's least-norm plan peaks at 6.70 rad/s^2; within 6.6 the plan is at the bound and satisfies the KKT
+    conditions of min ||u||^2 s.t. f(u) = goal, |u| <= 6.6, with multipliers of the right sign (checked here
+    from S alone, not by the planner's measure)."""
+    _, free = vi_b()
+    config, plan = vi_b("robot.input_limit=6.6")
+    u = plan.u_hat.ravel()
+    assert free.feedforward.solutions[0].peak_input > 6.6
+    assert np.max(np.abs(u)) <= 6.6 and np.max(np.abs(u)) == pytest.approx(6.6, rel=1e-12)
+    assert plan.feedforward.residual < 1e-10
+    assert np.linalg.norm(u) >= np.linalg.norm(free.u_hat) * (1 - 1e-12)
+    robot, timing = config.build_robot(), config.build_timing()
+    model = DiscreteModel(robot, timing.T_S, timing.substeps)
+    _, _, S = model.rollout(plan.feedforward.x_start, plan.u_hat, timing.samples_per_T)
+    active = np.flatnonzero(np.abs(u) >= 6.6 * (1 - 1e-9))
+    G = np.vstack([S, np.sign(u[active])[:, None] * np.eye(u.size)[active]])
+    multipliers, *_ = np.linalg.lstsq(G.T, -u, rcond=None)  # u + S^T lambda + sum nu_i sign(u_i) e_i = 0
+    assert np.linalg.norm(u + G.T @ multipliers) <= 1e-8 * np.linalg.norm(u)
+    assert np.all(multipliers[S.shape[0]:] >= -1e-8)  # the bounds push inward
+    assert plan.feedforward.stationarity <= 1e-8
+
+
+def test_a_limit_below_what_the_motion_needs_fails_naming_the_limit_and_the_motion(tmp_path):
+    result = run_cli("plan", str(VI_B), "-o", str(tmp_path / "p.h5"), "--set", "robot.input_limit=3")
+    assert result.returncode == 3 and "Traceback" not in result.stderr
+    message = result.stderr.strip()
+    assert "\n" not in message and "no plan within the actuator limits" in message
+    assert message.index("timing.m") < message.index("robot.input_limit (now 3.0)")
+    assert not (tmp_path / "p.h5").exists()
+
+
+@pytest.mark.slow
+def test_no_and_el_stay_within_the_limit_and_vi_b_converges_once_the_model_knows_it():
+    """With the plant saturating at 12 rad/s^2 but NO optimising as if the input were free, VI-B's NO diverges;
+    declared as robot.input_limit, NO optimises within it and converges. EL clips and counts the samples."""
+    config, plan = vi_b("robot.input_limit=12")
+    runs = run_experiment(config, plan, ["el", "no"]).runs
+    for run in runs.values():
+        assert np.max(np.abs(run.u)) <= 12.0
+    no = runs["no"]
+    assert not no.diverged and np.max(np.abs(np.degrees(no.final_error))) < 3.0
+    assert no.clipped == 0  # NO's inputs are within the limit by construction
+    unaware_config, unaware_plan = vi_b("perturbations.input_limit=12")
+    assert run_experiment(unaware_config, unaware_plan, ["no"]).runs["no"].diverged
+
+    el_config, el_plan = vi_b("robot.input_limit=7")
+    el = run_experiment(el_config, el_plan, ["el"]).runs["el"]
+    at_limit = int(np.sum(np.any(np.abs(el.u) == 7.0, axis=1)))
+    assert el.clipped > 0 and el.clipped == at_limit
+
+
+def test_the_bounded_lm_keeps_every_iterate_within_the_bounds_and_equals_the_free_one_when_they_are_loose():
+    config, plan = vi_b()
+    robot, timing = config.build_robot(), config.build_timing()
+    model = DiscreteModel(robot, timing.T_S, timing.substeps)
+    m_S = timing.m_S
+    x0 = plan.x_hat[0] + np.array([0.05, -0.05, 0.0, 0.0])
+    r0, target = plan.u_samples[:m_S], plan.x_hat[m_S]
+    free = model.lm_solve(x0, r0, target, 0.01, 30)
+    loose = model.lm_solve(x0, r0, target, 0.01, 30, limits=InputLimits(np.array([1e6])))
+    assert np.array_equal(free.r, loose.r)
+    bound = 0.9 * float(np.max(np.abs(free.r)))
+    tight = model.lm_solve(x0, r0, target, 0.01, 30, limits=InputLimits(np.array([bound])))
+    assert np.max(np.abs(tight.r)) <= bound
+    assert tight.residual_after < tight.residual_before
+    assert tight.residual_after > free.residual_after  # the bound costs accuracy
+
+
+@pytest.mark.slow
+def test_limit_keys_are_validated_and_stored(tmp_path):
+    bad = run_cli("plan", str(VI_B), "-o", str(tmp_path / "p.h5"), "--set", "robot.input_limit=[1, 2]")
+    assert bad.returncode != 0 and "robot.input_limit: has 2 values, the robot has 1 active joint" in bad.stderr
+    out = tmp_path / "s.h5"
+    assert run_cli("simulate", str(VI_B), "-o", str(out), "--set", "robot.input_limit=12",
+                   "--controllers", "el").returncode == 0
+    with h5py.File(out) as f:
+        assert np.array_equal(np.atleast_1d(f["plan"].attrs["input_limit"]), [12.0])
+        assert np.array_equal(np.atleast_1d(f["plant"].attrs["input_limit"]), [12.0])
+        clipped = int(f["runs/el"].attrs["clipped"])
+    assert read_result(out).runs["el"].clipped == clipped
+    stored = read_plan_file(out).feedforward
+    assert np.array_equal(stored.limits.input, [12.0])

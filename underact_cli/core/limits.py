@@ -1,0 +1,88 @@
+"""Actuator limits of the active joints.
+
+A limit bounds each active joint's input, ``|u_i| <= input_i`` (torque [N m;
+N for a cart] in torque mode, acceleration [rad/s^2; m/s^2] in acceleration
+mode). :meth:`InputLimits.saturate` is what an actuator with these limits
+applies; the planner treats them as constraints, NO as bounds of its
+optimisation (eq. 20).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class InputLimits:
+    """Symmetric limits per active joint; ``None`` for none.
+
+    Attributes
+    ----------
+    input : ndarray, shape (n_u,), or None
+        Bound on ``|u_i|`` [input units].
+    """
+
+    input: Array | None = None
+
+    def __post_init__(self) -> None:
+        if self.input is not None:
+            value = np.atleast_1d(np.asarray(self.input, dtype=float))
+            if not np.all(value > 0):
+                raise ValueError(f"input limits must be positive, got {value}")
+            object.__setattr__(self, "input", value)
+
+    @property
+    def any(self) -> bool:
+        """Whether any limit is set."""
+        return self.input is not None
+
+    def bounds(self, n_u: int) -> tuple[Array, Array]:
+        """Lower and upper bounds on the input (infinite where there is no limit).
+
+        Parameters
+        ----------
+        n_u : int
+            Inputs.
+
+        Returns
+        -------
+        lower, upper : ndarray, shape (n_u,)
+        """
+        upper = np.full(n_u, np.inf) if self.input is None else np.broadcast_to(self.input, (n_u,)).astype(float)
+        return -upper, upper
+
+    def saturate(self, u: Array) -> Array:
+        """The input an actuator with these limits applies.
+
+        Parameters
+        ----------
+        u : ndarray, shape (n_u,) or (N, n_u)
+            Requested inputs.
+
+        Returns
+        -------
+        ndarray, the shape of ``u``
+        """
+        lower, upper = self.bounds(np.shape(u)[-1])
+        return np.clip(u, lower, upper)
+
+    def excess(self, u: Array) -> float:
+        """The largest excess of ``|u|`` over the limits, relative to the limit (0 within them).
+
+        Parameters
+        ----------
+        u : ndarray, shape (N, n_u)
+            Inputs.
+
+        Returns
+        -------
+        float
+        """
+        if self.input is None:
+            return 0.0
+        return max(float(np.max(np.abs(u) / self.input)) - 1.0, 0.0)
