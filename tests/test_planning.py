@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -269,3 +270,35 @@ def test_default_planning_finds_the_best_solution_of_the_exhaustive_search(name)
     plan = ua.plan(config)
     assert np.linalg.norm(plan.u_hat) <= best * 1.001
     assert plan.feedforward.stationarity <= 1e-8
+
+
+def test_the_wide_search_runs_only_where_no_first_attempt_converged_and_the_budget_stops_the_rounds():
+    """VI-B with 3 iterations per first attempt converges nowhere; the wide search's long attempts then
+    find a plan, and the search that follows keeps their length. Without wide rounds, or with no time left
+    after the first attempts, the plan fails after the first attempts alone."""
+    config = ua.load_config(CONFIGS / "paper_vi_b_2link.yaml")
+    robot, timing = config.build_robot(), config.build_timing()
+    settings = PlanningSettings(max_iterations=3, random_starts=2, continuation_stages=2, wide_iterations=200,
+                                search_rounds=1, round_starts=4)
+    first = 1 + settings.random_starts + 1 + 1  # zero, random starts, goal and friction continuation
+    plan = plan_feedforward(robot, timing, config.q_start, config.q_goal, settings)
+    strategies = [a.strategy for a in plan.attempts]
+    assert not any(a.converged for a in plan.attempts[:first])
+    assert strategies[first].startswith("wide search round 1")
+    assert plan.residual < settings.tolerance and plan.stationarity <= 1e-8
+    assert max(a.iterations for a in plan.attempts[first:]) > settings.max_iterations  # the long attempts
+    for cut in ({"wide_rounds": 0}, {"time_budget": 1e-9}):
+        with pytest.raises(PlanningError) as exc:
+            plan_feedforward(robot, timing, config.q_start, config.q_goal, replace(settings, **cut))
+        assert f"after {first} attempts" in str(exc.value)
+
+
+def test_every_listed_local_solution_is_a_kkt_point(planned):
+    """Measured here from S at each solution: u in the row space of S to 1e-8."""
+    config, plan = planned
+    robot, timing = config.build_robot(), config.build_timing()
+    model = DiscreteModel(robot, timing.T_S, timing.substeps)
+    for solution in plan.feedforward.solutions:
+        _, _, S = model.rollout(plan.feedforward.x_start, solution.u, timing.samples_per_T)
+        u = solution.u.ravel()
+        assert np.linalg.norm(u - np.linalg.lstsq(S, S @ u, rcond=None)[0]) <= 1e-8 * np.linalg.norm(u)

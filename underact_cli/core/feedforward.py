@@ -20,10 +20,13 @@ plain iterations from a cold start can fail (the 3-link 90 deg turn does).
 :func:`plan_feedforward` therefore tries: the direct problem from zero and
 from seeded random starts, continuation in the goal (stepping the goal from
 the start to its value and reusing each solution), continuation in the dry
-friction (stepping it from 0 to its value) when nothing else converged, and
-then rounds of hops from the best solution (:func:`_search`). It keeps the
-converged solution of smallest norm, reports how it was found, and lists the
-distinct local solutions.
+friction (stepping it from 0 to its value) when nothing else converged, a
+wider search at larger scales when still nothing did (:func:`_wide_search`),
+and then rounds of hops from the best solution (:func:`_search`). It keeps the
+converged solution of smallest norm among those at a KKT point (stationarity
+at most :data:`KKT_TOLERANCE`), reports how it was found, and lists the
+distinct local solutions of those points. With actuator limits, SLSQP then
+solves the limited problem from them (:func:`_within_limits`).
 """
 
 from __future__ import annotations
@@ -397,6 +400,8 @@ def _better(trial: _Iterate, cur: _Iterate) -> bool:
     return norm <= cur_norm * (1.0 + _ROUNDING) and stationarity(trial.S, trial.u) < stationarity(cur.S, cur.u)
 
 
+#: Stationarity up to which a converged attempt counts as a first-order optimal (KKT) point.
+KKT_TOLERANCE = 1e-8
 #: Minimum-norm Newton corrections that :func:`_project` takes at most.
 _PROJECTION_STEPS = 8
 #: Relative step of the central differences of the Lagrangian's gradient.
@@ -529,8 +534,10 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
         at_zero = _evaluate(model, block_len, x0, xg, np.zeros(shape))
         raise _failure(robot, attempts, x0[:n], xg[:n], settings.tolerance,
                        at_zero.residual if at_zero is not None else np.inf)
-    best = min(converged, key=lambda a: a.norm)
-    solutions = local_solutions(robot, timing, model, x0, converged)
+    # first-order optimal points where there are any (a minimum-norm phase may stop short of one)
+    optimal = [a for a in converged if a.stationarity <= KKT_TOLERANCE] or converged
+    best = min(optimal, key=lambda a: a.norm)
+    solutions = local_solutions(robot, timing, model, x0, optimal)
     plan = FeedforwardPlan(best.u, x0, xg, best.residual, best.strategy, best.stationarity, attempts, solutions)
     if limits is None or not limits.any:
         return plan
