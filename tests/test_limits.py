@@ -120,3 +120,15 @@ def test_limit_keys_are_validated_and_stored(tmp_path):
     assert read_result(out).runs["el"].clipped == clipped
     stored = read_plan_file(out).feedforward
     assert np.array_equal(stored.limits.input, [12.0])
+
+
+@pytest.mark.slow
+def test_plan_prints_the_limit_and_lists_the_unlimited_solutions_apart_from_u_hat(tmp_path):
+    result = run_cli("plan", str(VI_B), "-o", str(tmp_path / "p.h5"), "--set", "robot.input_limit=6.6")
+    assert result.returncode == 0, result.stderr
+    out = result.stdout
+    assert "|u| <= 6.6 rad/s^2 (robot.input_limit)" in out
+    assert "local solutions without the input limit" in out
+    solutions = out.split("local solutions", 1)[1]
+    assert "u_hat" not in solutions  # the limited u_hat is none of them
+    assert "6.704" in solutions  # the least-norm solution's peak, above the limit

@@ -112,7 +112,10 @@ def _print_plan_summary(cfg: ExperimentConfig, result: Any, out: Path) -> None:
 
     t, ff = result.timing, result.feedforward
     cond = np.array([g.condition for g in result.gains])
-    unit = "rad/s^2 (acceleration)" if cfg.robot.input == "acceleration" else "N m (torque)"
+    cart = cfg.robot.kind == "cart_pole"
+    torque_unit = "N" if cart else "N m"
+    input_unit = ("m/s^2" if cart else "rad/s^2") if cfg.robot.input == "acceleration" else torque_unit
+    unit = f"{input_unit} ({'acceleration' if cfg.robot.input == 'acceleration' else 'force' if cart else 'torque'})"
     table = Table(title=f"plan: {cfg.name}", show_header=False)
     table.add_column(style="bold")
     table.add_column()
@@ -124,7 +127,9 @@ def _print_plan_summary(cfg: ExperimentConfig, result: Any, out: Path) -> None:
     table.add_row("u_hat range", f"{_fmt_range(ff.u_hat)} {unit}")
     table.add_row("|u_hat|", f"{np.linalg.norm(ff.u_hat):.4g} (min-norm stationarity {ff.stationarity:.1e})")
     if cfg.robot.input == "acceleration":
-        table.add_row("implied torque", f"{_fmt_range(result.torque_hat)} N m")
+        table.add_row("implied force" if cart else "implied torque", f"{_fmt_range(result.torque_hat)} {torque_unit}")
+    if ff.limits.input is not None:
+        table.add_row("input limit", f"|u| <= {_fmt_limit(ff.limits.input)} {input_unit} (robot.input_limit)")
     table.add_row("cond(S_j)", f"min {cond.min():.3g}, median {np.median(cond):.3g}, max {cond.max():.3g}")
     table.add_row("cond(S) one-shot", f"{result.initial_gain.condition:.3g}")
     table.add_row("mu_EL", f"{result.mu_EL:g}")
@@ -133,7 +138,11 @@ def _print_plan_summary(cfg: ExperimentConfig, result: Any, out: Path) -> None:
     table.add_row("RK4 error at m T", f"{np.max(error):.2g} (deg; m for a cart) against {FINER}x timing.substeps")
     table.add_row("written", str(out))
     console.print(table)
-    console.print(_solutions_table(ff, unit.split()[0], "N" if cfg.robot.kind == "cart_pole" else "N m"))
+    console.print(_solutions_table(ff, input_unit, torque_unit))
+
+
+def _fmt_limit(values: np.ndarray) -> str:
+    return f"{values[0]:g}" if np.all(values == values[0]) else ", ".join(f"{v:g}" for v in values)
 
 
 #: Local solutions that ``underact plan`` lists.
@@ -142,13 +151,15 @@ SOLUTIONS_LISTED = 5
 
 def _solutions_table(ff: Any, unit: str, torque_unit: str) -> Table:
     """The best distinct local solutions that the attempts found."""
-    t = Table(title=f"local solutions: {len(ff.solutions)} distinct among "
+    limited = " without the input limit" if ff.limits.input is not None else ""
+    t = Table(title=f"local solutions{limited}: {len(ff.solutions)} distinct among "
                     f"{sum(a.converged for a in ff.attempts)} converged attempts", title_justify="left")
-    for column in ("", "|u|", f"peak |u| [{unit}]", f"peak |torque| [{torque_unit}]", "attempts"):
+    for column in ("", "|u|", f"peak |u| [{unit}]", f"peak |{'force' if torque_unit == 'N' else 'torque'}| "
+                   f"[{torque_unit}]", "attempts"):
         t.add_column(escape(column), justify="right")
     for i, s in enumerate(ff.solutions[:SOLUTIONS_LISTED]):
-        t.add_row("u_hat" if i == 0 else str(i + 1), f"{s.norm:.5g}", f"{s.peak_input:.4g}", f"{s.peak_torque:.4g}",
-                  str(s.attempts))
+        t.add_row("u_hat" if np.array_equal(s.u, ff.u_hat) else str(i + 1), f"{s.norm:.5g}", f"{s.peak_input:.4g}",
+                  f"{s.peak_torque:.4g}", str(s.attempts))
     return t
 
 
