@@ -207,3 +207,18 @@ def test_a_sweep_over_a_moved_key_names_its_new_place(tmp_path):
                                     "axes": [{"key": "controllers.mu_EL", "values": [0.1]}]}))
     with pytest.raises(ConfigError, match="controllers.mu_EL: no such key; it is now controllers.el.mu"):
         load_sweep(path)
+
+
+def test_a_key_given_twice_is_an_error_naming_the_key_and_line(tmp_path):
+    path = tmp_path / "twice.yaml"
+    path.write_text(BASE.read_text() + "\nname: again\n")
+    proc = run_cli("plan", str(path), "-o", str(tmp_path / "o.h5"))
+    assert_one_line_error(proc, str(path), "duplicate key 'name'", "line")
+
+
+def test_text_with_brackets_is_printed_as_it_is(tmp_path):
+    """User text goes to the terminal escaped: rich would read [b] as markup and drop it."""
+    path = tmp_path / "[b]x.yaml"
+    path.write_text(BASE.read_text())
+    proc = run_cli("plan", str(path), "--set", "timing.m=-1", "-o", str(tmp_path / "o.h5"))
+    assert_one_line_error(proc, str(path), "timing.m")

@@ -46,7 +46,7 @@ def _one_line_errors(func: Callable[..., Any]) -> Callable[..., Any]:
         except UnderactError as exc:
             source = kwargs.get("config")  # the core's errors know no file: name the config's
             prefix = f"{source}: " if source is not None and not exc.names_file else ""
-            err_console.print(f"[bold red]error:[/] {prefix}{exc}", highlight=False, soft_wrap=True)
+            err_console.print(f"[bold red]error:[/] {escape(f'{prefix}{exc}')}", highlight=False, soft_wrap=True)
             raise typer.Exit(exc.exit_code) from None
         except KeyboardInterrupt:
             err_console.print("[bold red]error:[/] interrupted; no result file was written", highlight=False)
@@ -195,13 +195,13 @@ def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAM
     content = run_content(cfg, result.runs)
     console.print(error_table(content, cfg.name))
     if cfg.reference:
-        console.print(f"paper: {cfg.reference.source}", highlight=False)
+        console.print(f"paper: {escape(cfg.reference.source)}", highlight=False)
     for name in online_sections(content):
         s = content[name]
         console.print(f"{name.upper()}: {s['iterations_median']:.0f} LM steps per sample (max {s['iterations_max']}), "
                       f"compute {s['compute_median_ms']:.2f} ms median, {s['compute_max_ms']:.2f} ms max per "
                       f"sample, T_S = {s['T_S_ms']:.1f} ms ({s['deadline_misses']} samples over it)")
-    console.print(f"written {out}")
+    console.print(f"written {escape(str(out))}", highlight=False)
 
 
 def _reuse_plan(cfg: ExperimentConfig, path: Path) -> Any:
@@ -245,7 +245,7 @@ def report(result: Annotated[Path, typer.Argument(help="Result file (HDF5) of un
 
             paths.append(write_animation(data, plots / "arm_motion.gif"))
         for path in paths:
-            err_console.print(f"wrote {path}", highlight=False)
+            err_console.print(f"wrote {escape(str(path))}", highlight=False)
     elif gif:
         raise UnderactError("--gif: needs --plots DIR")
 
@@ -287,7 +287,7 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
     # the bar appears with the first progress report, after the checks of the output and journal
     bar = Progress(*columns, console=err_console, transient=False)
     plural = "s" * (n_workers != 1)
-    task = bar.add_task(f"{sw.config.name} ({executor}, {n_workers} worker{plural})", total=len(sw.points),
+    task = bar.add_task(f"{escape(sw.config.name)} ({executor}, {n_workers} worker{plural})", total=len(sw.points),
                         failures=0)
 
     def update(p: Any) -> None:
@@ -311,7 +311,7 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
     from .report import render_sweep, sweep_summary
     from .storage import read_sweep
 
-    console.print(f"{len(records)} points, {failed} failed; written {out}")
+    console.print(f"{len(records)} points, {failed} failed; written {escape(str(out))}", highlight=False)
     console.print(render_sweep(sweep_summary(read_sweep(out)), "table"))
 
 

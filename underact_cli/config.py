@@ -354,7 +354,17 @@ class ExperimentConfig(Strict):
 # -- loading ---------------------------------------------------------------------
 class _Loader(yaml.SafeLoader):
     """Safe YAML loader with YAML 1.2 booleans: only true/false, so that the
-    controller key ``no:`` stays a string (YAML 1.1 reads it as False)."""
+    controller key ``no:`` stays a string (YAML 1.1 reads it as False); a key
+    given twice in one mapping is an error (PyYAML would keep the last)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict[Any, Any]:
+        seen: set[Any] = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)  # type: ignore[no-untyped-call]
+            if key in seen:
+                raise yaml.constructor.ConstructorError(None, None, f"duplicate key {key!r}", key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep=deep)
 
 
 _Loader.yaml_implicit_resolvers = {
