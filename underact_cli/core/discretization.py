@@ -226,11 +226,12 @@ class DiscreteModel:
 
         At most ``max_steps`` steps are tried; a step is taken only if it lowers
         the residual. With ``limits`` every iterate stays within them: ``r`` is
-        clipped to them first and every step is projected onto them. With ``adaptive`` (Marquardt) ``mu`` falls by ``factor``
-        after a successful step and rises by it after a failed one, which is
-        retried; with fixed ``mu`` a failed step ends the iterations. A trial
-        costs one rollout without sensitivities and a small solve; an accepted
-        step also one rollout with ``S`` at its new point.
+        clipped to them first and every step is projected onto them. With
+        ``adaptive`` (Marquardt) ``mu`` falls by ``factor`` after a successful
+        step and rises by it after a failed one, which is retried; with fixed
+        ``mu`` a failed step ends the iterations. A trial costs one rollout
+        without sensitivities and a small solve; an accepted step also one
+        rollout with ``S`` at its new point.
 
         Parameters
         ----------
