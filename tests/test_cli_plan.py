@@ -9,7 +9,7 @@ import yaml
 
 import underact_cli as ua
 
-from .conftest import CONFIGS, documented_datasets, run_cli, shape_of
+from .conftest import CONFIGS, assert_one_line_error, documented_datasets, run_cli, shape_of
 
 pytestmark = pytest.mark.slow  # the command line on whole experiments
 
@@ -118,3 +118,11 @@ def test_planning_does_not_depend_on_the_number_of_workers(tmp_path):
     with h5py.File(files["1"], "r") as a, h5py.File(files["2"], "r") as b:
         np.testing.assert_array_equal(a["plan/u_hat"][()], b["plan/u_hat"][()])
         np.testing.assert_array_equal(a["plan/attempts/u"][()], b["plan/attempts/u"][()])
+
+
+@pytest.mark.parametrize("command", ["plan", "simulate", "sweep"])
+def test_zero_workers_is_one_line(command, tmp_path):
+    target = CONFIGS / ("paper_vi_b_2link.yaml" if command != "sweep" else "sweeps/mu_vi_b.yaml")
+    proc = run_cli(command, str(target), "-j", "0", "-o", str(tmp_path / "o.h5"))
+    assert_one_line_error(proc, "-j/--workers: at least 1 worker process, got 0")
+    assert list(tmp_path.iterdir()) == []

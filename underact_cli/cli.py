@@ -55,13 +55,16 @@ def _one_line_errors(func: Callable[..., Any]) -> Callable[..., Any]:
     return wrapper
 
 
-WorkersOption = Annotated[Optional[int], typer.Option("--workers", "-j", min=1,
+WorkersOption = Annotated[Optional[int], typer.Option("--workers", "-j",
                                                       help="Parallel worker processes (default: the cores).")]
 
 
 def _workers(workers: int | None) -> int:
+    """The number of worker processes: ``-j`` (at least 1), or the cores."""
     import os
 
+    if workers is not None and workers < 1:
+        raise UnderactError(f"-j/--workers: at least 1 worker process, got {workers}")
     return workers or os.cpu_count() or 1
 
 
