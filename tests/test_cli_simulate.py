@@ -10,7 +10,7 @@ import yaml
 import underact_cli as ua
 from underact_cli.storage import save_plan
 
-from .conftest import CONFIGS, documented_datasets, paper_plan, run_cli, shape_of
+from .conftest import CONFIGS, assert_one_line_error, documented_datasets, paper_plan, run_cli, shape_of
 
 pytestmark = pytest.mark.slow  # the command line on whole experiments
 
@@ -144,3 +144,16 @@ def test_bad_simulate_input_gives_one_line(args, message, tmp_path):
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert proc.returncode == 2 and len(lines) == 1 and message in lines[0], proc.stderr
     assert not out.exists()
+
+
+def test_an_unknown_controller_on_the_command_line_is_blamed_on_the_option(tmp_path):
+    proc = run_cli("simulate", str(CONFIGS / "paper_vi_b_2link.yaml"), "--controllers", "ff,xx",
+                   "-o", str(tmp_path / "o.h5"))
+    assert_one_line_error(proc, "--controllers: unknown controller 'xx'", "ff, el, el_initial, no")
+    assert "paper_vi_b_2link.yaml" not in proc.stderr and list(tmp_path.iterdir()) == []
+
+
+def test_gif_without_plots_fails_before_printing_the_report(tmp_path):
+    proc = run_cli("report", str(tmp_path / "never_read.h5"), "--gif")
+    assert_one_line_error(proc, "--gif: needs --plots DIR")
+    assert proc.stdout == ""

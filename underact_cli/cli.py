@@ -183,7 +183,12 @@ def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAM
 
     overrides = list(set_ or [])
     if controllers is not None:
-        overrides.append(f"simulation.controllers=[{controllers}]")
+        names = [name.strip() for name in controllers.split(",")]
+        unknown = [name for name in names if name not in CONTROLLER_NAMES]
+        if unknown or not controllers.strip():
+            raise UnderactError(f"--controllers: unknown controller {unknown[0] if unknown else controllers!r}; "
+                                f"expected a comma-separated list of {', '.join(CONTROLLER_NAMES)}")
+        overrides.append(f"simulation.controllers=[{', '.join(names)}]")
     cfg = load_config(config, overrides)
     out = output or _default_output(cfg, "simulation")
     if plan_file is not None:
@@ -233,6 +238,8 @@ def report(result: Annotated[Path, typer.Argument(help="Result file (HDF5) of un
 
     if format_ not in FORMATS:
         raise UnderactError(f"--format: expected one of {', '.join(FORMATS)} (got {format_!r})")
+    if gif and plots is None:
+        raise UnderactError("--gif: needs --plots DIR")
     if result_kind(result) == "sweep":
         data: Any = read_sweep(result)
         emit(console, render_sweep(sweep_summary(data), format_))
@@ -249,8 +256,6 @@ def report(result: Annotated[Path, typer.Argument(help="Result file (HDF5) of un
             paths.append(write_animation(data, plots / "arm_motion.gif"))
         for path in paths:
             err_console.print(f"wrote {escape(str(path))}", highlight=False)
-    elif gif:
-        raise UnderactError("--gif: needs --plots DIR")
 
 
 @app.command()
