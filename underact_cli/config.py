@@ -174,7 +174,7 @@ class PlanningConfig(Strict):
     tolerance: PositiveFloat = 1e-10
     max_iterations: PositiveInt = 200
     random_starts: int = Field(6, ge=0)
-    seed: int = 0
+    seed: int = Field(0, ge=0, description="seed of the random starts")
     start_scale: PositiveFloat | None = None
     continuation_stages: PositiveInt = 6
     stall_window: PositiveInt = Field(25, description="iterations over which a stalled attempt is detected")
@@ -236,7 +236,7 @@ class PerturbationsConfig(Strict):
     plant: PlantConfig = PlantConfig()
     noise: NoiseConfig = NoiseConfig()
     input_limit: PositiveFloat | None = None
-    seed: int = 0
+    seed: int = Field(0, ge=0, description="seed of the measurement noise")
 
 
 class SimulationConfig(Strict):

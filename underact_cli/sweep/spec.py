@@ -96,7 +96,7 @@ class RandomSamples(Strict):
     """Monte Carlo: ``samples`` draws of every key, reproducible for ``seed``."""
 
     samples: PositiveInt
-    seed: int = 0
+    seed: int = Field(0, ge=0)
     keys: list[Distribution] = Field(min_length=1)
 
 
