@@ -61,7 +61,8 @@ BAD_FILES = {
                                        "robot.input_limit.0: Input should be greater than 0"),
     "fewer input values than states": (set_(["timing", "m"], 3),
                                        "timing.m: 3 input values of 1 active joint cannot steer the 4 states"),
-    "negative noise seed": (set_(["perturbations", "seed"], -1), "perturbations.seed: Input should be greater than or equal to 0"),
+    "negative noise seed": (set_(["perturbations", "seed"], -1),
+                            "perturbations.seed: Input should be greater than or equal to 0"),
     "zero planning time budget": (set_(["planning"], {"time_budget": 0}),
                                   "planning.time_budget: Input should be greater than 0"),
 }
