@@ -63,6 +63,12 @@ BAD_FILES = {
                                        "timing.m: 3 input values of 1 active joint cannot steer the 4 states"),
     "negative noise seed": (set_(["perturbations", "seed"], -1),
                             "perturbations.seed: Input should be greater than or equal to 0"),
+    "plant mass made negative": (set_(["perturbations", "plant"], {"scale": {"mass": [1.0, -1.0]}}),
+                                 "perturbations.plant.scale.mass: makes the plant's link 2 mass -1; it must be positive"),
+    "plant friction made negative": (set_(["perturbations", "plant"], {"offset": {"dry": -1.0}}),
+                                     "perturbations.plant.offset.dry: makes the plant's link 1 dry"),
+    "centre of mass beyond the link": (set_(["robot", "links", 0, "com"], 0.5),
+                                       "robot.links.0: com: 0.5 m lies beyond the link's length 0.4 m"),
     "zero planning time budget": (set_(["planning"], {"time_budget": 0}),
                                   "planning.time_budget: Input should be greater than 0"),
 }

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import re
 from pathlib import Path
+from collections.abc import Iterator
 from typing import TYPE_CHECKING, Annotated, Any, Literal, Union
 
 import numpy as np
@@ -24,6 +25,7 @@ from pydantic import (Field, NonNegativeFloat, PositiveFloat, PositiveInt, Valid
 from .core.feedforward import PlanningSettings
 from .core.limits import InputLimits
 from .core.models import CartPole, Link, PlanarArm, Robot
+from .core.plant import CART_POLE_FIELDS, MISMATCH_PARAMETERS, perturbed_robot
 from .core.timing import Timing
 from .errors import ConfigError
 from .registry import CONTROLLERS, ControllerName
@@ -42,6 +44,12 @@ class LinkConfig(Strict):
     joint: Literal["active", "passive"]
     viscous: NonNegativeFloat = Field(0.0, description="[N m s/rad]")
     dry: NonNegativeFloat = Field(0.0, description="Coulomb friction [N m]")
+
+    @model_validator(mode="after")
+    def _com_on_the_link(self) -> LinkConfig:
+        if self.com > self.length:
+            raise ValueError(f"com: {self.com:g} m lies beyond the link's length {self.length:g} m")
+        return self
 
 
 PerActive = PositiveFloat | list[PositiveFloat]
@@ -293,7 +301,20 @@ class ExperimentConfig(Strict):
                     if isinstance(value, list) and len(value) != n:
                         raise ValueError(f"perturbations.plant.{part}.{name}: has {len(value)} values, "
                                          f"the robot has {n} links")
+        self._physical_plant()
         return self
+
+    def _physical_plant(self) -> None:
+        """The perturbed plant's parameters are physical: masses and lengths positive, the rest non-negative."""
+        plant = self.perturbations.plant
+        robot = perturbed_robot(self.build_robot(), plant.scale.model_dump(), plant.offset.model_dump())
+        for parameter, joint, value in _plant_parameters(robot):
+            positive = parameter in ("mass", "length")
+            if value > 0 or (value == 0 and not positive):
+                continue
+            key = "scale" if getattr(plant.scale, parameter) is not None else "offset"
+            raise ValueError(f"perturbations.plant.{key}.{parameter}: makes the plant's {joint} {parameter} "
+                             f"{value:g}; it must be {'positive' if positive else 'non-negative'}")
 
     # -- derived objects --------------------------------------------------------
     def build_robot(self) -> Robot:
@@ -349,6 +370,19 @@ class ExperimentConfig(Strict):
     @property
     def q_goal(self) -> np.ndarray:
         return self.to_si(self.motion.goal)
+
+
+def _plant_parameters(robot: Robot) -> Iterator[tuple[str, str, float]]:
+    """(parameter, joint, value) of every parameter a mismatch may change."""
+    if isinstance(robot, PlanarArm):
+        for i, link in enumerate(robot.links):
+            for parameter in MISMATCH_PARAMETERS:
+                yield parameter, f"link {i + 1}", float(getattr(link, parameter))
+        return
+    for parameter, fields in CART_POLE_FIELDS.items():
+        for joint, name in zip(("cart", "pole"), fields):
+            if name is not None:
+                yield parameter, joint, float(getattr(robot, name))
 
 
 # -- loading ---------------------------------------------------------------------

@@ -22,7 +22,8 @@ Array = NDArray[np.float64]
 #: is the cart, joint 1 the pole).
 MISMATCH_PARAMETERS = ("mass", "inertia", "length", "com", "viscous", "dry")
 
-_CART_POLE_FIELDS = {  # parameter -> (cart field, pole field); None: no such parameter
+#: The cart-pole fields of each mismatch parameter: (cart field, pole field), None where there is none.
+CART_POLE_FIELDS = {
     "mass": ("cart_mass", "pole_mass"),
     "inertia": (None, "pole_inertia"),
     "length": (None, "pole_length"),
@@ -68,7 +69,7 @@ def perturbed_robot(robot: Robot, scale: dict[str, float | list[float] | None],
         return replace(robot, links=links)
     assert isinstance(robot, CartPole)
     changes = {}
-    for p, fields in _CART_POLE_FIELDS.items():
+    for p, fields in CART_POLE_FIELDS.items():
         for i, name in enumerate(fields):
             if name is not None:
                 changes[name] = factors[p][i] * getattr(robot, name) + adds[p][i]
