@@ -68,7 +68,9 @@ BAD_FILES = {
     "plant friction made negative": (set_(["perturbations", "plant"], {"offset": {"dry": -1.0}}),
                                      "perturbations.plant.offset.dry: makes the plant's link 1 dry"),
     "centre of mass beyond the link": (set_(["robot", "links", 0, "com"], 0.5),
-                                       "robot.links.0: com: 0.5 m lies beyond the link's length 0.4 m"),
+                                       "robot.links.0.com: 0.5 m lies beyond the link's length 0.4 m"),
+    "boolean for a number": (set_(["robot", "links", 0, "mass"], True),
+                             "robot.links.0.mass: expected a number, not the boolean true"),
     "zero planning time budget": (set_(["planning"], {"time_budget": 0}),
                                   "planning.time_budget: Input should be greater than 0"),
 }

@@ -522,6 +522,11 @@ def validation_message(source: str, err: ValidationError) -> str:
     first = max((e for e in errors if keys(e)[:len(keys(errors[0]))] == keys(errors[0])), key=lambda e: len(e["loc"]))
     loc = keys(first)
     msg = first["msg"].removeprefix("Value error, ")
+    named = re.match(r"([a-z_][a-z0-9_]*(?:\.[a-z0-9_]+)*): (.*)", msg)
+    if named:  # a validator's message that names its key: absolute, or relative to where it ran
+        path = named.group(1).split(".")
+        loc = path if path[:len(loc)] == loc and len(path) > 1 else loc + path
+        msg = named.group(2)
     if first["type"] == "extra_forbidden":
         msg = "unknown key" + moved_key_hint(".".join(loc))
     elif "input" in first and first["type"] not in ("missing",) and not isinstance(first["input"], dict):
