@@ -126,3 +126,39 @@ def test_zero_workers_is_one_line(command, tmp_path):
     proc = run_cli(command, str(target), "-j", "0", "-o", str(tmp_path / "o.h5"))
     assert_one_line_error(proc, "-j/--workers: at least 1 worker process, got 0")
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", ["plan", "simulate"])
+def test_an_output_that_cannot_be_written_is_refused_before_planning(command, tmp_path):
+    folder = tmp_path / "a_folder"
+    folder.mkdir()
+    a_file = tmp_path / "a_file"
+    a_file.write_text("")
+    config = str(CONFIGS / "paper_vi_a_3link.yaml")  # plans for seconds: refused before that
+    for output, message in ((folder, "is a directory; the output must be a file"),
+                            (a_file / "x.h5", "is a file, not a folder")):
+        proc = run_cli(command, config, "-o", str(output))
+        assert_one_line_error(proc, str(output), message)
+        assert "planning" not in proc.stdout
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file", "a_folder"]
+
+
+def test_report_plots_onto_a_file_is_refused_before_the_report(tmp_path):
+    a_file = tmp_path / "figures"
+    a_file.write_text("")
+    proc = run_cli("report", str(tmp_path / "missing.h5"), "--plots", str(a_file))
+    assert_one_line_error(proc, "is a file; the output must be a folder")
+
+
+def test_a_write_that_fails_midway_leaves_nothing_and_is_one_error(tmp_path):
+    import errno
+
+    from underact_cli.errors import OutputError
+    from underact_cli.storage import atomic_h5
+
+    target = tmp_path / "out.h5"
+    with pytest.raises(OutputError, match="No space left on device"):
+        with atomic_h5(target) as f:
+            f["x"] = np.zeros(10)
+            raise OSError(errno.ENOSPC, "No space left on device")
+    assert list(tmp_path.iterdir()) == []

@@ -101,10 +101,11 @@ def _fmt_range(values: np.ndarray) -> str:
 def plan(config: Annotated[Path, typer.Argument(help="Experiment config (YAML).")],
          output: OutOption = None, set_: SetOption = None, workers: WorkersOption = None) -> None:
     """Plan the feedforward, the ideal trajectory and the EL gains; write them to HDF5."""
-    from .storage import save_plan
+    from .storage import check_output, save_plan
 
     cfg = load_config(config, set_ or [])
     out = output or _default_output(cfg, "plan")
+    check_output(out)
     result = _plan(cfg, _workers(workers))
     save_plan(out, cfg, str(config), result)
     _print_plan_summary(cfg, result, out)
@@ -179,7 +180,7 @@ def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAM
              set_: SetOption = None, workers: WorkersOption = None) -> None:
     """Run FF, EL and NO on the perturbed plant; write every run to HDF5 and print the final errors."""
     from .experiment import run_experiment
-    from .storage import save_simulation
+    from .storage import check_output, save_simulation
 
     overrides = list(set_ or [])
     if controllers is not None:
@@ -191,6 +192,7 @@ def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAM
         overrides.append(f"simulation.controllers=[{', '.join(names)}]")
     cfg = load_config(config, overrides)
     out = output or _default_output(cfg, "simulation")
+    check_output(out)
     if plan_file is not None:
         motion_plan = _reuse_plan(cfg, plan_file)
     else:
@@ -234,12 +236,14 @@ def report(result: Annotated[Path, typer.Argument(help="Result file (HDF5) of un
            = False) -> None:
     """Print the paper-style tables of a result file (no recomputation); optionally write its figures."""
     from .report import FORMATS, emit, render, render_sweep, summarize, sweep_summary
-    from .storage import SweepData, read_result, read_sweep, result_kind
+    from .storage import SweepData, check_output, read_result, read_sweep, result_kind
 
     if format_ not in FORMATS:
         raise UnderactError(f"--format: expected one of {', '.join(FORMATS)} (got {format_!r})")
     if gif and plots is None:
         raise UnderactError("--gif: needs --plots DIR")
+    if plots is not None:
+        check_output(plots, directory=True)
     if result_kind(result) == "sweep":
         data: Any = read_sweep(result)
         emit(console, render_sweep(sweep_summary(data), format_))
@@ -277,6 +281,7 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, \
         TimeRemainingColumn
 
+    from .storage import check_output
     from .sweep import load_sweep, run_sweep
 
     if executor not in ("local", "dask"):
@@ -285,6 +290,7 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
         raise UnderactError("--scheduler: needs --executor dask")
     sw = load_sweep(sweep_file)
     out = output or Path("results") / f"{sw.config.name}_sweep.h5"
+    check_output(out)
     if dry_run:
         console.print(_points_table(sw, out))
         return

@@ -19,6 +19,10 @@ class ResultFileError(UnderactError):
     """A result file is missing, not underact's, of another layout, or lacks a dataset."""
 
 
+class OutputError(UnderactError):
+    """An output cannot be written where it was asked for (a directory, no permission, a full disk)."""
+
+
 class Interrupted(UnderactError):
     """The user stopped a run (Ctrl-C); the message says what was kept."""
 

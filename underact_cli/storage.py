@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import os
 import sys
+import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -37,7 +38,7 @@ from .core.limits import InputLimits
 from .core.motion_plan import MotionPlan
 from .core.plant import Plant
 from .core.simulation import RunResult
-from .errors import ResultFileError
+from .errors import OutputError, ResultFileError
 from .registry import CONTROLLERS, paper_order
 
 FORMAT = "underact"
@@ -54,16 +55,53 @@ KINDS = {"plan": ("config", "plan", "gains"), "simulation": ("config", "plan", "
 SWEEP_SOLVER_STATISTICS = ("iterations_median", "compute_median_ms", "compute_max_ms", "T_S_ms", "deadline_misses")
 
 
+def check_output(path: str | Path, directory: bool = False) -> None:
+    """Refuse, before any work, an output that cannot be written: a file path that is a directory (or a
+    directory path that is a file), an existing read-only file, or a place without write permission.
+
+    Parameters
+    ----------
+    path : str or Path
+        The output file (or, with ``directory``, the output folder).
+    directory : bool
+        Whether the output is a folder.
+
+    Raises
+    ------
+    OutputError
+    """
+    path = Path(path)
+    if path.exists() and path.is_dir() != directory:
+        raise OutputError(f"{path}: is {'a file' if directory else 'a directory'}; the output must be "
+                          f"{'a folder' if directory else 'a file'}")
+    if path.exists() and not directory and not os.access(path, os.W_OK):
+        raise OutputError(f"{path}: exists and is read-only")
+    parent = path if directory else path.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputError(f"{path}: {parent} is a file, not a folder")
+    try:  # a probe, not os.access: that says yes to root in a read-only or immutable folder
+        with tempfile.NamedTemporaryFile(dir=parent, prefix=".underact-probe-"):
+            pass
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write into {parent} ({exc.strerror or exc})") from None
+
+
 @contextmanager
 def atomic_h5(path: str | Path) -> Iterator[h5py.File]:
-    """Open ``path`` for writing such that it appears only once complete."""
+    """Open ``path`` for writing such that it appears only once complete; an OS error (a full disk)
+    leaves no file behind and becomes an :class:`OutputError`."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         with h5py.File(tmp, "w") as f:
             yield f
         os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise OutputError(f"{path}: could not be written ({exc.strerror or exc}); nothing was left behind") from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
