@@ -230,3 +230,18 @@ def test_animated_gif_frames_follow_the_stored_states(tmp_path):
     assert gif.read_bytes()[:6] == b"GIF89a"
     with Image.open(gif) as im:
         assert im.n_frames == len(frames)
+
+
+def test_a_figure_write_that_fails_leaves_no_temporary_file(tmp_path):
+    import errno
+
+    from underact_cli.errors import OutputError
+    from underact_cli.figures import _write_atomically
+
+    def full_disk(tmp):
+        tmp.write_bytes(b"partial")
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    with pytest.raises(OutputError, match="No space left on device"):
+        _write_atomically(tmp_path / "figure.png", full_disk)
+    assert list(tmp_path.iterdir()) == []

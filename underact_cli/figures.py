@@ -29,12 +29,15 @@ Figures of a sweep file (:func:`sweep_figure_specs`):
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from .errors import OutputError
 from .registry import CONTROLLERS, DESIRED_STYLE, Style
 from .report import max_abs_error
 from .storage import ResultData, SweepData
@@ -214,11 +217,26 @@ def draw(spec: FigureSpec, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     fig = build_figure(spec)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    fig.savefig(tmp, dpi=DPI, format="png")
-    plt.close(fig)
-    tmp.replace(path)
+    try:
+        return _write_atomically(path, lambda tmp: fig.savefig(tmp, dpi=DPI, format="png"))
+    finally:
+        plt.close(fig)
+
+
+def _write_atomically(path: Path, write: Callable[[Path], Any]) -> Path:
+    """``write`` into a temporary file beside ``path``, then rename it; an OS error (a full disk) leaves
+    nothing behind and becomes an :class:`~underact_cli.errors.OutputError`."""
+    tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        write(tmp)
+        tmp.replace(path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise OutputError(f"{path}: could not be written ({exc.strerror or exc}); nothing was left behind") from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
     return path
 
 
@@ -426,10 +444,7 @@ def write_animation(data: ResultData, path: str | Path, every: int = 2, fps: int
         return [*lines.values(), title]
 
     anim = FuncAnimation(fig, update, frames=len(frames), blit=False)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp.gif")
-    anim.save(tmp, writer=PillowWriter(fps=fps))
-    plt.close(fig)
-    tmp.replace(path)
-    return path
+    try:
+        return _write_atomically(Path(path), lambda tmp: anim.save(tmp, writer=PillowWriter(fps=fps)))
+    finally:
+        plt.close(fig)
