@@ -162,3 +162,63 @@ def test_a_write_that_fails_midway_leaves_nothing_and_is_one_error(tmp_path):
             f["x"] = np.zeros(10)
             raise OSError(errno.ENOSPC, "No space left on device")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_sigterm_while_planning_is_an_interrupt_and_kills_the_workers(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "plan.h5"
+    proc = subprocess.Popen([sys.executable, "-m", "underact_cli.cli", "plan", str(CONFIGS / "paper_vi_a_3link.yaml"),
+                             "-o", str(out), "-j", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(3.0)  # the pool of planning attempts is running
+    assert proc.poll() is None, "planning ended before the signal"
+    workers = _children(proc.pid)
+    assert workers, "no worker processes to check"
+    os.kill(proc.pid, signal.SIGTERM)  # the main process only, as a scheduler or kill does
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and "Traceback" not in stderr, stderr
+    assert [line for line in stderr.splitlines() if line.strip()] == ["error: interrupted; no result file was written"]
+    assert list(tmp_path.iterdir()) == []
+    time.sleep(0.5)
+    assert not [pid for pid in workers if os.path.exists(f"/proc/{pid}")]
+
+
+def test_workers_die_with_a_main_process_killed_outright(tmp_path):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "underact_cli.cli", "plan", str(CONFIGS / "paper_vi_a_3link.yaml"),
+                             "-o", str(tmp_path / "plan.h5"), "-j", "2"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    time.sleep(3.0)
+    workers = _children(proc.pid)
+    assert workers, "no worker processes to check"
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait(timeout=10)
+    deadline = time.monotonic() + 10
+    while time.monotonic() < deadline and any(os.path.exists(f"/proc/{pid}") for pid in workers):
+        time.sleep(0.1)
+    alive = [pid for pid in workers if os.path.exists(f"/proc/{pid}")
+             and open(f"/proc/{pid}/stat").read().split()[2] != "Z"]
+    assert not alive
+
+
+def _children(pid: int) -> list[int]:
+    """The child processes of ``pid``, from /proc (Linux)."""
+    import os
+
+    if not os.path.exists(f"/proc/{pid}/task"):
+        pytest.skip("needs /proc")
+    found = []
+    for task in os.listdir(f"/proc/{pid}/task"):
+        path = f"/proc/{pid}/task/{task}/children"
+        if os.path.exists(path):
+            found += [int(c) for c in open(path).read().split()]
+    return found

@@ -71,13 +71,13 @@ def _workers(workers: int | None) -> int:
 @contextmanager
 def _planning_map(workers: int) -> Iterator[Callable[..., Any]]:
     """A process pool's ``map`` for the planner's independent attempts (plain ``map`` for one worker)."""
-    from .workers import worker_pool
+    from .workers import pool_map, worker_pool
 
     if workers == 1:
         yield map
         return
     with worker_pool(workers) as pool:
-        yield pool.map
+        yield pool_map(pool)
 
 
 def _plan(cfg: ExperimentConfig, workers: int) -> Any:
@@ -364,8 +364,16 @@ def _points_table(sw: Any, out: Path) -> Group:
 
 
 def main() -> None:
-    """Console-script entry point."""
+    """Console-script entry point. SIGTERM (a job scheduler's or ``kill``'s stop) is handled as Ctrl-C:
+    the workers are stopped, no partial result is left, and the exit status is 130."""
+    import signal
+
+    signal.signal(signal.SIGTERM, _interrupt)
     app(prog_name="underact")
+
+
+def _interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -10,6 +10,7 @@ for their running tasks.
 from __future__ import annotations
 
 import signal
+import sys
 import threading
 from collections.abc import Callable, Iterator
 from concurrent.futures import ProcessPoolExecutor
@@ -33,8 +34,26 @@ def ignoring_sigint() -> Iterator[None]:
 
 def _ignore_sigint_then(initializer: Callable[..., Any] | None, *initargs: Any) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _die_with_parent()
     if initializer is not None:
         initializer(*initargs)
+
+
+def _die_with_parent() -> None:
+    """On Linux, have the kernel kill this worker when its parent dies (``PR_SET_PDEATHSIG``): a main
+    process killed outright (SIGKILL) then leaves no idle worker behind. Elsewhere a no-op."""
+    if not sys.platform.startswith("linux"):
+        return
+    import ctypes
+
+    try:
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    except OSError:
+        pass
+
+
+#: prctl option: the signal a process gets when its parent dies (linux/prctl.h).
+_PR_SET_PDEATHSIG = 1
 
 
 @contextmanager
@@ -58,6 +77,21 @@ def worker_pool(workers: int, initializer: Callable[..., Any] | None = None,
         _terminate(pool)
         raise
     pool.shutdown(wait=True)
+
+
+def pool_map(pool: ProcessPoolExecutor) -> Callable[..., list[Any]]:
+    """A ``map`` over the pool's workers, results in order, that cancels nothing when interrupted.
+
+    ``Executor.map`` cancels its pending tasks when its caller is interrupted; a pool whose workers
+    are then killed fails the same tasks from its manager thread, which before Python 3.12 raises
+    ``InvalidStateError`` on a cancelled one and prints a traceback. Here the tasks are left to fail.
+    """
+
+    def mapped(fn: Callable[..., Any], items: Any) -> list[Any]:
+        futures = [pool.submit(fn, item) for item in items]
+        return [future.result() for future in futures]
+
+    return mapped
 
 
 def _terminate(pool: ProcessPoolExecutor) -> None:

@@ -12,7 +12,7 @@ from collections.abc import Iterator
 from typing import Any
 
 from ..errors import UnderactError
-from ..workers import ignoring_sigint, worker_pool
+from ..workers import ignoring_sigint, pool_map, worker_pool
 from .point import BaseMotion, PointJob, plan_base, run_point
 from .spec import Sweep
 
@@ -60,7 +60,7 @@ def local(sweep: Sweep, job: PointJob, todo: list[int], workers: int) -> Iterato
 
     # the job (every point's config) goes to each worker once, not with every task
     with worker_pool(workers, initializer=_init_worker, initargs=(job,)) as pool:
-        base = plan_base(sweep.base, sweep.configs, todo, pool.map)
+        base = plan_base(sweep.base, sweep.configs, todo, pool_map(pool))
         futures = [pool.submit(_run_in_worker, i, base) for i in todo]
         for fut in as_completed(futures):  # on an interrupt, worker_pool kills the workers
             yield fut.result()
