@@ -164,7 +164,6 @@ def test_a_write_that_fails_midway_leaves_nothing_and_is_one_error(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.slow
 def test_sigterm_while_planning_is_an_interrupt_and_kills_the_workers(tmp_path):
     import os
     import signal
@@ -188,7 +187,6 @@ def test_sigterm_while_planning_is_an_interrupt_and_kills_the_workers(tmp_path):
     assert not [pid for pid in workers if os.path.exists(f"/proc/{pid}")]
 
 
-@pytest.mark.slow
 def test_workers_die_with_a_main_process_killed_outright(tmp_path):
     import os
     import signal
