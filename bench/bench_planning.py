@@ -28,8 +28,9 @@ CONFIGS = sorted((ROOT / "configs").glob("*.yaml")) + sorted((ROOT / "tests" / "
 
 
 def plan_once(config: Path, out: Path) -> float:
+    """Wall time of one ``underact plan``; a failed plan leaves no file (its row says so)."""
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "underact_cli.cli", "plan", str(config), "-o", str(out)], check=True,
+    subprocess.run([sys.executable, "-m", "underact_cli.cli", "plan", str(config), "-o", str(out)],
                    capture_output=True)
     return time.perf_counter() - t0
 
@@ -47,11 +48,14 @@ def main() -> None:
                 times[config.stem].append(plan_once(config, outs[config.stem]))
         print(f"  {'config':<26} {'wall [s]':>14} {'|u_hat|':>10} {'stationarity':>13} {'attempts':>9} {'wide':>5}")
         for config in CONFIGS:
+            t = times[config.stem]
+            if not outs[config.stem].exists():
+                print(f"  {config.stem:<26} {min(t):>6.2f}-{max(t):<7.2f} {'planning failed':>35}")
+                continue
             with h5py.File(outs[config.stem]) as f:
                 g = f["plan"]
                 strategies = [s.decode() for s in g["attempts/strategy"][()]]
                 wide = any(s.startswith("wide search") for s in strategies)
-                t = times[config.stem]
                 print(f"  {config.stem:<26} {min(t):>6.2f}-{max(t):<7.2f} {np.linalg.norm(g['u_hat'][()]):>10.5g} "
                       f"{g.attrs['stationarity']:>13.1e} {len(strategies):>9} {'yes' if wide else 'no':>5}")
 
