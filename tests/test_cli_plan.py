@@ -47,14 +47,15 @@ def test_plan_file_matches_documented_layout(name, tmp_path):
 
 def test_failed_planning_leaves_no_file(tmp_path):
     out = tmp_path / "never.h5"
-    proc = run_cli("plan", str(CONFIGS / "paper_vi_b_2link.yaml"), "-o", str(out), "--set", "timing.m=1",
-                   "--set", "planning.random_starts=0", "--set", "planning.max_iterations=10",
-                   "--set", "planning.continuation_stages=1")
+    proc = run_cli("plan", str(CONFIGS / "paper_vi_b_2link.yaml"), "-o", str(out), "--set", "timing.m=4",
+                   "--set", "planning.random_starts=0", "--set", "planning.max_iterations=2",
+                   "--set", "planning.continuation_stages=1", "--set", "planning.wide_rounds=1",
+                   "--set", "planning.wide_iterations=2")
     assert proc.returncode != 0
     assert "Traceback" not in proc.stderr
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and "did not reach the goal" in lines[0] and "paper_vi_b_2link.yaml" in lines[0]
-    assert "motion.goal [90.0, 45.0] not reached in m T = 0.384 s" in lines[0] and "timing.m" in lines[0]
+    assert "motion.goal [90.0, 45.0] not reached in m T = 1.536 s" in lines[0] and "timing.m" in lines[0]
     assert not out.exists()
     assert not list(tmp_path.iterdir())  # no temporary left behind either
 

@@ -134,7 +134,7 @@ def test_diverging_run_is_stored_and_reported(plan_files, tmp_path):
 
 
 @pytest.mark.parametrize(("args", "message"), [
-    (["--controllers", "ff,pid"], "simulation.controllers.1"),
+    (["--controllers", "ff,pid"], "--controllers: unknown controller 'pid'"),
     (["--plan", "missing.h5"], "missing.h5: no such file"),
     (["--set", "simulation.divergence_bound=-1"], "simulation.divergence_bound"),
 ])

@@ -93,12 +93,13 @@ def test_bad_sweeps_are_rejected_before_any_point_runs(tmp_path, body, message):
 
 
 def test_a_failing_point_is_recorded_and_the_others_complete(tmp_path):
-    path = write_sweep(tmp_path, controllers=["el"], axes=[{"key": "timing.m", "values": [6, 1]}])
+    # VI-B's plan peaks at 6.7 rad/s^2: within 100 it plans, within 1 it cannot
+    path = write_sweep(tmp_path, controllers=["el"], axes=[{"key": "robot.input_limit", "values": [100, 1]}])
     out = tmp_path / "fail.h5"
     records = run_sweep(load_sweep(path), out, workers=1)
     assert records[0]["status"] == "ok" and records[1]["status"] == "failed"
     data = read_sweep(out)
-    assert data.status == ["ok", "failed"] and "planning did not reach the goal" in data.error[1]
+    assert data.status == ["ok", "failed"] and "no plan within the actuator limits" in data.error[1]
     assert np.all(np.isfinite(data.controllers["el"]["final_error"][0]))
     assert np.all(np.isnan(data.controllers["el"]["final_error"][1]))
     assert sweep_summary(data)["failures"][0]["index"] == 1
