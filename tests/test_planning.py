@@ -14,6 +14,7 @@ from underact_cli.core.feedforward import PlanningError, PlanningSettings, plan_
 from underact_cli.core.gains import linearization_gain
 from underact_cli.core.pseudoinverse import regularized_solve
 from underact_cli.core.timing import Timing
+from underact_cli.workers import pool_map, worker_pool
 
 from .conftest import CONFIGS, ROOT, paper_plan
 
@@ -267,7 +268,8 @@ def test_default_planning_finds_the_best_solution_of_the_exhaustive_search(name)
     seeded starts (its command is in the file); a default plan reaches the best of them to 0.1 %."""
     config = ua.load_config(REFERENCE_CONFIGS[name])
     best = REFERENCE["configs"][name]["solutions"][0]["norm"]
-    plan = ua.plan(config)
+    with worker_pool(2) as pool:  # as underact plan runs it on 2 cores
+        plan = ua.plan(config, parallel_map=pool_map(pool))
     assert np.linalg.norm(plan.u_hat) <= best * 1.001
     assert plan.feedforward.stationarity <= 1e-8
 
