@@ -37,10 +37,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import OutputError
 from .registry import CONTROLLERS, DESIRED_STYLE, Style
 from .report import max_abs_error
-from .storage import ResultData, SweepData
+from .storage import ResultData, SweepData, atomic_path
 
 Array = NDArray[np.float64]
 
@@ -224,19 +223,9 @@ def draw(spec: FigureSpec, path: Path) -> Path:
 
 
 def _write_atomically(path: Path, write: Callable[[Path], Any]) -> Path:
-    """``write`` into a temporary file beside ``path``, then rename it; an OS error (a full disk) leaves
-    nothing behind and becomes an :class:`~underact_cli.errors.OutputError`."""
-    tmp = path.with_name(f".{path.name}.tmp{path.suffix}")
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
+    """``write`` into a temporary file beside ``path``, then rename it (:func:`~underact_cli.storage.atomic_path`)."""
+    with atomic_path(path) as tmp:
         write(tmp)
-        tmp.replace(path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise OutputError(f"{path}: could not be written ({exc.strerror or exc}); nothing was left behind") from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
     return path
 
 

@@ -89,15 +89,14 @@ def check_output(path: str | Path, directory: bool = False) -> None:
 
 
 @contextmanager
-def atomic_h5(path: str | Path) -> Iterator[h5py.File]:
-    """Open ``path`` for writing such that it appears only once complete; an OS error (a full disk)
-    leaves no file behind and becomes an :class:`OutputError`."""
+def atomic_path(path: str | Path) -> Iterator[Path]:
+    """A temporary path beside ``path`` to write, renamed to ``path`` once the block completes; an OS
+    error (a full disk) leaves no file behind and becomes an :class:`OutputError`."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp{path.suffix}")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        with h5py.File(tmp, "w") as f:
-            yield f
+        yield tmp
         os.replace(tmp, path)
     except OSError as exc:
         tmp.unlink(missing_ok=True)
@@ -105,6 +104,13 @@ def atomic_h5(path: str | Path) -> Iterator[h5py.File]:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+@contextmanager
+def atomic_h5(path: str | Path) -> Iterator[h5py.File]:
+    """Open ``path`` for writing such that it appears only once complete (:func:`atomic_path`)."""
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+        yield f
 
 
 def write_provenance(f: h5py.File, kind: str, config: ExperimentConfig, config_path: str) -> None:
