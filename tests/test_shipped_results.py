@@ -20,6 +20,7 @@ from .conftest import ROOT
 DATA = ROOT / "tests" / "data"
 PRINTED = 0.005  # deg (m for the cart): half a unit of the tables' two decimals
 SENSITIVITY_FACTOR = 2.0  # what a sensitive NO point may move, in units of its recorded spread
+RECORDED = json.loads((DATA / "shipped_results.json").read_text())
 
 
 def _generator():
@@ -29,25 +30,34 @@ def _generator():
     return module
 
 
-@pytest.mark.slow
-def test_shipped_configs_and_sweeps_give_the_recorded_results(tmp_path):
-    recorded = json.loads((DATA / "shipped_results.json").read_text())
-    now = _generator().collect(tmp_path)
-    assert now["configs"].keys() == recorded["configs"].keys() and now["sweeps"].keys() == recorded["sweeps"].keys()
-    for name, rec in recorded["configs"].items():
-        assert now["configs"][name]["u_hat_norm"] == pytest.approx(rec["u_hat_norm"], rel=1e-9), name
-        assert now["configs"][name]["final_errors"].keys() == rec["final_errors"].keys()
-        for c, errors in rec["final_errors"].items():
-            np.testing.assert_allclose(now["configs"][name]["final_errors"][c], errors, rtol=0, atol=PRINTED,
-                                       err_msg=f"{name} {c}")
-    for name, rec in recorded["sweeps"].items():
-        assert now["sweeps"][name].keys() == rec.keys()
-        for c, errors in rec.items():
-            errors = np.array(errors, dtype=float)
-            tolerance = np.full(len(errors), PRINTED)
-            if c == "no":
-                tolerance = np.maximum(tolerance, SENSITIVITY_FACTOR * np.array(recorded["no_sensitivity"][name]))
-            moved = np.abs(np.array(now["sweeps"][name][c], dtype=float) - errors)
-            assert np.array_equal(np.isnan(moved), np.isnan(errors)), f"{name} {c}: other points diverge"
-            beyond = np.flatnonzero(np.nanmax(moved, axis=1, initial=0.0) > tolerance)
-            assert beyond.size == 0, f"{name} {c}: points {beyond} moved by {np.nanmax(moved[beyond], axis=1)} deg"
+GENERATOR = _generator()
+pytestmark = pytest.mark.slow
+
+
+def test_the_record_covers_every_shipped_config_and_sweep():
+    assert [c.stem for c in GENERATOR.CONFIGS] == sorted(RECORDED["configs"])
+    assert [s.stem for s in GENERATOR.SWEEPS] == sorted(RECORDED["sweeps"])
+
+
+@pytest.mark.parametrize("config", GENERATOR.CONFIGS, ids=lambda p: p.stem)
+def test_shipped_config_gives_the_recorded_results(config, tmp_path):
+    rec, now = RECORDED["configs"][config.stem], GENERATOR.config_result(config, tmp_path)
+    assert now["u_hat_norm"] == pytest.approx(rec["u_hat_norm"], rel=1e-9)
+    assert now["final_errors"].keys() == rec["final_errors"].keys()
+    for c, errors in rec["final_errors"].items():
+        np.testing.assert_allclose(now["final_errors"][c], errors, rtol=0, atol=PRINTED, err_msg=c)
+
+
+@pytest.mark.parametrize("sweep", GENERATOR.SWEEPS, ids=lambda p: p.stem)
+def test_shipped_sweep_gives_the_recorded_results(sweep, tmp_path):
+    rec, now = RECORDED["sweeps"][sweep.stem], GENERATOR.sweep_result(sweep, tmp_path)
+    assert now.keys() == rec.keys()
+    for c, errors in rec.items():
+        errors = np.array(errors, dtype=float)
+        tolerance = np.full(len(errors), PRINTED)
+        if c == "no":
+            tolerance = np.maximum(tolerance, SENSITIVITY_FACTOR * np.array(RECORDED["no_sensitivity"][sweep.stem]))
+        moved = np.abs(np.array(now[c], dtype=float) - errors)
+        assert np.array_equal(np.isnan(moved), np.isnan(errors)), f"{c}: other points diverge"
+        beyond = np.flatnonzero(np.nanmax(moved, axis=1, initial=0.0) > tolerance)
+        assert beyond.size == 0, f"{c}: points {beyond} moved by {np.nanmax(moved[beyond], axis=1)} deg"

@@ -42,26 +42,34 @@ def degrees(is_angle: list[bool], values: np.ndarray) -> list[float]:
     return [float(np.degrees(v)) if angle else float(v) for v, angle in zip(values, is_angle)]
 
 
+CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
+SWEEPS = sorted((ROOT / "configs" / "sweeps").glob("*.yaml"))
+
+
+def config_result(config: Path, tmp: Path) -> dict:
+    """``|u_hat|`` and every controller's final errors of one shipped config, simulated into ``tmp``."""
+    path = tmp / f"{config.stem}.h5"
+    underact("simulate", str(config), "--controllers", CONTROLLERS, "-o", str(path))
+    with h5py.File(path, "r") as f:
+        n = f["plan/x_start"].shape[0] // 2
+        angle = [False, True] if yaml.safe_load(f["config"][()])["robot"]["kind"] == "cart_pole" else [True] * n
+        return {"u_hat_norm": float((f["plan/u_hat"][()] ** 2).sum() ** 0.5),
+                "final_errors": {c: degrees(angle, f[f"runs/{c}/final_error"][()]) for c in f["runs"]}}
+
+
+def sweep_result(sweep: Path, tmp: Path) -> dict:
+    """Every point's final errors per controller of one shipped sweep, run into ``tmp``."""
+    path = tmp / f"{sweep.stem}.h5"
+    underact("sweep", str(sweep), "-o", str(path), "-j", "2")
+    with h5py.File(path, "r") as f:
+        points = f["points"]
+        return {c: points[f"{c}/final_error"][()].tolist() for c in points if isinstance(points[c], h5py.Group)}
+
+
 def collect(tmp: Path) -> dict:
     """Every shipped config's and sweep's final errors, run by the command line into ``tmp``."""
-    out: dict = {"configs": {}, "sweeps": {}}
-    for config in sorted((ROOT / "configs").glob("*.yaml")):
-        path = tmp / f"{config.stem}.h5"
-        underact("simulate", str(config), "--controllers", CONTROLLERS, "-o", str(path))
-        with h5py.File(path, "r") as f:
-            n = f["plan/x_start"].shape[0] // 2
-            angle = [False, True] if yaml.safe_load(f["config"][()])["robot"]["kind"] == "cart_pole" else [True] * n
-            out["configs"][config.stem] = {
-                "u_hat_norm": float((f["plan/u_hat"][()] ** 2).sum() ** 0.5),
-                "final_errors": {c: degrees(angle, f[f"runs/{c}/final_error"][()]) for c in f["runs"]}}
-    for sweep in sorted((ROOT / "configs" / "sweeps").glob("*.yaml")):
-        path = tmp / f"{sweep.stem}.h5"
-        underact("sweep", str(sweep), "-o", str(path), "-j", "2")
-        with h5py.File(path, "r") as f:
-            points = f["points"]
-            out["sweeps"][sweep.stem] = {
-                c: points[f"{c}/final_error"][()].tolist() for c in points if isinstance(points[c], h5py.Group)}
-    return out
+    return {"configs": {c.stem: config_result(c, tmp) for c in CONFIGS},
+            "sweeps": {s.stem: sweep_result(s, tmp) for s in SWEEPS}}
 
 
 #: Relative perturbations of ``u_hat`` at the level of rounding.
@@ -98,7 +106,7 @@ def sensitivity() -> dict:
 
     out = {}
     with ProcessPoolExecutor(2) as pool:
-        for path in sorted((ROOT / "configs" / "sweeps").glob("*.yaml")):
+        for path in SWEEPS:
             sweep = load_sweep(path)
             if "no" in sweep.config.controllers:
                 out[path.stem] = list(pool.map(_point_spread, sweep.configs))

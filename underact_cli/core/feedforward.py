@@ -322,16 +322,17 @@ def _project(model: DiscreteModel, block_len: int, x0: Array, goal: Array, it: _
 def _reduced_hessian(model: DiscreteModel, block_len: int, x0: Array, goal: Array, it: _Iterate,
                      lam: Array, Z: Array) -> Array | None:
     """``Z^T (I + sum_i lambda_i d^2 f_i / du^2) Z``: the Hessian of the Lagrangian on the tangent space,
-    by central differences of its exact gradient ``u + S(u)^T lambda`` along the columns of ``Z``."""
+    by forward differences of its exact gradient ``u + S(u)^T lambda`` along the columns of ``Z`` (one
+    rollout a column; the step balances truncation and rounding, so the Newton steps stay quadratic to
+    about 1e-8)."""
     u = it.u.ravel()
     h = _HESSIAN_STEP * max(1.0, float(np.linalg.norm(u)))
     HZ = Z.copy()
     for j in range(Z.shape[1]):
-        sides = [_evaluate(model, block_len, x0, goal, (u + sign * h * Z[:, j]).reshape(it.u.shape))
-                 for sign in (1.0, -1.0)]
-        if sides[0] is None or sides[1] is None:
+        side = _evaluate(model, block_len, x0, goal, (u + h * Z[:, j]).reshape(it.u.shape))
+        if side is None:
             return None
-        HZ[:, j] += (sides[0].S - sides[1].S).T @ lam / (2.0 * h)
+        HZ[:, j] += (side.S - it.S).T @ lam / h
     M = Z.T @ HZ
     return 0.5 * (M + M.T)
 
@@ -404,8 +405,8 @@ def _better(trial: _Iterate, cur: _Iterate) -> bool:
 KKT_TOLERANCE = 1e-8
 #: Minimum-norm Newton corrections that :func:`_project` takes at most.
 _PROJECTION_STEPS = 8
-#: Relative step of the central differences of the Lagrangian's gradient.
-_HESSIAN_STEP = 1e-6
+#: Relative step of the forward differences of the Lagrangian's gradient (about the root of the rounding unit).
+_HESSIAN_STEP = 1e-8
 #: Smallest curvature kept in the reduced Hessian, relative to its largest.
 _MIN_CURVATURE = 1e-3
 #: Longest KKT step, relative to ``||u||``.
