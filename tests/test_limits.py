@@ -11,6 +11,7 @@ import pytest
 
 import underact_cli as ua
 from underact_cli.core.discretization import DiscreteModel
+from underact_cli.core.feedforward import implied_torque_sensitivities, implied_torques
 from underact_cli.core.limits import InputLimits
 from underact_cli.experiment import run_experiment
 from underact_cli.storage import read_plan_file, read_result
@@ -71,7 +72,7 @@ def test_a_limit_below_what_the_motion_needs_fails_naming_the_limit_and_the_moti
 
 @pytest.mark.slow
 def test_no_and_el_stay_within_the_limit_and_vi_b_converges_once_the_model_knows_it():
-    """With the plant saturating at 12 rad/s^2 but NO optimising as if the input were free, VI-B's NO diverges;
+    """With the plant saturating at 12 rad/s^2 but NO optimising as if the input were free, VI-B's NO fails;
     declared as robot.input_limit, NO optimises within it and converges. EL clips and counts the samples."""
     config, plan = vi_b("robot.input_limit=12")
     runs = run_experiment(config, plan, ["el", "no"]).runs
@@ -81,7 +82,9 @@ def test_no_and_el_stay_within_the_limit_and_vi_b_converges_once_the_model_knows
     assert not no.diverged and np.max(np.abs(np.degrees(no.final_error))) < 3.0
     assert no.clipped == 0  # NO's inputs are within the limit by construction
     unaware_config, unaware_plan = vi_b("perturbations.input_limit=12")
-    assert run_experiment(unaware_config, unaware_plan, ["no"]).runs["no"].diverged
+    unaware = run_experiment(unaware_config, unaware_plan, ["no"]).runs["no"]
+    # fails either way: which way (diverging, or ending some 100 deg off) turns on rounding in u_hat
+    assert unaware.diverged or np.max(np.abs(np.degrees(unaware.final_error))) > 30.0
 
     el_config, el_plan = vi_b("robot.input_limit=7")
     el = run_experiment(el_config, el_plan, ["el"]).runs["el"]
@@ -128,7 +131,75 @@ def test_plan_prints_the_limit_and_lists_the_unlimited_solutions_apart_from_u_ha
     assert result.returncode == 0, result.stderr
     out = result.stdout
     assert "|u| <= 6.6 rad/s^2 (robot.input_limit)" in out
-    assert "local solutions without the input limit" in out
+    assert "local solutions without the limits" in out
     solutions = out.split("local solutions", 1)[1]
     assert "u_hat" not in solutions  # the limited u_hat is none of them
     assert "6.704" in solutions  # the least-norm solution's peak, above the limit
+
+
+@pytest.mark.parametrize("name", ["paper_vi_b_2link.yaml", "cart_pole_transfer.yaml"])
+def test_implied_torque_sensitivities_match_finite_differences_of_the_torques(name):
+    """Against the Python model's torques (robot.accelerations, robot.implied_torque) along the sampled
+    trajectory, and their central differences by the input values."""
+    config = ua.load_config(CONFIGS / name)
+    robot, timing = config.build_robot(), config.build_timing()
+    assert robot.input_mode == "acceleration"
+    model = DiscreteModel(robot, timing.T_S, timing.substeps)
+    x0 = np.concatenate([config.q_start, np.zeros(robot.n)])
+    u = np.random.default_rng(3).standard_normal((timing.m, robot.n_u))
+
+    def torques(v):
+        samples = timing.hold(v.reshape(u.shape))
+        return implied_torques(robot, model.trajectory(x0, samples), samples)
+
+    tau, dtau = implied_torque_sensitivities(robot, model, x0, u, timing.samples_per_T)
+    np.testing.assert_allclose(tau, torques(u), rtol=0, atol=1e-12)
+    h = 1e-6
+    fd = np.stack([(torques(u.ravel() + h * e) - torques(u.ravel() - h * e)) / (2 * h) for e in np.eye(u.size)],
+                  axis=-1)
+    np.testing.assert_allclose(dtau, fd, rtol=0, atol=1e-7 * np.max(np.abs(fd)))
+
+
+def test_a_torque_limit_needs_acceleration_input():
+    with pytest.raises(ua.ConfigError) as exc:
+        ua.load_config(CONFIGS / "paper_vi_a_3link.yaml", ["robot.torque_limit=1"])
+    assert "robot.torque_limit: only with input: acceleration" in str(exc.value)
+
+
+@pytest.mark.slow
+def test_a_binding_torque_limit_holds_at_every_sample_at_a_kkt_point():
+    """VI-B's least-norm plan implies a peak torque of 2.505 N m; within 2.0 N m the plan's torques, recomputed
+    from the Python model along its trajectory, stay within the bound and touch it, and the plan is a KKT point
+    of the limited problem with multipliers of the right sign."""
+    _, free = vi_b()
+    config, plan = vi_b("robot.torque_limit=2")
+    robot, timing = config.build_robot(), config.build_timing()
+    model = DiscreteModel(robot, timing.T_S, timing.substeps)
+    x0, u = plan.feedforward.x_start, plan.u_hat
+    samples = timing.hold(u)
+    tau = implied_torques(robot, model.trajectory(x0, samples), samples)
+    assert free.feedforward.solutions[0].peak_torque > 2.5
+    assert np.max(np.abs(tau)) <= 2.0 * (1 + 1e-9) and np.max(np.abs(tau)) == pytest.approx(2.0, rel=1e-9)
+    assert plan.feedforward.residual < 1e-10 and np.linalg.norm(u) > np.linalg.norm(free.u_hat)
+    _, _, S = model.rollout(x0, u, timing.samples_per_T)
+    _, dtau = implied_torque_sensitivities(robot, model, x0, u, timing.samples_per_T)
+    active = np.abs(tau[:, 0]) >= 2.0 * (1 - 1e-7)
+    G = np.vstack([S, np.sign(tau[active, 0])[:, None] * dtau[active, 0]])
+    multipliers, *_ = np.linalg.lstsq(G.T, -u.ravel(), rcond=None)
+    assert np.linalg.norm(u.ravel() + G.T @ multipliers) <= 1e-8 * np.linalg.norm(u)
+    assert np.all(multipliers[S.shape[0]:] >= -1e-8)  # the bounds push inward
+    assert plan.feedforward.stationarity <= 1e-8
+    np.testing.assert_array_equal(plan.feedforward.limits.torque, [2.0])
+
+
+@pytest.mark.slow
+def test_a_torque_limit_too_low_fails_naming_it_and_is_stored_when_it_holds(tmp_path):
+    low = run_cli("plan", str(VI_B), "-o", str(tmp_path / "low.h5"), "--set", "robot.torque_limit=0.5")
+    assert low.returncode == 3 and "Traceback" not in low.stderr and "\n" not in low.stderr.strip()
+    assert "needs peak |torque| 2.505" in low.stderr and "robot.torque_limit (now 0.5)" in low.stderr
+    assert not (tmp_path / "low.h5").exists()
+    out = tmp_path / "p.h5"
+    ok = run_cli("plan", str(VI_B), "-o", str(out), "--set", "robot.torque_limit=2.5")
+    assert ok.returncode == 0, ok.stderr
+    assert "|torque| <= 2.5 N m at every sample (robot.torque_limit)" in ok.stdout
+    np.testing.assert_array_equal(read_plan_file(out).feedforward.limits.torque, [2.5])

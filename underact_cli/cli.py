@@ -134,6 +134,9 @@ def _print_plan_summary(cfg: ExperimentConfig, result: Any, out: Path) -> None:
         table.add_row("implied force" if cart else "implied torque", f"{_fmt_range(result.torque_hat)} {torque_unit}")
     if ff.limits.input is not None:
         table.add_row("input limit", f"|u| <= {_fmt_limit(ff.limits.input)} {input_unit} (robot.input_limit)")
+    if ff.limits.torque is not None:
+        table.add_row("torque limit", f"|torque| <= {_fmt_limit(ff.limits.torque)} {torque_unit} at every sample "
+                                      "(robot.torque_limit)")
     table.add_row("cond(S_j)", f"min {cond.min():.3g}, median {np.median(cond):.3g}, max {cond.max():.3g}")
     table.add_row("cond(S) one-shot", f"{result.initial_gain.condition:.3g}")
     table.add_row("mu_EL", f"{result.mu_EL:g}")
@@ -155,7 +158,7 @@ SOLUTIONS_LISTED = 5
 
 def _solutions_table(ff: Any, unit: str, torque_unit: str) -> Table:
     """The best distinct local solutions that the attempts found."""
-    limited = " without the input limit" if ff.limits.input is not None else ""
+    limited = " without the limits" if ff.limits.any else ""
     t = Table(title=f"local solutions{limited}: {len(ff.solutions)} distinct among "
                     f"{sum(a.converged for a in ff.attempts)} converged attempts", title_justify="left")
     for column in ("", "|u|", f"peak |u| [{unit}]", f"peak |{'force' if torque_unit == 'N' else 'torque'}| "

@@ -58,19 +58,28 @@ PerActive = PositiveFloat | list[PositiveFloat]
 _INPUT_LIMIT = Field(None, description="bound on |input| per active joint, one value for all or one each [N m, "
                      "N in torque mode; rad/s^2, m/s^2 in acceleration mode]; the plan, EL and NO respect it and "
                      "the plant saturates at it")
+_TORQUE_LIMIT = Field(None, description="acceleration mode only: bound on the implied |torque| per active joint, "
+                      "one value for all or one each [N m; N for a cart]; the plan respects it at every sample")
 
 
 class _LimitsMixin(Strict):
     """Actuator limits of the active joints (the field ``input_limit`` of each robot kind)."""
 
-    if TYPE_CHECKING:  # a field of each subclass, declared there to follow its own fields
+    if TYPE_CHECKING:  # fields of each subclass, declared there to follow its own fields
+        input: str
         input_limit: PerActive | None
+        torque_limit: PerActive | None
 
     @model_validator(mode="after")
     def _limits(self) -> _LimitsMixin:
-        if isinstance(self.input_limit, list) and len(self.input_limit) != self.n_active:
-            raise ValueError(f"robot.input_limit: has {len(self.input_limit)} values, the robot has "
-                             f"{self.n_active} active joint{'s' if self.n_active > 1 else ''}")
+        for key in ("input_limit", "torque_limit"):
+            value = getattr(self, key)
+            if isinstance(value, list) and len(value) != self.n_active:
+                raise ValueError(f"robot.{key}: has {len(value)} values, the robot has "
+                                 f"{self.n_active} active joint{'s' if self.n_active > 1 else ''}")
+        if self.torque_limit is not None and self.input != "acceleration":
+            raise ValueError("robot.torque_limit: only with input: acceleration (with torque input, "
+                             "robot.input_limit bounds the torque)")
         return self
 
     @property
@@ -79,9 +88,9 @@ class _LimitsMixin(Strict):
 
     def build_limits(self) -> InputLimits:
         """The :class:`InputLimits` of the active joints."""
-        if self.input_limit is None:
-            return InputLimits()
-        return InputLimits(np.broadcast_to(self.input_limit, (self.n_active,)).astype(float))
+        def per_active(value: PerActive | None) -> np.ndarray | None:
+            return None if value is None else np.broadcast_to(value, (self.n_active,)).astype(float)
+        return InputLimits(per_active(self.input_limit), per_active(self.torque_limit))
 
 
 class PlanarArmConfig(_LimitsMixin):
@@ -93,6 +102,7 @@ class PlanarArmConfig(_LimitsMixin):
     gravity: NonNegativeFloat = Field(0.0, description="in-plane gravity [m/s^2]; 0 = horizontal plane")
     input: InputModeName = "torque"
     input_limit: PerActive | None = _INPUT_LIMIT
+    torque_limit: PerActive | None = _TORQUE_LIMIT
 
     @model_validator(mode="after")
     def _one_active(self) -> PlanarArmConfig:
@@ -131,13 +141,15 @@ class CartPoleConfig(_LimitsMixin):
     friction_smoothing: PositiveFloat = 0.05
     input: InputModeName = "torque"
     input_limit: PerActive | None = _INPUT_LIMIT
+    torque_limit: PerActive | None = _TORQUE_LIMIT
 
     @property
     def n(self) -> int:
         return 2
 
     def build(self) -> CartPole:
-        return CartPole(**self.model_dump(exclude={"kind", "input", "input_limit"}), input_mode=self.input)
+        return CartPole(**self.model_dump(exclude={"kind", "input", "input_limit", "torque_limit"}),
+                        input_mode=self.input)
 
 
 RobotConfig = Annotated[Union[PlanarArmConfig, CartPoleConfig], Field(discriminator="kind")]

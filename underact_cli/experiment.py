@@ -74,8 +74,9 @@ def _advice(config: ExperimentConfig, exc: PlanningError) -> str:
     if exc.unreachable:
         return ""
     p, t, r = config.planning, config.timing, config.robot
-    keys = ([f"a longer motion timing.m (now {t.m})"]
-            + [f"a higher robot.input_limit (now {r.input_limit})"] if exc.limited else
+    limits = [f"a higher robot.{key} (now {getattr(r, key)})" for key in ("input_limit", "torque_limit")
+              if getattr(r, key) is not None]
+    keys = ([f"a longer motion timing.m (now {t.m})"] + limits if exc.limited else
             [f"planning.wide_rounds (now {p.wide_rounds})", f"planning.wide_iterations (now {p.wide_iterations})",
              f"planning.time_budget (now {p.time_budget:g} s)", f"planning.random_starts (now {p.random_starts})",
              f"a longer motion timing.m (now {t.m})"])

@@ -144,7 +144,8 @@ def write_plan(f: h5py.File, plan: MotionPlan) -> None:
     g["x_goal"] = ff.x_goal
     g["integration_error"] = plan.integration_error
     g.attrs.update(residual=ff.residual, strategy=ff.strategy, iterations=ff.iterations,
-                   stationarity=ff.stationarity, input_limit=np.nan if ff.limits.input is None else ff.limits.input,
+                   stationarity=ff.stationarity, input_limit=_limit_attr(ff.limits.input),
+                   torque_limit=_limit_attr(ff.limits.torque),
                    T=plan.timing.T, T_S=plan.timing.T_S, m=plan.timing.m, a=plan.timing.a,
                    m_S=plan.timing.m_S, substeps=plan.timing.substeps, duration=plan.timing.duration)
     att = g.create_group("attempts")
@@ -222,10 +223,19 @@ def _read_feedforward(f: h5py.File) -> FeedforwardPlan:
         solutions = [LocalSolution(u, float(norm), float(peak_u), float(peak_t), int(count))
                      for u, norm, peak_u, peak_t, count in zip(sol["u"][()], sol["norm"][()], sol["peak_input"][()],
                                                                sol["peak_torque"][()], sol["attempts"][()])]
-    limit = np.atleast_1d(g.attrs.get("input_limit", np.nan)).astype(float)
-    limits = InputLimits() if np.all(np.isnan(limit)) else InputLimits(limit)
+    limits = InputLimits(*(_limit_from_attr(g.attrs.get(key, np.nan)) for key in ("input_limit", "torque_limit")))
     return FeedforwardPlan(g["u_hat"][()], g["x_start"][()], g["x_goal"][()], float(g.attrs["residual"]),
                            str(g.attrs["strategy"]), float(g.attrs["stationarity"]), attempts, solutions, limits)
+
+
+def _limit_attr(limit: Array | None) -> Array | float:
+    """A limit as an attribute: NaN for none."""
+    return np.nan if limit is None else limit
+
+
+def _limit_from_attr(value: Any) -> Array | None:
+    limit = np.atleast_1d(value).astype(float)
+    return None if np.all(np.isnan(limit)) else limit
 
 
 def write_plant(f: h5py.File, plant: Plant, x0: Array) -> None:
@@ -234,7 +244,7 @@ def write_plant(f: h5py.File, plant: Plant, x0: Array) -> None:
     g["x0"] = x0
     g["noise"] = plant.noise
     g.attrs["substeps"] = plant.model.substeps
-    g.attrs["input_limit"] = np.nan if plant.limits.input is None else plant.limits.input
+    g.attrs["input_limit"] = _limit_attr(plant.limits.input)
     g.attrs["robot"] = repr(plant.model.robot)
 
 

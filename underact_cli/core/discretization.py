@@ -272,6 +272,32 @@ class DiscreteModel:
             raise RolloutError("rollout failed during a Levenberg-Marquardt step")
         return LMResult(r, float(out[0]), float(out[1]), int(out[2]), float(mu_io[0]))
 
+    def inverse_dynamics(self, x: Array, qdd: Array) -> tuple[Array, Array, Array]:
+        """The generalised forces ``ID(q, q', q'') = M(q) q'' + c + g + d`` of every joint, with the
+        Jacobians of the compiled kernels.
+
+        Parameters
+        ----------
+        x : ndarray, shape (2n,)
+            State ``[q, q']``.
+        qdd : ndarray, shape (n,)
+            Joint accelerations [rad/s^2; m/s^2].
+
+        Returns
+        -------
+        force : ndarray, shape (n,)
+            [N m; N for a cart].
+        dx : ndarray, shape (n, 2n)
+            ``dID/dx`` at fixed ``q''``.
+        mass : ndarray, shape (n, n)
+            ``M(q) = dID/dq''``.
+        """
+        kind, _, params, _, _, _, n = self._kernel_args
+        force, dx, mass = np.empty(n), np.empty((n, 2 * n)), np.empty((n, n))
+        kernels.inverse_dynamics(kind, params, n, np.ascontiguousarray(x, dtype=np.float64),
+                                 np.ascontiguousarray(qdd, dtype=np.float64), force, dx, mass)
+        return force, dx, mass
+
     def continuous_jacobians(self, x: Array, u: Array) -> tuple[Array, Array, Array]:
         """``x' = f_c(x, u)`` (eq. 1) and its exact Jacobians.
 

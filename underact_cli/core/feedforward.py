@@ -749,90 +749,195 @@ def implied_torques(robot: Robot, x: Array, u_samples: Array) -> Array:
     return out
 
 
+def implied_torque_sensitivities(robot: Robot, model: DiscreteModel, x0: Array, u: Array,
+                                 block_len: int) -> tuple[Array, Array]:
+    """Active-joint torques at every sample of a motion and their exact derivatives by the input values.
+
+    The state's sensitivity ``Z_k = dx_k/du`` follows the sample maps, ``Z_{k+1} = A_k Z_k + B_k E_k``
+    (``E_k`` selects the value held at sample k); at each sample the torque ``tau = ID_K(q, q', q'')``
+    with ``q'' = f_c(x, u)`` differentiates as ``dID_K/dx + M_K dq''/dx`` by the state and ``M_K dq''/du``
+    by the input (:meth:`DiscreteModel.inverse_dynamics`, :meth:`DiscreteModel.continuous_jacobians`).
+    The last state takes the last input, as in :func:`implied_torques`.
+
+    Parameters
+    ----------
+    robot : PlanarArm or CartPole
+        The model.
+    model : DiscreteModel
+        ``robot`` at the sample time.
+    x0 : ndarray, shape (2n,)
+        Start state.
+    u : ndarray, shape (m, n_u)
+        Input values, each held for ``block_len`` samples.
+    block_len : int
+        Samples per value.
+
+    Returns
+    -------
+    tau : ndarray, shape (N + 1, n_u)
+        [N m; N for a cart], ``N = m block_len``.
+    dtau : ndarray, shape (N + 1, n_u, m n_u)
+        ``d tau_k / d u`` (columns as in ``S``).
+    """
+    n, n_u, active = robot.n, robot.n_u, robot.active
+    samples = np.repeat(u, block_len, axis=0)
+    N = len(samples)
+    tau, dtau = np.empty((N + 1, n_u)), np.zeros((N + 1, n_u, u.size))
+    x, Z = np.asarray(x0, dtype=float), np.zeros((2 * n, u.size))
+    for k in range(N + 1):
+        b = min(k, N - 1) // block_len
+        uk = samples[min(k, N - 1)]
+        xdot, fx, fu = model.continuous_jacobians(x, uk)
+        force, dx, mass = model.inverse_dynamics(x, xdot[n:])
+        tau[k] = force[active]
+        dtau[k] = (dx[active] + mass[active] @ fx[n:]) @ Z
+        dtau[k][:, b * n_u:(b + 1) * n_u] += mass[active] @ fu[n:]
+        if k < N:
+            x_next, A, B = model.rollout(x, uk[None, :])
+            Z = A @ Z
+            Z[:, b * n_u:(b + 1) * n_u] += B
+            x = x_next
+    return tau, dtau
+
+
 def _within_limits(robot: Robot, timing: Timing, model: DiscreteModel, plan: FeedforwardPlan, limits: InputLimits,
                    settings: PlanningSettings) -> FeedforwardPlan:
     """The least-norm plan within actuator limits, from the local solutions found without them.
 
     A local solution within the limits is kept as it is; from each of the others (clipped to the
-    limits) and from zero, SLSQP solves ``min ||u||^2`` subject to the terminal constraint (with its
-    exact Jacobian ``S``) and the input bounds. The least-norm result within the limits and at the
+    input limits) and from zero, SLSQP solves ``min ||u||^2`` subject to the terminal constraint (with its
+    exact Jacobian ``S``), the input bounds and the implied torque's bounds at every sample (with
+    :func:`implied_torque_sensitivities`). The least-norm result within the limits and at the
     terminal tolerance becomes ``u_hat``; its stationarity is measured on the active set (the rows
-    of ``S`` and of the bounds it is at).
+    of ``S``, of the input bounds and of the torque bounds it is at).
 
     Raises
     ------
     PlanningError
         When none is within the limits at the terminal tolerance.
     """
+    block_len = timing.samples_per_T
+    limited = _LimitedProblem(robot, model, block_len, plan.x_start, plan.x_goal, limits)
     candidates: list[tuple[Array, str]] = []
     starts: list[tuple[Array, str]] = []
     for i, solution in enumerate(plan.solutions[:_LIMITED_STARTS]):
-        if limits.excess(solution.u) == 0.0:
+        if limited.excess(solution.u) == 0.0:
             candidates.append((solution.u, f"local solution {i + 1}, within the limits"))
         else:
             starts.append((solution.u, f"limited problem from local solution {i + 1}"))
     starts.append((np.zeros_like(plan.u_hat), "limited problem from zero"))
-    residuals = []
+    kept, excesses = [np.inf], [np.inf]  # terminal residuals of the solves within the limits; excess of the others
     for u0, strategy in starts:
-        it = _limited_solve(model, timing.samples_per_T, plan.x_start, plan.x_goal, u0, limits)
-        residuals.append(np.inf if it is None else it.residual)
-        if it is not None and it.residual < settings.tolerance and limits.excess(it.u) <= _LIMIT_SLACK:
-            candidates.append((it.u, strategy))
+        it = limited.solve(u0)
+        if it is None:
+            continue
+        excess = limited.excess(it.u)
+        if excess <= _LIMIT_SLACK:
+            kept.append(it.residual)
+            if it.residual < settings.tolerance:
+                candidates.append((it.u, strategy))
+        else:
+            excesses.append(excess)
     if not candidates:
+        best = plan.solutions[0]
+        needs = " and ".join(f"peak |{what}| {peak:.4g}" for what, peak, bound in
+                             (("u", best.peak_input, limits.input), ("torque", best.peak_torque, limits.torque))
+                             if bound is not None)
+        ended = (f"the best that keeps the limits ends at terminal residual {min(kept):.2e}" if len(kept) > 1 else
+                 f"none keeps the limits (the least excess over them {min(excesses):.1%})")
         raise PlanningError(f"no plan within the actuator limits reaches the goal: the least-norm plan without them "
-                            f"needs peak |u| {plan.solutions[0].peak_input:.4g}, and the limited problem from "
-                            f"{len(starts)} starts ended at best at terminal residual {min(residuals):.2e}",
+                            f"needs {needs}; of the limited problem's solves from {len(starts)} starts, {ended}",
                             limited=True)
     u, strategy = min(candidates, key=lambda c: float(np.linalg.norm(c[0])))
-    it = _evaluate(model, timing.samples_per_T, plan.x_start, plan.x_goal, u)
+    it = _evaluate(model, block_len, plan.x_start, plan.x_goal, u)
     assert it is not None
-    G = np.vstack([it.S, _active_bound_rows(u, limits)])
-    return replace(plan, u_hat=u, residual=it.residual, strategy=strategy, stationarity=stationarity(G, u),
-                   limits=limits)
+    return replace(plan, u_hat=u, residual=it.residual, strategy=strategy,
+                   stationarity=stationarity(np.vstack([it.S, limited.active_rows(u)]), u), limits=limits)
 
 
 #: Local solutions tried as starts of the limited problem.
 _LIMITED_STARTS = 5
-#: Relative excess over a limit that rounding may leave.
-_LIMIT_SLACK = 1e-12
+#: Relative excess over a limit that the solver's rounding may leave.
+_LIMIT_SLACK = 1e-9
+#: Relative distance to a limit within which it counts as active.
+_ACTIVE = 1e-7
 
 
-def _active_bound_rows(u: Array, limits: InputLimits) -> Array:
-    """Unit rows of the input bounds that ``u`` is at: with ``S`` they span the active constraints' gradients."""
-    lower, upper = limits.bounds(u.shape[1])
-    flat = u.ravel()
-    at = np.flatnonzero((flat <= np.tile(lower, len(u)) * (1 - 1e-9)) | (flat >= np.tile(upper, len(u)) * (1 - 1e-9)))
-    return np.eye(flat.size)[at]
+class _LimitedProblem:
+    """``min 1/2 ||u||^2`` s.t. ``f^[m](x_0, u) = x_goal``, the input bounds and, where set, the torque
+    bounds at every sample: its constraints with their exact derivatives, and SLSQP on it."""
 
+    def __init__(self, robot: Robot, model: DiscreteModel, block_len: int, x0: Array, goal: Array,
+                 limits: InputLimits) -> None:
+        self.robot, self.model, self.block_len, self.x0, self.goal, self.limits = \
+            robot, model, block_len, x0, goal, limits
+        self._cache: dict[tuple[str, bytes], Any] = {}
 
-def _limited_solve(model: DiscreteModel, block_len: int, x0: Array, goal: Array, u0: Array,
-                   limits: InputLimits) -> _Iterate | None:
-    """SLSQP on ``min 1/2 ||u||^2`` s.t. ``f^[m](x_0, u) = x_goal`` and the input bounds, from ``u0``
-    clipped to them; None if a rollout fails."""
-    from scipy.optimize import minimize
+    def _once(self, what: str, v: Array, compute: Callable[[], Any]) -> Any:
+        """``compute()`` for the point ``v``, kept until another point is asked for."""
+        key = (what, v.tobytes())
+        if key not in self._cache:
+            value = compute()
+            self._cache = {k: c for k, c in self._cache.items() if k[1] == key[1]}
+            self._cache[key] = value
+        return self._cache[key]
 
-    shape = u0.shape
-    lower, upper = (np.tile(b, shape[0]) for b in limits.bounds(shape[1]))
-    cache: dict[bytes, _Iterate] = {}
-
-    def terminal(v: Array) -> _Iterate:
-        key = v.tobytes()
-        if key not in cache:
-            it = _evaluate(model, block_len, x0, goal, v.reshape(shape))
+    def terminal(self, u: Array) -> _Iterate:
+        def compute() -> _Iterate:
+            it = _evaluate(self.model, self.block_len, self.x0, self.goal, u)
             if it is None:
                 raise RolloutError("a rollout failed inside the limited problem")
-            cache.clear()
-            cache[key] = it
-        return cache[key]
+            return it
+        return self._once("terminal", u, compute)
 
-    try:
-        result = minimize(lambda v: 0.5 * float(v @ v), np.clip(u0.ravel(), lower, upper), jac=lambda v: v,
-                          method="SLSQP", bounds=list(zip(lower, upper)),
-                          constraints=[{"type": "eq", "fun": lambda v: terminal(v).e, "jac": lambda v: terminal(v).S}],
-                          options={"ftol": 1e-16, "maxiter": _SLSQP_ITERATIONS})
-        return terminal(np.clip(np.asarray(result.x), lower, upper))
-    except RolloutError:
-        return None
+    def torques(self, u: Array) -> tuple[Array, Array]:
+        """Implied torques (N + 1, n_u) and their derivatives (N + 1, n_u, m n_u)."""
+        return self._once("torque", u, lambda: implied_torque_sensitivities(self.robot, self.model, self.x0, u,
+                                                                            self.block_len))
+
+    def excess(self, u: Array) -> float:
+        """The largest relative excess of ``u`` and its torques over the limits (0 within them)."""
+        torque = 0.0 if self.limits.torque is None else self.limits.torque_excess(self.torques(u)[0])
+        return max(self.limits.excess(u), torque)
+
+    def active_rows(self, u: Array) -> Array:
+        """Gradients of the bounds that ``u`` is at: with ``S`` they span the active constraints' gradients."""
+        lower, upper = self.limits.bounds(u.shape[1])
+        flat = u.ravel()
+        near = (flat <= np.tile(lower, len(u)) * (1 - _ACTIVE)) | (flat >= np.tile(upper, len(u)) * (1 - _ACTIVE))
+        rows = [np.eye(flat.size)[np.flatnonzero(near)]]
+        if self.limits.torque is not None:
+            tau, dtau = self.torques(u)
+            rows.append(dtau[np.abs(tau) >= self.limits.torque * (1 - _ACTIVE)])
+        return np.vstack(rows)
+
+    def solve(self, u0: Array) -> _Iterate | None:
+        """SLSQP from ``u0`` clipped to the input bounds; None if a rollout fails."""
+        from scipy.optimize import minimize
+
+        shape = u0.shape
+        lower, upper = (np.tile(b, shape[0]) for b in self.limits.bounds(shape[1]))
+        constraints = [{"type": "eq", "fun": lambda v: self.terminal(v.reshape(shape)).e,
+                        "jac": lambda v: self.terminal(v.reshape(shape)).S}]
+        if self.limits.torque is not None:
+            bound = self.limits.torque
+
+            def slack(v: Array) -> Array:  # bound - |tau| >= 0, as two smooth sides
+                tau = self.torques(v.reshape(shape))[0]
+                return np.concatenate([(bound - tau).ravel(), (bound + tau).ravel()])
+
+            def slack_jacobian(v: Array) -> Array:
+                dtau = self.torques(v.reshape(shape))[1].reshape(-1, v.size)
+                return np.vstack([-dtau, dtau])
+
+            constraints.append({"type": "ineq", "fun": slack, "jac": slack_jacobian})
+        try:
+            result = minimize(lambda v: 0.5 * float(v @ v), np.clip(u0.ravel(), lower, upper), jac=lambda v: v,
+                              method="SLSQP", bounds=list(zip(lower, upper)), constraints=constraints,
+                              options={"ftol": 1e-16, "maxiter": _SLSQP_ITERATIONS})
+            return self.terminal(np.clip(np.asarray(result.x), lower, upper).reshape(shape))
+        except RolloutError:
+            return None
 
 
 #: Iterations of SLSQP on the limited problem.

@@ -429,6 +429,31 @@ def continuous(kind, mode, params, free, known, inp, n, x, u, xdot, fx, fu):
 
 
 @jit
+def inverse_dynamics(kind, params, n, x, qdd, tau, jx, mass):
+    """``ID(q, q', q'') = M(q) q'' + c + g + d`` (all joints), its Jacobian ``jx = dID/dx`` (n, 2n) at
+    fixed ``q''``, and ``mass = M(q)`` (n, n), which is ``dID/dq''``."""
+    mats, vec, rhs, D = make_scratch(n, 1)
+    if kind == PLANAR_ARM:
+        _arm_mass_bias(params, n, x, mats, vec)
+    else:
+        _cartpole_mass_bias(params, x, mats, vec)
+    for i in range(n):
+        D[i, 0] = qdd[i]
+    if kind == PLANAR_ARM:
+        _arm_id_jacobians(params, n, mats, vec, D)
+    else:
+        _cartpole_id_jacobians(params, x, mats, vec, D)
+    for i in range(n):
+        s = vec[_BIAS, i]
+        for j in range(n):
+            s += mats[_M, i, j] * qdd[j]
+            mass[i, j] = mats[_M, i, j]
+            jx[i, j] = mats[_JQ, i, j]
+            jx[i, n + j] = mats[_JQD, i, j]
+        tau[i] = s
+
+
+@jit
 def _residual(X, n_blocks, target, nx, e):
     """``e = X[n_blocks] - target`` (as a column) and ``||e||``."""
     norm2 = 0.0

@@ -2,8 +2,10 @@
 
 A limit bounds each active joint's input, ``|u_i| <= input_i`` (torque [N m;
 N for a cart] in torque mode, acceleration [rad/s^2; m/s^2] in acceleration
-mode). :meth:`InputLimits.saturate` is what an actuator with these limits
-applies; the planner treats them as constraints, NO as bounds of its
+mode), and in acceleration mode optionally the torque the motion implies,
+``|tau_i| <= torque_i`` [N m; N for a cart]. :meth:`InputLimits.saturate` is
+what an actuator with input limits applies; the planner treats both kinds as
+constraints (the torque at every sample), NO the input limits as bounds of its
 optimisation (eq. 20).
 """
 
@@ -25,21 +27,26 @@ class InputLimits:
     ----------
     input : ndarray, shape (n_u,), or None
         Bound on ``|u_i|`` [input units].
+    torque : ndarray, shape (n_u,), or None
+        Bound on the implied torque ``|tau_i|`` [N m; N for a cart] (acceleration mode).
     """
 
     input: Array | None = None
+    torque: Array | None = None
 
     def __post_init__(self) -> None:
-        if self.input is not None:
-            value = np.atleast_1d(np.asarray(self.input, dtype=float))
-            if not np.all(value > 0):
-                raise ValueError(f"input limits must be positive, got {value}")
-            object.__setattr__(self, "input", value)
+        for name in ("input", "torque"):
+            given = getattr(self, name)
+            if given is not None:
+                value = np.atleast_1d(np.asarray(given, dtype=float))
+                if not np.all(value > 0):
+                    raise ValueError(f"{name} limits must be positive, got {value}")
+                object.__setattr__(self, name, value)
 
     @property
     def any(self) -> bool:
         """Whether any limit is set."""
-        return self.input is not None
+        return self.input is not None or self.torque is not None
 
     def bounds(self, n_u: int) -> tuple[Array, Array]:
         """Lower and upper bounds on the input (infinite where there is no limit).
@@ -72,7 +79,7 @@ class InputLimits:
         return np.clip(u, lower, upper)
 
     def excess(self, u: Array) -> float:
-        """The largest excess of ``|u|`` over the limits, relative to the limit (0 within them).
+        """The largest excess of ``|u|`` over the input limits, relative to the limit (0 within them).
 
         Parameters
         ----------
@@ -83,6 +90,24 @@ class InputLimits:
         -------
         float
         """
-        if self.input is None:
-            return 0.0
-        return max(float(np.max(np.abs(u) / self.input)) - 1.0, 0.0)
+        return _relative_excess(u, self.input)
+
+    def torque_excess(self, tau: Array) -> float:
+        """The largest excess of ``|tau|`` over the torque limits, relative to the limit (0 within them).
+
+        Parameters
+        ----------
+        tau : ndarray, shape (N, n_u)
+            Implied torques [N m; N for a cart].
+
+        Returns
+        -------
+        float
+        """
+        return _relative_excess(tau, self.torque)
+
+
+def _relative_excess(values: Array, bound: Array | None) -> float:
+    if bound is None:
+        return 0.0
+    return max(float(np.max(np.abs(values) / bound)) - 1.0, 0.0)
