@@ -198,8 +198,10 @@ def test_a_torque_limit_too_low_fails_naming_it_and_is_stored_when_it_holds(tmp_
     assert low.returncode == 3 and "Traceback" not in low.stderr and "\n" not in low.stderr.strip()
     assert "needs peak |torque| 2.505" in low.stderr and "robot.torque_limit (now 0.5)" in low.stderr
     assert not (tmp_path / "low.h5").exists()
-    out = tmp_path / "p.h5"
-    ok = run_cli("plan", str(VI_B), "-o", str(out), "--set", "robot.torque_limit=2.5")
+    out = tmp_path / "p.h5"  # above the least-norm plan's peak: that plan is kept
+    ok = run_cli("plan", str(VI_B), "-o", str(out), "--set", "robot.torque_limit=3")
     assert ok.returncode == 0, ok.stderr
-    assert "|torque| <= 2.5 N m at every sample (robot.torque_limit)" in ok.stdout
-    np.testing.assert_array_equal(read_plan_file(out).feedforward.limits.torque, [2.5])
+    assert "|torque| <= 3 N m at every sample (robot.torque_limit)" in ok.stdout
+    stored = read_plan_file(out).feedforward
+    np.testing.assert_array_equal(stored.limits.torque, [3.0])
+    assert stored.strategy == "local solution 1, within the limits"

@@ -112,6 +112,16 @@ def _resume_sweep(tmp_path: Path) -> Path:
                        axes=[{"key": "perturbations.initial_error.1", "linspace": {"start": -20, "stop": 20, "num": 16}}])
 
 
+@pytest.fixture(scope="module")
+def resume_reference(tmp_path_factory) -> tuple[Path, Path]:
+    """The resume tests' sweep and its uninterrupted run (one serial process)."""
+    root = tmp_path_factory.mktemp("resume")
+    sweep_path = _resume_sweep(root)
+    ref = root / "ref.h5"
+    run_sweep(load_sweep(sweep_path), ref, workers=1)
+    return sweep_path, ref
+
+
 def _final(path: Path) -> dict[str, np.ndarray]:
     with h5py.File(path, "r") as f:
         return {c: f[f"points/{c}/final_error"][()] for c in f["points"] if isinstance(f["points"][c], h5py.Group)} \
@@ -120,12 +130,10 @@ def _final(path: Path) -> dict[str, np.ndarray]:
 
 @pytest.mark.parametrize("sig, executor", [(signal.SIGKILL, "local"), (signal.SIGINT, "local"),
                                            (signal.SIGINT, "dask")], ids=["crash", "ctrl-c", "ctrl-c-dask"])
-def test_resume_after_a_kill_runs_only_the_missing_points(tmp_path, sig, executor):
+def test_resume_after_a_kill_runs_only_the_missing_points(resume_reference, tmp_path, sig, executor):
     if executor == "dask":
         pytest.importorskip("distributed")
-    sweep_path = _resume_sweep(tmp_path)
-    ref = tmp_path / "ref.h5"
-    run_sweep(load_sweep(sweep_path), ref, workers=1)
+    sweep_path, ref = resume_reference
     out = tmp_path / "killed.h5"
     parts = out.with_name(out.name + ".parts")
     proc = subprocess.Popen([sys.executable, "-m", "underact_cli.cli", "sweep", str(sweep_path), "-o", str(out),
