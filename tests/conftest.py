@@ -93,13 +93,8 @@ def shape_of(expr: str, sizes: dict[str, int]) -> tuple[int, ...]:
     return tuple(eval(expr, {}, dict(sizes)) if expr != "()" else ())  # noqa: S307 (our own doc)
 
 
-def pytest_configure(config: pytest.Config) -> None:
-    """Compile the kernels once, before the test workers (pytest-xdist) start: they then load them from
-    numba's on-disk cache instead of each compiling them again. A plan and the closed loops of the
-    cart-pole's shipped config call every kernel that planning and simulation use."""
-    if hasattr(config, "workerinput"):  # a worker: the controller compiled them
-        return
-    import underact_cli as ua
 
-    cart = ua.load_config(CONFIGS / "cart_pole_transfer.yaml", ["planning.search_rounds=0"])
-    ua.run_experiment(cart, ua.plan(cart), ["ff", "el", "el_initial", "no"])
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Tests marked ``long`` first (a stable sort): the parallel workers then end on short tests and
+    finish together."""
+    items.sort(key=lambda item: item.get_closest_marker("long") is None)

@@ -247,7 +247,7 @@ def test_a_failed_plan_names_the_keys_worth_trying_in_order_and_each_strategys_b
         ua.plan(config)
     message = str(exc.value)
     assert not exc.value.unreachable and "\n" not in message
-    keys = ["planning.wide_rounds (now 1)", "planning.wide_iterations (now 2)", "planning.time_budget (now 120 s)",
+    keys = ["planning.wide_rounds (now 1)", "planning.wide_iterations (now 2)", "planning.time_budget (now 300 s)",
             "planning.random_starts (now 2)", "timing.m (now 4)"]
     assert all(k in message for k in keys) and [message.index(k) for k in keys] == sorted(message.index(k) for k in keys)
     attempts = message.split("best of each: ", 1)[1]
@@ -262,6 +262,7 @@ REFERENCE_CONFIGS = {name: (CONFIGS / f"{name}.yaml" if (CONFIGS / f"{name}.yaml
 
 
 @pytest.mark.slow
+@pytest.mark.long
 @pytest.mark.parametrize("name", sorted(REFERENCE_CONFIGS))
 def test_default_planning_finds_the_best_solution_of_the_exhaustive_search(name):
     """tests/data/planning_reference.json holds the distinct local solutions of a search of hundreds of

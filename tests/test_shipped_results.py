@@ -31,7 +31,7 @@ def _generator():
 
 
 GENERATOR = _generator()
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.long]
 
 
 def test_the_record_covers_every_shipped_config_and_sweep():

@@ -128,6 +128,7 @@ def _final(path: Path) -> dict[str, np.ndarray]:
             | {"done": f["points/done"][()]}
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("sig, executor", [(signal.SIGKILL, "local"), (signal.SIGINT, "local"),
                                            (signal.SIGINT, "dask")], ids=["crash", "ctrl-c", "ctrl-c-dask"])
 def test_resume_after_a_kill_runs_only_the_missing_points(resume_reference, tmp_path, sig, executor):

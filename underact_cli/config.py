@@ -210,7 +210,7 @@ class PlanningConfig(Strict):
     wide_rounds: int = Field(4, ge=0, description="rounds of random starts at larger scales where no first "
                              "attempt converged (round_starts each)")
     wide_iterations: PositiveInt = Field(1000, description="iterations per attempt of those rounds")
-    time_budget: PositiveFloat = Field(120.0, description="seconds after which no further search round starts "
+    time_budget: PositiveFloat = Field(300.0, description="seconds after which no further search round starts "
                                        "(the first attempts always run)")
 
     def settings(self) -> PlanningSettings:

@@ -114,7 +114,7 @@ class PlanningSettings:
     patience: int = 2
     wide_rounds: int = 4
     wide_iterations: int = 1000
-    time_budget: float = 120.0
+    time_budget: float = 300.0
 
 
 @dataclass
