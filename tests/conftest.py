@@ -98,3 +98,25 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """Tests marked ``long`` first (a stable sort): the parallel workers then end on short tests and
     finish together."""
     items.sort(key=lambda item: item.get_closest_marker("long") is None)
+
+
+def damaged_copies(path: Path, tmp_path: Path):
+    """Copies of an HDF5 file, each with one dataset deleted or cut by its last row: yields
+    ``(dataset, damage, copy)`` (one copy file, rewritten for each)."""
+    import shutil
+
+    import h5py
+
+    names: list[str] = []
+    with h5py.File(path, "r") as f:
+        f.visititems(lambda name, obj: names.append(name) if isinstance(obj, h5py.Dataset) and obj.ndim else None)
+    copy = tmp_path / f"damaged_{path.name}"
+    for name in names:
+        for damage in ("deleted", "cut"):
+            shutil.copyfile(path, copy)
+            with h5py.File(copy, "r+") as f:
+                data = f[name][()]
+                del f[name]
+                if damage == "cut":
+                    f[name] = data[:-1]
+            yield name, damage, copy

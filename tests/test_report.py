@@ -14,12 +14,19 @@ from PIL import Image
 
 import underact_cli as ua
 from underact_cli.errors import ResultFileError
-from underact_cli.figures import DPI, arm_frames, build_figure, figure_specs, style, write_figures
+from underact_cli.figures import (
+    DPI,
+    arm_frames,
+    build_figure,
+    figure_specs,
+    style,
+    write_figures,
+)
 from underact_cli.registry import CONTROLLER_NAMES
 from underact_cli.report import render, summarize
-from underact_cli.storage import read_result, save_plan, save_simulation
+from underact_cli.storage import read_plan_file, read_result, save_plan, save_simulation
 
-from .conftest import CONFIGS, one_line, paper_plan, run_cli
+from .conftest import CONFIGS, damaged_copies, one_line, paper_plan, run_cli
 
 pytestmark = pytest.mark.slow  # the command line on whole experiments
 
@@ -204,7 +211,14 @@ def test_bad_result_files_give_one_line(simulated, tmp_path):
     partial.write_bytes(path.read_bytes())
     with h5py.File(partial, "a") as f:
         del f["runs/ff/u"]
-    assert "incomplete simulation file" in one_line(run_cli("report", str(partial)))
+    assert "missing dataset /runs/ff/u" in one_line(run_cli("report", str(partial)))
+    cut = tmp_path / "cut.h5"
+    cut.write_bytes(path.read_bytes())
+    with h5py.File(cut, "a") as f:
+        error = f["runs/no/final_error"][()]
+        del f["runs/no/final_error"]
+        f["runs/no/final_error"] = error[:-1]
+    assert "dataset /runs/no/final_error has shape" in one_line(run_cli("report", str(cut)))
     assert "--format" in one_line(run_cli("report", str(path), "--format", "xml"))
     with pytest.raises(ResultFileError, match="not an HDF5 file"):
         read_result(text)
@@ -245,3 +259,25 @@ def test_a_figure_write_that_fails_leaves_no_temporary_file(tmp_path):
     with pytest.raises(OutputError, match="No space left on device"):
         _write_atomically(tmp_path / "figure.png", full_disk)
     assert list(tmp_path.iterdir()) == []
+
+
+#: Datasets that the readers of a simulation file need, whose damage they name.
+NEEDED = ("plan/t", "plan/x_hat", "plan/u_hat", "plan/u_samples", "gains/condition", "runs/ff/x", "runs/el/u",
+          "runs/no/y", "runs/no/final_error")
+
+
+def test_every_damaged_dataset_is_one_error_naming_it_or_not_needed(simulated, tmp_path):
+    """Each dataset of a simulation file deleted, or cut by a row, in turn: the readers either do not need it or
+    fail with one line naming the file and the dataset; never another exception."""
+    _, path = simulated
+    named = set()
+    for name, damage, copy in damaged_copies(path, tmp_path):
+        for reader in (read_result, read_plan_file):
+            try:
+                reader(copy)
+            except ResultFileError as exc:
+                message = str(exc)
+                assert message.startswith(str(copy)) and "\n" not in message, message
+                if f"/{name}" in message:
+                    named.add(name)
+    assert named >= set(NEEDED)

@@ -14,13 +14,14 @@ import numpy as np
 import pytest
 import yaml
 
-from underact_cli.errors import ConfigError
+from underact_cli.errors import ConfigError, ResultFileError
 from underact_cli.figures import sweep_figure_specs
 from underact_cli.report import sweep_summary
-from underact_cli.storage import read_sweep
+from underact_cli.storage import read_sweep, read_sweep_records
 from underact_cli.sweep import load_sweep, run_sweep
+from underact_cli.sweep.runner import header
 
-from .conftest import CONFIGS, documented_datasets, run_cli, shape_of
+from .conftest import CONFIGS, damaged_copies, documented_datasets, run_cli, shape_of
 
 pytestmark = pytest.mark.slow  # the command line on whole experiments
 
@@ -395,3 +396,23 @@ def test_a_sweep_file_without_the_deadline_statistics_still_reports(tmp_path):
     assert "points_missing_deadlines" not in sweep_summary(data)["controllers"]["no"]
     proc = run_cli("report", str(out))
     assert proc.returncode == 0 and "NO: longest sample" in proc.stdout and "over T_S" not in proc.stdout, proc.stderr
+
+
+def test_every_damaged_dataset_of_a_sweep_file_is_one_error_or_not_needed(tmp_path):
+    """Each dataset of a sweep file deleted, or cut by a row, in turn: reading it (report) and resuming from it
+    either do not need it or fail with one line naming the file; the point tables' datasets are named."""
+    path = write_sweep(tmp_path, controllers=["el", "no"],
+                       axes=[{"key": "perturbations.initial_error.1", "values": [0, 5]}])
+    sweep = load_sweep(path)
+    out = tmp_path / "sweep.h5"
+    run_sweep(sweep, out, workers=1)
+    named = set()
+    for name, _, copy in damaged_copies(out, tmp_path):
+        for read in (read_sweep, lambda p: read_sweep_records(p, header(sweep))):
+            try:
+                read(copy)
+            except ResultFileError as exc:
+                message = str(exc)
+                assert message.startswith(str(copy)) and "\n" not in message, message
+                named |= {name} if f"/{name}" in message else set()
+    assert named >= {"points/done", "points/status", "points/values", "points/el/final_error", "points/no/diverged"}

@@ -204,8 +204,14 @@ def read_plan_file(path: str | Path) -> StoredPlan:
     ResultFileError
         Naming the file and what is missing.
     """
+    path = Path(path)
     with open_result(path, required=("config", "plan", "plan/attempts")) as f:
-        return StoredPlan(yaml.safe_load(f["config"][()].decode()), _read_feedforward(f))
+        _check_shapes(path, f, {k: v for k, v in _result_shapes(path, f, _stored_config(path, f)).items()
+                                if k.startswith("plan/")})
+        try:
+            return StoredPlan(yaml.safe_load(f["config"][()].decode()), _read_feedforward(f))
+        except KeyError as exc:
+            raise ResultFileError(f"{path}: incomplete plan ({exc.args[0]})") from None
 
 
 def _read_feedforward(f: h5py.File) -> FeedforwardPlan:
@@ -346,6 +352,66 @@ def _strings(ds: h5py.Dataset) -> list[str]:
     return [v.decode() if isinstance(v, bytes) else str(v) for v in ds[()]]
 
 
+def _stored_config(path: Path, f: h5py.File) -> ExperimentConfig:
+    """The file's ``/config``, validated (a ConfigError names ``FILE:/config`` and the key)."""
+    return validate_config(parse_yaml(f["config"][()].decode()), f"{path}:/config")
+
+
+def _check_shapes(path: Path, f: h5py.File, expected: dict[str, tuple[int, ...]]) -> None:
+    """Each dataset of ``expected`` exists with its shape; else one line naming the first that does not."""
+    for name, shape in expected.items():
+        if not isinstance(f.get(name), h5py.Dataset):
+            raise ResultFileError(f"{path}: missing dataset /{name}")
+        if f[name].shape != shape:
+            raise ResultFileError(f"{path}: dataset /{name} has shape {f[name].shape}, where its config "
+                                  f"implies {shape}")
+
+
+def _count(path: Path, f: h5py.File, name: str) -> int:
+    """The length of the one-dimensional dataset ``name``, which gives a table's row count."""
+    ds = f.get(name)
+    if not isinstance(ds, h5py.Dataset) or ds.ndim != 1:
+        raise ResultFileError(f"{path}: missing or malformed dataset /{name}")
+    return int(ds.shape[0])
+
+
+def _table_shapes(path: Path, f: h5py.File, group: str, columns: dict[str, tuple[int, ...]]) -> dict[str, tuple]:
+    """Shapes of a table of rows, ``/group/column`` of shape ``(rows, *trailing)``, its rows counted by its first
+    column."""
+    rows = _count(path, f, f"{group}/{next(iter(columns))}")
+    return {f"{group}/{name}": (rows, *trailing) for name, trailing in columns.items()}
+
+
+def _result_shapes(path: Path, f: h5py.File, config: ExperimentConfig) -> dict[str, tuple[int, ...]]:
+    """The shapes that a plan or simulation file's config implies for the datasets the readers use."""
+    t = config.build_timing()
+    n, n_u, N, m = config.robot.n, config.robot.n_active, t.n_samples, t.m
+    shapes = {"plan/t": (N + 1,), "plan/x_hat": (N + 1, 2 * n), "plan/u_hat": (m, n_u), "plan/u_samples": (N, n_u),
+              "plan/x_start": (2 * n,), "plan/x_goal": (2 * n,), "gains/condition": (t.n_sub_intervals,)}
+    shapes |= _table_shapes(path, f, "plan/attempts", {"residual": (), "strategy": (), "iterations": (),
+                                                       "converged": (), "u": (m, n_u)})
+    if "plan/solutions" in f:  # not in older files
+        shapes |= _table_shapes(path, f, "plan/solutions", {"norm": (), "peak_input": (), "peak_torque": (),
+                                                            "attempts": (), "u": (m, n_u)})
+    for c in f.get("runs", []):
+        shapes |= {f"runs/{c}/x": (N + 1, 2 * n), f"runs/{c}/y": (N + 1, 2 * n), f"runs/{c}/u": (N, n_u),
+                   f"runs/{c}/final_error": (n,)}
+    return shapes
+
+
+def _sweep_shapes(path: Path, f: h5py.File) -> dict[str, tuple[int, ...]]:
+    """The shapes that a sweep file's point count, keys and base config imply for its datasets."""
+    n = _stored_config(path, f).robot.n
+    P, K = _count(path, f, "points/overrides"), _count(path, f, "points/keys")
+    shapes = {f"points/{name}": (P,) for name in ("done", "status", "error", "pid", "wall_time")}
+    shapes["points/values"] = (P, K)
+    g = f["points"]
+    for c in (k for k in g if isinstance(g[k], h5py.Group)):
+        shapes[f"points/{c}/final_error"] = (P, n)
+        shapes |= {f"points/{c}/{k}": (P,) for k in g[c] if k != "final_error"}
+    return shapes
+
+
 @contextmanager
 def _reading(path: Path, kinds: tuple[str, ...]) -> Iterator[h5py.File]:
     """Open a file of one of ``kinds`` with its groups; a dataset missing deeper down is named in one line."""
@@ -425,7 +491,8 @@ def read_result(path: str | Path) -> ResultData:
     """
     path = Path(path)
     with _reading(path, ("plan", "simulation")) as f:
-        config = validate_config(parse_yaml(f["config"][()].decode()), f"{path}:/config")
+        config = _stored_config(path, f)
+        _check_shapes(path, f, _result_shapes(path, f, config))
         plan = f["plan"]
         runs = {}
         for name in paper_order(f["runs"] if "runs" in f else []):
@@ -553,6 +620,7 @@ def read_sweep_records(path: str | Path, header: SweepHeader) -> dict[int, dict[
         if f.attrs["sweep_sha256"] != header.sha256:
             raise ResultFileError(f"{path}: holds a different sweep or base config; cannot resume from it")
         try:
+            _check_shapes(path, f, _sweep_shapes(path, f))
             return _records(f, header.controllers)
         except KeyError as exc:
             raise ResultFileError(f"{path}: incomplete sweep file ({exc.args[0]}); cannot resume from it") from None
@@ -644,6 +712,7 @@ def read_sweep(path: str | Path) -> SweepData:
     """
     path = Path(path)
     with _reading(path, ("sweep",)) as f:
+        _check_shapes(path, f, _sweep_shapes(path, f))
         g = f["points"]
         controllers = {c: {k: v[()] for k, v in g[c].items()}
                        for c in paper_order(k for k in g if isinstance(g[k], h5py.Group))}
