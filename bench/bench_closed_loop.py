@@ -27,7 +27,7 @@ NAMES = ["paper_vi_a_3link", "paper_vi_b_2link"]
 
 def wall(*args: str) -> float:
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "underact_cli.cli", *args], check=True, capture_output=True)
+    subprocess.run([sys.executable, "-m", "underact_cli.cli", *args, "--overwrite"], check=True, capture_output=True)
     return time.perf_counter() - t0
 
 

@@ -30,7 +30,8 @@ CONFIGS = sorted((ROOT / "configs").glob("*.yaml")) + sorted((ROOT / "tests" / "
 def plan_once(config: Path, out: Path) -> float:
     """Wall time of one ``underact plan``; a failed plan leaves no file (its row says so)."""
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "underact_cli.cli", "plan", str(config), "-o", str(out)],
+    subprocess.run([sys.executable, "-m", "underact_cli.cli", "plan", str(config), "-o", str(out),
+                    "--overwrite"],
                    capture_output=True)
     return time.perf_counter() - t0
 

@@ -130,6 +130,21 @@ def test_zero_workers_is_one_line(command, tmp_path):
 
 
 @pytest.mark.parametrize("command", ["plan", "simulate"])
+def test_an_existing_output_is_replaced_only_with_overwrite(command, tmp_path):
+    """The one policy of every command that writes results (sweep's --overwrite and --resume included):
+    an existing file is refused before any work, and replaced with --overwrite."""
+    out = tmp_path / "result.h5"
+    out.write_bytes(b"an earlier result")
+    config = str(CONFIGS / "cart_pole_transfer.yaml")
+    assert_one_line_error(run_cli(command, config, "-o", str(out)), str(out), "exists; pass --overwrite to replace it")
+    assert out.read_bytes() == b"an earlier result"
+    proc = run_cli(command, config, "-o", str(out), "--overwrite")
+    assert proc.returncode == 0, proc.stderr
+    with h5py.File(out, "r") as f:
+        assert f.attrs["kind"] == ("plan" if command == "plan" else "simulation")
+
+
+@pytest.mark.parametrize("command", ["plan", "simulate"])
 def test_an_output_that_cannot_be_written_is_refused_before_planning(command, tmp_path):
     folder = tmp_path / "a_folder"
     folder.mkdir()

@@ -29,6 +29,7 @@ err_console = Console(stderr=True)
 SetOption = Annotated[Optional[list[str]], typer.Option(
     "--set", help="Override a config key, e.g. --set robot.links.1.mass=1.2 (repeatable).")]
 OutOption = Annotated[Optional[Path], typer.Option("-o", "--output", help="Output HDF5 file.")]
+OverwriteOption = Annotated[bool, typer.Option("--overwrite", help="Replace an existing output file.")]
 
 
 @app.callback()
@@ -99,13 +100,14 @@ def _fmt_range(values: np.ndarray) -> str:
 @app.command()
 @_one_line_errors
 def plan(config: Annotated[Path, typer.Argument(help="Experiment config (YAML).")],
-         output: OutOption = None, set_: SetOption = None, workers: WorkersOption = None) -> None:
+         output: OutOption = None, overwrite: OverwriteOption = False, set_: SetOption = None,
+         workers: WorkersOption = None) -> None:
     """Plan the feedforward, the ideal trajectory and the EL gains; write them to HDF5."""
     from .storage import check_output, save_plan
 
     cfg = load_config(config, set_ or [])
     out = output or _default_output(cfg, "plan")
-    check_output(out)
+    check_output(out, replace=overwrite)
     result = _plan(cfg, _workers(workers))
     save_plan(out, cfg, str(config), result)
     _print_plan_summary(cfg, result, out)
@@ -179,8 +181,8 @@ PlanOption = Annotated[Optional[Path], typer.Option(
 @app.command()
 @_one_line_errors
 def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAML).")],
-             controllers: ControllersOption = None, output: OutOption = None, plan_file: PlanOption = None,
-             set_: SetOption = None, workers: WorkersOption = None) -> None:
+             controllers: ControllersOption = None, output: OutOption = None, overwrite: OverwriteOption = False,
+             plan_file: PlanOption = None, set_: SetOption = None, workers: WorkersOption = None) -> None:
     """Run FF, EL and NO on the perturbed plant; write every run to HDF5 and print the final errors."""
     from .experiment import run_experiment
     from .storage import check_output, save_simulation
@@ -195,7 +197,7 @@ def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAM
         overrides.append(f"simulation.controllers=[{', '.join(names)}]")
     cfg = load_config(config, overrides)
     out = output or _default_output(cfg, "simulation")
-    check_output(out)
+    check_output(out, replace=overwrite)
     if plan_file is not None:
         motion_plan = _reuse_plan(cfg, plan_file)
     else:

@@ -55,9 +55,10 @@ KINDS = {"plan": ("config", "plan", "gains"), "simulation": ("config", "plan", "
 SWEEP_SOLVER_STATISTICS = ("iterations_median", "compute_median_ms", "compute_max_ms", "T_S_ms", "deadline_misses")
 
 
-def check_output(path: str | Path, directory: bool = False) -> None:
+def check_output(path: str | Path, directory: bool = False, replace: bool = True) -> None:
     """Refuse, before any work, an output that cannot be written: a file path that is a directory (or a
-    directory path that is a file), an existing read-only file, or a place without write permission.
+    directory path that is a file), an existing read-only file, an existing file not to be replaced, or a
+    place without write permission.
 
     Parameters
     ----------
@@ -65,6 +66,8 @@ def check_output(path: str | Path, directory: bool = False) -> None:
         The output file (or, with ``directory``, the output folder).
     directory : bool
         Whether the output is a folder.
+    replace : bool
+        Whether an existing output file may be replaced (``--overwrite``).
 
     Raises
     ------
@@ -76,6 +79,8 @@ def check_output(path: str | Path, directory: bool = False) -> None:
                           f"{'a folder' if directory else 'a file'}")
     if path.exists() and not directory and not os.access(path, os.W_OK):
         raise OutputError(f"{path}: exists and is read-only")
+    if path.exists() and not directory and not replace:
+        raise OutputError(f"{path}: exists; pass --overwrite to replace it")
     parent = path if directory else path.parent
     while not parent.exists():
         parent = parent.parent
