@@ -821,7 +821,7 @@ def _within_limits(robot: Robot, timing: Timing, model: DiscreteModel, plan: Fee
     candidates: list[tuple[Array, str]] = []
     starts: list[tuple[Array, str]] = []
     for i, solution in enumerate(plan.solutions[:_LIMITED_STARTS]):
-        if limited.excess(solution.u) == 0.0:
+        if max(limited.excesses(solution.u)) == 0.0:
             candidates.append((solution.u, f"local solution {i + 1}, within the limits"))
         else:
             starts.append((solution.u, f"limited problem from local solution {i + 1}"))
@@ -831,13 +831,12 @@ def _within_limits(robot: Robot, timing: Timing, model: DiscreteModel, plan: Fee
         it = limited.solve(u0)
         if it is None:
             continue
-        excess = limited.excess(it.u)
-        if excess <= _LIMIT_SLACK:
+        if limited.keeps(it.u):
             kept.append(it.residual)
             if it.residual < settings.tolerance:
                 candidates.append((it.u, strategy))
         else:
-            excesses.append(excess)
+            excesses.append(max(limited.excesses(it.u)))
     if not candidates:
         best = plan.solutions[0]
         needs = " and ".join(f"peak |{what}| {peak:.4g}" for what, peak, bound in
@@ -849,18 +848,19 @@ def _within_limits(robot: Robot, timing: Timing, model: DiscreteModel, plan: Fee
                             f"needs {needs}; of the limited problem's solves from {len(starts)} starts, {ended}",
                             limited=True)
     u, strategy = min(candidates, key=lambda c: float(np.linalg.norm(c[0])))
-    it = _evaluate(model, block_len, plan.x_start, plan.x_goal, u)
-    assert it is not None
+    it = limited.terminal(u)
     return replace(plan, u_hat=u, residual=it.residual, strategy=strategy,
                    stationarity=stationarity(np.vstack([it.S, limited.active_rows(u)]), u), limits=limits)
 
 
 #: Local solutions tried as starts of the limited problem.
 _LIMITED_STARTS = 5
-#: Relative excess over a limit that the solver's rounding may leave.
-_LIMIT_SLACK = 1e-9
-#: Relative distance to a limit within which it counts as active.
-_ACTIVE = 1e-7
+#: Relative excess over an input limit that rounding may leave (the inputs are clipped to it).
+_LIMIT_SLACK = 1e-12
+#: Relative excess over a torque limit that SLSQP's inequality constraints may leave.
+_TORQUE_SLACK = 1e-9
+#: Relative distance to an input limit, and to a torque limit, within which it counts as active.
+_ACTIVE_INPUT, _ACTIVE_TORQUE = 1e-9, 1e-7
 
 
 class _LimitedProblem:
@@ -895,20 +895,26 @@ class _LimitedProblem:
         return self._once("torque", u, lambda: implied_torque_sensitivities(self.robot, self.model, self.x0, u,
                                                                             self.block_len))
 
-    def excess(self, u: Array) -> float:
-        """The largest relative excess of ``u`` and its torques over the limits (0 within them)."""
+    def excesses(self, u: Array) -> tuple[float, float]:
+        """The largest relative excess of ``u``, and of its torques, over the limits (0 within them)."""
         torque = 0.0 if self.limits.torque is None else self.limits.torque_excess(self.torques(u)[0])
-        return max(self.limits.excess(u), torque)
+        return self.limits.excess(u), torque
+
+    def keeps(self, u: Array) -> bool:
+        """Whether ``u`` keeps the limits up to the slack that rounding may leave."""
+        inputs, torque = self.excesses(u)
+        return inputs <= _LIMIT_SLACK and torque <= _TORQUE_SLACK
 
     def active_rows(self, u: Array) -> Array:
         """Gradients of the bounds that ``u`` is at: with ``S`` they span the active constraints' gradients."""
         lower, upper = self.limits.bounds(u.shape[1])
         flat = u.ravel()
-        near = (flat <= np.tile(lower, len(u)) * (1 - _ACTIVE)) | (flat >= np.tile(upper, len(u)) * (1 - _ACTIVE))
+        near = ((flat <= np.tile(lower, len(u)) * (1 - _ACTIVE_INPUT))
+                | (flat >= np.tile(upper, len(u)) * (1 - _ACTIVE_INPUT)))
         rows = [np.eye(flat.size)[np.flatnonzero(near)]]
         if self.limits.torque is not None:
             tau, dtau = self.torques(u)
-            rows.append(dtau[np.abs(tau) >= self.limits.torque * (1 - _ACTIVE)])
+            rows.append(dtau[np.abs(tau) >= self.limits.torque * (1 - _ACTIVE_TORQUE)])
         return np.vstack(rows)
 
     def solve(self, u0: Array) -> _Iterate | None:
