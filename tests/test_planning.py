@@ -10,7 +10,7 @@ import pytest
 
 import underact_cli as ua
 from underact_cli.core.discretization import DiscreteModel
-from underact_cli.core.feedforward import PlanningError, PlanningSettings, plan_feedforward
+from underact_cli.core.feedforward import PlanningError, PlanningProgress, PlanningSettings, plan_feedforward
 from underact_cli.core.gains import linearization_gain
 from underact_cli.core.pseudoinverse import regularized_solve
 from underact_cli.core.timing import Timing
@@ -294,6 +294,35 @@ def test_the_wide_search_runs_only_where_no_first_attempt_converged_and_the_budg
         with pytest.raises(PlanningError) as exc:
             plan_feedforward(robot, timing, config.q_start, config.q_goal, replace(settings, **cut))
         assert f"after {first} attempts" in str(exc.value)
+
+
+@pytest.mark.slow
+def test_progress_reports_each_stage_and_run_as_the_attempts_list_them():
+    """The progress callback sees every stage start (done 0) and every run end, in the order of
+    ``plan.attempts``; the time budget is counted from the end of the first attempts; the best norm is
+    the least of the converged attempts so far."""
+    config = ua.load_config(CONFIGS / "paper_vi_b_2link.yaml")
+    settings = PlanningSettings(max_iterations=3, random_starts=2, continuation_stages=2, wide_iterations=200,
+                                search_rounds=1, round_starts=4)
+    reports: list[PlanningProgress] = []
+    plan = plan_feedforward(config.build_robot(), config.build_timing(), config.q_start, config.q_goal, settings,
+                            progress=reports.append)
+    stages = list(dict.fromkeys(r.stage for r in reports))
+    assert stages == ["first attempts", "dry-friction continuation", "wide search round 1", "search round 1"]
+    runs = []
+    for stage in stages:
+        done = [r.done for r in reports if r.stage == stage]
+        total = {r.total for r in reports if r.stage == stage}
+        assert len(total) == 1 and done == list(range(total.pop() + 1))
+        runs += [r for r in reports if r.stage == stage and r.done > 0]
+    assert len(runs) == len(plan.attempts)
+    for i, report in enumerate(runs):
+        so_far = [a.norm for a in plan.attempts[:i + 1] if a.converged]
+        assert report.best_norm == min(so_far) if so_far else np.isnan(report.best_norm)
+    assert all(r.budget_left is None for r in reports if r.stage in stages[:2])
+    assert all(0 <= r.budget_left <= settings.time_budget for r in reports if r.stage in stages[2:])
+    assert np.all(np.diff([r.elapsed for r in reports]) >= 0) and reports[0].iteration_time > 0
+    assert runs[-1].stage_left == 0.0 and reports[0].stage_left is None
 
 
 def test_every_listed_local_solution_is_a_kkt_point(planned):

@@ -34,7 +34,7 @@ from .config import ExperimentConfig, load_config  # noqa: E402
 from .core.controllers import (Controller, ExtendedLinearization, Feedforward, InitialErrorEL,  # noqa: E402
                                ShrinkingHorizonNO)
 from .core.discretization import DiscreteModel, LMResult  # noqa: E402
-from .core.feedforward import FeedforwardPlan, PlanningSettings, plan_feedforward  # noqa: E402
+from .core.feedforward import FeedforwardPlan, PlanningProgress, PlanningSettings, plan_feedforward  # noqa: E402
 from .core.models import CartPole, Link, PlanarArm  # noqa: E402
 from .core.motion_plan import MotionPlan  # noqa: E402
 from .core.plant import Plant, make_noise, perturbed_robot  # noqa: E402
@@ -51,7 +51,7 @@ __all__ = [
     # robots and their discrete map
     "CartPole", "Link", "PlanarArm", "DiscreteModel", "LMResult", "Timing",
     # offline: feedforward and gains
-    "FeedforwardPlan", "MotionPlan", "PlanningSettings", "plan_feedforward", "regularized_solve",
+    "FeedforwardPlan", "MotionPlan", "PlanningProgress", "PlanningSettings", "plan_feedforward", "regularized_solve",
     # online: controllers, plant, closed loop
     "Controller", "ExtendedLinearization", "Feedforward", "InitialErrorEL", "ShrinkingHorizonNO",
     "Plant", "RunResult", "make_noise", "perturbed_robot", "simulate", "solver_statistics",

@@ -82,11 +82,38 @@ def _planning_map(workers: int) -> Iterator[Callable[..., Any]]:
 
 
 def _plan(cfg: ExperimentConfig, workers: int) -> Any:
-    """Plan the config's motion, its attempts over ``workers`` processes, with a status line."""
+    """Plan the config's motion, its attempts over ``workers`` processes, with a status line of its progress."""
     from .experiment import plan
 
-    with console.status(f"planning {cfg.name} ..."), _planning_map(workers) as parallel_map:
-        return plan(cfg, parallel_map=parallel_map)
+    def show(progress: Any) -> None:
+        status.update(Text(f"planning {cfg.name}: {_progress_line(progress)}", no_wrap=True, overflow="ellipsis"))
+
+    with console.status(Text(f"planning {cfg.name} ...")) as status, _planning_map(workers) as parallel_map:
+        return plan(cfg, parallel_map=parallel_map, progress=show)
+
+
+def _progress_line(p: Any) -> str:
+    """A :class:`PlanningProgress` in one short line: the stage and its runs, the time so far, an estimate
+    of the stage's rest (before a run ended: of one minimum-norm iteration), the best norm, the budget."""
+    left = p.stage_left
+    parts = [f"{p.stage} {p.done}/{p.total}", _clock(p.elapsed),
+             f"~{_clock(left)} left" if left is not None else f"~{_clock(p.iteration_time)} per min-norm iteration"]
+    if p.best_norm == p.best_norm:  # not NaN
+        parts.append(f"|u_hat| {p.best_norm:.4g}")
+    if p.budget_left is not None:
+        parts.append(f"budget {_clock(p.budget_left)}")
+    return " · ".join(parts)
+
+
+def _clock(seconds: float) -> str:
+    """``0.4 s``, ``42 s``, ``3:07`` or ``2:05:00``."""
+    if seconds < 10:
+        return f"{seconds:.1f} s"
+    if seconds < 60:
+        return f"{seconds:.0f} s"
+    minutes, secs = divmod(round(seconds), 60)
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours}:{minutes:02d}:{secs:02d}" if hours else f"{minutes}:{secs:02d}"
 
 
 def _default_output(config: ExperimentConfig, suffix: str) -> Path:
@@ -213,6 +240,9 @@ def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAM
         console.print(f"paper: {escape(cfg.reference.source)}", highlight=False)
     for name in online_sections(content):
         s = content[name]
+        if np.isnan(s["compute_median_ms"]):
+            console.print(f"{name.upper()}: no sample ran (the run diverged at once)")
+            continue
         console.print(f"{name.upper()}: {s['iterations_median']:.0f} LM steps per sample (max {s['iterations_max']}), "
                       f"compute {s['compute_median_ms']:.2f} ms median, {s['compute_max_ms']:.2f} ms max per "
                       f"sample, T_S = {s['T_S_ms']:.1f} ms ({s['deadline_misses']} samples over it)")
@@ -370,10 +400,14 @@ def _points_table(sw: Any, out: Path) -> Group:
 
 def main() -> None:
     """Console-script entry point. SIGTERM (a job scheduler's or ``kill``'s stop) is handled as Ctrl-C:
-    the workers are stopped, no partial result is left, and the exit status is 130."""
+    the workers are stopped, no partial result is left, and the exit status is 130. Floating-point
+    warnings are not printed: an overflow shows in the results (a diverged run, a failed plan)."""
     import signal
+    import warnings
 
     signal.signal(signal.SIGTERM, _interrupt)
+    np.seterr(all="ignore")
+    warnings.filterwarnings("ignore", category=RuntimeWarning)
     app(prog_name="underact")
 
 

@@ -20,9 +20,9 @@ from typing import TYPE_CHECKING, Annotated, Any, Literal, Union
 import numpy as np
 import yaml
 from pydantic import (Field, NonNegativeFloat, PositiveFloat, PositiveInt, ValidationError, create_model,
-                      model_validator)
+                      field_validator, model_validator)
 
-from .core.feedforward import PlanningSettings
+from .core.feedforward import MAX_ITERATION_STEPS, PlanningSettings, iteration_steps
 from .core.limits import InputLimits
 from .core.models import CartPole, Link, PlanarArm, Robot
 from .core.plant import CART_POLE_FIELDS, MISMATCH_PARAMETERS, perturbed_robot
@@ -166,7 +166,7 @@ class MotionConfig(Strict):
 class TimingConfig(Strict):
     """``T`` [s], ``m``, ``a``, ``m_S`` (DESIGN.md section 1) and RK4 substeps per ``T_S``."""
 
-    T: PositiveFloat
+    T: float = Field(ge=1e-6, le=1e4, description="feedforward sample time [s], from 1 us to 10^4 s")
     m: PositiveInt
     a: PositiveInt = 1
     m_S: PositiveInt
@@ -265,6 +265,19 @@ class SimulationConfig(Strict):
     controllers: list[ControllerName] = Field(default_factory=lambda: ["ff", "el", "no"], min_length=1)
     divergence_bound: PositiveFloat = Field(180.0, description="position error beyond which a run diverged [deg]")
 
+    @field_validator("controllers")
+    @classmethod
+    def _once_each(cls, names: list[str]) -> list[str]:
+        return once_each(names)
+
+
+def once_each(names: list[str]) -> list[str]:
+    """A list of controllers, each at most once."""
+    twice = sorted({name for name in names if names.count(name) > 1})
+    if twice:
+        raise ValueError(f"{', '.join(twice)} given more than once: each controller runs once")
+    return names
+
 
 class ReferenceConfig(Strict):
     """The paper's reported results, shown beside ours."""
@@ -273,10 +286,18 @@ class ReferenceConfig(Strict):
     final_errors: dict[ControllerName, list[float]] = Field(description="final error per joint [deg]")
 
 
+def checked_name(name: str) -> str:
+    """An experiment's or sweep's name: it becomes part of a file name, so letters, digits, ``_``, ``-``
+    and ``.``, not starting with ``.``."""
+    if not re.fullmatch(r"[A-Za-z0-9_\-][A-Za-z0-9_.\-]*", name):
+        raise ValueError(f"{name!r} must be letters, digits, _, - and . (not first): it names the output files")
+    return name
+
+
 class ExperimentConfig(Strict):
     """One experiment: robot, motion, timing, controllers and perturbations."""
 
-    name: str
+    name: str = Field(description="names the default outputs, results/NAME_plan.h5 and results/NAME_simulation.h5")
     description: str = ""
     robot: RobotConfig
     motion: MotionConfig
@@ -286,6 +307,11 @@ class ExperimentConfig(Strict):
     perturbations: PerturbationsConfig = PerturbationsConfig()
     simulation: SimulationConfig = SimulationConfig()
     reference: ReferenceConfig | None = None
+
+    @field_validator("name")
+    @classmethod
+    def _file_name(cls, name: str) -> str:
+        return checked_name(name)
 
     @model_validator(mode="after")
     def _dimensions(self) -> ExperimentConfig:
@@ -303,6 +329,13 @@ class ExperimentConfig(Strict):
             raise ValueError(f"timing.m: {self.timing.m} input value{'s' if self.timing.m * n_u > 1 else ''} of "
                              f"{n_u} active joint{'s' if n_u > 1 else ''} cannot steer the {2 * n} states rest to rest "
                              f"(m n_u >= 2 n: timing.m >= {-(-2 * n // n_u)})")
+        steps = iteration_steps(self.build_timing(), n_u)
+        if steps > MAX_ITERATION_STEPS:
+            raise ValueError(f"timing.m: {self.timing.m} samples of {n_u} input{'s' if n_u > 1 else ''}, each "
+                             f"{self.build_timing().samples_per_T * self.timing.substeps} RK4 steps (timing.a x m_S x "
+                             f"substeps), make one minimum-norm iteration of planning {steps:,} steps, more than "
+                             f"the {MAX_ITERATION_STEPS:,} planning takes on (its time grows with m^3; "
+                             f"see docs/planning.md)")
         G = self.controllers.el.G
         if isinstance(G, list) and len(G) != 2 * n:
             raise ValueError(f"controllers.el.G: has {len(G)} values, the state has {2 * n}")
@@ -554,8 +587,12 @@ def read_yaml(path: str | Path) -> dict:
         text = path.read_text()
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such file") from None
-    except (IsADirectoryError, PermissionError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read ({exc.__class__.__name__})") from None
+    except IsADirectoryError:
+        raise ConfigError(f"{path}: is a directory, not a YAML file") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not a text file (byte {exc.start} is not UTF-8)") from None
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read ({exc.strerror or exc.__class__.__name__})") from None
     try:
         data = parse_yaml(text)
     except yaml.YAMLError as exc:

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from .config import ExperimentConfig
 from .core.controllers import Controller
 from .core.discretization import DiscreteModel
-from .core.feedforward import FeedforwardPlan, plan_feedforward
+from .core.feedforward import FeedforwardPlan, PlanningProgress, plan_feedforward
 from .core.limits import InputLimits
 from .core.motion_plan import MotionPlan
 from .core.plant import Plant, make_noise, perturbed_robot
@@ -34,7 +34,8 @@ PLAN_SECTIONS = ("robot", "motion", "timing", "planning")
 
 
 def plan(config: ExperimentConfig, feedforward: FeedforwardPlan | None = None,
-         parallel_map: Callable[..., Any] = map) -> MotionPlan:
+         parallel_map: Callable[..., Any] = map,
+         progress: Callable[[PlanningProgress], None] | None = None) -> MotionPlan:
     """Plan the experiment's motion: feedforward, ideal trajectory and EL gains.
 
     Parameters
@@ -46,6 +47,8 @@ def plan(config: ExperimentConfig, feedforward: FeedforwardPlan | None = None,
         planned here when not given.
     parallel_map : callable
         ``map``-like; runs the independent planning attempts (e.g. a process pool's ``map``).
+    progress : callable, optional
+        Called with the planner's :class:`PlanningProgress` as it goes.
 
     Returns
     -------
@@ -61,10 +64,14 @@ def plan(config: ExperimentConfig, feedforward: FeedforwardPlan | None = None,
     if feedforward is None:
         try:
             feedforward = plan_feedforward(robot, timing, config.q_start, config.q_goal,
-                                           config.planning.settings(), parallel_map, config.build_limits())
+                                           config.planning.settings(), parallel_map, config.build_limits(), progress)
         except PlanningError as exc:
             raise PlanningError(f"motion.goal {config.motion.goal} not reached in m T = {timing.duration:g} s "
                                 f"({exc}){_advice(config, exc)}", exc.unreachable, exc.limited) from None
+        except ArithmeticError as exc:  # an overflow in the planner's scales: numbers beyond floating point
+            raise PlanningError(f"planning overflowed ({exc.__class__.__name__}: {exc}) for timing.T = "
+                                f"{timing.T:g} s and m T = {timing.duration:g} s: timing.T or the robot's "
+                                f"parameters are beyond the numbers the planner can scale") from None
     el = config.controllers.el
     return MotionPlan.from_feedforward(robot, timing, feedforward, el.mu, el.G)
 

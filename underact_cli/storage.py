@@ -96,26 +96,48 @@ def check_output(path: str | Path, directory: bool = False, replace: bool = True
 @contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
     """A temporary path beside ``path`` to write, renamed to ``path`` once the block completes; an OS
-    error (a full disk) leaves no file behind and becomes an :class:`OutputError`."""
+    error (a full disk) leaves no file behind, nor a folder made for it, and becomes an :class:`OutputError`."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp{path.suffix}")
+    made = [p for p in (path.parent, *path.parent.parents) if not p.exists()]  # innermost first
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         yield tmp
         os.replace(tmp, path)
-    except OSError as exc:
+    except BaseException as exc:
         tmp.unlink(missing_ok=True)
-        raise OutputError(f"{path}: could not be written ({exc.strerror or exc}); nothing was left behind") from None
-    except BaseException:
-        tmp.unlink(missing_ok=True)
+        for folder in made:
+            try:
+                folder.rmdir()
+            except OSError:
+                break  # not empty (another file was written into it), or gone
+        if isinstance(exc, OSError):
+            raise OutputError(f"{path}: could not be written ({exc.strerror or exc}); "
+                              f"nothing was left behind") from None
         raise
 
 
 @contextmanager
 def atomic_h5(path: str | Path) -> Iterator[h5py.File]:
-    """Open ``path`` for writing such that it appears only once complete (:func:`atomic_path`)."""
-    with atomic_path(path) as tmp, h5py.File(tmp, "w") as f:
+    """An HDF5 file to write that appears at ``path`` only once complete (:func:`atomic_path`).
+
+    The file is built in memory (HDF5's core driver) and written out by one plain, synced write: a
+    full disk is then an ``OSError`` of that write, never a failed write inside the HDF5 library,
+    which cannot close such a file cleanly (it crashes)."""
+    with h5py.File(f"{path}.in-memory", "w", driver="core", backing_store=False) as f:
         yield f
+        f.flush()
+        image = f.id.get_file_image()
+    with atomic_path(path) as tmp:
+        write_durably(tmp, image)
+
+
+def write_durably(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` and sync it to the disk."""
+    with path.open("wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
 
 
 def write_provenance(f: h5py.File, kind: str, config: ExperimentConfig, config_path: str) -> None:

@@ -79,17 +79,18 @@ def worker_pool(workers: int, initializer: Callable[..., Any] | None = None,
     pool.shutdown(wait=True)
 
 
-def pool_map(pool: ProcessPoolExecutor) -> Callable[..., list[Any]]:
-    """A ``map`` over the pool's workers, results in order, that cancels nothing when interrupted.
+def pool_map(pool: ProcessPoolExecutor) -> Callable[..., Iterator[Any]]:
+    """A ``map`` over the pool's workers: every task submitted at once, the results yielded in order
+    as they come; it cancels nothing when interrupted.
 
     ``Executor.map`` cancels its pending tasks when its caller is interrupted; a pool whose workers
     are then killed fails the same tasks from its manager thread, which before Python 3.12 raises
     ``InvalidStateError`` on a cancelled one and prints a traceback. Here the tasks are left to fail.
     """
 
-    def mapped(fn: Callable[..., Any], items: Any) -> list[Any]:
+    def mapped(fn: Callable[..., Any], items: Any) -> Iterator[Any]:
         futures = [pool.submit(fn, item) for item in items]
-        return [future.result() for future in futures]
+        return (future.result() for future in futures)
 
     return mapped
 

@@ -49,6 +49,18 @@ from .timing import Timing
 Array = NDArray[np.float64]
 
 
+#: Most RK4 steps that one minimum-norm iteration of planning may take: it rolls the motion out
+#: (m a m_S substeps steps) once per input (m n_u), so its time grows with the cube of m. The bound
+#: admits m = 200 for the paper's arms (a = 2, m_S = 6, 4 substeps): an iteration of a few seconds, a plan
+#: of up to an hour (docs/planning.md).
+MAX_ITERATION_STEPS = 2_000_000
+
+
+def iteration_steps(timing: Timing, n_u: int) -> int:
+    """RK4 steps of one minimum-norm iteration: one rollout of ``timing.m`` samples per input."""
+    return timing.m * n_u * timing.m * timing.samples_per_T * timing.substeps
+
+
 #: Factors by which the planner's LM damping ``mu`` falls after an accepted step and rises after a
 #: rejected one.
 _DAMPING_DOWN = np.sqrt(5.0)
@@ -147,6 +159,84 @@ class Attempt:
     @property
     def norm(self) -> float:
         return float(np.linalg.norm(self.u))
+
+
+@dataclass(frozen=True)
+class PlanningProgress:
+    """Where planning is; :func:`plan_feedforward` passes one to its ``progress`` callback when a stage
+    starts and after each of the stage's runs.
+
+    Attributes
+    ----------
+    stage : str
+        ``"first attempts"``, a wider search or search round, or the limited problem.
+    done, total : int
+        Runs of the stage finished, and in it.
+    elapsed : float
+        Seconds since planning started.
+    stage_elapsed : float
+        Seconds since the stage started.
+    best_norm : float
+        Least ``||u||`` of a converged attempt so far (NaN before one).
+    iteration_time : float
+        Estimated seconds of one minimum-norm iteration (one rollout of the motion per input, timed once).
+    budget_left : float or None
+        Seconds until no further round starts (:attr:`PlanningSettings.time_budget`; None during the first
+        attempts, which always run).
+    """
+
+    stage: str
+    done: int
+    total: int
+    elapsed: float
+    stage_elapsed: float
+    best_norm: float
+    iteration_time: float
+    budget_left: float | None
+
+    @property
+    def stage_left(self) -> float | None:
+        """Estimated seconds to the end of the stage: its time per finished run times the runs left
+        (None before one finished)."""
+        return self.stage_elapsed / self.done * (self.total - self.done) if self.done else None
+
+
+class _Stages:
+    """Runs the planner's stages, each a list of independent runs, and reports them to ``progress``."""
+
+    def __init__(self, parallel_map: Callable[..., Any], progress: Callable[[PlanningProgress], None] | None,
+                 iteration_time: float) -> None:
+        self._map, self._progress, self._iteration_time = parallel_map, progress, iteration_time
+        self._start = time.monotonic()
+        self._deadline: float | None = None
+        self._best_norm = np.nan
+
+    def start_budget(self, seconds: float) -> None:
+        """No further round starts ``seconds`` from now."""
+        self._deadline = time.monotonic() + seconds
+
+    def over_budget(self) -> bool:
+        return self._deadline is not None and time.monotonic() > self._deadline
+
+    def run(self, stage: str, fn: Callable[[Any], Any], items: list[Any], parallel: bool = False) -> list[Any]:
+        """``fn`` over ``items`` (over ``parallel_map`` if ``parallel``), reporting each result."""
+        t0 = time.monotonic()
+        results: list[Any] = []
+        self._report(stage, 0, len(items), t0)
+        for result in (self._map if parallel else map)(fn, items):
+            results.append(result)
+            if isinstance(result, Attempt) and result.converged and not result.norm >= self._best_norm:
+                self._best_norm = result.norm
+            self._report(stage, len(results), len(items), t0)
+        return results
+
+    def _report(self, stage: str, done: int, total: int, stage_start: float) -> None:
+        if self._progress is None:
+            return
+        now = time.monotonic()
+        left = None if self._deadline is None else max(self._deadline - now, 0.0)
+        self._progress(PlanningProgress(stage, done, total, now - self._start, now - stage_start, self._best_norm,
+                                        self._iteration_time, left))
 
 
 @dataclass(frozen=True)
@@ -462,7 +552,8 @@ def _continuation(spec: _AttemptSpec) -> Attempt:
 def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array,
                      settings: PlanningSettings | None = None,
                      parallel_map: Callable[..., Any] = map,
-                     limits: InputLimits | None = None) -> FeedforwardPlan:
+                     limits: InputLimits | None = None,
+                     progress: Callable[[PlanningProgress], None] | None = None) -> FeedforwardPlan:
     """Minimum-norm rest-to-rest feedforward ``u_hat`` (m values).
 
     With actuator limits, the least-norm local solutions found without them are
@@ -480,9 +571,12 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
         The solver's settings; the defaults when not given.
     parallel_map : callable
         ``map``-like; runs the independent attempts of each round, e.g. a
-        process pool's ``map``; the result does not depend on it.
+        process pool's ``map``; the result does not depend on it. Results taken
+        as they come are reported as they come.
     limits : InputLimits, optional
         Actuator limits that ``u_hat`` must respect at every sample.
+    progress : callable, optional
+        Called with a :class:`PlanningProgress` when a stage starts and after each of its runs.
 
     Returns
     -------
@@ -504,35 +598,36 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
     shape = (timing.m, robot.n_u)
     rng = np.random.default_rng(settings.seed)
     sigma = settings.start_scale or _start_scale(robot, timing, x0[:n], xg[:n])
+    at_zero, rollout_time = _timed_evaluate(model, block_len, x0, xg, np.zeros(shape))
+    stages = _Stages(parallel_map, progress, rollout_time * max(shape[0] * shape[1] - 2 * n, 1))
 
     def direct(u0: Array, strategy: str) -> _AttemptSpec:
         return _AttemptSpec([model], [xg], block_len, x0, u0, settings, strategy)  # late binding: the current settings
 
-    stages = np.linspace(0.0, 1.0, settings.continuation_stages + 1)[1:]
-    goals = [x0 + s * (xg - x0) for s in stages]
+    fractions = np.linspace(0.0, 1.0, settings.continuation_stages + 1)[1:]
+    goals = [x0 + s * (xg - x0) for s in fractions]
     specs = [direct(np.zeros(shape), "direct from zero")]
     specs += [direct(sigma * rng.standard_normal(shape), f"direct from random start {i}")
               for i in range(settings.random_starts)]
     specs.append(_AttemptSpec([model] * len(goals), goals, block_len, x0, np.zeros(shape), settings,
                               f"goal continuation in {len(goals)} stages"))
-    attempts = list(parallel_map(_continuation, specs))
+    attempts = stages.run("first attempts", _continuation, specs, parallel=True)
     if not any(a.converged for a in attempts):
         # first the goal without dry friction, then the friction up to its value
         frictionless = DiscreteModel(robot.with_dry_friction_scaled(0.0), timing.T_S, timing.substeps)
-        models = [frictionless] * len(stages)
-        models += [DiscreteModel(robot.with_dry_friction_scaled(s), timing.T_S, timing.substeps) for s in stages]
-        attempts.append(_continuation(_AttemptSpec(models, goals + [xg] * len(stages), block_len, x0,
-                                                   np.zeros(shape), settings,
-                                                   f"goal then dry-friction continuation in {2 * len(stages)} stages")))
-    deadline = time.monotonic() + settings.time_budget
+        models = [frictionless] * len(fractions)
+        models += [DiscreteModel(robot.with_dry_friction_scaled(s), timing.T_S, timing.substeps) for s in fractions]
+        attempts += stages.run("dry-friction continuation", _continuation, [
+            _AttemptSpec(models, goals + [xg] * len(fractions), block_len, x0, np.zeros(shape), settings,
+                         f"goal then dry-friction continuation in {2 * len(fractions)} stages")])
+    stages.start_budget(settings.time_budget)
     if not any(a.converged for a in attempts):
         # a hard problem: wider starts, and long attempts from here on
         settings = replace(settings, max_iterations=settings.wide_iterations)
-        attempts += _wide_search(direct, shape, sigma, rng, settings, parallel_map, deadline)
-    attempts += _search(attempts, direct, sigma, rng, settings, parallel_map, deadline)
+        attempts += _wide_search(direct, shape, sigma, rng, settings, stages)
+    attempts += _search(attempts, direct, sigma, rng, settings, stages)
     converged = [a for a in attempts if a.converged]
     if not converged:
-        at_zero = _evaluate(model, block_len, x0, xg, np.zeros(shape))
         raise _failure(robot, attempts, x0[:n], xg[:n], settings.tolerance,
                        at_zero.residual if at_zero is not None else np.inf)
     # first-order optimal points where there are any (a minimum-norm phase may stop short of one)
@@ -542,12 +637,21 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
     plan = FeedforwardPlan(best.u, x0, xg, best.residual, best.strategy, best.stationarity, attempts, solutions)
     if limits is None or not limits.any:
         return plan
-    return _within_limits(robot, timing, model, plan, limits, settings)
+    return _within_limits(robot, timing, model, plan, limits, settings, stages)
+
+
+def _timed_evaluate(model: DiscreteModel, block_len: int, x0: Array, goal: Array,
+                    u: Array) -> tuple[_Iterate | None, float]:
+    """:func:`_evaluate` at ``u``, and the seconds of one rollout (the second of two: the first may load the
+    compiled kernels)."""
+    _evaluate(model, block_len, x0, goal, u)
+    t0 = time.perf_counter()
+    it = _evaluate(model, block_len, x0, goal, u)
+    return it, time.perf_counter() - t0
 
 
 def _wide_search(direct: Callable[[Array, str], _AttemptSpec], shape: tuple[int, int], sigma: float,
-                 rng: np.random.Generator, settings: PlanningSettings, parallel_map: Callable[..., Any],
-                 deadline: float) -> list[Attempt]:
+                 rng: np.random.Generator, settings: PlanningSettings, stages: _Stages) -> list[Attempt]:
     """Rounds of random starts at 1 and 3 times the start scale, until one converges.
 
     For motions whose solutions lie far from the small inputs of the first attempts, which then end
@@ -555,16 +659,16 @@ def _wide_search(direct: Callable[[Array, str], _AttemptSpec], shape: tuple[int,
     links to bring them to rest). The attempts take :attr:`PlanningSettings.wide_iterations`
     iterations, as do those of the search that follows. At most
     :attr:`PlanningSettings.wide_rounds` rounds of :attr:`PlanningSettings.round_starts`, none
-    started after ``deadline``.
+    started after the time budget.
     """
     found: list[Attempt] = []
     for r in range(settings.wide_rounds):
-        if time.monotonic() > deadline:
+        if stages.over_budget():
             break
         scales = [_WIDE_SCALES[i % len(_WIDE_SCALES)] for i in range(settings.round_starts)]
         specs = [direct(scale * sigma * rng.standard_normal(shape),
                         f"wide search round {r + 1}: random start at {scale:g} sigma") for scale in scales]
-        found += list(parallel_map(_continuation, specs))
+        found += stages.run(f"wide search round {r + 1}", _continuation, specs, parallel=True)
         if any(a.converged for a in found):
             break
     return found
@@ -575,22 +679,21 @@ _WIDE_SCALES = (1.0, 3.0)
 
 
 def _search(attempts: list[Attempt], direct: Callable[[Array, str], _AttemptSpec], sigma: float,
-            rng: np.random.Generator, settings: PlanningSettings, parallel_map: Callable[..., Any],
-            deadline: float) -> list[Attempt]:
+            rng: np.random.Generator, settings: PlanningSettings, stages: _Stages) -> list[Attempt]:
     """Rounds of further attempts that look for a local solution of lower norm than the best so far.
 
     Each round of :attr:`PlanningSettings.round_starts` attempts mixes hops from the best solution
     (relative perturbations of 30 % and 100 %) with random starts at 0.3 and 3 times the start scale;
     the search ends after :attr:`PlanningSettings.search_rounds` rounds, or after
-    :attr:`PlanningSettings.patience` rounds that did not lower the best norm, or at ``deadline``. Nothing
+    :attr:`PlanningSettings.patience` rounds that did not lower the best norm, or at the time budget. Nothing
     is searched before a first attempt converged. Deterministic for a seed (a round depends only on the
-    ones before) unless the deadline cuts it short.
+    ones before) unless the time budget cuts it short.
     """
     found: list[Attempt] = []
     best = min((a for a in attempts if a.converged), key=lambda a: a.norm, default=None)
     idle = 0
     for r in range(settings.search_rounds):
-        if best is None or idle >= settings.patience or time.monotonic() > deadline:
+        if best is None or idle >= settings.patience or stages.over_budget():
             break
         specs = []
         for i in range(settings.round_starts):
@@ -599,7 +702,7 @@ def _search(attempts: list[Attempt], direct: Callable[[Array, str], _AttemptSpec
             u0 = best.u * (1.0 + scale * noise) if kind == "hop" else scale * sigma * noise
             what = f"{scale:.0%} hop from the best" if kind == "hop" else f"random start at {scale:g} sigma"
             specs.append(direct(u0, f"search round {r + 1}: {what}"))
-        round_attempts = list(parallel_map(_continuation, specs))
+        round_attempts = stages.run(f"search round {r + 1}", _continuation, specs, parallel=True)
         found += round_attempts
         better = min((a for a in round_attempts if a.converged and a.norm < best.norm * (1 - 1e-9)),
                      key=lambda a: a.norm, default=None)
@@ -801,7 +904,7 @@ def implied_torque_sensitivities(robot: Robot, model: DiscreteModel, x0: Array, 
 
 
 def _within_limits(robot: Robot, timing: Timing, model: DiscreteModel, plan: FeedforwardPlan, limits: InputLimits,
-                   settings: PlanningSettings) -> FeedforwardPlan:
+                   settings: PlanningSettings, stages: _Stages) -> FeedforwardPlan:
     """The least-norm plan within actuator limits, from the local solutions found without them.
 
     A local solution within the limits is kept as it is; from each of the others (clipped to the
@@ -827,8 +930,7 @@ def _within_limits(robot: Robot, timing: Timing, model: DiscreteModel, plan: Fee
             starts.append((solution.u, f"limited problem from local solution {i + 1}"))
     starts.append((np.zeros_like(plan.u_hat), "limited problem from zero"))
     kept, excesses = [np.inf], [np.inf]  # terminal residuals of the solves within the limits; excess of the others
-    for u0, strategy in starts:
-        it = limited.solve(u0)
+    for (_, strategy), it in zip(starts, stages.run("limited problem", limited.solve, [u0 for u0, _ in starts])):
         if it is None:
             continue
         if limited.keeps(it.u):

@@ -13,7 +13,8 @@ import pickle
 from pathlib import Path
 from typing import Any
 
-from ..errors import UnderactError
+from ..errors import OutputError, UnderactError
+from ..storage import write_durably
 
 
 class Journal:
@@ -34,6 +35,9 @@ class Journal:
     def open(self, resume: bool) -> dict[int, dict[str, Any]]:
         """Create the journal (or, with ``resume``, reopen it).
 
+        A journal that holds no point (its sweep stopped before the first completed, or a full disk
+        stopped its creation) is started afresh: there is nothing in it to lose.
+
         Parameters
         ----------
         resume : bool
@@ -47,18 +51,27 @@ class Journal:
         Raises
         ------
         UnderactError
-            When a journal exists and ``resume`` is not given, or it belongs to another sweep.
+            When a journal with points exists and ``resume`` is not given, or it belongs to another sweep.
+        OutputError
+            When it cannot be created (no space, no permission).
         """
         stamp = self.dir / "sweep.json"
-        if self.dir.exists() and not resume:
-            raise UnderactError(f"{self.dir}: a journal of an unfinished sweep exists; "
-                                "pass --resume to continue it, or remove it")
-        if resume and self.dir.exists():
+        if self.dir.is_dir() and any(self.dir.glob("point_*.pkl")):
+            if not resume:
+                raise UnderactError(f"{self.dir}: a journal of an unfinished sweep exists; "
+                                    "pass --resume to continue it, or remove it")
             if not stamp.exists() or stamp.read_text() != self.fingerprint:
                 raise UnderactError(f"{self.dir}: the journal belongs to a different sweep or base config")
             return self.read()
-        self.dir.mkdir(parents=True, exist_ok=True)
-        stamp.write_text(self.fingerprint)
+        try:
+            if self.dir.is_dir():
+                self.remove()
+            self.dir.mkdir(parents=True)
+            self._write(stamp, self.fingerprint.encode())
+        except OSError as exc:
+            self._remove_quietly()
+            raise OutputError(f"{self.dir}: the sweep's journal could not be created "
+                              f"({exc.strerror or exc})") from None
         return {}
 
     def read(self) -> dict[int, dict[str, Any]]:
@@ -71,17 +84,39 @@ class Journal:
         return records
 
     def add(self, record: dict[str, Any]) -> None:
-        """Journal one completed point, atomically and durably (fsync before the rename)."""
+        """Journal one completed point, atomically and durably (fsync before the rename).
+
+        Raises
+        ------
+        OutputError
+            When it cannot be written (a full disk); the points journaled before are kept.
+        """
         path = self.dir / f"point_{record['index']:06d}.pkl"
-        tmp = path.with_suffix(".tmp")
-        with tmp.open("wb") as f:
-            pickle.dump(record, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
+        try:
+            self._write(path, pickle.dumps(record))
+        except OSError as exc:
+            raise OutputError(f"{path}: point {record['index']} could not be journaled ({exc.strerror or exc}); "
+                              f"the points journaled before it are kept: continue with --resume") from None
 
     def remove(self) -> None:
         """Delete the journal (once every point is in the HDF5 file)."""
         for p in self.dir.iterdir():
             p.unlink()
         self.dir.rmdir()
+
+    def _remove_quietly(self) -> None:
+        try:
+            self.remove()
+        except OSError:
+            pass
+
+    @staticmethod
+    def _write(path: Path, data: bytes) -> None:
+        """``data`` to ``path`` by a synced temporary file and a rename; no temporary file left on an error."""
+        tmp = path.with_suffix(".tmp")
+        try:
+            write_durably(tmp, data)
+            os.replace(tmp, path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise

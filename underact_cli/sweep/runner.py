@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..errors import UnderactError
+from ..errors import OutputError, UnderactError
 from ..storage import SweepHeader, read_sweep_records, save_sweep
 from . import executors
 from .journal import Journal
@@ -125,12 +125,21 @@ def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local",
             if on_progress:
                 on_progress(SweepProgress(len(records), total, failures, record, resumed))
             if time.monotonic() - last > checkpoint_seconds:
-                save_sweep(output, head, records)
+                _checkpoint(output, head, records, journal)
                 last = time.monotonic()
-    finally:  # also after Ctrl-C, a crash of the executor or a scheduler that cannot be reached
+    finally:  # also after Ctrl-C, a full disk, a crash of the executor or a scheduler that cannot be reached
         if records:
-            save_sweep(output, head, records)
+            _checkpoint(output, head, records, journal)
         else:
             journal.remove()  # nothing ran: leave nothing behind
     journal.remove()
     return records
+
+
+def _checkpoint(output: Path, head: SweepHeader, records: dict[int, dict[str, Any]], journal: Journal) -> None:
+    """Rewrite ``output`` from the records; where it cannot be written, say that the journal keeps them."""
+    try:
+        save_sweep(output, head, records)
+    except OutputError as exc:
+        raise OutputError(f"{exc}; the {len(records)} completed points are kept in {journal.dir}: "
+                          f"continue with --resume") from None

@@ -19,9 +19,10 @@ from typing import Any
 
 import numpy as np
 import yaml
-from pydantic import Field, PositiveFloat, PositiveInt, ValidationError, model_validator
+from pydantic import Field, PositiveFloat, PositiveInt, ValidationError, field_validator, model_validator
 
-from ..config import ExperimentConfig, apply_override, read_yaml, resolve_key, validate_config, validation_message
+from ..config import (ExperimentConfig, apply_override, checked_name, once_each, read_yaml, resolve_key,
+                      validate_config, validation_message)
 from ..errors import ConfigError
 from ..registry import ControllerName
 from ..schema import Strict
@@ -116,6 +117,16 @@ class SweepConfig(Strict):
     axes: list[Axis] = Field(default_factory=list, description="grid: the product of all axes")
     random: RandomSamples | None = None
     success: Success = Success()
+
+    @field_validator("name")
+    @classmethod
+    def _file_name(cls, name: str) -> str:
+        return checked_name(name)
+
+    @field_validator("controllers")
+    @classmethod
+    def _once_each(cls, names: list[str]) -> list[str]:
+        return once_each(names)
 
     @model_validator(mode="after")
     def _has_points(self) -> SweepConfig:
