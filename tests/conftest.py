@@ -7,6 +7,8 @@ import functools
 import re
 import subprocess
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -59,6 +61,41 @@ def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
                           cwd=cwd, timeout=300)
 
 
+def invoke(*args: str) -> subprocess.CompletedProcess:
+    """``underact ARGS`` run in this process (:func:`underact_cli.cli.run`): as :func:`run_cli` without an
+    interpreter's start, for the many cases that fail before any work. An exception that escapes the
+    command line shows as the traceback it would print."""
+    import contextlib
+    import io
+    import traceback
+
+    from underact_cli.cli import run
+
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = run(list(args))
+        except BaseException:  # noqa: BLE001 (the failure the tests look for)
+            traceback.print_exc(file=err)
+            code = 1
+    return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())
+
+
+def listing(folder: Path) -> dict[str, bytes]:
+    """Every file under ``folder`` (hidden and temporary ones too) with its content, and every folder."""
+    return {str(p.relative_to(folder)): (p.read_bytes() if p.is_file() else b"<dir>")
+            for p in sorted(folder.rglob("*"))}
+
+
+@contextmanager
+def leaves_nothing(folder: Path) -> Iterator[None]:
+    """The block adds, removes or changes no file or folder under ``folder``."""
+    before = listing(folder)
+    yield
+    after = listing(folder)
+    assert after == before, f"left behind or changed: {sorted(set(after) ^ set(before)) or 'a file changed'}"
+
+
 def assert_one_line_error(proc: subprocess.CompletedProcess, *fragments: str) -> None:
     """A non-zero exit with one line on stderr, no traceback, holding every fragment."""
     assert proc.returncode != 0
@@ -67,6 +104,16 @@ def assert_one_line_error(proc: subprocess.CompletedProcess, *fragments: str) ->
     assert len(lines) == 1, proc.stderr
     for fragment in fragments:
         assert fragment in lines[0], (fragment, lines[0])
+
+
+def error_line(proc: subprocess.CompletedProcess, returncode: int = 2) -> str:
+    """The one ``error:`` line of a command that failed with ``returncode`` and no traceback, among at most
+    three lines on stderr (a sweep's progress bar prints its last state before it)."""
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    errors = [line for line in lines if line.startswith("error:")]
+    assert proc.returncode == returncode and len(errors) == 1 and len(lines) <= 3, proc.stderr
+    assert "Traceback" not in proc.stderr + proc.stdout, proc.stderr
+    return errors[0]
 
 
 def one_line(proc: subprocess.CompletedProcess, returncode: int = 2) -> str:

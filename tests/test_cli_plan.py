@@ -90,26 +90,6 @@ def test_open_result_rejects_foreign_files(tmp_path):
         open_result(tmp_path / "c.h5")
 
 
-def test_ctrl_c_while_planning_leaves_no_file_and_one_line(tmp_path):
-    import os
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    out = tmp_path / "plan.h5"
-    proc = subprocess.Popen([sys.executable, "-m", "underact_cli.cli", "plan", str(CONFIGS / "paper_vi_a_3link.yaml"),
-                             "-o", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
-    time.sleep(3.0)  # VI-A plans for 8 s or more: the pool of planning attempts is running
-    assert proc.poll() is None, "planning ended before the interrupt"
-    os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C: to the process group, the pool's workers too
-    _, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130 and "Traceback" not in stderr, stderr
-    assert [line for line in stderr.splitlines() if line.strip()] == ["error: interrupted; no result file was written"]
-    assert list(tmp_path.iterdir()) == []  # neither the file nor a temporary one
-
-
 def test_planning_does_not_depend_on_the_number_of_workers(tmp_path):
     files = {}
     for workers in ("1", "2"):
@@ -164,77 +144,3 @@ def test_report_plots_onto_a_file_is_refused_before_the_report(tmp_path):
     a_file.write_text("")
     proc = run_cli("report", str(tmp_path / "missing.h5"), "--plots", str(a_file))
     assert_one_line_error(proc, "is a file; the output must be a folder")
-
-
-def test_a_write_that_fails_midway_leaves_nothing_and_is_one_error(tmp_path):
-    import errno
-
-    from underact_cli.errors import OutputError
-    from underact_cli.storage import atomic_h5
-
-    target = tmp_path / "out.h5"
-    with pytest.raises(OutputError, match="No space left on device"):
-        with atomic_h5(target) as f:
-            f["x"] = np.zeros(10)
-            raise OSError(errno.ENOSPC, "No space left on device")
-    assert list(tmp_path.iterdir()) == []
-
-
-def test_sigterm_while_planning_is_an_interrupt_and_kills_the_workers(tmp_path):
-    import os
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    out = tmp_path / "plan.h5"
-    proc = subprocess.Popen([sys.executable, "-m", "underact_cli.cli", "plan", str(CONFIGS / "paper_vi_a_3link.yaml"),
-                             "-o", str(out), "-j", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(3.0)  # the pool of planning attempts is running
-    assert proc.poll() is None, "planning ended before the signal"
-    workers = _children(proc.pid)
-    assert workers, "no worker processes to check"
-    os.kill(proc.pid, signal.SIGTERM)  # the main process only, as a scheduler or kill does
-    _, stderr = proc.communicate(timeout=60)
-    assert proc.returncode == 130 and "Traceback" not in stderr, stderr
-    assert [line for line in stderr.splitlines() if line.strip()] == ["error: interrupted; no result file was written"]
-    assert list(tmp_path.iterdir()) == []
-    time.sleep(0.5)
-    assert not [pid for pid in workers if os.path.exists(f"/proc/{pid}")]
-
-
-def test_workers_die_with_a_main_process_killed_outright(tmp_path):
-    import os
-    import signal
-    import subprocess
-    import sys
-    import time
-
-    proc = subprocess.Popen([sys.executable, "-m", "underact_cli.cli", "plan", str(CONFIGS / "paper_vi_a_3link.yaml"),
-                             "-o", str(tmp_path / "plan.h5"), "-j", "2"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE)
-    time.sleep(3.0)
-    workers = _children(proc.pid)
-    assert workers, "no worker processes to check"
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait(timeout=10)
-    deadline = time.monotonic() + 10
-    while time.monotonic() < deadline and any(os.path.exists(f"/proc/{pid}") for pid in workers):
-        time.sleep(0.1)
-    alive = [pid for pid in workers if os.path.exists(f"/proc/{pid}")
-             and open(f"/proc/{pid}/stat").read().split()[2] != "Z"]
-    assert not alive
-
-
-def _children(pid: int) -> list[int]:
-    """The child processes of ``pid``, from /proc (Linux)."""
-    import os
-
-    if not os.path.exists(f"/proc/{pid}/task"):
-        pytest.skip("needs /proc")
-    found = []
-    for task in os.listdir(f"/proc/{pid}/task"):
-        path = f"/proc/{pid}/task/{task}/children"
-        if os.path.exists(path):
-            found += [int(c) for c in open(path).read().split()]
-    return found

@@ -11,7 +11,7 @@ import underact_cli as ua
 from underact_cli.config import apply_override, load_config, parse_yaml
 from underact_cli.errors import ConfigError
 
-from .conftest import CONFIGS, assert_one_line_error, run_cli
+from .conftest import CONFIGS, assert_one_line_error, invoke, leaves_nothing, one_line, run_cli
 
 BASE = CONFIGS / "paper_vi_b_2link.yaml"
 
@@ -28,7 +28,7 @@ def set_(path, value):
     def edit(data):
         node = data
         for key in path[:-1]:
-            node = node[key]
+            node = node.setdefault(key, {}) if isinstance(node, dict) else node[key]
         node[path[-1]] = value
     return edit
 
@@ -73,18 +73,39 @@ BAD_FILES = {
                              "robot.links.0.mass: expected a number, not the boolean true"),
     "zero planning time budget": (set_(["planning"], {"time_budget": 0}),
                                   "planning.time_budget: Input should be greater than 0"),
+    "planning beyond the size bound": (set_(["timing", "m"], 10000),
+                                       "timing.m: 10000 samples of 1 input, each 48 RK4 steps"),
+    "sample time below a microsecond": (set_(["timing", "T"], 1e-9),
+                                        "timing.T: Input should be greater than or equal to 0.000001"),
+    "zero RK4 substeps": (set_(["timing", "substeps"], 0), "timing.substeps: Input should be greater than 0"),
+    "a name that is a path": (set_(["name"], "../elsewhere"), "name: '../elsewhere' must be letters"),
+    "an empty name": (set_(["name"], ""), "name: '' must be letters"),
+    "a controller listed twice": (set_(["simulation", "controllers"], ["ff", "el", "ff"]),
+                                  "simulation.controllers: ff given more than once"),
+    "no controller": (set_(["simulation", "controllers"], []),
+                      "simulation.controllers: List should have at least 1 item"),
+    "an unknown controller": (set_(["simulation", "controllers"], ["ff", "pid"]), "simulation.controllers.1:"),
+    "zero divergence bound": (set_(["simulation", "divergence_bound"], 0),
+                              "simulation.divergence_bound: Input should be greater than 0"),
+    "zero LM iterations": (set_(["controllers", "no", "iterations"], 0),
+                           "controllers.no.iterations: Input should be greater than 0"),
+    "a torque limit with torque input": (lambda d: (set_(["robot", "input"], "torque")(d),
+                                                    set_(["robot", "torque_limit"], 2.0)(d)),
+                                         "robot.torque_limit: only with input: acceleration"),
+    "a description that is not text": (set_(["description"], [1, 2]), "description: Input should be a valid string"),
 }
 
 
 @pytest.mark.parametrize("case", sorted(BAD_FILES))
 def test_bad_config_file(case, tmp_path):
+    """End to end: ``underact plan`` exits with 2 and one line naming the file and the key, before any
+    work and without writing anything."""
     edit, message = BAD_FILES[case]
     path = mutated(tmp_path, edit)
-    with pytest.raises(ConfigError) as exc:
-        load_config(path)
-    assert str(exc.value).startswith(f"{path}: ")
-    assert message in str(exc.value)
-    assert "\n" not in str(exc.value)
+    with leaves_nothing(tmp_path):
+        proc = invoke("plan", str(path), "-o", str(tmp_path / "out.h5"))
+    assert one_line(proc).startswith(f"error: {path}: ")
+    assert message in one_line(proc)
 
 
 @pytest.mark.parametrize("case", ["negative mass", "unknown nested key", "start of wrong length"])
@@ -125,7 +146,8 @@ BAD_OVERRIDES = {
 
 @pytest.mark.parametrize("override", sorted(BAD_OVERRIDES))
 def test_bad_override(override, tmp_path):
-    proc = run_cli("plan", str(BASE), "--set", override, "-o", str(tmp_path / "o.h5"))
+    with leaves_nothing(tmp_path):
+        proc = invoke("plan", str(BASE), "--set", override, "-o", str(tmp_path / "o.h5"))
     assert_one_line_error(proc, str(BASE), BAD_OVERRIDES[override])
 
 

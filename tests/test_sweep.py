@@ -21,7 +21,7 @@ from underact_cli.storage import read_sweep, read_sweep_records
 from underact_cli.sweep import load_sweep, run_sweep
 from underact_cli.sweep.runner import header
 
-from .conftest import CONFIGS, damaged_copies, documented_datasets, run_cli, shape_of
+from .conftest import CONFIGS, damaged_copies, documented_datasets, leaves_nothing, one_line, run_cli, shape_of
 
 pytestmark = pytest.mark.slow  # the command line on whole experiments
 
@@ -173,12 +173,20 @@ def test_resume_after_a_kill_runs_only_the_missing_points(resume_reference, tmp_
     assert not parts.exists()
 
 
-def test_unfinished_journal_needs_resume(tmp_path):
-    sweep_path = _resume_sweep(tmp_path)
+def test_a_journal_with_points_needs_resume_and_one_without_is_started_afresh(tmp_path):
+    sweep_path = write_sweep(tmp_path, axes=[{"key": "perturbations.initial_error.1", "values": [-5, 5]}])
     out = tmp_path / "x.h5"
-    out.with_name(out.name + ".parts").mkdir()
+    parts = out.with_name(out.name + ".parts")
+    parts.mkdir()
+    (parts / "point_000000.pkl").write_bytes(b"a completed point")
+    with leaves_nothing(tmp_path):
+        proc = run_cli("sweep", str(sweep_path), "-o", str(out))
+    assert "a journal of an unfinished sweep exists; pass --resume to continue it" in one_line(proc)
+    (parts / "point_000000.pkl").unlink()
+    (parts / "sweep.json").write_text("the stamp of a sweep stopped before its first point")
     proc = run_cli("sweep", str(sweep_path), "-o", str(out))
-    assert proc.returncode == 2 and "--resume" in proc.stderr and "Traceback" not in proc.stderr
+    assert proc.returncode == 0, proc.stderr
+    assert read_sweep(out).done.all() and not parts.exists()
 
 
 def test_dask_executor_on_a_local_cluster_matches_local(tmp_path):

@@ -406,14 +406,54 @@ def main() -> None:
     import warnings
 
     signal.signal(signal.SIGTERM, _interrupt)
+    sys.unraisablehook = reraise_lost_interrupts
     np.seterr(all="ignore")
     warnings.filterwarnings("ignore", category=RuntimeWarning)
-    app(prog_name="underact")
+    sys.exit(run())
+
+
+def run(argv: list[str] | None = None) -> int:
+    """Run the command line on ``argv`` (default: ``sys.argv[1:]``); the exit status. A usage error (an
+    unknown option, a value of the wrong type, a missing argument) is one line, as every other error."""
+    try:
+        code = app(args=argv, prog_name="underact", standalone_mode=False)
+    except typer.TyperException as exc:
+        if not exc.format_message():  # no arguments at all: the help was printed
+            return int(getattr(exc, "exit_code", 2))
+        context = getattr(exc, "ctx", None)
+        where = f"{context.command_path}: " if context is not None else ""
+        hint = f" (see {context.command_path} --help)" if context is not None else ""
+        err_console.print(f"[bold red]error:[/] {escape(where + exc.format_message() + hint)}", highlight=False,
+                          soft_wrap=True)
+        return int(getattr(exc, "exit_code", 2))
+    except typer.Abort:
+        err_console.print("[bold red]error:[/] interrupted", highlight=False)
+        return 130
+    return code if isinstance(code, int) else 0
 
 
 def _interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
+def reraise_lost_interrupts(unraisable: Any) -> None:
+    """``sys.unraisablehook``: an interrupt that landed in a finalizer (a ``__del__``, a weakref callback),
+    where Python can only print it and go on, is signalled again a moment later (from a thread: signalled
+    here, it would land in this hook), to land in the code that runs next; anything else is reported as
+    Python does."""
+    import os
+    import signal
+    import threading
+
+    if unraisable.exc_type is not None and issubclass(unraisable.exc_type, KeyboardInterrupt):
+        threading.Timer(_REINTERRUPT_DELAY, os.kill, (os.getpid(), signal.SIGINT)).start()
+        return
+    sys.__unraisablehook__(unraisable)
+
+
+#: Seconds after which an interrupt lost in a finalizer is signalled again.
+_REINTERRUPT_DELAY = 0.01
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    main()

@@ -627,6 +627,8 @@ def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -
         With a one-line message naming the file and the key.
     """
     data = read_yaml(path)
+    if "base" in data and "robot" not in data:
+        raise ConfigError(f"{path}: a sweep file (it has base:), not an experiment config: run it with underact sweep")
     for assignment in overrides:
         apply_override(data, assignment, str(path))
     return validate_config(data, str(path))

@@ -232,11 +232,11 @@ def read_plan_file(path: str | Path) -> StoredPlan:
         Naming the file and what is missing.
     """
     path = Path(path)
-    with open_result(path, required=("config", "plan", "plan/attempts")) as f:
+    with open_result(path, required=("config", "plan", "plan/attempts"), kinds=("plan", "simulation")) as f:
         _check_shapes(path, f, {k: v for k, v in _result_shapes(path, f, _stored_config(path, f)).items()
                                 if k.startswith("plan/")})
         try:
-            return StoredPlan(yaml.safe_load(f["config"][()].decode()), _read_feedforward(f))
+            return StoredPlan(stored_yaml(path, f, "config"), _read_feedforward(f))
         except KeyError as exc:
             raise ResultFileError(f"{path}: incomplete plan ({exc.args[0]})") from None
 
@@ -313,8 +313,9 @@ def save_plan(path: str | Path, config: ExperimentConfig, config_path: str, plan
         write_plan(f, plan)
 
 
-def open_result(path: str | Path, required: tuple[str, ...] = ("config",)) -> h5py.File:
-    """Open an underact HDF5 file for reading, checking its format, layout version and groups.
+def open_result(path: str | Path, required: tuple[str, ...] = ("config",),
+                kinds: tuple[str, ...] | None = None) -> h5py.File:
+    """Open an underact HDF5 file for reading, checking its format, layout version, kind and groups.
 
     Parameters
     ----------
@@ -322,6 +323,8 @@ def open_result(path: str | Path, required: tuple[str, ...] = ("config",)) -> h5
         The file.
     required : tuple of str
         Groups or datasets that must exist.
+    kinds : tuple of str, optional
+        The kinds of file (``plan``, ``simulation``, ``sweep``) the caller reads; any when not given.
 
     Returns
     -------
@@ -347,6 +350,8 @@ def open_result(path: str | Path, required: tuple[str, ...] = ("config",)) -> h5
         problem = "not an underact result file (no format attribute)"
     elif version != LAYOUT_VERSION:
         problem = f"layout version {version}, this underact reads version {LAYOUT_VERSION}"
+    elif kinds is not None and f.attrs.get("kind") not in kinds:
+        problem = f"a {f.attrs.get('kind')} file; expected a {' or '.join(kinds)} file"
     elif missing:
         problem = f"missing group or dataset /{missing[0]}"
     if problem:
@@ -381,7 +386,22 @@ def _strings(ds: h5py.Dataset) -> list[str]:
 
 def _stored_config(path: Path, f: h5py.File) -> ExperimentConfig:
     """The file's ``/config``, validated (a ConfigError names ``FILE:/config`` and the key)."""
-    return validate_config(parse_yaml(f["config"][()].decode()), f"{path}:/config")
+    return validate_config(stored_yaml(path, f, "config"), f"{path}:/config")
+
+
+def stored_yaml(path: Path, f: h5py.File, name: str) -> dict[str, Any]:
+    """The YAML mapping stored as the text dataset ``/name``; a ResultFileError names ``FILE:/name`` where it
+    is not one."""
+    value = f[name][()] if isinstance(f.get(name), h5py.Dataset) else None
+    if not isinstance(value, bytes):
+        raise ResultFileError(f"{path}:/{name}: not a text dataset")
+    try:
+        data = parse_yaml(value.decode())
+    except (UnicodeDecodeError, yaml.YAMLError) as exc:
+        raise ResultFileError(f"{path}:/{name}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(data, dict):
+        raise ResultFileError(f"{path}:/{name}: not a YAML mapping")
+    return data
 
 
 def _check_shapes(path: Path, f: h5py.File, expected: dict[str, tuple[int, ...]]) -> None:
@@ -745,7 +765,7 @@ def read_sweep(path: str | Path) -> SweepData:
                        for c in paper_order(k for k in g if isinstance(g[k], h5py.Group))}
         return SweepData(path, _attrs(f), _strings(g["keys"]), g["values"][()], _strings(g["overrides"]),
                          g["done"][()], _strings(g["status"]), _strings(g["error"]), controllers,
-                         yaml.safe_load(f["sweep"][()].decode()))
+                         stored_yaml(path, f, "sweep"))
 
 
 def _as_float(value: Any) -> float:

@@ -189,8 +189,12 @@ def load_sweep(path: str | Path) -> Sweep:
         One line naming the file, the point and the key.
     """
     path = Path(path)
+    data = read_yaml(path)
+    if "robot" in data and "base" not in data:
+        raise ConfigError(f"{path}: an experiment config (it has robot:), not a sweep file: a sweep file names "
+                          f"one as base:")
     try:
-        sweep = SweepConfig.model_validate(read_yaml(path))
+        sweep = SweepConfig.model_validate(data)
     except ValidationError as err:
         raise ConfigError(validation_message(str(path), err)) from None
     base_path = (path.parent / sweep.base).resolve()
