@@ -199,7 +199,7 @@ def load_sweep(path: str | Path) -> Sweep:
         raise ConfigError(validation_message(str(path), err)) from None
     base_path = (path.parent / sweep.base).resolve()
     if not base_path.is_file():
-        raise ConfigError(f"{path}: base: {base_path}: no such file")
+        raise ConfigError(f"{path}: base: {base_path}: {'a folder, not a file' if base_path.is_dir() else 'no such file'}")
     base_data = read_yaml(base_path)
     for assignment in sweep.set:
         apply_override(base_data, assignment, f"{path}: set")
