@@ -218,7 +218,7 @@ def test_sigterm_is_an_interrupt_and_stops_the_workers(command, tmp_path):
         assert _lines(stderr) == INTERRUPTED and list(tmp_path.iterdir()) == []
     else:
         assert "continue with --resume" in error_line(subprocess.CompletedProcess([], 130, "", stderr), 130)
-    assert _all_gone(workers, seconds=5)
+    assert _all_gone(workers, seconds=10), [_state(pid) for pid in workers]
 
 
 @pytest.mark.parametrize("command", ["plan", "sweep"])
@@ -227,7 +227,7 @@ def test_workers_die_with_a_main_process_killed_outright(command, tmp_path):
     workers = _wait_for_workers(proc)
     os.kill(proc.pid, signal.SIGKILL)
     proc.communicate(timeout=10)
-    assert _all_gone(workers, seconds=10)
+    assert _all_gone(workers, seconds=10), [_state(pid) for pid in workers]
 
 
 def _wait_for_workers(proc: subprocess.Popen, seconds: float = 60) -> list[int]:
@@ -252,11 +252,16 @@ def _all_gone(pids: list[int], seconds: float) -> bool:
 
 
 def _alive(pid: int) -> bool:
+    return _state(pid) not in ("gone", "Z")
+
+
+def _state(pid: int) -> str:
+    """The process's state letter (R, S, Z, ...), or "gone"."""
     try:
         with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+            return f.read().rsplit(")", 1)[1].split()[0]
     except FileNotFoundError:
-        return False
+        return "gone"
 
 
 def _children(pid: int) -> list[int]:

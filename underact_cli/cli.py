@@ -446,7 +446,9 @@ def reraise_lost_interrupts(unraisable: Any) -> None:
     import threading
 
     if unraisable.exc_type is not None and issubclass(unraisable.exc_type, KeyboardInterrupt):
-        threading.Timer(_REINTERRUPT_DELAY, os.kill, (os.getpid(), signal.SIGINT)).start()
+        timer = threading.Timer(_REINTERRUPT_DELAY, os.kill, (os.getpid(), signal.SIGINT))
+        timer.daemon = True  # never holds up the exit
+        timer.start()
         return
     sys.__unraisablehook__(unraisable)
 
