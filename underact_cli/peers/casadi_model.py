@@ -1,0 +1,177 @@
+"""The robots and their discrete map as CasADi expressions (the peers' model).
+
+The same equations as :mod:`underact_cli.core.models` (paper section II),
+
+    M(q) q'' + c(q, q') + g(q) + d(q') = B tau,
+
+for a planar arm with any number of links and any active/passive pattern, and
+for the cart-pole; viscous plus smoothed dry friction ``b q' + c tanh(q'/eps)``;
+torque or active-joint acceleration as input. One controller sample ``f(x, u)``
+is ``substeps`` classical RK4 steps with the input held (paper section III),
+exactly as the compiled kernels integrate it, so the two agree to rounding
+(tested). CasADi's algorithmic differentiation then gives the Jacobians of any
+composition, e.g. the m-step map ``f^[m]`` with ``A`` and ``S`` (eq. 3).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..core.models import CartPole, PlanarArm, Robot
+from . import require_casadi
+
+
+def _planar_arm_terms(ca: Any, arm: PlanarArm, q: Any, qd: Any) -> tuple[Any, Any]:
+    """``M(q)`` and ``h = c + g + d`` of a planar arm in relative angles (see :class:`PlanarArm`)."""
+    n = arm.n
+    C, G = arm.coupling_matrix(), arm.gravity_coefficients()
+    theta = ca.cumsum(q)
+    omega = ca.cumsum(qd)
+    H = ca.SX(n, n)
+    s = ca.SX(n, 1)
+    for j in range(n):
+        for k in range(n):
+            H[j, k] = C[j, k] * ca.cos(theta[j] - theta[k])
+            s[j] += C[j, k] * ca.sin(theta[j] - theta[k]) * omega[k] ** 2
+    L = ca.DM(np.tril(np.ones((n, n))))
+    M = L.T @ H @ L
+    coriolis = L.T @ s
+    gravity = L.T @ (ca.DM(G) * ca.cos(theta))
+    viscous = ca.DM([link.viscous for link in arm.links])
+    dry = ca.DM([link.dry for link in arm.links])
+    friction = viscous * qd + dry * ca.tanh(qd / arm.friction_smoothing)
+    return M, coriolis + gravity + friction
+
+
+def _cart_pole_terms(ca: Any, cp: CartPole, q: Any, qd: Any) -> tuple[Any, Any]:
+    """``M(q)`` and ``h = c + g + d`` of the cart-pole (see :class:`CartPole`)."""
+    mp, lc = cp.pole_mass, cp.pole_com
+    coupling = mp * lc * ca.cos(q[1])
+    M = ca.vertcat(ca.horzcat(cp.cart_mass + mp, coupling), ca.horzcat(coupling, mp * lc**2 + cp.pole_inertia))
+    coriolis = ca.vertcat(-mp * lc * ca.sin(q[1]) * qd[1] ** 2, 0)
+    gravity = ca.vertcat(0, -mp * cp.gravity * lc * ca.sin(q[1]))
+    viscous = ca.DM([cp.cart_viscous, cp.pole_viscous])
+    dry = ca.DM([cp.cart_dry, cp.pole_dry])
+    friction = viscous * qd + dry * ca.tanh(qd / cp.friction_smoothing)
+    return M, coriolis + gravity + friction
+
+
+def _accelerations(ca: Any, robot: Robot, q: Any, qd: Any, u: Any) -> Any:
+    """``q''`` in the robot's input mode (as :func:`underact_cli.core.models.forward_dynamics`)."""
+    terms = _planar_arm_terms if isinstance(robot, PlanarArm) else _cart_pole_terms
+    M, h = terms(ca, robot, q, qd)
+    act = [int(i) for i in robot.active]
+    pas = [i for i in range(robot.n) if i not in act]
+    if robot.input_mode == "torque":
+        tau = ca.SX(robot.n, 1)
+        for k, i in enumerate(act):
+            tau[i] = u[k]
+        return ca.solve(M, tau - h)
+    qdd = ca.SX(robot.n, 1)
+    for k, i in enumerate(act):
+        qdd[i] = u[k]
+    if pas:
+        qdd_p = ca.solve(M[pas, pas], -h[pas] - M[pas, act] @ u)
+        for k, i in enumerate(pas):
+            qdd[i] = qdd_p[k]
+    return qdd
+
+
+@dataclass(frozen=True)
+class SymbolicModel:
+    """A robot's zero-order-hold map as CasADi functions.
+
+    Parameters
+    ----------
+    robot : PlanarArm or CartPole
+        The continuous-time model.
+    dt : float
+        Sample time [s] of one step of ``f``.
+    substeps : int
+        RK4 steps per sample.
+
+    Attributes
+    ----------
+    xdot : casadi.Function
+        ``(x, u) -> x'`` (the state derivative, (2n,)).
+    f : casadi.Function
+        ``(x, u) -> f(x, u)``: one sample (eq. 2).
+    """
+
+    robot: Robot
+    dt: float
+    substeps: int = 4
+
+    def __post_init__(self) -> None:
+        ca = require_casadi()
+        n, n_u = self.robot.n, self.robot.n_u
+        x, u = ca.SX.sym("x", 2 * n), ca.SX.sym("u", n_u)
+        xdot = ca.vertcat(x[n:], _accelerations(ca, self.robot, x[:n], x[n:], u))
+        object.__setattr__(self, "xdot", ca.Function("xdot", [x, u], [xdot], ["x", "u"], ["xdot"]))
+        h = self.dt / self.substeps
+        y = x
+        for _ in range(self.substeps):  # classical RK4, the input held
+            k1 = self.xdot(y, u)
+            k2 = self.xdot(y + h / 2 * k1, u)
+            k3 = self.xdot(y + h / 2 * k2, u)
+            k4 = self.xdot(y + h * k3, u)
+            y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        object.__setattr__(self, "f", ca.Function("f", [x, u], [y], ["x", "u"], ["x_next"]))
+
+    @property
+    def nx(self) -> int:
+        """State dimension ``2 n``."""
+        return 2 * self.robot.n
+
+    @property
+    def n_u(self) -> int:
+        """Inputs per sample."""
+        return self.robot.n_u
+
+    def block(self, block_len: int) -> Any:
+        """``(x, u) -> x`` after ``block_len`` samples with ``u`` held: one feedforward interval.
+
+        Parameters
+        ----------
+        block_len : int
+            Samples per input value.
+
+        Returns
+        -------
+        casadi.Function
+        """
+        ca = require_casadi()
+        x, u = ca.MX.sym("x", self.nx), ca.MX.sym("u", self.n_u)
+        y = x
+        for _ in range(block_len):
+            y = self.f(y, u)
+        return ca.Function(f"f_block{block_len}", [x, u], [y], ["x", "u"], ["x_next"])
+
+    def rollout(self, m: int, block_len: int = 1) -> Any:
+        """``(x0, U) -> (x_m, A, S)``: the m-step map and its exact Jacobians (eq. 3).
+
+        Parameters
+        ----------
+        m : int
+            Input values; each held for ``block_len`` samples.
+        block_len : int
+            Samples per input value.
+
+        Returns
+        -------
+        casadi.Function
+            Inputs ``x0`` (2n,) and ``U`` (n_u, m), column ``b`` the value of block ``b``; outputs ``x_m``
+            (2n,), ``A`` (2n, 2n) and ``S`` (2n, m n_u), column ``b n_u + i`` input ``i`` of block ``b``
+            (the layout of :meth:`DiscreteModel.rollout`).
+        """
+        ca = require_casadi()
+        F = self.block(block_len)
+        x0, U = ca.MX.sym("x0", self.nx), ca.MX.sym("U", self.n_u, m)
+        x = x0
+        for b in range(m):
+            x = F(x, U[:, b])
+        S = ca.jacobian(x, ca.vec(U))  # vec stacks the columns: block b, then input i
+        return ca.Function("rollout", [x0, U], [x, ca.jacobian(x, x0), S], ["x0", "U"], ["x_m", "A", "S"])
