@@ -92,6 +92,10 @@ BAD_FILES = {
     "a torque limit with torque input": (lambda d: (set_(["robot", "input"], "torque")(d),
                                                     set_(["robot", "torque_limit"], 2.0)(d)),
                                          "robot.torque_limit: only with input: acceleration"),
+    "IPOPT planning with a torque limit": (lambda d: (set_(["robot", "torque_limit"], 2.0)(d),
+                                                     set_(["planning", "solver"], "ipopt")(d)),
+                                           "planning.solver: ipopt does not take robot.torque_limit"),
+    "an unknown planning solver": (set_(["planning", "solver"], "snopt"), "planning.solver: Input should be"),
     "a description that is not text": (set_(["description"], [1, 2]), "description: Input should be a valid string"),
 }
 

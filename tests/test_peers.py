@@ -11,7 +11,7 @@ import underact_cli as ua
 from underact_cli.errors import UnderactError
 from underact_cli.peers import require_casadi
 
-from .conftest import CONFIGS, cart_pole, random_arm
+from .conftest import CONFIGS, cart_pole, invoke, leaves_nothing, one_line, paper_plan, random_arm
 
 casadi = pytest.importorskip("casadi")
 from underact_cli.peers.casadi_model import SymbolicModel  # noqa: E402 (needs CasADi)
@@ -48,3 +48,39 @@ def test_without_casadi_the_error_says_how_to_install_it(monkeypatch):
     monkeypatch.setitem(sys.modules, "casadi", None)  # import casadi then fails
     with pytest.raises(UnderactError, match=r"pip install 'underact\[casadi\]'"):
         require_casadi()
+
+
+# -- the IPOPT planner ---------------------------------------------------------------------
+def test_ipopt_and_the_lm_planner_reach_the_same_local_solution_from_the_same_start():
+    """VI-B from the LM plan's ``u_hat`` perturbed by 5 %: the LM planner's attempt (feasibility, then the
+    minimum-norm Newton iterations) and IPOPT on the multiple-shooting problem end at the same KKT point,
+    to 1e-7 of its norm."""
+    from underact_cli.core.feedforward import _min_norm_solve
+    from underact_cli.peers.ipopt_planner import _solve, _Start
+
+    config, plan = paper_plan("paper_vi_b_2link.yaml")
+    robot, timing, settings = config.build_robot(), config.build_timing(), config.planning.settings()
+    ff = plan.feedforward
+    start = ff.u_hat * (1.0 + 0.05 * np.random.default_rng(3).standard_normal(ff.u_hat.shape))
+    model = ua.DiscreteModel(robot, timing.T_S, timing.substeps)
+    lm = _min_norm_solve(model, timing.samples_per_T, ff.x_start, ff.x_goal, start, settings, "lm")
+    ipopt = _solve(_Start(robot, timing, ff.x_start, ff.x_goal, start, None, settings, "ipopt"))
+    assert lm.converged and ipopt.converged
+    assert lm.stationarity < 1e-10 and ipopt.stationarity < 1e-10
+    np.testing.assert_allclose(ipopt.u, lm.u, rtol=0, atol=1e-7 * np.linalg.norm(lm.u))
+
+
+def test_planning_with_ipopt_finds_the_lm_planners_least_norm_plan_on_vi_b():
+    config, plan = paper_plan("paper_vi_b_2link.yaml")
+    by_ipopt = ua.plan(ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", ["planning.solver=ipopt"]))
+    ff = by_ipopt.feedforward
+    assert ff.strategy.startswith("ipopt") and ff.residual < 1e-10 and ff.stationarity < 1e-8
+    np.testing.assert_allclose(ff.u_hat, plan.feedforward.u_hat, rtol=0, atol=1e-7)
+
+
+def test_planning_with_ipopt_without_casadi_is_one_line_naming_the_extra(monkeypatch, tmp_path):
+    monkeypatch.setitem(sys.modules, "casadi", None)
+    with leaves_nothing(tmp_path):
+        proc = invoke("plan", str(CONFIGS / "paper_vi_b_2link.yaml"), "--set", "planning.solver=ipopt",
+                      "-o", str(tmp_path / "plan.h5"))
+    assert "pip install 'underact[casadi]'" in one_line(proc)

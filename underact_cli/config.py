@@ -191,6 +191,9 @@ MOVED_KEYS = {"controllers.mu_EL": "controllers.el.mu", "controllers.G": "contro
 class PlanningConfig(Strict):
     """Settings of the feedforward solver, see :class:`PlanningSettings`."""
 
+    solver: Literal["lm", "ipopt"] = Field("lm", description="lm: the Levenberg-Marquardt planner with its "
+                                           "searches; ipopt: IPOPT on the multiple-shooting problem from the "
+                                           "same first starts (needs the casadi extra)")
     tolerance: PositiveFloat = 1e-10
     max_iterations: PositiveInt = 200
     random_starts: int = Field(6, ge=0)
@@ -215,7 +218,7 @@ class PlanningConfig(Strict):
 
     def settings(self) -> PlanningSettings:
         """The solver's settings."""
-        return PlanningSettings(**self.model_dump())
+        return PlanningSettings(**self.model_dump(exclude={"solver"}))
 
 
 # -- perturbations and reference -------------------------------------------------
@@ -329,6 +332,8 @@ class ExperimentConfig(Strict):
             raise ValueError(f"timing.m: {self.timing.m} input value{'s' if self.timing.m * n_u > 1 else ''} of "
                              f"{n_u} active joint{'s' if n_u > 1 else ''} cannot steer the {2 * n} states rest to rest "
                              f"(m n_u >= 2 n: timing.m >= {-(-2 * n // n_u)})")
+        if self.planning.solver == "ipopt" and getattr(self.robot, "torque_limit", None) is not None:
+            raise ValueError("planning.solver: ipopt does not take robot.torque_limit; use lm")
         steps = iteration_steps(self.build_timing(), n_u)
         if steps > MAX_ITERATION_STEPS:
             raise ValueError(f"timing.m: {self.timing.m} samples of {n_u} input{'s' if n_u > 1 else ''}, each "

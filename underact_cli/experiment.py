@@ -63,8 +63,8 @@ def plan(config: ExperimentConfig, feedforward: FeedforwardPlan | None = None,
     robot = config.build_robot()
     if feedforward is None:
         try:
-            feedforward = plan_feedforward(robot, timing, config.q_start, config.q_goal,
-                                           config.planning.settings(), parallel_map, config.build_limits(), progress)
+            feedforward = _planner(config)(robot, timing, config.q_start, config.q_goal, config.planning.settings(),
+                                           parallel_map, config.build_limits(), progress)
         except PlanningError as exc:
             raise PlanningError(f"motion.goal {config.motion.goal} not reached in m T = {timing.duration:g} s "
                                 f"({exc}){_advice(config, exc)}", exc.unreachable, exc.limited) from None
@@ -74,6 +74,23 @@ def plan(config: ExperimentConfig, feedforward: FeedforwardPlan | None = None,
                                 f"parameters are beyond the numbers the planner can scale") from None
     el = config.controllers.el
     return MotionPlan.from_feedforward(robot, timing, feedforward, el.mu, el.G)
+
+
+def _planner(config: ExperimentConfig) -> Callable[..., FeedforwardPlan]:
+    """``plan_feedforward``-like, by ``planning.solver``: the LM planner, or IPOPT (which reports no
+    progress)."""
+    if config.planning.solver == "lm":
+        return plan_feedforward
+    from .peers import require_casadi
+    from .peers.ipopt_planner import plan_feedforward_ipopt
+
+    require_casadi()  # before any work: says how to install it
+
+    def ipopt(robot: Any, timing: Any, q_start: Any, q_goal: Any, settings: Any, parallel_map: Any, limits: Any,
+              progress: Any) -> FeedforwardPlan:
+        return plan_feedforward_ipopt(robot, timing, q_start, q_goal, settings, parallel_map, limits)
+
+    return ipopt
 
 
 def _advice(config: ExperimentConfig, exc: PlanningError) -> str:

@@ -22,7 +22,7 @@ import numpy as np
 
 import underact_cli as ua
 from underact_cli.core.discretization import DiscreteModel
-from underact_cli.core.feedforward import _start_scale, local_solutions
+from underact_cli.core.feedforward import local_solutions, start_scale
 from underact_cli.workers import worker_pool
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -39,7 +39,7 @@ def search(path: Path, pool) -> dict:
     config = ua.load_config(path)
     robot, timing = config.build_robot(), config.build_timing()
     n = robot.n
-    sigma = _start_scale(robot, timing, config.q_start, config.q_goal)
+    sigma = start_scale(robot, timing, config.q_start, config.q_goal)
     starts = STARTS.get(config.name, DEFAULT_STARTS)
     attempts, t0 = [], time.perf_counter()
     for k, scale in enumerate(SCALES):

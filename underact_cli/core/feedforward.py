@@ -507,8 +507,23 @@ _ROUNDING = 1e-13
 _STEP_HALVINGS = 20
 
 
-def _start_scale(robot: Robot, timing: Timing, q_start: Array, q_goal: Array) -> float:
-    """Input scale of a bang-bang rest-to-rest motion of the active joints."""
+def start_scale(robot: Robot, timing: Timing, q_start: Array, q_goal: Array) -> float:
+    """Input scale of a bang-bang rest-to-rest motion of the active joints (the random starts' scale).
+
+    Parameters
+    ----------
+    robot : PlanarArm or CartPole
+        The model.
+    timing : Timing
+        The motion's time grid.
+    q_start, q_goal : ndarray, shape (n,)
+        Start and goal positions [rad; m for a cart].
+
+    Returns
+    -------
+    float
+        [input units].
+    """
     dq = np.max(np.abs(q_goal - q_start)[robot.active]) if robot.n_u else 1.0
     accel = 4.0 * max(dq, 1e-3) / timing.duration**2
     if robot.input_mode == "acceleration":
@@ -597,7 +612,7 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
     block_len = timing.samples_per_T
     shape = (timing.m, robot.n_u)
     rng = np.random.default_rng(settings.seed)
-    sigma = settings.start_scale or _start_scale(robot, timing, x0[:n], xg[:n])
+    sigma = settings.start_scale or start_scale(robot, timing, x0[:n], xg[:n])
     at_zero, rollout_time = _timed_evaluate(model, block_len, x0, xg, np.zeros(shape))
     stages = _Stages(parallel_map, progress, rollout_time * max(shape[0] * shape[1] - 2 * n, 1))
 
@@ -606,9 +621,7 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
 
     fractions = np.linspace(0.0, 1.0, settings.continuation_stages + 1)[1:]
     goals = [x0 + s * (xg - x0) for s in fractions]
-    specs = [direct(np.zeros(shape), "direct from zero")]
-    specs += [direct(sigma * rng.standard_normal(shape), f"direct from random start {i}")
-              for i in range(settings.random_starts)]
+    specs = [direct(u0, strategy) for u0, strategy in first_starts(shape, sigma, settings, rng)]
     specs.append(_AttemptSpec([model] * len(goals), goals, block_len, x0, np.zeros(shape), settings,
                               f"goal continuation in {len(goals)} stages"))
     attempts = stages.run("first attempts", _continuation, specs, parallel=True)
@@ -638,6 +651,32 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
     if limits is None or not limits.any:
         return plan
     return _within_limits(robot, timing, model, plan, limits, settings, stages)
+
+
+def first_starts(shape: tuple[int, int], sigma: float, settings: PlanningSettings,
+                 rng: np.random.Generator) -> list[tuple[Array, str]]:
+    """The starts of the direct first attempts: zero, then :attr:`PlanningSettings.random_starts` seeded
+    random starts of scale ``sigma`` (drawn from ``rng``).
+
+    Parameters
+    ----------
+    shape : tuple of int
+        ``(m, n_u)``.
+    sigma : float
+        Scale of the random starts (:func:`start_scale`).
+    settings : PlanningSettings
+        Gives the number of random starts.
+    rng : numpy.random.Generator
+        Seeded with :attr:`PlanningSettings.seed`; the planner draws its later starts from it too.
+
+    Returns
+    -------
+    list of (ndarray, str)
+        Each start, shape ``(m, n_u)``, and how it was made.
+    """
+    starts = [(np.zeros(shape), "direct from zero")]
+    starts += [(sigma * rng.standard_normal(shape), f"direct from random start {i}") for i in range(settings.random_starts)]
+    return starts
 
 
 def _timed_evaluate(model: DiscreteModel, block_len: int, x0: Array, goal: Array,

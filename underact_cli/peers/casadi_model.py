@@ -144,7 +144,7 @@ class SymbolicModel:
         casadi.Function
         """
         ca = require_casadi()
-        x, u = ca.MX.sym("x", self.nx), ca.MX.sym("u", self.n_u)
+        x, u = ca.SX.sym("x", self.nx), ca.SX.sym("u", self.n_u)
         y = x
         for _ in range(block_len):
             y = self.f(y, u)

@@ -1,0 +1,154 @@
+"""The minimum-norm rest-to-rest feedforward by IPOPT (``planning.solver: ipopt``).
+
+The same problem as :func:`underact_cli.core.feedforward.plan_feedforward`,
+
+    min ||u||^2   subject to   f^[m](x_hat_0, u) = x_hat_m   (and the input limits),
+
+posed by multiple shooting over the ``m`` feedforward intervals: the states at
+the interval boundaries are variables too, tied by ``x_{b+1} = F(x_b, u_b)``
+with ``F`` one interval of the CasADi model (:mod:`.casadi_model`), and IPOPT
+solves it with exact first and second derivatives. It starts from the same
+starts as the first attempts of the LM planner (zero and the seeded random
+starts; the interval states from a rollout of each start). Each result is
+checked with the compiled kernels: its terminal residual and stationarity are
+those of the single-shooting map, as for the LM planner's attempts.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..core.discretization import DiscreteModel
+from ..core.errors import PlanningError, RolloutError
+from ..core.feedforward import (KKT_TOLERANCE, Attempt, FeedforwardPlan, PlanningSettings, first_starts,
+                                local_solutions, start_scale, stationarity)
+from ..core.limits import InputLimits
+from ..core.models import Robot
+from ..core.timing import Timing
+from . import require_casadi
+from .casadi_model import SymbolicModel
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class _Start:
+    """One IPOPT solve: the problem and where it starts; picklable, for a process pool."""
+
+    robot: Robot
+    timing: Timing
+    x0: Array = field(compare=False)
+    goal: Array = field(compare=False)
+    u0: Array = field(compare=False)
+    bound: tuple[float, ...] | None
+    settings: PlanningSettings
+    strategy: str
+
+
+@functools.lru_cache(maxsize=8)
+def _solver(robot: Robot, timing: Timing, bounded: bool, settings: PlanningSettings) -> Any:
+    """The multiple-shooting NLP's IPOPT solver; its parameters are ``[x_0, x_goal]``. Built once per
+    process and problem."""
+    ca = require_casadi()
+    model = SymbolicModel(robot, timing.T_S, timing.substeps)
+    F = model.block(timing.samples_per_T)
+    m, nx, n_u = timing.m, model.nx, model.n_u
+    U, X, P = ca.MX.sym("U", n_u, m), ca.MX.sym("X", nx, m + 1), ca.MX.sym("P", 2 * nx)
+    defects = [X[:, 0] - P[:nx]]
+    defects += [X[:, b + 1] - F(X[:, b], U[:, b]) for b in range(m)]
+    defects.append(X[:, m] - P[nx:])
+    nlp = {"x": ca.vertcat(ca.vec(U), ca.vec(X)), "f": 0.5 * ca.sumsqr(U), "g": ca.vertcat(*defects), "p": P}
+    options = {"print_time": False, "expand": True, "show_eval_warnings": False, "ipopt": {"print_level": 0, "sb": "yes", "max_iter": settings.max_iterations,
+                                             "tol": 1e-12, "constr_viol_tol": 0.1 * settings.tolerance}}
+    return ca.nlpsol("plan", "ipopt", nlp, options)
+
+
+def _solve(start: _Start) -> Attempt:
+    """IPOPT from one start; the result measured on the compiled single-shooting map."""
+    t, robot = start.timing, start.robot
+    model = DiscreteModel(robot, t.T_S, t.substeps)
+    try:
+        X0 = model.trajectory(start.x0, start.u0, t.samples_per_T)[:: t.samples_per_T]
+    except RolloutError:
+        X0 = np.linspace(start.x0, start.goal, t.m + 1)
+    solver = _solver(robot, t, start.bound is not None, start.settings)
+    n_U = t.m * robot.n_u
+    bound = np.tile(start.bound, t.m) if start.bound is not None else np.full(n_U, np.inf)
+    lbx = np.concatenate([-bound, np.full(X0.size, -np.inf)])
+    ubx = np.concatenate([bound, np.full(X0.size, np.inf)])
+    sol = solver(x0=np.concatenate([start.u0.ravel(), X0.ravel()]), p=np.concatenate([start.x0, start.goal]),
+                 lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
+    iterations = int(solver.stats()["iter_count"])
+    u = np.array(sol["x"][:n_U]).reshape(t.m, robot.n_u)  # column-major vec(U): sample b, then input i
+    try:
+        xm, _, S = model.rollout(start.x0, u, t.samples_per_T)
+    except RolloutError:
+        xm = S = None
+    if xm is None or not (np.all(np.isfinite(u)) and np.all(np.isfinite(xm)) and np.all(np.isfinite(S))):
+        return Attempt(start.strategy, u, np.inf, iterations, False)
+    residual = float(np.linalg.norm(xm - start.goal))
+    active = np.flatnonzero(np.abs(u.ravel()) >= bound * (1 - 1e-9))
+    rows = np.vstack([S, np.eye(n_U)[active]])
+    return Attempt(start.strategy, u, residual, iterations, residual < start.settings.tolerance,
+                   stationarity(rows, u))
+
+
+def plan_feedforward_ipopt(robot: Robot, timing: Timing, q_start: Array, q_goal: Array,
+                           settings: PlanningSettings | None = None, parallel_map: Any = map,
+                           limits: InputLimits | None = None) -> FeedforwardPlan:
+    """Minimum-norm rest-to-rest feedforward ``u_hat`` by IPOPT on the multiple-shooting problem.
+
+    Parameters
+    ----------
+    robot : PlanarArm or CartPole
+        The controller's model.
+    timing : Timing
+        The motion's time grid.
+    q_start, q_goal : ndarray, shape (n,)
+        Start and goal positions [rad; m for a cart].
+    settings : PlanningSettings, optional
+        Seed, random starts, tolerance and ``max_iterations`` (IPOPT's iteration cap per start).
+    parallel_map : callable
+        ``map``-like; runs the starts.
+    limits : InputLimits, optional
+        Input limits (bounds on ``u``); torque limits are not taken.
+
+    Returns
+    -------
+    FeedforwardPlan
+        The least-norm solution among the converged first-order optimal ones.
+
+    Raises
+    ------
+    PlanningError
+        When no start reaches the terminal tolerance.
+    """
+    settings = settings or PlanningSettings()
+    limits = limits or InputLimits()
+    if limits.torque is not None:
+        raise PlanningError("planning.solver ipopt does not take robot.torque_limit; use planning.solver lm")
+    n = robot.n
+    x0 = np.concatenate([np.asarray(q_start, float), np.zeros(n)])
+    xg = np.concatenate([np.asarray(q_goal, float), np.zeros(n)])
+    shape = (timing.m, robot.n_u)
+    rng = np.random.default_rng(settings.seed)
+    sigma = settings.start_scale or start_scale(robot, timing, x0[:n], xg[:n])
+    bound = None if limits.input is None else tuple(np.broadcast_to(limits.input, (robot.n_u,)).astype(float))
+    starts = [_Start(robot, timing, x0, xg, u0 if bound is None else np.clip(u0, -np.array(bound), bound), bound,
+                     settings, f"ipopt {strategy}") for u0, strategy in first_starts(shape, sigma, settings, rng)]
+    attempts = list(parallel_map(_solve, starts))
+    converged = [a for a in attempts if a.converged]
+    if not converged:
+        best = min(attempts, key=lambda a: a.residual)
+        raise PlanningError(f"IPOPT reached no plan: best terminal residual {best.residual:.3e} > tolerance "
+                            f"{settings.tolerance:.1e} after {len(attempts)} starts")
+    optimal = [a for a in converged if a.stationarity <= KKT_TOLERANCE] or converged
+    best = min(optimal, key=lambda a: a.norm)
+    model = DiscreteModel(robot, timing.T_S, timing.substeps)
+    return FeedforwardPlan(best.u, x0, xg, best.residual, best.strategy, best.stationarity, attempts,
+                           local_solutions(robot, timing, model, x0, optimal), limits)
