@@ -19,8 +19,8 @@ import numpy as np
 import pytest
 
 import underact_cli as ua
-from underact_cli.core.feedforward import plan_feedforward
 from underact_cli.cli import reraise_lost_interrupts
+from underact_cli.core.feedforward import plan_feedforward
 from underact_cli.errors import OutputError
 from underact_cli.storage import atomic_h5
 from underact_cli.workers import pool_map, worker_pool
@@ -117,7 +117,7 @@ def test_report_plots_on_a_full_disk_leave_no_figure_folder(small_disk, tmp_path
 
 def test_a_write_that_fails_midway_leaves_nothing_and_is_one_error(tmp_path, monkeypatch):
     """Without a small file system: the disk fills as the finished file is written out."""
-    import underact_cli.storage as storage
+    from underact_cli import storage
 
     target = tmp_path / "out.h5"
     target.write_bytes(b"the earlier result")

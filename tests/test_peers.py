@@ -11,10 +11,18 @@ import underact_cli as ua
 from underact_cli.errors import UnderactError
 from underact_cli.peers import require_casadi
 
-from .conftest import CONFIGS, cart_pole, invoke, leaves_nothing, one_line, paper_plan, random_arm
+from .conftest import (
+    CONFIGS,
+    cart_pole,
+    invoke,
+    leaves_nothing,
+    one_line,
+    paper_plan,
+    random_arm,
+)
 
 casadi = pytest.importorskip("casadi")
-from underact_cli.peers.casadi_model import SymbolicModel  # noqa: E402 (needs CasADi)
+from underact_cli.peers.casadi_model import SymbolicModel
 
 
 def _robots():
@@ -71,7 +79,7 @@ def test_ipopt_and_the_lm_planner_reach_the_same_local_solution_from_the_same_st
 
 
 def test_planning_with_ipopt_finds_the_lm_planners_least_norm_plan_on_vi_b():
-    config, plan = paper_plan("paper_vi_b_2link.yaml")
+    _, plan = paper_plan("paper_vi_b_2link.yaml")
     by_ipopt = ua.plan(ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", ["planning.solver=ipopt"]))
     ff = by_ipopt.feedforward
     assert ff.strategy.startswith("ipopt") and ff.residual < 1e-10 and ff.stationarity < 1e-8
@@ -84,3 +92,45 @@ def test_planning_with_ipopt_without_casadi_is_one_line_naming_the_extra(monkeyp
         proc = invoke("plan", str(CONFIGS / "paper_vi_b_2link.yaml"), "--set", "planning.solver=ipopt",
                       "-o", str(tmp_path / "plan.h5"))
     assert "pip install 'underact[casadi]'" in one_line(proc)
+
+
+# -- the NMPC peer ---------------------------------------------------------------------------
+def _nmpc_run(overrides: list[str]):
+    config = ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", ["simulation.controllers=[nmpc]", *overrides])
+    _, plan = paper_plan("paper_vi_b_2link.yaml")
+    return ua.run_experiment(config, plan).runs["nmpc"]
+
+
+def test_nmpc_converges_from_the_vi_b_initial_error():
+    """The paper's VI-B case (q2 off by -20 deg at the start): within 1 deg at the end, every sample solved
+    or stopped at its iteration cap."""
+    from underact_cli.peers.nmpc import CAPPED, SOLVED
+
+    run = _nmpc_run([])
+    assert not run.diverged
+    assert np.all(np.abs(np.degrees(run.final_error)) < 1.0), np.degrees(run.final_error)
+    assert set(run.statistics["status"]) <= {SOLVED, CAPPED}
+    assert np.all(np.isfinite(run.statistics["compute_time"][:-1]))
+
+
+def test_the_real_time_iteration_agrees_with_ipopt_for_a_small_initial_error():
+    """From a 0.5 deg error the one SQP step per sample tracks as IPOPT's converged solves do: inputs to 1 %
+    of their peak, final errors to 1e-3 deg."""
+    ipopt, rti = (_nmpc_run(["perturbations.initial_error=[0.5, 0]", f"controllers.nmpc.scheme={s}"])
+                  for s in ("ipopt", "rti"))
+    np.testing.assert_allclose(rti.u, ipopt.u, rtol=0, atol=0.01 * np.abs(ipopt.u).max())
+    np.testing.assert_allclose(np.degrees(rti.final_error), np.degrees(ipopt.final_error), rtol=0, atol=1e-3)
+    assert set(rti.statistics["iterations"][:-1]) == {1}
+
+
+def test_simulate_runs_no_and_nmpc_side_by_side_and_the_report_shows_both(tmp_path):
+    out = tmp_path / "sim.h5"
+    proc = invoke("simulate", str(CONFIGS / "paper_vi_b_2link.yaml"), "--controllers", "no,nmpc", "-o", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert "NMPC:" in proc.stdout and "solver iterations per sample" in proc.stdout
+    report = invoke("report", str(out))
+    assert report.returncode == 0 and "nmpc" in report.stdout and "NMPC per sample" in report.stdout
+    import h5py
+
+    with h5py.File(out, "r") as f:
+        assert {"iterations", "compute_time", "status"} <= set(f["runs/nmpc/statistics"])

@@ -18,7 +18,7 @@ from rich.text import Text
 
 from .config import ExperimentConfig, load_config
 from .errors import Interrupted, UnderactError
-from .registry import CONTROLLER_NAMES
+from .registry import CONTROLLER_NAMES, CONTROLLERS
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   help="Discrete-time control of underactuated manipulators (FF, EL, NO).")
@@ -243,7 +243,7 @@ def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAM
         if np.isnan(s["compute_median_ms"]):
             console.print(f"{name.upper()}: no sample ran (the run diverged at once)")
             continue
-        console.print(f"{name.upper()}: {s['iterations_median']:.0f} LM steps per sample (max {s['iterations_max']}), "
+        console.print(f"{name.upper()}: {s['iterations_median']:.0f} {CONTROLLERS[name].iterations} per sample (max {s['iterations_max']}), "
                       f"compute {s['compute_median_ms']:.2f} ms median, {s['compute_max_ms']:.2f} ms max per "
                       f"sample, T_S = {s['T_S_ms']:.1f} ms ({s['deadline_misses']} samples over it)")
     console.print(f"written {escape(str(out))}", highlight=False)

@@ -45,6 +45,19 @@ class NOSettings(Strict):
                                "smaller predicted residual, or eq. (19) always (the paper)")
 
 
+class NMPCSettings(Strict):
+    """``controllers.nmpc``: tracking nonlinear MPC with CasADi, the peer of NO (needs the casadi extra)."""
+
+    horizon: PositiveInt = Field(24, description="prediction horizon H [controller samples]")
+    scheme: Literal["ipopt", "rti"] = Field("ipopt", description="ipopt: IPOPT to convergence each sample; "
+                                            "rti: one Gauss-Newton SQP step (the real-time iteration)")
+    iterations: PositiveInt = Field(20, description="IPOPT's iteration cap per sample (ipopt)")
+    q_position: PositiveFloat = Field(1e4, description="weight per position error [1/rad^2]")
+    q_velocity: PositiveFloat = Field(10.0, description="weight per velocity error [s^2/rad^2]")
+    r: PositiveFloat = Field(1e-2, description="weight per deviation of the input from u_hat")
+    terminal: PositiveFloat = Field(100.0, description="factor on the state weights at the horizon's end")
+
+
 @dataclass(frozen=True)
 class Style:
     """How a trajectory is drawn (after the paper's figures)."""
@@ -75,6 +88,8 @@ class ControllerEntry:
     online : bool
         Whether it optimises online and records per-sample solver statistics
         (``iterations``, ``compute_time``, ``residual_after``).
+    iterations : str
+        What its ``iterations`` statistic counts, for the tables.
     """
 
     name: str
@@ -83,6 +98,7 @@ class ControllerEntry:
     style: Style
     settings: type[Strict] | None = None
     online: bool = False
+    iterations: str = "LM steps"
 
     @property
     def settings_required(self) -> bool:
@@ -101,6 +117,13 @@ def _no(plan: MotionPlan, model: DiscreteModel, s: NOSettings) -> Controller:
                               guarded_start=s.start == "guarded")
 
 
+def _nmpc(plan: MotionPlan, model: DiscreteModel, s: NMPCSettings) -> Controller:
+    from .peers.nmpc import TrackingNMPC
+
+    return TrackingNMPC(plan, model, s.horizon, s.scheme, s.iterations, s.q_position, s.q_velocity, s.r,
+                        s.terminal)
+
+
 #: Every controller, in the paper's order (the order of the tables).
 CONTROLLERS: dict[str, ControllerEntry] = {e.name: e for e in (
     ControllerEntry("ff", "feedforward u_hat, open loop", lambda plan, model, s: Feedforward(plan),
@@ -111,6 +134,9 @@ CONTROLLERS: dict[str, ControllerEntry] = {e.name: e for e in (
                     lambda plan, model, s: InitialErrorEL(plan), Style((0, (5, 2, 1, 2)), "^", "tab:purple")),
     ControllerEntry("no", "nonlinear online optimisation on shrinking horizons (section V)", _no,
                     Style("--", "s", "tab:green"), NOSettings, online=True),
+    ControllerEntry("nmpc", "tracking nonlinear MPC (CasADi: IPOPT or real-time iteration), the peer",
+                    _nmpc, Style((0, (1, 1)), "o", "tab:orange"), NMPCSettings, online=True,
+                    iterations="solver iterations"),
 )}
 
 #: The controllers' names, in the paper's order.

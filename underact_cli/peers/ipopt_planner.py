@@ -25,8 +25,16 @@ from numpy.typing import NDArray
 
 from ..core.discretization import DiscreteModel
 from ..core.errors import PlanningError, RolloutError
-from ..core.feedforward import (KKT_TOLERANCE, Attempt, FeedforwardPlan, PlanningSettings, first_starts,
-                                local_solutions, start_scale, stationarity)
+from ..core.feedforward import (
+    KKT_TOLERANCE,
+    Attempt,
+    FeedforwardPlan,
+    PlanningSettings,
+    first_starts,
+    local_solutions,
+    start_scale,
+    stationarity,
+)
 from ..core.limits import InputLimits
 from ..core.models import Robot
 from ..core.timing import Timing
