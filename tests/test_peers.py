@@ -120,7 +120,7 @@ def test_the_real_time_iteration_agrees_with_ipopt_for_a_small_initial_error():
                   for s in ("ipopt", "rti"))
     np.testing.assert_allclose(rti.u, ipopt.u, rtol=0, atol=0.01 * np.abs(ipopt.u).max())
     np.testing.assert_allclose(np.degrees(rti.final_error), np.degrees(ipopt.final_error), rtol=0, atol=1e-3)
-    assert set(rti.statistics["iterations"][:-1]) == {1}
+    assert set(rti.statistics["iterations"][1:]) == {1}  # one SQP step a sample, after the first solve
 
 
 def test_simulate_runs_no_and_nmpc_side_by_side_and_the_report_shows_both(tmp_path):

@@ -17,7 +17,8 @@ shifted by a sample (warm start). Two schemes:
 ``ipopt``  IPOPT to convergence each sample, at most ``iterations`` iterations.
 ``rti``    the real-time iteration (as acados runs it): one Gauss-Newton SQP step
            per sample, a convex QP (CasADi's ``qrqp``) on the linearisation of the
-           dynamics at the shifted previous solution.
+           dynamics at the shifted previous solution; before the motion (the solve
+           for ``k = 0``) the steps run to convergence (at most ``iterations``).
 """
 
 from __future__ import annotations
@@ -53,7 +54,7 @@ class TrackingNMPC(Controller):
     scheme : {"ipopt", "rti"}
         Solved to convergence, or one SQP step per sample.
     iterations : int
-        IPOPT's iteration cap per sample (``ipopt``).
+        IPOPT's iteration cap per sample (``ipopt``); the Gauss-Newton steps of the first solve (``rti``).
     q_position, q_velocity, r, terminal : float
         Weights: per position, per velocity, per input, and the terminal factor on ``Q``.
     """
@@ -64,7 +65,7 @@ class TrackingNMPC(Controller):
                  q_position: float, q_velocity: float, r: float, terminal: float) -> None:
         super().__init__(plan)
         ca = require_casadi()
-        self.model, self.H, self.scheme = model, horizon, scheme
+        self.model, self.H, self.scheme, self.iterations = model, horizon, scheme, iterations
         sym = SymbolicModel(model.robot, model.dt, model.substeps)
         nx, n_u, H = sym.nx, sym.n_u, horizon
         n = nx // 2
@@ -137,30 +138,47 @@ class TrackingNMPC(Controller):
     def _solve(self, k: int, x: Array) -> Array:
         t0 = time.perf_counter()
         ref = self._reference(k)
-        p = np.concatenate([x, ref])
         w0 = self._guess(k, x)
-        lbw = -self._ubw
-        if self.scheme == "ipopt":
-            sol = self._solver(x0=w0, p=p, lbx=lbw, ubx=self._ubw, lbg=0.0, ubg=0.0)
-            stats = self._solver.stats()
-            w = np.array(sol["x"]).ravel()
-            iterations = int(stats["iter_count"])
-            status = SOLVED if stats["success"] else CAPPED if "Maximum_Iterations" in stats["return_status"] \
-                else FAILED
-        else:
-            g, J = (np.array(v) for v in self._linearized(w0, p))
-            grad = self._weights * (w0 - ref)
-            sol = self._qp(h=self._H_qp, g=grad, a=J, lba=-g.ravel(), uba=-g.ravel(), lbx=lbw - w0, ubx=self._ubw - w0)
-            step = np.array(sol["x"]).ravel()
-            iterations = 1
-            status = SOLVED if self._qp.stats()["success"] else FAILED
-            w = w0 + step if np.all(np.isfinite(step)) else w0
-        if not np.all(np.isfinite(w)):
-            w, status = w0, FAILED
+        p = np.concatenate([x, ref])
+        try:
+            if self.scheme == "ipopt":
+                w, iterations, status = self._ipopt(w0, p)
+            else:  # before the motion (k = 0) the iterations run to convergence, as acados initialises RTI
+                w, iterations, status = self._rti(w0, p, ref, self.iterations if k == 0 else 1)
+        except RuntimeError:  # CasADi refuses a problem with non-finite data (the state ran away)
+            w, iterations, status = w0, 0, FAILED
+        if status == FAILED or not np.all(np.isfinite(w)):
+            # the previous solution's next input, else the feedforward
+            fallback = w0 if np.all(np.isfinite(w0)) else self._reference(k)
+            w, status = fallback, FAILED
         self._w = w
-        u = w[self._nx: self._nx + self._n_u]
         s = self._stats
         s["iterations"][k], s["status"][k] = iterations, status
         s["residual_after"][k] = float(np.linalg.norm(w[-self._nx:] - ref[-self._nx:]))
         s["compute_time"][k] = time.perf_counter() - t0
-        return self._within_limits(u)
+        return self._within_limits(w[self._nx: self._nx + self._n_u])
+
+    def _ipopt(self, w0: Array, p: Array) -> tuple[Array, int, int]:
+        """IPOPT from ``w0`` to convergence or its iteration cap."""
+        sol = self._solver(x0=w0, p=p, lbx=-self._ubw, ubx=self._ubw, lbg=0.0, ubg=0.0)
+        stats = self._solver.stats()
+        status = SOLVED if stats["success"] else CAPPED if "Maximum_Iterations" in stats["return_status"] else FAILED
+        return np.array(sol["x"]).ravel(), int(stats["iter_count"]), status
+
+    def _rti(self, w0: Array, p: Array, ref: Array, steps: int) -> tuple[Array, int, int]:
+        """Gauss-Newton SQP steps from ``w0`` (one per sample): each the QP of the cost's Hessian with the
+        dynamics linearised; ``steps`` of them at most, fewer once a step is below 1e-10 of ``w``."""
+        w = w0
+        for step in range(1, steps + 1):
+            g, J = (np.array(v) for v in self._linearized(w, p))
+            if not (np.all(np.isfinite(g)) and np.all(np.isfinite(J))):
+                return w, step, FAILED
+            sol = self._qp(h=self._H_qp, g=self._weights * (w - ref), a=J, lba=-g.ravel(), uba=-g.ravel(),
+                           lbx=-self._ubw - w, ubx=self._ubw - w)
+            if not self._qp.stats()["success"]:
+                return w, step, FAILED
+            dw = np.array(sol["x"]).ravel()
+            w = w + dw
+            if np.linalg.norm(dw) <= 1e-10 * max(1.0, float(np.linalg.norm(w))):
+                break
+        return w, step, SOLVED
