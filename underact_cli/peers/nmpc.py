@@ -90,7 +90,7 @@ class TrackingNMPC(Controller):
         else:
             self._linearized = ca.Function("linearized", [W, P], [g, ca.jacobian(g, W)]).expand()
             A_sparsity = ca.jacobian(g, W).sparsity()
-            self._H_qp = ca.DM(np.diag(self._weights))
+            self._H_qp = ca.DM(ca.Sparsity.diag(self._n_w), self._weights)  # diagonal: a sparse QP
             self._qp = ca.conic("rti", "qrqp", {"h": self._H_qp.sparsity(), "a": A_sparsity},
                                 {"print_iter": False, "print_header": False, "error_on_fail": False})
         N = plan.timing.n_samples
@@ -170,10 +170,11 @@ class TrackingNMPC(Controller):
         dynamics linearised; ``steps`` of them at most, fewer once a step is below 1e-10 of ``w``."""
         w = w0
         for step in range(1, steps + 1):
-            g, J = (np.array(v) for v in self._linearized(w, p))
-            if not (np.all(np.isfinite(g)) and np.all(np.isfinite(J))):
+            g, J = self._linearized(w, p)  # J stays sparse
+            g = np.array(g).ravel()
+            if not (np.all(np.isfinite(g)) and np.all(np.isfinite(J.nonzeros()))):
                 return w, step, FAILED
-            sol = self._qp(h=self._H_qp, g=self._weights * (w - ref), a=J, lba=-g.ravel(), uba=-g.ravel(),
+            sol = self._qp(h=self._H_qp, g=self._weights * (w - ref), a=J, lba=-g, uba=-g,
                            lbx=-self._ubw - w, ubx=self._ubw - w)
             if not self._qp.stats()["success"]:
                 return w, step, FAILED
