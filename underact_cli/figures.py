@@ -283,12 +283,13 @@ def build_figure(spec: FigureSpec):  # -> matplotlib.figure.Figure
 
 
 def _draw_image(fig, ax, a: AxesSpec) -> None:
-    from matplotlib.colors import LogNorm
+    from matplotlib.colors import LogNorm, Normalize
 
     image = np.ma.masked_invalid(a.image)
-    norm = None
-    if a.log_color and image.count() and np.ma.min(image) > 0:
-        norm = LogNorm(vmin=float(np.ma.min(image)), vmax=float(np.ma.max(image)))
+    norm = Normalize(0.0, 1.0)  # a linear map is a fraction (success): on [0, 1] even where all cells agree
+    if a.log_color:
+        norm = LogNorm(vmin=float(np.ma.min(image)), vmax=float(np.ma.max(image))) \
+            if image.count() and np.ma.min(image) > 0 else None
     mesh = ax.pcolormesh(_edges(a.image_x), _edges(a.image_y), image, norm=norm, shading="flat",
                          cmap="viridis" if a.log_color else "RdYlGn")
     fig.colorbar(mesh, ax=ax, label=a.clabel)
