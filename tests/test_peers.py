@@ -80,8 +80,11 @@ def test_ipopt_and_the_lm_planner_reach_the_same_local_solution_from_the_same_st
 
 def test_planning_with_ipopt_finds_the_lm_planners_least_norm_plan_on_vi_b():
     _, plan = paper_plan("paper_vi_b_2link.yaml")
-    by_ipopt = ua.plan(ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", ["planning.solver=ipopt"]))
+    reports = []
+    by_ipopt = ua.plan(ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", ["planning.solver=ipopt"]),
+                       progress=reports.append)
     ff = by_ipopt.feedforward
+    assert {r.stage for r in reports} == {"ipopt starts"} and [r.done for r in reports] == list(range(8))
     assert ff.strategy.startswith("ipopt") and ff.residual < 1e-10 and ff.stationarity < 1e-8
     np.testing.assert_allclose(ff.u_hat, plan.feedforward.u_hat, rtol=0, atol=1e-7)
 

@@ -96,8 +96,11 @@ def _progress_line(p: Any) -> str:
     """A :class:`PlanningProgress` in one short line: the stage and its runs, the time so far, an estimate
     of the stage's rest (before a run ended: of one minimum-norm iteration), the best norm, the budget."""
     left = p.stage_left
-    parts = [f"{p.stage} {p.done}/{p.total}", _clock(p.elapsed),
-             f"~{_clock(left)} left" if left is not None else f"~{_clock(p.iteration_time)} per min-norm iteration"]
+    parts = [f"{p.stage} {p.done}/{p.total}", _clock(p.elapsed)]
+    if left is not None:
+        parts.append(f"~{_clock(left)} left")
+    elif p.iteration_time == p.iteration_time:  # known (not NaN)
+        parts.append(f"~{_clock(p.iteration_time)} per min-norm iteration")
     if p.best_norm == p.best_norm:  # not NaN
         parts.append(f"|u_hat| {p.best_norm:.4g}")
     if p.budget_left is not None:

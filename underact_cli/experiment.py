@@ -77,20 +77,14 @@ def plan(config: ExperimentConfig, feedforward: FeedforwardPlan | None = None,
 
 
 def _planner(config: ExperimentConfig) -> Callable[..., FeedforwardPlan]:
-    """``plan_feedforward``-like, by ``planning.solver``: the LM planner, or IPOPT (which reports no
-    progress)."""
+    """``plan_feedforward``-like, by ``planning.solver``: the LM planner, or IPOPT."""
     if config.planning.solver == "lm":
         return plan_feedforward
     from .peers import require_casadi
     from .peers.ipopt_planner import plan_feedforward_ipopt
 
     require_casadi()  # before any work: says how to install it
-
-    def ipopt(robot: Any, timing: Any, q_start: Any, q_goal: Any, settings: Any, parallel_map: Any, limits: Any,
-              progress: Any) -> FeedforwardPlan:
-        return plan_feedforward_ipopt(robot, timing, q_start, q_goal, settings, parallel_map, limits)
-
-    return ipopt
+    return plan_feedforward_ipopt
 
 
 def _advice(config: ExperimentConfig, exc: PlanningError) -> str:

@@ -201,8 +201,18 @@ class PlanningProgress:
         return self.stage_elapsed / self.done * (self.total - self.done) if self.done else None
 
 
-class _Stages:
-    """Runs the planner's stages, each a list of independent runs, and reports them to ``progress``."""
+class PlanningStages:
+    """Runs a planner's stages, each a list of independent runs, and reports them to ``progress``.
+
+    Parameters
+    ----------
+    parallel_map : callable
+        ``map``-like, for the stages run in parallel.
+    progress : callable or None
+        Called with a :class:`PlanningProgress` at each stage's start and after each run.
+    iteration_time : float
+        The :attr:`PlanningProgress.iteration_time` to report (NaN where unknown).
+    """
 
     def __init__(self, parallel_map: Callable[..., Any], progress: Callable[[PlanningProgress], None] | None,
                  iteration_time: float) -> None:
@@ -216,10 +226,28 @@ class _Stages:
         self._deadline = time.monotonic() + seconds
 
     def over_budget(self) -> bool:
+        """Whether the time budget (:meth:`start_budget`) has run out."""
         return self._deadline is not None and time.monotonic() > self._deadline
 
     def run(self, stage: str, fn: Callable[[Any], Any], items: list[Any], parallel: bool = False) -> list[Any]:
-        """``fn`` over ``items`` (over ``parallel_map`` if ``parallel``), reporting each result."""
+        """``fn`` over ``items`` (over ``parallel_map`` if ``parallel``), reporting each result.
+
+        Parameters
+        ----------
+        stage : str
+            Its name in the reports.
+        fn : callable
+            One run; an :class:`Attempt` result updates the best norm.
+        items : list
+            The runs' arguments.
+        parallel : bool
+            Over ``parallel_map`` (else in this process).
+
+        Returns
+        -------
+        list
+            The results, in order.
+        """
         t0 = time.monotonic()
         results: list[Any] = []
         self._report(stage, 0, len(items), t0)
@@ -614,7 +642,7 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
     rng = np.random.default_rng(settings.seed)
     sigma = settings.start_scale or start_scale(robot, timing, x0[:n], xg[:n])
     at_zero, rollout_time = _timed_evaluate(model, block_len, x0, xg, np.zeros(shape))
-    stages = _Stages(parallel_map, progress, rollout_time * max(shape[0] * shape[1] - 2 * n, 1))
+    stages = PlanningStages(parallel_map, progress, rollout_time * max(shape[0] * shape[1] - 2 * n, 1))
 
     def direct(u0: Array, strategy: str) -> _AttemptSpec:
         return _AttemptSpec([model], [xg], block_len, x0, u0, settings, strategy)  # late binding: the current settings
@@ -690,7 +718,7 @@ def _timed_evaluate(model: DiscreteModel, block_len: int, x0: Array, goal: Array
 
 
 def _wide_search(direct: Callable[[Array, str], _AttemptSpec], shape: tuple[int, int], sigma: float,
-                 rng: np.random.Generator, settings: PlanningSettings, stages: _Stages) -> list[Attempt]:
+                 rng: np.random.Generator, settings: PlanningSettings, stages: PlanningStages) -> list[Attempt]:
     """Rounds of random starts at 1 and 3 times the start scale, until one converges.
 
     For motions whose solutions lie far from the small inputs of the first attempts, which then end
@@ -718,7 +746,7 @@ _WIDE_SCALES = (1.0, 3.0)
 
 
 def _search(attempts: list[Attempt], direct: Callable[[Array, str], _AttemptSpec], sigma: float,
-            rng: np.random.Generator, settings: PlanningSettings, stages: _Stages) -> list[Attempt]:
+            rng: np.random.Generator, settings: PlanningSettings, stages: PlanningStages) -> list[Attempt]:
     """Rounds of further attempts that look for a local solution of lower norm than the best so far.
 
     Each round of :attr:`PlanningSettings.round_starts` attempts mixes hops from the best solution
@@ -943,7 +971,7 @@ def implied_torque_sensitivities(robot: Robot, model: DiscreteModel, x0: Array, 
 
 
 def _within_limits(robot: Robot, timing: Timing, model: DiscreteModel, plan: FeedforwardPlan, limits: InputLimits,
-                   settings: PlanningSettings, stages: _Stages) -> FeedforwardPlan:
+                   settings: PlanningSettings, stages: PlanningStages) -> FeedforwardPlan:
     """The least-norm plan within actuator limits, from the local solutions found without them.
 
     A local solution within the limits is kept as it is; from each of the others (clipped to the

@@ -17,6 +17,7 @@ those of the single-shooting map, as for the LM planner's attempts.
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -29,7 +30,9 @@ from ..core.feedforward import (
     KKT_TOLERANCE,
     Attempt,
     FeedforwardPlan,
+    PlanningProgress,
     PlanningSettings,
+    PlanningStages,
     first_starts,
     local_solutions,
     start_scale,
@@ -108,7 +111,8 @@ def _solve(start: _Start) -> Attempt:
 
 def plan_feedforward_ipopt(robot: Robot, timing: Timing, q_start: Array, q_goal: Array,
                            settings: PlanningSettings | None = None, parallel_map: Any = map,
-                           limits: InputLimits | None = None) -> FeedforwardPlan:
+                           limits: InputLimits | None = None,
+                           progress: Callable[[PlanningProgress], None] | None = None) -> FeedforwardPlan:
     """Minimum-norm rest-to-rest feedforward ``u_hat`` by IPOPT on the multiple-shooting problem.
 
     Parameters
@@ -125,6 +129,8 @@ def plan_feedforward_ipopt(robot: Robot, timing: Timing, q_start: Array, q_goal:
         ``map``-like; runs the starts.
     limits : InputLimits, optional
         Input limits (bounds on ``u``); torque limits are not taken.
+    progress : callable, optional
+        Called with a :class:`PlanningProgress` as the starts start and end (one stage, ``"ipopt starts"``).
 
     Returns
     -------
@@ -149,7 +155,7 @@ def plan_feedforward_ipopt(robot: Robot, timing: Timing, q_start: Array, q_goal:
     bound = None if limits.input is None else tuple(np.broadcast_to(limits.input, (robot.n_u,)).astype(float))
     starts = [_Start(robot, timing, x0, xg, u0 if bound is None else np.clip(u0, -np.array(bound), bound), bound,
                      settings, f"ipopt {strategy}") for u0, strategy in first_starts(shape, sigma, settings, rng)]
-    attempts = list(parallel_map(_solve, starts))
+    attempts = PlanningStages(parallel_map, progress, np.nan).run("ipopt starts", _solve, starts, parallel=True)
     converged = [a for a in attempts if a.converged]
     if not converged:
         best = min(attempts, key=lambda a: a.residual)
