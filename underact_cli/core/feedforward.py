@@ -671,14 +671,41 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
     if not converged:
         raise _failure(robot, attempts, x0[:n], xg[:n], settings.tolerance,
                        at_zero.residual if at_zero is not None else np.inf)
-    # first-order optimal points where there are any (a minimum-norm phase may stop short of one)
-    optimal = [a for a in converged if a.stationarity <= KKT_TOLERANCE] or converged
-    best = min(optimal, key=lambda a: a.norm)
-    solutions = local_solutions(robot, timing, model, x0, optimal)
-    plan = FeedforwardPlan(best.u, x0, xg, best.residual, best.strategy, best.stationarity, attempts, solutions)
+    plan = least_norm_plan(robot, timing, model, x0, xg, attempts)
     if limits is None or not limits.any:
         return plan
     return _within_limits(robot, timing, model, plan, limits, settings, stages)
+
+
+def least_norm_plan(robot: Robot, timing: Timing, model: DiscreteModel, x_start: Array, x_goal: Array,
+                    attempts: list[Attempt], limits: InputLimits | None = None) -> FeedforwardPlan:
+    """The plan of the least-norm converged attempt among the first-order optimal ones (among all converged
+    ones where none is: a minimum-norm phase may stop short of a KKT point).
+
+    Parameters
+    ----------
+    robot : PlanarArm or CartPole
+        The controller's model.
+    timing : Timing
+        The motion's time grid.
+    model : DiscreteModel
+        ``robot`` at ``T_S``.
+    x_start, x_goal : ndarray, shape (2n,)
+        The motion's rest states.
+    attempts : list of Attempt
+        Every attempt, at least one converged.
+    limits : InputLimits, optional
+        The limits the attempts kept (none by default).
+
+    Returns
+    -------
+    FeedforwardPlan
+    """
+    converged = [a for a in attempts if a.converged]
+    optimal = [a for a in converged if a.stationarity <= KKT_TOLERANCE] or converged
+    best = min(optimal, key=lambda a: a.norm)
+    return FeedforwardPlan(best.u, x_start, x_goal, best.residual, best.strategy, best.stationarity, attempts,
+                           local_solutions(robot, timing, model, x_start, optimal), limits or InputLimits())
 
 
 def first_starts(shape: tuple[int, int], sigma: float, settings: PlanningSettings,

@@ -27,14 +27,13 @@ from numpy.typing import NDArray
 from ..core.discretization import DiscreteModel
 from ..core.errors import PlanningError, RolloutError
 from ..core.feedforward import (
-    KKT_TOLERANCE,
     Attempt,
     FeedforwardPlan,
     PlanningProgress,
     PlanningSettings,
     PlanningStages,
     first_starts,
-    local_solutions,
+    least_norm_plan,
     start_scale,
     stationarity,
 )
@@ -156,13 +155,9 @@ def plan_feedforward_ipopt(robot: Robot, timing: Timing, q_start: Array, q_goal:
     starts = [_Start(robot, timing, x0, xg, u0 if bound is None else np.clip(u0, -np.array(bound), bound), bound,
                      settings, f"ipopt {strategy}") for u0, strategy in first_starts(shape, sigma, settings, rng)]
     attempts = PlanningStages(parallel_map, progress, np.nan).run("ipopt starts", _solve, starts, parallel=True)
-    converged = [a for a in attempts if a.converged]
-    if not converged:
+    if not any(a.converged for a in attempts):
         best = min(attempts, key=lambda a: a.residual)
         raise PlanningError(f"IPOPT reached no plan: best terminal residual {best.residual:.3e} > tolerance "
                             f"{settings.tolerance:.1e} after {len(attempts)} starts")
-    optimal = [a for a in converged if a.stationarity <= KKT_TOLERANCE] or converged
-    best = min(optimal, key=lambda a: a.norm)
-    model = DiscreteModel(robot, timing.T_S, timing.substeps)
-    return FeedforwardPlan(best.u, x0, xg, best.residual, best.strategy, best.stationarity, attempts,
-                           local_solutions(robot, timing, model, x0, optimal), limits)
+    return least_norm_plan(robot, timing, DiscreteModel(robot, timing.T_S, timing.substeps), x0, xg, attempts,
+                           limits)
