@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -52,18 +52,18 @@ class _Start:
 
     robot: Robot
     timing: Timing
-    x0: Array = field(compare=False)
-    goal: Array = field(compare=False)
-    u0: Array = field(compare=False)
+    x0: Array
+    goal: Array
+    u0: Array
     bound: tuple[float, ...] | None
     settings: PlanningSettings
     strategy: str
 
 
 @functools.lru_cache(maxsize=8)
-def _solver(robot: Robot, timing: Timing, bounded: bool, settings: PlanningSettings) -> Any:
-    """The multiple-shooting NLP's IPOPT solver; its parameters are ``[x_0, x_goal]``. Built once per
-    process and problem."""
+def _solver(robot: Robot, timing: Timing, settings: PlanningSettings) -> Any:
+    """The multiple-shooting NLP's IPOPT solver; its parameters are ``[x_0, x_goal]``, its bounds given per
+    solve. Built once per process and problem."""
     ca = require_casadi()
     model = SymbolicModel(robot, timing.T_S, timing.substeps)
     F = model.block(timing.samples_per_T)
@@ -73,8 +73,9 @@ def _solver(robot: Robot, timing: Timing, bounded: bool, settings: PlanningSetti
     defects += [X[:, b + 1] - F(X[:, b], U[:, b]) for b in range(m)]
     defects.append(X[:, m] - P[nx:])
     nlp = {"x": ca.vertcat(ca.vec(U), ca.vec(X)), "f": 0.5 * ca.sumsqr(U), "g": ca.vertcat(*defects), "p": P}
-    options = {"print_time": False, "expand": True, "show_eval_warnings": False, "ipopt": {"print_level": 0, "sb": "yes", "max_iter": settings.max_iterations,
-                                             "tol": 1e-12, "constr_viol_tol": 0.1 * settings.tolerance}}
+    ipopt = {"print_level": 0, "sb": "yes", "max_iter": settings.max_iterations, "tol": 1e-12,
+             "constr_viol_tol": 0.1 * settings.tolerance}
+    options = {"print_time": False, "expand": True, "show_eval_warnings": False, "ipopt": ipopt}
     return ca.nlpsol("plan", "ipopt", nlp, options)
 
 
@@ -86,7 +87,7 @@ def _solve(start: _Start) -> Attempt:
         X0 = model.trajectory(start.x0, start.u0, t.samples_per_T)[:: t.samples_per_T]
     except RolloutError:
         X0 = np.linspace(start.x0, start.goal, t.m + 1)
-    solver = _solver(robot, t, start.bound is not None, start.settings)
+    solver = _solver(robot, t, start.settings)
     n_U = t.m * robot.n_u
     bound = np.tile(start.bound, t.m) if start.bound is not None else np.full(n_U, np.inf)
     lbx = np.concatenate([-bound, np.full(X0.size, -np.inf)])
