@@ -369,6 +369,24 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
 
 @app.command()
 @_one_line_errors
+def export(result: Annotated[Path, typer.Argument(help="Result file (HDF5) of underact plan or simulate.")],
+           output: Annotated[Path, typer.Option("-o", "--output", help="Folder to write the files into.")],
+           format_: Annotated[str, typer.Option("--format", "-f", help="c (C99 sources, a driver and a README) "
+                                                "or json (the tables).")] = "c",
+           overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the files of an earlier export.")]
+           = False) -> None:
+    """Export the motion's FF, EL and NO controllers as dependency-free C99 (or their tables as JSON).
+
+    Example: underact export results/paper_vi_b_2link_simulation.h5 -o controller/
+    """
+    from .export import export_controller
+
+    for path in export_controller(result, format_, output, overwrite):
+        err_console.print(f"wrote {escape(str(path))}", highlight=False)
+
+
+@app.command()
+@_one_line_errors
 def schema(kind: Annotated[str, typer.Argument(help="config (experiment configs) or sweep (sweep files).")]
            = "config") -> None:
     """Print the JSON Schema of experiment configs or sweep files, for editors that check YAML as it is typed."""

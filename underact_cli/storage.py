@@ -552,6 +552,59 @@ def read_result(path: str | Path) -> ResultData:
                           plan["x_hat"][()], plan["u_hat"][()], plan["u_samples"][()], f["gains/condition"][()], runs)
 
 
+@dataclass(frozen=True)
+class StoredMotion:
+    """What the controllers of a plan or simulation file need of it (for :mod:`underact_cli.export`).
+
+    Attributes
+    ----------
+    config : ExperimentConfig
+        The stored resolved config.
+    u_samples : ndarray, shape (N, n_u)
+        Feedforward held at every controller sample.
+    x_hat : ndarray, shape (N + 1, 2n)
+        Ideal states.
+    R : ndarray, shape (a m, m_S n_u, 2n)
+        The tracking gains ``R_j``, one per sub-interval.
+    limits : InputLimits
+        The actuator limits the motion was planned within.
+    """
+
+    config: ExperimentConfig
+    u_samples: Array
+    x_hat: Array
+    R: Array
+    limits: InputLimits
+
+
+def read_motion(path: str | Path) -> StoredMotion:
+    """The feedforward, ideal states, gains and limits of a plan or simulation file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A file of ``underact plan`` or ``underact simulate``.
+
+    Returns
+    -------
+    StoredMotion
+
+    Raises
+    ------
+    ResultFileError
+        One line naming the file and what is wrong with it.
+    """
+    path = Path(path)
+    with _reading(path, ("plan", "simulation")) as f:
+        config = _stored_config(path, f)
+        t, n_u, nx = config.build_timing(), config.robot.n_active, 2 * config.robot.n
+        shapes = {k: v for k, v in _result_shapes(path, f, config).items() if k in ("plan/u_samples", "plan/x_hat")}
+        _check_shapes(path, f, shapes | {"gains/R": (t.n_sub_intervals, t.m_S * n_u, nx)})
+        plan = f["plan"]
+        limits = InputLimits(_limit_from_attr(plan.attrs.get("input_limit", np.nan)))
+        return StoredMotion(config, plan["u_samples"][()], plan["x_hat"][()], f["gains/R"][()], limits)
+
+
 # -- sweep files --------------------------------------------------------------------------
 @dataclass(frozen=True)
 class SweepHeader:

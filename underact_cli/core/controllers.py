@@ -119,7 +119,7 @@ class ExtendedLinearization(Controller):
         m_S = self.plan.timing.m_S
         j, i = divmod(k, m_S)
         if i == 0:  # eq. (5): r(x_k) = u_hat_k + R_j (x_k - x_hat_k)
-            delta = self.plan.gains[j].R @ (y - self.plan.x_hat[k])
+            delta = self.plan.gains[j].correction(y, self.plan.x_hat[k])
             self._correction = delta.reshape(m_S, -1)
         return self._within_limits(self.plan.u_samples[k] + self._correction[i])
 
@@ -143,9 +143,13 @@ class InitialErrorEL(Controller):
     def step(self, k: int, y: Array) -> Array:
         if k == 0:
             t = self.plan.timing
-            delta = self.plan.initial_gain.R @ (y - self.plan.x_hat[0])
+            delta = self.plan.initial_gain.correction(y, self.plan.x_hat[0])
             self._u = t.hold(self.plan.u_hat + delta.reshape(t.m, -1))
         return self._within_limits(self._u[k])
+
+
+#: Residual ``||e||`` at which NO's iterations of a sample stop early.
+NO_TOLERANCE = 1e-10
 
 
 class ShrinkingHorizonNO(Controller):
@@ -199,7 +203,7 @@ class ShrinkingHorizonNO(Controller):
     name = "no"
 
     def __init__(self, plan: MotionPlan, model: DiscreteModel, mu: float, iterations: int,
-                 time_budget: float | None = None, tolerance: float = 1e-10, adaptive: bool = True,
+                 time_budget: float | None = None, tolerance: float = NO_TOLERANCE, adaptive: bool = True,
                  guarded_start: bool = True) -> None:
         super().__init__(plan)
         self.model, self.mu, self.iterations = model, mu, iterations
@@ -238,7 +242,7 @@ class ShrinkingHorizonNO(Controller):
         if i > 0:
             return self._r[1:]
         u_hat = self.plan.u_samples[k:k + m_S]
-        delta = self.plan.gains[j].R @ (x_pred - self.plan.x_hat[k])
+        delta = self.plan.gains[j].correction(x_pred, self.plan.x_hat[k])
         r_el = u_hat + delta.reshape(m_S, -1)  # eq. (19)
         if not self.guarded_start:
             return r_el
@@ -246,7 +250,7 @@ class ShrinkingHorizonNO(Controller):
 
     def _residual(self, x: Array, r: Array, target: Array) -> float:
         try:
-            return float(np.linalg.norm(self.model.rollout(x, r, jacobians=False)[0] - target))
+            return self.model.distance(self.model.rollout(x, r, jacobians=False)[0], target)
         except RolloutError:
             return np.inf
 

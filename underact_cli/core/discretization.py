@@ -15,6 +15,7 @@ come from the compiled forward-sensitivity kernel
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,6 +51,36 @@ class LMResult:
     mu: float
 
 
+class ModelArguments(NamedTuple):
+    """The model as the compiled kernels take it (the *model arguments* of :mod:`.kernels`).
+
+    Attributes
+    ----------
+    kind : int
+        Model id (0 planar arm, 1 cart-pole).
+    mode : int
+        0 torque input, 1 acceleration input.
+    params : ndarray, shape (p,)
+        The robot's parameters, see :meth:`~underact_cli.core.models.PlanarArm.kernel_param_names`.
+    free : ndarray of int, shape (n_f,)
+        Joints whose accelerations are solved for.
+    known : ndarray of int, shape (n_k,)
+        Joints whose accelerations are the input.
+    inp : ndarray of int, shape (n,)
+        Each joint's input index, -1 for a passive joint.
+    n : int
+        Joints.
+    """
+
+    kind: int
+    mode: int
+    params: Array
+    free: NDArray[np.int64]
+    known: NDArray[np.int64]
+    inp: NDArray[np.int64]
+    n: int
+
+
 @dataclass(frozen=True)
 class DiscreteModel:
     """Discrete-time map of a robot under zero-order hold.
@@ -67,7 +98,7 @@ class DiscreteModel:
     robot: Robot
     dt: float
     substeps: int = 4
-    _kernel_args: tuple = field(init=False, repr=False, compare=False)
+    _kernel_args: ModelArguments = field(init=False, repr=False, compare=False)
     _sizes: tuple[int, int] = field(init=False, repr=False, compare=False)  # (nx, n_u), read per call
 
     def __post_init__(self) -> None:
@@ -82,9 +113,14 @@ class DiscreteModel:
         inp = -np.ones(r.n, dtype=np.int64)
         inp[active] = np.arange(active.size)
         mode = kernels.TORQUE if torque else kernels.ACCELERATION
-        args = (r.kind, mode, r.kernel_params(), free, known, inp, r.n)
+        args = ModelArguments(r.kind, mode, r.kernel_params(), free, known, inp, r.n)
         object.__setattr__(self, "_kernel_args", args)
         object.__setattr__(self, "_sizes", (2 * r.n, int(active.size)))
+
+    @property
+    def model_arguments(self) -> ModelArguments:
+        """The robot as the compiled kernels take it (also what ``underact export`` writes)."""
+        return self._kernel_args
 
     # -- sizes -------------------------------------------------------------
     @property
@@ -186,6 +222,22 @@ class DiscreteModel:
         if not ok:
             raise RolloutError("rollout failed: non-finite state or non-positive-definite mass matrix")
         return X, Z
+
+    @staticmethod
+    def distance(x: Array, target: Array) -> float:
+        """``||x - target||``, summed as the compiled LM iterations sum their residual.
+
+        Parameters
+        ----------
+        x, target : ndarray, shape (2n,)
+            States.
+
+        Returns
+        -------
+        float
+        """
+        return float(kernels.distance(np.ascontiguousarray(x, dtype=np.float64),
+                                      np.ascontiguousarray(target, dtype=np.float64)))
 
     def lm_step(self, x0: Array, r: Array, target: Array, mu: float) -> tuple[Array, float]:
         """One Levenberg-Marquardt step of eq. (15) on ``||f^[m](x0, r) - target||^2``.

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from . import kernels
 from .discretization import DiscreteModel
 from .pseudoinverse import regularized_solve
 from .timing import Timing
@@ -67,6 +68,27 @@ class Gain:
     S: Array
     R: Array
     singular_values: Array
+
+    def correction(self, x: Array, x_ref: Array) -> Array:
+        """The input correction ``R (x - x_ref)`` (eq. 5), one value per input of the horizon.
+
+        Summed in index order by a compiled kernel (the same sums as the exported C controller).
+
+        Parameters
+        ----------
+        x : ndarray, shape (2n,)
+            The (measured or predicted) state.
+        x_ref : ndarray, shape (2n,)
+            The ideal state it is compared with.
+
+        Returns
+        -------
+        ndarray, shape (m n_u,)
+        """
+        out = np.empty(self.R.shape[0])
+        kernels.gain_correction(np.ascontiguousarray(self.R), np.ascontiguousarray(x, dtype=np.float64),
+                                np.ascontiguousarray(x_ref, dtype=np.float64), out)
+        return out
 
     @property
     def condition(self) -> float:

@@ -37,12 +37,14 @@ from .models import KIND_PLANAR_ARM as PLANAR_ARM
 TORQUE = 0
 ACCELERATION = 1
 
-# Fast-math without 'nnan'/'ninf', so that the finiteness checks stay meaningful.
-_FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
-jit = njit(cache=True, fastmath=_FASTMATH, error_model="numpy")
+# Strict IEEE arithmetic (no fast-math): every operation is rounded as written, in the order written,
+# and sin, cos, tanh are libm's. So the results are the same to the bit on every machine (fast-math's
+# reassociated, fused and vectorised sums depend on the CPU's vector width), and the exported C
+# (underact_cli/export/c/ua_controller.c, the same loops) computes the same numbers as these kernels.
+jit = njit(cache=True, error_model="numpy")
 # Small helpers of the dynamics are inlined into their callers at numba's IR level: a call
 # between compiled functions still pays reference counting for each array argument.
-inline = njit(cache=True, fastmath=_FASTMATH, error_model="numpy", inline="always")
+inline = njit(cache=True, error_model="numpy", inline="always")
 
 # layers of the matrix scratch ``mats`` (6, n, n): mass matrix, dID/dq, dID/dq',
 # Cholesky factor of M_FF, cos and sin of the absolute-angle differences
@@ -451,6 +453,34 @@ def inverse_dynamics(kind, params, n, x, qdd, tau, jx, mass):
             jx[i, j] = mats[_JQ, i, j]
             jx[i, n + j] = mats[_JQD, i, j]
         tau[i] = s
+
+
+@jit
+def gain_correction(R, x, x_ref, out):
+    """``out = R (x - x_ref)`` (eq. 5, 19), each entry summed in index order.
+
+    A plain sequential sum rather than BLAS, so that the exported C computes the same numbers.
+    ``R`` is (p, 2n), ``x`` and ``x_ref`` (2n,), ``out`` (p,).
+    """
+    nx = x.shape[0]
+    dx = np.empty(nx)
+    for i in range(nx):
+        dx[i] = x[i] - x_ref[i]
+    for c in range(R.shape[0]):
+        s = 0.0
+        for i in range(nx):
+            s += R[c, i] * dx[i]
+        out[c] = s
+
+
+@jit
+def distance(a, b):
+    """``||a - b||``, the squares summed in index order (as :func:`_residual`)."""
+    norm2 = 0.0
+    for i in range(a.shape[0]):
+        d = a[i] - b[i]
+        norm2 += d * d
+    return np.sqrt(norm2)
 
 
 @jit

@@ -222,6 +222,15 @@ class _RigidBodyDynamics(ABC):
         ndarray, shape (p,)
         """
 
+    @abstractmethod
+    def kernel_param_names(self) -> list[str]:
+        """What each entry of :meth:`kernel_params` is, with its unit.
+
+        Returns
+        -------
+        list of str, length p
+        """
+
     def kinetic_energy(self, q: Array, qd: Array) -> float:
         """Kinetic energy ``1/2 q'^T M(q) q'``.
 
@@ -399,6 +408,13 @@ class PlanarArm(_RigidBodyDynamics):
         return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
 
     # -- kernel data ---------------------------------------------------------
+    def kernel_param_names(self) -> list[str]:
+        n = range(1, self.n + 1)
+        return ([f"b_{i} viscous friction [N m s/rad]" for i in n] + [f"c_{i} dry friction [N m]" for i in n]
+                + ["eps friction smoothing [rad/s]"]
+                + [f"C_{j}{k} coupling of absolute angles {j}, {k} [kg m^2]" for j in n for k in n]
+                + [f"G_{j} gravity on absolute angle {j} [N m]" for j in n])
+
     def kernel_params(self) -> Array:
         # layout: [b (n), c (n), eps, C (n*n, row-major), G (n)]
         viscous = [link.viscous for link in self.links]
@@ -495,6 +511,12 @@ class CartPole(_RigidBodyDynamics):
     def joint_positions(self, q: Array) -> Array:
         tip = [q[0] + self.pole_length * np.sin(q[1]), self.pole_length * np.cos(q[1])]
         return np.array([[q[0], 0.0], tip])
+
+    def kernel_param_names(self) -> list[str]:
+        return ["b_cart viscous friction [N s/m]", "b_pole viscous friction [N m s/rad]", "c_cart dry friction [N]",
+                "c_pole dry friction [N m]", "eps friction smoothing [m/s, rad/s]", "m_cart [kg]", "m_pole [kg]",
+                "l_com pivot to pole centre of mass [m]", "I_pole about its centre of mass [kg m^2]",
+                "g gravity [m/s^2]"]
 
     def kernel_params(self) -> Array:
         # layout: [b (2), c (2), eps, m_cart, m_pole, l_com, I_pole, g]
