@@ -10,6 +10,7 @@ input. The C is compiled as the exported README says (``cc -std=c99 -O2``).
 
 from __future__ import annotations
 
+import os
 import platform
 import shutil
 import subprocess
@@ -28,7 +29,7 @@ from underact_cli.storage import save_simulation
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "paper_vi_a_3link.yaml"
 ROUNDS = 3
 
-#: Times ua_no_step at every sample of the replayed motion, `runs` times; prints the per-sample median [us]
+#: Times NO's output and preparation (ua_no_step's halves) at every sample of the replayed motion, `runs` times; prints the per-sample median [us]
 #: and the mean LM steps.
 HARNESS = r"""
 #define _POSIX_C_SOURCE 199309L
@@ -61,11 +62,16 @@ int main(int argc, char **argv)
         s.no_iterations = atoi(argv[1]);
         for (k = 0; k < UA_N_SAMPLES; ++k) {
             clock_gettime(CLOCK_MONOTONIC, &t0);
-            if (ua_no_step(&s, k, y[k], u) != UA_OK)
+            if (ua_no_output(&s, k, y[k], u) != UA_OK)
+                return 1;
+            if (k == 0)
+                steps += s.no_last.iterations; /* the solve of sample 0 */
+            if (ua_no_prepare(&s) != UA_OK)
                 return 1;
             clock_gettime(CLOCK_MONOTONIC, &t1);
             dt[n++] = (t1.tv_sec - t0.tv_sec) * 1e6 + (t1.tv_nsec - t0.tv_nsec) * 1e-3;
-            steps += s.no_last.iterations;
+            if (k + 1 < UA_N_SAMPLES)
+                steps += s.no_last.iterations; /* the solve of sample k + 1 */
         }
     }
     qsort(dt, n, sizeof *dt, by_value);
@@ -73,6 +79,16 @@ int main(int argc, char **argv)
     return 0;
 }
 """
+
+
+def machine() -> str:
+    """The CPU's model name and core count (Linux), else the architecture."""
+    try:
+        names = [line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                 if line.startswith("model name")]
+    except OSError:
+        names = []
+    return f"{names[0]}, {os.cpu_count()} cores" if names else platform.machine()
 
 
 def numba_no(motion_plan, y: np.ndarray, iterations: int) -> tuple[float, float]:
@@ -112,7 +128,7 @@ def main() -> None:
         subprocess.run([shutil.which("cc") or "cc", "-std=c99", "-O2", *sources, "-lm", "-o", str(harness)],
                        check=True)
         cc = subprocess.run(["cc", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
-        print(f"{date.today()}, {platform.processor() or platform.machine()}, {cc}; VI-A, "
+        print(f"{date.today()}, {machine()}, {cc}; VI-A, "
               f"{len(y)} samples of T_S = {config.build_timing().T_S * 1e3:g} ms, median of {ROUNDS} rounds")
         print(f"{'LM steps':>9} {'numba NO [us]':>14} {'C NO [us]':>10} {'numba / C':>10} {'steps/sample':>13}")
         for iterations in (10, 100):

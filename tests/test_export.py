@@ -31,7 +31,15 @@ from underact_cli.export.c_code import render_c
 from underact_cli.export.tables import ControllerTables, NOExport
 from underact_cli.storage import save_simulation
 
-from .conftest import CONFIGS, cart_pole, invoke, leaves_nothing, one_line, paper_plan, random_arm
+from .conftest import (
+    CONFIGS,
+    cart_pole,
+    invoke,
+    leaves_nothing,
+    one_line,
+    paper_plan,
+    random_arm,
+)
 
 CC = shutil.which("cc")
 needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler (cc) on this machine")
@@ -280,3 +288,42 @@ def test_export_errors_are_one_line_and_leave_nothing(vi_b_file, tmp_path):
         assert "exists; pass --overwrite" in one_line(invoke("export", str(vi_b_file), "-o", str(out)))
     assert invoke("export", str(vi_b_file), "-o", str(out), "--overwrite").returncode == 0
     assert {p.name: p.read_bytes() for p in out.iterdir()} == first  # the same motion gives the same files
+
+
+@needs_cc
+@pytest.mark.slow
+def test_the_readmes_three_commands_run_a_c_controller(tmp_path):
+    """The README's commands from a simulation to a running C controller, as a user types them."""
+    import os
+    import sys
+
+    readme = (CONFIGS.parent / "README.md").read_text()
+    section = readme[readme.index("## From a simulation to the lab"):]
+    block = section[section.index("```bash\n") + 8:section.index("```\n", section.index("```bash\n") + 8)]
+    assert len(block.splitlines()) == 3 and "underact export" in block
+    (tmp_path / "configs").symlink_to(CONFIGS)
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    proc = subprocess.run(["bash", "-e", "-c", block], cwd=tmp_path, env=env, capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.splitlines()[-1] == "same"
+
+
+@needs_cc
+@pytest.mark.slow
+def test_a_plan_file_exports_the_same_controller_without_runs(vi_b_file, tmp_path):
+    from underact_cli.storage import save_plan
+
+    config, motion_plan = paper_plan("paper_vi_b_2link.yaml")
+    save_plan(tmp_path / "plan.h5", config, "configs/paper_vi_b_2link.yaml", motion_plan)
+    assert invoke("export", str(tmp_path / "plan.h5"), "-o", str(tmp_path / "from_plan")).returncode == 0
+    assert invoke("export", str(vi_b_file), "-o", str(tmp_path / "from_simulation")).returncode == 0
+    assert sorted(p.name for p in (tmp_path / "from_plan").iterdir()) == ["README.md", "ua_controller.c",
+                                                                          "ua_controller.h", "ua_example.c"]
+    tables = [(tmp_path / folder / "ua_controller.c").read_text().split("/* the robot's parameters", 1)[1]
+              for folder in ("from_plan", "from_simulation")]
+    assert tables[0] == tables[1]  # the same model, tables and engine
+    driver = compile_c(tmp_path / "from_plan")
+    proc = subprocess.run([str(driver), "no"], stdin=(tmp_path / "from_simulation" / "measured_no.txt").open(),
+                          capture_output=True, text=True)
+    assert proc.stdout == (tmp_path / "from_simulation" / "inputs_no.txt").read_text()

@@ -15,7 +15,14 @@ from pathlib import Path
 
 from .. import __version__
 from ..errors import OutputError, UnderactError
-from ..storage import atomic_path, check_output, read_motion, read_result, result_kind, write_durably
+from ..storage import (
+    atomic_path,
+    check_output,
+    read_motion,
+    read_result,
+    result_kind,
+    write_durably,
+)
 from .c_code import render_c
 from .json_tables import render_json
 from .tables import ControllerTables, controller_tables

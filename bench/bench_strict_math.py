@@ -1,0 +1,93 @@
+"""Benchmark: what the kernels' strict IEEE arithmetic costs against fast-math.
+
+The kernels' source is compiled a second time with numba's fast-math flags (as a module in a temporary
+folder, not cached), and both are timed in this process, alternated three times: ``f^[m_S]`` with
+``A`` and ``S`` and an LM solve of 10 steps, from random states, on the 2- and the 3-link arm of the
+shipped configs (m_S = 6, 4 substeps). Medians per call [us].
+
+    python bench/bench_strict_math.py
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import underact_cli as ua
+from underact_cli.core import kernels as strict
+
+ROOT = Path(__file__).resolve().parents[1]
+FASTMATH = '{"nsz", "arcp", "contract", "afn", "reassoc"}'
+ROUNDS = 3
+
+
+def fastmath_kernels(folder: Path):
+    """The kernels module compiled with fast-math."""
+    source = (ROOT / "underact_cli" / "core" / "kernels.py").read_text()
+    for old in ('jit = njit(cache=True, error_model="numpy")',
+                'inline = njit(cache=True, error_model="numpy", inline="always")'):
+        assert old in source, old
+        source = source.replace(old, old.replace("cache=True", f"fastmath={FASTMATH}"))
+    source = source.replace("from .models import", "from underact_cli.core.models import")
+    path = folder / "kernels_fastmath.py"
+    path.write_text(source)
+    spec = importlib.util.spec_from_file_location("kernels_fastmath", path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def median_us(func, calls: int) -> float:
+    func()
+    times = []
+    for _ in range(calls):
+        t0 = time.perf_counter()
+        func()
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times) * 1e6)
+
+
+def timings(kernels, name: str) -> dict[str, float]:
+    config = ua.load_config(ROOT / "configs" / f"{name}.yaml")
+    t = config.build_timing()
+    model = ua.DiscreteModel(config.build_robot(), t.T_S, t.substeps)
+    args = model.model_arguments
+    rng = np.random.default_rng(0)
+    x0, u = rng.normal(size=model.nx) * 0.3, rng.normal(size=(t.m_S, model.n_u))
+    target = x0 + 0.01
+    X, Z = np.empty((t.m_S + 1, model.nx)), np.empty((model.nx, model.nx + u.size))
+    lower, upper = np.full(model.n_u, -np.inf), np.full(model.n_u, np.inf)
+
+    def rollout():
+        kernels.rollout(*args, x0, u, 1, t.substeps, model.h, True, X, Z)
+
+    def lm_solve():
+        kernels.lm_solve(*args, x0, u.copy(), target, t.substeps, model.h, np.array([0.01]), True, 10.0, 10, 0.0,
+                         lower, upper, X, Z, np.empty_like(u), np.zeros(3))
+
+    return {f"{name} f^[m_S], A, S": median_us(rollout, 3000), f"{name} LM solve, 10 steps": median_us(lm_solve, 1000)}
+
+
+def main() -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        fast = fastmath_kernels(Path(tmp))
+        results: dict[str, dict[str, list[float]]] = {"strict": {}, "fast-math": {}}
+        for _ in range(ROUNDS):
+            for label, kernels in (("strict", strict), ("fast-math", fast)):
+                for name in ("paper_vi_b_2link", "paper_vi_a_3link"):
+                    for key, value in timings(kernels, name).items():
+                        results[label].setdefault(key, []).append(value)
+    print(f"{'':36} {'strict [us]':>12} {'fast-math [us]':>15} {'strict / fast':>14}")
+    for key in results["strict"]:
+        s, f = np.median(results["strict"][key]), np.median(results["fast-math"][key])
+        print(f"{key:36} {s:>12.0f} {f:>15.0f} {s / f:>14.2f}")
+
+
+if __name__ == "__main__":
+    main()
