@@ -21,19 +21,34 @@ from .errors import Interrupted, UnderactError
 from .registry import CONTROLLER_NAMES, CONTROLLERS
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  context_settings={"help_option_names": ["-h", "--help"]},
                   help="Discrete-time control of underactuated manipulators (FF, EL, NO).")
 # tables piped to a file or a test keep all their columns (rich would squeeze them to 80)
 console = Console(width=None if sys.stdout.isatty() else 160)
 err_console = Console(stderr=True)
 
 SetOption = Annotated[Optional[list[str]], typer.Option(
-    "--set", help="Override a config key, e.g. --set robot.links.1.mass=1.2 (repeatable).")]
-OutOption = Annotated[Optional[Path], typer.Option("-o", "--output", help="Output HDF5 file.")]
+    "--set", metavar="KEY=VALUE", help="Override a config key, e.g. --set robot.links.1.mass=1.2 (repeatable).")]
 OverwriteOption = Annotated[bool, typer.Option("--overwrite", help="Replace an existing output file.")]
+ConfigArgument = Annotated[Path, typer.Argument(metavar="CONFIG", help="Experiment config (YAML).", show_default=False)]
+
+
+def _out_option(default: str) -> Any:
+    return Annotated[Optional[Path], typer.Option("-o", "--output", metavar="PATH",
+                                                  help=f"Output HDF5 file (default: {default}).")]
+
+
+def _show_version(value: bool) -> None:
+    if value:
+        from . import __version__
+
+        console.print(f"underact {__version__}", highlight=False)
+        raise typer.Exit()
 
 
 @app.callback()
-def _root() -> None:
+def _root(version: Annotated[bool, typer.Option("--version", help="Print the version and exit.", is_eager=True,
+                                                callback=_show_version)] = False) -> None:
     """Discrete-time control of underactuated manipulators (FF, EL, NO)."""
 
 
@@ -56,7 +71,7 @@ def _one_line_errors(func: Callable[..., Any]) -> Callable[..., Any]:
     return wrapper
 
 
-WorkersOption = Annotated[Optional[int], typer.Option("--workers", "-j",
+WorkersOption = Annotated[Optional[int], typer.Option("--workers", "-j", metavar="N",
                                                       help="Parallel worker processes (default: the cores).")]
 
 
@@ -88,8 +103,21 @@ def _plan(cfg: ExperimentConfig, workers: int) -> Any:
     def show(progress: Any) -> None:
         status.update(Text(f"planning {cfg.name}: {_progress_line(progress)}", no_wrap=True, overflow="ellipsis"))
 
-    with console.status(Text(f"planning {cfg.name} ...")) as status, _planning_map(workers) as parallel_map:
+    with console.status(Text(f"planning {cfg.name}{_compiling_note()} ...")) as status, \
+            _planning_map(workers) as parallel_map:
         return plan(cfg, parallel_map=parallel_map, progress=show)
+
+
+def _compiling_note() -> str:
+    """``": compiling the kernels ..."`` where numba's on-disk cache holds none of them yet (a first run)."""
+    import os
+
+    from .core import kernels
+
+    folder = Path(os.environ.get("NUMBA_CACHE_DIR") or Path(kernels.__file__).parent / "__pycache__")
+    if folder.is_dir() and any(folder.rglob("kernels.rollout-*.nbi")):
+        return ""
+    return ": compiling the kernels first (first run on this machine only, about 15-30 s)"
 
 
 def _progress_line(p: Any) -> str:
@@ -129,10 +157,12 @@ def _fmt_range(values: np.ndarray) -> str:
 
 @app.command()
 @_one_line_errors
-def plan(config: Annotated[Path, typer.Argument(help="Experiment config (YAML).")],
-         output: OutOption = None, overwrite: OverwriteOption = False, set_: SetOption = None,
-         workers: WorkersOption = None) -> None:
-    """Plan the feedforward, the ideal trajectory and the EL gains; write them to HDF5."""
+def plan(config: ConfigArgument, output: _out_option("results/NAME_plan.h5") = None,
+         overwrite: OverwriteOption = False, set_: SetOption = None, workers: WorkersOption = None) -> None:
+    """Plan the feedforward, the ideal trajectory and the EL gains; write them to HDF5.
+
+    Example: underact plan configs/paper_vi_b_2link.yaml --set timing.m=8
+    """
     from .storage import check_output, save_plan
 
     cfg = load_config(config, set_ or [])
@@ -203,17 +233,20 @@ def _solutions_table(ff: Any, unit: str, torque_unit: str) -> Table:
 
 
 ControllersOption = Annotated[Optional[str], typer.Option(
-    "--controllers", help=f"Comma-separated controllers to run: {', '.join(CONTROLLER_NAMES)} (default: the config's).")]
+    "--controllers", metavar="NAMES", help=f"Comma-separated controllers to run: {', '.join(CONTROLLER_NAMES)} (default: the config's).")]
 PlanOption = Annotated[Optional[Path], typer.Option(
-    "--plan", help="Reuse the feedforward of this plan or simulation file instead of planning.")]
+    "--plan", metavar="PATH", help="Reuse the feedforward of this plan or simulation file instead of planning.")]
 
 
 @app.command()
 @_one_line_errors
-def simulate(config: Annotated[Path, typer.Argument(help="Experiment config (YAML).")],
-             controllers: ControllersOption = None, output: OutOption = None, overwrite: OverwriteOption = False,
+def simulate(config: ConfigArgument, controllers: ControllersOption = None,
+             output: _out_option("results/NAME_simulation.h5") = None, overwrite: OverwriteOption = False,
              plan_file: PlanOption = None, set_: SetOption = None, workers: WorkersOption = None) -> None:
-    """Run FF, EL and NO on the perturbed plant; write every run to HDF5 and print the final errors."""
+    """Run FF, EL and NO on the perturbed plant; write every run to HDF5 and print the final errors.
+
+    Example: underact simulate configs/paper_vi_b_2link.yaml --controllers el,no
+    """
     from .experiment import run_experiment
     from .storage import check_output, save_simulation
 
@@ -262,17 +295,23 @@ def _reuse_plan(cfg: ExperimentConfig, path: Path) -> Any:
     return plan(cfg, stored.feedforward)
 
 
-FormatOption = Annotated[str, typer.Option("--format", "-f", help="table, markdown, json or csv.")]
-PlotsOption = Annotated[Optional[Path], typer.Option("--plots", help="Write the figures (PNG) into this folder.")]
+FormatOption = Annotated[str, typer.Option("--format", "-f", metavar="table|markdown|json|csv",
+                                           help="How to print the tables.")]
+PlotsOption = Annotated[Optional[Path], typer.Option("--plots", metavar="DIR",
+                                                     help="Write the figures (PNG) into this folder.")]
 
 
 @app.command()
 @_one_line_errors
-def report(result: Annotated[Path, typer.Argument(help="Result file (HDF5) of underact plan or simulate.")],
+def report(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default=False,
+                                                  help="Result file (HDF5) of underact plan, simulate or sweep.")],
            plots: PlotsOption = None, format_: FormatOption = "table",
            gif: Annotated[bool, typer.Option("--gif", help="With --plots: also an animated GIF of the arm.")]
            = False) -> None:
-    """Print the paper-style tables of a result file (no recomputation); optionally write its figures."""
+    """Print the paper-style tables of a result file (no recomputation); optionally write its figures.
+
+    Example: underact report results/paper_vi_b_2link_simulation.h5 --plots figures/
+    """
     from .report import FORMATS, emit, render, render_sweep, summarize, sweep_summary
     from .storage import SweepData, check_output, read_result, read_sweep, result_kind
 
@@ -302,12 +341,15 @@ def report(result: Annotated[Path, typer.Argument(help="Result file (HDF5) of un
 
 @app.command()
 @_one_line_errors
-def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")],
-          output: OutOption = None,
+def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_default=False,
+                                                     help="Sweep file (YAML).")],
+          output: _out_option("results/NAME_sweep.h5") = None,
           workers: WorkersOption = None,
-          executor: Annotated[str, typer.Option("--executor", help="local (processes) or dask.")] = "local",
+          executor: Annotated[str, typer.Option("--executor", metavar="local|dask",
+                                                help="Run the points on local processes or a Dask cluster.")]
+          = "local",
           scheduler: Annotated[Optional[str], typer.Option(
-              "--scheduler", help="Dask scheduler address, e.g. tcp://host:8786 (default: a local cluster).")] = None,
+              "--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://host:8786 (default: a local cluster).")] = None,
           resume: Annotated[bool, typer.Option("--resume", help="Run only the points the journal lacks.")] = False,
           keep_signals: Annotated[bool, typer.Option("--keep-signals", help="Store every run's states and inputs.")]
           = False,
@@ -315,7 +357,10 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
           = False,
           dry_run: Annotated[bool, typer.Option("--dry-run", help="Validate every point and list them; run nothing.")]
           = False) -> None:
-    """Run every point of a sweep (grid and/or Monte Carlo) in parallel; store them in one HDF5 file."""
+    """Run every point of a sweep (grid and/or Monte Carlo) in parallel; store them in one HDF5 file.
+
+    Example: underact sweep configs/sweeps/roc_vi_b.yaml -j 2
+    """
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, \
         TimeRemainingColumn
 
@@ -339,12 +384,14 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
     # the bar appears with the first progress report, after the checks of the output and journal
     bar = Progress(*columns, console=err_console, transient=False)
     plural = "s" * (n_workers != 1)
-    task = bar.add_task(f"{escape(sw.config.name)} ({executor}, {n_workers} worker{plural})", total=len(sw.points),
-                        failures=0)
+    description = f"{escape(sw.config.name)} ({executor}, {n_workers} worker{plural})"
+    task = bar.add_task(description, total=len(sw.points), failures=0)
 
     def update(p: Any) -> None:
         if not bar.live.is_started:
             bar.start()
+        bar.update(task, description=description if p.done > p.resumed else
+                   f"{description}: planning the motion{_compiling_note()}")
         if p.record is None and p.resumed:
             bar.console.print(f"resuming: {p.resumed} of {p.total} points were done; running the other "
                               f"{p.total - p.resumed}", highlight=False)
@@ -369,10 +416,13 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(help="Sweep file (YAML).")]
 
 @app.command()
 @_one_line_errors
-def export(result: Annotated[Path, typer.Argument(help="Result file (HDF5) of underact plan or simulate.")],
-           output: Annotated[Path, typer.Option("-o", "--output", help="Folder to write the files into.")],
-           format_: Annotated[str, typer.Option("--format", "-f", help="c (C99 sources, a driver and a README) "
-                                                "or json (the tables).")] = "c",
+def export(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default=False,
+                                                  help="Result file (HDF5) of underact plan or simulate.")],
+           output: Annotated[Path, typer.Option("-o", "--output", metavar="DIR", show_default=False,
+                                                help="Folder to write the files into.")],
+           format_: Annotated[str, typer.Option("--format", "-f", metavar="c|json",
+                                                help="c: C99 sources, a driver and a README; json: the tables.")]
+           = "c",
            overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace the files of an earlier export.")]
            = False) -> None:
     """Export the motion's FF, EL and NO controllers as dependency-free C99 (or their tables as JSON).
@@ -387,9 +437,13 @@ def export(result: Annotated[Path, typer.Argument(help="Result file (HDF5) of un
 
 @app.command()
 @_one_line_errors
-def schema(kind: Annotated[str, typer.Argument(help="config (experiment configs) or sweep (sweep files).")]
+def schema(kind: Annotated[str, typer.Argument(metavar="[config|sweep]",
+                                               help="config (experiment configs) or sweep (sweep files).")]
            = "config") -> None:
-    """Print the JSON Schema of experiment configs or sweep files, for editors that check YAML as it is typed."""
+    """Print the JSON Schema of experiment configs or sweep files, for editors that check YAML as it is typed.
+
+    Example: underact schema config > underact-config.schema.json
+    """
     import json
 
     from .sweep import SweepConfig
@@ -398,6 +452,36 @@ def schema(kind: Annotated[str, typer.Argument(help="config (experiment configs)
     if kind not in models:
         raise UnderactError(f"schema: expected config or sweep (got {kind!r})")
     sys.stdout.write(json.dumps(models[kind].model_json_schema(), indent=2) + "\n")
+
+
+@app.command()
+@_one_line_errors
+def validate(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=False,
+                                                help="Experiment config or sweep file (YAML).")],
+             set_: SetOption = None) -> None:
+    """Check a config or sweep file and print it resolved: every key, with the defaults that apply.
+
+    A config prints as YAML; a sweep file as its resolved YAML, its base config's, and the count of its
+    points (each validated). Nothing is planned or written.
+
+    Example: underact validate configs/paper_vi_b_2link.yaml --set timing.m=8
+    """
+    from .config import config_to_yaml, read_yaml
+
+    data = read_yaml(file)
+    if "base" in data and "robot" not in data:
+        from .sweep import load_sweep
+        from .sweep.spec import sweep_to_yaml
+
+        if set_:
+            raise UnderactError("--set: applies to an experiment config; a sweep file sets its keys with set:")
+        sw = load_sweep(file)
+        sys.stdout.write(f"# {file}: a sweep of {len(sw.points)} points, every one valid\n{sweep_to_yaml(sw)}"
+                         f"# base {sw.config.base}, resolved (controllers from the sweep)\n"
+                         f"{config_to_yaml(sw.base)}")
+        return
+    cfg = load_config(file, set_ or [])
+    sys.stdout.write(f"# {file}: valid{' with ' + ' '.join(set_) if set_ else ''}; resolved\n{config_to_yaml(cfg)}")
 
 
 #: Points listed by ``underact sweep --dry-run``; the rest are counted.

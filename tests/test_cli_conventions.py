@@ -1,0 +1,67 @@
+"""The command line's conventions: --version, -h, choices and examples in the help, ``validate``, status lines."""
+
+from __future__ import annotations
+
+import yaml
+
+from underact_cli import __version__
+from underact_cli.cli import _compiling_note
+from underact_cli.config import load_config, validate_config
+
+from .conftest import CONFIGS, invoke, one_line
+
+COMMANDS = ("plan", "simulate", "report", "sweep", "export", "schema", "validate")
+
+
+def test_version_and_short_help():
+    proc = invoke("--version")
+    assert proc.returncode == 0 and proc.stdout.strip() == f"underact {__version__}"
+    top = invoke("-h")
+    assert top.returncode == 0 and all(command in top.stdout for command in COMMANDS)
+
+
+def test_every_command_has_short_help_with_an_example():
+    for command in COMMANDS:
+        proc = invoke(command, "-h")
+        assert proc.returncode == 0 and f"Example: underact {command}" in proc.stdout, command
+
+
+def test_help_shows_choices_metavars_and_default_outputs():
+    expected = {"report": ["table|markdown|json|csv", "simulate or sweep", "DIR"],
+                "sweep": ["local|dask", "results/NAME_sweep.h5", "SWEEP"],
+                "schema": ["[config|sweep]"], "export": ["c|json", "RESULT"],
+                "plan": ["results/NAME_plan.h5", "KEY=VALUE", "CONFIG"],
+                "simulate": ["results/NAME_simulation.h5", "NAMES"]}
+    for command, fragments in expected.items():
+        text = " ".join(invoke(command, "--help").stdout.replace("│", " ").split())  # line breaks and boxes undone
+        for fragment in fragments:
+            assert fragment in text, (command, fragment)
+
+
+def test_validate_prints_the_resolved_config():
+    path = CONFIGS / "paper_vi_b_2link.yaml"
+    proc = invoke("validate", str(path), "--set", "timing.m=8")
+    assert proc.returncode == 0, proc.stderr
+    first, rest = proc.stdout.split("\n", 1)
+    assert first == f"# {path}: valid with timing.m=8; resolved"
+    resolved = yaml.safe_load(rest)
+    assert resolved["planning"]["solver"] == "lm"  # a default the file does not give
+    assert validate_config(resolved, "printed") == load_config(path, ["timing.m=8"])
+
+
+def test_validate_a_sweep_counts_and_checks_its_points(tmp_path):
+    proc = invoke("validate", str(CONFIGS / "sweeps" / "roc_vi_b.yaml"))
+    assert proc.returncode == 0 and "a sweep of 121 points, every one valid" in proc.stdout.splitlines()[0]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(f"name: bad\nbase: {CONFIGS / 'paper_vi_b_2link.yaml'}\ncontrollers: [el]\n"
+                   "axes:\n  - key: timing.m\n    values: [6, 0]\n")
+    assert "point 1" in one_line(invoke("validate", str(bad)))
+    assert "timing.m" in one_line(invoke("validate", str(CONFIGS / "paper_vi_b_2link.yaml"), "--set", "timing.m=0"))
+
+
+def test_a_cold_kernel_cache_is_announced(tmp_path, monkeypatch):
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    assert "compiling the kernels" in _compiling_note()
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "kernels.rollout-400.py311.nbi").write_bytes(b"")
+    assert _compiling_note() == ""
