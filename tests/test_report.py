@@ -76,8 +76,21 @@ def test_every_format_carries_the_stored_final_errors(simulated):
              or line.startswith("| no ")]
     assert [line.split("|")[1].strip() for line in lines] == list(stored)
     for line, (c, values) in zip(lines, stored.items()):
-        for v in values:
-            assert (f"{v:.2f}" if np.isfinite(v) else "| - |") in line
+        cells = [cell.strip() for cell in line.split("|")[2:-2]]  # e1, paper, diff, e2, ... (the outcome last)
+        shown = cells[::3] if config.reference else cells
+        for v, cell in zip(values, shown):
+            assert_shown(cell, v)
+
+
+def assert_shown(cell: str, value: float, decimals: int = 2) -> None:
+    """A final error as the tables show it: to the decimals, or where that would read as zero in two
+    significant digits (never ``-0.00`` for a result of 3e-9); ``-`` where the run has none."""
+    if not np.isfinite(value):
+        assert cell == "-"
+    elif abs(value) >= 0.5 * 10.0**-decimals:
+        assert cell == f"{value:.{decimals}f}"
+    else:
+        assert float(cell) == pytest.approx(value, rel=0.05) and (value == 0 or "e" in cell), (cell, value)
 
 
 def test_cli_report_formats_and_settings(simulated):
@@ -87,20 +100,23 @@ def test_cli_report_formats_and_settings(simulated):
     assert proc.returncode == 0, proc.stderr
     for c, values in stored.items():
         row = next(line for line in proc.stdout.splitlines() if line.strip("│ ").startswith(c + " "))
-        assert all(f"{v:.2f}" in row if np.isfinite(v) else "diverged" in row for v in values)
+        cells = [cell.strip() for cell in row.split("│")[2:-2]]
+        for v, cell in zip(values, cells[::3] if config.reference else cells):
+            assert_shown(cell, v)
     rows = _key_value_rows(proc.stdout)  # the settings, perturbations and NO tables
     t = config.build_timing()
-    assert float(rows["T_S"]) == pytest.approx(t.T_S, rel=1e-3) and int(rows["m_S"]) == t.m_S
+    assert float(rows["T_S [s]"]) == pytest.approx(t.T_S, rel=1e-3) and int(rows["m_S"]) == t.m_S
     assert float(rows["mu_EL"]) == pytest.approx(config.controllers.el.mu, rel=1e-3)
     assert float(rows["mu_NO"]) == pytest.approx(config.controllers.no.mu, rel=1e-3)
-    assert rows["initial_error"] == str(config.perturbations.initial_error if config.perturbations.initial_error
-                                        else "-")
+    units = "m, deg" if config.robot.kind == "cart_pole" else "deg"
+    initial = config.perturbations.initial_error
+    assert rows[f"initial_error [{units}]"] == (", ".join(f"{v:.4g}" for v in initial) if initial else "-")
     with h5py.File(path, "r") as f:
         longest = f["runs/no/statistics/compute_time"][()].max()
     assert float(rows["real_time_margin"]) == pytest.approx(t.T_S / longest, rel=1e-3)  # printed to 4 digits
     proc = run_cli("report", str(path), "--format", "json")
     content = json.loads(proc.stdout)
-    assert content["settings"]["T_S"] == pytest.approx(config.build_timing().T_S)
+    assert content["settings"]["T_S [s]"] == pytest.approx(config.build_timing().T_S)
     assert content["no"]["T_S_ms"] == pytest.approx(32.0)
     with h5py.File(path, "r") as f:
         ct = f["runs/no/statistics/compute_time"][()]

@@ -307,26 +307,37 @@ def report(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default
                                                   help="Result file (HDF5) of underact plan, simulate or sweep.")],
            plots: PlotsOption = None, format_: FormatOption = "table",
            gif: Annotated[bool, typer.Option("--gif", help="With --plots: also an animated GIF of the arm.")]
+           = False,
+           precision: Annotated[int, typer.Option("--precision", "-p", metavar="N", min=0, max=15,
+                                                  help="Decimals of the final errors in table and markdown.")] = 2,
+           points: Annotated[bool, typer.Option("--points", help="A sweep file: one row per point (its overrides, "
+                                                "status, final errors, NO's timing), with --format csv or json.")]
            = False) -> None:
     """Print the paper-style tables of a result file (no recomputation); optionally write its figures.
 
     Example: underact report results/paper_vi_b_2link_simulation.h5 --plots figures/
     """
-    from .report import FORMATS, emit, render, render_sweep, summarize, sweep_summary
+    from .report import FORMATS, emit, render, render_points, render_sweep, summarize, sweep_points, sweep_summary
     from .storage import SweepData, check_output, read_result, read_sweep, result_kind
 
     if format_ not in FORMATS:
         raise UnderactError(f"--format: expected one of {', '.join(FORMATS)} (got {format_!r})")
     if gif and plots is None:
         raise UnderactError("--gif: needs --plots DIR")
+    if points and format_ not in ("csv", "json"):
+        raise UnderactError("--points: needs --format csv or --format json")
     if plots is not None:
         check_output(plots, directory=True)
-    if result_kind(result) == "sweep":
+    kind = result_kind(result)
+    if points and kind != "sweep":
+        raise UnderactError(f"--points: {result} is a {kind} file; per-point rows are of a sweep file")
+    if kind == "sweep":
         data: Any = read_sweep(result)
-        emit(console, render_sweep(sweep_summary(data), format_))
+        emit(console, render_points(sweep_points(data), format_) if points else render_sweep(sweep_summary(data),
+                                                                                             format_))
     else:
         data = read_result(result)
-        emit(console, render(summarize(data), format_))
+        emit(console, render(summarize(data), format_, precision))
     if plots is not None:
         from .figures import write_figures
 

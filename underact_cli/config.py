@@ -267,6 +267,8 @@ class SimulationConfig(Strict):
 
     controllers: list[ControllerName] = Field(default_factory=lambda: ["ff", "el", "no"], min_length=1)
     divergence_bound: PositiveFloat = Field(180.0, description="position error beyond which a run diverged [deg]")
+    success_bound: PositiveFloat = Field(2.0, description="a run reached the goal where every |final error| is "
+                                                          "below this [deg; m for a cart]")
 
     @field_validator("controllers")
     @classmethod
@@ -636,7 +638,14 @@ def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -
         raise ConfigError(f"{path}: a sweep file (it has base:), not an experiment config: run it with underact sweep")
     for assignment in overrides:
         apply_override(data, assignment, str(path))
+    if any(not assignment.split("=", 1)[0].strip().startswith(REFERENCE_NEUTRAL) for assignment in overrides):
+        data.pop("reference", None)  # the paper's results belong to the experiment as the file gives it
     return validate_config(data, str(path))
+
+
+#: Keys whose override keeps a config the paper's experiment (its ``reference`` applies): what is run and
+#: how it is judged, not what the experiment is.
+REFERENCE_NEUTRAL = ("name", "description", "simulation.controllers", "simulation.success_bound", "reference")
 
 
 def config_to_yaml(config: ExperimentConfig) -> str:

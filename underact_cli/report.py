@@ -54,18 +54,21 @@ def summarize(data: ResultData) -> dict[str, Any]:
     """
     cfg, p = data.config, data.plan_attrs
     el, no, pert = cfg.controllers.el, cfg.controllers.no, cfg.perturbations
+    units = ", ".join(dict.fromkeys(_units(cfg)))
     out: dict[str, Any] = {
         "experiment": {"name": cfg.name, "file": str(data.path), "kind": data.kind,
                        "created_utc": data.attrs.get("created_utc"),
                        "underact_version": data.attrs.get("underact_version")},
-        "settings": {"robot": f"{cfg.robot.kind}, {cfg.robot.n} joints, active {_active(cfg)}, "
-                              f"{cfg.robot.input} input",
-                     "motion": f"{cfg.motion.start} -> {cfg.motion.goal}",
-                     "T": p["T"], "T_S": p["T_S"], "a": p["a"], "m": p["m"], "m_S": p["m_S"],
-                     "duration": p["duration"], "mu_EL": el.mu, "G": el.G, "mu_NO": no.mu,
+        "settings": {"robot": f"{cfg.robot.kind.replace('_', ' ')}, {cfg.robot.n} joints, active "
+                              f"{_fmt(_active(cfg))}, {cfg.robot.input} input",
+                     "motion": f"{_fmt(cfg.motion.start)} -> {_fmt(cfg.motion.goal)} [{units}]",
+                     "T [s]": p["T"], "T_S [s]": p["T_S"], "a": p["a"], "m": p["m"], "m_S": p["m_S"],
+                     "duration [s]": p["duration"], "mu_EL": el.mu, "G": el.G, "mu_NO": no.mu,
                      "iterations": no.iterations, "damping": no.damping,
-                     "plan_residual": p["residual"], "cond_S_max": float(np.max(data.condition))},
-        "perturbations": {"initial_error": pert.initial_error, "initial_velocity_error": pert.initial_velocity_error,
+                     "plan_residual": p["residual"], "cond_S_max": float(np.max(data.condition)),
+                     f"success_bound [{units}]": cfg.simulation.success_bound},
+        "perturbations": {f"initial_error [{units}]": pert.initial_error,
+                          f"initial_velocity_error [{units}/s]": pert.initial_velocity_error,
                           "plant_scale": pert.plant.scale.model_dump(exclude_none=True),
                           "plant_offset": pert.plant.offset.model_dump(exclude_none=True),
                           "plant_substeps": pert.plant.substeps,
@@ -93,15 +96,29 @@ def run_content(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> dict[str, 
         ``final_errors`` (with the paper's), ``runs`` (status) and, per online
         controller (NO), its solver statistics under its name.
     """
+    bound = cfg.simulation.success_bound
     out: dict[str, Any] = {
         "final_errors": _final_errors(cfg, runs),
-        "runs": [{"controller": r.controller, "diverged": r.diverged,
-                  "diverged_at_s": _number(r.t[r.diverged_at]) if r.diverged else None,
+        "runs": [{"controller": r.controller, "outcome": _outcome(cfg, r), "success_bound": bound,
+                  "max_error": None if r.diverged else float(np.max(np.abs(cfg.from_si(r.final_error)))),
+                  "diverged": r.diverged, "diverged_at_s": _number(r.t[r.diverged_at]) if r.diverged else None,
                   "reason": r.reason, "wall_time_s": r.wall_time, "clipped": r.clipped} for r in runs.values()]}
     for name, run in runs.items():
         if CONTROLLERS[name].online:
             out[name] = solver_statistics(run.statistics, cfg.build_timing().T_S)
     return out
+
+
+def _outcome(cfg: ExperimentConfig, run: RunResult) -> str:
+    """``reached`` (every |final error| below ``simulation.success_bound``), ``missed`` or ``diverged``."""
+    if run.diverged:
+        return "diverged"
+    return "reached" if np.all(np.abs(cfg.from_si(run.final_error)) < cfg.simulation.success_bound) else "missed"
+
+
+def _units(cfg: ExperimentConfig) -> list[str]:
+    """Each joint's unit in the config and the tables: deg, or m for a cart."""
+    return ["deg" if a else "m" for a in cfg.build_robot().coordinate_is_angle]
 
 
 def _clipped(samples: int) -> str:
@@ -118,7 +135,7 @@ def _active(cfg: ExperimentConfig) -> list[int]:
 
 
 def _final_errors(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> list[dict[str, Any]]:
-    unit = ["deg" if a else "m" for a in cfg.build_robot().coordinate_is_angle]
+    unit = _units(cfg)
     ref = cfg.reference.final_errors if cfg.reference else {}
     rows = []
     for name, run in runs.items():
@@ -134,20 +151,54 @@ def _final_errors(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> list[dic
 
 
 # -- rendering -----------------------------------------------------------------
-def render(content: dict[str, Any], fmt: str) -> str | Group:
-    """The content in one of :data:`FORMATS` (a rich renderable for ``table``)."""
-    return {"table": _as_rich, "markdown": _as_markdown, "json": _as_json, "csv": _as_csv}[fmt](content)
+#: Decimals of the final errors in the table and markdown formats (``report --precision``).
+PRECISION = 2
+
+
+def render(content: dict[str, Any], fmt: str, precision: int = PRECISION) -> str | Group:
+    """The content in one of :data:`FORMATS` (a rich renderable for ``table``); final errors to ``precision``
+    decimals in the table and markdown (JSON and CSV carry every digit)."""
+    if fmt in ("table", "markdown"):
+        return {"table": _as_rich, "markdown": _as_markdown}[fmt](content, precision)
+    return {"json": _as_json, "csv": _as_csv}[fmt](content)
 
 
 def _fmt(v: Any) -> str:
-    if v is None:
+    """A setting as text: numbers to 4 digits, lists as ``a, b``, mappings as ``key: value; ...``, ``-`` for none."""
+    if v is None or v == {} or v == []:
         return "-"
     if isinstance(v, float):
         return f"{v:.4g}"
+    if isinstance(v, (list, tuple)):
+        return ", ".join(_fmt(x) for x in v)
+    if isinstance(v, dict):
+        return "; ".join(f"{k}: {_fmt(x)}" for k, x in v.items())
     return str(v)
 
 
-def _error_rows(content: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
+def fixed(value: float | None, precision: int, sign: bool = False) -> str:
+    """``value`` to ``precision`` decimals; one that this would show as zero, in two significant digits
+    (``3.2e-09``, not ``-0.00``); ``-`` for none."""
+    if value is None:
+        return "-"
+    text = f"{value:{'+' if sign else ''}.{precision}f}"
+    if value != 0 and float(text) == 0:
+        return f"{value:{'+' if sign else ''}.1e}"
+    return text
+
+
+def status_text(run: dict[str, Any]) -> str:
+    """A run's outcome in words: ``reached``, ``missed (max |e| 105.3 >= 2)`` or ``diverged at t = ...``."""
+    if run["diverged"]:
+        text = f"diverged at t = {run['diverged_at_s']:.3f} s: {run['reason']}"
+    elif run["outcome"] == "missed":
+        text = f"missed (max |e| {run['max_error']:.3g} >= {run['success_bound']:g})"
+    else:
+        text = run["outcome"]
+    return text + _clipped(run.get("clipped", 0))
+
+
+def _error_rows(content: dict[str, Any], precision: int) -> tuple[list[str], list[list[str]]]:
     """The final-error table: one row per controller, per joint ours | paper | difference."""
     rows_in = content["final_errors"]
     has_ref = any(r["paper"] is not None for r in rows_in)
@@ -155,19 +206,27 @@ def _error_rows(content: dict[str, Any]) -> tuple[list[str], list[list[str]]]:
     header = ["controller"]
     for j, unit in joints:
         header += [f"e{j} [{unit}]"] + (["paper", "diff"] if has_ref else [])
-    header.append("status")
-    status = {r["controller"]: ("diverged at t = {:.3f} s: {}".format(r["diverged_at_s"], r["reason"])
-                                if r["diverged"] else "ok") + _clipped(r.get("clipped", 0)) for r in content["runs"]}
+    header.append("outcome")
+    status = {r["controller"]: status_text(r) for r in content["runs"]}
     rows = []
     for name in dict.fromkeys(r["controller"] for r in rows_in):
         cells = [name]
         for r in (r for r in rows_in if r["controller"] == name):
-            cells.append("-" if r["error"] is None else f"{r['error']:.2f}")
+            cells.append(fixed(r["error"], precision))
             if has_ref:
                 cells += ["" if r["paper"] is None else f"{r['paper']:.1f}",
-                          "" if r["difference"] is None else f"{r['difference']:+.2f}"]
+                          "" if r["difference"] is None else fixed(r["difference"], precision, sign=True)]
         rows.append(cells + [status[name]])
     return header, rows
+
+
+def error_caption(content: dict[str, Any]) -> str:
+    """What the final-error table's numbers are: the sign convention, the success bound, the paper's columns."""
+    bound = content["runs"][0]["success_bound"] if content["runs"] else None
+    text = f"e = q(mT) - q_hat(mT); reached: every |e| < {bound:g}" if bound is not None else "e = q(mT) - q_hat(mT)"
+    if any(r["paper"] is not None for r in content["final_errors"]):
+        text += "; paper: the paper's result, diff = e - paper"
+    return text
 
 
 def _sections(content: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
@@ -176,10 +235,11 @@ def _sections(content: dict[str, Any]) -> list[tuple[str, dict[str, Any]]]:
                   ("experiment", content["experiment"])]
 
 
-def error_table(content: dict[str, Any], name: str) -> Table:
+def error_table(content: dict[str, Any], name: str, precision: int = PRECISION) -> Table:
     """The final-error table of :func:`run_content` as a rich table."""
-    header, rows = _error_rows(content)
-    t = Table(title=f"final errors q(mT) - q_hat(mT): {name}", title_justify="left")
+    header, rows = _error_rows(content, precision)
+    t = Table(title=f"final errors: {name}", caption=escape(error_caption(content)), title_justify="left",
+              caption_justify="left")
     for i, h in enumerate(header):
         t.add_column(escape(h), justify="left" if i in (0, len(header) - 1) else "right")
     for row in rows:
@@ -187,16 +247,16 @@ def error_table(content: dict[str, Any], name: str) -> Table:
     return t
 
 
-def _as_rich(content: dict[str, Any]) -> Group:
+def _as_rich(content: dict[str, Any], precision: int) -> Group:
     parts: list[Any] = []
     if "final_errors" in content:
-        parts.append(error_table(content, content["experiment"]["name"]))
+        parts.append(error_table(content, content["experiment"]["name"], precision))
     for title, values in _sections(content):
         t = Table(title=title, show_header=False, title_justify="left")
         t.add_column(style="bold")
         t.add_column()
         for k, v in values.items():
-            t.add_row(k, escape(_fmt(v)))
+            t.add_row(escape(k), escape(_fmt(v)))
         parts.append(t)
     return Group(*parts)
 
@@ -208,10 +268,10 @@ def _md_table(header: list[str], rows: list[list[str]]) -> str:
     return "\n".join([cells(header), "|" + "---|" * len(header)] + [cells(row) for row in rows])
 
 
-def _as_markdown(content: dict[str, Any]) -> str:
+def _as_markdown(content: dict[str, Any], precision: int) -> str:
     parts = [f"# {content['experiment']['name']}"]
     if "final_errors" in content:
-        parts.append("## Final errors\n\n" + _md_table(*_error_rows(content)))
+        parts.append(f"## Final errors\n\n{error_caption(content)}\n\n" + _md_table(*_error_rows(content, precision)))
     for title, values in _sections(content):
         parts.append(f"## {title}\n\n" + _md_table(["key", "value"], [[k, _fmt(v)] for k, v in values.items()]))
     return "\n\n".join(parts) + "\n"
@@ -222,8 +282,12 @@ def _as_json(content: dict[str, Any]) -> str:
 
 
 def _full(v: Any) -> str:
-    """A value for CSV: numbers at full precision."""
-    return "" if v is None else (f"{v:.12g}" if isinstance(v, float) else str(v))
+    """A value for CSV: numbers at full precision (the shortest decimal that reads back to the same double)."""
+    if v is None:
+        return ""
+    if isinstance(v, (list, tuple)):
+        return ";".join(_full(x) for x in v)
+    return repr(float(v)) if isinstance(v, float) else str(v)
 
 
 def _as_csv(content: dict[str, Any]) -> str:
@@ -238,6 +302,7 @@ def _as_csv(content: dict[str, Any]) -> str:
             w.writerow(["paper", key, _full(r["paper"])])
             w.writerow(["difference", key, _full(r["difference"])])
     for r in content.get("runs", []):
+        w.writerow(["runs", f"{r['controller']}.outcome", r["outcome"]])
         w.writerow(["runs", f"{r['controller']}.diverged", r["diverged"]])
     for title, values in _sections(content):
         for k, v in values.items():
@@ -278,7 +343,8 @@ def sweep_summary(data: SweepData) -> dict[str, Any]:
     ran = data.done & np.array([s == "ok" for s in data.status])
     out: dict[str, Any] = {"name": data.attrs.get("name"), "file": str(data.path), "points": len(data.done),
                            "done": int(data.done.sum()), "failed": int(sum(s == "failed" for s in data.status)),
-                           "success_bound": data.success_bound, "keys": data.keys, "controllers": {}}
+                           "success_bound": data.success_bound, "keys": data.keys, "quantiles": QUANTILES_NOTE,
+                           "controllers": {}}
     for c, d in data.controllers.items():
         e = max_abs_error(d["final_error"])[ran & ~d["diverged"]]
         q = (lambda p: float(np.percentile(e, p)) if e.size else None)  # noqa: E731
@@ -292,6 +358,57 @@ def sweep_summary(data: SweepData) -> dict[str, Any]:
     out["failures"] = [{"index": i, "overrides": data.overrides[i], "error": data.error[i]}
                        for i, s in enumerate(data.status) if s == "failed"]
     return out
+
+
+#: What the sweep summary's error quantiles are taken over.
+QUANTILES_NOTE = ("max|e|: the largest |final error| of a point over the joints [deg; m for a cart]; its quantiles "
+                  "leave out the points that diverged (counted under diverged)")
+
+
+def sweep_points(data: SweepData) -> list[dict[str, Any]]:
+    """One row per sweep point: its overrides and values, status, and per controller its outcome, final errors
+    [deg; m for a cart] and (an online controller) its solver statistics; ``None`` where a point has none.
+
+    Parameters
+    ----------
+    data : SweepData
+        A sweep file, as read by :func:`underact_cli.storage.read_sweep`.
+
+    Returns
+    -------
+    list of dict
+        Flat rows (the same keys in every row), for a spreadsheet or ``pandas.DataFrame``.
+    """
+    rows = []
+    for i in range(len(data.done)):
+        ran = bool(data.done[i]) and data.status[i] == "ok"
+        row: dict[str, Any] = {"point": i, "overrides": data.overrides[i]}
+        row |= {key: _number(v) for key, v in zip(data.keys, data.values[i])}
+        row |= {"status": data.status[i], "error": data.error[i] or None}
+        for c, d in data.controllers.items():
+            diverged = bool(d["diverged"][i]) if ran else None
+            row[f"{c}.outcome"] = (None if not ran else "diverged" if diverged
+                                   else "reached" if d["success"][i] else "missed")
+            row |= {f"{c}.e{j + 1}": _number(e) if ran else None for j, e in enumerate(d["final_error"][i])}
+            row |= {f"{c}.{k}": _number(float(d[k][i])) if ran else None for k in ONLINE_COLUMNS if k in d}
+        rows.append(row)
+    return rows
+
+
+#: The solver statistics of an online controller in :func:`sweep_points`.
+ONLINE_COLUMNS = ("iterations_median", "compute_median_ms", "compute_max_ms", "deadline_misses")
+
+
+def render_points(rows: list[dict[str, Any]], fmt: str) -> str:
+    """:func:`sweep_points` as CSV (a header row; numbers at full precision) or JSON (a list of objects)."""
+    if fmt == "json":
+        return json.dumps(rows, indent=1) + "\n"
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(list(rows[0]) if rows else [])
+    for row in rows:
+        w.writerow([_full(v) for v in row.values()])
+    return buf.getvalue()
 
 
 def _timing_line(controller: str, s: dict[str, Any]) -> str:
@@ -323,13 +440,14 @@ def render_sweep(content: dict[str, Any], fmt: str) -> str | Group:
     failures = [[str(fl["index"]), fl["overrides"], fl["error"]] for fl in content["failures"]]
     timing = [_timing_line(c, s) for c, s in content["controllers"].items() if "compute_max_ms" in s]
     if fmt == "markdown":
-        parts = [f"# sweep {content['name']}", _md_table(header, rows), *timing,
+        parts = [f"# sweep {content['name']}", _md_table(header, rows), QUANTILES_NOTE, *timing,
                  _md_table(["key", "value"], [[k, _fmt(v)] for k, v in info.items()])]
         if failures:
             parts.append("## failed points\n\n" + _md_table(["point", "overrides", "error"], failures))
         return "\n\n".join(parts) + "\n"
     t = Table(title=f"sweep {content['name']}: {content['done']} of {content['points']} points done, "
-                    f"success = every |e| < {content['success_bound']:g}", title_justify="left")
+                    f"success = every |e| < {content['success_bound']:g}", title_justify="left",
+              caption=escape(QUANTILES_NOTE), caption_justify="left")
     for i, h in enumerate(header):
         t.add_column(escape(h), justify="left" if i == 0 else "right")
     for row in rows:
