@@ -163,14 +163,31 @@ def test_figures_plot_the_stored_data(simulated, tmp_path):
             np.testing.assert_allclose(err[c].y, np.degrees(x[:, i] - x_hat[:, i]), rtol=0, atol=1e-9)
             np.testing.assert_array_equal(err[c].x, t)
     for ax, (c, (_, u)) in zip(specs["inputs"].axes, runs.items()):
-        ff, applied = ax.series
+        applied, ff = ax.series  # the feedforward drawn over the applied input, thinner, so neither hides
         np.testing.assert_array_equal(ff.y, u_samples[:, 0])
         np.testing.assert_array_equal(applied.y, u[:, 0])
-        np.testing.assert_allclose(ax.vlines, t[:-1:m_S])
+        assert ff.zorder > applied.zorder and ff.width < applied.width
+        # every other sub-interval shaded (not lines that read as a grid): the 2nd, 4th, ... of m_S samples
+        starts = t[:-1:m_S]
+        np.testing.assert_allclose([lo for lo, _ in ax.bands], starts[1::2])
+        np.testing.assert_allclose([hi - lo for lo, hi in ax.bands], m_S * (t[1] - t[0]))
+        assert not ax.vlines
     no = specs["no_statistics"].axes
     np.testing.assert_array_equal(no[0].series[0].y, stats["iterations"])
     np.testing.assert_array_equal(no[2].series[0].y, stats["compute_time"] * 1e3)
-    assert no[2].hlines[0][0] == pytest.approx(32.0)
+    assert no[2].hlines[0][0] == pytest.approx(32.0) and no[2].log_y  # T_S marked on a log time axis
+    # joints over time: lines without markers, the desired one on top
+    for ax in specs["joints_over_time"].axes:
+        assert all(series.markevery is None for series in ax.series)
+    assert all(ax.series[0].zorder > s.zorder for ax in specs["joints_over_time"].axes[::2] for s in ax.series[1:])
+    # arm snapshots: a workspace that holds every frame and little more, the frames fading in time order
+    for ax, (c, (x, _)) in zip(specs["arm_snapshots"].axes, runs.items()):
+        points = np.concatenate([*arm_frames(data, x_hat), *arm_frames(data, x)])
+        (x0, x1), (y0, y1) = ax.xlim, ax.ylim
+        assert x0 <= points[:, 0].min() and points[:, 0].max() <= x1 and y0 <= points[:, 1].min() <= y1
+        assert x1 - x0 <= 1.3 * np.ptp(points[:, 0]) + 0.11
+        alphas = [s.alpha for s in ax.series if s.key == c]
+        assert alphas == sorted(alphas) and alphas[0] < 0.3 and alphas[-1] == pytest.approx(1.0)
     # arm snapshots: the tip is where the stored angles put it
     frames = arm_frames(data, x_hat)
     lengths = [link.length for link in config.robot.links]

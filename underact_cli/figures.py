@@ -10,21 +10,24 @@ Figures (file stems are stable):
 ``passive_over_active``  the paper's Fig. 5 / 6 view, passive joints over the
                          active one, desired and every controller, markers at
                          every second sub-interval start as in the paper
-``joints_over_time``     every joint's angle and error over time
-``inputs``               feedforward (solid) and applied input (dashed) per
-                         controller, sub-interval starts marked (Fig. 2-4 from data)
-``no_statistics``        NO's iterations, residuals and compute time against ``T_S``
+``joints_over_time``     every joint's angle and error over time (lines, no markers)
+``inputs``               the applied input per controller with the feedforward drawn
+                         over it, every other sub-interval shaded (Fig. 2-4 from data)
+``no_statistics``        NO's iterations, residuals and compute time (log axis) against ``T_S``
                          (``<c>_statistics`` for every online controller)
-``arm_snapshots``        the arm in the plane at every ``T``, desired behind each controller
+``arm_snapshots``        the arm (or cart-pole) in the plane at every ``T``, fading from the
+                         start to the end, desired behind each controller, a tight workspace
 ``arm_motion.gif``       (:func:`write_animation`, optional) the arm moving
 
 Figures of a sweep file (:func:`sweep_figure_specs`):
 
-``roc_map``               2-axis grid: success and final-error maps per controller
+``roc_map``               2-axis grid: success (two colours) and final-error maps per controller
 ``error_over_value``      1 axis: max |final error| per controller against the value
 ``no_timing_over_value``  1 axis, with NO: compute time (median, longest) against
                           ``T_S`` and deadline misses against the value
-``error_distribution``    every sweep: box plots of the final errors per controller
+``error_distribution``    every sweep: box plots of the final errors per controller, with their counts
+
+Sweep axes are named by the paper's symbol and unit (``e1(0) [deg]``, ``mu_EL``), see :func:`axis_label`.
 """
 
 from __future__ import annotations
@@ -57,10 +60,12 @@ class Series:
     y: Array
     label: str
     key: str = "desired"  # selects the style: "desired" or a controller's name
-    markevery: int | None = None
+    markevery: int | None = None  # markers every so many points; None: a plain line
     step: bool = False
     dashed: bool = False
     alpha: float = 1.0
+    width: float = 1.5
+    zorder: float = 2.0
 
 
 @dataclass
@@ -80,6 +85,11 @@ class AxesSpec:
     clabel: str = ""
     log_color: bool = False
     box: dict[str, Array] = field(default_factory=dict)  # box plot, one box per label
+    bands: list[tuple[float, float]] = field(default_factory=list)  # shaded x spans
+    xlim: tuple[float, float] | None = None
+    ylim: tuple[float, float] | None = None
+    rectangles: list[tuple[float, float, float, float, float]] = field(default_factory=list)  # x, y, w, h, alpha
+    categories: tuple[str, str] | None = None  # a two-colour map of 0 / 1: the names of its two values
 
 
 @dataclass
@@ -123,21 +133,32 @@ def _passive_over_active(data: ResultData) -> FigureSpec:
                       f"(markers every {every} samples)", axes, ncols=len(axes))
 
 
+def coordinate_names(data: ResultData) -> list[tuple[str, str]]:
+    """Per coordinate, its name and symbol: ``("joint 1 (active)", "q1")``, or the cart-pole's
+    ``("cart position", "s")`` and ``("pole angle from upright", "phi")``."""
+    if data.config.robot.kind == "cart_pole":
+        return [("cart position", "s"), ("pole angle from upright", "phi")]
+    robot = data.config.build_robot()
+    return [(f"joint {i + 1} ({'active' if i in robot.active else 'passive'})", f"q{i + 1}") for i in range(robot.n)]
+
+
 def _joints_over_time(data: ResultData) -> FigureSpec:
     robot = data.config.build_robot()
     n, angle = robot.n, robot.coordinate_is_angle
     q_hat = _to_units(data, data.x_hat[:, :n])
     axes = []
-    for i in range(n):
-        ax = AxesSpec(f"joint {i + 1}", "t [s]", f"q{i + 1} [{_unit(angle[i])}]",
-                      [Series(data.t, q_hat[:, i], "desired")])
-        err = AxesSpec(f"joint {i + 1} error", "t [s]", f"q{i + 1} - q_hat{i + 1} [{_unit(angle[i])}]")
+    for i, (name, symbol) in enumerate(coordinate_names(data)):
+        unit = _unit(angle[i])
+        ax = AxesSpec(name, "t [s]", f"{symbol} [{unit}]", [Series(data.t, q_hat[:, i], "desired", zorder=3)])
+        err = AxesSpec(f"{name}: error", "t [s]", f"{symbol} - {symbol}_hat [{unit}]")
         for c, run in data.runs.items():
             q = _to_units(data, run.x[:, :n])
             ax.series.append(Series(data.t, q[:, i], c, c))
             err.series.append(Series(data.t, q[:, i] - q_hat[:, i], c, c))
         axes += [ax, err]
-    return FigureSpec("joints_over_time", f"{data.config.name}: joint angles and errors", axes, ncols=2)
+    kind = "cart-pole coordinates" if data.config.robot.kind == "cart_pole" else "joint angles"
+    return FigureSpec("joints_over_time", f"{data.config.name}: {kind} and errors (desired in black)", axes,
+                      ncols=2)
 
 
 def _input_label(data: ResultData) -> str:
@@ -150,15 +171,17 @@ def _input_label(data: ResultData) -> str:
 def _inputs(data: ResultData) -> FigureSpec:
     T_S, m_S = data.plan_attrs["T_S"], data.plan_attrs["m_S"]
     t_in = data.t[:-1]
-    starts = list(data.t[:-1:m_S])
+    length = m_S * T_S
+    bands = [(float(start), float(start) + length) for start in data.t[m_S:-1:2 * m_S]]  # every other one
     axes = []
     for c, run in data.runs.items():
-        ax = AxesSpec(f"{c}: feedforward (solid) and applied input (dashed)", "t [s]", _input_label(data),
-                      [Series(t_in, data.u_samples[:, 0], "u_hat", "desired", step=True),
-                       Series(t_in, run.u[:, 0], c, c, step=True, dashed=True)], vlines=starts)
+        ax = AxesSpec(f"{c}: applied input (wide), u_hat over it (thin black)", "t [s]", _input_label(data),
+                      [Series(t_in, run.u[:, 0], c, c, step=True, width=2.6, alpha=0.75),
+                       Series(t_in, data.u_samples[:, 0], "u_hat", "desired", step=True, width=1.0, zorder=3)],
+                      bands=bands)
         axes.append(ax)
-    return FigureSpec("inputs", f"{data.config.name}: inputs (sub-interval starts every {m_S} T_S = "
-                      f"{m_S * T_S:g} s marked)", axes)
+    return FigureSpec("inputs", f"{data.config.name}: inputs (shaded: every other sub-interval of {m_S} T_S = "
+                      f"{length:g} s)", axes)
 
 
 def _solver_statistics(data: ResultData, c: str) -> FigureSpec:
@@ -169,8 +192,9 @@ def _solver_statistics(data: ResultData, c: str) -> FigureSpec:
             AxesSpec("residual of eq. (20)", "t [s]", "||e|| (rad, rad/s)",
                      [Series(t_in, s["residual_before"], "before", "desired"),
                       Series(t_in, s["residual_after"], "after", c)], log_y=True),
-            AxesSpec("compute time per sample", "t [s]", "time [ms]",
-                     [Series(t_in, s["compute_time"] * 1e3, c.upper(), c)], hlines=[(T_S * 1e3, "T_S")])]
+            AxesSpec("compute time per sample (the deadline is T_S)", "t [s]", "time [ms]",
+                     [Series(t_in, s["compute_time"] * 1e3, c.upper(), c)], hlines=[(T_S * 1e3, "T_S")],
+                     log_y=True)]
     return FigureSpec(f"{c}_statistics", f"{data.config.name}: {c.upper()} per sample", axes)
 
 
@@ -181,17 +205,44 @@ def arm_frames(data: ResultData, x: Array) -> list[Array]:
     return [robot.joint_positions(x[k, :robot.n]) for k in range(0, len(x), every) if np.all(np.isfinite(x[k]))]
 
 
+#: Half the width and the height of the cart in the snapshots [m].
+CART_HALF_WIDTH, CART_HEIGHT = 0.06, 0.05
+
+
+def _fading(i: int, count: int) -> float:
+    """Opacity of snapshot ``i`` of ``count``: faint at the start, full at the end."""
+    return min(0.2 + 0.8 * i / max(count - 1, 1), 1.0)
+
+
 def _arm_snapshots(data: ResultData) -> FigureSpec:
+    cart = data.config.robot.kind == "cart_pole"
+    desired = arm_frames(data, data.x_hat)
     axes = []
     for c, run in data.runs.items():
-        ax = AxesSpec(c, "x [m]", "y [m]", equal=True)
-        for i, frame in enumerate(arm_frames(data, data.x_hat)):
-            ax.series.append(Series(frame[:, 0], frame[:, 1], "desired" if i == 0 else "", "desired", 1, alpha=0.3))
-        for i, frame in enumerate(arm_frames(data, run.x)):
-            ax.series.append(Series(frame[:, 0], frame[:, 1], c if i == 0 else "", c, 1))
+        frames = arm_frames(data, run.x)
+        ax = AxesSpec(c, "x [m]", "y [m]", equal=True, xlim=_span([*desired, *frames], 0),
+                      ylim=_span([*desired, *frames], 1))
+        for i, frame in enumerate(desired):
+            ax.series.append(Series(frame[:, 0], frame[:, 1], "desired" if i == 0 else "", "desired", 1, alpha=0.15,
+                                    width=1.0))
+        for i, frame in enumerate(frames):
+            alpha = _fading(i, len(frames))
+            ax.series.append(Series(frame[:, 0], frame[:, 1], c if i == len(frames) - 1 else "", c, 1, alpha=alpha))
+            if cart:
+                ax.rectangles.append((frame[0, 0] - CART_HALF_WIDTH, -CART_HEIGHT / 2, 2 * CART_HALF_WIDTH,
+                                      CART_HEIGHT, alpha))
         axes.append(ax)
-    return FigureSpec("arm_snapshots", f"{data.config.name}: the arm at every T (desired faint)", axes,
-                      ncols=len(axes))
+    what = "the cart-pole" if cart else "the arm"
+    return FigureSpec("arm_snapshots", f"{data.config.name}: {what} at every T, faint at t = 0 to solid at m T "
+                      f"(desired grey)", axes, ncols=len(axes))
+
+
+def _span(frames: list[Array], axis: int, margin: float = 0.08) -> tuple[float, float]:
+    """The range of the points of ``frames`` along ``axis`` with a margin (a cart's height at least)."""
+    values = np.concatenate([f[:, axis] for f in frames]) if frames else np.zeros(1)
+    lo, hi = float(values.min()), float(values.max())
+    pad = max(margin * (hi - lo), CART_HEIGHT)
+    return lo - pad, hi + pad
 
 
 # -- drawing -------------------------------------------------------------------
@@ -245,6 +296,7 @@ def build_figure(spec: FigureSpec):  # -> matplotlib.figure.Figure
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
 
     nrows = -(-len(spec.axes) // spec.ncols)
     fig, axs = plt.subplots(nrows, spec.ncols, figsize=(max(7.0, 5.0 * spec.ncols), 3.2 * nrows), squeeze=False)
@@ -252,25 +304,33 @@ def build_figure(spec: FigureSpec):  # -> matplotlib.figure.Figure
         if a.image is not None:
             _draw_image(fig, ax, a)
         if a.box:
-            ax.boxplot(list(a.box.values()), tick_labels=list(a.box.keys()))
+            ax.boxplot(list(a.box.values()), tick_labels=[f"{k}\nn = {len(v)}" for k, v in a.box.items()])
         for s in a.series:
             line = style(s.key)
-            kw = dict(label=s.label or None, color=line.color, alpha=s.alpha)
+            kw = dict(label=s.label or None, color=line.color, alpha=s.alpha, linewidth=s.width, zorder=s.zorder)
             if s.step:
                 ax.step(s.x, s.y, where="post", linestyle="--" if s.dashed else "-", **kw)
             else:
-                ax.plot(s.x, s.y, linestyle=line.linestyle, marker=line.marker, markevery=s.markevery, markersize=4,
-                        **kw)
+                ax.plot(s.x, s.y, linestyle=line.linestyle, marker=line.marker if s.markevery else None,
+                        markevery=s.markevery, markersize=4, **kw)
         for v in a.vlines:
             ax.axvline(v, color="0.8", linewidth=0.6, zorder=0)
+        for lo, hi in a.bands:
+            ax.axvspan(lo, hi, color="0.93", zorder=0, linewidth=0)
+        for x0, y0, w, h, alpha in a.rectangles:
+            ax.add_patch(Rectangle((x0, y0), w, h, facecolor="0.5", edgecolor="0.2", alpha=alpha, zorder=1))
         for value, label in a.hlines:
             ax.axhline(value, color="tab:red", linewidth=1.0, label=label)
         if a.log_y:
             ax.set_yscale("log")
         if a.log_x:
             ax.set_xscale("log")
+        if a.xlim is not None:
+            ax.set_xlim(*a.xlim)
+        if a.ylim is not None:
+            ax.set_ylim(*a.ylim)
         if a.equal:
-            ax.set_aspect("equal", adjustable="datalim")
+            ax.set_aspect("equal", adjustable="box" if a.xlim is not None else "datalim")
         ax.set(title=a.title, xlabel=a.xlabel, ylabel=a.ylabel)
         ax.grid(True, linewidth=0.3)
         if any(s.label for s in a.series) or a.hlines:
@@ -285,8 +345,16 @@ def build_figure(spec: FigureSpec):  # -> matplotlib.figure.Figure
 def _draw_image(fig, ax, a: AxesSpec) -> None:
     from matplotlib.colors import LogNorm, Normalize
 
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+
     image = np.ma.masked_invalid(a.image)
-    norm = Normalize(0.0, 1.0)  # a linear map is a fraction (success): on [0, 1] even where all cells agree
+    if a.categories is not None:  # two colours: 0 and 1
+        mesh = ax.pcolormesh(_edges(a.image_x), _edges(a.image_y), image, shading="flat",
+                             cmap=ListedColormap(["tab:red", "tab:green"]), norm=BoundaryNorm([-0.5, 0.5, 1.5], 2))
+        bar = fig.colorbar(mesh, ax=ax, ticks=[0, 1])
+        bar.ax.set_yticklabels(list(a.categories))
+        return
+    norm = Normalize(0.0, 1.0)  # a linear map is a fraction: on [0, 1] even where all cells agree
     if a.log_color:
         norm = LogNorm(vmin=float(np.ma.min(image)), vmax=float(np.ma.max(image))) \
             if image.count() and np.ma.min(image) > 0 else None
@@ -327,8 +395,30 @@ def sweep_figure_specs(data: SweepData) -> list[FigureSpec]:
     return specs
 
 
-def _label(key: str) -> str:
-    return key.removeprefix("perturbations.").removeprefix("controllers.")
+#: Sweep keys by the paper's symbol (and unit, where fixed).
+SYMBOLS = {"controllers.el.mu": "mu_EL", "controllers.no.mu": "mu_NO", "controllers.el.G": "G",
+           "controllers.no.iterations": "p (LM steps per sample)", "controllers.no.time_budget": "NO time budget [s]",
+           "timing.T": "T [s]", "timing.m": "m", "timing.a": "a", "timing.m_S": "m_S", "timing.substeps": "RK4 substeps",
+           "perturbations.seed": "noise seed", "perturbations.input_limit": "input limit"}
+
+
+def axis_label(key: str, data: SweepData) -> str:
+    """A swept key as an axis is named: ``e1(0) [deg]`` for ``perturbations.initial_error.0``, ``mu_EL`` for
+    ``controllers.el.mu``, a plant parameter's scale by joint; the key itself where it has no symbol."""
+    if key in SYMBOLS:
+        return SYMBOLS[key]
+    parts = key.split(".")
+    units = ["deg" if a else "m" for a in data.base.build_robot().coordinate_is_angle]
+    joint = int(parts[-1]) if parts[-1].isdigit() else None
+    if joint is not None and joint < len(units):
+        if key.startswith("perturbations.initial_error."):
+            return f"e{joint + 1}(0) [{units[joint]}]"
+        if key.startswith("perturbations.initial_velocity_error."):
+            return f"e{joint + 1}'(0) [{units[joint]}/s]"
+        if key.startswith(("perturbations.plant.scale.", "perturbations.plant.offset.")) and len(parts) == 5:
+            kind = "factor" if parts[2] == "scale" else "offset"
+            return f"plant {parts[3]} {kind}, joint {joint + 1}"
+    return key
 
 
 def _roc_maps(data: SweepData) -> FigureSpec:
@@ -342,9 +432,11 @@ def _roc_maps(data: SweepData) -> FigureSpec:
         ran = data.done
         success[iy[ran], ix[ran]] = d["success"][ran].astype(float)
         error[iy[ran], ix[ran]] = max_abs_error(d["final_error"])[ran]
-        axes.append(AxesSpec(f"{c}: success (every |e| < {data.success_bound:g})", _label(kx), _label(ky),
-                             image=success, image_x=xs, image_y=ys, clabel="success"))
-        axes.append(AxesSpec(f"{c}: max |final error| (blank: diverged)", _label(kx), _label(ky), image=error,
+        axes.append(AxesSpec(f"{c}: reached (every |e| < {data.success_bound:g})", axis_label(kx, data),
+                             axis_label(ky, data), image=success, image_x=xs, image_y=ys, clabel="reached",
+                             categories=("missed or diverged", "reached")))
+        axes.append(AxesSpec(f"{c}: max |final error| (blank: diverged)", axis_label(kx, data), axis_label(ky, data),
+                             image=error,
                              image_x=xs, image_y=ys, clabel="max |e| [deg]", log_color=True))
     return FigureSpec("roc_map", f"{data.attrs.get('name')}: region of convergence", axes, ncols=2)
 
@@ -359,7 +451,7 @@ def _log_x(data: SweepData) -> bool:
 def _error_over_value(data: SweepData) -> FigureSpec:
     x = data.values[:, 0]
     order = np.argsort(x)
-    ax = AxesSpec("max |final error| against the swept value (diverged runs not drawn)", _label(data.keys[0]),
+    ax = AxesSpec("max |final error| against the swept value (diverged runs not drawn)", axis_label(data.keys[0], data),
                   "max |e| [deg]", log_y=True, log_x=_log_x(data))
     for c, d in data.controllers.items():
         ax.series.append(Series(x[order], max_abs_error(d["final_error"])[order], c, c))
@@ -374,12 +466,12 @@ def _solver_timing_over_value(data: SweepData, c: str) -> FigureSpec:
     order = np.argsort(x)
     d = {k: v[order] for k, v in data.controllers[c].items()}
     log_x = _log_x(data)
-    time_ax = AxesSpec(f"{c.upper()} compute time per sample (the deadline is T_S)", _label(data.keys[0]),
+    time_ax = AxesSpec(f"{c.upper()} compute time per sample (the deadline is T_S)", axis_label(data.keys[0], data),
                        "time [ms]", [Series(x[order], d["compute_median_ms"], "median", "desired"),
                                      Series(x[order], d["compute_max_ms"], "longest", c),
                                      Series(x[order], d["T_S_ms"], "T_S", "ff", dashed=True)],
                        log_y=True, log_x=log_x)
-    miss_ax = AxesSpec("samples whose optimisation took longer than T_S", _label(data.keys[0]), "samples",
+    miss_ax = AxesSpec("samples whose optimisation took longer than T_S", axis_label(data.keys[0], data), "samples",
                        [Series(x[order], d["deadline_misses"], "deadline misses", c)], log_x=log_x)
     return FigureSpec(f"{c}_timing_over_value", f"{data.attrs.get('name')}: {c.upper()} timing over {data.keys[0]}",
                       [time_ax, miss_ax])

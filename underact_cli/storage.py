@@ -774,6 +774,8 @@ class SweepData:
         an online controller, its solver statistics, each (P,).
     sweep : dict
         The sweep file, resolved.
+    base : ExperimentConfig
+        The base config of every point (``/config``).
     """
 
     path: Path
@@ -786,6 +788,7 @@ class SweepData:
     error: list[str]
     controllers: dict[str, dict[str, Array]]
     sweep: dict[str, Any]
+    base: ExperimentConfig
 
     @property
     def success_bound(self) -> float:
@@ -818,7 +821,7 @@ def read_sweep(path: str | Path) -> SweepData:
                        for c in paper_order(k for k in g if isinstance(g[k], h5py.Group))}
         return SweepData(path, _attrs(f), _strings(g["keys"]), g["values"][()], _strings(g["overrides"]),
                          g["done"][()], _strings(g["status"]), _strings(g["error"]), controllers,
-                         stored_yaml(path, f, "sweep"))
+                         stored_yaml(path, f, "sweep"), _stored_config(path, f))
 
 
 def _as_float(value: Any) -> float:
