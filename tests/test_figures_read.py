@@ -9,7 +9,12 @@ import pytest
 import yaml
 
 from underact_cli.experiment import run_experiment
-from underact_cli.figures import arm_frames, build_figure, figure_specs, sweep_figure_specs
+from underact_cli.figures import (
+    arm_frames,
+    build_figure,
+    figure_specs,
+    sweep_figure_specs,
+)
 from underact_cli.storage import read_result, read_sweep, save_simulation
 from underact_cli.sweep import load_sweep, run_sweep
 

@@ -14,7 +14,14 @@ import yaml
 
 from underact_cli.config import load_config
 from underact_cli.experiment import run_experiment
-from underact_cli.report import render, render_points, run_content, summarize, sweep_points, sweep_summary
+from underact_cli.report import (
+    render,
+    render_points,
+    run_content,
+    summarize,
+    sweep_points,
+    sweep_summary,
+)
 from underact_cli.storage import read_result, read_sweep, save_simulation
 from underact_cli.sweep import load_sweep, run_sweep
 
@@ -51,7 +58,7 @@ def test_the_papers_columns_belong_to_the_papers_experiment():
 
 @pytest.mark.slow
 def test_precision_csv_and_the_missing_paper_columns(vi_b_runs, tmp_path):
-    config, motion_plan, result = vi_b_runs
+    _, motion_plan, result = vi_b_runs
     changed = load_config(VI_B, ["controllers.el.G=0.1"])  # not the paper's experiment: no paper columns
     path = tmp_path / "vi_b.h5"
     save_simulation(path, changed, str(VI_B), motion_plan, result.plant, result.x0, list(result.runs.values()))

@@ -450,19 +450,23 @@ def export(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default
 @_one_line_errors
 def schema(kind: Annotated[str, typer.Argument(metavar="[config|sweep]",
                                                help="config (experiment configs) or sweep (sweep files).")]
-           = "config") -> None:
+           = "config",
+           table: Annotated[bool, typer.Option("--table", help="Every key with its type, default and meaning, as "
+                                               "a markdown table (docs/configs.md), instead of the JSON Schema.")]
+           = False) -> None:
     """Print the JSON Schema of experiment configs or sweep files, for editors that check YAML as it is typed.
 
     Example: underact schema config > underact-config.schema.json
     """
     import json
 
+    from .schema import key_table
     from .sweep import SweepConfig
 
     models = {"config": ExperimentConfig, "sweep": SweepConfig}
     if kind not in models:
         raise UnderactError(f"schema: expected config or sweep (got {kind!r})")
-    sys.stdout.write(json.dumps(models[kind].model_json_schema(), indent=2) + "\n")
+    sys.stdout.write(key_table(models[kind]) if table else json.dumps(models[kind].model_json_schema(), indent=2) + "\n")
 
 
 @app.command()

@@ -32,6 +32,7 @@ from .registry import CONTROLLERS, ControllerName
 from .schema import Strict
 
 InputModeName = Literal["torque", "acceleration"]
+_INPUT_MODE = "torque: u is the active joints' torques (force on a cart); acceleration: their accelerations"
 
 # -- robot -------------------------------------------------------------------
 class LinkConfig(Strict):
@@ -41,7 +42,7 @@ class LinkConfig(Strict):
     mass: PositiveFloat = Field(description="[kg]")
     com: NonNegativeFloat = Field(description="joint to centre of mass, along the link [m]")
     inertia: NonNegativeFloat = Field(description="about the centre of mass [kg m^2]")
-    joint: Literal["active", "passive"]
+    joint: Literal["active", "passive"] = Field(description="active: driven; passive: no actuator")
     viscous: NonNegativeFloat = Field(0.0, description="[N m s/rad]")
     dry: NonNegativeFloat = Field(0.0, description="Coulomb friction [N m]")
 
@@ -96,11 +97,11 @@ class _LimitsMixin(Strict):
 class PlanarArmConfig(_LimitsMixin):
     """A planar serial arm; ``links`` from base to tip."""
 
-    kind: Literal["planar_arm"]
+    kind: Literal["planar_arm"] = Field(description="a planar serial arm, relative joint angles")
     links: list[LinkConfig] = Field(min_length=2)
     friction_smoothing: PositiveFloat = Field(0.05, description="dry-friction smoothing velocity [rad/s]")
     gravity: NonNegativeFloat = Field(0.0, description="in-plane gravity [m/s^2]; 0 = horizontal plane")
-    input: InputModeName = "torque"
+    input: InputModeName = Field("torque", description=_INPUT_MODE)
     input_limit: PerActive | None = _INPUT_LIMIT
     torque_limit: PerActive | None = _TORQUE_LIMIT
 
@@ -127,19 +128,19 @@ class PlanarArmConfig(_LimitsMixin):
 class CartPoleConfig(_LimitsMixin):
     """A cart-pole; the pole angle is measured from upright."""
 
-    kind: Literal["cart_pole"]
-    cart_mass: PositiveFloat
-    pole_mass: PositiveFloat
+    kind: Literal["cart_pole"] = Field(description="a cart on a rail with a passive pendulum; q = [s, phi]")
+    cart_mass: PositiveFloat = Field(description="[kg]")
+    pole_mass: PositiveFloat = Field(description="[kg]")
     pole_com: PositiveFloat = Field(description="pivot to centre of mass [m]")
     pole_inertia: NonNegativeFloat = Field(description="about the centre of mass [kg m^2]")
     pole_length: PositiveFloat = Field(description="for drawing [m]")
-    gravity: NonNegativeFloat = 9.81
-    cart_viscous: NonNegativeFloat = 0.0
-    cart_dry: NonNegativeFloat = 0.0
-    pole_viscous: NonNegativeFloat = 0.0
-    pole_dry: NonNegativeFloat = 0.0
-    friction_smoothing: PositiveFloat = 0.05
-    input: InputModeName = "torque"
+    gravity: NonNegativeFloat = Field(9.81, description="[m/s^2]")
+    cart_viscous: NonNegativeFloat = Field(0.0, description="[N s/m]")
+    cart_dry: NonNegativeFloat = Field(0.0, description="Coulomb friction [N]")
+    pole_viscous: NonNegativeFloat = Field(0.0, description="[N m s/rad]")
+    pole_dry: NonNegativeFloat = Field(0.0, description="Coulomb friction [N m]")
+    friction_smoothing: PositiveFloat = Field(0.05, description="dry-friction smoothing velocity [m/s, rad/s]")
+    input: InputModeName = Field("torque", description=_INPUT_MODE)
     input_limit: PerActive | None = _INPUT_LIMIT
     torque_limit: PerActive | None = _TORQUE_LIMIT
 
@@ -159,18 +160,18 @@ RobotConfig = Annotated[Union[PlanarArmConfig, CartPoleConfig], Field(discrimina
 class MotionConfig(Strict):
     """Rest-to-rest motion; angles in degrees (the cart position in metres)."""
 
-    start: list[float]
-    goal: list[float]
+    start: list[float] = Field(description="rest position per joint [deg; m for a cart]")
+    goal: list[float] = Field(description="rest position to reach at m T [deg; m for a cart]")
 
 
 class TimingConfig(Strict):
     """``T`` [s], ``m``, ``a``, ``m_S`` (DESIGN.md section 1) and RK4 substeps per ``T_S``."""
 
     T: float = Field(ge=1e-6, le=1e4, description="feedforward sample time [s], from 1 us to 10^4 s")
-    m: PositiveInt
-    a: PositiveInt = 1
-    m_S: PositiveInt
-    substeps: PositiveInt = 4
+    m: PositiveInt = Field(description="feedforward values: the motion lasts m T")
+    a: PositiveInt = Field(1, description="controller sub-intervals per T, each T / a")
+    m_S: PositiveInt = Field(description="controller samples per sub-interval: T_S = T / (a m_S)")
+    substeps: PositiveInt = Field(4, description="RK4 steps per T_S in the controller's model")
 
 
 #: The controllers' settings, one section per controller of the registry that has settings
@@ -194,12 +195,13 @@ class PlanningConfig(Strict):
     solver: Literal["lm", "ipopt"] = Field("lm", description="lm: the Levenberg-Marquardt planner with its "
                                            "searches; ipopt: IPOPT on the multiple-shooting problem from the "
                                            "same first starts (needs the casadi extra)")
-    tolerance: PositiveFloat = 1e-10
-    max_iterations: PositiveInt = 200
-    random_starts: int = Field(6, ge=0)
+    tolerance: PositiveFloat = Field(1e-10, description="terminal residual ||x(mT) - x_goal|| that counts as reached")
+    max_iterations: PositiveInt = Field(200, description="most LM iterations per attempt")
+    random_starts: int = Field(6, ge=0, description="attempts from random starts besides the first ones")
     seed: int = Field(0, ge=0, description="seed of the random starts")
-    start_scale: PositiveFloat | None = None
-    continuation_stages: PositiveInt = 6
+    start_scale: PositiveFloat | None = Field(None, description="scale of the random starts [input units]; "
+                                               "none: from the motion")
+    continuation_stages: PositiveInt = Field(6, description="stages of the goal and dry-friction continuation")
     stall_window: PositiveInt = Field(25, description="iterations over which a stalled attempt is detected")
     stall_decrease: float = Field(1e-3, ge=0, lt=1, description="least relative residual decrease in that "
                                   "window; 0 never stops an attempt as stalled")
@@ -228,12 +230,13 @@ PerLink = float | list[float]
 class ParameterChange(Strict):
     """Per-parameter factors (``scale``) or additions (``offset``); a number applies to every link."""
 
-    mass: PerLink | None = None
-    inertia: PerLink | None = None
-    length: PerLink | None = None
-    com: PerLink | None = None
-    viscous: PerLink | None = None
-    dry: PerLink | None = None
+    mass: PerLink | None = Field(None, description="scale: factor; offset: addition [kg]")
+    inertia: PerLink | None = Field(None, description="scale: factor; offset: addition [kg m^2]")
+    length: PerLink | None = Field(None, description="scale: factor; offset: addition [m]")
+    com: PerLink | None = Field(None, description="scale: factor; offset: addition [m]")
+    viscous: PerLink | None = Field(None, description="scale: factor; offset: addition [N m s/rad; N s/m]")
+    dry: PerLink | None = Field(None, description="scale: factor; offset: addition [N m; N]; an offset gives the "
+                                                  "plant dry friction the model lacks")
 
 
 class PlantConfig(Strict):
@@ -255,17 +258,19 @@ class PerturbationsConfig(Strict):
     """Initial errors, plant mismatch, measurement noise and input limits."""
 
     initial_error: list[float] | None = Field(None, description="position errors at t = 0 [deg]")
-    initial_velocity_error: list[float] | None = Field(None, description="[deg/s]")
+    initial_velocity_error: list[float] | None = Field(None, description="velocity errors at t = 0 [deg/s]")
     plant: PlantConfig = PlantConfig()
     noise: NoiseConfig = NoiseConfig()
-    input_limit: PositiveFloat | None = None
+    input_limit: PositiveFloat | None = Field(None, description="the plant's actuators saturate at |u| <= this, every "
+                                              "active joint [input units]; none: robot.input_limit")
     seed: int = Field(0, ge=0, description="seed of the measurement noise")
 
 
 class SimulationConfig(Strict):
     """Which controllers ``underact simulate`` runs, and when a run counts as diverged."""
 
-    controllers: list[ControllerName] = Field(default_factory=lambda: ["ff", "el", "no"], min_length=1)
+    controllers: list[ControllerName] = Field(default_factory=lambda: ["ff", "el", "no"], min_length=1,
+                                              description="the controllers simulate runs, each once")
     divergence_bound: PositiveFloat = Field(180.0, description="position error beyond which a run diverged [deg]")
     success_bound: PositiveFloat = Field(2.0, description="a run reached the goal where every |final error| is "
                                                           "below this [deg; m for a cart]")
@@ -287,7 +292,7 @@ def once_each(names: list[str]) -> list[str]:
 class ReferenceConfig(Strict):
     """The paper's reported results, shown beside ours."""
 
-    source: str
+    source: str = Field(description="where in the paper")
     final_errors: dict[ControllerName, list[float]] = Field(description="final error per joint [deg]")
 
 
@@ -303,7 +308,7 @@ class ExperimentConfig(Strict):
     """One experiment: robot, motion, timing, controllers and perturbations."""
 
     name: str = Field(description="names the default outputs, results/NAME_plan.h5 and results/NAME_simulation.h5")
-    description: str = ""
+    description: str = Field("", description="free text, for the reader")
     robot: RobotConfig
     motion: MotionConfig
     timing: TimingConfig

@@ -343,9 +343,7 @@ def build_figure(spec: FigureSpec):  # -> matplotlib.figure.Figure
 
 
 def _draw_image(fig, ax, a: AxesSpec) -> None:
-    from matplotlib.colors import LogNorm, Normalize
-
-    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.colors import BoundaryNorm, ListedColormap, LogNorm, Normalize
 
     image = np.ma.masked_invalid(a.image)
     if a.categories is not None:  # two colours: 0 and 1

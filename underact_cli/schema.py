@@ -42,3 +42,103 @@ def _admits_bool(annotation: Any) -> bool:
     if args:
         return any(_admits_bool(a) for a in args if a is not type(None))
     return annotation not in (int, float) and not (isinstance(annotation, type) and issubclass(annotation, (int, float)))
+
+
+# -- the key reference (docs/configs.md) ------------------------------------------------------------
+def key_rows(model: type[BaseModel], prefix: str = "", note: str = "") -> list[tuple[str, str, str, str]]:
+    """Every key of a config model, depth first: ``(dotted key, type, default, description)``.
+
+    A list of sections is written ``key[]``; the members of a union of sections (the robot kinds) each give
+    their keys, their description prefixed by the kind.
+
+    Parameters
+    ----------
+    model : type of BaseModel
+        A config section, e.g. :class:`~underact_cli.config.ExperimentConfig`.
+    prefix : str
+        Dotted path of the section.
+    note : str
+        Prefix of each description (the union member it belongs to).
+
+    Returns
+    -------
+    list of tuple of str
+    """
+    rows = []
+    for name, field in model.model_fields.items():
+        key = f"{prefix}{name}"
+        sections = _sections(field.annotation)
+        if sections:
+            for suffix, section, kind in sections:
+                rows += key_rows(section, f"{key}{suffix}.", f"({kind}) " if kind else note)
+        else:
+            kind = " ".join([_type_name(field.annotation), *_bounds(field.metadata)])
+            rows.append((key, kind, _default(field), note + (field.description or "")))
+    return rows
+
+
+def _sections(annotation: Any) -> list[tuple[str, type[BaseModel], str]]:
+    """The sections a field holds: itself, each of a list, or each member of a union (with its ``kind``)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [("", annotation, "")]
+    args = [a for a in typing.get_args(annotation) if a is not type(None)]
+    if typing.get_origin(annotation) is list and args and isinstance(args[0], type) and issubclass(args[0], BaseModel):
+        return [("[]", args[0], "")]
+    members = [a for a in args if isinstance(a, type) and issubclass(a, BaseModel)]
+    if len(members) == 1:  # an optional section
+        return [("", members[0], "")]
+    if len(members) > 1:
+        return [("", m, str(typing.get_args(m.model_fields["kind"].annotation)[0])) for m in members]
+    return []
+
+
+def _type_name(annotation: Any) -> str:
+    """A field's type in words: ``number > 0``, ``list of number``, ``torque | acceleration``."""
+    origin, args = typing.get_origin(annotation), typing.get_args(annotation)
+    if origin is typing.Literal:
+        return " | ".join(str(a) for a in args)
+    if origin is typing.Annotated:
+        return " ".join([_type_name(args[0]), *_bounds(annotation.__metadata__)])
+    if origin is list:
+        return f"list of {_type_name(args[0])}" if args else "list"
+    if origin is dict:
+        return f"mapping of {_type_name(args[0])} to {_type_name(args[1])}"
+    if origin is tuple:
+        return f"pair of {_type_name(args[0])}" if len(args) == 2 and args[0] == args[1] else "tuple"
+    if annotation is typing.Any:
+        return "any"
+    if args:  # a union
+        return " or ".join(_type_name(a) for a in args if a is not type(None)) + (
+            " or none" if type(None) in args else "")
+    return {float: "number", int: "integer", bool: "true | false", str: "text"}.get(annotation, str(annotation))
+
+
+def _bounds(metadata: list[Any]) -> list[str]:
+    """``> 0``, ``>= 1e-06`` ... of a field's constraints."""
+    return [f"{op} {getattr(m, attr)}" for m in metadata
+            for attr, op in (("gt", ">"), ("ge", ">="), ("lt", "<"), ("le", "<="), ("min_length", "at least"))
+            if getattr(m, attr, None) is not None]
+
+
+def _default(field: Any) -> str:
+    from pydantic_core import PydanticUndefined
+
+    if field.default_factory is not None:
+        value = field.default_factory()
+    elif field.default is PydanticUndefined:
+        return "required"
+    else:
+        value = field.default
+    if isinstance(value, BaseModel):
+        return ""
+    return "none" if value is None else str(value).lower() if isinstance(value, bool) else str(value)
+
+
+def key_table(model: type[BaseModel]) -> str:
+    """:func:`key_rows` as a markdown table."""
+    lines = ["| key | type | default | meaning |", "|---|---|---|---|"]
+    for key, kind, default, description in key_rows(model):
+        cells = [f"`{key}`", kind, f"`{default}`" if default else "", description]
+        lines.append("| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |")
+    return "\n".join(lines) + "\n"
+

@@ -32,17 +32,17 @@ from ..schema import Strict
 class Range(Strict):
     """``num`` values from ``start`` to ``stop`` (both included)."""
 
-    start: float
-    stop: float
-    num: PositiveInt
+    start: float = Field(description="first value")
+    stop: float = Field(description="last value")
+    num: PositiveInt = Field(description="number of values")
 
 
 class Axis(Strict):
     """One grid axis: a dotted config key and its values (exactly one way of giving them)."""
 
-    key: str
-    values: list[Any] | None = None
-    linspace: Range | None = None
+    key: str = Field(description="a dotted config key, e.g. perturbations.initial_error.1")
+    values: list[Any] | None = Field(None, description="the values, as listed")
+    linspace: Range | None = Field(None, description="evenly spaced values")
     logspace: Range | None = Field(None, description="start and stop are the values (> 0), spaced evenly in log")
 
     @model_validator(mode="after")
@@ -70,7 +70,7 @@ class Axis(Strict):
 class Distribution(Strict):
     """A dotted config key and the distribution of its random samples (exactly one)."""
 
-    key: str
+    key: str = Field(description="a dotted config key")
     uniform: tuple[float, float] | None = Field(None, description="low, high")
     normal: tuple[float, float] | None = Field(None, description="mean, standard deviation")
     log_uniform: tuple[float, float] | None = Field(None, description="low, high (> 0)")
@@ -96,9 +96,9 @@ class Distribution(Strict):
 class RandomSamples(Strict):
     """Monte Carlo: ``samples`` draws of every key, reproducible for ``seed``."""
 
-    samples: PositiveInt
-    seed: int = Field(0, ge=0)
-    keys: list[Distribution] = Field(min_length=1)
+    samples: PositiveInt = Field(description="points drawn")
+    seed: int = Field(0, ge=0, description="seed of the draws")
+    keys: list[Distribution] = Field(min_length=1, description="the keys drawn, each with its distribution")
 
 
 class Success(Strict):
@@ -110,9 +110,9 @@ class Success(Strict):
 class SweepConfig(Strict):
     """A sweep file."""
 
-    name: str
+    name: str = Field(description="names the default output, results/NAME_sweep.h5")
     base: str = Field(description="experiment config, relative to the sweep file")
-    controllers: list[ControllerName] = Field(min_length=1)
+    controllers: list[ControllerName] = Field(min_length=1, description="the controllers run at every point")
     set: list[str] = Field(default_factory=list, description="overrides applied to every point")
     axes: list[Axis] = Field(default_factory=list, description="grid: the product of all axes")
     random: RandomSamples | None = None
