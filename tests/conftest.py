@@ -116,6 +116,17 @@ def error_line(proc: subprocess.CompletedProcess, returncode: int = 2) -> str:
     return errors[0]
 
 
+def assert_shown(cell: str, value: float, decimals: int = 2) -> None:
+    """A final error as the tables show it: to the decimals, or where that would read as zero in two
+    significant digits (never ``-0.00`` for a result of 3e-9); ``-`` where the run has none."""
+    if not np.isfinite(value):
+        assert cell == "-"
+    elif abs(value) >= 0.5 * 10.0**-decimals:
+        assert cell == f"{value:.{decimals}f}"
+    else:
+        assert float(cell) == pytest.approx(value, rel=0.05) and (value == 0 or "e" in cell), (cell, value)
+
+
 def one_line(proc: subprocess.CompletedProcess, returncode: int = 2) -> str:
     """The one line on stderr of a command that failed with ``returncode`` and no traceback."""
     lines = [line for line in proc.stderr.splitlines() if line.strip()]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import yaml
 
 from underact_cli import __version__
-from underact_cli.cli import _compiling_note
+from underact_cli.cli import _compiling_note, _sweep_status
 from underact_cli.config import load_config, validate_config
 
 from .conftest import CONFIGS, invoke, one_line
@@ -65,3 +65,14 @@ def test_a_cold_kernel_cache_is_announced(tmp_path, monkeypatch):
     (tmp_path / "sub").mkdir()
     (tmp_path / "sub" / "kernels.rollout-400.py311.nbi").write_bytes(b"")
     assert _compiling_note() == ""
+
+
+def test_a_sweep_says_it_plans_before_its_first_point(tmp_path, monkeypatch):
+    from underact_cli.sweep.runner import SweepProgress
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))  # a cold cache: said too
+    assert _sweep_status("roc (local, 2 workers)", SweepProgress(0, 121, 0)) == (
+        "roc (local, 2 workers): planning the motion: compiling the kernels first (first run on this machine only, "
+        "about 15-30 s)")
+    assert _sweep_status("roc", SweepProgress(5, 121, 0, resumed=5)).startswith("roc: planning the motion")
+    assert _sweep_status("roc", SweepProgress(6, 121, 0, resumed=5)) == "roc"

@@ -10,7 +10,15 @@ import yaml
 import underact_cli as ua
 from underact_cli.storage import save_plan
 
-from .conftest import CONFIGS, assert_one_line_error, documented_datasets, paper_plan, run_cli, shape_of
+from .conftest import (
+    CONFIGS,
+    assert_one_line_error,
+    assert_shown,
+    documented_datasets,
+    paper_plan,
+    run_cli,
+    shape_of,
+)
 
 pytestmark = pytest.mark.slow  # the command line on whole experiments
 
@@ -74,8 +82,9 @@ def test_simulation_file_matches_documented_layout_and_table(name, plan_files, t
                 continue
             np.testing.assert_allclose(final, run["x"][-1, :config.robot.n] - f["plan/x_hat"][-1, :config.robot.n])
             # the printed table shows the stored final errors in degrees
-            for value in np.degrees(final):
-                assert f"{value:.2f}" in row
+            cells = [cell.strip() for cell in row.split("│")[2:-2]]
+            for value, cell in zip(np.degrees(final), cells[::3] if config.reference else cells):
+                assert_shown(cell, value)
         kept = next(c for c in controllers if not f[f"runs/{c}"].attrs["diverged"])
         np.testing.assert_array_equal(f[f"runs/{kept}/y"][()] - f[f"runs/{kept}/x"][()], f["plant/noise"][()])
     for c, values in config.reference.final_errors.items():  # the paper's numbers beside ours

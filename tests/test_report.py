@@ -26,7 +26,14 @@ from underact_cli.registry import CONTROLLER_NAMES
 from underact_cli.report import render, summarize
 from underact_cli.storage import read_plan_file, read_result, save_plan, save_simulation
 
-from .conftest import CONFIGS, damaged_copies, one_line, paper_plan, run_cli
+from .conftest import (
+    CONFIGS,
+    assert_shown,
+    damaged_copies,
+    one_line,
+    paper_plan,
+    run_cli,
+)
 
 pytestmark = pytest.mark.slow  # the command line on whole experiments
 
@@ -80,17 +87,6 @@ def test_every_format_carries_the_stored_final_errors(simulated):
         shown = cells[::3] if config.reference else cells
         for v, cell in zip(values, shown):
             assert_shown(cell, v)
-
-
-def assert_shown(cell: str, value: float, decimals: int = 2) -> None:
-    """A final error as the tables show it: to the decimals, or where that would read as zero in two
-    significant digits (never ``-0.00`` for a result of 3e-9); ``-`` where the run has none."""
-    if not np.isfinite(value):
-        assert cell == "-"
-    elif abs(value) >= 0.5 * 10.0**-decimals:
-        assert cell == f"{value:.{decimals}f}"
-    else:
-        assert float(cell) == pytest.approx(value, rel=0.05) and (value == 0 or "e" in cell), (cell, value)
 
 
 def test_cli_report_formats_and_settings(simulated):

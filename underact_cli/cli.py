@@ -120,6 +120,11 @@ def _compiling_note() -> str:
     return ": compiling the kernels first (first run on this machine only, about 15-30 s)"
 
 
+def _sweep_status(description: str, p: Any) -> str:
+    """The sweep bar's label: before its first point ends (while the base motion is planned), says so."""
+    return description if p.done > p.resumed else f"{description}: planning the motion{_compiling_note()}"
+
+
 def _progress_line(p: Any) -> str:
     """A :class:`PlanningProgress` in one short line: the stage and its runs, the time so far, an estimate
     of the stage's rest (before a run ended: of one minimum-norm iteration), the best norm, the budget."""
@@ -185,7 +190,11 @@ def _print_plan_summary(cfg: ExperimentConfig, result: Any, out: Path) -> None:
     table = Table(title=f"plan: {cfg.name}", show_header=False)
     table.add_column(style="bold")
     table.add_column()
-    table.add_row("motion", f"{cfg.motion.start} -> {cfg.motion.goal} (deg; m for a cart), rest to rest")
+    from .report import joint_units
+
+    units = ", ".join(dict.fromkeys(joint_units(cfg)))
+    positions = (", ".join(f"{v:g}" for v in values) for values in (cfg.motion.start, cfg.motion.goal))
+    table.add_row("motion", escape(f"{next(positions)} -> {next(positions)} [{units}], rest to rest"))
     table.add_row("duration", f"m T = {t.m} x {t.T:g} s = {t.duration:g} s")
     table.add_row("sampling", f"a = {t.a}, m_S = {t.m_S}, T_S = {t.T_S:g} s, {t.n_sub_intervals} sub-intervals")
     table.add_row("terminal residual", f"{ff.residual:.3e}")
@@ -204,7 +213,7 @@ def _print_plan_summary(cfg: ExperimentConfig, result: Any, out: Path) -> None:
     table.add_row("mu_EL", f"{result.mu_EL:g}")
     n = cfg.robot.n
     error = cfg.from_si(np.abs(result.integration_error[:n]))
-    table.add_row("RK4 error at m T", f"{np.max(error):.2g} (deg; m for a cart) against {FINER}x timing.substeps")
+    table.add_row("RK4 error at m T", escape(f"{np.max(error):.2g} [{units}] against {FINER}x timing.substeps"))
     table.add_row("written", str(out))
     console.print(table)
     console.print(_solutions_table(ff, input_unit, torque_unit))
@@ -401,8 +410,7 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
     def update(p: Any) -> None:
         if not bar.live.is_started:
             bar.start()
-        bar.update(task, description=description if p.done > p.resumed else
-                   f"{description}: planning the motion{_compiling_note()}")
+        bar.update(task, description=_sweep_status(description, p))
         if p.record is None and p.resumed:
             bar.console.print(f"resuming: {p.resumed} of {p.total} points were done; running the other "
                               f"{p.total - p.resumed}", highlight=False)

@@ -54,7 +54,7 @@ def summarize(data: ResultData) -> dict[str, Any]:
     """
     cfg, p = data.config, data.plan_attrs
     el, no, pert = cfg.controllers.el, cfg.controllers.no, cfg.perturbations
-    units = ", ".join(dict.fromkeys(_units(cfg)))
+    units = ", ".join(dict.fromkeys(joint_units(cfg)))
     out: dict[str, Any] = {
         "experiment": {"name": cfg.name, "file": str(data.path), "kind": data.kind,
                        "created_utc": data.attrs.get("created_utc"),
@@ -116,7 +116,7 @@ def _outcome(cfg: ExperimentConfig, run: RunResult) -> str:
     return "reached" if np.all(np.abs(cfg.from_si(run.final_error)) < cfg.simulation.success_bound) else "missed"
 
 
-def _units(cfg: ExperimentConfig) -> list[str]:
+def joint_units(cfg: ExperimentConfig) -> list[str]:
     """Each joint's unit in the config and the tables: deg, or m for a cart."""
     return ["deg" if a else "m" for a in cfg.build_robot().coordinate_is_angle]
 
@@ -135,7 +135,7 @@ def _active(cfg: ExperimentConfig) -> list[int]:
 
 
 def _final_errors(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> list[dict[str, Any]]:
-    unit = _units(cfg)
+    unit = joint_units(cfg)
     ref = cfg.reference.final_errors if cfg.reference else {}
     rows = []
     for name, run in runs.items():
