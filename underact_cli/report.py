@@ -23,7 +23,7 @@ from rich.table import Table
 from rich.text import Text
 
 from .config import ExperimentConfig
-from .core.simulation import RunResult, solver_statistics
+from .core.simulation import RunResult, reached, solver_statistics
 from .registry import CONTROLLERS
 from .storage import ResultData, SweepData
 
@@ -113,7 +113,7 @@ def _outcome(cfg: ExperimentConfig, run: RunResult) -> str:
     """``reached`` (every |final error| below ``simulation.success_bound``), ``missed`` or ``diverged``."""
     if run.diverged:
         return "diverged"
-    return "reached" if np.all(np.abs(cfg.from_si(run.final_error)) < cfg.simulation.success_bound) else "missed"
+    return "reached" if reached(cfg.from_si(run.final_error), cfg.simulation.success_bound) else "missed"
 
 
 def joint_units(cfg: ExperimentConfig) -> list[str]:

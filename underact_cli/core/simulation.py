@@ -123,6 +123,24 @@ def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
                      controller.statistics(), time.perf_counter() - t_start, controller.clipped)
 
 
+def reached(final_error: Array, bound: float) -> bool:
+    """Whether a run ended within ``bound`` on every coordinate, ``|e_i| < bound`` (False without a final error:
+    a diverged run's is NaN).
+
+    Parameters
+    ----------
+    final_error : ndarray, shape (n,)
+        The final errors, in the unit of ``bound``.
+    bound : float
+        The success bound.
+
+    Returns
+    -------
+    bool
+    """
+    return bool(np.all(np.abs(final_error) < bound))
+
+
 def solver_statistics(statistics: dict[str, Array], T_S: float) -> dict[str, Any]:
     """Summary of an online controller's per-sample statistics over the samples it ran.
 

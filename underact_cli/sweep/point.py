@@ -16,12 +16,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 
 from ..config import ExperimentConfig
 from ..core.feedforward import FeedforwardPlan
 from ..core.motion_plan import MotionPlan
-from ..core.simulation import solver_statistics
+from ..core.simulation import reached, solver_statistics
 from ..errors import PlanningError, UnderactError
 from ..experiment import motion_key, plan, run_experiment
 from ..registry import CONTROLLERS
@@ -131,7 +130,7 @@ def run_point(job: PointJob, index: int, base: BaseMotion | None = None) -> dict
         for name, run in result.runs.items():
             errors = config.from_si(run.final_error)
             rec: dict[str, Any] = {"final_error": errors, "diverged": run.diverged,
-                                   "success": bool(not run.diverged and np.all(np.abs(errors) < job.success_bound))}
+                                   "success": not run.diverged and reached(errors, job.success_bound)}
             if CONTROLLERS[name].online:
                 stats = solver_statistics(run.statistics, config.build_timing().T_S)
                 rec.update({k: stats[k] for k in SWEEP_SOLVER_STATISTICS})
