@@ -274,3 +274,28 @@ def _children(pid: int) -> list[int]:
         if os.path.exists(path):
             found += [int(c) for c in open(path).read().split()]
     return found
+
+
+def test_the_pools_exit_handler_on_a_closed_pipe_prints_nothing(monkeypatch):
+    """After an interrupt, Python 3.11's exit handler of the process pools can wake a pool thread whose pipe is
+    already closed (EBADF, printed as "Exception ignored in: <module 'threading'>" with a traceback): dropped.
+    The same error anywhere else is still reported."""
+    import types
+
+    def unraisable_from(module: str) -> types.SimpleNamespace:
+        namespace = {"__name__": module}
+        exec("def _python_exit():\n    raise OSError(9, 'Bad file descriptor')", namespace)  # noqa: S102
+        try:
+            namespace["_python_exit"]()
+        except OSError as exc:
+            return types.SimpleNamespace(exc_type=OSError, exc_value=exc, exc_traceback=exc.__traceback__,
+                                         err_msg=None, object=threading)
+        raise AssertionError("did not raise")
+
+    reported: list[types.SimpleNamespace] = []
+    monkeypatch.setattr(sys, "__unraisablehook__", reported.append)  # what Python would print
+    reraise_lost_interrupts(unraisable_from("concurrent.futures.process"))
+    assert reported == []
+    elsewhere = unraisable_from("somewhere.else")
+    reraise_lost_interrupts(elsewhere)
+    assert reported == [elsewhere]

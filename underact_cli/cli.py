@@ -567,8 +567,10 @@ def _interrupt(signum: int, frame: Any) -> None:
 def reraise_lost_interrupts(unraisable: Any) -> None:
     """``sys.unraisablehook``: an interrupt that landed in a finalizer (a ``__del__``, a weakref callback),
     where Python can only print it and go on, is signalled again a moment later (from a thread: signalled
-    here, it would land in this hook), to land in the code that runs next; anything else is reported as
-    Python does."""
+    here, it would land in this hook), to land in the code that runs next. The process pools' exit handler
+    waking a pool thread whose pipe an interrupt has already closed (an ``OSError`` at interpreter shutdown,
+    a race in Python 3.11's ``concurrent.futures`` that 3.12 guards) is dropped: the interrupt was reported.
+    Anything else is reported as Python does."""
     import os
     import signal
     import threading
@@ -578,7 +580,22 @@ def reraise_lost_interrupts(unraisable: Any) -> None:
         timer.daemon = True  # never holds up the exit
         timer.start()
         return
+    if _in_pool_exit_handler(unraisable):
+        return
     sys.__unraisablehook__(unraisable)
+
+
+def _in_pool_exit_handler(unraisable: Any) -> bool:
+    """Whether an unraisable ``OSError`` came from ``concurrent.futures.process._python_exit``."""
+    if unraisable.exc_type is None or not issubclass(unraisable.exc_type, OSError):
+        return False
+    tb = unraisable.exc_traceback
+    while tb is not None:
+        frame = tb.tb_frame
+        if frame.f_code.co_name == "_python_exit" and frame.f_globals.get("__name__") == "concurrent.futures.process":
+            return True
+        tb = tb.tb_next
+    return False
 
 
 #: Seconds after which an interrupt lost in a finalizer is signalled again.
