@@ -568,6 +568,9 @@ class StoredMotion:
         The tracking gains ``R_j``, one per sub-interval.
     limits : InputLimits
         The actuator limits the motion was planned within.
+    runs : dict of str to (ndarray (N + 1, 2n), ndarray (N, n_u))
+        A simulation file's measurements ``y`` and inputs ``u`` by controller, in the registry's order
+        (empty for a plan file).
     """
 
     config: ExperimentConfig
@@ -575,10 +578,12 @@ class StoredMotion:
     x_hat: Array
     R: Array
     limits: InputLimits
+    runs: dict[str, tuple[Array, Array]]
 
 
 def read_motion(path: str | Path) -> StoredMotion:
-    """The feedforward, ideal states, gains and limits of a plan or simulation file.
+    """The feedforward, ideal states, gains and limits of a plan or simulation file, and its runs' measurements
+    and inputs.
 
     Parameters
     ----------
@@ -598,11 +603,13 @@ def read_motion(path: str | Path) -> StoredMotion:
     with _reading(path, ("plan", "simulation")) as f:
         config = _stored_config(path, f)
         t, n_u, nx = config.build_timing(), config.robot.n_active, 2 * config.robot.n
-        shapes = {k: v for k, v in _result_shapes(path, f, config).items() if k in ("plan/u_samples", "plan/x_hat")}
+        shapes = {k: v for k, v in _result_shapes(path, f, config).items()
+                  if k in ("plan/u_samples", "plan/x_hat") or k.endswith(("/y", "/u"))}
         _check_shapes(path, f, shapes | {"gains/R": (t.n_sub_intervals, t.m_S * n_u, nx)})
         plan = f["plan"]
         limits = InputLimits(_limit_from_attr(plan.attrs.get("input_limit", np.nan)))
-        return StoredMotion(config, plan["u_samples"][()], plan["x_hat"][()], f["gains/R"][()], limits)
+        runs = {c: (f["runs"][c]["y"][()], f["runs"][c]["u"][()]) for c in paper_order(f["runs"] if "runs" in f else [])}
+        return StoredMotion(config, plan["u_samples"][()], plan["x_hat"][()], f["gains/R"][()], limits, runs)
 
 
 # -- sweep files --------------------------------------------------------------------------

@@ -19,7 +19,6 @@ from ..storage import (
     atomic_path,
     check_output,
     read_motion,
-    read_result,
     result_kind,
     write_durably,
 )
@@ -72,9 +71,7 @@ def export_controller(result: str | Path, fmt: str, out_dir: str | Path, overwri
     if fmt == "json":
         texts = render_json(tables)
     else:
-        runs = ({c: (run.y, run.u) for c, run in read_result(result).runs.items()} if kind == "simulation"
-                else None)
-        texts = render_c(tables, runs)
+        texts = render_c(tables, motion.runs)
     existing = [name for name in texts if (out_dir / name).exists()]
     if existing and not overwrite:
         raise OutputError(f"{out_dir / existing[0]}: exists; pass --overwrite to replace the export")
