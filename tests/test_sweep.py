@@ -325,6 +325,11 @@ def _datasets(path: Path) -> dict[str, np.ndarray]:
         return out
 
 
+#: A point's datasets that differ between two runs of it: its process, its wall time, and the deadline misses
+#: that follow from its compute times (a sample over T_S on a loaded machine).
+RUN_DEPENDENT = ("pid", "wall_time", "deadline_misses")
+
+
 def test_resume_from_a_file_without_journal_runs_only_its_missing_points(tmp_path):
     from underact_cli.storage import save_sweep
     from underact_cli.sweep.runner import header
@@ -343,8 +348,7 @@ def test_resume_from_a_file_without_journal_runs_only_its_missing_points(tmp_pat
     a, b = _datasets(ref), _datasets(out)
     assert a.keys() == b.keys() and any(k.startswith("signals/") for k in a)
     for k in a:
-        if k in ("sweep", "config") or k.startswith("points/") and k.split("/")[-1] in ("pid", "wall_time") \
-                or "compute" in k:
+        if k in ("sweep", "config") or k.split("/")[-1] in RUN_DEPENDENT or "compute" in k:
             continue  # what differs between two runs of the same points: process and timing
         np.testing.assert_array_equal(b[k], a[k], err_msg=k)
     np.testing.assert_array_equal(b["points/pid"][[0, 2]], a["points/pid"][[0, 2]])  # kept, not rerun
