@@ -22,8 +22,8 @@ OUTPUT_BLOCKS = [(page, i) for page in doc_outputs.PAGES for i in range(len(doc_
 @pytest.mark.parametrize("page, index", OUTPUT_BLOCKS, ids=lambda v: v.name if hasattr(v, "name") else str(v))
 def test_an_output_block_is_what_its_commands_print(page, index):
     block = doc_outputs.blocks(page)[index]
-    assert doc_outputs.masked(doc_outputs.run(block)) == doc_outputs.masked(block), (
-        f"{page.name}: output block {index} is stale; python -m tests.doc_outputs rewrites it")
+    stale = doc_outputs.differences(doc_outputs.run(block), block)
+    assert not stale, f"{page.name}: output block {index} is stale ({stale}); python -m tests.doc_outputs rewrites it"
 
 
 def test_the_config_key_reference_is_the_schemas():
