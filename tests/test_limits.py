@@ -11,7 +11,8 @@ import pytest
 
 import underact_cli as ua
 from underact_cli.core.discretization import DiscreteModel
-from underact_cli.core.feedforward import implied_torque_sensitivities, implied_torques
+from underact_cli.core.feedforward import (KKT_TOLERANCE, LimitedProblem, PlanningSettings,
+                                           implied_torque_sensitivities, implied_torques, stationarity)
 from underact_cli.core.limits import InputLimits
 from underact_cli.experiment import run_experiment
 from underact_cli.storage import read_plan_file, read_result
@@ -38,6 +39,32 @@ def test_limits_saturate_per_joint_and_measure_the_excess():
         InputLimits(np.array([1.0, 0.0]))
 
 
+def kkt_residual(config, x0, u) -> tuple[float, float]:
+    """How far ``u`` is from a KKT point of ``min ||u||^2`` s.t. the terminal constraint and the config's limits,
+    measured here: ``||u + G^T lambda|| / ||u||`` in least squares, ``G`` the rows of ``S`` and the signed
+    gradients of the bounds ``u`` is at (its torques recomputed by the Python model along its trajectory), and the
+    least multiplier of those bounds (>= 0 where they push inward)."""
+    robot, timing, limits = config.build_robot(), config.build_timing(), config.build_limits()
+    model = DiscreteModel(robot, timing.T_S, timing.substeps)
+    _, _, S = model.rollout(x0, u, timing.samples_per_T)
+    rows = [S]
+    if limits.input is not None:
+        flat, bound = u.ravel(), np.tile(limits.input, len(u))
+        at = np.flatnonzero(np.abs(flat) >= bound * (1 - 1e-9))
+        rows.append(np.sign(flat[at])[:, None] * np.eye(flat.size)[at])
+    if limits.torque is not None:
+        samples = timing.hold(u)
+        tau = implied_torques(robot, model.trajectory(x0, samples), samples).ravel()
+        _, dtau = implied_torque_sensitivities(robot, model, x0, u, timing.samples_per_T)
+        at = np.flatnonzero(np.abs(tau) >= np.tile(limits.torque, tau.size // robot.n_u) * (1 - 1e-7))
+        rows.append(np.sign(tau[at])[:, None] * dtau.reshape(-1, u.size)[at])
+    G = np.vstack(rows)
+    multipliers, *_ = np.linalg.lstsq(G.T, -u.ravel(), rcond=None)  # u + S^T lambda + sum nu_i s_i grad_i = 0
+    pushes = multipliers[S.shape[0]:]
+    return (float(np.linalg.norm(u.ravel() + G.T @ multipliers) / np.linalg.norm(u)),
+            float(pushes.min()) if pushes.size else np.inf)
+
+
 @pytest.mark.slow
 def test_a_binding_limit_gives_a_kkt_point_of_the_limited_problem():
     """VI-B's least-norm plan peaks at 6.70 rad/s^2; within 6.6 the plan is at the bound and satisfies the KKT
@@ -50,14 +77,8 @@ def test_a_binding_limit_gives_a_kkt_point_of_the_limited_problem():
     assert np.max(np.abs(u)) <= 6.6 and np.max(np.abs(u)) == pytest.approx(6.6, rel=1e-12)
     assert plan.feedforward.residual < 1e-10
     assert np.linalg.norm(u) >= np.linalg.norm(free.u_hat) * (1 - 1e-12)
-    robot, timing = config.build_robot(), config.build_timing()
-    model = DiscreteModel(robot, timing.T_S, timing.substeps)
-    _, _, S = model.rollout(plan.feedforward.x_start, plan.u_hat, timing.samples_per_T)
-    active = np.flatnonzero(np.abs(u) >= 6.6 * (1 - 1e-9))
-    G = np.vstack([S, np.sign(u[active])[:, None] * np.eye(u.size)[active]])
-    multipliers, *_ = np.linalg.lstsq(G.T, -u, rcond=None)  # u + S^T lambda + sum nu_i sign(u_i) e_i = 0
-    assert np.linalg.norm(u + G.T @ multipliers) <= 1e-8 * np.linalg.norm(u)
-    assert np.all(multipliers[S.shape[0]:] >= -1e-8)  # the bounds push inward
+    residual, least_multiplier = kkt_residual(config, plan.feedforward.x_start, plan.u_hat)
+    assert residual <= 1e-8 and least_multiplier >= -1e-8  # the bounds push inward
     assert plan.feedforward.stationarity <= 1e-8
 
 
@@ -181,13 +202,8 @@ def test_a_binding_torque_limit_holds_at_every_sample_at_a_kkt_point():
     assert free.feedforward.solutions[0].peak_torque > 2.5
     assert np.max(np.abs(tau)) <= 2.0 * (1 + 1e-9) and np.max(np.abs(tau)) == pytest.approx(2.0, rel=1e-9)
     assert plan.feedforward.residual < 1e-10 and np.linalg.norm(u) > np.linalg.norm(free.u_hat)
-    _, _, S = model.rollout(x0, u, timing.samples_per_T)
-    _, dtau = implied_torque_sensitivities(robot, model, x0, u, timing.samples_per_T)
-    active = np.abs(tau[:, 0]) >= 2.0 * (1 - 1e-7)
-    G = np.vstack([S, np.sign(tau[active, 0])[:, None] * dtau[active, 0]])
-    multipliers, *_ = np.linalg.lstsq(G.T, -u.ravel(), rcond=None)
-    assert np.linalg.norm(u.ravel() + G.T @ multipliers) <= 1e-8 * np.linalg.norm(u)
-    assert np.all(multipliers[S.shape[0]:] >= -1e-8)  # the bounds push inward
+    residual, least_multiplier = kkt_residual(config, x0, u)
+    assert residual <= 1e-8 and least_multiplier >= -1e-8  # the bounds push inward
     assert plan.feedforward.stationarity <= 1e-8
     np.testing.assert_array_equal(plan.feedforward.limits.torque, [2.0])
 
@@ -205,3 +221,30 @@ def test_a_torque_limit_too_low_fails_naming_it_and_is_stored_when_it_holds(tmp_
     stored = read_plan_file(out).feedforward
     np.testing.assert_array_equal(stored.limits.torque, [3.0])
     assert stored.strategy == "local solution 1, within the limits"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("limit", ["robot.torque_limit=2", "robot.input_limit=6.6"])
+def test_the_limited_problem_ends_at_a_kkt_point_from_starts_a_rounding_apart(limit):
+    """Where SLSQP stops turns on the last bits of its start (and of the processor's arithmetic); the Newton
+    iterations on its active set take every end to a KKT point all the same: from the least-norm solution without
+    the limits perturbed by 1e-12 (relative), ten times, each end keeps the limits at the terminal tolerance,
+    at a KKT point measured here, with the planner's stationarity below its KKT tolerance, at one norm."""
+    _, free = vi_b()
+    config, _ = vi_b(limit)
+    robot, timing, limits = config.build_robot(), config.build_timing(), config.build_limits()
+    model = DiscreteModel(robot, timing.T_S, timing.substeps)
+    start = free.feedforward
+    problem = LimitedProblem(robot, model, timing.samples_per_T, start.x_start, start.x_goal, limits,
+                             PlanningSettings())
+    u0 = start.solutions[0].u
+    rng = np.random.default_rng(7)
+    norms = []
+    for _ in range(10):
+        end = problem.solve(u0 * (1 + 1e-12 * rng.standard_normal(u0.shape)))
+        assert end is not None and problem.keeps(end.u) and end.residual < 1e-10
+        residual, least_multiplier = kkt_residual(config, start.x_start, end.u)
+        assert residual <= 1e-8 and least_multiplier >= -1e-8
+        assert stationarity(np.vstack([end.S, problem.active_rows(end.u)]), end.u) <= KKT_TOLERANCE
+        norms.append(np.linalg.norm(end.u))
+    assert np.ptp(norms) <= 1e-10 * norms[0]

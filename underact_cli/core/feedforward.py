@@ -31,6 +31,7 @@ solves the limited problem from them (:func:`_within_limits`).
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -335,7 +336,8 @@ class FeedforwardPlan:
 
 @dataclass
 class _Iterate:
-    """An input sequence with its terminal error and Jacobian."""
+    """An input sequence with the values ``e`` of the constraints ``e(u) = 0`` there and their Jacobian ``S``
+    (the terminal error and ``S`` of eq. (3); with actuator limits also the bounds the sequence is at)."""
 
     u: Array
     e: Array
@@ -346,7 +348,12 @@ class _Iterate:
         return float(np.linalg.norm(self.e))
 
 
+#: The constraints of a minimum-norm problem at an input sequence (None where they cannot be evaluated).
+Constraints = Callable[[Array], "_Iterate | None"]
+
+
 def _evaluate(model: DiscreteModel, block_len: int, x0: Array, goal: Array, u: Array) -> _Iterate | None:
+    """The terminal constraint ``f^[m](x0, u) - goal`` and ``S`` at ``u`` (None where the rollout fails)."""
     try:
         xm, _, S = model.rollout(x0, u, block_len)
     except RolloutError:
@@ -394,7 +401,7 @@ def _min_norm_solve(model: DiscreteModel, block_len: int, x0: Array, goal: Array
         return Attempt(strategy, u0, np.inf, 0, False, np.nan)
     cur, iterations = _feasibility(model, block_len, x0, goal, cur, settings, settings.max_iterations)
     if cur.residual < settings.tolerance:
-        cur, kkt_iterations = _kkt_point(model, block_len, x0, goal, cur, settings)
+        cur, kkt_iterations = _kkt_point(functools.partial(_evaluate, model, block_len, x0, goal), cur, settings)
         iterations += kkt_iterations
     converged = cur.residual < settings.tolerance
     return Attempt(strategy, cur.u, cur.residual, iterations, converged, stationarity(cur.S, cur.u))
@@ -422,24 +429,22 @@ def stationarity(S: Array, u: Array) -> float:
     return float(np.linalg.norm(u - np.linalg.pinv(S) @ (S @ u)) / max(np.linalg.norm(u), 1e-300))
 
 
-def _project(model: DiscreteModel, block_len: int, x0: Array, goal: Array, it: _Iterate,
-             tolerance: float) -> _Iterate | None:
-    """Back onto the solution set ``f^[m](x_0, u) = x_goal`` by minimum-norm Newton corrections
+def _project(evaluate: Constraints, it: _Iterate, tolerance: float) -> _Iterate | None:
+    """Back onto the solution set ``e(u) = 0`` (``f^[m](x_0, u) = x_goal``) by minimum-norm Newton corrections
     ``u <- u - S^+ e`` (quadratic near it); None if they do not get there."""
     for _ in range(_PROJECTION_STEPS):
         if it.residual < tolerance:
             return it
         step = np.linalg.lstsq(it.S, it.e, rcond=None)[0]
-        new = _evaluate(model, block_len, x0, goal, it.u - step.reshape(it.u.shape))
+        new = evaluate(it.u - step.reshape(it.u.shape))
         if new is None or new.residual >= it.residual:
             return None
         it = new
     return it if it.residual < tolerance else None
 
 
-def _reduced_hessian(model: DiscreteModel, block_len: int, x0: Array, goal: Array, it: _Iterate,
-                     lam: Array, Z: Array) -> Array | None:
-    """``Z^T (I + sum_i lambda_i d^2 f_i / du^2) Z``: the Hessian of the Lagrangian on the tangent space,
+def _reduced_hessian(evaluate: Constraints, it: _Iterate, lam: Array, Z: Array) -> Array | None:
+    """``Z^T (I + sum_i lambda_i d^2 e_i / du^2) Z``: the Hessian of the Lagrangian on the tangent space,
     by forward differences of its exact gradient ``u + S(u)^T lambda`` along the columns of ``Z`` (one
     rollout a column; the step balances truncation and rounding, so the Newton steps stay quadratic to
     about 1e-8)."""
@@ -447,7 +452,7 @@ def _reduced_hessian(model: DiscreteModel, block_len: int, x0: Array, goal: Arra
     h = _HESSIAN_STEP * max(1.0, float(np.linalg.norm(u)))
     HZ = Z.copy()
     for j in range(Z.shape[1]):
-        side = _evaluate(model, block_len, x0, goal, (u + h * Z[:, j]).reshape(it.u.shape))
+        side = evaluate((u + h * Z[:, j]).reshape(it.u.shape))
         if side is None:
             return None
         HZ[:, j] += (side.S - it.S).T @ lam / h
@@ -455,9 +460,9 @@ def _reduced_hessian(model: DiscreteModel, block_len: int, x0: Array, goal: Arra
     return 0.5 * (M + M.T)
 
 
-def _kkt_point(model: DiscreteModel, block_len: int, x0: Array, goal: Array, cur: _Iterate,
-               settings: PlanningSettings) -> tuple[_Iterate, int]:
-    """From a feasible ``cur``, a KKT point of ``min 1/2 ||u||^2 s.t. f^[m](x_0, u) = x_goal``.
+def _kkt_point(evaluate: Constraints, cur: _Iterate, settings: PlanningSettings) -> tuple[_Iterate, int]:
+    """From a feasible ``cur``, a KKT point of ``min 1/2 ||u||^2 s.t. e(u) = 0`` (``f^[m](x_0, u) = x_goal``,
+    and the active bounds of a limited problem, :meth:`LimitedProblem.polish`).
 
     Newton's method on the solution set (SQP with a second-order correction):
     the multipliers ``lambda`` solve ``u + S^T lambda = 0`` in least squares,
@@ -479,7 +484,7 @@ def _kkt_point(model: DiscreteModel, block_len: int, x0: Array, goal: Array, cur
         rank = int(np.sum(sv > sv[0] * 1e-13))
         Z = Vt[rank:].T  # null space of S: the tangent space of the solution set
         lam = -np.linalg.lstsq(cur.S.T, u, rcond=None)[0]  # multipliers: u + S^T lambda = 0
-        M = _reduced_hessian(model, block_len, x0, goal, cur, lam, Z)
+        M = _reduced_hessian(evaluate, cur, lam, Z)
         if M is None:
             break
         w, V = np.linalg.eigh(M)  # negative curvature: the step follows it with the curvature's magnitude
@@ -488,7 +493,7 @@ def _kkt_point(model: DiscreteModel, block_len: int, x0: Array, goal: Array, cur
         accepted = None
         for d in (newton, -Z @ (Z.T @ u)):  # the Newton step, else steepest descent on the solution set
             d = d * min(1.0, _MAX_STEP * float(np.linalg.norm(u)) / max(float(np.linalg.norm(d)), 1e-300))
-            accepted = _line_search(model, block_len, x0, goal, cur, d, settings.tolerance)
+            accepted = _line_search(evaluate, cur, d, settings.tolerance)
             if accepted is not None:
                 break
         if accepted is None:
@@ -497,14 +502,13 @@ def _kkt_point(model: DiscreteModel, block_len: int, x0: Array, goal: Array, cur
     return cur, iterations
 
 
-def _line_search(model: DiscreteModel, block_len: int, x0: Array, goal: Array, cur: _Iterate, d: Array,
-                 tolerance: float) -> _Iterate | None:
+def _line_search(evaluate: Constraints, cur: _Iterate, d: Array, tolerance: float) -> _Iterate | None:
     """The first of ``u + d, u + d / 2, ...`` that, projected back onto the solution set, is
     :func:`_better`; None if none of :data:`_STEP_HALVINGS` is."""
     for alpha in 0.5 ** np.arange(_STEP_HALVINGS):
-        trial = _evaluate(model, block_len, x0, goal, (cur.u.ravel() + alpha * d).reshape(cur.u.shape))
+        trial = evaluate((cur.u.ravel() + alpha * d).reshape(cur.u.shape))
         if trial is not None:
-            trial = _project(model, block_len, x0, goal, trial, tolerance)
+            trial = _project(evaluate, trial, tolerance)
         if trial is not None and _better(trial, cur):
             return trial
     return None
@@ -1014,7 +1018,7 @@ def _within_limits(robot: Robot, timing: Timing, model: DiscreteModel, plan: Fee
         When none is within the limits at the terminal tolerance.
     """
     block_len = timing.samples_per_T
-    limited = _LimitedProblem(robot, model, block_len, plan.x_start, plan.x_goal, limits)
+    limited = LimitedProblem(robot, model, block_len, plan.x_start, plan.x_goal, limits, settings)
     candidates: list[tuple[Array, str]] = []
     starts: list[tuple[Array, str]] = []
     for i, solution in enumerate(plan.solutions[:_LIMITED_STARTS]):
@@ -1059,14 +1063,15 @@ _TORQUE_SLACK = 1e-9
 _ACTIVE_INPUT, _ACTIVE_TORQUE = 1e-9, 1e-7
 
 
-class _LimitedProblem:
+class LimitedProblem:
     """``min 1/2 ||u||^2`` s.t. ``f^[m](x_0, u) = x_goal``, the input bounds and, where set, the torque
-    bounds at every sample: its constraints with their exact derivatives, and SLSQP on it."""
+    bounds at every sample: its constraints with their exact derivatives, SLSQP on it, and Newton's method on
+    the active set where SLSQP ends."""
 
     def __init__(self, robot: Robot, model: DiscreteModel, block_len: int, x0: Array, goal: Array,
-                 limits: InputLimits) -> None:
-        self.robot, self.model, self.block_len, self.x0, self.goal, self.limits = \
-            robot, model, block_len, x0, goal, limits
+                 limits: InputLimits, settings: PlanningSettings) -> None:
+        self.robot, self.model, self.block_len, self.x0, self.goal, self.limits, self.settings = \
+            robot, model, block_len, x0, goal, limits, settings
         self._cache: dict[tuple[str, bytes], Any] = {}
 
     def _once(self, what: str, v: Array, compute: Callable[[], Any]) -> Any:
@@ -1101,20 +1106,82 @@ class _LimitedProblem:
         inputs, torque = self.excesses(u)
         return inputs <= _LIMIT_SLACK and torque <= _TORQUE_SLACK
 
+    def sides(self, u: Array) -> Array:
+        """The bounds ``u`` is at: +1 at an upper bound, -1 at a lower one, 0 within them, for each input value (in
+        the order of ``u.ravel()``) and then, with torque limits, for the torque of each sample and active joint
+        (as ``tau.ravel()``); within :data:`_ACTIVE_INPUT`, :data:`_ACTIVE_TORQUE` of a bound counts as at it."""
+        flat = u.ravel()
+        inputs = np.sign(flat) * (np.abs(flat) >= self._input_bound(u) * (1 - _ACTIVE_INPUT))
+        if self.limits.torque is None:
+            return inputs
+        tau = self.torques(u)[0].ravel()
+        return np.concatenate([inputs, np.sign(tau) * (np.abs(tau) >= self._torque_bound(tau) * (1 - _ACTIVE_TORQUE))])
+
+    def _input_bound(self, u: Array) -> Array:
+        return np.tile(self.limits.bounds(u.shape[1])[1], len(u))
+
+    def _torque_bound(self, tau: Array) -> Array:
+        assert self.limits.torque is not None
+        return np.tile(self.limits.torque, tau.size // self.limits.torque.size)
+
+    def at_bounds(self, sides: Array, u: Array) -> _Iterate | None:
+        """The terminal constraint and the bounds that ``sides`` (as :meth:`sides` gives them) marks, held as
+        equalities ``s v - bound = 0``: their values and gradients at ``u``, the bounds' rows signed so that the
+        KKT multiplier of a bound that pushes inward is positive; None where a rollout fails."""
+        flat = u.ravel()
+        on = np.flatnonzero(sides)
+        try:
+            it = self.terminal(u)
+            value, bound, grad = flat, self._input_bound(u), np.eye(flat.size)
+            if sides.size > flat.size:
+                tau, dtau = self.torques(u)
+                value, bound = np.concatenate([value, tau.ravel()]), np.concatenate([bound, self._torque_bound(tau)])
+                grad = np.vstack([grad, dtau.reshape(-1, flat.size)])
+        except RolloutError:
+            return None
+        return _Iterate(u, np.concatenate([it.e, sides[on] * value[on] - bound[on]]),
+                        np.vstack([it.S, sides[on, None] * grad[on]]))
+
     def active_rows(self, u: Array) -> Array:
         """Gradients of the bounds that ``u`` is at: with ``S`` they span the active constraints' gradients."""
-        lower, upper = self.limits.bounds(u.shape[1])
-        flat = u.ravel()
-        near = ((flat <= np.tile(lower, len(u)) * (1 - _ACTIVE_INPUT))
-                | (flat >= np.tile(upper, len(u)) * (1 - _ACTIVE_INPUT)))
-        rows = [np.eye(flat.size)[np.flatnonzero(near)]]
-        if self.limits.torque is not None:
-            tau, dtau = self.torques(u)
-            rows.append(dtau[np.abs(tau) >= self.limits.torque * (1 - _ACTIVE_TORQUE)])
-        return np.vstack(rows)
+        it = self.at_bounds(self.sides(u), u)
+        assert it is not None  # u is the end of a solve: its rollouts succeeded
+        return it.S[self.goal.size:]
+
+    def polish(self, it: _Iterate) -> _Iterate:
+        """From SLSQP's end ``it``, the KKT point of the limited problem by Newton's method on its active set.
+
+        The bounds the point is at (:meth:`sides`) are held as equalities, and :func:`_kkt_point` moves to the
+        minimum-norm point of them and the terminal constraint, to the planner's stationarity tolerance. Where a
+        bound's multiplier has the wrong sign (it pulls outward) the most negative one leaves the active set;
+        where the point crosses another bound, that one joins it; then the iterations start again, at most
+        :data:`_ACTIVE_SET_ROUNDS` times. ``it`` itself is kept where no polished point keeps the limits with
+        multipliers of the right sign.
+        """
+        u = it.u
+        released = np.zeros(self.sides(u).size, dtype=bool)  # bounds that left the active set
+        for _ in range(_ACTIVE_SET_ROUNDS):
+            sides = self.sides(u)
+            sides[released] = 0.0
+            evaluate = functools.partial(self.at_bounds, sides)
+            start = evaluate(u)
+            cur = None if start is None else _project(evaluate, start, self.settings.tolerance)
+            if cur is None:
+                break
+            cur, _ = _kkt_point(evaluate, cur, self.settings)
+            u = cur.u
+            if not self.keeps(u):
+                continue  # the bound it crossed is at the next round's active set
+            lam = -np.linalg.lstsq(cur.S.T, u.ravel(), rcond=None)[0]
+            pushes = lam[self.goal.size:]  # the bounds' multipliers
+            if pushes.size == 0 or pushes.min() >= -_MULTIPLIER_SLACK * max(1.0, float(np.max(np.abs(lam)))):
+                return self.terminal(u)
+            released[np.flatnonzero(sides)[int(np.argmin(pushes))]] = True
+        return it
 
     def solve(self, u0: Array) -> _Iterate | None:
-        """SLSQP from ``u0`` clipped to the input bounds; None if a rollout fails."""
+        """SLSQP from ``u0`` clipped to the input bounds, then Newton's method on the active set where SLSQP
+        ended (:meth:`polish`); None if a rollout fails."""
         from scipy.optimize import minimize
 
         shape = u0.shape
@@ -1136,11 +1203,17 @@ class _LimitedProblem:
         try:
             result = minimize(lambda v: 0.5 * float(v @ v), np.clip(u0.ravel(), lower, upper), jac=lambda v: v,
                               method="SLSQP", bounds=list(zip(lower, upper)), constraints=constraints,
-                              options={"ftol": 1e-16, "maxiter": _SLSQP_ITERATIONS})
-            return self.terminal(np.clip(np.asarray(result.x), lower, upper).reshape(shape))
+                              options={"ftol": _SLSQP_TOLERANCE, "maxiter": _SLSQP_ITERATIONS})
+            end = self.terminal(np.clip(np.asarray(result.x), lower, upper).reshape(shape))
         except RolloutError:
             return None
+        return self.polish(end)
 
 
-#: Iterations of SLSQP on the limited problem.
-_SLSQP_ITERATIONS = 300
+#: Iterations of SLSQP on the limited problem, and its tolerance on the objective: it has to find the active
+#: set; :meth:`LimitedProblem.polish` takes the point to the stationarity tolerance.
+_SLSQP_ITERATIONS, _SLSQP_TOLERANCE = 300, 1e-10
+#: Rounds of :meth:`LimitedProblem.polish`, each with one change of the active set.
+_ACTIVE_SET_ROUNDS = 4
+#: Most negative multiplier of an active bound, relative to the largest, that counts as zero.
+_MULTIPLIER_SLACK = 1e-8
