@@ -10,7 +10,8 @@ import underact_cli as ua
 from underact_cli.core.controllers import ShrinkingHorizonNO
 from underact_cli.core.discretization import DiscreteModel
 from underact_cli.core.plant import make_noise, perturbed_robot
-from underact_cli.experiment import build_plant, make_controller
+from underact_cli.core.simulation import solver_statistics
+from underact_cli.experiment import build_plant, initial_state, make_controller
 
 from .conftest import CONFIGS, paper_plan
 
@@ -150,13 +151,38 @@ def test_no_controller_with_large_budget_reaches_the_minimum_of_eq_20():
     m_S = plan.timing.m_S
     no = _no(plan, config, iterations=2000)
     y = plan.x_hat[0] + np.array([0.0, np.deg2rad(-0.5), 0.0, 0.0])
-    r_start = no._initial_sequence(0, y, plan.x_hat[m_S])
+    r_start = no.starts(0, y, plan.x_hat[m_S], plan.u_samples[0])[0]
     no.step(0, y)
     ref = least_squares(lambda r: no.model.rollout(y, r[:, None], jacobians=False)[0] - plan.x_hat[m_S],
                         r_start[:, 0], method="trf", xtol=1e-15, ftol=1e-15, gtol=1e-15)
     # from rest the passive error is not removable in one sub-interval: the minimum is not 0
     assert np.linalg.norm(ref.fun) > 1e-4
     assert no.statistics()["residual_after"][0] == pytest.approx(np.linalg.norm(ref.fun), rel=1e-6)
+
+
+def test_no_passes_over_a_start_without_rollout_and_counts_it():
+    """A start from which the model's rollout fails (here a non-finite sequence put before the regular ones)
+    is passed over for the next: the inputs are those of NO without it, and every sample counts the fallback."""
+    config, plan = paper_plan(VI_B)
+    regular, tampered = _no(plan, config, 10), _no(plan, config, 10)
+    starts = tampered.starts
+    tampered.starts = lambda *args: [np.full_like(starts(*args)[0], np.inf), *starts(*args)]
+    ys = plan.x_hat[:-1] + np.array([0.0, np.deg2rad(-5), 0.0, 0.0])
+    u_regular = [regular.step(k, y) for k, y in enumerate(ys)]
+    u_tampered = [tampered.step(k, y) for k, y in enumerate(ys)]
+    np.testing.assert_array_equal(u_tampered, u_regular)
+    assert np.all(tampered.statistics()["fallbacks"] == 1) and np.all(regular.statistics()["fallbacks"] == 0)
+    assert solver_statistics(tampered.statistics(), plan.timing.T_S)["fallbacks"] == len(ys)
+
+
+def test_no_without_any_usable_start_ends_the_run_as_a_divergence():
+    """Where no start has a rollout from the prediction, the simulation reports a divergence (no exception)."""
+    config, plan = paper_plan(VI_B)
+    no = _no(plan, config, 10)
+    no.starts = lambda k, x, target, u_last: [np.full((plan.timing.m_S - k % plan.timing.m_S, 1), np.nan)]
+    run = ua.simulate(plan, no, build_plant(config), initial_state(config, plan))
+    assert run.diverged and run.diverged_at == 1 and "from every start" in run.reason
+    assert np.all(np.isnan(run.final_error))
 
 
 def test_prediction_step_input_at_k_ignores_the_measurement_at_k():
@@ -242,8 +268,8 @@ def test_time_budget_cuts_the_iterations_and_the_paper_start_is_eq_19():
     p6 = _replan(cfg, VI_B)
     y = p6.x_hat[0] + np.array([0.0, np.deg2rad(-20), 0.0, 0.0])
     m_S = p6.timing.m_S
-    el = _no(p6, cfg, 10, guarded_start=False)._initial_sequence(0, y, p6.x_hat[m_S])
-    guarded = _no(p6, cfg, 10)._initial_sequence(0, y, p6.x_hat[m_S])
+    el = _no(p6, cfg, 10, guarded_start=False).starts(0, y, p6.x_hat[m_S], p6.u_samples[0])[0]
+    guarded = _no(p6, cfg, 10).starts(0, y, p6.x_hat[m_S], p6.u_samples[0])[0]
     np.testing.assert_allclose(el, p6.u_samples[:m_S] + (p6.gains[0].R @ (y - p6.x_hat[0])).reshape(m_S, -1))
     assert np.abs(el).max() > 1e3  # eq. (19) asks for thousands of rad/s^2
     np.testing.assert_array_equal(guarded, p6.u_samples[:m_S])  # u_hat is closer

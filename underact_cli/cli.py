@@ -290,7 +290,8 @@ def simulate(config: ConfigArgument, controllers: ControllersOption = None,
             continue
         console.print(f"{name.upper()}: {s['iterations_median']:.0f} {CONTROLLERS[name].iterations} per sample (max {s['iterations_max']}), "
                       f"compute {s['compute_median_ms']:.2f} ms median, {s['compute_max_ms']:.2f} ms max per "
-                      f"sample, T_S = {s['T_S_ms']:.1f} ms ({s['deadline_misses']} samples over it)")
+                      f"sample, T_S = {s['T_S_ms']:.1f} ms ({s['deadline_misses']} samples over it)"
+                      + (f"; {s['fallbacks']} samples started from a fallback" if s["fallbacks"] else ""))
     console.print(f"written {escape(str(out))}", highlight=False)
 
 

@@ -179,6 +179,13 @@ class ShrinkingHorizonNO(Controller):
     is the model's prediction (section V-B); at ``k = 0`` the robot is at rest
     before the start, so the prediction is ``y_0`` itself.
 
+    A start whose rollout from the prediction fails (the model leaves its
+    domain: a non-finite state) cannot be iterated from; the next one is taken,
+    in the order of :meth:`starts` (the regular start, then ``u_hat``, then
+    the last input held), and the statistic ``fallbacks`` counts the starts
+    passed over. Where none has a rollout, :class:`RolloutError` ends the run
+    (the simulation reports it as a divergence).
+
     Parameters
     ----------
     plan : MotionPlan
@@ -212,7 +219,7 @@ class ShrinkingHorizonNO(Controller):
         N = plan.timing.n_samples
         self._stats = {"iterations": np.zeros(N, dtype=np.int64), "residual_before": np.full(N, np.nan),
                        "residual_after": np.full(N, np.nan), "compute_time": np.full(N, np.nan),
-                       "horizon": np.zeros(N, dtype=np.int64)}
+                       "horizon": np.zeros(N, dtype=np.int64), "fallbacks": np.zeros(N, dtype=np.int64)}
         self._r = np.zeros((0, model.n_u))
         self._pending: Array | None = None
         self._warm_up()
@@ -225,28 +232,50 @@ class ShrinkingHorizonNO(Controller):
 
     def step(self, k: int, y: Array) -> Array:
         if k == 0:
-            self._pending = self._solve(0, y)
+            self._pending = self._solve(0, y, self.plan.u_samples[0])
         assert self._pending is not None
         u = self._pending
         if k + 1 < self.plan.timing.n_samples:
             # computed during [k T_S, (k+1) T_S), ready at k + 1 (section V-B)
-            self._pending = self._solve(k + 1, self.model.step(y, u))
+            self._pending = self._solve(k + 1, self.model.step(y, u), u)
         return u
 
     def statistics(self) -> dict[str, Array]:
         return self._stats
 
-    def _initial_sequence(self, k: int, x_pred: Array, target: Array) -> Array:
+    def starts(self, k: int, x_pred: Array, target: Array, u_last: Array) -> list[Array]:
+        """The sequences the iterations of sample ``k`` may start from, in the order they are tried.
+
+        First the regular start: at a sub-interval's start eq. (19) (with ``guarded_start`` eq. (19) and
+        ``u_hat``, the one of smaller predicted residual first), after it the previous solution without its
+        first element; then ``u_hat`` over the remaining horizon and ``u_last`` held over it.
+
+        Parameters
+        ----------
+        k : int
+            Controller sample.
+        x_pred : ndarray, shape (2n,)
+            The prediction ``x~_k``.
+        target : ndarray, shape (2n,)
+            ``x_hat`` at the sub-interval's end.
+        u_last : ndarray, shape (n_u,)
+            The input applied over the sample before ``k``.
+
+        Returns
+        -------
+        list of ndarray, each shape (m_S - j, n_u)
+        """
         m_S = self.plan.timing.m_S
         j, i = divmod(k, m_S)
+        u_hat = self.plan.u_samples[k:(j + 1) * m_S]
         if i > 0:
-            return self._r[1:]
-        u_hat = self.plan.u_samples[k:k + m_S]
-        delta = self.plan.gains[j].correction(x_pred, self.plan.x_hat[k])
-        r_el = u_hat + delta.reshape(m_S, -1)  # eq. (19)
-        if not self.guarded_start:
-            return r_el
-        return min((r_el, u_hat), key=lambda r: self._residual(x_pred, r, target))
+            tried = [self._r[1:], u_hat]
+        else:
+            r_el = u_hat + self.plan.gains[j].correction(x_pred, self.plan.x_hat[k]).reshape(m_S, -1)  # eq. (19)
+            tried = [r_el, u_hat]
+            if self.guarded_start and self._residual(x_pred, u_hat, target) < self._residual(x_pred, r_el, target):
+                tried.reverse()
+        return [*tried, np.tile(u_last, (len(u_hat), 1))]
 
     def _residual(self, x: Array, r: Array, target: Array) -> float:
         try:
@@ -254,15 +283,22 @@ class ShrinkingHorizonNO(Controller):
         except RolloutError:
             return np.inf
 
-    def _solve(self, k: int, x_pred: Array) -> Array:
+    def _solve(self, k: int, x_pred: Array, u_last: Array) -> Array:
         t0 = time.perf_counter()
         m_S = self.plan.timing.m_S
         target = self.plan.x_hat[(k // m_S + 1) * m_S]
-        r, res_before, res_after, tried = self._iterate(x_pred, self._initial_sequence(k, x_pred, target), target, t0)
+        for passed, start in enumerate(self.starts(k, x_pred, target, u_last)):
+            try:
+                r, res_before, res_after, tried = self._iterate(x_pred, start, target, t0)
+                break
+            except RolloutError:
+                continue  # no rollout from this start: the next one
+        else:
+            raise RolloutError(f"NO at sample {k}: the model's rollout from the prediction fails from every start")
         self._r = r
         s = self._stats
         s["iterations"][k], s["residual_before"][k], s["residual_after"][k] = tried, res_before, res_after
-        s["horizon"][k] = len(r)
+        s["horizon"][k], s["fallbacks"][k] = len(r), passed
         s["compute_time"][k] = time.perf_counter() - t0
         return r[0]
 

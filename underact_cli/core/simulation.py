@@ -161,16 +161,18 @@ def solver_statistics(statistics: dict[str, Array], T_S: float) -> dict[str, Any
         ``iterations_median``, ``iterations_max``, ``compute_median_ms``,
         ``compute_max_ms``, ``T_S_ms``, ``real_time_margin``,
         ``deadline_misses``, ``residual_after_median`` (the medians, maxima and margin NaN
-        where no sample ran).
+        where no sample ran), ``fallbacks`` (samples whose iterations started from a fallback
+        because the regular start's rollout failed, where the controller records ``fallbacks``).
     """
     done = np.isfinite(statistics["compute_time"])
     ct, it = statistics["compute_time"][done], statistics["iterations"][done]
+    fallbacks = int(np.sum(statistics["fallbacks"][done] > 0)) if "fallbacks" in statistics else 0
     if not np.any(done):  # the run diverged before its first sample
         return {"iterations_median": np.nan, "iterations_max": 0, "compute_median_ms": np.nan,
                 "compute_max_ms": np.nan, "T_S_ms": T_S * 1e3, "real_time_margin": np.nan, "deadline_misses": 0,
-                "residual_after_median": np.nan}
+                "residual_after_median": np.nan, "fallbacks": fallbacks}
     return {"iterations_median": float(np.median(it)), "iterations_max": int(np.max(it)),
             "compute_median_ms": float(np.median(ct) * 1e3), "compute_max_ms": float(np.max(ct) * 1e3),
             "T_S_ms": T_S * 1e3, "real_time_margin": float(T_S / np.max(ct)),
             "deadline_misses": int(np.sum(ct > T_S)),
-            "residual_after_median": float(np.median(statistics["residual_after"][done]))}
+            "residual_after_median": float(np.median(statistics["residual_after"][done])), "fallbacks": fallbacks}

@@ -512,36 +512,61 @@ static double predicted_residual(ua_state *s, const double *x, const double *r, 
     return rollout(x, r, len, 0, xf, &s->work) ? residual(xf, target, e) : INFINITY;
 }
 
-/* NO at sample k = j m_S + i from the prediction x~_k: minimise ||f^[m_S - i](x~_k, r) - x_hat_{(j+1) m_S}||^2
- * (eq. 20) by LM steps (eq. 15) from eq. (19) (or u_hat, whichever is closer, with the guarded start) at a
- * sub-interval start, else from the previous solution without its first element. */
-static int no_solve(ua_state *s, int k, const double *x_pred)
+/* The start `which` (0, 1, 2) of NO's sample k = j m_S + i, in the order ShrinkingHorizonNO.starts tries them:
+ * at a sub-interval start eq. (19) and u_hat (with the guarded start the one of smaller predicted residual
+ * first), else the previous solution without its first element and u_hat; then u_last held. */
+static void no_start(ua_state *s, int k, const double *x_pred, const double *target, const double *u_last,
+                     int which, double *r)
 {
-    const int j = k / UA_M_S, i = k % UA_M_S, len = UA_M_S - i;
-    const double *target = ua_x_hat[(j + 1) * UA_M_S];
-    double r[UA_M_S * UA_NU], out[3];
-    int c;
-    if (i > 0) {
-        memmove(r, s->no_r + UA_NU, (size_t)len * UA_NU * sizeof *r);
-    } else {
-        const double *u_hat = ua_u + k * UA_NU;
-        el_correction(k, x_pred, r);
-        for (c = 0; c < UA_M_S * UA_NU; ++c)
-            r[c] += u_hat[c]; /* eq. (19) */
-        if (UA_NO_GUARDED) {
-            if (predicted_residual(s, x_pred, u_hat, len, target) < predicted_residual(s, x_pred, r, len, target))
-                memcpy(r, u_hat, (size_t)len * UA_NU * sizeof *r);
-        }
+    const int i = k % UA_M_S, len = UA_M_S - i;
+    const double *u_hat = ua_u + k * UA_NU;
+    double r_el[UA_M_S * UA_NU];
+    int c, el_first = 1;
+    if (which == 2) {
+        for (c = 0; c < len * UA_NU; ++c)
+            r[c] = u_last[c % UA_NU];
+        return;
     }
-    for (c = 0; c < len * UA_NU; ++c)
-        r[c] = clip(r[c], ua_lower[c % UA_NU], ua_upper[c % UA_NU]);
-    if (!lm_solve(x_pred, r, len, target, s->no_mu, s->no_iterations, &s->work, out))
+    if (i > 0) {
+        if (which == 0)
+            memmove(r, s->no_r + UA_NU, (size_t)len * UA_NU * sizeof *r);
+        else
+            memcpy(r, u_hat, (size_t)len * UA_NU * sizeof *r);
+        return;
+    }
+    el_correction(k, x_pred, r_el);
+    for (c = 0; c < UA_M_S * UA_NU; ++c)
+        r_el[c] += u_hat[c]; /* eq. (19) */
+    if (UA_NO_GUARDED)
+        el_first = !(predicted_residual(s, x_pred, u_hat, len, target) < predicted_residual(s, x_pred, r_el, len,
+                                                                                             target));
+    memcpy(r, (which == 0) == el_first ? r_el : u_hat, (size_t)len * UA_NU * sizeof *r);
+}
+
+/* NO at sample k = j m_S + i from the prediction x~_k: minimise ||f^[m_S - i](x~_k, r) - x_hat_{(j+1) m_S}||^2
+ * (eq. 20) by LM steps (eq. 15) from the first start (no_start) whose rollout succeeds; u_last is the input
+ * applied over the sample before k. */
+static int no_solve(ua_state *s, int k, const double *x_pred, const double *u_last)
+{
+    const int i = k % UA_M_S, len = UA_M_S - i;
+    const double *target = ua_x_hat[(k / UA_M_S + 1) * UA_M_S];
+    double r[UA_M_S * UA_NU], out[3];
+    int c, which;
+    for (which = 0; which < 3; ++which) {
+        no_start(s, k, x_pred, target, u_last, which, r);
+        for (c = 0; c < len * UA_NU; ++c)
+            r[c] = clip(r[c], ua_lower[c % UA_NU], ua_upper[c % UA_NU]);
+        if (lm_solve(x_pred, r, len, target, s->no_mu, s->no_iterations, &s->work, out))
+            break;
+    }
+    if (which == 3)
         return UA_ERR_MODEL;
     memcpy(s->no_r, r, (size_t)len * UA_NU * sizeof *r);
     s->no_horizon = len;
     s->no_ready = k;
     s->no_last.k = k;
     s->no_last.horizon = len;
+    s->no_last.fallbacks = which;
     s->no_last.residual_before = out[0];
     s->no_last.residual_after = out[1];
     s->no_last.iterations = (int)out[2];
@@ -554,7 +579,7 @@ int ua_no_output(ua_state *s, int k, const double y[UA_NX], double u[UA_NU])
     if (k < 0 || k >= UA_N_SAMPLES)
         return UA_ERR_SAMPLE;
     if (k == 0) { /* at rest before the start, the prediction of y_0 is y_0 itself */
-        rc = no_solve(s, 0, y);
+        rc = no_solve(s, 0, y, ua_u);
         if (rc != UA_OK)
             return rc;
     }
@@ -578,7 +603,7 @@ int ua_no_prepare(ua_state *s)
     /* computed during [k T_S, (k+1) T_S), ready at k + 1 (section V-B): x~_{k+1} = f(y_k, u_k) */
     if (ua_predict(s, s->no_y, s->no_u, x_pred) != UA_OK)
         return UA_ERR_MODEL;
-    return no_solve(s, next, x_pred);
+    return no_solve(s, next, x_pred, s->no_u);
 }
 
 int ua_no_step(ua_state *s, int k, const double y[UA_NX], double u[UA_NU])
