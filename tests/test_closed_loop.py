@@ -175,14 +175,20 @@ def test_no_passes_over_a_start_without_rollout_and_counts_it():
     assert solver_statistics(tampered.statistics(), plan.timing.T_S)["fallbacks"] == len(ys)
 
 
-def test_no_without_any_usable_start_ends_the_run_as_a_divergence():
-    """Where no start has a rollout from the prediction, the simulation reports a divergence (no exception)."""
+def test_no_without_any_usable_start_holds_its_last_input_and_the_plant_decides():
+    """Where no start has a rollout from the prediction, NO outputs its last input again (every start passed
+    over, no iterations, infinite residuals) instead of ending the run; the simulation runs to its end or
+    reports the plant's divergence."""
     config, plan = paper_plan(VI_B)
     no = _no(plan, config, 10)
-    no.starts = lambda k, x, target, u_last: [np.full((plan.timing.m_S - k % plan.timing.m_S, 1), np.nan)]
+    no.starts = lambda k, x, target, u_last: [np.full((plan.timing.m_S - k % plan.timing.m_S, 1), np.nan)] * 2
     run = ua.simulate(plan, no, build_plant(config), initial_state(config, plan))
-    assert run.diverged and run.diverged_at == 1 and "from every start" in run.reason
-    assert np.all(np.isnan(run.final_error))
+    ran = slice(0, run.diverged_at if run.diverged else len(run.u))
+    np.testing.assert_array_equal(run.u[ran], np.broadcast_to(plan.u_samples[0], run.u[ran].shape))
+    s = no.statistics()
+    assert np.all(s["fallbacks"][ran] == 2) and np.all(s["iterations"][ran] == 0)  # both starts passed over
+    assert np.all(np.isinf(s["residual_after"][ran]))
+    assert not run.diverged or "beyond the bound" in run.reason or "non-finite" in run.reason
 
 
 def test_prediction_step_input_at_k_ignores_the_measurement_at_k():

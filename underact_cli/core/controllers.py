@@ -183,8 +183,10 @@ class ShrinkingHorizonNO(Controller):
     domain: a non-finite state) cannot be iterated from; the next one is taken,
     in the order of :meth:`starts` (the regular start, then ``u_hat``, then
     the last input held), and the statistic ``fallbacks`` counts the starts
-    passed over. Where none has a rollout, :class:`RolloutError` ends the run
-    (the simulation reports it as a divergence).
+    passed over. Where none has a rollout (all three passed over) the last
+    input is held without iterations and its residuals are infinite: the
+    controller always has an input, and a plant that runs away ends the run
+    as a divergence.
 
     Parameters
     ----------
@@ -293,8 +295,8 @@ class ShrinkingHorizonNO(Controller):
                 break
             except RolloutError:
                 continue  # no rollout from this start: the next one
-        else:
-            raise RolloutError(f"NO at sample {k}: the model's rollout from the prediction fails from every start")
+        else:  # no start has a rollout: the last input held, without iterations
+            r, res_before, res_after, tried, passed = np.tile(u_last, (len(start), 1)), np.inf, np.inf, 0, passed + 1
         self._r = r
         s = self._stats
         s["iterations"][k], s["residual_before"][k], s["residual_after"][k] = tried, res_before, res_after

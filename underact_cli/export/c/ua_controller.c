@@ -544,8 +544,8 @@ static void no_start(ua_state *s, int k, const double *x_pred, const double *tar
 }
 
 /* NO at sample k = j m_S + i from the prediction x~_k: minimise ||f^[m_S - i](x~_k, r) - x_hat_{(j+1) m_S}||^2
- * (eq. 20) by LM steps (eq. 15) from the first start (no_start) whose rollout succeeds; u_last is the input
- * applied over the sample before k. */
+ * (eq. 20) by LM steps (eq. 15) from the first start (no_start) whose rollout succeeds, else hold u_last, the
+ * input applied over the sample before k. */
 static int no_solve(ua_state *s, int k, const double *x_pred, const double *u_last)
 {
     const int i = k % UA_M_S, len = UA_M_S - i;
@@ -559,8 +559,10 @@ static int no_solve(ua_state *s, int k, const double *x_pred, const double *u_la
         if (lm_solve(x_pred, r, len, target, s->no_mu, s->no_iterations, &s->work, out))
             break;
     }
-    if (which == 3)
-        return UA_ERR_MODEL;
+    if (which == 3) { /* no start has a rollout: the last input held (r holds it), without iterations */
+        out[0] = out[1] = INFINITY;
+        out[2] = 0.0;
+    }
     memcpy(s->no_r, r, (size_t)len * UA_NU * sizeof *r);
     s->no_horizon = len;
     s->no_ready = k;

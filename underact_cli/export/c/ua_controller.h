@@ -30,8 +30,7 @@ enum {
     UA_ERR_SAMPLE = 1, /* k outside 0 .. UA_N_SAMPLES - 1 */
     UA_ERR_ORDER = 2,  /* samples out of order (EL: a sub-interval not started at its first sample;
                           NO: k is not the sample after the last, or k = 0 restarts) */
-    UA_ERR_MODEL = 3   /* NO's model failed from every start: a non-finite state, or a mass matrix not positive
-                          definite */
+    UA_ERR_MODEL = 3   /* NO's model failed: a non-finite state, or a mass matrix not positive definite */
 };
 
 /* Scratch of the model, its sensitivities and the least-squares step. */
@@ -53,7 +52,8 @@ typedef struct {
     int k;                  /* the sample solved for */
     int horizon;            /* remaining samples of the sub-interval, m_S - j */
     int iterations;         /* LM steps tried */
-    int fallbacks;          /* starts passed over because their rollout failed (0: the regular start) */
+    int fallbacks;          /* starts passed over because their rollout failed (0: the regular start; 3: none had
+                               one, the last input is held) */
     double residual_before; /* ||f^[m_S - j](x~_k, r) - x_hat_target|| at the initial value */
     double residual_after;  /* the same at the solution */
 } ua_no_statistics;
