@@ -7,7 +7,7 @@ import pytest
 from scipy.optimize import least_squares
 
 import underact_cli as ua
-from underact_cli.core.controllers import ShrinkingHorizonNO
+from underact_cli.core.controllers import Controller, ShrinkingHorizonNO
 from underact_cli.core.discretization import DiscreteModel
 from underact_cli.core.plant import make_noise, perturbed_robot
 from underact_cli.core.simulation import solver_statistics
@@ -254,6 +254,33 @@ def test_a_diverging_run_is_reported_not_raised():
     assert run.diverged and run.diverged_at > 0 and "deg" in run.reason
     assert np.all(np.isnan(run.final_error)) and np.all(np.isnan(run.x[run.diverged_at:]))
     assert np.all(np.isfinite(run.x[:run.diverged_at]))
+
+
+class _Push(Controller):
+    """``u_hat`` plus a constant: a cart pushed off its path."""
+
+    name = "push"
+
+    def __init__(self, plan: ua.MotionPlan, extra: float) -> None:
+        super().__init__(plan)
+        self.extra = extra
+
+    def step(self, k: int, y: np.ndarray) -> np.ndarray:
+        return self.plan.u_samples[k] + self.extra
+
+
+def test_a_cart_diverges_by_its_bound_in_metres_and_the_pole_by_its_bound_in_degrees():
+    """A cart pushed some 3.8 m off (more than pi) with the pole swinging some 30 deg: within the default bound (180 deg for
+    the pole, 180 m for the cart), not diverged; with a bound of 1 m on the cart, diverged when the cart is
+    1 m off, the reason in metres."""
+    config, plan = paper_plan("cart_pole_transfer.yaml")
+    plant = build_plant(_config("cart_pole_transfer.yaml", *EXACT_PLANT))
+    free = ua.simulate(plan, _Push(plan, 3.0), plant, plan.x_hat[0], config.to_si(config.simulation.divergence_bound))
+    assert not free.diverged and free.final_error[0] > np.pi and abs(np.degrees(free.final_error[1])) < 45
+    tight = _config("cart_pole_transfer.yaml", "simulation.divergence_bound=[1.0, 180]")
+    run = ua.simulate(plan, _Push(plan, 3.0), plant, plan.x_hat[0], tight.to_si(tight.simulation.divergence_bound))
+    first = int(np.argmax(np.abs(free.x[:, 0] - plan.x_hat[:, 0]) > 1.0))
+    assert run.diverged and run.diverged_at == first and run.reason.endswith("m beyond the bound")
 
 
 def test_make_controller_names():

@@ -271,7 +271,9 @@ class SimulationConfig(Strict):
 
     controllers: list[ControllerName] = Field(default_factory=lambda: ["ff", "el", "no"], min_length=1,
                                               description="the controllers simulate runs, each once")
-    divergence_bound: PositiveFloat = Field(180.0, description="position error beyond which a run diverged [deg]")
+    divergence_bound: PositiveFloat | list[PositiveFloat] = Field(
+        180.0, description="position error beyond which a run diverged [deg; m for a cart]: one value for "
+                           "every joint, or one per joint")
     success_bound: PositiveFloat = Field(2.0, description="a run reached the goal where every |final error| is "
                                                           "below this [deg; m for a cart]")
 
@@ -331,6 +333,8 @@ class ExperimentConfig(Strict):
                      "perturbations.initial_velocity_error": self.perturbations.initial_velocity_error}
         if self.reference:
             per_joint.update({f"reference.final_errors.{k}": v for k, v in self.reference.final_errors.items()})
+        if isinstance(self.simulation.divergence_bound, list):
+            per_joint["simulation.divergence_bound"] = self.simulation.divergence_bound
         for key, values in per_joint.items():
             if values is not None and len(values) != n:
                 raise ValueError(f"{key}: has {len(values)} values, the robot has {n} joints")

@@ -263,7 +263,7 @@ def run_experiment(config: ExperimentConfig, motion_plan: MotionPlan | None = No
     motion_plan = motion_plan or plan(config)
     plant = build_plant(config)
     x0 = initial_state(config, motion_plan)
-    bound = float(np.deg2rad(config.simulation.divergence_bound))
+    bound = config.to_si(config.simulation.divergence_bound)
     runs = {name: simulate(motion_plan, make_controller(name, config, motion_plan), plant, x0, bound)
             for name in controllers or config.simulation.controllers}
     return ExperimentResult(motion_plan, plant, x0, runs)

@@ -66,15 +66,23 @@ class RunResult:
     clipped: int = 0
 
 
-def _divergence(x: Array, x_hat: Array, n: int, bound: float) -> str:
+def _divergence(x: Array, x_hat: Array, bound: Array, is_angle: NDArray[np.bool_]) -> str:
+    """Why the state ``x`` has diverged from ``x_hat`` ("" where it has not): a non-finite value, or the position
+    error of the coordinate furthest beyond its bound (rad; m for a cart), given in deg (m)."""
     if not math.isfinite(float(x.sum())):  # a NaN or an infinity anywhere makes the sum non-finite
         return "non-finite state"
-    err = float(np.abs(x[:n] - x_hat[:n]).max())
-    return f"position error {np.degrees(err):.1f} deg beyond the bound" if err > bound else ""
+    n = len(bound)
+    excess = np.abs(x[:n] - x_hat[:n]) / bound
+    worst = int(np.argmax(excess))
+    if excess[worst] <= 1.0:
+        return ""
+    err = abs(float(x[worst] - x_hat[worst]))
+    return (f"position error {np.degrees(err):.1f} deg beyond the bound" if is_angle[worst] else
+            f"position error {err:.3g} m beyond the bound")
 
 
 def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
-             divergence_bound: float = np.pi) -> RunResult:
+             divergence_bound: float | Array = np.pi) -> RunResult:
     """Run ``controller`` on ``plant`` from the plant state ``x0`` over the whole motion.
 
     Parameters
@@ -87,9 +95,10 @@ def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
         The simulated real system.
     x0 : ndarray, shape (2n,)
         Initial plant state (the ideal start plus the initial error).
-    divergence_bound : float
-        A run whose position error leaves ``|q - q_hat| <= bound`` [rad], or
-        whose state becomes non-finite, stops and is reported as diverged.
+    divergence_bound : float or ndarray, shape (n,)
+        A run whose position error leaves ``|q_i - q_hat_i| <= bound_i`` [rad;
+        m for a cart], one bound for every joint or one per joint, or whose
+        state becomes non-finite, stops and is reported as diverged.
 
     Returns
     -------
@@ -98,6 +107,8 @@ def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
     t_start = time.perf_counter()
     N, nx = plan.timing.n_samples, len(x0)
     n = nx // 2
+    bound = np.broadcast_to(np.asarray(divergence_bound, dtype=float), (n,))
+    is_angle = plant.model.robot.coordinate_is_angle
     X = np.full((N + 1, nx), np.nan)
     Y = np.full((N + 1, nx), np.nan)
     U = np.full((N, plan.u_samples.shape[1]), np.nan)
@@ -110,7 +121,7 @@ def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
             X[k + 1] = plant.step(X[k], U[k])
         except RolloutError as exc:
             reason = str(exc)
-        reason = reason or _divergence(X[k + 1], plan.x_hat[k + 1], n, divergence_bound)
+        reason = reason or _divergence(X[k + 1], plan.x_hat[k + 1], bound, is_angle)
         if reason:
             diverged_at = k + 1
             X[k + 1] = np.nan
