@@ -179,7 +179,7 @@ def write_plan(f: h5py.File, plan: MotionPlan) -> None:
     att["strategy"] = np.array([a.strategy for a in ff.attempts], dtype=h5py.string_dtype())
     att["residual"] = np.array([a.residual for a in ff.attempts])
     att["norm"] = np.array([a.norm for a in ff.attempts])
-    att["u"] = np.array([a.u for a in ff.attempts])
+    att["u"] = np.array([a.u for a in ff.attempts]).reshape(len(ff.attempts), *ff.u_hat.shape)
     att["iterations"] = np.array([a.iterations for a in ff.attempts])
     att["converged"] = np.array([a.converged for a in ff.attempts])
     att["stationarity"] = np.array([a.stationarity for a in ff.attempts])
