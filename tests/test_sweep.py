@@ -35,6 +35,25 @@ def write_sweep(tmp_path: Path, **body) -> Path:
     return path
 
 
+def test_a_sweep_takes_its_base_configs_success_bound_unless_it_gives_its_own(tmp_path):
+    """The base config's simulation.success_bound (here set by the sweep's overrides) is the sweep's success
+    bound, in its file and its points' success, unless success.max_final_error overrides it."""
+    axes = [{"key": "perturbations.initial_error.1", "values": [-1.0, 1.0]}]
+    path = write_sweep(tmp_path, controllers=["el"], axes=axes, set=["simulation.success_bound=0.05"])
+    sweep = load_sweep(path)
+    assert sweep.success_bound == 0.05
+    out = tmp_path / "bound.h5"
+    records = run_sweep(sweep, out, workers=1)
+    assert read_sweep(out).success_bound == 0.05
+    for record in records.values():
+        el = record["controllers"]["el"]
+        assert el["success"] == bool(np.all(np.abs(el["final_error"]) < 0.05))
+    assert any(not r["controllers"]["el"]["success"] for r in records.values())  # EL misses 0.05 deg
+    own = load_sweep(write_sweep(tmp_path, controllers=["el"], axes=axes, set=["simulation.success_bound=0.05"],
+                                 success={"max_final_error": 3.0}))
+    assert own.success_bound == 3.0
+
+
 def test_grid_expansion_counts_and_values(tmp_path):
     sw = load_sweep(write_sweep(tmp_path, axes=[
         {"key": "perturbations.initial_error.1", "linspace": {"start": -10, "stop": 10, "num": 5}},

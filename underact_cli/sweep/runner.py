@@ -49,7 +49,7 @@ class SweepProgress:
 def header(sweep: Sweep) -> SweepHeader:
     """What the sweep file records of ``sweep`` besides the points' results."""
     return SweepHeader(sweep.config.name, sweep_to_yaml(sweep), sweep.base, str(sweep.path),
-                       sweep.config.success.max_final_error, sweep.sha256, sweep.config.keys, sweep.points,
+                       sweep.success_bound, sweep.sha256, sweep.config.keys, sweep.points,
                        list(sweep.config.controllers))
 
 
@@ -109,7 +109,7 @@ def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local",
     records = _points_done(head, output, journal, resume, overwrite)
     total = len(sweep.points)
     todo = [i for i in range(total) if i not in records]
-    job = PointJob(sweep.configs, sweep.config.success.max_final_error, keep_signals)
+    job = PointJob(sweep.configs, sweep.success_bound, keep_signals)
     failures = sum(r["status"] != "ok" for r in records.values())
     resumed = len(records)
     if on_progress:

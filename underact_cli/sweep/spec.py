@@ -104,7 +104,9 @@ class RandomSamples(Strict):
 class Success(Strict):
     """When a run counts as a success."""
 
-    max_final_error: PositiveFloat = Field(2.0, description="every |final error| below this [deg; m for a cart]")
+    max_final_error: PositiveFloat | None = Field(
+        None, description="every |final error| below this [deg; m for a cart]; none: the base config's "
+                          "simulation.success_bound")
 
 
 class SweepConfig(Strict):
@@ -173,6 +175,13 @@ class Sweep:
         """What must not change between a run and its ``--resume``."""
         return json.dumps({"sweep": self.config.model_dump(mode="json"), "base": self.base.model_dump(mode="json")},
                           sort_keys=True)
+
+    @property
+    def success_bound(self) -> float:
+        """A point's run is a success where every |final error| is below this [deg; m for a cart]:
+        ``success.max_final_error``, else the base config's ``simulation.success_bound``."""
+        bound = self.config.success.max_final_error
+        return self.base.simulation.success_bound if bound is None else bound
 
     @property
     def sha256(self) -> str:
