@@ -137,3 +137,19 @@ def test_simulate_runs_no_and_nmpc_side_by_side_and_the_report_shows_both(tmp_pa
 
     with h5py.File(out, "r") as f:
         assert {"iterations", "compute_time", "status"} <= set(f["runs/nmpc/statistics"])
+    # each online controller's figure draws the statistics it records, as its registry entry declares them
+    plots = invoke("report", str(out), "--plots", str(tmp_path / "figs"))
+    assert plots.returncode == 0, plots.stderr
+    assert {"no_statistics.png", "nmpc_statistics.png"} <= {p.name for p in (tmp_path / "figs").iterdir()}
+    from underact_cli.figures import figure_specs
+    from underact_cli.registry import CONTROLLERS
+    from underact_cli.storage import read_result
+
+    data = read_result(out)
+    specs = {spec.name: spec for spec in figure_specs(data)}
+    for c in ("no", "nmpc"):
+        axes, panels = specs[f"{c}_statistics"].axes, CONTROLLERS[c].panels
+        assert [ax.title for ax in axes] == [panel.title for panel in panels]
+        for ax, panel in zip(axes, panels):
+            for series, (key, _, _) in zip(ax.series, panel.series, strict=True):
+                np.testing.assert_array_equal(series.y, data.runs[c].statistics[key] * panel.scale)

@@ -13,8 +13,8 @@ Figures (file stems are stable):
 ``joints_over_time``     every joint's angle and error over time (lines, no markers)
 ``inputs``               the applied input per controller with the feedforward drawn
                          over it, every other sub-interval shaded (Fig. 2-4 from data)
-``no_statistics``        NO's iterations, residuals and compute time (log axis) against ``T_S``
-                         (``<c>_statistics`` for every online controller)
+``<c>_statistics``       every online controller's statistics per sample, the panels its registry
+                         entry declares (NO: LM steps, residuals, compute time on a log axis against ``T_S``)
 ``arm_snapshots``        the arm (or cart-pole) in the plane at every ``T``, fading from the
                          start to the end, desired behind each controller, a tight workspace
 ``arm_motion.gif``       (:func:`write_animation`, optional) the arm moving
@@ -185,16 +185,15 @@ def _inputs(data: ResultData) -> FigureSpec:
 
 
 def _solver_statistics(data: ResultData, c: str) -> FigureSpec:
+    """The panels the registry declares for the online controller ``c`` (:attr:`ControllerEntry.panels`), of the
+    statistics its run recorded."""
     s, T_S = data.runs[c].statistics, data.plan_attrs["T_S"]
     t_in = data.t[:-1]
-    axes = [AxesSpec("LM steps per sample", "t [s]", "steps", [Series(t_in, s["iterations"].astype(float),
-                                                                       "steps", c, step=True)]),
-            AxesSpec("residual of eq. (20)", "t [s]", "||e|| (rad, rad/s)",
-                     [Series(t_in, s["residual_before"], "before", "desired"),
-                      Series(t_in, s["residual_after"], "after", c)], log_y=True),
-            AxesSpec("compute time per sample (the deadline is T_S)", "t [s]", "time [ms]",
-                     [Series(t_in, s["compute_time"] * 1e3, c.upper(), c)], hlines=[(T_S * 1e3, "T_S")],
-                     log_y=True)]
+    axes = [AxesSpec(panel.title, "t [s]", panel.ylabel,
+                     [Series(t_in, s[key].astype(float) * panel.scale, label, "desired" if desired else c,
+                             step=panel.step) for key, label, desired in panel.series],
+                     hlines=[(T_S * 1e3, "T_S")] if panel.deadline else [], log_y=panel.log_y)
+            for panel in CONTROLLERS[c].panels]
     return FigureSpec(f"{c}_statistics", f"{data.config.name}: {c.upper()} per sample", axes)
 
 

@@ -68,6 +68,42 @@ class Style:
 
 
 @dataclass(frozen=True)
+class StatisticsPanel:
+    """One panel of an online controller's per-sample figure (``<name>_statistics``): some of its statistics
+    over the controller samples.
+
+    Attributes
+    ----------
+    title, ylabel : str
+        The panel's title and y label.
+    series : tuple of (str, str, bool)
+        Each line: the statistic, its label, and whether it is drawn in the desired trajectory's style (a
+        reference, such as the residual before the iterations) rather than the controller's.
+    log_y : bool
+        A logarithmic y axis.
+    scale : float
+        Factor on the stored values (1e3: s to ms).
+    deadline : bool
+        The sample time ``T_S`` marked (in the panel's unit, ms).
+    step : bool
+        Drawn as steps (a count per sample).
+    """
+
+    title: str
+    ylabel: str
+    series: tuple[tuple[str, str, bool], ...]
+    log_y: bool = False
+    scale: float = 1.0
+    deadline: bool = False
+    step: bool = False
+
+
+#: The panel every online controller has: its compute time per sample against the deadline ``T_S``.
+COMPUTE_TIME_PANEL = StatisticsPanel("compute time per sample (the deadline is T_S)", "time [ms]",
+                                     (("compute_time", "compute time", False),), log_y=True, scale=1e3, deadline=True)
+
+
+@dataclass(frozen=True)
 class ControllerEntry:
     """One controller.
 
@@ -87,9 +123,12 @@ class ControllerEntry:
         The pydantic model of its section ``controllers.<name>``.
     online : bool
         Whether it optimises online and records per-sample solver statistics
-        (``iterations``, ``compute_time``, ``residual_after``).
+        (at least ``iterations``, ``compute_time``, ``residual_after``).
     iterations : str
         What its ``iterations`` statistic counts, for the tables.
+    panels : tuple of StatisticsPanel
+        Its per-sample figure, for an online controller: the statistics it records, as drawn
+        (:data:`COMPUTE_TIME_PANEL` last).
     """
 
     name: str
@@ -99,6 +138,7 @@ class ControllerEntry:
     settings: type[Strict] | None = None
     online: bool = False
     iterations: str = "LM steps"
+    panels: tuple[StatisticsPanel, ...] = ()
 
     @property
     def settings_required(self) -> bool:
@@ -133,10 +173,22 @@ CONTROLLERS: dict[str, ControllerEntry] = {e.name: e for e in (
     ControllerEntry("el_initial", "one-shot initial-error controller (eq. 4-9)",
                     lambda plan, model, s: InitialErrorEL(plan), Style((0, (5, 2, 1, 2)), "^", "tab:purple")),
     ControllerEntry("no", "nonlinear online optimisation on shrinking horizons (section V)", _no,
-                    Style("--", "s", "tab:green"), NOSettings, online=True),
+                    Style("--", "s", "tab:green"), NOSettings, online=True, panels=(
+                        StatisticsPanel("LM steps per sample", "steps", (("iterations", "steps", False),), step=True),
+                        StatisticsPanel("residual of eq. (20)", "||e|| (rad, rad/s)",
+                                        (("residual_before", "before", True), ("residual_after", "after", False)),
+                                        log_y=True),
+                        COMPUTE_TIME_PANEL)),
     ControllerEntry("nmpc", "tracking nonlinear MPC (CasADi: IPOPT or real-time iteration), the peer",
                     _nmpc, Style((0, (1, 1)), "o", "tab:orange"), NMPCSettings, online=True,
-                    iterations="solver iterations"),
+                    iterations="solver iterations", panels=(
+                        StatisticsPanel("solver iterations per sample", "iterations",
+                                        (("iterations", "iterations", False),), step=True),
+                        StatisticsPanel("state error at the horizon's end", "||x_H - x_hat|| (rad, rad/s)",
+                                        (("residual_after", "after", False),), log_y=True),
+                        StatisticsPanel("solver status (0 solved, 1 at the iteration cap, 2 failed)", "status",
+                                        (("status", "status", False),), step=True),
+                        COMPUTE_TIME_PANEL)),
 )}
 
 #: The controllers' names, in the paper's order.
