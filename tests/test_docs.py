@@ -19,6 +19,7 @@ OUTPUT_BLOCKS = [(page, i) for page in doc_outputs.PAGES for i in range(len(doc_
 
 @pytest.mark.slow
 @pytest.mark.long
+@pytest.mark.reference
 @pytest.mark.parametrize("page, index", OUTPUT_BLOCKS, ids=lambda v: v.name if hasattr(v, "name") else str(v))
 def test_an_output_block_is_what_its_commands_print(page, index):
     block = doc_outputs.blocks(page)[index]

@@ -66,6 +66,7 @@ def kkt_residual(config, x0, u) -> tuple[float, float]:
 
 
 @pytest.mark.slow
+@pytest.mark.reference
 def test_a_binding_limit_gives_a_kkt_point_of_the_limited_problem():
     """VI-B's least-norm plan peaks at 6.70 rad/s^2; within 6.6 the plan is at the bound and satisfies the KKT
     conditions of min ||u||^2 s.t. f(u) = goal, |u| <= 6.6, with multipliers of the right sign (checked here
@@ -188,6 +189,7 @@ def test_a_torque_limit_needs_acceleration_input():
 
 
 @pytest.mark.slow
+@pytest.mark.reference
 def test_a_binding_torque_limit_holds_at_every_sample_at_a_kkt_point():
     """VI-B's least-norm plan implies a peak torque of 2.505 N m; within 2.0 N m the plan's torques, recomputed
     from the Python model along its trajectory, stay within the bound and touch it, and the plan is a KKT point
@@ -224,6 +226,7 @@ def test_a_torque_limit_too_low_fails_naming_it_and_is_stored_when_it_holds(tmp_
 
 
 @pytest.mark.slow
+@pytest.mark.reference
 @pytest.mark.parametrize("limit", ["robot.torque_limit=2", "robot.input_limit=6.6"])
 def test_the_limited_problem_ends_at_a_kkt_point_from_starts_a_rounding_apart(limit):
     """Where SLSQP stops turns on the last bits of its start (and of the processor's arithmetic); the Newton

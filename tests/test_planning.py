@@ -263,6 +263,7 @@ REFERENCE_CONFIGS = {name: (CONFIGS / f"{name}.yaml" if (CONFIGS / f"{name}.yaml
 
 @pytest.mark.slow
 @pytest.mark.long
+@pytest.mark.reference
 @pytest.mark.parametrize("name", sorted(REFERENCE_CONFIGS))
 def test_default_planning_finds_the_best_solution_of_the_exhaustive_search(name):
     """tests/data/planning_reference.json holds the distinct local solutions of a search of hundreds of

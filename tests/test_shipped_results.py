@@ -3,8 +3,9 @@
 The record is what the command line printed and stored when it was made (its generator,
 ``tests/data/make_shipped_results.py``, says how to remake it after a change meant to change results).
 Final errors agree to the printed digits: within half a unit of the tables' last digit (0.005 deg).
-NO's on a few sweep points is allowed twice its recorded rounding sensitivity where that is larger: the
-spread of its final error when the plan changes by rounding alone (``no_sensitivity`` in the record).
+An online controller's (NO's, NMPC's) on a few sweep points is allowed twice its recorded rounding
+sensitivity where that is larger: the spread of its final error when the plan changes by rounding alone
+(``sensitivity`` in the record), which is what another processor's rounding moves it by.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from .conftest import ROOT
 
 DATA = ROOT / "tests" / "data"
 PRINTED = 0.005  # deg (m for the cart): half a unit of the tables' two decimals
-SENSITIVITY_FACTOR = 2.0  # what a sensitive NO point may move, in units of its recorded spread
+SENSITIVITY_FACTOR = 2.0  # what a sensitive point may move, in units of its recorded spread
 RECORDED = json.loads((DATA / "shipped_results.json").read_text())
 
 
@@ -31,7 +32,7 @@ def _generator():
 
 
 GENERATOR = _generator()
-pytestmark = [pytest.mark.slow, pytest.mark.long]
+pytestmark = [pytest.mark.slow, pytest.mark.long, pytest.mark.reference]
 
 
 def test_the_record_covers_every_shipped_config_and_sweep():
@@ -55,8 +56,8 @@ def test_shipped_sweep_gives_the_recorded_results(sweep, tmp_path):
     for c, errors in rec.items():
         errors = np.array(errors, dtype=float)
         tolerance = np.full(len(errors), PRINTED)
-        if c == "no":
-            tolerance = np.maximum(tolerance, SENSITIVITY_FACTOR * np.array(RECORDED["no_sensitivity"][sweep.stem]))
+        if c in RECORDED["sensitivity"]:
+            tolerance = np.maximum(tolerance, SENSITIVITY_FACTOR * np.array(RECORDED["sensitivity"][c][sweep.stem]))
         moved = np.abs(np.array(now[c], dtype=float) - errors)
         assert np.array_equal(np.isnan(moved), np.isnan(errors)), f"{c}: other points diverge"
         beyond = np.flatnonzero(np.nanmax(moved, axis=1, initial=0.0) > tolerance)

@@ -3,18 +3,21 @@
 The suite (``tests/test_shipped_results.py``) checks that the code still gives these results.
 Regenerate them, after a change that is meant to change results, with
 
-    python tests/data/make_shipped_results.py              # final errors
-    python tests/data/make_shipped_results.py sensitivity  # NO's rounding sensitivity per sweep point
+    python tests/data/make_shipped_results.py                       # final errors
+    python tests/data/make_shipped_results.py sensitivity [CONTROLLER]  # rounding sensitivity per sweep point
 
 The first runs the command line as a user does: ``underact simulate`` of every shipped config with
 every controller, and ``underact sweep`` of every shipped sweep, and reads the final errors [deg; m
 for a cart] from the files written.
 
-The second measures, for every sweep point, how far NO's final error moves when the plan changes at
-the level of rounding: ``u_hat`` scaled by ``1 + k 1e-15`` (k = -2, 1, 3), its trajectory and gains
-recomputed. Where NO iterates on a problem whose minimum is not unique (large errors that a
-sub-interval cannot remove), its result moves by far more than the printed digits under such a
-change; the suite allows those points their measured spread.
+The second measures, for every sweep point and online controller (NO, NMPC; the ones named, else every
+one), how far its final error moves under rounding: when the plan changes at the level of rounding
+(``u_hat`` scaled by ``1 + k 1e-15``, k = -2, 1, 3, its trajectory and gains recomputed), and when the
+sweep runs as on another processor (``tests/another_processor.py``: other BLAS kernels and libm
+variants, which also reach a solver's own linear algebra). Where an online controller iterates on a
+problem whose minimum is not unique (large errors that a sub-interval cannot remove) or stops at an
+iteration cap, its result moves by far more than the printed digits under such changes; the suite
+allows those points the larger of the two spreads.
 """
 
 from __future__ import annotations
@@ -33,8 +36,8 @@ ROOT = Path(__file__).resolve().parents[2]
 CONTROLLERS = "ff,el,el_initial,no"
 
 
-def underact(*args: str) -> None:
-    subprocess.run([sys.executable, "-m", "underact_cli.cli", *args], check=True, capture_output=True)
+def underact(*args: str, env: dict[str, str] | None = None) -> None:
+    subprocess.run([sys.executable, "-m", "underact_cli.cli", *args], check=True, capture_output=True, env=env)
 
 
 def degrees(is_angle: list[bool], values: np.ndarray) -> list[float]:
@@ -57,10 +60,12 @@ def config_result(config: Path, tmp: Path) -> dict:
                 "final_errors": {c: degrees(angle, f[f"runs/{c}/final_error"][()]) for c in f["runs"]}}
 
 
-def sweep_result(sweep: Path, tmp: Path) -> dict:
-    """Every point's final errors per controller of one shipped sweep, run into ``tmp``."""
+def sweep_result(sweep: Path, tmp: Path, env: dict[str, str] | None = None) -> dict:
+    """Every point's final errors per controller of one shipped sweep, run into ``tmp`` (in the environment
+    ``env``, else this one)."""
     path = tmp / f"{sweep.stem}.h5"
-    underact("sweep", str(sweep), "-o", str(path), "-j", "2")
+    path.unlink(missing_ok=True)
+    underact("sweep", str(sweep), "-o", str(path), "-j", "2", env=env)
     with h5py.File(path, "r") as f:
         points = f["points"]
         return {c: points[f"{c}/final_error"][()].tolist() for c in points if isinstance(points[c], h5py.Group)}
@@ -80,8 +85,9 @@ ROUNDING = (-2e-15, 1e-15, 3e-15)
 _FEEDFORWARDS: dict = {}
 
 
-def _point_spread(config: object) -> float:
-    """The largest move of NO's final error [deg] under the :data:`ROUNDING` perturbations of the plan."""
+def _point_spread(config: object, controller: str) -> float:
+    """The largest move of ``controller``'s final error [deg] under the :data:`ROUNDING` perturbations of the
+    plan."""
     from dataclasses import replace
 
     import underact_cli as ua
@@ -89,37 +95,58 @@ def _point_spread(config: object) -> float:
 
     plan = ua.plan(config, _FEEDFORWARDS.get(motion_key(config)))
     _FEEDFORWARDS[motion_key(config)] = plan.feedforward
-    base = ua.run_experiment(config, plan, ["no"]).runs["no"].final_error
+    base = ua.run_experiment(config, plan, [controller]).runs[controller].final_error
     spread = 0.0
     for k in ROUNDING:
         ff = replace(plan.feedforward, u_hat=plan.u_hat * (1.0 + k))
-        moved = ua.run_experiment(config, ua.plan(config, ff), ["no"]).runs["no"].final_error
-        spread = max(spread, float(np.nanmax(np.abs(np.degrees(moved - base)))))
+        moved = ua.run_experiment(config, ua.plan(config, ff), [controller]).runs[controller].final_error
+        spread = max(spread, float(np.nanmax(np.abs(np.degrees(moved - base)), initial=0.0)))
     return spread
 
 
-def sensitivity() -> dict:
-    """Per shipped sweep with NO, every point's :func:`_point_spread`."""
-    from concurrent.futures import ProcessPoolExecutor
+def _processor_spread(sweep: Path, tmp: Path) -> dict[str, np.ndarray]:
+    """Per controller, the move of every point's final error [deg] when the sweep runs as on another processor."""
+    sys.path.insert(0, str(ROOT))
+    from tests.another_processor import environment
 
+    here, there = sweep_result(sweep, tmp), sweep_result(sweep, tmp, environment())
+    return {c: np.nan_to_num(np.nanmax(np.abs(np.array(there[c], dtype=float) - np.array(here[c], dtype=float)),
+                                       axis=1, initial=0.0)) for c in here}
+
+
+def sensitivity(only: list[str], tmp: Path) -> dict:
+    """Per online controller (those in ``only``, else every one) and shipped sweep that runs it, every point's
+    spread under rounding: the larger of :func:`_point_spread` and :func:`_processor_spread`."""
+    from concurrent.futures import ProcessPoolExecutor
+    from functools import partial
+
+    from underact_cli.registry import CONTROLLERS
     from underact_cli.sweep import load_sweep
 
-    out = {}
+    out: dict = {}
     with ProcessPoolExecutor(2) as pool:
         for path in SWEEPS:
             sweep = load_sweep(path)
-            if "no" in sweep.config.controllers:
-                out[path.stem] = list(pool.map(_point_spread, sweep.configs))
+            online = [c for c in sweep.config.controllers if CONTROLLERS[c].online and (not only or c in only)]
+            if not online:
+                continue
+            processor = _processor_spread(path, tmp)
+            for c in online:
+                plan_spread = np.array(list(pool.map(partial(_point_spread, controller=c), sweep.configs)))
+                out.setdefault(c, {})[path.stem] = np.maximum(plan_spread, processor[c]).tolist()
     return out
 
 
 def main() -> None:
     target = Path(__file__).with_name("shipped_results.json")
-    if sys.argv[1:] == ["sensitivity"]:
-        out = json.loads(target.read_text()) | {"no_sensitivity": sensitivity()}
-    else:
-        with tempfile.TemporaryDirectory() as tmp:
-            out = collect(Path(tmp)) | {"no_sensitivity": json.loads(target.read_text()).get("no_sensitivity", {})}
+    recorded = json.loads(target.read_text())
+    with tempfile.TemporaryDirectory() as tmp:
+        if sys.argv[1:2] == ["sensitivity"]:
+            measured = sensitivity(sys.argv[2:], Path(tmp))
+            out = recorded | {"sensitivity": {c: recorded["sensitivity"].get(c, {}) | measured.get(c, {})
+                                              for c in sorted({*recorded["sensitivity"], *measured})}}
+        else:
+            out = collect(Path(tmp)) | {"sensitivity": recorded["sensitivity"]}
     target.write_text(json.dumps(out, indent=1) + "\n")
     print(f"wrote {target}")
 

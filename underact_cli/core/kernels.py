@@ -38,9 +38,10 @@ TORQUE = 0
 ACCELERATION = 1
 
 # Strict IEEE arithmetic (no fast-math): every operation is rounded as written, in the order written,
-# and sin, cos, tanh are libm's. So the results are the same to the bit on every machine (fast-math's
-# reassociated, fused and vectorised sums depend on the CPU's vector width), and the exported C
-# (underact_cli/export/c/ua_controller.c, the same loops) computes the same numbers as these kernels.
+# and sin, cos, tanh are libm's. So the kernels' own arithmetic is the same on every processor (fast-math's
+# reassociated, fused and vectorised sums depend on the CPU's vector width; libm's code, chosen per
+# processor, still is not), and the exported C (underact_cli/export/c/ua_controller.c, the same loops)
+# computes the same numbers as these kernels with the same libm.
 jit = njit(cache=True, error_model="numpy")
 # Small helpers of the dynamics are inlined into their callers at numba's IR level: a call
 # between compiled functions still pays reference counting for each array argument.
