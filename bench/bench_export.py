@@ -29,7 +29,8 @@ from underact_cli.storage import save_simulation
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "paper_vi_a_3link.yaml"
 ROUNDS = 3
 
-#: Times NO's output and preparation (ua_no_step's halves) at every sample of the replayed motion, `runs` times; prints the per-sample median [us]
+#: Times NO's output and preparation (ua_no_step's halves) at every sample of the replayed motion, `runs` times;
+#: prints the per-sample median [us]
 #: and the mean LM steps.
 HARNESS = r"""
 #define _POSIX_C_SOURCE 199309L

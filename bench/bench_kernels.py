@@ -13,7 +13,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 import reference  # bench/reference.py, beside this file
 
 import underact_cli as ua

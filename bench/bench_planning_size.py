@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 import underact_cli as ua
-from underact_cli.core.feedforward import MAX_ITERATION_STEPS, iteration_steps
+from underact_cli.core.planning import MAX_ITERATION_STEPS, iteration_steps
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 LENGTHS = (30, 100, 300, 1000)

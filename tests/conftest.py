@@ -45,7 +45,7 @@ def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def paper_plan(name: str):
     """The shipped config ``name`` and its plan, planned once per test session."""
     import underact_cli as ua

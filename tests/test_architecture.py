@@ -114,7 +114,8 @@ def _documented_parameters(doc: str) -> set[str]:
     """Names in a numpydoc ``Parameters`` section (``a, b : type`` documents both)."""
     if "Parameters\n" not in doc:
         return set()
-    section = re.split(r"\n\s*(?:Returns|Yields|Raises|Attributes|Notes|Examples)\n\s*-+", doc.split("Parameters\n", 1)[1])[0]
+    after = doc.split("Parameters\n", 1)[1]
+    section = re.split(r"\n\s*(?:Returns|Yields|Raises|Attributes|Notes|Examples)\n\s*-+", after)[0]
     names = set()
     for line in section.splitlines():
         m = re.match(r"^\s*([\w, *]+?)\s*:", line)
@@ -147,7 +148,8 @@ def test_every_public_function_documents_its_parameters():
 
 
 def test_the_parameter_parser_finds_what_numpydoc_lists():
-    doc = "Do.\n\nParameters\n----------\nx0 : ndarray, shape (2n,)\n    State.\na, b : float\n    Two.\n\nReturns\n-------\nfloat\n"
+    doc = ("Do.\n\nParameters\n----------\nx0 : ndarray, shape (2n,)\n    State.\na, b : float\n    Two.\n\n"
+           "Returns\n-------\nfloat\n")
     assert _documented_parameters(doc) == {"x0", "a", "b"}
 
 

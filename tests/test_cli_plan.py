@@ -8,6 +8,7 @@ import pytest
 import yaml
 
 import underact_cli as ua
+from underact_cli.storage import LAYOUT_VERSION
 
 from .conftest import CONFIGS, assert_one_line_error, documented_datasets, run_cli, shape_of
 
@@ -23,7 +24,7 @@ def test_plan_file_matches_documented_layout(name, tmp_path):
     config = ua.load_config(CONFIGS / f"{name}.yaml")
     t = config.build_timing()
     with h5py.File(out, "r") as f:
-        assert f.attrs["format"] == "underact" and f.attrs["layout_version"] == 1
+        assert f.attrs["format"] == "underact" and f.attrs["layout_version"] == LAYOUT_VERSION == 2
         for attr in ("kind", "underact_version", "created_utc", "command", "config_path"):
             assert attr in f.attrs
         P = f["plan/attempts/residual"].shape[0]

@@ -270,9 +270,9 @@ class _Push(Controller):
 
 
 def test_a_cart_diverges_by_its_bound_in_metres_and_the_pole_by_its_bound_in_degrees():
-    """A cart pushed some 3.8 m off (more than pi) with the pole swinging some 30 deg: within the default bound (180 deg for
-    the pole, 180 m for the cart), not diverged; with a bound of 1 m on the cart, diverged when the cart is
-    1 m off, the reason in metres."""
+    """A cart pushed some 3.8 m off (more than pi) with the pole swinging some 30 deg: within the default bound
+    (180 deg for the pole, 180 m for the cart), not diverged; with a bound of 1 m on the cart, diverged when the
+    cart is 1 m off, the reason in metres."""
     config, plan = paper_plan("cart_pole_transfer.yaml")
     plant = build_plant(_config("cart_pole_transfer.yaml", *EXACT_PLANT))
     free = ua.simulate(plan, _Push(plan, 3.0), plant, plan.x_hat[0], config.to_si(config.simulation.divergence_bound))

@@ -64,7 +64,8 @@ BAD_FILES = {
     "negative noise seed": (set_(["perturbations", "seed"], -1),
                             "perturbations.seed: Input should be greater than or equal to 0"),
     "plant mass made negative": (set_(["perturbations", "plant"], {"scale": {"mass": [1.0, -1.0]}}),
-                                 "perturbations.plant.scale.mass: makes the plant's link 2 mass -1; it must be positive"),
+                                 "perturbations.plant.scale.mass: makes the plant's link 2 mass -1; it must be "
+                                 "positive"),
     "plant friction made negative": (set_(["perturbations", "plant"], {"offset": {"dry": -1.0}}),
                                      "perturbations.plant.offset.dry: makes the plant's link 1 dry"),
     "centre of mass beyond the link": (set_(["robot", "links", 0, "com"], 0.5),

@@ -20,7 +20,7 @@ import pytest
 
 import underact_cli as ua
 from underact_cli.cli import reraise_lost_interrupts
-from underact_cli.core.feedforward import plan_feedforward
+from underact_cli.core.planning import plan_feedforward
 from underact_cli.errors import OutputError
 from underact_cli.storage import atomic_h5
 from underact_cli.workers import pool_map, worker_pool

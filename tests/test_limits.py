@@ -10,10 +10,9 @@ import numpy as np
 import pytest
 
 import underact_cli as ua
-from underact_cli.core.discretization import DiscreteModel
-from underact_cli.core.feedforward import (KKT_TOLERANCE, LimitedProblem, PlanningSettings,
-                                           implied_torque_sensitivities, implied_torques, stationarity)
+from underact_cli.core.discretization import DiscreteModel, implied_torque_sensitivities, implied_torques
 from underact_cli.core.limits import InputLimits
+from underact_cli.core.planning import KKT_TOLERANCE, LimitedProblem, MotionProblem, PlanningSettings, stationarity
 from underact_cli.experiment import run_experiment
 from underact_cli.storage import read_plan_file, read_result
 
@@ -22,7 +21,7 @@ from .conftest import CONFIGS, run_cli
 VI_B = CONFIGS / "paper_vi_b_2link.yaml"
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def vi_b(*overrides: str):
     config = ua.load_config(VI_B, list(overrides))
     return config, ua.plan(config)
@@ -236,10 +235,8 @@ def test_the_limited_problem_ends_at_a_kkt_point_from_starts_a_rounding_apart(li
     _, free = vi_b()
     config, _ = vi_b(limit)
     robot, timing, limits = config.build_robot(), config.build_timing(), config.build_limits()
-    model = DiscreteModel(robot, timing.T_S, timing.substeps)
     start = free.feedforward
-    problem = LimitedProblem(robot, model, timing.samples_per_T, start.x_start, start.x_goal, limits,
-                             PlanningSettings())
+    problem = LimitedProblem(MotionProblem(robot, timing, start.x_start, start.x_goal), limits, PlanningSettings())
     u0 = start.solutions[0].u
     rng = np.random.default_rng(7)
     norms = []

@@ -46,11 +46,11 @@ def mass_matrix_from_jacobians(arm: PlanarArm, q: np.ndarray) -> np.ndarray:
 def coriolis_from_christoffel(arm: PlanarArm, q: np.ndarray, qd: np.ndarray, eps: float = 1e-6) -> np.ndarray:
     """c_k = sum_ij Gamma_ijk qd_i qd_j with dM/dq by central differences of the Jacobian-built M."""
     n = arm.n
-    dM = np.zeros((n, n, n))  # dM[l] = dM/dq_l
-    for l in range(n):
+    dM = np.zeros((n, n, n))  # dM[p] = dM/dq_p
+    for p in range(n):
         e = np.zeros(n)
-        e[l] = eps
-        dM[l] = (mass_matrix_from_jacobians(arm, q + e) - mass_matrix_from_jacobians(arm, q - e)) / (2 * eps)
+        e[p] = eps
+        dM[p] = (mass_matrix_from_jacobians(arm, q + e) - mass_matrix_from_jacobians(arm, q - e)) / (2 * eps)
     c = np.zeros(n)
     for k in range(n):
         for i in range(n):

@@ -22,7 +22,7 @@ from .conftest import (
 )
 
 casadi = pytest.importorskip("casadi")
-from underact_cli.peers.casadi_model import SymbolicModel
+from underact_cli.peers.casadi_model import SymbolicModel  # noqa: E402 (after the skip without casadi)
 
 
 def _robots():
@@ -63,16 +63,16 @@ def test_ipopt_and_the_lm_planner_reach_the_same_local_solution_from_the_same_st
     """VI-B from the LM plan's ``u_hat`` perturbed by 5 %: the LM planner's attempt (feasibility, then the
     minimum-norm Newton iterations) and IPOPT on the multiple-shooting problem end at the same KKT point,
     to 1e-7 of its norm."""
-    from underact_cli.core.feedforward import _min_norm_solve
+    from underact_cli.core.planning import MotionProblem, min_norm_solve
     from underact_cli.peers.ipopt_planner import _solve, _Start
 
     config, plan = paper_plan("paper_vi_b_2link.yaml")
     robot, timing, settings = config.build_robot(), config.build_timing(), config.planning.settings()
     ff = plan.feedforward
     start = ff.u_hat * (1.0 + 0.05 * np.random.default_rng(3).standard_normal(ff.u_hat.shape))
-    model = ua.DiscreteModel(robot, timing.T_S, timing.substeps)
-    lm = _min_norm_solve(model, timing.samples_per_T, ff.x_start, ff.x_goal, start, settings, "lm")
-    ipopt = _solve(_Start(robot, timing, ff.x_start, ff.x_goal, start, None, settings, "ipopt"))
+    problem = MotionProblem(robot, timing, ff.x_start, ff.x_goal)
+    lm = min_norm_solve(problem, start, settings, "search", "lm")
+    ipopt = _solve(_Start(problem, start, None, settings, "ipopt"))
     assert lm.converged and ipopt.converged
     assert lm.stationarity < 1e-10 and ipopt.stationarity < 1e-10
     np.testing.assert_allclose(ipopt.u, lm.u, rtol=0, atol=1e-7 * np.linalg.norm(lm.u))

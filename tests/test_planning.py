@@ -10,8 +10,9 @@ import pytest
 
 import underact_cli as ua
 from underact_cli.core.discretization import DiscreteModel
-from underact_cli.core.feedforward import PlanningError, PlanningProgress, PlanningSettings, plan_feedforward
+from underact_cli.core.errors import PlanningError
 from underact_cli.core.gains import linearization_gain
+from underact_cli.core.planning import PlanningProgress, PlanningSettings, plan_feedforward
 from underact_cli.core.pseudoinverse import regularized_solve
 from underact_cli.core.timing import Timing
 from underact_cli.workers import pool_map, worker_pool
@@ -125,12 +126,13 @@ def _vi_a_problem():
 
 @pytest.mark.slow
 def test_a_stalled_attempt_stops_early_where_running_on_would_not_get_further():
-    from underact_cli.core.feedforward import _min_norm_solve
+    from underact_cli.core.planning import MotionProblem, min_norm_solve
 
-    model, timing, x0, xg = _vi_a_problem()  # from zero, the 3-link turn sticks at a local minimum
-    u0 = np.zeros((timing.m, 1))
-    stopped = _min_norm_solve(model, timing.samples_per_T, x0, xg, u0, PlanningSettings(), "zero")
-    full = _min_norm_solve(model, timing.samples_per_T, x0, xg, u0, PlanningSettings(stall_decrease=0.0), "zero")
+    config = ua.load_config(CONFIGS / "paper_vi_a_3link.yaml")  # from zero, the 3-link turn sticks at a local minimum
+    problem = MotionProblem.rest_to_rest(config.build_robot(), config.build_timing(), config.q_start, config.q_goal)
+    u0 = np.zeros(problem.shape)
+    stopped = min_norm_solve(problem, u0, PlanningSettings(), "direct from zero", "zero")
+    full = min_norm_solve(problem, u0, PlanningSettings(stall_decrease=0.0), "direct from zero", "zero")
     assert not stopped.converged and not full.converged
     assert stopped.iterations < 0.5 * full.iterations == 0.5 * PlanningSettings().max_iterations
     assert stopped.residual == pytest.approx(full.residual, rel=1e-2)  # 175 more iterations: < 1 % lower
@@ -180,7 +182,8 @@ def test_u_hat_is_a_local_minimum_norm_point_for_an_independent_solver():
 
 
 def test_local_solutions_are_distinct_and_ordered(planned):
-    from underact_cli.core.feedforward import SAME_SOLUTION, implied_torques
+    from underact_cli.core.discretization import implied_torques
+    from underact_cli.core.planning import SAME_SOLUTION
 
     config, plan = planned
     ff = plan.feedforward
@@ -199,7 +202,8 @@ def test_local_solutions_are_distinct_and_ordered(planned):
         x, u = plan.x_hat[k], plan.u_samples[k]
         qdd = robot.accelerations(x[:n], x[n:], u)
         np.testing.assert_allclose(implied_torques(robot, plan.x_hat, plan.u_samples)[k],
-                                   robot.mass_matrix(x[:n])[robot.active] @ qdd + robot.bias(x[:n], x[n:])[robot.active])
+                                   robot.mass_matrix(x[:n])[robot.active] @ qdd
+                                   + robot.bias(x[:n], x[n:])[robot.active])
 
 
 def test_the_integrators_share_falls_as_rk4_does():
@@ -218,14 +222,15 @@ def test_the_integrators_share_falls_as_rk4_does():
         assert 12 < coarse / finer < 20
 
 
-PASSIVE_BASE = [f"robot.links={[dict(length=0.3, mass=1.0, com=0.15, inertia=0.0075, joint=j) for j in ('passive', 'active')]}",
+_LINKS = [dict(length=0.3, mass=1.0, com=0.15, inertia=0.0075, joint=j) for j in ("passive", "active")]
+PASSIVE_BASE = [f"robot.links={_LINKS}",
                 "perturbations.initial_error=null", "reference=null"]
 
 
 def test_a_passive_base_goal_off_the_momentum_curve_is_refused_with_the_reachable_q1():
     """With a frictionless passive first joint in the horizontal plane, q1 follows from q2 (zero angular
     momentum about joint 1); the message says where q1 ends, and planning to that q1 succeeds."""
-    from underact_cli.core.feedforward import passive_base_reach
+    from underact_cli.core.planning import passive_base_reach
 
     config = ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", [*PASSIVE_BASE, "motion.goal=[30, 20]"])
     with pytest.raises(PlanningError) as exc:
@@ -249,7 +254,8 @@ def test_a_failed_plan_names_the_keys_worth_trying_in_order_and_each_strategys_b
     assert not exc.value.unreachable and "\n" not in message
     keys = ["planning.wide_rounds (now 1)", "planning.wide_iterations (now 2)", "planning.time_budget (now 300 s)",
             "planning.random_starts (now 2)", "timing.m (now 4)"]
-    assert all(k in message for k in keys) and [message.index(k) for k in keys] == sorted(message.index(k) for k in keys)
+    assert all(k in message for k in keys)
+    assert [message.index(k) for k in keys] == sorted(message.index(k) for k in keys)
     attempts = message.split("best of each: ", 1)[1]
     for kind in ("direct from zero", "random starts", "goal continuation", "wide search"):
         assert kind in attempts

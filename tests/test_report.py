@@ -82,7 +82,7 @@ def test_every_format_carries_the_stored_final_errors(simulated):
     lines = [line for line in md.splitlines() if line.startswith("| ff ") or line.startswith("| el ")
              or line.startswith("| no ")]
     assert [line.split("|")[1].strip() for line in lines] == list(stored)
-    for line, (c, values) in zip(lines, stored.items()):
+    for line, values in zip(lines, stored.values()):
         cells = [cell.strip() for cell in line.split("|")[2:-2]]  # e1, paper, diff, e2, ... (the outcome last)
         shown = cells[::3] if config.reference else cells
         for v, cell in zip(values, shown):
@@ -158,7 +158,7 @@ def test_figures_plot_the_stored_data(simulated, tmp_path):
         for c, (x, _) in runs.items():
             np.testing.assert_allclose(err[c].y, np.degrees(x[:, i] - x_hat[:, i]), rtol=0, atol=1e-9)
             np.testing.assert_array_equal(err[c].x, t)
-    for ax, (c, (_, u)) in zip(specs["inputs"].axes, runs.items()):
+    for ax, (_, u) in zip(specs["inputs"].axes, runs.values()):
         applied, ff = ax.series  # the feedforward drawn over the applied input, thinner, so neither hides
         np.testing.assert_array_equal(ff.y, u_samples[:, 0])
         np.testing.assert_array_equal(applied.y, u[:, 0])
@@ -300,7 +300,7 @@ def test_every_damaged_dataset_is_one_error_naming_it_or_not_needed(simulated, t
     fail with one line naming the file and the dataset; never another exception."""
     _, path = simulated
     named = set()
-    for name, damage, copy in damaged_copies(path, tmp_path):
+    for name, _, copy in damaged_copies(path, tmp_path):
         for reader in (read_result, read_plan_file):
             try:
                 reader(copy)

@@ -93,7 +93,8 @@ def test_random_samples_are_reproducible_for_a_seed(tmp_path):
 
 @pytest.mark.parametrize(("body", "message"), [
     ({"axes": [{"key": "perturbations.initial_eror.1", "values": [1]}]}, "perturbations.initial_eror: no such key"),
-    ({"axes": [{"key": "perturbations.initial_error.5", "values": [1]}]}, "perturbations.initial_error.5: no such item"),
+    ({"axes": [{"key": "perturbations.initial_error.5", "values": [1]}]},
+     "perturbations.initial_error.5: no such item"),
     ({"axes": [{"key": "robot.links.0.mass", "values": [1.0, -1.0]}]}, "point 1: robot.links.0.mass"),
     ({"axes": [{"key": "controllers.el.mu", "linspace": {"start": 0, "stop": 1, "num": 2},
                 "values": [1]}]}, "exactly one of values"),
@@ -129,7 +130,8 @@ def test_a_failing_point_is_recorded_and_the_others_complete(tmp_path):
 def _resume_sweep(tmp_path: Path) -> Path:
     # NO with 100 LM steps per sample: slow enough points (~0.3 s) to kill the sweep in the middle
     return write_sweep(tmp_path, controllers=["ff", "el", "no"], set=["controllers.no.iterations=100"],
-                       axes=[{"key": "perturbations.initial_error.1", "linspace": {"start": -20, "stop": 20, "num": 16}}])
+                       axes=[{"key": "perturbations.initial_error.1",
+                              "linspace": {"start": -20, "stop": 20, "num": 16}}])
 
 
 @pytest.fixture(scope="module")
@@ -245,7 +247,7 @@ def test_roc_map_shows_the_stored_success_and_errors(tmp_path):
 
 
 def test_sweep_file_matches_documented_layout(tmp_path):
-    
+
     path = write_sweep(tmp_path, controllers=["el", "no"], axes=[
         {"key": "perturbations.initial_error.1", "values": [-1, 1]}, {"key": "perturbations.seed", "values": [0, 1]}])
     out = tmp_path / "layout.h5"
@@ -414,19 +416,6 @@ def test_dry_run_lists_the_validated_points_and_writes_nothing(tmp_path):
     assert all(f"perturbations.initial_error.0={p['perturbations.initial_error.0']}" in proc.stdout
                for p in sweep.points[:20])
     assert not out.exists() and not out.with_name(out.name + ".parts").exists()
-
-
-def test_a_sweep_file_without_the_deadline_statistics_still_reports(tmp_path):
-    path = write_sweep(tmp_path, controllers=["no"], axes=[{"key": "controllers.no.iterations", "values": [1, 2]}])
-    out = tmp_path / "older.h5"
-    run_sweep(load_sweep(path), out, workers=1)
-    with h5py.File(out, "a") as f:  # as written before T_S_ms and deadline_misses were recorded
-        del f["points/no/T_S_ms"], f["points/no/deadline_misses"]
-    data = read_sweep(out)
-    assert [s.name for s in sweep_figure_specs(data)] == ["error_over_value", "error_distribution"]
-    assert "points_missing_deadlines" not in sweep_summary(data)["controllers"]["no"]
-    proc = run_cli("report", str(out))
-    assert proc.returncode == 0 and "NO: longest sample" in proc.stdout and "over T_S" not in proc.stdout, proc.stderr
 
 
 def test_every_damaged_dataset_of_a_sweep_file_is_one_error_or_not_needed(tmp_path):

@@ -7,7 +7,7 @@ import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated, Any, Optional
+from typing import Annotated, Any
 
 import numpy as np
 import typer
@@ -27,14 +27,14 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
 console = Console(width=None if sys.stdout.isatty() else 160)
 err_console = Console(stderr=True)
 
-SetOption = Annotated[Optional[list[str]], typer.Option(
+SetOption = Annotated[list[str] | None, typer.Option(
     "--set", metavar="KEY=VALUE", help="Override a config key, e.g. --set robot.links.1.mass=1.2 (repeatable).")]
 OverwriteOption = Annotated[bool, typer.Option("--overwrite", help="Replace an existing output file.")]
 ConfigArgument = Annotated[Path, typer.Argument(metavar="CONFIG", help="Experiment config (YAML).", show_default=False)]
 
 
 def _out_option(default: str) -> Any:
-    return Annotated[Optional[Path], typer.Option("-o", "--output", metavar="PATH",
+    return Annotated[Path | None, typer.Option("-o", "--output", metavar="PATH",
                                                   help=f"Output HDF5 file (default: {default}).")]
 
 
@@ -71,7 +71,7 @@ def _one_line_errors(func: Callable[..., Any]) -> Callable[..., Any]:
     return wrapper
 
 
-WorkersOption = Annotated[Optional[int], typer.Option("--workers", "-j", metavar="N",
+WorkersOption = Annotated[int | None, typer.Option("--workers", "-j", metavar="N",
                                                       help="Parallel worker processes (default: the cores).")]
 
 
@@ -241,9 +241,10 @@ def _solutions_table(ff: Any, unit: str, torque_unit: str) -> Table:
     return t
 
 
-ControllersOption = Annotated[Optional[str], typer.Option(
-    "--controllers", metavar="NAMES", help=f"Comma-separated controllers to run: {', '.join(CONTROLLER_NAMES)} (default: the config's).")]
-PlanOption = Annotated[Optional[Path], typer.Option(
+ControllersOption = Annotated[str | None, typer.Option(
+    "--controllers", metavar="NAMES",
+    help=f"Comma-separated controllers to run: {', '.join(CONTROLLER_NAMES)} (default: the config's).")]
+PlanOption = Annotated[Path | None, typer.Option(
     "--plan", metavar="PATH", help="Reuse the feedforward of this plan or simulation file instead of planning.")]
 
 
@@ -288,7 +289,8 @@ def simulate(config: ConfigArgument, controllers: ControllersOption = None,
         if np.isnan(s["compute_median_ms"]):
             console.print(f"{name.upper()}: no sample ran (the run diverged at once)")
             continue
-        console.print(f"{name.upper()}: {s['iterations_median']:.0f} {CONTROLLERS[name].iterations} per sample (max {s['iterations_max']}), "
+        console.print(f"{name.upper()}: {s['iterations_median']:.0f} {CONTROLLERS[name].iterations} per sample "
+                      f"(max {s['iterations_max']}), "
                       f"compute {s['compute_median_ms']:.2f} ms median, {s['compute_max_ms']:.2f} ms max per "
                       f"sample, T_S = {s['T_S_ms']:.1f} ms ({s['deadline_misses']} samples over it)"
                       + (f"; {s['fallbacks']} samples started from a fallback" if s["fallbacks"] else ""))
@@ -307,7 +309,7 @@ def _reuse_plan(cfg: ExperimentConfig, path: Path) -> Any:
 
 FormatOption = Annotated[str, typer.Option("--format", "-f", metavar="table|markdown|json|csv",
                                            help="How to print the tables.")]
-PlotsOption = Annotated[Optional[Path], typer.Option("--plots", metavar="DIR",
+PlotsOption = Annotated[Path | None, typer.Option("--plots", metavar="DIR",
                                                      help="Write the figures (PNG) into this folder.")]
 
 
@@ -369,8 +371,9 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
           executor: Annotated[str, typer.Option("--executor", metavar="local|dask",
                                                 help="Run the points on local processes or a Dask cluster.")]
           = "local",
-          scheduler: Annotated[Optional[str], typer.Option(
-              "--scheduler", metavar="ADDRESS", help="Dask scheduler address, e.g. tcp://host:8786 (default: a local cluster).")] = None,
+          scheduler: Annotated[str | None, typer.Option(
+              "--scheduler", metavar="ADDRESS",
+              help="Dask scheduler address, e.g. tcp://host:8786 (default: a local cluster).")] = None,
           resume: Annotated[bool, typer.Option("--resume", help="Run only the points the journal lacks.")] = False,
           keep_signals: Annotated[bool, typer.Option("--keep-signals", help="Store every run's states and inputs.")]
           = False,
@@ -382,8 +385,14 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
 
     Example: underact sweep configs/sweeps/roc_vi_b.yaml -j 2
     """
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, \
-        TimeRemainingColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     from .storage import check_output
     from .sweep import load_sweep, run_sweep
@@ -475,7 +484,8 @@ def schema(kind: Annotated[str, typer.Argument(metavar="[config|sweep]",
     models = {"config": ExperimentConfig, "sweep": SweepConfig}
     if kind not in models:
         raise UnderactError(f"schema: expected config or sweep (got {kind!r})")
-    sys.stdout.write(key_table(models[kind]) if table else json.dumps(models[kind].model_json_schema(), indent=2) + "\n")
+    model = models[kind]
+    sys.stdout.write(key_table(model) if table else json.dumps(model.model_json_schema(), indent=2) + "\n")
 
 
 @app.command()

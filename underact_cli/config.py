@@ -13,18 +13,26 @@ names the file and the key path (:class:`~underact_cli.errors.ConfigError`).
 from __future__ import annotations
 
 import re
-from pathlib import Path
 from collections.abc import Iterator
-from typing import TYPE_CHECKING, Annotated, Any, Literal, Union
+from pathlib import Path
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import (Field, NonNegativeFloat, PositiveFloat, PositiveInt, ValidationError, create_model,
-                      field_validator, model_validator)
+from pydantic import (
+    Field,
+    NonNegativeFloat,
+    PositiveFloat,
+    PositiveInt,
+    ValidationError,
+    create_model,
+    field_validator,
+    model_validator,
+)
 
-from .core.feedforward import MAX_ITERATION_STEPS, PlanningSettings, iteration_steps
 from .core.limits import InputLimits
 from .core.models import CartPole, Link, PlanarArm, Robot
+from .core.planning import MAX_ITERATION_STEPS, PlanningSettings, iteration_steps
 from .core.plant import CART_POLE_FIELDS, MISMATCH_PARAMETERS, perturbed_robot
 from .core.timing import Timing
 from .errors import ConfigError
@@ -120,8 +128,8 @@ class PlanarArmConfig(_LimitsMixin):
         return sum(link.joint == "active" for link in self.links)
 
     def build(self) -> PlanarArm:
-        links = tuple(Link(l.length, l.mass, l.com, l.inertia, l.joint == "active", l.viscous, l.dry)
-                      for l in self.links)
+        links = tuple(Link(k.length, k.mass, k.com, k.inertia, k.joint == "active", k.viscous, k.dry)
+                      for k in self.links)
         return PlanarArm(links, self.friction_smoothing, self.gravity, self.input)
 
 
@@ -153,7 +161,7 @@ class CartPoleConfig(_LimitsMixin):
                         input_mode=self.input)
 
 
-RobotConfig = Annotated[Union[PlanarArmConfig, CartPoleConfig], Field(discriminator="kind")]
+RobotConfig = Annotated[PlanarArmConfig | CartPoleConfig, Field(discriminator="kind")]
 
 
 # -- motion, timing, controllers, planning --------------------------------------

@@ -18,9 +18,9 @@ from numpy.typing import NDArray
 from .config import ExperimentConfig
 from .core.controllers import Controller
 from .core.discretization import DiscreteModel
-from .core.feedforward import FeedforwardPlan, PlanningProgress, plan_feedforward
 from .core.limits import InputLimits
 from .core.motion_plan import MotionPlan
+from .core.planning import FeedforwardPlan, PlanningProgress, plan_feedforward
 from .core.plant import Plant, make_noise, perturbed_robot
 from .core.simulation import RunResult, simulate
 from .errors import ConfigError, PlanningError

@@ -387,7 +387,7 @@ def sweep_figure_specs(data: SweepData) -> list[FigureSpec]:
     elif len(axes) == 1 and not data.sweep.get("random"):
         specs.append(_error_over_value(data))
         specs += [_solver_timing_over_value(data, c) for c, d in data.controllers.items()
-                  if CONTROLLERS[c].online and "deadline_misses" in d]  # in a file that records deadlines
+                  if CONTROLLERS[c].online]
     specs.append(_error_boxes(data))
     return specs
 
@@ -395,7 +395,8 @@ def sweep_figure_specs(data: SweepData) -> list[FigureSpec]:
 #: Sweep keys by the paper's symbol (and unit, where fixed).
 SYMBOLS = {"controllers.el.mu": "mu_EL", "controllers.no.mu": "mu_NO", "controllers.el.G": "G",
            "controllers.no.iterations": "p (LM steps per sample)", "controllers.no.time_budget": "NO time budget [s]",
-           "timing.T": "T [s]", "timing.m": "m", "timing.a": "a", "timing.m_S": "m_S", "timing.substeps": "RK4 substeps",
+           "timing.T": "T [s]", "timing.m": "m", "timing.a": "a", "timing.m_S": "m_S",
+           "timing.substeps": "RK4 substeps",
            "perturbations.seed": "noise seed", "perturbations.input_limit": "input limit"}
 
 

@@ -17,8 +17,7 @@ from typing import Any, Literal
 
 from pydantic import Field, PositiveFloat, PositiveInt, ValidationError
 
-from .core.controllers import (Controller, ExtendedLinearization, Feedforward, InitialErrorEL,
-                               ShrinkingHorizonNO)
+from .core.controllers import Controller, ExtendedLinearization, Feedforward, InitialErrorEL, ShrinkingHorizonNO
 from .core.discretization import DiscreteModel
 from .core.motion_plan import MotionPlan
 from .schema import Strict
@@ -51,7 +50,8 @@ class NMPCSettings(Strict):
     horizon: PositiveInt = Field(24, description="prediction horizon H [controller samples]")
     scheme: Literal["ipopt", "rti"] = Field("ipopt", description="ipopt: IPOPT to convergence each sample; "
                                             "rti: one Gauss-Newton SQP step (the real-time iteration)")
-    iterations: PositiveInt = Field(20, description="IPOPT's iteration cap per sample (ipopt); the SQP steps of the first solve (rti)")
+    iterations: PositiveInt = Field(20, description="IPOPT's iteration cap per sample (ipopt); the SQP steps of "
+                                                    "the first solve (rti)")
     q_position: PositiveFloat = Field(1e4, description="weight per position error [1/rad^2]")
     q_velocity: PositiveFloat = Field(10.0, description="weight per velocity error [s^2/rad^2]")
     r: PositiveFloat = Field(1e-2, description="weight per deviation of the input from u_hat")

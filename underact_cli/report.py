@@ -353,8 +353,7 @@ def sweep_summary(data: SweepData) -> dict[str, Any]:
                                  "max": q(100)}
         if CONTROLLERS[c].online and ran.any():
             out["controllers"][c]["compute_max_ms"] = float(np.nanmax(d["compute_max_ms"][ran]))
-            if "deadline_misses" in d:  # not in files written before deadlines were recorded
-                out["controllers"][c]["points_missing_deadlines"] = int(np.sum(d["deadline_misses"][ran] > 0))
+            out["controllers"][c]["points_missing_deadlines"] = int(np.sum(d["deadline_misses"][ran] > 0))
     out["failures"] = [{"index": i, "overrides": data.overrides[i], "error": data.error[i]}
                        for i, s in enumerate(data.status) if s == "failed"]
     return out

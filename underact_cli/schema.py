@@ -41,7 +41,8 @@ def _admits_bool(annotation: Any) -> bool:
     args = typing.get_args(annotation)
     if args:
         return any(_admits_bool(a) for a in args if a is not type(None))
-    return annotation not in (int, float) and not (isinstance(annotation, type) and issubclass(annotation, (int, float)))
+    numeric = isinstance(annotation, type) and issubclass(annotation, (int, float))
+    return annotation not in (int, float) and not numeric
 
 
 # -- the key reference (docs/configs.md) ------------------------------------------------------------

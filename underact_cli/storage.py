@@ -32,17 +32,17 @@ from numpy.typing import NDArray
 
 from . import __version__
 from .config import ExperimentConfig, config_to_yaml, parse_yaml, validate_config
-from .core.feedforward import Attempt, FeedforwardPlan, LocalSolution
 from .core.gains import Gain
 from .core.limits import InputLimits
 from .core.motion_plan import MotionPlan
+from .core.planning import Attempt, FeedforwardPlan, LocalSolution
 from .core.plant import Plant
 from .core.simulation import RunResult
 from .errors import OutputError, ResultFileError
 from .registry import CONTROLLERS, paper_order
 
 FORMAT = "underact"
-LAYOUT_VERSION = 1
+LAYOUT_VERSION = 2
 
 Array = NDArray[np.float64]
 
@@ -176,6 +176,7 @@ def write_plan(f: h5py.File, plan: MotionPlan) -> None:
                    T=plan.timing.T, T_S=plan.timing.T_S, m=plan.timing.m, a=plan.timing.a,
                    m_S=plan.timing.m_S, substeps=plan.timing.substeps, duration=plan.timing.duration)
     att = g.create_group("attempts")
+    att["kind"] = np.array([a.kind for a in ff.attempts], dtype=h5py.string_dtype())
     att["strategy"] = np.array([a.strategy for a in ff.attempts], dtype=h5py.string_dtype())
     att["residual"] = np.array([a.residual for a in ff.attempts])
     att["norm"] = np.array([a.norm for a in ff.attempts])
@@ -242,20 +243,15 @@ def read_plan_file(path: str | Path) -> StoredPlan:
 
 
 def _read_feedforward(f: h5py.File) -> FeedforwardPlan:
-    g, att = f["plan"], f["plan/attempts"]
-    P = att["residual"].shape[0]
-    stationarities = att["stationarity"][()] if "stationarity" in att else np.full(P, np.nan)  # older files
-    attempts = [Attempt(strategy.decode() if isinstance(strategy, bytes) else str(strategy), u, float(res),
-                        int(it), bool(conv), float(stat))
-                for strategy, u, res, it, conv, stat in zip(att["strategy"][()], att["u"][()], att["residual"][()],
-                                                            att["iterations"][()], att["converged"][()],
-                                                            stationarities)]
-    solutions = []
-    if "solutions" in g:  # not in older files
-        sol = g["solutions"]
-        solutions = [LocalSolution(u, float(norm), float(peak_u), float(peak_t), int(count))
-                     for u, norm, peak_u, peak_t, count in zip(sol["u"][()], sol["norm"][()], sol["peak_input"][()],
-                                                               sol["peak_torque"][()], sol["attempts"][()])]
+    g, att, sol = f["plan"], f["plan/attempts"], f["plan/solutions"]
+    attempts = [Attempt(kind, strategy, u, float(res), int(it), bool(conv), float(stat))
+                for kind, strategy, u, res, it, conv, stat in zip(_strings(att["kind"]), _strings(att["strategy"]),
+                                                                  att["u"][()], att["residual"][()],
+                                                                  att["iterations"][()], att["converged"][()],
+                                                                  att["stationarity"][()])]
+    solutions = [LocalSolution(u, float(norm), float(peak_u), float(peak_t), int(count))
+                 for u, norm, peak_u, peak_t, count in zip(sol["u"][()], sol["norm"][()], sol["peak_input"][()],
+                                                           sol["peak_torque"][()], sol["attempts"][()])]
     limits = InputLimits(*(_limit_from_attr(g.attrs.get(key, np.nan)) for key in ("input_limit", "torque_limit")))
     return FeedforwardPlan(g["u_hat"][()], g["x_start"][()], g["x_goal"][()], float(g.attrs["residual"]),
                            str(g.attrs["strategy"]), float(g.attrs["stationarity"]), attempts, solutions, limits)
@@ -435,11 +431,10 @@ def _result_shapes(path: Path, f: h5py.File, config: ExperimentConfig) -> dict[s
     n, n_u, N, m = config.robot.n, config.robot.n_active, t.n_samples, t.m
     shapes = {"plan/t": (N + 1,), "plan/x_hat": (N + 1, 2 * n), "plan/u_hat": (m, n_u), "plan/u_samples": (N, n_u),
               "plan/x_start": (2 * n,), "plan/x_goal": (2 * n,), "gains/condition": (t.n_sub_intervals,)}
-    shapes |= _table_shapes(path, f, "plan/attempts", {"residual": (), "strategy": (), "iterations": (),
-                                                       "converged": (), "u": (m, n_u)})
-    if "plan/solutions" in f:  # not in older files
-        shapes |= _table_shapes(path, f, "plan/solutions", {"norm": (), "peak_input": (), "peak_torque": (),
-                                                            "attempts": (), "u": (m, n_u)})
+    shapes |= _table_shapes(path, f, "plan/attempts", {"residual": (), "kind": (), "strategy": (), "iterations": (),
+                                                       "converged": (), "stationarity": (), "u": (m, n_u)})
+    shapes |= _table_shapes(path, f, "plan/solutions", {"norm": (), "peak_input": (), "peak_torque": (),
+                                                        "attempts": (), "u": (m, n_u)})
     for c in f.get("runs", []):
         shapes |= {f"runs/{c}/x": (N + 1, 2 * n), f"runs/{c}/y": (N + 1, 2 * n), f"runs/{c}/u": (N, n_u),
                    f"runs/{c}/final_error": (n,)}
@@ -455,7 +450,9 @@ def _sweep_shapes(path: Path, f: h5py.File) -> dict[str, tuple[int, ...]]:
     g = f["points"]
     for c in (k for k in g if isinstance(g[k], h5py.Group)):
         shapes[f"points/{c}/final_error"] = (P, n)
-        shapes |= {f"points/{c}/{k}": (P,) for k in g[c] if k != "final_error"}
+        fields = ("diverged", "success", *(SWEEP_SOLVER_STATISTICS if c in CONTROLLERS and CONTROLLERS[c].online
+                                           else ()))
+        shapes |= {f"points/{c}/{k}": (P,) for k in dict.fromkeys([*fields, *g[c]]) if k != "final_error"}
     return shapes
 
 
@@ -608,7 +605,8 @@ def read_motion(path: str | Path) -> StoredMotion:
         _check_shapes(path, f, shapes | {"gains/R": (t.n_sub_intervals, t.m_S * n_u, nx)})
         plan = f["plan"]
         limits = InputLimits(_limit_from_attr(plan.attrs.get("input_limit", np.nan)))
-        runs = {c: (f["runs"][c]["y"][()], f["runs"][c]["u"][()]) for c in paper_order(f["runs"] if "runs" in f else [])}
+        runs = {c: (f["runs"][c]["y"][()], f["runs"][c]["u"][()])
+                for c in paper_order(f["runs"] if "runs" in f else [])}
         return StoredMotion(config, plan["u_samples"][()], plan["x_hat"][()], f["gains/R"][()], limits, runs)
 
 

@@ -4,7 +4,8 @@ For every shipped config and every reference arm of ``tests/data/arms/``, the pl
 seeded random starts at three scales (0.3, 1 and 3 times its own start scale), each followed by a long
 search (30 rounds of hops from the best and random starts, none cut short), and the distinct local
 solutions of all converged attempts are kept. The suite checks that a default ``underact plan`` finds
-the best of them (to 0.1 %). Run once, after a change of the model or the planner's solution set (names of configs or arms as
+the best of them (to 0.1 %). Run once, after a change of the model or the planner's solution set (names of
+configs or arms as
 arguments redo only those):
 
     python tests/data/make_planning_reference.py [NAME ...]
@@ -18,11 +19,8 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
-
 import underact_cli as ua
-from underact_cli.core.discretization import DiscreteModel
-from underact_cli.core.feedforward import local_solutions, start_scale
+from underact_cli.core.planning import MotionProblem, local_solutions, start_scale
 from underact_cli.workers import worker_pool
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -38,7 +36,6 @@ LONG = {"four_link_three_passive": {"max_iterations": 1000, "search_rounds": 12,
 def search(path: Path, pool) -> dict:
     config = ua.load_config(path)
     robot, timing = config.build_robot(), config.build_timing()
-    n = robot.n
     sigma = start_scale(robot, timing, config.q_start, config.q_goal)
     starts = STARTS.get(config.name, DEFAULT_STARTS)
     attempts, t0 = [], time.perf_counter()
@@ -50,9 +47,7 @@ def search(path: Path, pool) -> dict:
         except ua.PlanningError:
             pass
     converged = [a for a in attempts if a.converged]
-    model = DiscreteModel(robot, timing.T_S, timing.substeps)
-    x0 = np.concatenate([config.q_start, np.zeros(n)])
-    solutions = local_solutions(robot, timing, model, x0, converged)
+    solutions = local_solutions(MotionProblem.rest_to_rest(robot, timing, config.q_start, config.q_goal), converged)
     return {"attempts": len(attempts), "converged": len(converged), "seconds": round(time.perf_counter() - t0, 1),
             "solutions": [{"norm": s.norm, "attempts": s.attempts, "peak_input": s.peak_input} for s in solutions[:10]],
             "max_stationarity": max((a.stationarity for a in converged), default=None)}

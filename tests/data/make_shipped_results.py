@@ -17,7 +17,7 @@ sweep runs as on another processor (``tests/another_processor.py``: other BLAS k
 variants, which also reach a solver's own linear algebra). Where an online controller iterates on a
 problem whose minimum is not unique (large errors that a sub-interval cannot remove) or stops at an
 iteration cap, its result moves by far more than the printed digits under such changes; the suite
-allows those points the larger of the two spreads.
+allows those points the larger of the two spreads, and of the spreads recorded on earlier machines.
 """
 
 from __future__ import annotations
@@ -137,14 +137,25 @@ def sensitivity(only: list[str], tmp: Path) -> dict:
     return out
 
 
+def widest(recorded: dict, measured: dict) -> dict:
+    """Per controller, sweep and point, the larger of the recorded and the measured spread: a point's spread
+    differs from machine to machine (its final error is what rounding makes it), and the record keeps the
+    widest seen."""
+    out = {c: dict(sweeps) for c, sweeps in recorded.items()}
+    for c, sweeps in measured.items():
+        for name, spread in sweeps.items():
+            before = out.setdefault(c, {}).get(name)
+            out[c][name] = spread if before is None or len(before) != len(spread) else \
+                np.maximum(before, spread).tolist()
+    return dict(sorted(out.items()))
+
+
 def main() -> None:
     target = Path(__file__).with_name("shipped_results.json")
     recorded = json.loads(target.read_text())
     with tempfile.TemporaryDirectory() as tmp:
         if sys.argv[1:2] == ["sensitivity"]:
-            measured = sensitivity(sys.argv[2:], Path(tmp))
-            out = recorded | {"sensitivity": {c: recorded["sensitivity"].get(c, {}) | measured.get(c, {})
-                                              for c in sorted({*recorded["sensitivity"], *measured})}}
+            out = recorded | {"sensitivity": widest(recorded["sensitivity"], sensitivity(sys.argv[2:], Path(tmp)))}
         else:
             out = collect(Path(tmp)) | {"sensitivity": recorded["sensitivity"]}
     target.write_text(json.dumps(out, indent=1) + "\n")

@@ -289,7 +289,7 @@ class ShrinkingHorizonNO(Controller):
         t0 = time.perf_counter()
         m_S = self.plan.timing.m_S
         target = self.plan.x_hat[(k // m_S + 1) * m_S]
-        for passed, start in enumerate(self.starts(k, x_pred, target, u_last)):
+        for passed, start in enumerate(self.starts(k, x_pred, target, u_last)):  # noqa: B007 (read after it)
             try:
                 r, res_before, res_after, tried = self._iterate(x_pred, start, target, t0)
                 break

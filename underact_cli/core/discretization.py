@@ -9,7 +9,9 @@ exact Jacobians
     S = d f^[m] / d u_k       (2n, m n_u)
 
 come from the compiled forward-sensitivity kernel
-(:func:`underact_cli.core.kernels.rollout`).
+(:func:`underact_cli.core.kernels.rollout`). :func:`implied_torques` and
+:func:`implied_torque_sensitivities` give the active joints' torques that a
+motion implies (acceleration input) and their exact derivatives.
 """
 
 from __future__ import annotations
@@ -374,3 +376,82 @@ class DiscreteModel:
         if not kernels.continuous(*self._kernel_args, x, u, xdot, fx, fu):
             raise RolloutError("mass matrix is not positive definite")
         return xdot, fx, fu
+
+
+def implied_torques(robot: Robot, x: Array, u_samples: Array) -> Array:
+    """Active-joint torques along a motion (the input itself in torque mode).
+
+    The input of sample k acts from sample k on; the last state takes the last input.
+
+    Parameters
+    ----------
+    robot : PlanarArm or CartPole
+        The model.
+    x : ndarray, shape (N + 1, 2n)
+        States at every sample.
+    u_samples : ndarray, shape (N, n_u)
+        Inputs at every sample.
+
+    Returns
+    -------
+    ndarray, shape (N + 1, n_u)
+        [N m; N for a cart].
+    """
+    n = robot.n
+    u_at = np.vstack([u_samples, u_samples[-1:]])
+    out = np.empty((len(x), robot.n_u))
+    for k, (xk, u) in enumerate(zip(x, u_at)):
+        qdd = robot.accelerations(xk[:n], xk[n:], u)
+        out[k] = robot.implied_torque(xk[:n], xk[n:], qdd)
+    return out
+
+
+def implied_torque_sensitivities(robot: Robot, model: DiscreteModel, x0: Array, u: Array,
+                                 block_len: int) -> tuple[Array, Array]:
+    """Active-joint torques at every sample of a motion and their exact derivatives by the input values.
+
+    The state's sensitivity ``Z_k = dx_k/du`` follows the sample maps, ``Z_{k+1} = A_k Z_k + B_k E_k``
+    (``E_k`` selects the value held at sample k); at each sample the torque ``tau = ID_K(q, q', q'')``
+    with ``q'' = f_c(x, u)`` differentiates as ``dID_K/dx + M_K dq''/dx`` by the state and ``M_K dq''/du``
+    by the input (:meth:`DiscreteModel.inverse_dynamics`, :meth:`DiscreteModel.continuous_jacobians`).
+    The last state takes the last input, as in :func:`implied_torques`.
+
+    Parameters
+    ----------
+    robot : PlanarArm or CartPole
+        The model.
+    model : DiscreteModel
+        ``robot`` at the sample time.
+    x0 : ndarray, shape (2n,)
+        Start state.
+    u : ndarray, shape (m, n_u)
+        Input values, each held for ``block_len`` samples.
+    block_len : int
+        Samples per value.
+
+    Returns
+    -------
+    tau : ndarray, shape (N + 1, n_u)
+        [N m; N for a cart], ``N = m block_len``.
+    dtau : ndarray, shape (N + 1, n_u, m n_u)
+        ``d tau_k / d u`` (columns as in ``S``).
+    """
+    n, n_u, active = robot.n, robot.n_u, robot.active
+    samples = np.repeat(u, block_len, axis=0)
+    N = len(samples)
+    tau, dtau = np.empty((N + 1, n_u)), np.zeros((N + 1, n_u, u.size))
+    x, Z = np.asarray(x0, dtype=float), np.zeros((2 * n, u.size))
+    for k in range(N + 1):
+        b = min(k, N - 1) // block_len
+        uk = samples[min(k, N - 1)]
+        xdot, fx, fu = model.continuous_jacobians(x, uk)
+        force, dx, mass = model.inverse_dynamics(x, xdot[n:])
+        tau[k] = force[active]
+        dtau[k] = (dx[active] + mass[active] @ fx[n:]) @ Z
+        dtau[k][:, b * n_u:(b + 1) * n_u] += mass[active] @ fu[n:]
+        if k < N:
+            x_next, A, B = model.rollout(x, uk[None, :])
+            Z = A @ Z
+            Z[:, b * n_u:(b + 1) * n_u] += B
+            x = x_next
+    return tau, dtau

@@ -15,11 +15,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .discretization import DiscreteModel
-from .feedforward import FeedforwardPlan, implied_torques
+from .discretization import DiscreteModel, implied_torques
 from .gains import Gain, initial_error_gain, tracking_gains
 from .limits import InputLimits
 from .models import Robot
+from .planning import FeedforwardPlan
 from .timing import Timing
 
 Array = NDArray[np.float64]
@@ -95,7 +95,7 @@ class MotionPlan:
         timing : Timing
             The motion's time grid.
         feedforward : FeedforwardPlan
-            From :func:`~underact_cli.core.feedforward.plan_feedforward`.
+            From :func:`~underact_cli.core.planning.plan_feedforward`.
         mu_EL : float
             Tikhonov parameter of the gains (eq. 10).
         G : float or ndarray

@@ -141,7 +141,8 @@ def render_c(t: ControllerTables, runs: dict[str, tuple[np.ndarray, np.ndarray]]
              "T_S": c_double(tm["T_S"]), "iterations": t.no.iterations, "mu": c_double(t.no.mu)}
     n_u = t.u.shape[1]
     readme = {**sizes, "name": t.name, "inputs": f"{n_u} input{'s' if n_u > 1 else ''}",
-              "u_list": "u_1" if n_u == 1 else f"u_1 ... u_{n_u}", "kind": t.kind.replace("_", " "), "input_mode": t.input_mode,
+              "u_list": "u_1" if n_u == 1 else f"u_1 ... u_{n_u}", "kind": t.kind.replace("_", " "),
+              "input_mode": t.input_mode,
               "T_S_ms": f"{tm['T_S'] * 1e3:g}", "duration": f"{tm['T'] * tm['m']:g}",
               "damping": "adaptive (Marquardt)" if t.no.adaptive else "fixed mu_NO",
               "start": "eq. (19) or u_hat, the closer" if t.no.guarded else "eq. (19)",

@@ -1,6 +1,6 @@
 """The minimum-norm rest-to-rest feedforward by IPOPT (``planning.solver: ipopt``).
 
-The same problem as :func:`underact_cli.core.feedforward.plan_feedforward`,
+The same problem as :func:`underact_cli.core.planning.plan_feedforward`,
 
     min ||u||^2   subject to   f^[m](x_hat_0, u) = x_hat_m   (and the input limits),
 
@@ -24,11 +24,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ..core.discretization import DiscreteModel
 from ..core.errors import PlanningError, RolloutError
-from ..core.feedforward import (
+from ..core.limits import InputLimits
+from ..core.models import Robot
+from ..core.planning import (
     Attempt,
     FeedforwardPlan,
+    MotionProblem,
     PlanningProgress,
     PlanningSettings,
     PlanningStages,
@@ -37,8 +39,6 @@ from ..core.feedforward import (
     start_scale,
     stationarity,
 )
-from ..core.limits import InputLimits
-from ..core.models import Robot
 from ..core.timing import Timing
 from . import require_casadi
 from .casadi_model import SymbolicModel
@@ -50,10 +50,7 @@ Array = NDArray[np.float64]
 class _Start:
     """One IPOPT solve: the problem and where it starts; picklable, for a process pool."""
 
-    robot: Robot
-    timing: Timing
-    x0: Array
-    goal: Array
+    problem: MotionProblem
     u0: Array
     bound: tuple[float, ...] | None
     settings: PlanningSettings
@@ -80,32 +77,29 @@ def _solver(robot: Robot, timing: Timing, settings: PlanningSettings) -> Any:
 
 
 def _solve(start: _Start) -> Attempt:
-    """IPOPT from one start; the result measured on the compiled single-shooting map."""
-    t, robot = start.timing, start.robot
-    model = DiscreteModel(robot, t.T_S, t.substeps)
+    """IPOPT from one start; the result measured by the problem's terminal constraint (the compiled
+    single-shooting map)."""
+    problem = start.problem
+    t, robot = problem.timing, problem.robot
     try:
-        X0 = model.trajectory(start.x0, start.u0, t.samples_per_T)[:: t.samples_per_T]
+        X0 = problem.model.trajectory(problem.x_start, start.u0, t.samples_per_T)[:: t.samples_per_T]
     except RolloutError:
-        X0 = np.linspace(start.x0, start.goal, t.m + 1)
+        X0 = np.linspace(problem.x_start, problem.x_goal, t.m + 1)
     solver = _solver(robot, t, start.settings)
     n_U = t.m * robot.n_u
     bound = np.tile(start.bound, t.m) if start.bound is not None else np.full(n_U, np.inf)
     lbx = np.concatenate([-bound, np.full(X0.size, -np.inf)])
     ubx = np.concatenate([bound, np.full(X0.size, np.inf)])
-    sol = solver(x0=np.concatenate([start.u0.ravel(), X0.ravel()]), p=np.concatenate([start.x0, start.goal]),
+    sol = solver(x0=np.concatenate([start.u0.ravel(), X0.ravel()]), p=np.concatenate([problem.x_start, problem.x_goal]),
                  lbx=lbx, ubx=ubx, lbg=0.0, ubg=0.0)
     iterations = int(solver.stats()["iter_count"])
     u = np.array(sol["x"][:n_U]).reshape(t.m, robot.n_u)  # column-major vec(U): sample b, then input i
-    try:
-        xm, _, S = model.rollout(start.x0, u, t.samples_per_T)
-    except RolloutError:
-        xm = S = None
-    if xm is None or not (np.all(np.isfinite(u)) and np.all(np.isfinite(xm)) and np.all(np.isfinite(S))):
-        return Attempt(start.strategy, u, np.inf, iterations, False)
-    residual = float(np.linalg.norm(xm - start.goal))
+    end = problem.terminal(u) if np.all(np.isfinite(u)) else None
+    if end is None or not np.all(np.isfinite(end.S)):
+        return Attempt("ipopt", start.strategy, u, np.inf, iterations, False)
     active = np.flatnonzero(np.abs(u.ravel()) >= bound * (1 - 1e-9))
-    rows = np.vstack([S, np.eye(n_U)[active]])
-    return Attempt(start.strategy, u, residual, iterations, residual < start.settings.tolerance,
+    rows = np.vstack([end.S, np.eye(n_U)[active]])
+    return Attempt("ipopt", start.strategy, u, end.residual, iterations, end.residual < start.settings.tolerance,
                    stationarity(rows, u))
 
 
@@ -146,19 +140,16 @@ def plan_feedforward_ipopt(robot: Robot, timing: Timing, q_start: Array, q_goal:
     limits = limits or InputLimits()
     if limits.torque is not None:
         raise PlanningError("planning.solver ipopt does not take robot.torque_limit; use planning.solver lm")
+    problem = MotionProblem.rest_to_rest(robot, timing, q_start, q_goal)
     n = robot.n
-    x0 = np.concatenate([np.asarray(q_start, float), np.zeros(n)])
-    xg = np.concatenate([np.asarray(q_goal, float), np.zeros(n)])
-    shape = (timing.m, robot.n_u)
     rng = np.random.default_rng(settings.seed)
-    sigma = settings.start_scale or start_scale(robot, timing, x0[:n], xg[:n])
+    sigma = settings.start_scale or start_scale(robot, timing, problem.x_start[:n], problem.x_goal[:n])
     bound = None if limits.input is None else tuple(np.broadcast_to(limits.input, (robot.n_u,)).astype(float))
-    starts = [_Start(robot, timing, x0, xg, u0 if bound is None else np.clip(u0, -np.array(bound), bound), bound,
-                     settings, f"ipopt {strategy}") for u0, strategy in first_starts(shape, sigma, settings, rng)]
+    starts = [_Start(problem, u0 if bound is None else np.clip(u0, -np.array(bound), bound), bound, settings,
+                     f"ipopt {strategy}") for u0, _, strategy in first_starts(problem.shape, sigma, settings, rng)]
     attempts = PlanningStages(parallel_map, progress, np.nan).run("ipopt starts", _solve, starts, parallel=True)
     if not any(a.converged for a in attempts):
         best = min(attempts, key=lambda a: a.residual)
         raise PlanningError(f"IPOPT reached no plan: best terminal residual {best.residual:.3e} > tolerance "
                             f"{settings.tolerance:.1e} after {len(attempts)} starts")
-    return least_norm_plan(robot, timing, DiscreteModel(robot, timing.T_S, timing.substeps), x0, xg, attempts,
-                           limits)
+    return least_norm_plan(problem, attempts, limits)

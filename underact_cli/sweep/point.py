@@ -16,10 +16,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-
 from ..config import ExperimentConfig
-from ..core.feedforward import FeedforwardPlan
 from ..core.motion_plan import MotionPlan
+from ..core.planning import FeedforwardPlan
 from ..core.simulation import reached, solver_statistics
 from ..errors import PlanningError, UnderactError
 from ..experiment import motion_key, plan, run_experiment

@@ -21,8 +21,16 @@ import numpy as np
 import yaml
 from pydantic import Field, PositiveFloat, PositiveInt, ValidationError, field_validator, model_validator
 
-from ..config import (ExperimentConfig, apply_override, checked_name, once_each, read_yaml, resolve_key,
-                      validate_config, validation_message)
+from ..config import (
+    ExperimentConfig,
+    apply_override,
+    checked_name,
+    once_each,
+    read_yaml,
+    resolve_key,
+    validate_config,
+    validation_message,
+)
 from ..errors import ConfigError
 from ..registry import ControllerName
 from ..schema import Strict
@@ -208,7 +216,8 @@ def load_sweep(path: str | Path) -> Sweep:
         raise ConfigError(validation_message(str(path), err)) from None
     base_path = (path.parent / sweep.base).resolve()
     if not base_path.is_file():
-        raise ConfigError(f"{path}: base: {base_path}: {'a folder, not a file' if base_path.is_dir() else 'no such file'}")
+        what = "a folder, not a file" if base_path.is_dir() else "no such file"
+        raise ConfigError(f"{path}: base: {base_path}: {what}")
     base_data = read_yaml(base_path)
     for assignment in sweep.set:
         apply_override(base_data, assignment, f"{path}: set")

@@ -1,0 +1,37 @@
+"""Offline feedforward planning (paper section IV; its ref. [5]).
+
+The feedforward ``u_hat`` (m values, zero-order hold at ``T``) is the minimum-norm rest-to-rest input
+sequence of a :class:`MotionProblem`,
+
+    min ||u||^2   subject to   f^[m](x_hat_0, u) = x_hat_m,
+
+with ``x_hat_0 = [q_start, 0]`` and ``x_hat_m = [q_goal, 0]``. The modules:
+
+- :mod:`.problem`: the problem, its terminal constraint and the stationarity measure;
+- :mod:`.local`: the local solver (Levenberg-Marquardt to the goal, Newton-KKT to a minimum-norm point);
+- :mod:`.search`: :func:`plan_feedforward`, the global search over starts and continuations;
+- :mod:`.limited`: the problem within actuator limits (SLSQP, then Newton-KKT on its active set);
+- :mod:`.results`, :mod:`.stages`, :mod:`.settings`: what planning returns and reports, and its settings.
+"""
+
+from .limited import LimitedProblem, within_limits
+from .local import AttemptSpec, continuation, kkt_point, min_norm_solve
+from .problem import KKT_TOLERANCE, Iterate, MotionProblem, stationarity
+from .results import ATTEMPT_KINDS, Attempt, FeedforwardPlan, LocalSolution, PlanningProgress
+from .search import (
+                     SAME_SOLUTION,
+                     first_starts,
+                     least_norm_plan,
+                     local_solutions,
+                     passive_base_reach,
+                     plan_feedforward,
+                     start_scale,
+)
+from .settings import MAX_ITERATION_STEPS, PlanningSettings, iteration_steps
+from .stages import PlanningStages
+
+__all__ = ["ATTEMPT_KINDS", "KKT_TOLERANCE", "MAX_ITERATION_STEPS", "SAME_SOLUTION", "Attempt", "AttemptSpec",
+           "FeedforwardPlan", "Iterate", "LimitedProblem", "LocalSolution", "MotionProblem", "PlanningProgress",
+           "PlanningSettings", "PlanningStages", "continuation", "first_starts", "iteration_steps", "kkt_point",
+           "least_norm_plan", "local_solutions", "min_norm_solve", "passive_base_reach", "plan_feedforward",
+           "start_scale", "stationarity", "within_limits"]
