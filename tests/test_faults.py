@@ -19,11 +19,10 @@ import numpy as np
 import pytest
 
 import underact_cli as ua
-from underact_cli.cli import reraise_lost_interrupts
 from underact_cli.core.planning import plan_feedforward
 from underact_cli.errors import OutputError
 from underact_cli.storage import atomic_h5
-from underact_cli.workers import pool_map, worker_pool
+from underact_cli.workers import pool_map, reraise_lost_interrupts, worker_pool
 
 from .conftest import CONFIGS, error_line, invoke, leaves_nothing, one_line, run_cli
 

@@ -11,14 +11,14 @@ from typing import Annotated, Any
 
 import numpy as np
 import typer
-from rich.console import Console, Group
+from rich.console import Console
 from rich.markup import escape
-from rich.table import Table
 from rich.text import Text
 
 from .config import ExperimentConfig, load_config
 from .errors import Interrupted, UnderactError
 from .registry import CONTROLLER_NAMES, CONTROLLERS
+from .workers import interrupt, reraise_lost_interrupts
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   context_settings={"help_option_names": ["-h", "--help"]},
@@ -156,10 +156,6 @@ def _default_output(config: ExperimentConfig, suffix: str) -> Path:
     return Path("results") / f"{config.name}_{suffix}.h5"
 
 
-def _fmt_range(values: np.ndarray) -> str:
-    return f"{np.min(values):.4g} .. {np.max(values):.4g}"
-
-
 @app.command()
 @_one_line_errors
 def plan(config: ConfigArgument, output: _out_option("results/NAME_plan.h5") = None,
@@ -175,70 +171,9 @@ def plan(config: ConfigArgument, output: _out_option("results/NAME_plan.h5") = N
     check_output(out, replace=overwrite)
     result = _plan(cfg, _workers(workers))
     save_plan(out, cfg, str(config), result)
-    _print_plan_summary(cfg, result, out)
+    from .report import plan_summary
 
-
-def _print_plan_summary(cfg: ExperimentConfig, result: Any, out: Path) -> None:
-    from .core.motion_plan import FINER
-
-    t, ff = result.timing, result.feedforward
-    cond = np.array([g.condition for g in result.gains])
-    cart = cfg.robot.kind == "cart_pole"
-    torque_unit = "N" if cart else "N m"
-    input_unit = ("m/s^2" if cart else "rad/s^2") if cfg.robot.input == "acceleration" else torque_unit
-    unit = f"{input_unit} ({'acceleration' if cfg.robot.input == 'acceleration' else 'force' if cart else 'torque'})"
-    table = Table(title=f"plan: {cfg.name}", show_header=False)
-    table.add_column(style="bold")
-    table.add_column()
-    from .report import joint_units
-
-    units = ", ".join(dict.fromkeys(joint_units(cfg)))
-    positions = (", ".join(f"{v:g}" for v in values) for values in (cfg.motion.start, cfg.motion.goal))
-    table.add_row("motion", escape(f"{next(positions)} -> {next(positions)} [{units}], rest to rest"))
-    table.add_row("duration", f"m T = {t.m} x {t.T:g} s = {t.duration:g} s")
-    table.add_row("sampling", f"a = {t.a}, m_S = {t.m_S}, T_S = {t.T_S:g} s, {t.n_sub_intervals} sub-intervals")
-    table.add_row("terminal residual", f"{ff.residual:.3e}")
-    table.add_row("found by", f"{ff.strategy} ({len(ff.attempts)} attempts, {ff.iterations} iterations)")
-    table.add_row("u_hat range", f"{_fmt_range(ff.u_hat)} {unit}")
-    table.add_row("|u_hat|", f"{np.linalg.norm(ff.u_hat):.4g} (min-norm stationarity {ff.stationarity:.1e})")
-    if cfg.robot.input == "acceleration":
-        table.add_row("implied force" if cart else "implied torque", f"{_fmt_range(result.torque_hat)} {torque_unit}")
-    if ff.limits.input is not None:
-        table.add_row("input limit", f"|u| <= {_fmt_limit(ff.limits.input)} {input_unit} (robot.input_limit)")
-    if ff.limits.torque is not None:
-        table.add_row("torque limit", f"|torque| <= {_fmt_limit(ff.limits.torque)} {torque_unit} at every sample "
-                                      "(robot.torque_limit)")
-    table.add_row("cond(S_j)", f"min {cond.min():.3g}, median {np.median(cond):.3g}, max {cond.max():.3g}")
-    table.add_row("cond(S) one-shot", f"{result.initial_gain.condition:.3g}")
-    table.add_row("mu_EL", f"{result.mu_EL:g}")
-    n = cfg.robot.n
-    error = cfg.from_si(np.abs(result.integration_error[:n]))
-    table.add_row("RK4 error at m T", escape(f"{np.max(error):.2g} [{units}] against {FINER}x timing.substeps"))
-    table.add_row("written", str(out))
-    console.print(table)
-    console.print(_solutions_table(ff, input_unit, torque_unit))
-
-
-def _fmt_limit(values: np.ndarray) -> str:
-    return f"{values[0]:g}" if np.all(values == values[0]) else ", ".join(f"{v:g}" for v in values)
-
-
-#: Local solutions that ``underact plan`` lists.
-SOLUTIONS_LISTED = 5
-
-
-def _solutions_table(ff: Any, unit: str, torque_unit: str) -> Table:
-    """The best distinct local solutions that the attempts found."""
-    limited = " without the limits" if ff.limits.any else ""
-    t = Table(title=f"local solutions{limited}: {len(ff.solutions)} distinct among "
-                    f"{sum(a.converged for a in ff.attempts)} converged attempts", title_justify="left")
-    for column in ("", "|u|", f"peak |u| [{unit}]", f"peak |{'force' if torque_unit == 'N' else 'torque'}| "
-                   f"[{torque_unit}]", "attempts"):
-        t.add_column(escape(column), justify="right")
-    for i, s in enumerate(ff.solutions[:SOLUTIONS_LISTED]):
-        t.add_row("u_hat" if np.array_equal(s.u, ff.u_hat) else str(i + 1), f"{s.norm:.5g}", f"{s.peak_input:.4g}",
-                  f"{s.peak_torque:.4g}", str(s.attempts))
-    return t
+    console.print(plan_summary(cfg, result, out))
 
 
 ControllersOption = Annotated[str | None, typer.Option(
@@ -405,7 +340,9 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
     out = output or Path("results") / f"{sw.config.name}_sweep.h5"
     check_output(out)
     if dry_run:
-        console.print(_points_table(sw, out))
+        from .report import dry_run_points
+
+        console.print(dry_run_points(sw, out))
         return
     n_workers = _workers(workers)
     columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
@@ -500,7 +437,8 @@ def validate(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=F
 
     Example: underact validate configs/paper_vi_b_2link.yaml --set timing.m=8
     """
-    from .config import config_to_yaml, read_yaml
+    from .config import config_to_yaml
+    from .yaml_input import read_yaml
 
     data = read_yaml(file)
     if "base" in data and "robot" not in data:
@@ -518,25 +456,6 @@ def validate(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=F
     sys.stdout.write(f"# {file}: valid{' with ' + ' '.join(set_) if set_ else ''}; resolved\n{config_to_yaml(cfg)}")
 
 
-#: Points listed by ``underact sweep --dry-run``; the rest are counted.
-DRY_RUN_ROWS = 20
-
-
-def _points_table(sw: Any, out: Path) -> Group:
-    """What ``--dry-run`` prints: the sweep in a line, its fixed overrides, and its first points."""
-    from .sweep import point_overrides
-
-    lines = [f"sweep {sw.config.name}: {len(sw.points)} points, every one valid; controllers "
-             f"{', '.join(sw.config.controllers)}; would write {out}"]
-    lines += [f"every point: {assignment}" for assignment in sw.config.set]
-    t = Table("point", "overrides")
-    for i, point in enumerate(sw.points[:DRY_RUN_ROWS]):
-        t.add_row(str(i), escape(" ".join(point_overrides(point))))
-    if len(sw.points) > DRY_RUN_ROWS:
-        t.add_row("...", f"and {len(sw.points) - DRY_RUN_ROWS} more")
-    return Group(*(Text(line) for line in lines), t)
-
-
 def main() -> None:
     """Console-script entry point. SIGTERM (a job scheduler's or ``kill``'s stop) is handled as Ctrl-C:
     the workers are stopped, no partial result is left, and the exit status is 130. Floating-point
@@ -544,7 +463,7 @@ def main() -> None:
     import signal
     import warnings
 
-    signal.signal(signal.SIGTERM, _interrupt)
+    signal.signal(signal.SIGTERM, interrupt)
     sys.unraisablehook = reraise_lost_interrupts
     np.seterr(all="ignore")
     warnings.filterwarnings("ignore", category=RuntimeWarning)
@@ -569,48 +488,6 @@ def run(argv: list[str] | None = None) -> int:
         err_console.print("[bold red]error:[/] interrupted", highlight=False)
         return 130
     return code if isinstance(code, int) else 0
-
-
-def _interrupt(signum: int, frame: Any) -> None:
-    raise KeyboardInterrupt
-
-
-def reraise_lost_interrupts(unraisable: Any) -> None:
-    """``sys.unraisablehook``: an interrupt that landed in a finalizer (a ``__del__``, a weakref callback),
-    where Python can only print it and go on, is signalled again a moment later (from a thread: signalled
-    here, it would land in this hook), to land in the code that runs next. The process pools' exit handler
-    waking a pool thread whose pipe an interrupt has already closed (an ``OSError`` at interpreter shutdown,
-    a race in Python 3.11's ``concurrent.futures`` that 3.12 guards) is dropped: the interrupt was reported.
-    Anything else is reported as Python does."""
-    import os
-    import signal
-    import threading
-
-    if unraisable.exc_type is not None and issubclass(unraisable.exc_type, KeyboardInterrupt):
-        timer = threading.Timer(_REINTERRUPT_DELAY, os.kill, (os.getpid(), signal.SIGINT))
-        timer.daemon = True  # never holds up the exit
-        timer.start()
-        return
-    if _in_pool_exit_handler(unraisable):
-        return
-    sys.__unraisablehook__(unraisable)
-
-
-def _in_pool_exit_handler(unraisable: Any) -> bool:
-    """Whether an unraisable ``OSError`` came from ``concurrent.futures.process._python_exit``."""
-    if unraisable.exc_type is None or not issubclass(unraisable.exc_type, OSError):
-        return False
-    tb = unraisable.exc_traceback
-    while tb is not None:
-        frame = tb.tb_frame
-        if frame.f_code.co_name == "_python_exit" and frame.f_globals.get("__name__") == "concurrent.futures.process":
-            return True
-        tb = tb.tb_next
-    return False
-
-
-#: Seconds after which an interrupt lost in a finalizer is signalled again.
-_REINTERRUPT_DELAY = 0.01
 
 
 if __name__ == "__main__":  # pragma: no cover

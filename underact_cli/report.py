@@ -4,8 +4,9 @@
 returns into one nested dict of plain values (the report's content), which
 :func:`render` prints as a rich table, markdown, JSON or CSV; every format
 carries the same content. :func:`sweep_summary` and :func:`render_sweep` do the
-same for a sweep file (:func:`underact_cli.storage.read_sweep`). Nothing here
-reads or writes a file.
+same for a sweep file (:func:`underact_cli.storage.read_sweep`).
+:func:`plan_summary` and :func:`dry_run_points` are what ``underact plan`` and
+``underact sweep --dry-run`` print. Nothing here reads or writes a file.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -23,9 +25,11 @@ from rich.table import Table
 from rich.text import Text
 
 from .config import ExperimentConfig
+from .core.motion_plan import FINER, MotionPlan
 from .core.simulation import RunResult, reached, solver_statistics
 from .registry import CONTROLLERS
 from .storage import ResultData, SweepData
+from .sweep.spec import Sweep, point_overrides
 
 Array = NDArray[np.float64]
 
@@ -460,3 +464,86 @@ def render_sweep(content: dict[str, Any], fmt: str) -> str | Group:
             ft.add_row(*(escape(c) for c in row))
         parts_rich.append(ft)
     return Group(*parts_rich)
+
+
+# -- what the commands print ---------------------------------------------------------
+#: Local solutions that ``underact plan`` lists.
+SOLUTIONS_LISTED = 5
+
+
+#: Points listed by ``underact sweep --dry-run``; the rest are counted.
+DRY_RUN_ROWS = 20
+
+
+def plan_summary(cfg: ExperimentConfig, result: MotionPlan, out: Path) -> Group:
+    """What ``underact plan`` prints of a plan written to ``out``: the motion, the feedforward and how it was
+    found, the gains, the integration error; then the distinct local solutions."""
+
+    t, ff = result.timing, result.feedforward
+    cond = np.array([g.condition for g in result.gains])
+    cart = cfg.robot.kind == "cart_pole"
+    torque_unit = "N" if cart else "N m"
+    input_unit = ("m/s^2" if cart else "rad/s^2") if cfg.robot.input == "acceleration" else torque_unit
+    unit = f"{input_unit} ({'acceleration' if cfg.robot.input == 'acceleration' else 'force' if cart else 'torque'})"
+    table = Table(title=f"plan: {cfg.name}", show_header=False)
+    table.add_column(style="bold")
+    table.add_column()
+    units = ", ".join(dict.fromkeys(joint_units(cfg)))
+    positions = (", ".join(f"{v:g}" for v in values) for values in (cfg.motion.start, cfg.motion.goal))
+    table.add_row("motion", escape(f"{next(positions)} -> {next(positions)} [{units}], rest to rest"))
+    table.add_row("duration", f"m T = {t.m} x {t.T:g} s = {t.duration:g} s")
+    table.add_row("sampling", f"a = {t.a}, m_S = {t.m_S}, T_S = {t.T_S:g} s, {t.n_sub_intervals} sub-intervals")
+    table.add_row("terminal residual", f"{ff.residual:.3e}")
+    table.add_row("found by", f"{ff.strategy} ({len(ff.attempts)} attempts, {ff.iterations} iterations)")
+    table.add_row("u_hat range", f"{_fmt_range(ff.u_hat)} {unit}")
+    table.add_row("|u_hat|", f"{np.linalg.norm(ff.u_hat):.4g} (min-norm stationarity {ff.stationarity:.1e})")
+    if cfg.robot.input == "acceleration":
+        table.add_row("implied force" if cart else "implied torque", f"{_fmt_range(result.torque_hat)} {torque_unit}")
+    if ff.limits.input is not None:
+        table.add_row("input limit", f"|u| <= {_fmt_limit(ff.limits.input)} {input_unit} (robot.input_limit)")
+    if ff.limits.torque is not None:
+        table.add_row("torque limit", f"|torque| <= {_fmt_limit(ff.limits.torque)} {torque_unit} at every sample "
+                                      "(robot.torque_limit)")
+    table.add_row("cond(S_j)", f"min {cond.min():.3g}, median {np.median(cond):.3g}, max {cond.max():.3g}")
+    table.add_row("cond(S) one-shot", f"{result.initial_gain.condition:.3g}")
+    table.add_row("mu_EL", f"{result.mu_EL:g}")
+    n = cfg.robot.n
+    error = cfg.from_si(np.abs(result.integration_error[:n]))
+    table.add_row("RK4 error at m T", escape(f"{np.max(error):.2g} [{units}] against {FINER}x timing.substeps"))
+    table.add_row("written", str(out))
+    return Group(table, _solutions_table(ff, input_unit, torque_unit))
+
+
+def _fmt_range(values: np.ndarray) -> str:
+    return f"{np.min(values):.4g} .. {np.max(values):.4g}"
+
+
+def _fmt_limit(values: np.ndarray) -> str:
+    return f"{values[0]:g}" if np.all(values == values[0]) else ", ".join(f"{v:g}" for v in values)
+
+
+def _solutions_table(ff: Any, unit: str, torque_unit: str) -> Table:
+    """The best distinct local solutions that the attempts found."""
+    limited = " without the limits" if ff.limits.any else ""
+    t = Table(title=f"local solutions{limited}: {len(ff.solutions)} distinct among "
+                    f"{sum(a.converged for a in ff.attempts)} converged attempts", title_justify="left")
+    for column in ("", "|u|", f"peak |u| [{unit}]", f"peak |{'force' if torque_unit == 'N' else 'torque'}| "
+                   f"[{torque_unit}]", "attempts"):
+        t.add_column(escape(column), justify="right")
+    for i, s in enumerate(ff.solutions[:SOLUTIONS_LISTED]):
+        t.add_row("u_hat" if np.array_equal(s.u, ff.u_hat) else str(i + 1), f"{s.norm:.5g}", f"{s.peak_input:.4g}",
+                  f"{s.peak_torque:.4g}", str(s.attempts))
+    return t
+
+
+def dry_run_points(sw: Sweep, out: Path) -> Group:
+    """What ``--dry-run`` prints: the sweep in a line, its fixed overrides, and its first points."""
+    lines = [f"sweep {sw.config.name}: {len(sw.points)} points, every one valid; controllers "
+             f"{', '.join(sw.config.controllers)}; would write {out}"]
+    lines += [f"every point: {assignment}" for assignment in sw.config.set]
+    t = Table("point", "overrides")
+    for i, point in enumerate(sw.points[:DRY_RUN_ROWS]):
+        t.add_row(str(i), escape(" ".join(point_overrides(point))))
+    if len(sw.points) > DRY_RUN_ROWS:
+        t.add_row("...", f"and {len(sw.points) - DRY_RUN_ROWS} more")
+    return Group(*(Text(line) for line in lines), t)

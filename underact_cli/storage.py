@@ -31,7 +31,7 @@ import yaml
 from numpy.typing import NDArray
 
 from . import __version__
-from .config import ExperimentConfig, config_to_yaml, parse_yaml, validate_config
+from .config import ExperimentConfig, config_to_yaml, validate_config
 from .core.gains import Gain
 from .core.limits import InputLimits
 from .core.motion_plan import MotionPlan
@@ -40,6 +40,7 @@ from .core.plant import Plant
 from .core.simulation import RunResult
 from .errors import OutputError, ResultFileError
 from .registry import CONTROLLERS, paper_order
+from .yaml_input import parse_yaml
 
 FORMAT = "underact"
 LAYOUT_VERSION = 2

@@ -4,11 +4,13 @@ Ctrl-C in a terminal signals the whole process group. Workers of a plain
 ``ProcessPoolExecutor`` then raise ``KeyboardInterrupt`` too, and an idle one
 prints its traceback. The workers here ignore SIGINT; the main process gets
 the ``KeyboardInterrupt`` and kills the workers at once instead of waiting
-for their running tasks.
+for their running tasks. SIGTERM is an interrupt too (:func:`interrupt`), and an
+interrupt lost in a finalizer is raised again (:func:`reraise_lost_interrupts`).
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
@@ -111,3 +113,42 @@ def _terminate(pool: ProcessPoolExecutor) -> None:
     for process in list((getattr(pool, "_processes", None) or {}).values()):
         process.kill()
     pool.shutdown(wait=False)
+
+
+def interrupt(signum: int, frame: Any) -> None:
+    """A signal handler that makes the signal (SIGTERM) an interrupt, as Ctrl-C is."""
+    raise KeyboardInterrupt
+
+
+def reraise_lost_interrupts(unraisable: Any) -> None:
+    """``sys.unraisablehook``: an interrupt that landed in a finalizer (a ``__del__``, a weakref callback),
+    where Python can only print it and go on, is signalled again a moment later (from a thread: signalled
+    here, it would land in this hook), to land in the code that runs next. The process pools' exit handler
+    waking a pool thread whose pipe an interrupt has already closed (an ``OSError`` at interpreter shutdown,
+    a race in Python 3.11's ``concurrent.futures`` that 3.12 guards) is dropped: the interrupt was reported.
+    Anything else is reported as Python does."""
+    if unraisable.exc_type is not None and issubclass(unraisable.exc_type, KeyboardInterrupt):
+        timer = threading.Timer(_REINTERRUPT_DELAY, os.kill, (os.getpid(), signal.SIGINT))
+        timer.daemon = True  # never holds up the exit
+        timer.start()
+        return
+    if _in_pool_exit_handler(unraisable):
+        return
+    sys.__unraisablehook__(unraisable)
+
+
+def _in_pool_exit_handler(unraisable: Any) -> bool:
+    """Whether an unraisable ``OSError`` came from ``concurrent.futures.process._python_exit``."""
+    if unraisable.exc_type is None or not issubclass(unraisable.exc_type, OSError):
+        return False
+    tb = unraisable.exc_traceback
+    while tb is not None:
+        frame = tb.tb_frame
+        if frame.f_code.co_name == "_python_exit" and frame.f_globals.get("__name__") == "concurrent.futures.process":
+            return True
+        tb = tb.tb_next
+    return False
+
+
+#: Seconds after which an interrupt lost in a finalizer is signalled again.
+_REINTERRUPT_DELAY = 0.01

@@ -21,19 +21,11 @@ import numpy as np
 import yaml
 from pydantic import Field, PositiveFloat, PositiveInt, ValidationError, field_validator, model_validator
 
-from ..config import (
-    ExperimentConfig,
-    apply_override,
-    checked_name,
-    once_each,
-    read_yaml,
-    resolve_key,
-    validate_config,
-    validation_message,
-)
+from ..config import ExperimentConfig, checked_name, once_each, validate_config
 from ..errors import ConfigError
 from ..registry import ControllerName
 from ..schema import Strict
+from ..yaml_input import apply_override, read_yaml, resolve_key, validation_message
 
 
 # -- sweep files -----------------------------------------------------------------
