@@ -116,7 +116,7 @@ def test_report_plots_on_a_full_disk_leave_no_figure_folder(small_disk, tmp_path
 
 def test_a_write_that_fails_midway_leaves_nothing_and_is_one_error(tmp_path, monkeypatch):
     """Without a small file system: the disk fills as the finished file is written out."""
-    from underact_cli import storage
+    from underact_cli.storage import atomic
 
     target = tmp_path / "out.h5"
     target.write_bytes(b"the earlier result")
@@ -125,7 +125,7 @@ def test_a_write_that_fails_midway_leaves_nothing_and_is_one_error(tmp_path, mon
         path.write_bytes(data[:100])
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(storage, "write_durably", full)
+    monkeypatch.setattr(atomic, "write_durably", full)
     with leaves_nothing(tmp_path):
         with pytest.raises(OutputError, match="No space left on device"):
             with atomic_h5(target) as f:

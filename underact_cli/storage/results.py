@@ -1,0 +1,348 @@
+"""Plan and simulation files: written by :func:`save_plan` and :func:`save_simulation`, read back by
+:func:`read_result` (:class:`ResultData`, for the report), :func:`read_plan_file` (a reused feedforward) and
+:func:`read_motion` (the controllers' tables, for the export); each checks the shapes its config implies."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+from numpy.typing import NDArray
+
+from ..config import ExperimentConfig
+from ..core.gains import Gain
+from ..core.limits import InputLimits
+from ..core.motion_plan import MotionPlan
+from ..core.planning import Attempt, FeedforwardPlan, LocalSolution
+from ..core.plant import Plant
+from ..core.simulation import RunResult
+from ..errors import ResultFileError
+from ..registry import paper_order
+from .atomic import atomic_h5
+from .files import (
+    _attrs,
+    _check_shapes,
+    _reading,
+    _stored_config,
+    _strings,
+    _table_shapes,
+    open_result,
+    stored_yaml,
+    write_provenance,
+)
+
+Array = NDArray[np.float64]
+
+
+def _write_gain(group: h5py.Group, gain: Gain) -> None:
+    for name in ("A", "S", "R", "singular_values"):
+        group[name] = getattr(gain, name)
+    group.attrs["condition"] = gain.condition
+
+
+def write_plan(f: h5py.File, plan: MotionPlan) -> None:
+    """The ``/plan`` and ``/gains`` groups."""
+    ff = plan.feedforward
+    g = f.create_group("plan")
+    g["u_hat"] = ff.u_hat
+    g["t"] = plan.t
+    g["x_hat"] = plan.x_hat
+    g["u_samples"] = plan.u_samples
+    g["torque_hat"] = plan.torque_hat
+    g["x_start"] = ff.x_start
+    g["x_goal"] = ff.x_goal
+    g["integration_error"] = plan.integration_error
+    g.attrs.update(residual=ff.residual, strategy=ff.strategy, iterations=ff.iterations,
+                   stationarity=ff.stationarity, input_limit=_limit_attr(ff.limits.input),
+                   torque_limit=_limit_attr(ff.limits.torque),
+                   T=plan.timing.T, T_S=plan.timing.T_S, m=plan.timing.m, a=plan.timing.a,
+                   m_S=plan.timing.m_S, substeps=plan.timing.substeps, duration=plan.timing.duration)
+    att = g.create_group("attempts")
+    att["kind"] = np.array([a.kind for a in ff.attempts], dtype=h5py.string_dtype())
+    att["strategy"] = np.array([a.strategy for a in ff.attempts], dtype=h5py.string_dtype())
+    att["residual"] = np.array([a.residual for a in ff.attempts])
+    att["norm"] = np.array([a.norm for a in ff.attempts])
+    att["u"] = np.array([a.u for a in ff.attempts]).reshape(len(ff.attempts), *ff.u_hat.shape)
+    att["iterations"] = np.array([a.iterations for a in ff.attempts])
+    att["converged"] = np.array([a.converged for a in ff.attempts])
+    att["stationarity"] = np.array([a.stationarity for a in ff.attempts])
+    sol = g.create_group("solutions")
+    sol["u"] = np.array([s.u for s in ff.solutions]).reshape(len(ff.solutions), *ff.u_hat.shape)
+    for name in ("norm", "peak_input", "peak_torque", "attempts"):
+        sol[name] = np.array([getattr(s, name) for s in ff.solutions])
+
+    gains = f.create_group("gains")
+    gains.attrs["mu_EL"] = plan.mu_EL
+    gains.attrs["G"] = np.atleast_1d(np.asarray(plan.G, dtype=float))
+    gains["k"] = plan.timing.sub_interval_starts()
+    for name in ("A", "S", "R", "singular_values"):
+        gains[name] = np.stack([getattr(gn, name) for gn in plan.gains])
+    gains["condition"] = np.array([gn.condition for gn in plan.gains])
+    _write_gain(gains.create_group("initial"), plan.initial_gain)
+
+
+@dataclass(frozen=True)
+class StoredPlan:
+    """The feedforward of a plan or simulation file and the resolved config it was planned for.
+
+    Attributes
+    ----------
+    config : dict
+        The stored resolved config (``/config``).
+    feedforward : FeedforwardPlan
+        ``/plan``, as planned.
+    """
+
+    config: dict[str, Any]
+    feedforward: FeedforwardPlan
+
+
+def read_plan_file(path: str | Path) -> StoredPlan:
+    """The feedforward of a plan or simulation file, to reuse (``underact simulate --plan``).
+
+    Parameters
+    ----------
+    path : str or Path
+        A file of ``underact plan`` or ``underact simulate``.
+
+    Returns
+    -------
+    StoredPlan
+
+    Raises
+    ------
+    ResultFileError
+        Naming the file and what is missing.
+    """
+    path = Path(path)
+    with open_result(path, required=("config", "plan", "plan/attempts"), kinds=("plan", "simulation")) as f:
+        _check_shapes(path, f, {k: v for k, v in _result_shapes(path, f, _stored_config(path, f)).items()
+                                if k.startswith("plan/")})
+        try:
+            return StoredPlan(stored_yaml(path, f, "config"), _read_feedforward(f))
+        except KeyError as exc:
+            raise ResultFileError(f"{path}: incomplete plan ({exc.args[0]})") from None
+
+
+def _read_feedforward(f: h5py.File) -> FeedforwardPlan:
+    g, att, sol = f["plan"], f["plan/attempts"], f["plan/solutions"]
+    attempts = [Attempt(kind, strategy, u, float(res), int(it), bool(conv), float(stat))
+                for kind, strategy, u, res, it, conv, stat in zip(_strings(att["kind"]), _strings(att["strategy"]),
+                                                                  att["u"][()], att["residual"][()],
+                                                                  att["iterations"][()], att["converged"][()],
+                                                                  att["stationarity"][()])]
+    solutions = [LocalSolution(u, float(norm), float(peak_u), float(peak_t), int(count))
+                 for u, norm, peak_u, peak_t, count in zip(sol["u"][()], sol["norm"][()], sol["peak_input"][()],
+                                                           sol["peak_torque"][()], sol["attempts"][()])]
+    limits = InputLimits(*(_limit_from_attr(g.attrs.get(key, np.nan)) for key in ("input_limit", "torque_limit")))
+    return FeedforwardPlan(g["u_hat"][()], g["x_start"][()], g["x_goal"][()], float(g.attrs["residual"]),
+                           str(g.attrs["strategy"]), float(g.attrs["stationarity"]), attempts, solutions, limits)
+
+
+def _limit_attr(limit: Array | None) -> Array | float:
+    """A limit as an attribute: NaN for none."""
+    return np.nan if limit is None else limit
+
+
+def _limit_from_attr(value: Any) -> Array | None:
+    limit = np.atleast_1d(value).astype(float)
+    return None if np.all(np.isnan(limit)) else limit
+
+
+def write_plant(f: h5py.File, plant: Plant, x0: Array) -> None:
+    """The ``/plant`` group: what every run shared."""
+    g = f.create_group("plant")
+    g["x0"] = x0
+    g["noise"] = plant.noise
+    g.attrs["substeps"] = plant.model.substeps
+    g.attrs["input_limit"] = _limit_attr(plant.limits.input)
+    g.attrs["robot"] = repr(plant.model.robot)
+
+
+def write_run(f: h5py.File, run: RunResult) -> None:
+    """One closed-loop run under ``/runs/<controller>``."""
+    g = f.require_group("runs").create_group(run.controller)
+    g["t"] = h5py.SoftLink("/plan/t")
+    g["x_hat"] = h5py.SoftLink("/plan/x_hat")
+    for name in ("x", "y", "u", "final_error"):
+        g[name] = getattr(run, name)
+    g.attrs.update(diverged=run.diverged, diverged_at=run.diverged_at, reason=run.reason,
+                   wall_time=run.wall_time, clipped=run.clipped)
+    stats = g.create_group("statistics")
+    for name, values in run.statistics.items():
+        stats[name] = values
+
+
+def save_simulation(path: str | Path, config: ExperimentConfig, config_path: str, plan: MotionPlan,
+                    plant: Plant, x0: Array, runs: list[RunResult]) -> None:
+    """Write a simulation file (plan, plant and every run) atomically."""
+    with atomic_h5(path) as f:
+        write_provenance(f, "simulation", config, config_path)
+        write_plan(f, plan)
+        write_plant(f, plant, x0)
+        for run in runs:
+            write_run(f, run)
+
+
+def save_plan(path: str | Path, config: ExperimentConfig, config_path: str, plan: MotionPlan) -> None:
+    """Write a plan file atomically."""
+    with atomic_h5(path) as f:
+        write_provenance(f, "plan", config, config_path)
+        write_plan(f, plan)
+
+
+def _result_shapes(path: Path, f: h5py.File, config: ExperimentConfig) -> dict[str, tuple[int, ...]]:
+    """The shapes that a plan or simulation file's config implies for the datasets the readers use."""
+    t = config.build_timing()
+    n, n_u, N, m = config.robot.n, config.robot.n_active, t.n_samples, t.m
+    shapes = {"plan/t": (N + 1,), "plan/x_hat": (N + 1, 2 * n), "plan/u_hat": (m, n_u), "plan/u_samples": (N, n_u),
+              "plan/x_start": (2 * n,), "plan/x_goal": (2 * n,), "gains/condition": (t.n_sub_intervals,)}
+    shapes |= _table_shapes(path, f, "plan/attempts", {"residual": (), "kind": (), "strategy": (), "iterations": (),
+                                                       "converged": (), "stationarity": (), "u": (m, n_u)})
+    shapes |= _table_shapes(path, f, "plan/solutions", {"norm": (), "peak_input": (), "peak_torque": (),
+                                                        "attempts": (), "u": (m, n_u)})
+    for c in f.get("runs", []):
+        shapes |= {f"runs/{c}/x": (N + 1, 2 * n), f"runs/{c}/y": (N + 1, 2 * n), f"runs/{c}/u": (N, n_u),
+                   f"runs/{c}/final_error": (n,)}
+    return shapes
+
+
+# -- plan and simulation files, read back --------------------------------------------
+@dataclass
+class ResultData:
+    """What a plan or simulation file holds, as arrays.
+
+    Attributes
+    ----------
+    path : Path
+        The file.
+    kind : str
+        ``plan`` or ``simulation``.
+    attrs : dict
+        Root attributes (provenance).
+    config : ExperimentConfig
+        The stored resolved config.
+    plan_attrs : dict
+        Attributes of ``/plan`` (timing, residual, ...).
+    t : ndarray, shape (N + 1,)
+        Controller sample times [s].
+    x_hat : ndarray, shape (N + 1, 2n)
+        Ideal states.
+    u_hat : ndarray, shape (m, n_u)
+        Feedforward.
+    u_samples : ndarray, shape (N, n_u)
+        Feedforward held at every controller sample.
+    condition : ndarray, shape (a m,)
+        Condition numbers of ``S_j``.
+    runs : dict of str to RunResult
+        The runs of a simulation file, in the registry's order.
+    """
+
+    path: Path
+    kind: str
+    attrs: dict[str, Any]
+    config: ExperimentConfig
+    plan_attrs: dict[str, Any]
+    t: Array
+    x_hat: Array
+    u_hat: Array
+    u_samples: Array
+    condition: Array
+    runs: dict[str, RunResult] = field(default_factory=dict)
+
+
+def read_result(path: str | Path) -> ResultData:
+    """Read a plan or simulation file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A file of ``underact plan`` or ``underact simulate``.
+
+    Returns
+    -------
+    ResultData
+
+    Raises
+    ------
+    ResultFileError
+        One line naming the file and what is wrong with it.
+    """
+    path = Path(path)
+    with _reading(path, ("plan", "simulation")) as f:
+        config = _stored_config(path, f)
+        _check_shapes(path, f, _result_shapes(path, f, config))
+        plan = f["plan"]
+        runs = {}
+        for name in paper_order(f["runs"] if "runs" in f else []):
+            g = f["runs"][name]
+            stats = {k: v[()] for k, v in g["statistics"].items()}
+            runs[name] = RunResult(name, plan["t"][()], g["x"][()], g["y"][()], g["u"][()], g["final_error"][()],
+                                   bool(g.attrs["diverged"]), int(g.attrs["diverged_at"]), str(g.attrs["reason"]),
+                                   stats, float(g.attrs["wall_time"]), int(g.attrs.get("clipped", 0)))
+        return ResultData(path, str(f.attrs["kind"]), _attrs(f), config, _attrs(plan), plan["t"][()],
+                          plan["x_hat"][()], plan["u_hat"][()], plan["u_samples"][()], f["gains/condition"][()], runs)
+
+
+@dataclass(frozen=True)
+class StoredMotion:
+    """What the controllers of a plan or simulation file need of it (for :mod:`underact_cli.export`).
+
+    Attributes
+    ----------
+    config : ExperimentConfig
+        The stored resolved config.
+    u_samples : ndarray, shape (N, n_u)
+        Feedforward held at every controller sample.
+    x_hat : ndarray, shape (N + 1, 2n)
+        Ideal states.
+    R : ndarray, shape (a m, m_S n_u, 2n)
+        The tracking gains ``R_j``, one per sub-interval.
+    limits : InputLimits
+        The actuator limits the motion was planned within.
+    runs : dict of str to (ndarray (N + 1, 2n), ndarray (N, n_u))
+        A simulation file's measurements ``y`` and inputs ``u`` by controller, in the registry's order
+        (empty for a plan file).
+    """
+
+    config: ExperimentConfig
+    u_samples: Array
+    x_hat: Array
+    R: Array
+    limits: InputLimits
+    runs: dict[str, tuple[Array, Array]]
+
+
+def read_motion(path: str | Path) -> StoredMotion:
+    """The feedforward, ideal states, gains and limits of a plan or simulation file, and its runs' measurements
+    and inputs.
+
+    Parameters
+    ----------
+    path : str or Path
+        A file of ``underact plan`` or ``underact simulate``.
+
+    Returns
+    -------
+    StoredMotion
+
+    Raises
+    ------
+    ResultFileError
+        One line naming the file and what is wrong with it.
+    """
+    path = Path(path)
+    with _reading(path, ("plan", "simulation")) as f:
+        config = _stored_config(path, f)
+        t, n_u, nx = config.build_timing(), config.robot.n_active, 2 * config.robot.n
+        shapes = {k: v for k, v in _result_shapes(path, f, config).items()
+                  if k in ("plan/u_samples", "plan/x_hat") or k.endswith(("/y", "/u"))}
+        _check_shapes(path, f, shapes | {"gains/R": (t.n_sub_intervals, t.m_S * n_u, nx)})
+        plan = f["plan"]
+        limits = InputLimits(_limit_from_attr(plan.attrs.get("input_limit", np.nan)))
+        runs = {c: (f["runs"][c]["y"][()], f["runs"][c]["u"][()])
+                for c in paper_order(f["runs"] if "runs" in f else [])}
+        return StoredMotion(config, plan["u_samples"][()], plan["x_hat"][()], f["gains/R"][()], limits, runs)

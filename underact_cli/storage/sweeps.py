@@ -1,0 +1,274 @@
+"""Sweep files: written by :func:`save_sweep` (every checkpoint and the end), read back by :func:`read_sweep`
+(:class:`SweepData`, for the report) and :func:`read_sweep_records` (the points done, for ``--resume``)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import h5py
+import numpy as np
+from numpy.typing import NDArray
+
+from ..config import ExperimentConfig
+from ..errors import ResultFileError
+from ..registry import CONTROLLERS, paper_order
+from .atomic import atomic_h5
+from .files import (
+    _attrs,
+    _check_shapes,
+    _count,
+    _reading,
+    _stored_config,
+    _strings,
+    open_result,
+    stored_yaml,
+    write_provenance,
+)
+
+Array = NDArray[np.float64]
+
+
+#: The solver statistics (of :func:`~underact_cli.core.simulation.solver_statistics`) that a sweep file
+#: keeps per point for an online controller, as ``/points/<controller>/<statistic>``.
+SWEEP_SOLVER_STATISTICS = ("iterations_median", "compute_median_ms", "compute_max_ms", "T_S_ms", "deadline_misses")
+
+
+# -- sweep files --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SweepHeader:
+    """What a sweep file records of its sweep besides the points' results.
+
+    Attributes
+    ----------
+    name : str
+        The sweep's name.
+    text : str
+        The sweep file, resolved, as YAML (``/sweep``).
+    base : ExperimentConfig
+        The base config with the sweep's fixed overrides (``/config``).
+    base_path : str
+        The sweep file's path (``config_path``).
+    success_bound : float
+        Every |final error| below it is a success [deg; m for a cart].
+    sha256 : str
+        The sweep's hash, checked by ``--resume``.
+    keys : list of str
+        The swept keys.
+    points : list of dict
+        Every point's ``{key: value}``.
+    controllers : list of str
+        The controllers every point runs.
+    """
+
+    name: str
+    text: str
+    base: ExperimentConfig
+    base_path: str
+    success_bound: float
+    sha256: str
+    keys: list[str]
+    points: list[dict[str, Any]]
+    controllers: list[str]
+
+
+def save_sweep(path: str | Path, header: SweepHeader, records: dict[int, dict[str, Any]]) -> None:
+    """Write a sweep file atomically from the records completed so far (layout in docs/hdf5_layout.md).
+
+    Parameters
+    ----------
+    path : str or Path
+        The sweep file.
+    header : SweepHeader
+        The sweep.
+    records : dict of int to dict
+        The completed points' records (of :func:`underact_cli.sweep.runner.run_point`), by index.
+    """
+    P, n = len(header.points), header.base.robot.n
+    keys = header.keys
+    str_dt = h5py.string_dtype()
+    with atomic_h5(path) as f:
+        write_provenance(f, "sweep", header.base, header.base_path)  # /config: the base config
+        f.attrs.update(name=header.name, success_bound=header.success_bound, sweep_sha256=header.sha256)
+        f["sweep"] = header.text
+        g = f.create_group("points")
+        g["keys"] = np.array(keys, dtype=str_dt)
+        g["values"] = np.array([[_as_float(p.get(k)) for k in keys] for p in header.points]).reshape(P, len(keys))
+        g["overrides"] = np.array([json.dumps(p) for p in header.points], dtype=str_dt)
+        rec = [records.get(i) for i in range(P)]
+        g["done"] = np.array([r is not None for r in rec])
+        g["status"] = np.array(["missing" if r is None else r["status"] for r in rec], dtype=str_dt)
+        g["error"] = np.array(["" if r is None else r["error"] for r in rec], dtype=str_dt)
+        g["wall_time"] = np.array([np.nan if r is None else r["wall_time"] for r in rec])
+        g["pid"] = np.array([-1 if r is None else r["pid"] for r in rec], dtype=np.int64)
+        for c in header.controllers:
+            runs = [None if r is None else r["controllers"].get(c) for r in rec]
+            cg = g.create_group(c)
+            cg["final_error"] = np.array([np.full(n, np.nan) if x is None else x["final_error"] for x in runs])
+            cg["diverged"] = np.array([x is not None and x["diverged"] for x in runs])
+            cg["success"] = np.array([x is not None and x["success"] for x in runs])
+            if CONTROLLERS[c].online:
+                for stat in SWEEP_SOLVER_STATISTICS:
+                    cg[stat] = np.array([np.nan if x is None else x.get(stat, np.nan) for x in runs])
+        signals = [(i, r) for i, r in enumerate(rec) if r is not None and r["status"] == "ok"
+                   and any("x" in x for x in r["controllers"].values())]
+        for i, r in signals:
+            for c, x in r["controllers"].items():
+                sg = f.create_group(f"signals/{i}/{c}")
+                sg["x"], sg["u"] = x["x"], x["u"]
+
+
+def read_sweep_records(path: str | Path, header: SweepHeader) -> dict[int, dict[str, Any]]:
+    """The completed points of a sweep file written by :func:`save_sweep` for this sweep, as the records
+    it was written from (a failed point keeps its message, not partial runs).
+
+    Parameters
+    ----------
+    path : str or Path
+        The sweep file.
+    header : SweepHeader
+        The sweep that is to continue; the file must hold this very sweep.
+
+    Returns
+    -------
+    dict of int to dict
+        Records by point index.
+
+    Raises
+    ------
+    ResultFileError
+        When the file is not a sweep file of this sweep, or is incomplete.
+    """
+    path = Path(path)
+    with open_result(path, required=("points",)) as f:
+        if f.attrs.get("kind") != "sweep":
+            raise ResultFileError(f"{path}: not a sweep file; cannot resume from it")
+        if "sweep_sha256" not in f.attrs:
+            raise ResultFileError(f"{path}: written by an underact that did not record the sweep's hash; "
+                                  "cannot resume from it (run it again with --overwrite)")
+        if f.attrs["sweep_sha256"] != header.sha256:
+            raise ResultFileError(f"{path}: holds a different sweep or base config; cannot resume from it")
+        try:
+            _check_shapes(path, f, _sweep_shapes(path, f))
+            return _records(f, header.controllers)
+        except KeyError as exc:
+            raise ResultFileError(f"{path}: incomplete sweep file ({exc.args[0]}); cannot resume from it") from None
+
+
+def _records(f: h5py.File, controllers: list[str]) -> dict[int, dict[str, Any]]:
+    g = f["points"]
+    status, error = g["status"].asstr()[()], g["error"].asstr()[()]
+    columns = {c: {k: v[()] for k, v in g[c].items()} for c in controllers}
+    records = {}
+    for i in np.flatnonzero(g["done"][()]):
+        i = int(i)
+        rec: dict[str, Any] = {"index": i, "status": str(status[i]), "error": str(error[i]),
+                               "pid": int(g["pid"][i]), "wall_time": float(g["wall_time"][i]), "controllers": {}}
+        if rec["status"] == "ok":
+            for c, col in columns.items():
+                run = {"final_error": col["final_error"][i], "diverged": bool(col["diverged"][i]),
+                       "success": bool(col["success"][i])}
+                run.update({k: float(col[k][i]) for k in SWEEP_SOLVER_STATISTICS if k in col})
+                if f"signals/{i}/{c}" in f:
+                    run.update(x=f[f"signals/{i}/{c}/x"][()], u=f[f"signals/{i}/{c}/u"][()])
+                rec["controllers"][c] = run
+        records[i] = rec
+    return records
+
+
+@dataclass
+class SweepData:
+    """What a sweep file holds (final errors in degrees, m for a cart).
+
+    Attributes
+    ----------
+    path : Path
+        The file.
+    attrs : dict
+        Root attributes (provenance, name, success bound).
+    keys : list of str
+        The swept keys (K).
+    values : ndarray, shape (P, K)
+        Each point's numeric values of the keys (NaN for a non-numeric one).
+    overrides : list of str
+        Each point's overrides as JSON.
+    done : ndarray of bool, shape (P,)
+        Whether the point has run.
+    status : list of str
+        ``ok``, ``failed`` or ``missing`` per point.
+    error : list of str
+        A failed point's message.
+    controllers : dict of str to dict of str to ndarray
+        Per controller, ``final_error`` (P, n), ``diverged``, ``success`` and, for
+        an online controller, its solver statistics, each (P,).
+    sweep : dict
+        The sweep file, resolved.
+    base : ExperimentConfig
+        The base config of every point (``/config``).
+    """
+
+    path: Path
+    attrs: dict[str, Any]
+    keys: list[str]
+    values: Array
+    overrides: list[str]
+    done: NDArray[np.bool_]
+    status: list[str]
+    error: list[str]
+    controllers: dict[str, dict[str, Array]]
+    sweep: dict[str, Any]
+    base: ExperimentConfig
+
+    @property
+    def success_bound(self) -> float:
+        """Every |final error| below it is a success [deg; m for a cart]."""
+        return float(self.attrs["success_bound"])
+
+
+def read_sweep(path: str | Path) -> SweepData:
+    """Read a sweep file.
+
+    Parameters
+    ----------
+    path : str or Path
+        A file of ``underact sweep``.
+
+    Returns
+    -------
+    SweepData
+
+    Raises
+    ------
+    ResultFileError
+        One line naming the file and what is missing.
+    """
+    path = Path(path)
+    with _reading(path, ("sweep",)) as f:
+        _check_shapes(path, f, _sweep_shapes(path, f))
+        g = f["points"]
+        controllers = {c: {k: v[()] for k, v in g[c].items()}
+                       for c in paper_order(k for k in g if isinstance(g[k], h5py.Group))}
+        return SweepData(path, _attrs(f), _strings(g["keys"]), g["values"][()], _strings(g["overrides"]),
+                         g["done"][()], _strings(g["status"]), _strings(g["error"]), controllers,
+                         stored_yaml(path, f, "sweep"), _stored_config(path, f))
+
+
+def _as_float(value: Any) -> float:
+    return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else np.nan
+
+
+def _sweep_shapes(path: Path, f: h5py.File) -> dict[str, tuple[int, ...]]:
+    """The shapes that a sweep file's point count, keys and base config imply for its datasets."""
+    n = _stored_config(path, f).robot.n
+    P, K = _count(path, f, "points/overrides"), _count(path, f, "points/keys")
+    shapes = {f"points/{name}": (P,) for name in ("done", "status", "error", "pid", "wall_time")}
+    shapes["points/values"] = (P, K)
+    g = f["points"]
+    for c in (k for k in g if isinstance(g[k], h5py.Group)):
+        shapes[f"points/{c}/final_error"] = (P, n)
+        fields = ("diverged", "success", *(SWEEP_SOLVER_STATISTICS if c in CONTROLLERS and CONTROLLERS[c].online
+                                           else ()))
+        shapes |= {f"points/{c}/{k}": (P,) for k in dict.fromkeys([*fields, *g[c]]) if k != "final_error"}
+    return shapes
