@@ -260,3 +260,18 @@ def test_text_with_brackets_is_printed_as_it_is(tmp_path):
     path.write_text(BASE.read_text())
     proc = run_cli("plan", str(path), "--set", "timing.m=-1", "-o", str(tmp_path / "o.h5"))
     assert_one_line_error(proc, str(path), "timing.m")
+
+
+def test_the_planning_section_is_the_planners_settings_each_default_once():
+    """Every planner setting is a planning key with the planner's default (mu0 too, which a config once could
+    not set), and a value set in the config reaches the planner."""
+    import dataclasses
+
+    from underact_cli.core.planning import PlanningSettings
+
+    config = load_config(CONFIGS / "paper_vi_b_2link.yaml")
+    assert config.planning.settings() == PlanningSettings()
+    for f in dataclasses.fields(PlanningSettings):
+        assert f.name in type(config.planning).model_fields and f.metadata["description"]
+    changed = load_config(CONFIGS / "paper_vi_b_2link.yaml", ["planning.mu0=0.25", "planning.kkt_iterations=7"])
+    assert changed.planning.settings() == dataclasses.replace(PlanningSettings(), mu0=0.25, kkt_iterations=7)

@@ -12,11 +12,14 @@ names the file and the key path (:class:`~underact_cli.errors.ConfigError`).
 
 from __future__ import annotations
 
+import dataclasses
 import re
+import typing
 from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
+import annotated_types
 import numpy as np
 import yaml
 from pydantic import (
@@ -192,38 +195,41 @@ ControllersConfig = create_model(
        for e in CONTROLLERS.values() if e.settings is not None})
 
 
-class PlanningConfig(Strict):
-    """Settings of the feedforward solver, see :class:`PlanningSettings`."""
+class _PlanningSection(Strict):
+    """``planning``: the planner and its settings (:class:`PlanningSettings`, from which the keys are made)."""
 
     solver: Literal["lm", "ipopt"] = Field("lm", description="lm: the Levenberg-Marquardt planner with its "
                                            "searches; ipopt: IPOPT on the multiple-shooting problem from the "
                                            "same first starts (needs the casadi extra)")
-    tolerance: PositiveFloat = Field(1e-10, description="terminal residual ||x(mT) - x_goal|| that counts as reached")
-    max_iterations: PositiveInt = Field(200, description="most LM iterations per attempt")
-    random_starts: int = Field(6, ge=0, description="attempts from random starts besides the first ones")
-    seed: int = Field(0, ge=0, description="seed of the random starts")
-    start_scale: PositiveFloat | None = Field(None, description="scale of the random starts [input units]; "
-                                               "none: from the motion")
-    continuation_stages: PositiveInt = Field(6, description="stages of the goal and dry-friction continuation")
-    stall_window: PositiveInt = Field(25, description="iterations over which a stalled attempt is detected")
-    stall_decrease: float = Field(1e-3, ge=0, lt=1, description="least relative residual decrease in that "
-                                  "window; 0 never stops an attempt as stalled")
-    stationarity_tolerance: PositiveFloat = Field(1e-10, description="first-order optimality at which the "
-                                                  "minimum-norm (Newton-KKT) iterations stop")
-    kkt_iterations: PositiveInt = Field(50, description="most minimum-norm iterations per attempt")
-    search_rounds: int = Field(4, ge=0, description="rounds of the search for a lower-norm local solution "
-                               "(hops from the best and random starts); 0 searches no further")
-    round_starts: PositiveInt = Field(8, description="attempts per search round")
-    patience: PositiveInt = Field(2, description="search rounds without a lower norm that end the search")
-    wide_rounds: int = Field(4, ge=0, description="rounds of random starts at larger scales where no first "
-                             "attempt converged (round_starts each)")
-    wide_iterations: PositiveInt = Field(1000, description="iterations per attempt of those rounds")
-    time_budget: PositiveFloat = Field(300.0, description="seconds after which no further search round starts "
-                                       "(the first attempts always run)")
 
     def settings(self) -> PlanningSettings:
         """The solver's settings."""
         return PlanningSettings(**self.model_dump(exclude={"solver"}))
+
+
+def _planning_keys() -> dict[str, Any]:
+    """The ``planning`` keys: each setting of :class:`PlanningSettings` with its type, default, description and
+    bounds."""
+    types = typing.get_type_hints(PlanningSettings)
+    return {f.name: (_bounded(types[f.name], f.metadata["bounds"]),
+                     Field(f.default, description=f.metadata["description"]))
+            for f in dataclasses.fields(PlanningSettings)}
+
+
+def _bounded(annotation: Any, bounds: dict[str, float]) -> Any:
+    """``annotation`` with ``bounds`` on its number (``float | None``: on the float)."""
+    if not bounds:
+        return annotation
+    optional = type(None) in typing.get_args(annotation)
+    number = next(a for a in typing.get_args(annotation) if a is not type(None)) if optional else annotation
+    kinds = {"gt": annotated_types.Gt, "ge": annotated_types.Ge, "lt": annotated_types.Lt}
+    bounded = Annotated[(number, *(kinds[kind](value) for kind, value in bounds.items()))]
+    return bounded | None if optional else bounded
+
+
+#: The config's ``planning`` section, made from :class:`PlanningSettings` (one default and description each).
+PlanningConfig = create_model("PlanningConfig", __base__=_PlanningSection, __doc__=_PlanningSection.__doc__,
+                              **_planning_keys())
 
 
 # -- perturbations and reference -------------------------------------------------

@@ -41,7 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .registry import CONTROLLERS, DESIRED_STYLE, Style
-from .report import max_abs_error
+from .report import joint_units, max_abs_error
 from .storage import ResultData, SweepData, atomic_path
 
 Array = NDArray[np.float64]
@@ -100,10 +100,6 @@ class FigureSpec:
     ncols: int = 1
 
 
-def _unit(is_angle: bool) -> str:
-    return "deg" if is_angle else "m"
-
-
 def figure_specs(data: ResultData) -> list[FigureSpec]:
     """The figures of a simulation file, as data."""
     specs = [_passive_over_active(data), _joints_over_time(data), _inputs(data)]
@@ -120,11 +116,11 @@ def _to_units(data: ResultData, q: Array) -> Array:
 def _passive_over_active(data: ResultData) -> FigureSpec:
     robot = data.config.build_robot()
     n, a = robot.n, int(robot.active[0])
-    angle = robot.coordinate_is_angle
+    units = joint_units(data.config)
     every = 2 * data.plan_attrs["m_S"]
     axes = []
     for p in (i for i in range(n) if i not in robot.active):
-        ax = AxesSpec(f"q{p + 1}(q{a + 1})", f"q{a + 1} [{_unit(angle[a])}]", f"q{p + 1} [{_unit(angle[p])}]")
+        ax = AxesSpec(f"q{p + 1}(q{a + 1})", f"q{a + 1} [{units[a]}]", f"q{p + 1} [{units[p]}]")
         for key, x in [("desired", data.x_hat), *((c, r.x) for c, r in data.runs.items())]:
             q = _to_units(data, x[:, :n])
             ax.series.append(Series(q[:, a], q[:, p], key if key != "desired" else "desired", key, every))
@@ -144,11 +140,11 @@ def coordinate_names(data: ResultData) -> list[tuple[str, str]]:
 
 def _joints_over_time(data: ResultData) -> FigureSpec:
     robot = data.config.build_robot()
-    n, angle = robot.n, robot.coordinate_is_angle
+    n, units = robot.n, joint_units(data.config)
     q_hat = _to_units(data, data.x_hat[:, :n])
     axes = []
     for i, (name, symbol) in enumerate(coordinate_names(data)):
-        unit = _unit(angle[i])
+        unit = units[i]
         ax = AxesSpec(name, "t [s]", f"{symbol} [{unit}]", [Series(data.t, q_hat[:, i], "desired", zorder=3)])
         err = AxesSpec(f"{name}: error", "t [s]", f"{symbol} - {symbol}_hat [{unit}]")
         for c, run in data.runs.items():
@@ -406,7 +402,7 @@ def axis_label(key: str, data: SweepData) -> str:
     if key in SYMBOLS:
         return SYMBOLS[key]
     parts = key.split(".")
-    units = ["deg" if a else "m" for a in data.base.build_robot().coordinate_is_angle]
+    units = joint_units(data.base)
     joint = int(parts[-1]) if parts[-1].isdigit() else None
     if joint is not None and joint < len(units):
         if key.startswith("perturbations.initial_error."):

@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,63 +24,45 @@ def iteration_steps(timing: Timing, n_u: int) -> int:
     return timing.m * n_u * timing.m * timing.samples_per_T * timing.substeps
 
 
+def _setting(default: Any, description: str, **bounds: float) -> Any:
+    """A field of :class:`PlanningSettings`: its default, its description and its bounds (``gt``, ``ge``, ``lt``),
+    from which the config's ``planning`` section is made (:class:`underact_cli.config.PlanningConfig`)."""
+    return field(default=default, metadata={"description": description, "bounds": bounds})
+
+
 @dataclass(frozen=True)
 class PlanningSettings:
-    """Settings of the feedforward solver.
+    """Settings of the feedforward solver (the config's ``planning`` section).
 
-    Attributes
-    ----------
-    tolerance : float
-        Required terminal residual ``||f^[m](x_0, u) - x_goal||`` (rad, rad/s mixed).
-    max_iterations : int
-        Iterations per attempt (per continuation stage).
-    random_starts : int
-        Seeded random initial sequences tried after the zero start.
-    seed : int
-        Seed of the random starts.
-    start_scale : float or None
-        Standard deviation of the random starts, in input units; ``None``
-        derives it from a bang-bang estimate of the active-joint motion.
-    continuation_stages : int
-        Stages of the goal and friction continuations.
-    mu0 : float
-        Initial damping ``mu`` of the LM steps, relative to the RMS row norm of ``S``.
-    stall_window, stall_decrease : int, float
-        An attempt stops as stalled (at a local minimum of the residual) when
-        ``stall_window`` iterations lowered the residual by less than the
-        fraction ``stall_decrease``.
-    stationarity_tolerance : float
-        First-order optimality (:func:`stationarity`) at which the minimum-norm
-        iterations stop.
-    search_rounds, round_starts, patience : int
-        The search for a lower-norm local solution (:func:`_search`): at most
-        ``search_rounds`` rounds of ``round_starts`` attempts, ending after
-        ``patience`` rounds without a lower norm.
-    wide_rounds, wide_iterations : int
-        Where no first attempt converged, the wider search (:func:`_wide_search`): at most
-        ``wide_rounds`` rounds of ``round_starts`` random starts at larger scales, each
-        with ``wide_iterations`` iterations.
-    time_budget : float
-        Seconds after which no further round of the wider search or of the search is started
-        (the first attempts always run).
-    kkt_iterations : int
-        Most minimum-norm (Newton-KKT) iterations per attempt.
+    Each field's default, description and bounds are given once, here (``dataclasses.fields``, the field's
+    ``metadata``); the config's section, its validation and ``underact schema config --table`` are made from
+    them. The search (:func:`~.search.plan_feedforward`): the first attempts, the wider search where none of them
+    converged (``wide_rounds`` rounds of ``round_starts`` starts, ``wide_iterations`` each), then at most
+    ``search_rounds`` rounds of ``round_starts`` attempts for a lower norm, ending after ``patience`` rounds
+    without one or at ``time_budget``. An attempt stops as stalled where ``stall_window`` iterations lowered its
+    residual by less than the fraction ``stall_decrease``.
     """
 
-    tolerance: float = 1e-10
-    max_iterations: int = 200
-    random_starts: int = 6
-    seed: int = 0
-    start_scale: float | None = None
-    continuation_stages: int = 6
-    mu0: float = 0.1
-    stall_window: int = 25
-    stall_decrease: float = 1e-3
-    stationarity_tolerance: float = 1e-10
-    kkt_iterations: int = 50
-    search_rounds: int = 4
-    round_starts: int = 8
-    patience: int = 2
-    wide_rounds: int = 4
-    wide_iterations: int = 1000
-    time_budget: float = 300.0
+    tolerance: float = _setting(1e-10, "terminal residual ||x(mT) - x_goal|| that counts as reached", gt=0)
+    max_iterations: int = _setting(200, "most LM iterations per attempt", gt=0)
+    random_starts: int = _setting(6, "attempts from random starts besides the first ones", ge=0)
+    seed: int = _setting(0, "seed of the random starts", ge=0)
+    start_scale: float | None = _setting(None, "scale of the random starts [input units]; none: from the motion",
+                                         gt=0)
+    continuation_stages: int = _setting(6, "stages of the goal and dry-friction continuation", gt=0)
+    mu0: float = _setting(0.1, "initial LM damping mu of an attempt, relative to the RMS row norm of S", gt=0)
+    stall_window: int = _setting(25, "iterations over which a stalled attempt is detected", gt=0)
+    stall_decrease: float = _setting(1e-3, "least relative residual decrease in that window; 0 never stops an "
+                                           "attempt as stalled", ge=0, lt=1)
+    stationarity_tolerance: float = _setting(1e-10, "first-order optimality at which the minimum-norm "
+                                                    "(Newton-KKT) iterations stop", gt=0)
+    kkt_iterations: int = _setting(50, "most minimum-norm iterations per attempt", gt=0)
+    search_rounds: int = _setting(4, "rounds of the search for a lower-norm local solution (hops from the best "
+                                     "and random starts); 0 searches no further", ge=0)
+    round_starts: int = _setting(8, "attempts per search round", gt=0)
+    patience: int = _setting(2, "search rounds without a lower norm that end the search", gt=0)
+    wide_rounds: int = _setting(4, "rounds of random starts at larger scales where no first attempt converged "
+                                   "(round_starts each)", ge=0)
+    wide_iterations: int = _setting(1000, "iterations per attempt of those rounds", gt=0)
+    time_budget: float = _setting(300.0, "seconds after which no further search round starts (the first "
+                                         "attempts always run)", gt=0)
