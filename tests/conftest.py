@@ -4,9 +4,12 @@ file layout."""
 from __future__ import annotations
 
 import functools
+import os
 import re
+import shutil
 import subprocess
 import sys
+import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -15,6 +18,7 @@ import numpy as np
 import pytest
 
 from underact_cli.core.models import CartPole, Link, PlanarArm
+from underact_cli.plan_cache import ENVIRONMENT
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
@@ -150,6 +154,23 @@ def shape_of(expr: str, sizes: dict[str, int]) -> tuple[int, ...]:
     """A documented shape expression, ``(N + 1, nx)``, evaluated for the given sizes."""
     return tuple(eval(expr, {}, dict(sizes)) if expr != "()" else ())  # noqa: S307 (our own doc)
 
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """One plan cache for the whole run (:mod:`underact_cli.plan_cache`): the folder is made by the process that
+    starts the run and inherited by its xdist workers and by every command line a test starts, so each motion is
+    planned once. A run in an environment that names a cache already uses that one."""
+    if os.environ.get(ENVIRONMENT):
+        return
+    folder = tempfile.mkdtemp(prefix="underact-plan-cache-")
+    os.environ[ENVIRONMENT] = folder
+    config.add_cleanup(lambda: shutil.rmtree(folder, ignore_errors=True))
+
+
+def without_plan_cache() -> dict[str, str]:
+    """This process's environment without the plan cache: for a command line whose planning is what a test
+    times or interrupts."""
+    return {k: v for k, v in os.environ.items() if k != ENVIRONMENT}
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:

@@ -24,7 +24,7 @@ from underact_cli.errors import OutputError
 from underact_cli.storage import atomic_h5
 from underact_cli.workers import pool_map, reraise_lost_interrupts, worker_pool
 
-from .conftest import CONFIGS, error_line, invoke, leaves_nothing, one_line, run_cli
+from .conftest import CONFIGS, error_line, invoke, leaves_nothing, one_line, run_cli, without_plan_cache
 
 VI_A = str(CONFIGS / "paper_vi_a_3link.yaml")  # plans for seconds: long enough to be interrupted
 VI_B = str(CONFIGS / "paper_vi_b_2link.yaml")
@@ -33,8 +33,9 @@ INTERRUPTED = ["error: interrupted; no result file was written"]
 
 
 def _cli(*args: str, **popen) -> subprocess.Popen:
+    """``underact ARGS`` started, planning for real (not from the run's plan cache: these tests interrupt it)."""
     return subprocess.Popen([sys.executable, "-m", "underact_cli.cli", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **popen)
+                            stderr=subprocess.PIPE, text=True, env=without_plan_cache(), **popen)
 
 
 def _lines(text: str) -> list[str]:
@@ -137,7 +138,7 @@ def test_a_write_that_fails_midway_leaves_nothing_and_is_one_error(tmp_path, mon
 # -- signals -----------------------------------------------------------------------------
 def test_ctrl_c_while_planning_leaves_no_file_and_one_line(tmp_path):
     proc = _cli("plan", VI_A, "-o", str(tmp_path / "plan.h5"), start_new_session=True)
-    time.sleep(3.0)  # VI-A plans for 8 s or more: the pool of planning attempts is running
+    _wait_for_workers(proc)  # the pool of planning attempts is running (VI-A plans for 8 s or more)
     assert proc.poll() is None, "planning ended before the interrupt"
     os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C: to the process group, the pool's workers too
     _, stderr = proc.communicate(timeout=60)

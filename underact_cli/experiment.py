@@ -24,6 +24,7 @@ from .core.planning import FeedforwardPlan, PlanningProgress, plan_feedforward
 from .core.plant import Plant, make_noise, perturbed_robot
 from .core.simulation import RunResult, simulate
 from .errors import ConfigError, PlanningError
+from .plan_cache import cached_feedforward
 from .registry import CONTROLLERS
 
 Array = NDArray[np.float64]
@@ -44,7 +45,7 @@ def plan(config: ExperimentConfig, feedforward: FeedforwardPlan | None = None,
         The experiment.
     feedforward : FeedforwardPlan, optional
         A feedforward planned before for this motion (see :func:`check_same_motion`);
-        planned here when not given.
+        planned here when not given (or taken from the plan cache, :mod:`.plan_cache`, where one is set).
     parallel_map : callable
         ``map``-like; runs the independent planning attempts (e.g. a process pool's ``map``).
     progress : callable, optional
@@ -63,8 +64,9 @@ def plan(config: ExperimentConfig, feedforward: FeedforwardPlan | None = None,
     robot = config.build_robot()
     if feedforward is None:
         try:
-            feedforward = _planner(config)(robot, timing, config.q_start, config.q_goal, config.planning.settings(),
-                                           parallel_map, config.build_limits(), progress)
+            feedforward = cached_feedforward(motion_key(config), lambda: _planner(config)(
+                robot, timing, config.q_start, config.q_goal, config.planning.settings(), parallel_map,
+                config.build_limits(), progress))
         except PlanningError as exc:
             raise PlanningError(f"motion.goal {config.motion.goal} not reached in m T = {timing.duration:g} s "
                                 f"({exc}){_advice(config, exc)}", exc.unreachable, exc.limited) from None
