@@ -78,8 +78,11 @@ def test_ipopt_and_the_lm_planner_reach_the_same_local_solution_from_the_same_st
     np.testing.assert_allclose(ipopt.u, lm.u, rtol=0, atol=1e-7 * np.linalg.norm(lm.u))
 
 
-def test_planning_with_ipopt_finds_the_lm_planners_least_norm_plan_on_vi_b():
+def test_planning_with_ipopt_finds_the_lm_planners_least_norm_plan_on_vi_b(monkeypatch):
+    from underact_cli.plan_cache import ENVIRONMENT
+
     _, plan = paper_plan("paper_vi_b_2link.yaml")
+    monkeypatch.delenv(ENVIRONMENT)  # planned here, with its progress reports
     reports = []
     by_ipopt = ua.plan(ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", ["planning.solver=ipopt"]),
                        progress=reports.append)

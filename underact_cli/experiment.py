@@ -63,8 +63,9 @@ def plan(config: ExperimentConfig, feedforward: FeedforwardPlan | None = None,
     timing = config.build_timing()
     robot = config.build_robot()
     if feedforward is None:
+        planner = _planner(config)  # before any work, the cache's too: a missing extra is an error either way
         try:
-            feedforward = cached_feedforward(motion_key(config), lambda: _planner(config)(
+            feedforward = cached_feedforward(motion_key(config), lambda: planner(
                 robot, timing, config.q_start, config.q_goal, config.planning.settings(), parallel_map,
                 config.build_limits(), progress))
         except PlanningError as exc:
