@@ -53,6 +53,24 @@ class LMResult:
     mu: float
 
 
+class Rollout(NamedTuple):
+    """What :meth:`DiscreteModel.rollout` returns: the m-step map and, where asked for, its Jacobians (eq. 3).
+
+    Attributes
+    ----------
+    x : ndarray, shape (2n,)
+        ``f^[m](x_0, u)``.
+    A : ndarray, shape (2n, 2n), or None
+        ``d f^[m] / d x_0`` (None without Jacobians).
+    S : ndarray, shape (2n, m n_u), or None
+        ``d f^[m] / d u``, column ``b n_u + i`` input ``i`` of value ``b`` (None without Jacobians).
+    """
+
+    x: Array
+    A: Array | None
+    S: Array | None
+
+
 class ModelArguments(NamedTuple):
     """The model as the compiled kernels take it (the *model arguments* of :mod:`.kernels`).
 
@@ -149,8 +167,7 @@ class DiscreteModel:
         return np.ascontiguousarray(u)
 
     # -- maps ----------------------------------------------------------------
-    def rollout(self, x0: Array, u: Array, block_len: int = 1,
-                jacobians: bool = True) -> tuple[Array, Array | None, Array | None]:
+    def rollout(self, x0: Array, u: Array, block_len: int = 1, jacobians: bool = True) -> Rollout:
         """The m-step map ``f^[m]`` and its Jacobians (eq. 3).
 
         Parameters
@@ -167,16 +184,13 @@ class DiscreteModel:
 
         Returns
         -------
-        x_m : ndarray, shape (2n,)
-            Final state.
-        A : ndarray, shape (2n, 2n), or None
-        S : ndarray, shape (2n, m n_u), or None
-            Column ``b n_u + i`` is input ``i`` of value ``b``.
+        Rollout
+            The final state ``x`` and, with ``jacobians``, ``A`` and ``S``.
         """
         X, Z = self._run(x0, u, block_len, jacobians)
         if not jacobians:
-            return X[-1], None, None
-        return X[-1], Z[:, : self.nx], Z[:, self.nx:]
+            return Rollout(X[-1], None, None)
+        return Rollout(X[-1], Z[:, : self.nx], Z[:, self.nx:])
 
     def trajectory(self, x0: Array, u: Array, block_len: int = 1) -> Array:
         """States at every sample.
