@@ -28,20 +28,19 @@ error a user can cause is an :class:`UnderactError`.
 
 from __future__ import annotations
 
-__version__ = "0.1.0"
-
-from .config import ExperimentConfig, load_config  # noqa: E402
-from .core.controllers import Controller, ExtendedLinearization, Feedforward, InitialErrorEL, ShrinkingHorizonNO  # noqa: E402
-from .core.discretization import DiscreteModel, LMResult  # noqa: E402
-from .core.models import CartPole, Link, PlanarArm  # noqa: E402
-from .core.motion_plan import MotionPlan  # noqa: E402
-from .core.planning import FeedforwardPlan, PlanningProgress, PlanningSettings, plan_feedforward  # noqa: E402
-from .core.plant import Plant, make_noise, perturbed_robot  # noqa: E402
-from .core.pseudoinverse import regularized_solve  # noqa: E402
-from .core.simulation import RunResult, simulate, solver_statistics  # noqa: E402
-from .core.timing import Timing  # noqa: E402
-from .errors import ConfigError, Interrupted, PlanningError, ResultFileError, RolloutError, UnderactError  # noqa: E402
-from .experiment import ExperimentResult, plan, run_experiment  # noqa: E402
+from .config import ExperimentConfig, load_config
+from .core.controllers import Controller, ExtendedLinearization, Feedforward, InitialErrorEL, ShrinkingHorizonNO
+from .core.discretization import DiscreteModel, LMResult
+from .core.models import CartPole, Link, PlanarArm
+from .core.motion_plan import MotionPlan
+from .core.planning import FeedforwardPlan, PlanningProgress, PlanningSettings, plan_feedforward
+from .core.plant import Plant, make_noise, perturbed_robot
+from .core.pseudoinverse import regularized_solve
+from .core.simulation import RunResult, simulate, solver_statistics
+from .core.timing import Timing
+from .errors import ConfigError, Interrupted, PlanningError, ResultFileError, RolloutError, UnderactError
+from .experiment import ExperimentResult, plan, run_experiment
+from .version import __version__
 
 __all__ = [
     # config level

@@ -18,8 +18,8 @@ import pickle
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from . import __version__
 from .core.planning import FeedforwardPlan
+from .version import __version__
 
 #: The environment variable that names the cache's folder (unset or empty: no cache).
 ENVIRONMENT = "UNDERACT_PLAN_CACHE"

@@ -13,7 +13,6 @@ from __future__ import annotations
 from contextlib import ExitStack
 from pathlib import Path
 
-from .. import __version__
 from ..errors import OutputError, UnderactError
 from ..storage import (
     atomic_path,
@@ -22,6 +21,7 @@ from ..storage import (
     result_kind,
     write_durably,
 )
+from ..version import __version__
 from .c_code import render_c
 from .json_tables import render_json
 from .tables import ControllerTables, controller_tables

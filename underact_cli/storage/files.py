@@ -15,9 +15,9 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
-from .. import __version__
 from ..config import ExperimentConfig, config_to_yaml, validate_config
 from ..errors import ResultFileError
+from ..version import __version__
 from ..yaml_input import parse_yaml
 
 Array = NDArray[np.float64]

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
@@ -66,3 +66,14 @@ class PlanningSettings:
     wide_iterations: int = _setting(1000, "iterations per attempt of those rounds", gt=0)
     time_budget: float = _setting(300.0, "seconds after which no further search round starts (the first "
                                          "attempts always run)", gt=0)
+
+
+def _attributes_section(cls: type) -> str:
+    """A numpydoc ``Attributes`` section of a settings class, made from its fields' types and descriptions."""
+    lines = ["", "", "Attributes", "----------"]
+    for f in fields(cls):
+        lines += [f"{f.name} : {f.type}", f"    {f.metadata['description'][0].upper()}{f.metadata['description'][1:]}."]
+    return "\n".join(lines)
+
+
+PlanningSettings.__doc__ = (PlanningSettings.__doc__ or "").rstrip() + _attributes_section(PlanningSettings)
