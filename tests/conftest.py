@@ -59,10 +59,10 @@ def paper_plan(name: str):
 
 
 # -- the command line ------------------------------------------------------------------
-def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
-    """``underact ARGS`` in a fresh process, its output captured."""
+def run_cli(*args: str, cwd: Path | None = None, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    """``underact ARGS`` in a fresh process (in the environment ``env``, else this one), its output captured."""
     return subprocess.run([sys.executable, "-m", "underact_cli.cli", *args], capture_output=True, text=True,
-                          cwd=cwd, timeout=300)
+                          cwd=cwd, env=env, timeout=300)
 
 
 def invoke(*args: str) -> subprocess.CompletedProcess:

@@ -10,7 +10,7 @@ import yaml
 import underact_cli as ua
 from underact_cli.storage import LAYOUT_VERSION
 
-from .conftest import CONFIGS, assert_one_line_error, documented_datasets, run_cli, shape_of
+from .conftest import CONFIGS, assert_one_line_error, documented_datasets, invoke, run_cli, shape_of, without_plan_cache
 
 pytestmark = pytest.mark.slow  # the command line on whole experiments
 
@@ -18,7 +18,7 @@ pytestmark = pytest.mark.slow  # the command line on whole experiments
 @pytest.mark.parametrize("name", ["paper_vi_b_2link", "paper_vi_a_3link"])
 def test_plan_file_matches_documented_layout(name, tmp_path):
     out = tmp_path / f"{name}.h5"
-    proc = run_cli("plan", str(CONFIGS / f"{name}.yaml"), "-o", str(out))
+    proc = invoke("plan", str(CONFIGS / f"{name}.yaml"), "-o", str(out))
     assert proc.returncode == 0, proc.stderr
     assert "terminal residual" in proc.stdout
     config = ua.load_config(CONFIGS / f"{name}.yaml")
@@ -48,7 +48,7 @@ def test_plan_file_matches_documented_layout(name, tmp_path):
 
 def test_failed_planning_leaves_no_file(tmp_path):
     out = tmp_path / "never.h5"
-    proc = run_cli("plan", str(CONFIGS / "paper_vi_b_2link.yaml"), "-o", str(out), "--set", "timing.m=4",
+    proc = invoke("plan", str(CONFIGS / "paper_vi_b_2link.yaml"), "-o", str(out), "--set", "timing.m=4",
                    "--set", "planning.random_starts=0", "--set", "planning.max_iterations=2",
                    "--set", "planning.continuation_stages=1", "--set", "planning.wide_rounds=1",
                    "--set", "planning.wide_iterations=2")
@@ -95,7 +95,8 @@ def test_planning_does_not_depend_on_the_number_of_workers(tmp_path):
     files = {}
     for workers in ("1", "2"):
         files[workers] = tmp_path / f"plan_{workers}.h5"
-        proc = run_cli("plan", str(CONFIGS / "cart_pole_transfer.yaml"), "-o", str(files[workers]), "-j", workers)
+        proc = run_cli("plan", str(CONFIGS / "cart_pole_transfer.yaml"), "-o", str(files[workers]), "-j", workers,
+                       env=without_plan_cache())  # planned by each
         assert proc.returncode == 0, proc.stderr
     with h5py.File(files["1"], "r") as a, h5py.File(files["2"], "r") as b:
         np.testing.assert_array_equal(a["plan/u_hat"][()], b["plan/u_hat"][()])
@@ -105,7 +106,7 @@ def test_planning_does_not_depend_on_the_number_of_workers(tmp_path):
 @pytest.mark.parametrize("command", ["plan", "simulate", "sweep"])
 def test_zero_workers_is_one_line(command, tmp_path):
     target = CONFIGS / ("paper_vi_b_2link.yaml" if command != "sweep" else "sweeps/mu_vi_b.yaml")
-    proc = run_cli(command, str(target), "-j", "0", "-o", str(tmp_path / "o.h5"))
+    proc = invoke(command, str(target), "-j", "0", "-o", str(tmp_path / "o.h5"))
     assert_one_line_error(proc, "-j/--workers: at least 1 worker process, got 0")
     assert list(tmp_path.iterdir()) == []
 
@@ -117,9 +118,9 @@ def test_an_existing_output_is_replaced_only_with_overwrite(command, tmp_path):
     out = tmp_path / "result.h5"
     out.write_bytes(b"an earlier result")
     config = str(CONFIGS / "cart_pole_transfer.yaml")
-    assert_one_line_error(run_cli(command, config, "-o", str(out)), str(out), "exists; pass --overwrite to replace it")
+    assert_one_line_error(invoke(command, config, "-o", str(out)), str(out), "exists; pass --overwrite to replace it")
     assert out.read_bytes() == b"an earlier result"
-    proc = run_cli(command, config, "-o", str(out), "--overwrite")
+    proc = invoke(command, config, "-o", str(out), "--overwrite")
     assert proc.returncode == 0, proc.stderr
     with h5py.File(out, "r") as f:
         assert f.attrs["kind"] == ("plan" if command == "plan" else "simulation")
@@ -134,7 +135,7 @@ def test_an_output_that_cannot_be_written_is_refused_before_planning(command, tm
     config = str(CONFIGS / "paper_vi_a_3link.yaml")  # plans for seconds: refused before that
     for output, message in ((folder, "is a directory; the output must be a file"),
                             (a_file / "x.h5", "is a file, not a folder")):
-        proc = run_cli(command, config, "-o", str(output))
+        proc = invoke(command, config, "-o", str(output))
         assert_one_line_error(proc, str(output), message)
         assert "planning" not in proc.stdout
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a_file", "a_folder"]
@@ -143,5 +144,5 @@ def test_an_output_that_cannot_be_written_is_refused_before_planning(command, tm
 def test_report_plots_onto_a_file_is_refused_before_the_report(tmp_path):
     a_file = tmp_path / "figures"
     a_file.write_text("")
-    proc = run_cli("report", str(tmp_path / "missing.h5"), "--plots", str(a_file))
+    proc = invoke("report", str(tmp_path / "missing.h5"), "--plots", str(a_file))
     assert_one_line_error(proc, "is a file; the output must be a folder")

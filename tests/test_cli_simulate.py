@@ -15,9 +15,11 @@ from .conftest import (
     assert_one_line_error,
     assert_shown,
     documented_datasets,
+    invoke,
     paper_plan,
     run_cli,
     shape_of,
+    without_plan_cache,
 )
 
 pytestmark = pytest.mark.slow  # the command line on whole experiments
@@ -38,7 +40,7 @@ def plan_files(tmp_path_factory) -> dict[str, str]:
 
 
 def _simulate(name: str, out, *extra: str):
-    return run_cli("simulate", str(CONFIGS / f"{name}.yaml"), "-o", str(out), *extra)
+    return invoke("simulate", str(CONFIGS / f"{name}.yaml"), "-o", str(out), *extra)
 
 
 def _expected(dataset: str, controllers: list[str]) -> list[str]:
@@ -96,7 +98,9 @@ def test_simulation_file_matches_documented_layout_and_table(name, plan_files, t
 
 def test_reused_plan_gives_the_same_runs_as_planning_afresh(plan_files, tmp_path):
     a, b = tmp_path / "a.h5", tmp_path / "b.h5"
-    assert _simulate("paper_vi_b_2link", a, "--controllers", "ff,el").returncode == 0
+    afresh = run_cli("simulate", str(CONFIGS / "paper_vi_b_2link.yaml"), "-o", str(a), "--controllers", "ff,el",
+                     env=without_plan_cache())
+    assert afresh.returncode == 0, afresh.stderr
     proc = _simulate("paper_vi_b_2link", b, "--controllers", "ff,el", "--plan", plan_files["paper_vi_b_2link"])
     assert proc.returncode == 0, proc.stderr
     with h5py.File(a, "r") as fa, h5py.File(b, "r") as fb:
@@ -156,13 +160,13 @@ def test_bad_simulate_input_gives_one_line(args, message, tmp_path):
 
 
 def test_an_unknown_controller_on_the_command_line_is_blamed_on_the_option(tmp_path):
-    proc = run_cli("simulate", str(CONFIGS / "paper_vi_b_2link.yaml"), "--controllers", "ff,xx",
+    proc = invoke("simulate", str(CONFIGS / "paper_vi_b_2link.yaml"), "--controllers", "ff,xx",
                    "-o", str(tmp_path / "o.h5"))
     assert_one_line_error(proc, "--controllers: unknown controller 'xx'", "ff, el, el_initial, no")
     assert "paper_vi_b_2link.yaml" not in proc.stderr and list(tmp_path.iterdir()) == []
 
 
 def test_gif_without_plots_fails_before_printing_the_report(tmp_path):
-    proc = run_cli("report", str(tmp_path / "never_read.h5"), "--gif")
+    proc = invoke("report", str(tmp_path / "never_read.h5"), "--gif")
     assert_one_line_error(proc, "--gif: needs --plots DIR")
     assert proc.stdout == ""

@@ -12,7 +12,7 @@ from underact_cli.config import load_config
 from underact_cli.errors import ConfigError
 from underact_cli.yaml_input import apply_override, parse_yaml
 
-from .conftest import CONFIGS, assert_one_line_error, invoke, leaves_nothing, one_line, run_cli
+from .conftest import CONFIGS, assert_one_line_error, invoke, leaves_nothing, one_line
 
 BASE = CONFIGS / "paper_vi_b_2link.yaml"
 
@@ -117,7 +117,7 @@ def test_bad_config_file(case, tmp_path):
 @pytest.mark.parametrize("case", ["negative mass", "unknown nested key", "start of wrong length"])
 def test_bad_config_file_on_the_command_line(case, tmp_path):
     path = mutated(tmp_path, BAD_FILES[case][0])
-    proc = run_cli("plan", str(path), "-o", str(tmp_path / "out.h5"))
+    proc = invoke("plan", str(path), "-o", str(tmp_path / "out.h5"))
     assert_one_line_error(proc, str(path), BAD_FILES[case][1])
     assert not (tmp_path / "out.h5").exists()
 
@@ -125,7 +125,7 @@ def test_bad_config_file_on_the_command_line(case, tmp_path):
 def test_malformed_yaml(tmp_path):
     path = tmp_path / "broken.yaml"
     path.write_text("name: x\nrobot: {kind: planar_arm\n  links: [\n")
-    proc = run_cli("plan", str(path))
+    proc = invoke("plan", str(path))
     assert_one_line_error(proc, str(path), "invalid YAML", "line")
 
 
@@ -137,7 +137,7 @@ def test_top_level_must_be_a_mapping(tmp_path):
 
 
 def test_missing_file(tmp_path):
-    proc = run_cli("plan", str(tmp_path / "nope.yaml"))
+    proc = invoke("plan", str(tmp_path / "nope.yaml"))
     assert_one_line_error(proc, "nope.yaml", "no such file")
 
 
@@ -206,7 +206,7 @@ def test_json_schema_takes_every_key_of_the_shipped_files_and_no_other(kind, pat
 
     from underact_cli.yaml_input import read_yaml
 
-    proc = run_cli("schema", kind)
+    proc = invoke("schema", kind)
     assert proc.returncode == 0, proc.stderr
     schema = json.loads(proc.stdout)
     files = sorted(CONFIGS.glob(pattern))
@@ -250,7 +250,7 @@ def test_a_sweep_over_a_moved_key_names_its_new_place(tmp_path):
 def test_a_key_given_twice_is_an_error_naming_the_key_and_line(tmp_path):
     path = tmp_path / "twice.yaml"
     path.write_text(BASE.read_text() + "\nname: again\n")
-    proc = run_cli("plan", str(path), "-o", str(tmp_path / "o.h5"))
+    proc = invoke("plan", str(path), "-o", str(tmp_path / "o.h5"))
     assert_one_line_error(proc, str(path), "duplicate key 'name'", "line")
 
 
@@ -258,7 +258,7 @@ def test_text_with_brackets_is_printed_as_it_is(tmp_path):
     """User text goes to the terminal escaped: rich would read [b] as markup and drop it."""
     path = tmp_path / "[b]x.yaml"
     path.write_text(BASE.read_text())
-    proc = run_cli("plan", str(path), "--set", "timing.m=-1", "-o", str(tmp_path / "o.h5"))
+    proc = invoke("plan", str(path), "--set", "timing.m=-1", "-o", str(tmp_path / "o.h5"))
     assert_one_line_error(proc, str(path), "timing.m")
 
 

@@ -16,7 +16,7 @@ from underact_cli.core.planning import KKT_TOLERANCE, LimitedProblem, MotionProb
 from underact_cli.experiment import run_experiment
 from underact_cli.storage import read_plan_file, read_result
 
-from .conftest import CONFIGS, run_cli
+from .conftest import CONFIGS, invoke
 
 VI_B = CONFIGS / "paper_vi_b_2link.yaml"
 
@@ -83,7 +83,7 @@ def test_a_binding_limit_gives_a_kkt_point_of_the_limited_problem():
 
 
 def test_a_limit_below_what_the_motion_needs_fails_naming_the_limit_and_the_motion(tmp_path):
-    result = run_cli("plan", str(VI_B), "-o", str(tmp_path / "p.h5"), "--set", "robot.input_limit=3")
+    result = invoke("plan", str(VI_B), "-o", str(tmp_path / "p.h5"), "--set", "robot.input_limit=3")
     assert result.returncode == 3 and "Traceback" not in result.stderr
     message = result.stderr.strip()
     assert "\n" not in message and "no plan within the actuator limits" in message
@@ -132,10 +132,10 @@ def test_the_bounded_lm_keeps_every_iterate_within_the_bounds_and_equals_the_fre
 
 @pytest.mark.slow
 def test_limit_keys_are_validated_and_stored(tmp_path):
-    bad = run_cli("plan", str(VI_B), "-o", str(tmp_path / "p.h5"), "--set", "robot.input_limit=[1, 2]")
+    bad = invoke("plan", str(VI_B), "-o", str(tmp_path / "p.h5"), "--set", "robot.input_limit=[1, 2]")
     assert bad.returncode != 0 and "robot.input_limit: has 2 values, the robot has 1 active joint" in bad.stderr
     out = tmp_path / "s.h5"
-    assert run_cli("simulate", str(VI_B), "-o", str(out), "--set", "robot.input_limit=12",
+    assert invoke("simulate", str(VI_B), "-o", str(out), "--set", "robot.input_limit=12",
                    "--controllers", "el").returncode == 0
     with h5py.File(out) as f:
         assert np.array_equal(np.atleast_1d(f["plan"].attrs["input_limit"]), [12.0])
@@ -148,7 +148,7 @@ def test_limit_keys_are_validated_and_stored(tmp_path):
 
 @pytest.mark.slow
 def test_plan_prints_the_limit_and_lists_the_unlimited_solutions_apart_from_u_hat(tmp_path):
-    result = run_cli("plan", str(VI_B), "-o", str(tmp_path / "p.h5"), "--set", "robot.input_limit=6.6")
+    result = invoke("plan", str(VI_B), "-o", str(tmp_path / "p.h5"), "--set", "robot.input_limit=6.6")
     assert result.returncode == 0, result.stderr
     out = result.stdout
     assert "|u| <= 6.6 rad/s^2 (robot.input_limit)" in out
@@ -211,12 +211,12 @@ def test_a_binding_torque_limit_holds_at_every_sample_at_a_kkt_point():
 
 @pytest.mark.slow
 def test_a_torque_limit_too_low_fails_naming_it_and_is_stored_when_it_holds(tmp_path):
-    low = run_cli("plan", str(VI_B), "-o", str(tmp_path / "low.h5"), "--set", "robot.torque_limit=0.5")
+    low = invoke("plan", str(VI_B), "-o", str(tmp_path / "low.h5"), "--set", "robot.torque_limit=0.5")
     assert low.returncode == 3 and "Traceback" not in low.stderr and "\n" not in low.stderr.strip()
     assert "needs peak |torque| 2.505" in low.stderr and "robot.torque_limit (now 0.5)" in low.stderr
     assert not (tmp_path / "low.h5").exists()
     out = tmp_path / "p.h5"  # above the least-norm plan's peak: that plan is kept
-    ok = run_cli("plan", str(VI_B), "-o", str(out), "--set", "robot.torque_limit=3")
+    ok = invoke("plan", str(VI_B), "-o", str(out), "--set", "robot.torque_limit=3")
     assert ok.returncode == 0, ok.stderr
     assert "|torque| <= 3 N m at every sample (robot.torque_limit)" in ok.stdout
     stored = read_plan_file(out).feedforward

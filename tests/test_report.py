@@ -30,9 +30,9 @@ from .conftest import (
     CONFIGS,
     assert_shown,
     damaged_copies,
+    invoke,
     one_line,
     paper_plan,
-    run_cli,
 )
 
 pytestmark = pytest.mark.slow  # the command line on whole experiments
@@ -92,7 +92,7 @@ def test_every_format_carries_the_stored_final_errors(simulated):
 def test_cli_report_formats_and_settings(simulated):
     config, path = simulated
     stored = _stored_final_errors_deg(config, path)
-    proc = run_cli("report", str(path))
+    proc = invoke("report", str(path))
     assert proc.returncode == 0, proc.stderr
     for c, values in stored.items():
         row = next(line for line in proc.stdout.splitlines() if line.strip("│ ").startswith(c + " "))
@@ -110,7 +110,7 @@ def test_cli_report_formats_and_settings(simulated):
     with h5py.File(path, "r") as f:
         longest = f["runs/no/statistics/compute_time"][()].max()
     assert float(rows["real_time_margin"]) == pytest.approx(t.T_S / longest, rel=1e-3)  # printed to 4 digits
-    proc = run_cli("report", str(path), "--format", "json")
+    proc = invoke("report", str(path), "--format", "json")
     content = json.loads(proc.stdout)
     assert content["settings"]["T_S [s]"] == pytest.approx(config.build_timing().T_S)
     assert content["no"]["T_S_ms"] == pytest.approx(32.0)
@@ -224,31 +224,31 @@ def test_bad_result_files_give_one_line(simulated, tmp_path):
     _, path = simulated
     text = tmp_path / "a.h5"
     text.write_text("hello")
-    assert "not an HDF5 file" in one_line(run_cli("report", str(text)))
-    assert "no such file" in one_line(run_cli("report", str(tmp_path / "none.h5")))
+    assert "not an HDF5 file" in one_line(invoke("report", str(text)))
+    assert "no such file" in one_line(invoke("report", str(tmp_path / "none.h5")))
     old = tmp_path / "old.h5"
     old.write_bytes(path.read_bytes())
     with h5py.File(old, "a") as f:
         f.attrs["layout_version"] = 0
-    assert "layout version 0" in one_line(run_cli("report", str(old)))
+    assert "layout version 0" in one_line(invoke("report", str(old)))
     broken = tmp_path / "broken.h5"
     broken.write_bytes(path.read_bytes())
     with h5py.File(broken, "a") as f:
         del f["runs"]
-    assert "missing group or dataset /runs" in one_line(run_cli("report", str(broken)))
+    assert "missing group or dataset /runs" in one_line(invoke("report", str(broken)))
     partial = tmp_path / "partial.h5"
     partial.write_bytes(path.read_bytes())
     with h5py.File(partial, "a") as f:
         del f["runs/ff/u"]
-    assert "missing dataset /runs/ff/u" in one_line(run_cli("report", str(partial)))
+    assert "missing dataset /runs/ff/u" in one_line(invoke("report", str(partial)))
     cut = tmp_path / "cut.h5"
     cut.write_bytes(path.read_bytes())
     with h5py.File(cut, "a") as f:
         error = f["runs/no/final_error"][()]
         del f["runs/no/final_error"]
         f["runs/no/final_error"] = error[:-1]
-    assert "dataset /runs/no/final_error has shape" in one_line(run_cli("report", str(cut)))
-    assert "--format" in one_line(run_cli("report", str(path), "--format", "xml"))
+    assert "dataset /runs/no/final_error has shape" in one_line(invoke("report", str(cut)))
+    assert "--format" in one_line(invoke("report", str(path), "--format", "xml"))
     with pytest.raises(ResultFileError, match="not an HDF5 file"):
         read_result(text)
 
