@@ -157,14 +157,35 @@ def shape_of(expr: str, sizes: dict[str, int]) -> tuple[int, ...]:
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    """One plan cache for the whole run (:mod:`underact_cli.plan_cache`): the folder is made by the process that
-    starts the run and inherited by its xdist workers and by every command line a test starts, so each motion is
-    planned once. A run in an environment that names a cache already uses that one."""
+    """In the process that starts the run: the compiled kernels loaded (compiled on a fresh checkout, once,
+    before the xdist workers start, instead of by each worker and each early command line at once), and one plan
+    cache for the whole run (:mod:`underact_cli.plan_cache`), inherited by the workers and by every command line
+    a test starts, so each motion is planned once. A run in an environment that names a cache uses that one."""
+    if hasattr(config, "workerinput"):
+        return
+    _load_kernels()
     if os.environ.get(ENVIRONMENT):
         return
     folder = tempfile.mkdtemp(prefix="underact-plan-cache-")
     os.environ[ENVIRONMENT] = folder
     config.add_cleanup(lambda: shutil.rmtree(folder, ignore_errors=True))
+
+
+def _load_kernels() -> None:
+    """Every compiled kernel called once (numba compiles it and writes its cache, or loads the cache)."""
+    from underact_cli.core import kernels
+    from underact_cli.core.discretization import DiscreteModel
+
+    model = DiscreteModel(cart_pole("acceleration"), 0.02, 2)
+    x, u = np.zeros(4), np.zeros((3, 1))
+    model.rollout(x, u)
+    model.step(x, u[0])
+    model.lm_step(x, u, x, 0.1)
+    model.lm_solve(x, u, x, 0.1, 1)
+    model.continuous_jacobians(x, u[0])
+    model.inverse_dynamics(x, np.zeros(2))
+    model.distance(x, x)
+    kernels.gain_correction(np.zeros((3, 4)), x, x, np.zeros(3))
 
 
 def without_plan_cache() -> dict[str, str]:
