@@ -212,7 +212,8 @@ class LimitedProblem:
         from scipy.optimize import minimize
 
         shape = u0.shape
-        lower, upper = (np.tile(b, shape[0]) for b in self.limits.bounds(shape[1]))
+        upper = self._input_bound(u0)
+        lower = -upper
         constraints = [{"type": "eq", "fun": lambda v: self.terminal(v.reshape(shape)).e,
                         "jac": lambda v: self.terminal(v.reshape(shape)).S}]
         if self.limits.torque is not None:
