@@ -29,6 +29,7 @@ from underact_cli.core.motion_plan import MotionPlan
 from underact_cli.experiment import make_controller, run_experiment
 from underact_cli.export.c_code import render_c
 from underact_cli.export.tables import ControllerTables, NOExport
+from underact_cli.robots import kind_of
 from underact_cli.storage import save_simulation
 
 from .conftest import (
@@ -162,7 +163,8 @@ def _tables(robot, m_S: int = 3, n_sub: int = 2, limits: InputLimits | None = No
     N, nx, n_u = m_S * n_sub, model.nx, model.n_u
     lower, upper = (limits or InputLimits()).bounds(n_u)
     timing = {"T": 0.01 * m_S, "m": n_sub, "a": 1, "m_S": m_S, "T_S": 0.01, "n_samples": N, "n_sub_intervals": n_sub}
-    return ControllerTables("test", "a test motion", {"input": robot.input_mode}, model.model_arguments,
+    return ControllerTables("test", "a test motion", {"kind": kind_of(robot).name, "input": robot.input_mode},
+                            model.model_arguments,
                             robot.kernel_param_names(), 3, model.h, timing, np.zeros((N, n_u)),
                             np.zeros((N + 1, nx)), np.zeros((n_sub, m_S * n_u, nx)), lower, upper,
                             NOExport(0.01, 10, True, True, 1e-10, 10.0, None))

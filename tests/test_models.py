@@ -144,7 +144,7 @@ def test_links_need_an_active_joint():
 
 
 def test_cart_pole_config_builds_the_model():
-    from underact_cli.config import CartPoleConfig
+    from underact_cli.robots.cart_pole import CartPoleConfig
     cfg = CartPoleConfig(kind="cart_pole", cart_mass=1.0, pole_mass=0.3, pole_com=0.25, pole_inertia=0.006,
                          pole_length=0.5, cart_dry=0.2, input="acceleration")
     robot = cfg.build()

@@ -15,9 +15,8 @@ from __future__ import annotations
 import dataclasses
 import re
 import typing
-from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Any, Literal
+from typing import Annotated, Any, Literal
 
 import annotated_types
 import numpy as np
@@ -34,138 +33,15 @@ from pydantic import (
 )
 
 from .core.limits import InputLimits
-from .core.models import CartPole, Link, PlanarArm, Robot
+from .core.models import Robot
 from .core.planning import MAX_ITERATION_STEPS, PlanningSettings, iteration_steps
-from .core.plant import CART_POLE_FIELDS, MISMATCH_PARAMETERS, perturbed_robot
+from .core.plant import perturbed_robot
 from .core.timing import Timing
 from .errors import ConfigError
 from .registry import CONTROLLERS, ControllerName
+from .robots import KINDS, RobotConfig, RobotKind
 from .schema import Strict
 from .yaml_input import apply_override, read_yaml, validation_message
-
-InputModeName = Literal["torque", "acceleration"]
-_INPUT_MODE = "torque: u is the active joints' torques (force on a cart); acceleration: their accelerations"
-
-# -- robot -------------------------------------------------------------------
-class LinkConfig(Strict):
-    """One link of a planar arm and its joint."""
-
-    length: PositiveFloat = Field(description="joint to next joint [m]")
-    mass: PositiveFloat = Field(description="[kg]")
-    com: NonNegativeFloat = Field(description="joint to centre of mass, along the link [m]")
-    inertia: NonNegativeFloat = Field(description="about the centre of mass [kg m^2]")
-    joint: Literal["active", "passive"] = Field(description="active: driven; passive: no actuator")
-    viscous: NonNegativeFloat = Field(0.0, description="[N m s/rad]")
-    dry: NonNegativeFloat = Field(0.0, description="Coulomb friction [N m]")
-
-    @model_validator(mode="after")
-    def _com_on_the_link(self) -> LinkConfig:
-        if self.com > self.length:
-            raise ValueError(f"com: {self.com:g} m lies beyond the link's length {self.length:g} m")
-        return self
-
-
-PerActive = PositiveFloat | list[PositiveFloat]
-
-
-_INPUT_LIMIT = Field(None, description="bound on |input| per active joint, one value for all or one each [N m, "
-                     "N in torque mode; rad/s^2, m/s^2 in acceleration mode]; the plan, EL and NO respect it and "
-                     "the plant saturates at it")
-_TORQUE_LIMIT = Field(None, description="acceleration mode only: bound on the implied |torque| per active joint, "
-                      "one value for all or one each [N m; N for a cart]; the plan respects it at every sample")
-
-
-class _LimitsMixin(Strict):
-    """Actuator limits of the active joints (the field ``input_limit`` of each robot kind)."""
-
-    if TYPE_CHECKING:  # fields of each subclass, declared there to follow its own fields
-        input: str
-        input_limit: PerActive | None
-        torque_limit: PerActive | None
-
-    @model_validator(mode="after")
-    def _limits(self) -> _LimitsMixin:
-        for key in ("input_limit", "torque_limit"):
-            value = getattr(self, key)
-            if isinstance(value, list) and len(value) != self.n_active:
-                raise ValueError(f"robot.{key}: has {len(value)} values, the robot has "
-                                 f"{self.n_active} active joint{'s' if self.n_active > 1 else ''}")
-        if self.torque_limit is not None and self.input != "acceleration":
-            raise ValueError("robot.torque_limit: only with input: acceleration (with torque input, "
-                             "robot.input_limit bounds the torque)")
-        return self
-
-    @property
-    def n_active(self) -> int:
-        return 1
-
-    def build_limits(self) -> InputLimits:
-        """The :class:`InputLimits` of the active joints."""
-        def per_active(value: PerActive | None) -> np.ndarray | None:
-            return None if value is None else np.broadcast_to(value, (self.n_active,)).astype(float)
-        return InputLimits(per_active(self.input_limit), per_active(self.torque_limit))
-
-
-class PlanarArmConfig(_LimitsMixin):
-    """A planar serial arm; ``links`` from base to tip."""
-
-    kind: Literal["planar_arm"] = Field(description="a planar serial arm, relative joint angles")
-    links: list[LinkConfig] = Field(min_length=2)
-    friction_smoothing: PositiveFloat = Field(0.05, description="dry-friction smoothing velocity [rad/s]")
-    gravity: NonNegativeFloat = Field(0.0, description="in-plane gravity [m/s^2]; 0 = horizontal plane")
-    input: InputModeName = Field("torque", description=_INPUT_MODE)
-    input_limit: PerActive | None = _INPUT_LIMIT
-    torque_limit: PerActive | None = _TORQUE_LIMIT
-
-    @model_validator(mode="after")
-    def _one_active(self) -> PlanarArmConfig:
-        if not any(link.joint == "active" for link in self.links):
-            raise ValueError("robot.links: no active joint; at least one joint must be active")
-        return self
-
-    @property
-    def n(self) -> int:
-        return len(self.links)
-
-    @property
-    def n_active(self) -> int:
-        return sum(link.joint == "active" for link in self.links)
-
-    def build(self) -> PlanarArm:
-        links = tuple(Link(k.length, k.mass, k.com, k.inertia, k.joint == "active", k.viscous, k.dry)
-                      for k in self.links)
-        return PlanarArm(links, self.friction_smoothing, self.gravity, self.input)
-
-
-class CartPoleConfig(_LimitsMixin):
-    """A cart-pole; the pole angle is measured from upright."""
-
-    kind: Literal["cart_pole"] = Field(description="a cart on a rail with a passive pendulum; q = [s, phi]")
-    cart_mass: PositiveFloat = Field(description="[kg]")
-    pole_mass: PositiveFloat = Field(description="[kg]")
-    pole_com: PositiveFloat = Field(description="pivot to centre of mass [m]")
-    pole_inertia: NonNegativeFloat = Field(description="about the centre of mass [kg m^2]")
-    pole_length: PositiveFloat = Field(description="for drawing [m]")
-    gravity: NonNegativeFloat = Field(9.81, description="[m/s^2]")
-    cart_viscous: NonNegativeFloat = Field(0.0, description="[N s/m]")
-    cart_dry: NonNegativeFloat = Field(0.0, description="Coulomb friction [N]")
-    pole_viscous: NonNegativeFloat = Field(0.0, description="[N m s/rad]")
-    pole_dry: NonNegativeFloat = Field(0.0, description="Coulomb friction [N m]")
-    friction_smoothing: PositiveFloat = Field(0.05, description="dry-friction smoothing velocity [m/s, rad/s]")
-    input: InputModeName = Field("torque", description=_INPUT_MODE)
-    input_limit: PerActive | None = _INPUT_LIMIT
-    torque_limit: PerActive | None = _TORQUE_LIMIT
-
-    @property
-    def n(self) -> int:
-        return 2
-
-    def build(self) -> CartPole:
-        return CartPole(**self.model_dump(exclude={"kind", "input", "input_limit", "torque_limit"}),
-                        input_mode=self.input)
-
-
-RobotConfig = Annotated[PlanarArmConfig | CartPoleConfig, Field(discriminator="kind")]
 
 
 # -- motion, timing, controllers, planning --------------------------------------
@@ -364,13 +240,12 @@ class ExperimentConfig(Strict):
         G = self.controllers.el.G
         if isinstance(G, list) and len(G) != 2 * n:
             raise ValueError(f"controllers.el.G: has {len(G)} values, the state has {2 * n}")
-        if isinstance(self.robot, PlanarArmConfig):
-            for part in ("scale", "offset"):
-                change = getattr(self.perturbations.plant, part)
-                for name, value in change.model_dump(exclude_none=True).items():
-                    if isinstance(value, list) and len(value) != n:
-                        raise ValueError(f"perturbations.plant.{part}.{name}: has {len(value)} values, "
-                                         f"the robot has {n} links")
+        for part in ("scale", "offset"):
+            change = getattr(self.perturbations.plant, part)
+            for name, value in change.model_dump(exclude_none=True).items():
+                if isinstance(value, list) and len(value) != n:
+                    raise ValueError(f"perturbations.plant.{part}.{name}: has {len(value)} values, "
+                                     f"the robot has {n} joints")
         self._physical_plant()
         return self
 
@@ -378,7 +253,7 @@ class ExperimentConfig(Strict):
         """The perturbed plant's parameters are physical: masses and lengths positive, the rest non-negative."""
         plant = self.perturbations.plant
         robot = perturbed_robot(self.build_robot(), plant.scale.model_dump(), plant.offset.model_dump())
-        for parameter, joint, value in _plant_parameters(robot):
+        for parameter, joint, value in robot.mismatch_values():
             positive = parameter in ("mass", "length")
             if value > 0 or (value == 0 and not positive):
                 continue
@@ -390,6 +265,11 @@ class ExperimentConfig(Strict):
     def build_robot(self) -> Robot:
         """The controller's model (a :class:`PlanarArm` or :class:`CartPole`)."""
         return self.robot.build()
+
+    @property
+    def robot_kind(self) -> RobotKind:
+        """The robot's kind (:mod:`underact_cli.robots`): how its coordinates and input are named and drawn."""
+        return KINDS[self.robot.kind]
 
     def build_limits(self) -> InputLimits:
         """The actuator limits (:class:`InputLimits`; none set by default)."""
@@ -440,19 +320,6 @@ class ExperimentConfig(Strict):
     @property
     def q_goal(self) -> np.ndarray:
         return self.to_si(self.motion.goal)
-
-
-def _plant_parameters(robot: Robot) -> Iterator[tuple[str, str, float]]:
-    """(parameter, joint, value) of every parameter a mismatch may change."""
-    if isinstance(robot, PlanarArm):
-        for i, link in enumerate(robot.links):
-            for parameter in MISMATCH_PARAMETERS:
-                yield parameter, f"link {i + 1}", float(getattr(link, parameter))
-        return
-    for parameter, fields in CART_POLE_FIELDS.items():
-        for joint, name in zip(("cart", "pole"), fields):
-            if name is not None:
-                yield parameter, joint, float(getattr(robot, name))
 
 
 def validate_config(data: dict, source: str) -> ExperimentConfig:

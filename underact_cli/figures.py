@@ -132,10 +132,7 @@ def _passive_over_active(data: ResultData) -> FigureSpec:
 def coordinate_names(data: ResultData) -> list[tuple[str, str]]:
     """Per coordinate, its name and symbol: ``("joint 1 (active)", "q1")``, or the cart-pole's
     ``("cart position", "s")`` and ``("pole angle from upright", "phi")``."""
-    if data.config.robot.kind == "cart_pole":
-        return [("cart position", "s"), ("pole angle from upright", "phi")]
-    robot = data.config.build_robot()
-    return [(f"joint {i + 1} ({'active' if i in robot.active else 'passive'})", f"q{i + 1}") for i in range(robot.n)]
+    return [(c.name, c.symbol) for c in data.config.robot_kind.coordinates(data.config.build_robot())]
 
 
 def _joints_over_time(data: ResultData) -> FigureSpec:
@@ -152,16 +149,14 @@ def _joints_over_time(data: ResultData) -> FigureSpec:
             ax.series.append(Series(data.t, q[:, i], c, c))
             err.series.append(Series(data.t, q[:, i] - q_hat[:, i], c, c))
         axes += [ax, err]
-    kind = "cart-pole coordinates" if data.config.robot.kind == "cart_pole" else "joint angles"
+    kind = data.config.robot_kind.coordinates_title
     return FigureSpec("joints_over_time", f"{data.config.name}: {kind} and errors (desired in black)", axes,
                       ncols=2)
 
 
 def _input_label(data: ResultData) -> str:
     cfg = data.config
-    if cfg.robot.input == "torque":
-        return "u [N]" if cfg.robot.kind == "cart_pole" else "u [N m]"
-    return "u [m/s^2]" if cfg.robot.kind == "cart_pole" else "u [rad/s^2]"
+    return f"u [{cfg.robot_kind.inputs[cfg.robot.input].unit}]"
 
 
 def _inputs(data: ResultData) -> FigureSpec:
@@ -200,8 +195,8 @@ def arm_frames(data: ResultData, x: Array) -> list[Array]:
     return [robot.joint_positions(x[k, :robot.n]) for k in range(0, len(x), every) if np.all(np.isfinite(x[k]))]
 
 
-#: Half the width and the height of the cart in the snapshots [m].
-CART_HALF_WIDTH, CART_HEIGHT = 0.06, 0.05
+#: The least margin around the snapshots [m].
+MIN_MARGIN = 0.05
 
 
 def _fading(i: int, count: int) -> float:
@@ -210,7 +205,7 @@ def _fading(i: int, count: int) -> float:
 
 
 def _arm_snapshots(data: ResultData) -> FigureSpec:
-    cart = data.config.robot.kind == "cart_pole"
+    kind, robot = data.config.robot_kind, data.config.build_robot()
     desired = arm_frames(data, data.x_hat)
     axes = []
     for c, run in data.runs.items():
@@ -223,20 +218,17 @@ def _arm_snapshots(data: ResultData) -> FigureSpec:
         for i, frame in enumerate(frames):
             alpha = _fading(i, len(frames))
             ax.series.append(Series(frame[:, 0], frame[:, 1], c if i == len(frames) - 1 else "", c, 1, alpha=alpha))
-            if cart:
-                ax.rectangles.append((frame[0, 0] - CART_HALF_WIDTH, -CART_HEIGHT / 2, 2 * CART_HALF_WIDTH,
-                                      CART_HEIGHT, alpha))
+            ax.rectangles += [(*body, alpha) for body in kind.bodies(robot, frame)]
         axes.append(ax)
-    what = "the cart-pole" if cart else "the arm"
-    return FigureSpec("arm_snapshots", f"{data.config.name}: {what} at every T, faint at t = 0 to solid at m T "
+    return FigureSpec("arm_snapshots", f"{data.config.name}: {kind.title} at every T, faint at t = 0 to solid at m T "
                       f"(desired grey)", axes, ncols=len(axes))
 
 
 def _span(frames: list[Array], axis: int, margin: float = 0.08) -> tuple[float, float]:
-    """The range of the points of ``frames`` along ``axis`` with a margin (a cart's height at least)."""
+    """The range of the points of ``frames`` along ``axis`` with a margin (:data:`MIN_MARGIN` at least)."""
     values = np.concatenate([f[:, axis] for f in frames]) if frames else np.zeros(1)
     lo, hi = float(values.min()), float(values.max())
-    pad = max(margin * (hi - lo), CART_HEIGHT)
+    pad = max(margin * (hi - lo), MIN_MARGIN)
     return lo - pad, hi + pad
 
 

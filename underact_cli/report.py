@@ -28,6 +28,7 @@ from .config import ExperimentConfig
 from .core.motion_plan import FINER, MotionPlan
 from .core.simulation import RunResult, reached, solver_statistics
 from .registry import CONTROLLERS
+from .robots import InputQuantity
 from .storage import ResultData, SweepData
 from .sweep.spec import Sweep, point_overrides
 
@@ -121,8 +122,8 @@ def _outcome(cfg: ExperimentConfig, run: RunResult) -> str:
 
 
 def joint_units(cfg: ExperimentConfig) -> list[str]:
-    """Each joint's unit in the config and the tables: deg, or m for a cart."""
-    return ["deg" if a else "m" for a in cfg.build_robot().coordinate_is_angle]
+    """Each coordinate's unit in the config and the tables: deg, or m for a cart (from the robot's kind)."""
+    return [c.unit for c in cfg.robot_kind.coordinates(cfg.build_robot())]
 
 
 def _clipped(samples: int) -> str:
@@ -481,10 +482,9 @@ def plan_summary(cfg: ExperimentConfig, result: MotionPlan, out: Path) -> Group:
 
     t, ff = result.timing, result.feedforward
     cond = np.array([g.condition for g in result.gains])
-    cart = cfg.robot.kind == "cart_pole"
-    torque_unit = "N" if cart else "N m"
-    input_unit = ("m/s^2" if cart else "rad/s^2") if cfg.robot.input == "acceleration" else torque_unit
-    unit = f"{input_unit} ({'acceleration' if cfg.robot.input == 'acceleration' else 'force' if cart else 'torque'})"
+    inputs = cfg.robot_kind.inputs
+    u, torque = inputs[cfg.robot.input], inputs["torque"]
+    unit = f"{u.unit} ({u.quantity})"
     table = Table(title=f"plan: {cfg.name}", show_header=False)
     table.add_column(style="bold")
     table.add_column()
@@ -498,11 +498,11 @@ def plan_summary(cfg: ExperimentConfig, result: MotionPlan, out: Path) -> Group:
     table.add_row("u_hat range", f"{_fmt_range(ff.u_hat)} {unit}")
     table.add_row("|u_hat|", f"{np.linalg.norm(ff.u_hat):.4g} (min-norm stationarity {ff.stationarity:.1e})")
     if cfg.robot.input == "acceleration":
-        table.add_row("implied force" if cart else "implied torque", f"{_fmt_range(result.torque_hat)} {torque_unit}")
+        table.add_row(f"implied {torque.quantity}", f"{_fmt_range(result.torque_hat)} {torque.unit}")
     if ff.limits.input is not None:
-        table.add_row("input limit", f"|u| <= {_fmt_limit(ff.limits.input)} {input_unit} (robot.input_limit)")
+        table.add_row("input limit", f"|u| <= {_fmt_limit(ff.limits.input)} {u.unit} (robot.input_limit)")
     if ff.limits.torque is not None:
-        table.add_row("torque limit", f"|torque| <= {_fmt_limit(ff.limits.torque)} {torque_unit} at every sample "
+        table.add_row("torque limit", f"|torque| <= {_fmt_limit(ff.limits.torque)} {torque.unit} at every sample "
                                       "(robot.torque_limit)")
     table.add_row("cond(S_j)", f"min {cond.min():.3g}, median {np.median(cond):.3g}, max {cond.max():.3g}")
     table.add_row("cond(S) one-shot", f"{result.initial_gain.condition:.3g}")
@@ -511,7 +511,7 @@ def plan_summary(cfg: ExperimentConfig, result: MotionPlan, out: Path) -> Group:
     error = cfg.from_si(np.abs(result.integration_error[:n]))
     table.add_row("RK4 error at m T", escape(f"{np.max(error):.2g} [{units}] against {FINER}x timing.substeps"))
     table.add_row("written", str(out))
-    return Group(table, _solutions_table(ff, input_unit, torque_unit))
+    return Group(table, _solutions_table(ff, u, torque))
 
 
 def _fmt_range(values: np.ndarray) -> str:
@@ -522,13 +522,12 @@ def _fmt_limit(values: np.ndarray) -> str:
     return f"{values[0]:g}" if np.all(values == values[0]) else ", ".join(f"{v:g}" for v in values)
 
 
-def _solutions_table(ff: Any, unit: str, torque_unit: str) -> Table:
+def _solutions_table(ff: Any, u: InputQuantity, torque: InputQuantity) -> Table:
     """The best distinct local solutions that the attempts found."""
     limited = " without the limits" if ff.limits.any else ""
     t = Table(title=f"local solutions{limited}: {len(ff.solutions)} distinct among "
                     f"{sum(a.converged for a in ff.attempts)} converged attempts", title_justify="left")
-    for column in ("", "|u|", f"peak |u| [{unit}]", f"peak |{'force' if torque_unit == 'N' else 'torque'}| "
-                   f"[{torque_unit}]", "attempts"):
+    for column in ("", "|u|", f"peak |u| [{u.unit}]", f"peak |{torque.quantity}| [{torque.unit}]", "attempts"):
         t.add_column(escape(column), justify="right")
     for i, s in enumerate(ff.solutions[:SOLUTIONS_LISTED]):
         t.add_row("u_hat" if np.array_equal(s.u, ff.u_hat) else str(i + 1), f"{s.norm:.5g}", f"{s.peak_input:.4g}",

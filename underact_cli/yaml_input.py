@@ -15,6 +15,7 @@ import yaml
 from pydantic import ValidationError
 
 from .errors import ConfigError
+from .robots import KINDS
 
 #: Keys of an older config layout and where they are now.
 MOVED_KEYS = {"controllers.mu_EL": "controllers.el.mu", "controllers.G": "controllers.el.G",
@@ -154,7 +155,7 @@ def validation_message(source: str, err: ValidationError) -> str:
     errors = err.errors()
 
     def keys(e: Any) -> list[str]:
-        return [str(p) for p in e["loc"] if p not in ("planar_arm", "cart_pole") and not _union_member(p)]
+        return [str(p) for p in e["loc"] if p not in KINDS and not _union_member(p)]
 
     # of a union's branches, the one that got furthest into the value (the list branch for a list)
     first = max((e for e in errors if keys(e)[:len(keys(errors[0]))] == keys(errors[0])), key=lambda e: len(e["loc"]))

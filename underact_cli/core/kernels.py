@@ -29,150 +29,33 @@ views inside the hot loops keep that small.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-from .models import KIND_CART_POLE as CART_POLE  # noqa: F401 (documents the model ids used below)
-from .models import KIND_PLANAR_ARM as PLANAR_ARM
+from .models import cart_pole, planar_arm
+from .models.planar_arm import KIND_PLANAR_ARM as PLANAR_ARM
+from .models.scratch import BIAS, DFRIC, JQ, JQD, LF, MASS, inline, jit  # noqa: F401 (DFRIC: the layout in full)
 
 TORQUE = 0
 ACCELERATION = 1
 
-# Strict IEEE arithmetic (no fast-math): every operation is rounded as written, in the order written,
-# and sin, cos, tanh are libm's. So the kernels' own arithmetic is the same on every processor (fast-math's
-# reassociated, fused and vectorised sums depend on the CPU's vector width; libm's code, chosen per
-# processor, still is not), and the exported C (underact_cli/export/c/ua_controller.c, the same loops)
-# computes the same numbers as these kernels with the same libm.
-jit = njit(cache=True, error_model="numpy")
-# Small helpers of the dynamics are inlined into their callers at numba's IR level: a call
-# between compiled functions still pays reference counting for each array argument.
-inline = njit(cache=True, error_model="numpy", inline="always")
-
-# layers of the matrix scratch ``mats`` (6, n, n): mass matrix, dID/dq, dID/dq',
-# Cholesky factor of M_FF, cos and sin of the absolute-angle differences
-_M, _JQ, _JQD, _LF, _CD, _SD = 0, 1, 2, 3, 4, 5
-# rows of the per-joint vector scratch ``vec`` (6, n)
-_COS, _SIN, _OMEGA, _ALPHA, _BIAS, _DFRIC = 0, 1, 2, 3, 4, 5
-
 
 # ---------------------------------------------------------------------------
-# model-specific inverse dynamics:  M(q), bias = c + g + d, and dID/dq, dID/dq'
+# the model's inverse dynamics, by kernel id:  M(q), bias = c + g + d, and dID/dq, dID/dq'
+# (each model's module holds its own: adding a model is one branch in each of these two)
 # ---------------------------------------------------------------------------
 @inline
-def _friction(params, n, x, vec):
-    """bias += b q' + c tanh(q'/eps), and its derivative d/dq' (diagonal)."""
-    eps = params[2 * n]
-    for i in range(n):
-        t = np.tanh(x[n + i] / eps)
-        vec[_BIAS, i] += params[i] * x[n + i] + params[n + i] * t
-        vec[_DFRIC, i] = params[i] + params[n + i] * (1.0 - t * t) / eps
+def _mass_bias(kind, params, n, x, mats, vec):
+    if kind == PLANAR_ARM:
+        planar_arm.mass_bias(params, n, x, mats, vec)
+    else:
+        cart_pole.mass_bias(params, n, x, mats, vec)
 
 
 @inline
-def _suffix_both(mats, a, n):
-    """mats[a] <- L^T mats[a] L in place, L the lower-triangular matrix of ones (suffix sums)."""
-    for j in range(n):
-        acc = 0.0
-        for k in range(n - 1, -1, -1):
-            acc += mats[a, j, k]
-            mats[a, j, k] = acc
-    for k in range(n):
-        acc = 0.0
-        for j in range(n - 1, -1, -1):
-            acc += mats[a, j, k]
-            mats[a, j, k] = acc
-
-
-@inline
-def _arm_mass_bias(params, n, x, mats, vec):
-    """Planar arm in absolute angles theta = L q:
-
-    M = L^T (C o cos(theta_j - theta_k)) L,
-    bias = L^T (C o sin(theta_j - theta_k)) omega^2 + L^T (G o cos theta) + d(q').
-    """
-    oc = 2 * n + 1  # offset of C (n*n, row-major), then G (n)
-    og = oc + n * n
-    theta = 0.0
-    omega = 0.0
-    for j in range(n):
-        theta += x[j]
-        omega += x[n + j]
-        vec[_COS, j] = np.cos(theta)
-        vec[_SIN, j] = np.sin(theta)
-        vec[_OMEGA, j] = omega
-    for j in range(n):
-        for k in range(n):
-            c = vec[_COS, j] * vec[_COS, k] + vec[_SIN, j] * vec[_SIN, k]  # cos(theta_j - theta_k)
-            s = vec[_SIN, j] * vec[_COS, k] - vec[_COS, j] * vec[_SIN, k]  # sin(theta_j - theta_k)
-            mats[_CD, j, k] = c
-            mats[_SD, j, k] = s
-            mats[_M, j, k] = params[oc + j * n + k] * c
-    _suffix_both(mats, _M, n)
-    acc = 0.0
-    for j in range(n - 1, -1, -1):
-        s = params[og + j] * vec[_COS, j]
-        for k in range(n):
-            s += params[oc + j * n + k] * mats[_SD, j, k] * vec[_OMEGA, k] * vec[_OMEGA, k]
-        acc += s
-        vec[_BIAS, j] = acc
-    _friction(params, n, x, vec)
-
-
-@inline
-def _arm_id_jacobians(params, n, mats, vec, D):
-    """dID/dq and dID/dq' at fixed q'' (reuses the trig of _arm_mass_bias).
-
-    With P_jk = C_jk (sin(theta_jk) alpha_k - cos(theta_jk) omega_k^2):
-    dID_theta/dtheta = P - diag(rowsum P) - diag(G o sin theta), and
-    dID_theta/domega_jk = 2 C_jk sin(theta_jk) omega_k; both mapped by L^T (.) L.
-    """
-    oc = 2 * n + 1
-    og = oc + n * n
-    acc = 0.0
-    for j in range(n):
-        acc += D[j, 0]
-        vec[_ALPHA, j] = acc
-    for j in range(n):
-        row = 0.0
-        for k in range(n):
-            cjk = params[oc + j * n + k]
-            sd = mats[_SD, j, k]
-            p = cjk * (sd * vec[_ALPHA, k] - mats[_CD, j, k] * vec[_OMEGA, k] * vec[_OMEGA, k])
-            mats[_JQ, j, k] = p
-            row += p
-            mats[_JQD, j, k] = 2.0 * cjk * sd * vec[_OMEGA, k]
-        mats[_JQ, j, j] -= row + params[og + j] * vec[_SIN, j]
-    _suffix_both(mats, _JQ, n)
-    _suffix_both(mats, _JQD, n)
-    for i in range(n):
-        mats[_JQD, i, i] += vec[_DFRIC, i]
-
-
-@inline
-def _cartpole_mass_bias(params, x, mats, vec):
-    """Cart-pole: q = [s, phi], phi from upright."""
-    mc, mp, lc, Ip, g = params[5], params[6], params[7], params[8], params[9]
-    c, s = np.cos(x[1]), np.sin(x[1])
-    mats[_M, 0, 0] = mc + mp
-    mats[_M, 0, 1] = mp * lc * c
-    mats[_M, 1, 0] = mp * lc * c
-    mats[_M, 1, 1] = mp * lc * lc + Ip
-    vec[_BIAS, 0] = -mp * lc * s * x[3] * x[3]
-    vec[_BIAS, 1] = -mp * g * lc * s
-    _friction(params, 2, x, vec)
-
-
-@inline
-def _cartpole_id_jacobians(params, x, mats, vec, D):
-    mp, lc, g = params[6], params[7], params[9]
-    c, s = np.cos(x[1]), np.sin(x[1])
-    mats[_JQ, 0, 0] = 0.0
-    mats[_JQ, 1, 0] = 0.0
-    mats[_JQ, 0, 1] = -mp * lc * (s * D[1, 0] + c * x[3] * x[3])
-    mats[_JQ, 1, 1] = -mp * lc * (s * D[0, 0] + g * c)
-    mats[_JQD, 0, 0] = vec[_DFRIC, 0]
-    mats[_JQD, 0, 1] = -2.0 * mp * lc * s * x[3]
-    mats[_JQD, 1, 0] = 0.0
-    mats[_JQD, 1, 1] = vec[_DFRIC, 1]
+def _id_jacobians(kind, params, n, x, mats, vec, D):
+    if kind == PLANAR_ARM:
+        planar_arm.id_jacobians(params, n, x, mats, vec, D)
+    else:
+        cart_pole.id_jacobians(params, n, x, mats, vec, D)
 
 
 # ---------------------------------------------------------------------------
@@ -240,10 +123,7 @@ def forward_dynamics(kind, mode, params, free, known, inp, n, x, u, with_jac, ma
     nf = free.shape[0]
     nk = known.shape[0]
     nc = 1 + 2 * n + n_u
-    if kind == PLANAR_ARM:
-        _arm_mass_bias(params, n, x, mats, vec)
-    else:
-        _cartpole_mass_bias(params, x, mats, vec)
+    _mass_bias(kind, params, n, x, mats, vec)
     # known rows: q''_K = u, so dq''_K/d(q, q') = 0 and dq''_K/du = I
     for r in range(nk):
         i = known[r]
@@ -254,38 +134,35 @@ def forward_dynamics(kind, mode, params, free, known, inp, n, x, u, with_jac, ma
     # free rows (section II):  M_FF q''_F = B_F u - bias_F - M_FK q''_K
     for r in range(nf):
         i = free[r]
-        s = -vec[_BIAS, i]
+        s = -vec[BIAS, i]
         for c in range(nk):
-            s -= mats[_M, i, known[c]] * u[c]
+            s -= mats[MASS, i, known[c]] * u[c]
         if mode == TORQUE and inp[i] >= 0:
             s += u[inp[i]]
         rhs[r, 0] = s
         for c in range(nf):
-            mats[_LF, r, c] = mats[_M, i, free[c]]
-    if not cholesky_inplace(mats, _LF, nf):
+            mats[LF, r, c] = mats[MASS, i, free[c]]
+    if not cholesky_inplace(mats, LF, nf):
         return False
-    cholesky_solve_inplace(mats, _LF, nf, rhs, 0, 1)
+    cholesky_solve_inplace(mats, LF, nf, rhs, 0, 1)
     for r in range(nf):
         D[free[r], 0] = rhs[r, 0]
     if not with_jac:
         return True
     # implicit differentiation of ID_F(q, q', q'') = B_F u:
     #   M_FF dq''_F = -dID_F/dq dq - dID_F/dq' dq' + (B_F - M_FK) du
-    if kind == PLANAR_ARM:
-        _arm_id_jacobians(params, n, mats, vec, D)
-    else:
-        _cartpole_id_jacobians(params, x, mats, vec, D)
+    _id_jacobians(kind, params, n, x, mats, vec, D)
     for r in range(nf):
         i = free[r]
         for c in range(n):
-            rhs[r, 1 + c] = -mats[_JQ, i, c]
-            rhs[r, 1 + n + c] = -mats[_JQD, i, c]
+            rhs[r, 1 + c] = -mats[JQ, i, c]
+            rhs[r, 1 + n + c] = -mats[JQD, i, c]
         for c in range(n_u):
             if mode == TORQUE:
                 rhs[r, 1 + 2 * n + c] = 1.0 if inp[i] == c else 0.0
             else:
-                rhs[r, 1 + 2 * n + c] = -mats[_M, i, known[c]]
-    cholesky_solve_inplace(mats, _LF, nf, rhs, 1, nc)
+                rhs[r, 1 + 2 * n + c] = -mats[MASS, i, known[c]]
+    cholesky_solve_inplace(mats, LF, nf, rhs, 1, nc)
     for r in range(nf):
         for c in range(1, nc):
             D[free[r], c] = rhs[r, c]
@@ -436,23 +313,17 @@ def inverse_dynamics(kind, params, n, x, qdd, tau, jx, mass):
     """``ID(q, q', q'') = M(q) q'' + c + g + d`` (all joints), its Jacobian ``jx = dID/dx`` (n, 2n) at
     fixed ``q''``, and ``mass = M(q)`` (n, n), which is ``dID/dq''``."""
     mats, vec, rhs, D = make_scratch(n, 1)
-    if kind == PLANAR_ARM:
-        _arm_mass_bias(params, n, x, mats, vec)
-    else:
-        _cartpole_mass_bias(params, x, mats, vec)
+    _mass_bias(kind, params, n, x, mats, vec)
     for i in range(n):
         D[i, 0] = qdd[i]
-    if kind == PLANAR_ARM:
-        _arm_id_jacobians(params, n, mats, vec, D)
-    else:
-        _cartpole_id_jacobians(params, x, mats, vec, D)
+    _id_jacobians(kind, params, n, x, mats, vec, D)
     for i in range(n):
-        s = vec[_BIAS, i]
+        s = vec[BIAS, i]
         for j in range(n):
-            s += mats[_M, i, j] * qdd[j]
-            mass[i, j] = mats[_M, i, j]
-            jx[i, j] = mats[_JQ, i, j]
-            jx[i, n + j] = mats[_JQD, i, j]
+            s += mats[MASS, i, j] * qdd[j]
+            mass[i, j] = mats[MASS, i, j]
+            jx[i, j] = mats[JQ, i, j]
+            jx[i, n + j] = mats[JQD, i, j]
         tau[i] = s
 
 

@@ -7,31 +7,16 @@ state corrupted by measurement noise, and may saturate the input.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .discretization import DiscreteModel
 from .limits import InputLimits
-from .models import CartPole, PlanarArm, Robot
+from .models import MISMATCH_PARAMETERS, Robot
 
 Array = NDArray[np.float64]
-
-#: Parameters that a mismatch may change, per joint (for the cart-pole joint 0
-#: is the cart, joint 1 the pole).
-MISMATCH_PARAMETERS = ("mass", "inertia", "length", "com", "viscous", "dry")
-
-#: The cart-pole fields of each mismatch parameter: (cart field, pole field), None where there is none.
-CART_POLE_FIELDS = {
-    "mass": ("cart_mass", "pole_mass"),
-    "inertia": (None, "pole_inertia"),
-    "length": (None, "pole_length"),
-    "com": (None, "pole_com"),
-    "viscous": ("cart_viscous", "pole_viscous"),
-    "dry": ("cart_dry", "pole_dry"),
-}
-
 
 def _per_joint(value: float | list[float] | None, n: int, neutral: float) -> Array:
     if value is None:
@@ -61,19 +46,8 @@ def perturbed_robot(robot: Robot, scale: dict[str, float | list[float] | None],
     """
     n = robot.n
     factors = {p: _per_joint(scale.get(p), n, 1.0) for p in MISMATCH_PARAMETERS}
-    adds = {p: _per_joint(offset.get(p), n, 0.0) for p in MISMATCH_PARAMETERS}
-    if isinstance(robot, PlanarArm):
-        links = tuple(replace(link, **{p: factors[p][i] * getattr(link, p) + adds[p][i]
-                                       for p in MISMATCH_PARAMETERS})
-                      for i, link in enumerate(robot.links))
-        return replace(robot, links=links)
-    assert isinstance(robot, CartPole)
-    changes = {}
-    for p, fields in CART_POLE_FIELDS.items():
-        for i, name in enumerate(fields):
-            if name is not None:
-                changes[name] = factors[p][i] * getattr(robot, name) + adds[p][i]
-    return replace(robot, **changes)
+    offsets = {p: _per_joint(offset.get(p), n, 0.0) for p in MISMATCH_PARAMETERS}
+    return robot.perturbed(factors, offsets)
 
 
 @dataclass(frozen=True)

@@ -1,8 +1,9 @@
 """The C99 sources of an exported controller.
 
-The engine (``c/ua_controller.c``: model, RK4 with sensitivities, LM and the
-three controllers) and the driver (``c/ua_example.c``) are fixed C files of
-this package; an export fills in the motion: the sizes in the header, and the
+The engine (``c/ua_controller.c``: RK4 with sensitivities, LM and the three
+controllers), the model's inverse dynamics (``c/<robot kind>.c``, inserted into
+it) and the driver (``c/ua_example.c``) are fixed C files of this package; an
+export fills in the motion: the sizes in the header, and the
 model's parameters and the motion's tables as ``static const`` arrays at full
 precision (each ``double`` written as the shortest decimal that reads back to
 it, so the C sees the same numbers as Python).
@@ -91,7 +92,6 @@ def _tables(t: ControllerTables) -> str:
     m = t.model
     torque = m.mode == TORQUE
     defines = [
-        f"#define UA_KIND {m.kind} /* {t.kind.replace('_', ' ')} */",
         f"#define UA_MODE {m.mode} /* {'torque' if torque else 'acceleration'} input */",
         f"#define UA_NF {len(m.free)} /* joints whose accelerations the dynamics give */",
         f"#define UA_NK {len(m.known)} /* joints whose accelerations are the input */",
@@ -141,7 +141,7 @@ def render_c(t: ControllerTables, runs: dict[str, tuple[np.ndarray, np.ndarray]]
              "T_S": c_double(tm["T_S"]), "iterations": t.no.iterations, "mu": c_double(t.no.mu)}
     n_u = t.u.shape[1]
     readme = {**sizes, "name": t.name, "inputs": f"{n_u} input{'s' if n_u > 1 else ''}",
-              "u_list": "u_1" if n_u == 1 else f"u_1 ... u_{n_u}", "kind": t.kind.replace("_", " "),
+              "u_list": "u_1" if n_u == 1 else f"u_1 ... u_{n_u}", "kind": t.kind.name.replace("_", " "),
               "input_mode": t.input_mode,
               "T_S_ms": f"{tm['T_S'] * 1e3:g}", "duration": f"{tm['T'] * tm['m']:g}",
               "damping": "adaptive (Marquardt)" if t.no.adaptive else "fixed mu_NO",
@@ -154,7 +154,9 @@ def render_c(t: ControllerTables, runs: dict[str, tuple[np.ndarray, np.ndarray]]
                               "of the export: the C controller keeps the iteration budget, and a deadline is the "
                               "target's clock.\n")}
     return {"ua_controller.h": _template("ua_controller.h").substitute(sizes),
-            "ua_controller.c": _template("ua_controller.c").substitute(provenance=t.provenance, tables=_tables(t)),
+            "ua_controller.c": _template("ua_controller.c").substitute(
+                provenance=t.provenance, tables=_tables(t),
+                dynamics=files(__package__).joinpath("c", t.kind.c_dynamics).read_text()),
             "ua_example.c": files(__package__).joinpath("c", "ua_example.c").read_text(),
             "README.md": _template("README.md").substitute(readme), **replay_files(runs or {})}
 

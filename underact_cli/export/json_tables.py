@@ -43,7 +43,7 @@ def controller_json(t: ControllerTables) -> dict[str, Any]:
         "provenance": t.provenance,
         "units": f"SI (rad, m, s); state x = [q, q'] with relative joint angles; input u: {t.input_units}",
         "robot": t.robot,
-        "model": {"kind": t.kind, "input": t.input_mode, "n": int(m.n), "params": [float(v) for v in m.params],
+        "model": {"kind": t.kind.name, "input": t.input_mode, "n": int(m.n), "params": [float(v) for v in m.params],
                   "param_names": t.param_names, "free": [int(i) for i in m.free],
                   "known": [int(i) for i in m.known], "input_index": [int(i) for i in m.inp],
                   "substeps": t.substeps, "h": t.h},

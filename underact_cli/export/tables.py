@@ -14,17 +14,11 @@ from numpy.typing import NDArray
 
 from ..core.controllers import DAMPING_FACTOR, NO_TOLERANCE
 from ..core.discretization import DiscreteModel, ModelArguments
-from ..core.models import KIND_CART_POLE
 from ..errors import ResultFileError
+from ..robots import KINDS, RobotKind
 from ..storage import StoredMotion
 
 Array = NDArray[np.float64]
-
-#: What the input ``u`` is, by robot kind and input mode.
-INPUT_UNITS = {("planar_arm", "torque"): "the active joints' torques [N m]",
-               ("planar_arm", "acceleration"): "the active joints' accelerations [rad/s^2]",
-               ("cart_pole", "torque"): "the force on the cart [N]",
-               ("cart_pole", "acceleration"): "the cart's acceleration [m/s^2]"}
 
 
 @dataclass(frozen=True)
@@ -108,9 +102,9 @@ class ControllerTables:
     no: NOExport
 
     @property
-    def kind(self) -> str:
-        """``planar_arm`` or ``cart_pole``."""
-        return "cart_pole" if self.model.kind == KIND_CART_POLE else "planar_arm"
+    def kind(self) -> RobotKind:
+        """The robot's kind (:mod:`underact_cli.robots`)."""
+        return KINDS[str(self.robot["kind"])]
 
     @property
     def input_mode(self) -> str:
@@ -120,7 +114,7 @@ class ControllerTables:
     @property
     def input_units(self) -> str:
         """What the input ``u`` is, in words with its unit."""
-        return INPUT_UNITS[(self.kind, self.input_mode)]
+        return self.kind.inputs[self.input_mode].description
 
 
 def controller_tables(motion: StoredMotion, source: str, provenance: str) -> ControllerTables:

@@ -1,6 +1,7 @@
 """The robots and their discrete map as CasADi expressions (the peers' model).
 
-The same equations as :mod:`underact_cli.core.models` (paper section II),
+The same equations as :mod:`underact_cli.core.models` (paper section II), each robot kind's
+(:attr:`underact_cli.robots.RobotKind.symbolic_terms`),
 
     M(q) q'' + c(q, q') + g(q) + d(q') = B tau,
 
@@ -18,51 +19,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-import numpy as np
-
-from ..core.models import CartPole, PlanarArm, Robot
+from ..core.models import Robot
+from ..robots import kind_of
 from . import require_casadi
-
-
-def _planar_arm_terms(ca: Any, arm: PlanarArm, q: Any, qd: Any) -> tuple[Any, Any]:
-    """``M(q)`` and ``h = c + g + d`` of a planar arm in relative angles (see :class:`PlanarArm`)."""
-    n = arm.n
-    C, G = arm.coupling_matrix(), arm.gravity_coefficients()
-    theta = ca.cumsum(q)
-    omega = ca.cumsum(qd)
-    H = ca.SX(n, n)
-    s = ca.SX(n, 1)
-    for j in range(n):
-        for k in range(n):
-            H[j, k] = C[j, k] * ca.cos(theta[j] - theta[k])
-            s[j] += C[j, k] * ca.sin(theta[j] - theta[k]) * omega[k] ** 2
-    L = ca.DM(np.tril(np.ones((n, n))))
-    M = L.T @ H @ L
-    coriolis = L.T @ s
-    gravity = L.T @ (ca.DM(G) * ca.cos(theta))
-    viscous = ca.DM([link.viscous for link in arm.links])
-    dry = ca.DM([link.dry for link in arm.links])
-    friction = viscous * qd + dry * ca.tanh(qd / arm.friction_smoothing)
-    return M, coriolis + gravity + friction
-
-
-def _cart_pole_terms(ca: Any, cp: CartPole, q: Any, qd: Any) -> tuple[Any, Any]:
-    """``M(q)`` and ``h = c + g + d`` of the cart-pole (see :class:`CartPole`)."""
-    mp, lc = cp.pole_mass, cp.pole_com
-    coupling = mp * lc * ca.cos(q[1])
-    M = ca.vertcat(ca.horzcat(cp.cart_mass + mp, coupling), ca.horzcat(coupling, mp * lc**2 + cp.pole_inertia))
-    coriolis = ca.vertcat(-mp * lc * ca.sin(q[1]) * qd[1] ** 2, 0)
-    gravity = ca.vertcat(0, -mp * cp.gravity * lc * ca.sin(q[1]))
-    viscous = ca.DM([cp.cart_viscous, cp.pole_viscous])
-    dry = ca.DM([cp.cart_dry, cp.pole_dry])
-    friction = viscous * qd + dry * ca.tanh(qd / cp.friction_smoothing)
-    return M, coriolis + gravity + friction
 
 
 def _accelerations(ca: Any, robot: Robot, q: Any, qd: Any, u: Any) -> Any:
     """``q''`` in the robot's input mode (as :func:`underact_cli.core.models.forward_dynamics`)."""
-    terms = _planar_arm_terms if isinstance(robot, PlanarArm) else _cart_pole_terms
-    M, h = terms(ca, robot, q, qd)
+    M, h = kind_of(robot).symbolic_terms(ca, robot, q, qd)
     act = [int(i) for i in robot.active]
     pas = [i for i in range(robot.n) if i not in act]
     if robot.input_mode == "torque":

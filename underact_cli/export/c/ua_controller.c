@@ -12,8 +12,6 @@
 #include <math.h>
 #include <string.h>
 
-#define UA_PLANAR_ARM 0
-#define UA_CART_POLE 1
 #define UA_TORQUE 0
 #define UA_ACCELERATION 1
 
@@ -43,122 +41,7 @@ static void friction(const double *x, ua_workspace *w)
     }
 }
 
-#if UA_KIND == UA_PLANAR_ARM
-/* a <- L^T a L in place, L the lower-triangular matrix of ones (suffix sums) */
-static void suffix_both(double a[UA_N][UA_N])
-{
-    int j, k;
-    for (j = 0; j < UA_N; ++j) {
-        double acc = 0.0;
-        for (k = UA_N - 1; k >= 0; --k) {
-            acc += a[j][k];
-            a[j][k] = acc;
-        }
-    }
-    for (k = 0; k < UA_N; ++k) {
-        double acc = 0.0;
-        for (j = UA_N - 1; j >= 0; --j) {
-            acc += a[j][k];
-            a[j][k] = acc;
-        }
-    }
-}
-
-/* Planar arm in absolute angles theta = L q:
- * M = L^T (C o cos(theta_j - theta_k)) L,
- * bias = L^T (C o sin(theta_j - theta_k)) omega^2 + L^T (G o cos theta) + d(q'). */
-static void mass_bias(const double *x, ua_workspace *w)
-{
-    const double *C = ua_params + 2 * UA_N + 1, *G = C + UA_N * UA_N;
-    double theta = 0.0, omega = 0.0, acc = 0.0;
-    int j, k;
-    for (j = 0; j < UA_N; ++j) {
-        theta += x[j];
-        omega += x[UA_N + j];
-        w->vec[V_COS][j] = cos(theta);
-        w->vec[V_SIN][j] = sin(theta);
-        w->vec[V_OMEGA][j] = omega;
-    }
-    for (j = 0; j < UA_N; ++j) {
-        for (k = 0; k < UA_N; ++k) {
-            const double c = w->vec[V_COS][j] * w->vec[V_COS][k] + w->vec[V_SIN][j] * w->vec[V_SIN][k];
-            const double s = w->vec[V_SIN][j] * w->vec[V_COS][k] - w->vec[V_COS][j] * w->vec[V_SIN][k];
-            w->mats[L_CD][j][k] = c;
-            w->mats[L_SD][j][k] = s;
-            w->mats[L_M][j][k] = C[j * UA_N + k] * c;
-        }
-    }
-    suffix_both(w->mats[L_M]);
-    for (j = UA_N - 1; j >= 0; --j) {
-        double s = G[j] * w->vec[V_COS][j];
-        for (k = 0; k < UA_N; ++k)
-            s += C[j * UA_N + k] * w->mats[L_SD][j][k] * w->vec[V_OMEGA][k] * w->vec[V_OMEGA][k];
-        acc += s;
-        w->vec[V_BIAS][j] = acc;
-    }
-    friction(x, w);
-}
-
-/* dID/dq and dID/dq' at fixed q'' (D[:, 0]). With P_jk = C_jk (sin(theta_jk) alpha_k - cos(theta_jk) omega_k^2):
- * dID_theta/dtheta = P - diag(rowsum P) - diag(G o sin theta), dID_theta/domega_jk = 2 C_jk sin(theta_jk) omega_k,
- * both mapped by L^T (.) L. */
-static void id_jacobians(const double *x, ua_workspace *w)
-{
-    const double *C = ua_params + 2 * UA_N + 1, *G = C + UA_N * UA_N;
-    double acc = 0.0;
-    int i, j, k;
-    (void)x;
-    for (j = 0; j < UA_N; ++j) {
-        acc += w->D[j][0];
-        w->vec[V_ALPHA][j] = acc;
-    }
-    for (j = 0; j < UA_N; ++j) {
-        double row = 0.0;
-        for (k = 0; k < UA_N; ++k) {
-            const double cjk = C[j * UA_N + k], sd = w->mats[L_SD][j][k];
-            const double p = cjk * (sd * w->vec[V_ALPHA][k]
-                                    - w->mats[L_CD][j][k] * w->vec[V_OMEGA][k] * w->vec[V_OMEGA][k]);
-            w->mats[L_JQ][j][k] = p;
-            row += p;
-            w->mats[L_JQD][j][k] = 2.0 * cjk * sd * w->vec[V_OMEGA][k];
-        }
-        w->mats[L_JQ][j][j] -= row + G[j] * w->vec[V_SIN][j];
-    }
-    suffix_both(w->mats[L_JQ]);
-    suffix_both(w->mats[L_JQD]);
-    for (i = 0; i < UA_N; ++i)
-        w->mats[L_JQD][i][i] += w->vec[V_DFRIC][i];
-}
-#else
-/* Cart-pole: q = [s, phi], phi from upright. */
-static void mass_bias(const double *x, ua_workspace *w)
-{
-    const double mc = ua_params[5], mp = ua_params[6], lc = ua_params[7], Ip = ua_params[8], g = ua_params[9];
-    const double c = cos(x[1]), s = sin(x[1]);
-    w->mats[L_M][0][0] = mc + mp;
-    w->mats[L_M][0][1] = mp * lc * c;
-    w->mats[L_M][1][0] = mp * lc * c;
-    w->mats[L_M][1][1] = mp * lc * lc + Ip;
-    w->vec[V_BIAS][0] = -mp * lc * s * x[3] * x[3];
-    w->vec[V_BIAS][1] = -mp * g * lc * s;
-    friction(x, w);
-}
-
-static void id_jacobians(const double *x, ua_workspace *w)
-{
-    const double mp = ua_params[6], lc = ua_params[7], g = ua_params[9];
-    const double c = cos(x[1]), s = sin(x[1]);
-    w->mats[L_JQ][0][0] = 0.0;
-    w->mats[L_JQ][1][0] = 0.0;
-    w->mats[L_JQ][0][1] = -mp * lc * (s * w->D[1][0] + c * x[3] * x[3]);
-    w->mats[L_JQ][1][1] = -mp * lc * (s * w->D[0][0] + g * c);
-    w->mats[L_JQD][0][0] = w->vec[V_DFRIC][0];
-    w->mats[L_JQD][0][1] = -2.0 * mp * lc * s * x[3];
-    w->mats[L_JQD][1][0] = 0.0;
-    w->mats[L_JQD][1][1] = w->vec[V_DFRIC][1];
-}
-#endif
-
+${dynamics}
 /* ---- small dense linear algebra ---- */
 
 /* Lower Cholesky factor of the SPD matrix A (n x n, row stride ld), in place; 0 if not SPD. */

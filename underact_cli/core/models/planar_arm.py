@@ -1,0 +1,276 @@
+"""The planar serial arm: ``n >= 2`` revolute joints in relative angles, any active/passive pattern, in the
+horizontal plane or under gravity (paper section II; Fig. 1).
+
+The numpy methods of :class:`PlanarArm` are the readable, closed-form statement of the model;
+:func:`mass_bias` and :func:`id_jacobians` are its compiled inverse dynamics (in absolute angles, with exact
+derivatives), which :mod:`underact_cli.core.kernels` integrates. Tests check one against the other.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .base import INPUT_MODES, MISMATCH_PARAMETERS, Array, InputMode, RigidBodyModel, smoothed_friction
+from .scratch import ALPHA, BIAS, CD, COS, DFRIC, JQ, JQD, MASS, OMEGA, SD, SIN, add_friction, inline
+
+#: The arm's model id in the compiled kernels.
+KIND_PLANAR_ARM = 0
+
+@dataclass(frozen=True)
+class Link:
+    """One link of a planar arm and the revolute joint that drives it.
+
+    Attributes
+    ----------
+    length : float
+        Distance from this link's joint to the next joint [m].
+    mass : float
+        Link mass [kg].
+    com : float
+        Distance of the centre of mass from this link's joint, along the link [m].
+    inertia : float
+        Moment of inertia about the centre of mass, perpendicular to the plane [kg m^2].
+    active : bool
+        True if the joint has an actuator, False for a passive joint.
+    viscous : float
+        Viscous friction coefficient of the joint [N m s/rad].
+    dry : float
+        Dry (Coulomb) friction torque of the joint [N m].
+    """
+
+    length: float
+    mass: float
+    com: float
+    inertia: float
+    active: bool
+    viscous: float = 0.0
+    dry: float = 0.0
+
+
+@dataclass(frozen=True)
+class PlanarArm(RigidBodyModel):
+    """Planar serial arm with ``n >= 2`` revolute joints (relative angles).
+
+    Joint angle ``q_i`` is the angle of link ``i`` relative to link ``i - 1``
+    (``q_1`` relative to the base x axis), so the absolute angle of link ``i``
+    is ``theta_i = q_1 + ... + q_i``. Gravity, if any, acts in the plane along
+    ``-y``; the default 0 is the paper's horizontal plane.
+
+    Attributes
+    ----------
+    links : tuple of Link
+        Links from base to tip.
+    friction_smoothing : float
+        Smoothing velocity ``eps`` of the dry friction [rad/s].
+    gravity : float
+        In-plane gravitational acceleration [m/s^2]; 0 for a horizontal plane.
+    input_mode : {"torque", "acceleration"}
+        What the input ``u`` is, see the module docstring.
+    """
+
+    links: tuple[Link, ...]
+    friction_smoothing: float = 0.05
+    gravity: float = 0.0
+    input_mode: InputMode = "torque"
+    kind: int = field(default=KIND_PLANAR_ARM, init=False)
+
+    def __post_init__(self) -> None:
+        if len(self.links) < 2:
+            raise ValueError("a planar arm needs at least 2 links")
+        if not any(link.active for link in self.links):
+            raise ValueError("a planar arm needs at least one active joint")
+        if self.input_mode not in INPUT_MODES:
+            raise ValueError(f"unknown input mode {self.input_mode!r}")
+
+    # -- structure -------------------------------------------------------
+    @property
+    def n(self) -> int:
+        return len(self.links)
+
+    @property
+    def active(self) -> NDArray[np.int64]:
+        return np.array([i for i, link in enumerate(self.links) if link.active], dtype=np.int64)
+
+    @property
+    def n_u(self) -> int:
+        return sum(link.active for link in self.links)
+
+    @property
+    def coordinate_is_angle(self) -> NDArray[np.bool_]:
+        return np.ones(self.n, dtype=bool)
+
+    def with_input_mode(self, input_mode: InputMode) -> PlanarArm:
+        return replace(self, input_mode=input_mode)
+
+    def with_dry_friction_scaled(self, scale: float) -> PlanarArm:
+        return replace(self, links=tuple(replace(link, dry=scale * link.dry) for link in self.links))
+
+    def perturbed(self, factors: Mapping[str, Array], offsets: Mapping[str, Array]) -> PlanarArm:
+        return replace(self, links=tuple(
+            replace(link, **{p: factors[p][i] * getattr(link, p) + offsets[p][i] for p in MISMATCH_PARAMETERS})
+            for i, link in enumerate(self.links)))
+
+    def mismatch_values(self) -> Iterator[tuple[str, str, float]]:
+        for i, link in enumerate(self.links):
+            for parameter in MISMATCH_PARAMETERS:
+                yield parameter, f"link {i + 1}", float(getattr(link, parameter))
+
+    # -- closed-form dynamics ---------------------------------------------
+    def coupling_matrix(self) -> Array:
+        """Constant coefficients ``C`` of the mass matrix in absolute angles, (n, n) [kg m^2].
+
+        In absolute angles ``theta`` the kinetic energy is
+        ``1/2 sum_jk C_jk cos(theta_j - theta_k) theta'_j theta'_k`` with
+        ``C_jk = sum_{i >= max(j,k)} m_i a_ij a_ik + delta_jk I_j``, where
+        ``a_ij`` is ``l_j`` for ``j < i``, the centre-of-mass distance for
+        ``j = i`` and 0 otherwise.
+        """
+        lever, masses = self._lever_arms(), self._masses()
+        inertias = np.array([link.inertia for link in self.links])
+        return lever.T @ (masses[:, None] * lever) + np.diag(inertias)
+
+    def gravity_coefficients(self) -> Array:
+        """``G_j = g sum_i m_i a_ij``: gravity torque on absolute angle j is ``G_j cos(theta_j)``, (n,) [N m]."""
+        return self.gravity * (self._masses() @ self._lever_arms())
+
+    def _masses(self) -> Array:
+        return np.array([link.mass for link in self.links])
+
+    def _lever_arms(self) -> Array:
+        """``a_ij``: lever of absolute angle ``j`` on the centre of mass of link ``i``, (n, n) [m]."""
+        lever = np.zeros((self.n, self.n))
+        for i, link in enumerate(self.links):
+            lever[i, :i] = [self.links[j].length for j in range(i)]
+            lever[i, i] = link.com
+        return lever
+
+    def mass_matrix(self, q: Array) -> Array:
+        theta = np.cumsum(q)
+        H = self.coupling_matrix() * np.cos(theta[:, None] - theta[None, :])
+        L = np.tril(np.ones((self.n, self.n)))
+        return L.T @ H @ L
+
+    def coriolis(self, q: Array, qd: Array) -> Array:
+        theta, omega = np.cumsum(q), np.cumsum(qd)
+        s = (self.coupling_matrix() * np.sin(theta[:, None] - theta[None, :])) @ omega**2
+        return np.cumsum(s[::-1])[::-1]  # L^T s
+
+    def gravity_torque(self, q: Array) -> Array:
+        g_theta = self.gravity_coefficients() * np.cos(np.cumsum(q))
+        return np.cumsum(g_theta[::-1])[::-1]
+
+    def friction(self, qd: Array) -> Array:
+        viscous = np.array([link.viscous for link in self.links])
+        dry = np.array([link.dry for link in self.links])
+        return smoothed_friction(qd, viscous, dry, self.friction_smoothing)
+
+    def joint_positions(self, q: Array) -> Array:
+        theta = np.cumsum(q)
+        lengths = np.array([link.length for link in self.links])
+        steps = lengths[:, None] * np.stack([np.cos(theta), np.sin(theta)], axis=1)
+        return np.vstack([np.zeros(2), np.cumsum(steps, axis=0)])
+
+    # -- kernel data ---------------------------------------------------------
+    def kernel_param_names(self) -> list[str]:
+        n = range(1, self.n + 1)
+        return ([f"b_{i} viscous friction [N m s/rad]" for i in n] + [f"c_{i} dry friction [N m]" for i in n]
+                + ["eps friction smoothing [rad/s]"]
+                + [f"C_{j}{k} coupling of absolute angles {j}, {k} [kg m^2]" for j in n for k in n]
+                + [f"G_{j} gravity on absolute angle {j} [N m]" for j in n])
+
+    def kernel_params(self) -> Array:
+        # layout: [b (n), c (n), eps, C (n*n, row-major), G (n)]
+        viscous = [link.viscous for link in self.links]
+        dry = [link.dry for link in self.links]
+        return np.concatenate(
+            [viscous, dry, [self.friction_smoothing], self.coupling_matrix().ravel(),
+             self.gravity_coefficients()]
+        ).astype(np.float64)
+
+
+
+# -- compiled inverse dynamics (scratch layout: see .scratch) ------------------------
+@inline
+def _suffix_both(mats, a, n):
+    """mats[a] <- L^T mats[a] L in place, L the lower-triangular matrix of ones (suffix sums)."""
+    for j in range(n):
+        acc = 0.0
+        for k in range(n - 1, -1, -1):
+            acc += mats[a, j, k]
+            mats[a, j, k] = acc
+    for k in range(n):
+        acc = 0.0
+        for j in range(n - 1, -1, -1):
+            acc += mats[a, j, k]
+            mats[a, j, k] = acc
+
+
+@inline
+def mass_bias(params, n, x, mats, vec):
+    """Planar arm in absolute angles theta = L q:
+
+    M = L^T (C o cos(theta_j - theta_k)) L,
+    bias = L^T (C o sin(theta_j - theta_k)) omega^2 + L^T (G o cos theta) + d(q').
+    """
+    oc = 2 * n + 1  # offset of C (n*n, row-major), then G (n)
+    og = oc + n * n
+    theta = 0.0
+    omega = 0.0
+    for j in range(n):
+        theta += x[j]
+        omega += x[n + j]
+        vec[COS, j] = np.cos(theta)
+        vec[SIN, j] = np.sin(theta)
+        vec[OMEGA, j] = omega
+    for j in range(n):
+        for k in range(n):
+            c = vec[COS, j] * vec[COS, k] + vec[SIN, j] * vec[SIN, k]  # cos(theta_j - theta_k)
+            s = vec[SIN, j] * vec[COS, k] - vec[COS, j] * vec[SIN, k]  # sin(theta_j - theta_k)
+            mats[CD, j, k] = c
+            mats[SD, j, k] = s
+            mats[MASS, j, k] = params[oc + j * n + k] * c
+    _suffix_both(mats, MASS, n)
+    acc = 0.0
+    for j in range(n - 1, -1, -1):
+        s = params[og + j] * vec[COS, j]
+        for k in range(n):
+            s += params[oc + j * n + k] * mats[SD, j, k] * vec[OMEGA, k] * vec[OMEGA, k]
+        acc += s
+        vec[BIAS, j] = acc
+    add_friction(params, n, x, vec)
+
+
+@inline
+def id_jacobians(params, n, x, mats, vec, D):
+    """dID/dq and dID/dq' at fixed q'' (reuses the trig of mass_bias).
+
+    With P_jk = C_jk (sin(theta_jk) alpha_k - cos(theta_jk) omega_k^2):
+    dID_theta/dtheta = P - diag(rowsum P) - diag(G o sin theta), and
+    dID_theta/domega_jk = 2 C_jk sin(theta_jk) omega_k; both mapped by L^T (.) L.
+    """
+    oc = 2 * n + 1
+    og = oc + n * n
+    acc = 0.0
+    for j in range(n):
+        acc += D[j, 0]
+        vec[ALPHA, j] = acc
+    for j in range(n):
+        row = 0.0
+        for k in range(n):
+            cjk = params[oc + j * n + k]
+            sd = mats[SD, j, k]
+            p = cjk * (sd * vec[ALPHA, k] - mats[CD, j, k] * vec[OMEGA, k] * vec[OMEGA, k])
+            mats[JQ, j, k] = p
+            row += p
+            mats[JQD, j, k] = 2.0 * cjk * sd * vec[OMEGA, k]
+        mats[JQ, j, j] -= row + params[og + j] * vec[SIN, j]
+    _suffix_both(mats, JQ, n)
+    _suffix_both(mats, JQD, n)
+    for i in range(n):
+        mats[JQD, i, i] += vec[DFRIC, i]
+
+
