@@ -180,7 +180,6 @@ def _load_kernels() -> None:
     x, u = np.zeros(4), np.zeros((3, 1))
     model.rollout(x, u)
     model.step(x, u[0])
-    model.lm_step(x, u, x, 0.1)
     model.lm_solve(x, u, x, 0.1, 1)
     model.continuous_jacobians(x, u[0])
     model.inverse_dynamics(x, np.zeros(2))

@@ -14,7 +14,7 @@ from underact_cli.core.discretization import DiscreteModel, implied_torque_sensi
 from underact_cli.core.limits import InputLimits
 from underact_cli.core.planning import KKT_TOLERANCE, LimitedProblem, MotionProblem, PlanningSettings, stationarity
 from underact_cli.experiment import run_experiment
-from underact_cli.storage import read_plan_file, read_result
+from underact_cli.storage import read_result
 
 from .conftest import CONFIGS, invoke
 
@@ -142,7 +142,7 @@ def test_limit_keys_are_validated_and_stored(tmp_path):
         assert np.array_equal(np.atleast_1d(f["plant"].attrs["input_limit"]), [12.0])
         clipped = int(f["runs/el"].attrs["clipped"])
     assert read_result(out).runs["el"].clipped == clipped
-    stored = read_plan_file(out).feedforward
+    stored = read_result(out).feedforward
     assert np.array_equal(stored.limits.input, [12.0])
 
 
@@ -219,7 +219,7 @@ def test_a_torque_limit_too_low_fails_naming_it_and_is_stored_when_it_holds(tmp_
     ok = invoke("plan", str(VI_B), "-o", str(out), "--set", "robot.torque_limit=3")
     assert ok.returncode == 0, ok.stderr
     assert "|torque| <= 3 N m at every sample (robot.torque_limit)" in ok.stdout
-    stored = read_plan_file(out).feedforward
+    stored = read_result(out).feedforward
     np.testing.assert_array_equal(stored.limits.torque, [3.0])
     assert stored.strategy == "local solution 1, within the limits"
 

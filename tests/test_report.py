@@ -24,7 +24,7 @@ from underact_cli.figures import (
 )
 from underact_cli.registry import CONTROLLER_NAMES
 from underact_cli.report import render, summarize
-from underact_cli.storage import read_plan_file, read_result, save_plan, save_simulation
+from underact_cli.storage import read_result, save_plan, save_simulation
 
 from .conftest import (
     CONFIGS,
@@ -291,22 +291,23 @@ def test_a_figure_write_that_fails_leaves_no_temporary_file(tmp_path):
 
 
 #: Datasets that the readers of a simulation file need, whose damage they name.
-NEEDED = ("plan/t", "plan/x_hat", "plan/u_hat", "plan/u_samples", "gains/condition", "runs/ff/x", "runs/el/u",
-          "runs/no/y", "runs/no/final_error")
+NEEDED = ("plan/t", "plan/x_hat", "plan/u_hat", "plan/u_samples", "gains/condition", "gains/R", "plan/attempts/u",
+          "plan/solutions/norm", "runs/ff/x", "runs/el/u", "runs/no/y", "runs/no/final_error",
+          "runs/no/statistics/iterations")
 
 
 def test_every_damaged_dataset_is_one_error_naming_it_or_not_needed(simulated, tmp_path):
-    """Each dataset of a simulation file deleted, or cut by a row, in turn: the readers either do not need it or
-    fail with one line naming the file and the dataset; never another exception."""
+    """Each dataset of a simulation file deleted, or cut by a row, in turn: its reader (of the report, the export
+    and ``simulate --plan``) either does not need it or fails with one line naming the file and the dataset;
+    never another exception."""
     _, path = simulated
     named = set()
     for name, _, copy in damaged_copies(path, tmp_path):
-        for reader in (read_result, read_plan_file):
-            try:
-                reader(copy)
-            except ResultFileError as exc:
-                message = str(exc)
-                assert message.startswith(str(copy)) and "\n" not in message, message
-                if f"/{name}" in message:
-                    named.add(name)
+        try:
+            read_result(copy)
+        except ResultFileError as exc:
+            message = str(exc)
+            assert message.startswith(str(copy)) and "\n" not in message, message
+            if f"/{name}" in message:
+                named.add(name)
     assert named >= set(NEEDED)

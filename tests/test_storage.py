@@ -6,7 +6,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from underact_cli.storage import read_plan_file, save_plan
+from underact_cli.storage import read_result, save_plan
 
 from .conftest import CONFIGS, paper_plan
 
@@ -17,7 +17,7 @@ def test_a_plan_without_attempts_round_trips(tmp_path):
     bare = replace(plan, feedforward=replace(plan.feedforward, attempts=[], solutions=[]))
     path = tmp_path / "bare.h5"
     save_plan(path, config, str(CONFIGS / "paper_vi_b_2link.yaml"), bare)
-    stored = read_plan_file(path).feedforward
+    stored = read_result(path).feedforward
     assert stored.attempts == [] and stored.solutions == []
     np.testing.assert_array_equal(stored.u_hat, plan.u_hat)
     assert stored.residual == plan.feedforward.residual and stored.strategy == plan.feedforward.strategy

@@ -17,9 +17,9 @@ import yaml
 from underact_cli.errors import ConfigError, ResultFileError
 from underact_cli.figures import sweep_figure_specs
 from underact_cli.report import sweep_summary
-from underact_cli.storage import read_sweep, read_sweep_records
+from underact_cli.storage import read_sweep
 from underact_cli.sweep import load_sweep, run_sweep
-from underact_cli.sweep.runner import header
+from underact_cli.sweep.runner import _recorded, header
 
 from .conftest import CONFIGS, damaged_copies, documented_datasets, leaves_nothing, one_line, run_cli, shape_of
 
@@ -46,9 +46,9 @@ def test_a_sweep_takes_its_base_configs_success_bound_unless_it_gives_its_own(tm
     records = run_sweep(sweep, out, workers=1)
     assert read_sweep(out).success_bound == 0.05
     for record in records.values():
-        el = record["controllers"]["el"]
-        assert el["success"] == bool(np.all(np.abs(el["final_error"]) < 0.05))
-    assert any(not r["controllers"]["el"]["success"] for r in records.values())  # EL misses 0.05 deg
+        el = record.controllers["el"]
+        assert el.success == bool(np.all(np.abs(el.final_error) < 0.05))
+    assert any(not r.controllers["el"].success for r in records.values())  # EL misses 0.05 deg
     own = load_sweep(write_sweep(tmp_path, controllers=["el"], axes=axes, set=["simulation.success_bound=0.05"],
                                  success={"max_final_error": 3.0}))
     assert own.success_bound == 3.0
@@ -118,7 +118,7 @@ def test_a_failing_point_is_recorded_and_the_others_complete(tmp_path):
     path = write_sweep(tmp_path, controllers=["el"], axes=[{"key": "robot.input_limit", "values": [100, 1]}])
     out = tmp_path / "fail.h5"
     records = run_sweep(load_sweep(path), out, workers=1)
-    assert records[0]["status"] == "ok" and records[1]["status"] == "failed"
+    assert records[0].ok and records[1].status == "failed"
     data = read_sweep(out)
     assert data.status == ["ok", "failed"] and "no plan within the actuator limits" in data.error[1]
     assert np.all(np.isfinite(data.controllers["el"]["final_error"][0]))
@@ -178,7 +178,7 @@ def test_resume_after_a_kill_runs_only_the_missing_points(resume_reference, tmp_
     pids_before = {}
     for i in done_before:
         with (parts / f"point_{i:06d}.pkl").open("rb") as f:
-            pids_before[i] = __import__("pickle").load(f)["pid"]
+            pids_before[i] = __import__("pickle").load(f).pid
     resumed = run_cli("sweep", str(sweep_path), "-o", str(out), "--resume", "-j", "2")
     assert resumed.returncode == 0, resumed.stderr
     assert f"resuming: {len(done_before)} of 16 points were done" in resumed.stderr
@@ -273,7 +273,7 @@ def test_keep_signals_stores_every_run(tmp_path):
         for i in (0, 1):
             for c in ("ff", "el"):
                 x = f[f"signals/{i}/{c}/x"][()]
-                np.testing.assert_array_equal(x, records[i]["controllers"][c]["x"])
+                np.testing.assert_array_equal(x, records[i].controllers[c].x)
                 assert x.shape == (73, 4) and f[f"signals/{i}/{c}/u"].shape == (72, 1)
                 # the stored final error is the stored trajectory's (x_hat(mT) is the goal to 1e-10)
                 np.testing.assert_allclose(np.radians(f[f"points/{c}/final_error"][i]),
@@ -364,7 +364,7 @@ def test_resume_from_a_file_without_journal_runs_only_its_missing_points(tmp_pat
     save_sweep(out, header(sweep), {i: records[i] for i in (0, 2)})  # as a checkpoint leaves it, no journal
     ran = []
     resumed = run_sweep(sweep, out, workers=1, keep_signals=True, resume=True,
-                        on_progress=lambda p: ran.append(p.record["index"]) if p.record else None)
+                        on_progress=lambda p: ran.append(p.record.index) if p.record else None)
     assert ran == [1, 3] and resumed.keys() == records.keys()
     a, b = _datasets(ref), _datasets(out)
     assert a.keys() == b.keys() and any(k.startswith("signals/") for k in a)
@@ -428,7 +428,7 @@ def test_every_damaged_dataset_of_a_sweep_file_is_one_error_or_not_needed(tmp_pa
     run_sweep(sweep, out, workers=1)
     named = set()
     for name, _, copy in damaged_copies(out, tmp_path):
-        for read in (read_sweep, lambda p: read_sweep_records(p, header(sweep))):
+        for read in (read_sweep, lambda p: _recorded(p, header(sweep))):
             try:
                 read(copy)
             except ResultFileError as exc:

@@ -235,9 +235,9 @@ def simulate(config: ConfigArgument, controllers: ControllersOption = None,
 def _reuse_plan(cfg: ExperimentConfig, path: Path) -> Any:
     """The plan of ``cfg`` from the feedforward stored in ``path``, after checking it is this motion's."""
     from .experiment import check_same_motion, plan
-    from .storage import read_plan_file
+    from .storage import read_result
 
-    stored = read_plan_file(path)
+    stored = read_result(path)
     check_same_motion(cfg, stored.config, str(path))
     return plan(cfg, stored.feedforward)
 
@@ -372,7 +372,7 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
     finally:
         if bar.live.is_started:
             bar.stop()
-    failed = sum(r["status"] != "ok" for r in records.values())
+    failed = sum(not r.ok for r in records.values())
     from .report import render_sweep, sweep_summary
     from .storage import read_sweep
 

@@ -121,15 +121,15 @@ def motion_key(config: ExperimentConfig | dict[str, Any]) -> str:
     return json.dumps({s: data.get(s) for s in PLAN_SECTIONS}, sort_keys=True)
 
 
-def check_same_motion(config: ExperimentConfig, stored_config: dict[str, Any], source: str) -> None:
+def check_same_motion(config: ExperimentConfig, stored: ExperimentConfig, source: str) -> None:
     """Check that a stored feedforward was planned for this config's motion.
 
     Parameters
     ----------
     config : ExperimentConfig
         The config the feedforward is to be used with.
-    stored_config : dict
-        The resolved config stored beside the feedforward.
+    stored : ExperimentConfig
+        The config stored beside the feedforward.
     source : str
         The file it comes from, named in the error.
 
@@ -139,10 +139,10 @@ def check_same_motion(config: ExperimentConfig, stored_config: dict[str, Any], s
         If it was made for a different robot, motion, timing or planning
         setting; the message names the first differing key.
     """
-    if motion_key(config) == motion_key(stored_config):
+    if motion_key(config) == motion_key(stored):
         return
-    current = config.model_dump(mode="json")  # the key decides; the first difference explains
-    key = next(filter(None, (_first_difference(stored_config.get(s), current[s], s) for s in PLAN_SECTIONS)),
+    current, before = config.model_dump(mode="json"), stored.model_dump(mode="json")  # the first difference explains
+    key = next(filter(None, (_first_difference(before.get(s), current[s], s) for s in PLAN_SECTIONS)),
                " / ".join(PLAN_SECTIONS))
     raise ConfigError(f"{source}: the plan was made for a different {key} than the config's")
 

@@ -277,15 +277,11 @@ class DiscreteModel:
             ``||e||`` before the step.
         """
         r = self._inputs(r)
-        X = np.empty((r.shape[0] + 1, self.nx))
-        Z = np.empty((self.nx, self.nx + r.size))
-        r_new = np.empty_like(r)
-        norm = kernels.lm_step(*self._kernel_args, np.ascontiguousarray(x0, dtype=np.float64), r,
-                               np.ascontiguousarray(target, dtype=np.float64), self.substeps,
-                               self.h, float(mu), X, Z, r_new)
-        if norm < 0:
-            raise RolloutError("rollout failed during a Levenberg-Marquardt step")
-        return r_new, norm
+        X, Z = self._run(x0, r, 1, jacobians=True)
+        e = (X[-1] - np.asarray(target, dtype=np.float64))[:, None]
+        step = np.empty(r.size)
+        kernels.regularized_solve(Z, self.nx, e, float(mu), step)  # S_mu^+ e, S = Z[:, 2n:]
+        return r - step.reshape(r.shape), float(np.linalg.norm(e))
 
     def lm_solve(self, x0: Array, r: Array, target: Array, mu: float, max_steps: int,
                  tolerance: float = 0.0, adaptive: bool = True,

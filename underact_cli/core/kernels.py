@@ -294,7 +294,7 @@ def rollout(kind, mode, params, free, known, inp, n, x0, u, block_len, substeps,
 def continuous(kind, mode, params, free, known, inp, n, x, u, xdot, fx, fu):
     """``x' = f_c(x, u)`` (eq. 1) and its exact Jacobians ``fx`` (2n, 2n), ``fu`` (2n, n_u)."""
     mats, vec, rhs, D = make_scratch(n, u.shape[0])
-    ok = forward_dynamics(kind, mode, params, free, known, inp, n, x, u, True, mats, vec, rhs, D)
+    ok = forward_dynamics(kind, mode, params, free, known, inp, n, x, u, np.bool_(True), mats, vec, rhs, D)  # typed
     fx[:, :] = 0.0
     fu[:, :] = 0.0
     for i in range(n):
@@ -405,23 +405,6 @@ def _damped_step(Z, e, r, mu, nx, r_out):
 
 
 @jit
-def lm_step(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h, mu, X, Z, r_out):
-    """One Levenberg-Marquardt step (eq. 15) on ``|| f^[m](x0, r) - target ||^2``.
-
-    ``r_out = r - S_mu^+ e`` with ``e = f^[m](x0, r) - target``
-    and ``S = d f^[m]/d r``. The 2n x 2n solve is done here, by Cholesky.
-    Returns ``||e||`` before the step, or -1.0 when the rollout failed.
-    """
-    nx = 2 * n
-    if not rollout(kind, mode, params, free, known, inp, n, x0, r, 1, substeps, h, True, X, Z):
-        return -1.0
-    e = np.empty((nx, 1))
-    norm = _residual(X, r.shape[0], target, nx, e)
-    _damped_step(Z, e, r, mu, nx, r_out)
-    return norm
-
-
-@jit
 def lm_solve(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h, mu_io, adaptive,
              factor, max_steps, tol, lower, upper, X, Z, r_try, out):
     """Levenberg-Marquardt iterations (eq. 15) from ``r``, in place, within ``lower <= r[:, i] <= upper[i]``.
@@ -440,7 +423,9 @@ def lm_solve(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h
     nx = 2 * n
     n_blocks = r.shape[0]
     mu = mu_io[0]
-    if not rollout(kind, mode, params, free, known, inp, n, x0, r, 1, substeps, h, True, X, Z):
+    # typed, not literal, arguments: one compiled rollout serves every call (a literal would compile its own)
+    one, jac, no_jac = np.int64(1), np.bool_(True), np.bool_(False)
+    if not rollout(kind, mode, params, free, known, inp, n, x0, r, one, substeps, h, jac, X, Z):
         return False
     e = np.empty((nx, 1))
     e_try = np.empty((nx, 1))
@@ -453,11 +438,11 @@ def lm_solve(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h
             for i in range(r.shape[1]):
                 r_try[b, i] = min(max(r_try[b, i], lower[i]), upper[i])
         tried += 1
-        ok = rollout(kind, mode, params, free, known, inp, n, x0, r_try, 1, substeps, h, False, X, Z)
+        ok = rollout(kind, mode, params, free, known, inp, n, x0, r_try, one, substeps, h, no_jac, X, Z)
         res_try = _residual(X, n_blocks, target, nx, e_try) if ok else np.inf
         if res_try < res:
             r[:, :] = r_try
-            rollout(kind, mode, params, free, known, inp, n, x0, r, 1, substeps, h, True, X, Z)
+            rollout(kind, mode, params, free, known, inp, n, x0, r, one, substeps, h, jac, X, Z)
             res = _residual(X, n_blocks, target, nx, e)
             if adaptive:
                 mu /= factor

@@ -2,7 +2,7 @@
 as JSON (``docs/export.md``).
 
 :func:`export_controller` reads a plan or simulation file
-(:func:`~underact_cli.storage.read_motion`), gathers the tables
+(:func:`~underact_cli.storage.read_result`), gathers the tables
 (:func:`.tables.controller_tables`), renders them (:func:`.c_code.render_c`,
 :func:`.json_tables.render_json`) and writes the files into a folder, all or
 none.
@@ -17,7 +17,7 @@ from ..errors import OutputError, UnderactError
 from ..storage import (
     atomic_path,
     check_output,
-    read_motion,
+    read_result,
     result_kind,
     write_durably,
 )
@@ -65,13 +65,13 @@ def export_controller(result: str | Path, fmt: str, out_dir: str | Path, overwri
     if kind == "sweep":
         raise UnderactError(f"{result}: a sweep file; export takes a plan or simulation file (simulate one "
                             f"point of the sweep with its overrides, then export that)")
-    motion = read_motion(result)
+    motion = read_result(result)
     tables = controller_tables(motion, str(result), f"{motion.config.name}: exported by underact {__version__} "
                                                     f"from {result}")
     if fmt == "json":
         texts = render_json(tables)
     else:
-        texts = render_c(tables, motion.runs)
+        texts = render_c(tables, {c: (run.y, run.u) for c, run in motion.runs.items()})
     existing = [name for name in texts if (out_dir / name).exists()]
     if existing and not overwrite:
         raise OutputError(f"{out_dir / existing[0]}: exists; pass --overwrite to replace the export")

@@ -16,7 +16,7 @@ from ..core.controllers import DAMPING_FACTOR, NO_TOLERANCE
 from ..core.discretization import DiscreteModel, ModelArguments
 from ..errors import ResultFileError
 from ..robots import KINDS, RobotKind
-from ..storage import StoredMotion
+from ..storage import ResultData
 
 Array = NDArray[np.float64]
 
@@ -117,13 +117,13 @@ class ControllerTables:
         return self.kind.inputs[self.input_mode].description
 
 
-def controller_tables(motion: StoredMotion, source: str, provenance: str) -> ControllerTables:
+def controller_tables(motion: ResultData, source: str, provenance: str) -> ControllerTables:
     """The tables, model and settings of a stored motion's controllers.
 
     Parameters
     ----------
-    motion : StoredMotion
-        From :func:`~underact_cli.storage.read_motion`.
+    motion : ResultData
+        A plan or simulation file (:func:`~underact_cli.storage.read_result`).
     source : str
         The file it came from (named in errors).
     provenance : str
@@ -146,7 +146,7 @@ def controller_tables(motion: StoredMotion, source: str, provenance: str) -> Con
     robot = config.build_robot()
     model = DiscreteModel(robot, t.T_S, t.substeps)
     no = config.controllers.no
-    lower, upper = motion.limits.bounds(robot.n_u)
+    lower, upper = motion.feedforward.limits.bounds(robot.n_u)
     timing = {"T": t.T, "m": t.m, "a": t.a, "m_S": t.m_S, "T_S": t.T_S, "n_samples": t.n_samples,
               "n_sub_intervals": t.n_sub_intervals}
     return ControllerTables(config.name, provenance, config.robot.model_dump(mode="json"), model.model_arguments,

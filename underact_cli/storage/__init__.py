@@ -2,32 +2,27 @@
 
 - :mod:`.atomic`: output written atomically, a full disk one line;
 - :mod:`.files`: what every file shares (format, layout version, kind, provenance, the shape checks);
-- :mod:`.results`: plan and simulation files, one validated reader per use (the report's :class:`ResultData`,
-  a reused feedforward's :class:`StoredPlan`, the export's :class:`StoredMotion`);
-- :mod:`.sweeps`: sweep files (the report's :class:`SweepData`, ``--resume``'s records).
+- :mod:`.results`: plan and simulation files and their one reader (:class:`ResultData`);
+- :mod:`.sweeps`: sweep files, their points' records (:class:`PointRecord`) and their one reader
+  (:class:`SweepData`).
 
-Every reader checks the layout it needs and names the file and what is missing.
+Each reader checks every shape the file's stored config implies and names the file and what is wrong.
 """
 
 from .atomic import atomic_h5, atomic_path, check_output, write_durably
 from .files import FORMAT, KINDS, LAYOUT_VERSION, open_result, result_kind, stored_yaml, write_provenance
-from .results import (
-                      ResultData,
-                      StoredMotion,
-                      StoredPlan,
-                      read_motion,
-                      read_plan_file,
-                      read_result,
-                      save_plan,
-                      save_simulation,
-                      write_plan,
-                      write_plant,
-                      write_run,
+from .results import ResultData, read_result, save_plan, save_simulation, write_plan, write_plant, write_run
+from .sweeps import (
+    SWEEP_SOLVER_STATISTICS,
+    ControllerOutcome,
+    PointRecord,
+    SweepData,
+    SweepHeader,
+    read_sweep,
+    save_sweep,
 )
-from .sweeps import SWEEP_SOLVER_STATISTICS, SweepData, SweepHeader, read_sweep, read_sweep_records, save_sweep
 
-__all__ = ["FORMAT", "KINDS", "LAYOUT_VERSION", "SWEEP_SOLVER_STATISTICS", "ResultData", "StoredMotion", "StoredPlan",
-           "SweepData", "SweepHeader", "atomic_h5", "atomic_path", "check_output", "open_result", "read_motion",
-           "read_plan_file", "read_result", "read_sweep", "read_sweep_records", "result_kind", "save_plan",
-           "save_simulation", "save_sweep", "stored_yaml", "write_durably", "write_plan", "write_plant",
-           "write_provenance", "write_run"]
+__all__ = ["FORMAT", "KINDS", "LAYOUT_VERSION", "SWEEP_SOLVER_STATISTICS", "ControllerOutcome", "PointRecord",
+           "ResultData", "SweepData", "SweepHeader", "atomic_h5", "atomic_path", "check_output", "open_result",
+           "read_result", "read_sweep", "result_kind", "save_plan", "save_simulation", "save_sweep", "stored_yaml",
+           "write_durably", "write_plan", "write_plant", "write_provenance", "write_run"]

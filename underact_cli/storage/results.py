@@ -1,6 +1,6 @@
 """Plan and simulation files: written by :func:`save_plan` and :func:`save_simulation`, read back by
-:func:`read_result` (:class:`ResultData`, for the report), :func:`read_plan_file` (a reused feedforward) and
-:func:`read_motion` (the controllers' tables, for the export); each checks the shapes its config implies."""
+:func:`read_result`, the one reader of both (:class:`ResultData`: for the report and figures, a reused
+feedforward and the export), which checks every shape the stored config implies."""
 
 from __future__ import annotations
 
@@ -19,7 +19,6 @@ from ..core.motion_plan import MotionPlan
 from ..core.planning import Attempt, FeedforwardPlan, LocalSolution
 from ..core.plant import Plant
 from ..core.simulation import RunResult
-from ..errors import ResultFileError
 from ..registry import paper_order
 from .atomic import atomic_h5
 from .files import (
@@ -29,8 +28,6 @@ from .files import (
     _stored_config,
     _strings,
     _table_shapes,
-    open_result,
-    stored_yaml,
     write_provenance,
 )
 
@@ -82,49 +79,6 @@ def write_plan(f: h5py.File, plan: MotionPlan) -> None:
         gains[name] = np.stack([getattr(gn, name) for gn in plan.gains])
     gains["condition"] = np.array([gn.condition for gn in plan.gains])
     _write_gain(gains.create_group("initial"), plan.initial_gain)
-
-
-@dataclass(frozen=True)
-class StoredPlan:
-    """The feedforward of a plan or simulation file and the resolved config it was planned for.
-
-    Attributes
-    ----------
-    config : dict
-        The stored resolved config (``/config``).
-    feedforward : FeedforwardPlan
-        ``/plan``, as planned.
-    """
-
-    config: dict[str, Any]
-    feedforward: FeedforwardPlan
-
-
-def read_plan_file(path: str | Path) -> StoredPlan:
-    """The feedforward of a plan or simulation file, to reuse (``underact simulate --plan``).
-
-    Parameters
-    ----------
-    path : str or Path
-        A file of ``underact plan`` or ``underact simulate``.
-
-    Returns
-    -------
-    StoredPlan
-
-    Raises
-    ------
-    ResultFileError
-        Naming the file and what is missing.
-    """
-    path = Path(path)
-    with open_result(path, required=("config", "plan", "plan/attempts"), kinds=("plan", "simulation")) as f:
-        _check_shapes(path, f, {k: v for k, v in _result_shapes(path, f, _stored_config(path, f)).items()
-                                if k.startswith("plan/")})
-        try:
-            return StoredPlan(stored_yaml(path, f, "config"), _read_feedforward(f))
-        except KeyError as exc:
-            raise ResultFileError(f"{path}: incomplete plan ({exc.args[0]})") from None
 
 
 def _read_feedforward(f: h5py.File) -> FeedforwardPlan:
@@ -199,7 +153,8 @@ def _result_shapes(path: Path, f: h5py.File, config: ExperimentConfig) -> dict[s
     t = config.build_timing()
     n, n_u, N, m = config.robot.n, config.robot.n_active, t.n_samples, t.m
     shapes = {"plan/t": (N + 1,), "plan/x_hat": (N + 1, 2 * n), "plan/u_hat": (m, n_u), "plan/u_samples": (N, n_u),
-              "plan/x_start": (2 * n,), "plan/x_goal": (2 * n,), "gains/condition": (t.n_sub_intervals,)}
+              "plan/x_start": (2 * n,), "plan/x_goal": (2 * n,), "gains/condition": (t.n_sub_intervals,),
+              "gains/R": (t.n_sub_intervals, t.m_S * n_u, 2 * n)}
     shapes |= _table_shapes(path, f, "plan/attempts", {"residual": (), "kind": (), "strategy": (), "iterations": (),
                                                        "converged": (), "stationarity": (), "u": (m, n_u)})
     shapes |= _table_shapes(path, f, "plan/solutions", {"norm": (), "peak_input": (), "peak_torque": (),
@@ -207,6 +162,7 @@ def _result_shapes(path: Path, f: h5py.File, config: ExperimentConfig) -> dict[s
     for c in f.get("runs", []):
         shapes |= {f"runs/{c}/x": (N + 1, 2 * n), f"runs/{c}/y": (N + 1, 2 * n), f"runs/{c}/u": (N, n_u),
                    f"runs/{c}/final_error": (n,)}
+        shapes |= {f"runs/{c}/statistics/{k}": (N,) for k in f.get(f"runs/{c}/statistics", [])}
     return shapes
 
 
@@ -237,6 +193,11 @@ class ResultData:
         Feedforward held at every controller sample.
     condition : ndarray, shape (a m,)
         Condition numbers of ``S_j``.
+    R : ndarray, shape (a m, m_S n_u, 2n)
+        The tracking gains ``R_j`` (eq. 10), one per sub-interval.
+    feedforward : FeedforwardPlan
+        ``/plan`` as planned: the feedforward, its attempts and local solutions, the limits it respects
+        (to reuse with ``underact simulate --plan``).
     runs : dict of str to RunResult
         The runs of a simulation file, in the registry's order.
     """
@@ -251,11 +212,13 @@ class ResultData:
     u_hat: Array
     u_samples: Array
     condition: Array
+    R: Array
+    feedforward: FeedforwardPlan
     runs: dict[str, RunResult] = field(default_factory=dict)
 
 
 def read_result(path: str | Path) -> ResultData:
-    """Read a plan or simulation file.
+    """Read a plan or simulation file, every dataset checked against the shape its stored config implies.
 
     Parameters
     ----------
@@ -284,65 +247,5 @@ def read_result(path: str | Path) -> ResultData:
                                    bool(g.attrs["diverged"]), int(g.attrs["diverged_at"]), str(g.attrs["reason"]),
                                    stats, float(g.attrs["wall_time"]), int(g.attrs.get("clipped", 0)))
         return ResultData(path, str(f.attrs["kind"]), _attrs(f), config, _attrs(plan), plan["t"][()],
-                          plan["x_hat"][()], plan["u_hat"][()], plan["u_samples"][()], f["gains/condition"][()], runs)
-
-
-@dataclass(frozen=True)
-class StoredMotion:
-    """What the controllers of a plan or simulation file need of it (for :mod:`underact_cli.export`).
-
-    Attributes
-    ----------
-    config : ExperimentConfig
-        The stored resolved config.
-    u_samples : ndarray, shape (N, n_u)
-        Feedforward held at every controller sample.
-    x_hat : ndarray, shape (N + 1, 2n)
-        Ideal states.
-    R : ndarray, shape (a m, m_S n_u, 2n)
-        The tracking gains ``R_j``, one per sub-interval.
-    limits : InputLimits
-        The actuator limits the motion was planned within.
-    runs : dict of str to (ndarray (N + 1, 2n), ndarray (N, n_u))
-        A simulation file's measurements ``y`` and inputs ``u`` by controller, in the registry's order
-        (empty for a plan file).
-    """
-
-    config: ExperimentConfig
-    u_samples: Array
-    x_hat: Array
-    R: Array
-    limits: InputLimits
-    runs: dict[str, tuple[Array, Array]]
-
-
-def read_motion(path: str | Path) -> StoredMotion:
-    """The feedforward, ideal states, gains and limits of a plan or simulation file, and its runs' measurements
-    and inputs.
-
-    Parameters
-    ----------
-    path : str or Path
-        A file of ``underact plan`` or ``underact simulate``.
-
-    Returns
-    -------
-    StoredMotion
-
-    Raises
-    ------
-    ResultFileError
-        One line naming the file and what is wrong with it.
-    """
-    path = Path(path)
-    with _reading(path, ("plan", "simulation")) as f:
-        config = _stored_config(path, f)
-        t, n_u, nx = config.build_timing(), config.robot.n_active, 2 * config.robot.n
-        shapes = {k: v for k, v in _result_shapes(path, f, config).items()
-                  if k in ("plan/u_samples", "plan/x_hat") or k.endswith(("/y", "/u"))}
-        _check_shapes(path, f, shapes | {"gains/R": (t.n_sub_intervals, t.m_S * n_u, nx)})
-        plan = f["plan"]
-        limits = InputLimits(_limit_from_attr(plan.attrs.get("input_limit", np.nan)))
-        runs = {c: (f["runs"][c]["y"][()], f["runs"][c]["u"][()])
-                for c in paper_order(f["runs"] if "runs" in f else [])}
-        return StoredMotion(config, plan["u_samples"][()], plan["x_hat"][()], f["gains/R"][()], limits, runs)
+                          plan["x_hat"][()], plan["u_hat"][()], plan["u_samples"][()], f["gains/condition"][()],
+                          f["gains/R"][()], _read_feedforward(f), runs)

@@ -1,10 +1,11 @@
-"""Sweep files: written by :func:`save_sweep` (every checkpoint and the end), read back by :func:`read_sweep`
-(:class:`SweepData`, for the report) and :func:`read_sweep_records` (the points done, for ``--resume``)."""
+"""Sweep files: written by :func:`save_sweep` (every checkpoint and the end) from the points'
+:class:`PointRecord`, read back and validated by :func:`read_sweep` (:class:`SweepData`: the columns for the
+report, the records for ``--resume``)."""
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -13,7 +14,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..config import ExperimentConfig
-from ..errors import ResultFileError
 from ..registry import CONTROLLERS, paper_order
 from .atomic import atomic_h5
 from .files import (
@@ -23,7 +23,6 @@ from .files import (
     _reading,
     _stored_config,
     _strings,
-    open_result,
     stored_yaml,
     write_provenance,
 )
@@ -34,6 +33,65 @@ Array = NDArray[np.float64]
 #: The solver statistics (of :func:`~underact_cli.core.simulation.solver_statistics`) that a sweep file
 #: keeps per point for an online controller, as ``/points/<controller>/<statistic>``.
 SWEEP_SOLVER_STATISTICS = ("iterations_median", "compute_median_ms", "compute_max_ms", "T_S_ms", "deadline_misses")
+
+
+# -- the records of a sweep's points ------------------------------------------------------
+@dataclass
+class ControllerOutcome:
+    """What a sweep keeps of one controller's run at one point.
+
+    Attributes
+    ----------
+    final_error : ndarray, shape (n,)
+        ``q(m T) - q_goal`` [deg; m for a cart].
+    diverged : bool
+        The run left the divergence bound.
+    success : bool
+        Not diverged and every |final error| below the sweep's success bound.
+    statistics : dict of str to float
+        An online controller's :data:`SWEEP_SOLVER_STATISTICS`; empty for FF and EL.
+    x, u : ndarray or None
+        The run's states (N + 1, 2n) and inputs (N, n_u), where the sweep keeps signals.
+    """
+
+    final_error: Array
+    diverged: bool
+    success: bool
+    statistics: dict[str, float] = field(default_factory=dict)
+    x: Array | None = None
+    u: Array | None = None
+
+
+@dataclass
+class PointRecord:
+    """One completed point of a sweep: what the journal and the sweep file keep of it.
+
+    Attributes
+    ----------
+    index : int
+        The point's index in the sweep.
+    status : {"ok", "failed"}
+        A failed point keeps its message, not partial runs.
+    error : str
+        A failed point's one-line message; empty when ok.
+    pid : int
+        The process that ran it.
+    wall_time : float
+        Its time [s].
+    controllers : dict of str to ControllerOutcome
+        Each controller's outcome, in the sweep's order (empty when failed).
+    """
+
+    index: int
+    status: str
+    error: str
+    pid: int
+    wall_time: float
+    controllers: dict[str, ControllerOutcome] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
 
 
 # -- sweep files --------------------------------------------------------------------------
@@ -74,7 +132,7 @@ class SweepHeader:
     controllers: list[str]
 
 
-def save_sweep(path: str | Path, header: SweepHeader, records: dict[int, dict[str, Any]]) -> None:
+def save_sweep(path: str | Path, header: SweepHeader, records: dict[int, PointRecord]) -> None:
     """Write a sweep file atomically from the records completed so far (layout in docs/hdf5_layout.md).
 
     Parameters
@@ -83,8 +141,8 @@ def save_sweep(path: str | Path, header: SweepHeader, records: dict[int, dict[st
         The sweep file.
     header : SweepHeader
         The sweep.
-    records : dict of int to dict
-        The completed points' records (of :func:`underact_cli.sweep.runner.run_point`), by index.
+    records : dict of int to PointRecord
+        The completed points' records (of :func:`underact_cli.sweep.point.run_point`), by index.
     """
     P, n = len(header.points), header.base.robot.n
     keys = header.keys
@@ -99,81 +157,42 @@ def save_sweep(path: str | Path, header: SweepHeader, records: dict[int, dict[st
         g["overrides"] = np.array([json.dumps(p) for p in header.points], dtype=str_dt)
         rec = [records.get(i) for i in range(P)]
         g["done"] = np.array([r is not None for r in rec])
-        g["status"] = np.array(["missing" if r is None else r["status"] for r in rec], dtype=str_dt)
-        g["error"] = np.array(["" if r is None else r["error"] for r in rec], dtype=str_dt)
-        g["wall_time"] = np.array([np.nan if r is None else r["wall_time"] for r in rec])
-        g["pid"] = np.array([-1 if r is None else r["pid"] for r in rec], dtype=np.int64)
+        g["status"] = np.array(["missing" if r is None else r.status for r in rec], dtype=str_dt)
+        g["error"] = np.array(["" if r is None else r.error for r in rec], dtype=str_dt)
+        g["wall_time"] = np.array([np.nan if r is None else r.wall_time for r in rec])
+        g["pid"] = np.array([-1 if r is None else r.pid for r in rec], dtype=np.int64)
         for c in header.controllers:
-            runs = [None if r is None else r["controllers"].get(c) for r in rec]
+            runs = [None if r is None else r.controllers.get(c) for r in rec]
             cg = g.create_group(c)
-            cg["final_error"] = np.array([np.full(n, np.nan) if x is None else x["final_error"] for x in runs])
-            cg["diverged"] = np.array([x is not None and x["diverged"] for x in runs])
-            cg["success"] = np.array([x is not None and x["success"] for x in runs])
+            cg["final_error"] = np.array([np.full(n, np.nan) if x is None else x.final_error for x in runs])
+            cg["diverged"] = np.array([x is not None and x.diverged for x in runs])
+            cg["success"] = np.array([x is not None and x.success for x in runs])
             if CONTROLLERS[c].online:
                 for stat in SWEEP_SOLVER_STATISTICS:
-                    cg[stat] = np.array([np.nan if x is None else x.get(stat, np.nan) for x in runs])
-        signals = [(i, r) for i, r in enumerate(rec) if r is not None and r["status"] == "ok"
-                   and any("x" in x for x in r["controllers"].values())]
-        for i, r in signals:
-            for c, x in r["controllers"].items():
-                sg = f.create_group(f"signals/{i}/{c}")
-                sg["x"], sg["u"] = x["x"], x["u"]
+                    cg[stat] = np.array([np.nan if x is None else x.statistics.get(stat, np.nan) for x in runs])
+        for r in rec:
+            if r is None or not r.ok:
+                continue
+            for c, x in r.controllers.items():
+                if x.x is not None:
+                    sg = f.create_group(f"signals/{r.index}/{c}")
+                    sg["x"], sg["u"] = x.x, x.u
 
 
-def read_sweep_records(path: str | Path, header: SweepHeader) -> dict[int, dict[str, Any]]:
-    """The completed points of a sweep file written by :func:`save_sweep` for this sweep, as the records
-    it was written from (a failed point keeps its message, not partial runs).
-
-    Parameters
-    ----------
-    path : str or Path
-        The sweep file.
-    header : SweepHeader
-        The sweep that is to continue; the file must hold this very sweep.
-
-    Returns
-    -------
-    dict of int to dict
-        Records by point index.
-
-    Raises
-    ------
-    ResultFileError
-        When the file is not a sweep file of this sweep, or is incomplete.
-    """
-    path = Path(path)
-    with open_result(path, required=("points",)) as f:
-        if f.attrs.get("kind") != "sweep":
-            raise ResultFileError(f"{path}: not a sweep file; cannot resume from it")
-        if "sweep_sha256" not in f.attrs:
-            raise ResultFileError(f"{path}: written by an underact that did not record the sweep's hash; "
-                                  "cannot resume from it (run it again with --overwrite)")
-        if f.attrs["sweep_sha256"] != header.sha256:
-            raise ResultFileError(f"{path}: holds a different sweep or base config; cannot resume from it")
-        try:
-            _check_shapes(path, f, _sweep_shapes(path, f))
-            return _records(f, header.controllers)
-        except KeyError as exc:
-            raise ResultFileError(f"{path}: incomplete sweep file ({exc.args[0]}); cannot resume from it") from None
-
-
-def _records(f: h5py.File, controllers: list[str]) -> dict[int, dict[str, Any]]:
+def _records(f: h5py.File, status: list[str], error: list[str],
+             columns: dict[str, dict[str, Array]]) -> dict[int, PointRecord]:
+    """The completed points as the records they were written from (a failed point keeps its message only)."""
     g = f["points"]
-    status, error = g["status"].asstr()[()], g["error"].asstr()[()]
-    columns = {c: {k: v[()] for k, v in g[c].items()} for c in controllers}
     records = {}
-    for i in np.flatnonzero(g["done"][()]):
-        i = int(i)
-        rec: dict[str, Any] = {"index": i, "status": str(status[i]), "error": str(error[i]),
-                               "pid": int(g["pid"][i]), "wall_time": float(g["wall_time"][i]), "controllers": {}}
-        if rec["status"] == "ok":
+    for i in (int(i) for i in np.flatnonzero(g["done"][()])):
+        rec = PointRecord(i, status[i], error[i], int(g["pid"][i]), float(g["wall_time"][i]))
+        if rec.ok:
             for c, col in columns.items():
-                run = {"final_error": col["final_error"][i], "diverged": bool(col["diverged"][i]),
-                       "success": bool(col["success"][i])}
-                run.update({k: float(col[k][i]) for k in SWEEP_SOLVER_STATISTICS if k in col})
-                if f"signals/{i}/{c}" in f:
-                    run.update(x=f[f"signals/{i}/{c}/x"][()], u=f[f"signals/{i}/{c}/u"][()])
-                rec["controllers"][c] = run
+                signals = f.get(f"signals/{i}/{c}")
+                rec.controllers[c] = ControllerOutcome(
+                    col["final_error"][i], bool(col["diverged"][i]), bool(col["success"][i]),
+                    {k: float(col[k][i]) for k in SWEEP_SOLVER_STATISTICS if k in col},
+                    None if signals is None else signals["x"][()], None if signals is None else signals["u"][()])
         records[i] = rec
     return records
 
@@ -207,6 +226,9 @@ class SweepData:
         The sweep file, resolved.
     base : ExperimentConfig
         The base config of every point (``/config``).
+    records : dict of int to PointRecord
+        The completed points as they were recorded (with their signals where the sweep kept them), for
+        ``--resume``.
     """
 
     path: Path
@@ -220,6 +242,12 @@ class SweepData:
     controllers: dict[str, dict[str, Array]]
     sweep: dict[str, Any]
     base: ExperimentConfig
+    records: dict[int, PointRecord]
+
+    @property
+    def sha256(self) -> str:
+        """The hash of the sweep and its base config (:attr:`SweepHeader.sha256`)."""
+        return str(self.attrs.get("sweep_sha256", ""))
 
     @property
     def success_bound(self) -> float:
@@ -250,9 +278,10 @@ def read_sweep(path: str | Path) -> SweepData:
         g = f["points"]
         controllers = {c: {k: v[()] for k, v in g[c].items()}
                        for c in paper_order(k for k in g if isinstance(g[k], h5py.Group))}
+        status, error = _strings(g["status"]), _strings(g["error"])
         return SweepData(path, _attrs(f), _strings(g["keys"]), g["values"][()], _strings(g["overrides"]),
-                         g["done"][()], _strings(g["status"]), _strings(g["error"]), controllers,
-                         stored_yaml(path, f, "sweep"), _stored_config(path, f))
+                         g["done"][()], status, error, controllers, stored_yaml(path, f, "sweep"),
+                         _stored_config(path, f), _records(f, status, error, controllers))
 
 
 def _as_float(value: Any) -> float:

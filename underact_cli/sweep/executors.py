@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Iterator
-from typing import Any
 
 from ..errors import UnderactError
+from ..storage import PointRecord
 from ..workers import ignoring_sigint, pool_map, worker_pool
 from .point import BaseMotion, PointJob, plan_base, run_point
 from .spec import Sweep
@@ -27,12 +27,12 @@ def _init_worker(job: PointJob) -> None:
     _JOB = job
 
 
-def _run_in_worker(index: int, base: BaseMotion | None) -> dict[str, Any]:
+def _run_in_worker(index: int, base: BaseMotion | None) -> PointRecord:
     assert _JOB is not None
     return run_point(_JOB, index, base)
 
 
-def local(sweep: Sweep, job: PointJob, todo: list[int], workers: int) -> Iterator[dict[str, Any]]:
+def local(sweep: Sweep, job: PointJob, todo: list[int], workers: int) -> Iterator[PointRecord]:
     """Run the points ``todo`` on ``workers`` local processes (in this process for one).
 
     Parameters
@@ -48,7 +48,7 @@ def local(sweep: Sweep, job: PointJob, todo: list[int], workers: int) -> Iterato
 
     Yields
     ------
-    dict
+    PointRecord
         Each point's record (of :func:`~.point.run_point`), in the order completed.
     """
     if workers == 1:
@@ -67,7 +67,7 @@ def local(sweep: Sweep, job: PointJob, todo: list[int], workers: int) -> Iterato
 
 
 def dask(sweep: Sweep, job: PointJob, todo: list[int], workers: int,
-         scheduler: str | None) -> Iterator[dict[str, Any]]:
+         scheduler: str | None) -> Iterator[PointRecord]:
     """Run the points ``todo`` on a Dask cluster: the one at ``scheduler``, or a local one of ``workers``.
 
     Parameters
@@ -81,7 +81,7 @@ def dask(sweep: Sweep, job: PointJob, todo: list[int], workers: int,
 
     Yields
     ------
-    dict
+    PointRecord
         As :func:`local`.
 
     Raises

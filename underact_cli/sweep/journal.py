@@ -11,10 +11,9 @@ from __future__ import annotations
 import os
 import pickle
 from pathlib import Path
-from typing import Any
 
 from ..errors import OutputError, UnderactError
-from ..storage import write_durably
+from ..storage import PointRecord, write_durably
 
 
 class Journal:
@@ -32,7 +31,7 @@ class Journal:
         self.dir = output.with_name(output.name + ".parts")
         self.fingerprint = fingerprint
 
-    def open(self, resume: bool) -> dict[int, dict[str, Any]]:
+    def open(self, resume: bool) -> dict[int, PointRecord]:
         """Create the journal (or, with ``resume``, reopen it).
 
         A journal that holds no point (its sweep stopped before the first completed, or a full disk
@@ -45,7 +44,7 @@ class Journal:
 
         Returns
         -------
-        dict of int to dict
+        dict of int to PointRecord
             The points it holds, by index.
 
         Raises
@@ -74,16 +73,16 @@ class Journal:
                               f"({exc.strerror or exc})") from None
         return {}
 
-    def read(self) -> dict[int, dict[str, Any]]:
+    def read(self) -> dict[int, PointRecord]:
         """Every journaled point's record, by index."""
         records = {}
         for p in sorted(self.dir.glob("point_*.pkl")):
             with p.open("rb") as f:
                 rec = pickle.load(f)  # noqa: S301 (our own journal)
-            records[rec["index"]] = rec
+            records[rec.index] = rec
         return records
 
-    def add(self, record: dict[str, Any]) -> None:
+    def add(self, record: PointRecord) -> None:
         """Journal one completed point, atomically and durably (fsync before the rename).
 
         Raises
@@ -91,11 +90,11 @@ class Journal:
         OutputError
             When it cannot be written (a full disk); the points journaled before are kept.
         """
-        path = self.dir / f"point_{record['index']:06d}.pkl"
+        path = self.dir / f"point_{record.index:06d}.pkl"
         try:
             self._write(path, pickle.dumps(record))
         except OSError as exc:
-            raise OutputError(f"{path}: point {record['index']} could not be journaled ({exc.strerror or exc}); "
+            raise OutputError(f"{path}: point {record.index} could not be journaled ({exc.strerror or exc}); "
                               f"the points journaled before it are kept: continue with --resume") from None
 
     def remove(self) -> None:

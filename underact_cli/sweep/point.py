@@ -23,7 +23,7 @@ from ..core.simulation import reached, solver_statistics
 from ..errors import PlanningError, UnderactError
 from ..experiment import motion_key, plan, run_experiment
 from ..registry import CONTROLLERS
-from ..storage import SWEEP_SOLVER_STATISTICS
+from ..storage import SWEEP_SOLVER_STATISTICS, ControllerOutcome, PointRecord
 
 #: The base motion's ``(motion key, feedforward)``, planned once per sweep and sent with every task.
 BaseMotion = tuple[str, FeedforwardPlan]
@@ -101,7 +101,7 @@ def plan_base(base: ExperimentConfig, configs: list[ExperimentConfig], todo: lis
         return None
 
 
-def run_point(job: PointJob, index: int, base: BaseMotion | None = None) -> dict[str, Any]:
+def run_point(job: PointJob, index: int, base: BaseMotion | None = None) -> PointRecord:
     """Run one point; never raises: a failure is recorded with its message.
 
     Parameters
@@ -115,32 +115,29 @@ def run_point(job: PointJob, index: int, base: BaseMotion | None = None) -> dict
 
     Returns
     -------
-    dict
-        The point's record: ``index``, ``status`` (``ok`` or ``failed``),
-        ``error``, ``pid``, ``wall_time`` and per controller its
-        ``final_error`` [deg; m], ``diverged``, ``success`` (and an online
-        controller's solver statistics, and with ``keep_signals`` ``x`` and ``u``).
+    PointRecord
+        Its status (``ok`` or ``failed`` with the message) and each controller's outcome: final error
+        [deg; m], divergence, success, an online controller's solver statistics and, with ``keep_signals``,
+        the states and inputs.
     """
     t0 = time.perf_counter()
-    record: dict[str, Any] = {"index": index, "status": "ok", "error": "", "pid": os.getpid(), "controllers": {}}
+    record = PointRecord(index, "ok", "", os.getpid(), 0.0)
     try:
         config = job.configs[index]
         result = run_experiment(config, _motion_plan(config, base))
         for name, run in result.runs.items():
             errors = config.from_si(run.final_error)
-            rec: dict[str, Any] = {"final_error": errors, "diverged": run.diverged,
-                                   "success": not run.diverged and reached(errors, job.success_bound)}
-            if CONTROLLERS[name].online:
-                stats = solver_statistics(run.statistics, config.build_timing().T_S)
-                rec.update({k: stats[k] for k in SWEEP_SOLVER_STATISTICS})
-            if job.keep_signals:
-                rec.update(x=run.x, u=run.u)
-            record["controllers"][name] = rec
+            stats = (solver_statistics(run.statistics, config.build_timing().T_S) if CONTROLLERS[name].online
+                     else {})
+            record.controllers[name] = ControllerOutcome(
+                errors, run.diverged, not run.diverged and reached(errors, job.success_bound),
+                {k: stats[k] for k in SWEEP_SOLVER_STATISTICS if k in stats},
+                run.x if job.keep_signals else None, run.u if job.keep_signals else None)
     except KeyboardInterrupt:
         raise
     except Exception as exc:  # noqa: BLE001 (a point that raises is recorded, the sweep goes on)
-        record.update(status="failed", error=_one_line(exc))
-    record["wall_time"] = time.perf_counter() - t0
+        record = PointRecord(index, "failed", _one_line(exc), record.pid, 0.0)
+    record.wall_time = time.perf_counter() - t0
     return record
 
 

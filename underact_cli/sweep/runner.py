@@ -15,10 +15,9 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
-from ..errors import OutputError, UnderactError
-from ..storage import SweepHeader, read_sweep_records, save_sweep
+from ..errors import OutputError, ResultFileError, UnderactError
+from ..storage import PointRecord, SweepHeader, read_sweep, save_sweep
 from . import executors
 from .journal import Journal
 from .point import PointJob
@@ -33,7 +32,7 @@ class SweepProgress:
     ----------
     done, total, failures : int
         Points done, in all, and failed.
-    record : dict or None
+    record : PointRecord or None
         The point just completed (None for the report before the first).
     resumed : int
         Points that were done before this run.
@@ -42,7 +41,7 @@ class SweepProgress:
     done: int
     total: int
     failures: int
-    record: dict[str, Any] | None = None
+    record: PointRecord | None = None
     resumed: int = 0
 
 
@@ -54,12 +53,12 @@ def header(sweep: Sweep) -> SweepHeader:
 
 
 def _points_done(head: SweepHeader, output: Path, journal: Journal, resume: bool,
-                 overwrite: bool) -> dict[int, dict[str, Any]]:
+                 overwrite: bool) -> dict[int, PointRecord]:
     """Open the journal; the points already done (none unless ``resume``), all in the journal."""
     if output.exists() and not (resume or overwrite):
         raise UnderactError(f"{output}: exists; pass --resume to continue its sweep, or --overwrite to run it again")
     # --resume without a journal (the sweep finished, or its journal was removed): from the file itself
-    from_file = read_sweep_records(output, head) if resume and not journal.dir.exists() and output.exists() else {}
+    from_file = _recorded(output, head) if resume and not journal.dir.exists() and output.exists() else {}
     records = journal.open(resume)
     for record in from_file.values():
         journal.add(record)
@@ -69,7 +68,7 @@ def _points_done(head: SweepHeader, output: Path, journal: Journal, resume: bool
 def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local", scheduler: str | None = None,
               resume: bool = False, keep_signals: bool = False, checkpoint_seconds: float = 5.0,
               on_progress: Callable[[SweepProgress], None] | None = None,
-              overwrite: bool = False) -> dict[int, dict[str, Any]]:
+              overwrite: bool = False) -> dict[int, PointRecord]:
     """Run every missing point of ``sweep`` and write ``output``.
 
     With ``resume``, the points already done are taken from the journal ``OUTPUT.parts/`` of an
@@ -101,7 +100,7 @@ def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local",
 
     Returns
     -------
-    dict of int to dict
+    dict of int to PointRecord
         Every point's record, by index.
     """
     head = header(sweep)
@@ -110,7 +109,7 @@ def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local",
     total = len(sweep.points)
     todo = [i for i in range(total) if i not in records]
     job = PointJob(sweep.configs, sweep.success_bound, keep_signals)
-    failures = sum(r["status"] != "ok" for r in records.values())
+    failures = sum(not r.ok for r in records.values())
     resumed = len(records)
     if on_progress:
         on_progress(SweepProgress(len(records), total, failures, resumed=resumed))
@@ -120,8 +119,8 @@ def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local",
     try:
         for record in stream:
             journal.add(record)
-            records[record["index"]] = record
-            failures += record["status"] != "ok"
+            records[record.index] = record
+            failures += not record.ok
             if on_progress:
                 on_progress(SweepProgress(len(records), total, failures, record, resumed))
             if time.monotonic() - last > checkpoint_seconds:
@@ -136,7 +135,18 @@ def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local",
     return records
 
 
-def _checkpoint(output: Path, head: SweepHeader, records: dict[int, dict[str, Any]], journal: Journal) -> None:
+def _recorded(output: Path, head: SweepHeader) -> dict[int, PointRecord]:
+    """The completed points of the sweep file ``output``, which must hold this very sweep."""
+    try:
+        data = read_sweep(output)
+    except ResultFileError as exc:
+        raise ResultFileError(f"{exc}; cannot resume from it") from None
+    if data.sha256 != head.sha256:
+        raise ResultFileError(f"{output}: holds a different sweep or base config; cannot resume from it")
+    return data.records
+
+
+def _checkpoint(output: Path, head: SweepHeader, records: dict[int, PointRecord], journal: Journal) -> None:
     """Rewrite ``output`` from the records; where it cannot be written, say that the journal keeps them."""
     try:
         save_sweep(output, head, records)
