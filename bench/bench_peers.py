@@ -125,9 +125,9 @@ def closed_loop() -> None:
             if stats is None:
                 print(f"   {base.name:<20} {label:<11} {shown:<26} {'-':>11} {'-':>9} {'-':>7}")
                 continue
-            median = np.median([s["compute_median_ms"] for _, s in results])
-            longest = np.median([s["compute_max_ms"] for _, s in results])
-            misses = int(np.median([s["deadline_misses"] for _, s in results]))
+            median = np.median([s.compute_median_ms for _, s in results])
+            longest = np.median([s.compute_max_ms for _, s in results])
+            misses = int(np.median([s.deadline_misses for _, s in results]))
             print(f"   {base.name:<20} {label:<11} {shown:<26} {median:>11.2f} {longest:>9.2f} {misses:>7}")
 
 

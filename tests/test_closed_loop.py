@@ -172,7 +172,7 @@ def test_no_passes_over_a_start_without_rollout_and_counts_it():
     u_tampered = [tampered.step(k, y) for k, y in enumerate(ys)]
     np.testing.assert_array_equal(u_tampered, u_regular)
     assert np.all(tampered.statistics()["fallbacks"] == 1) and np.all(regular.statistics()["fallbacks"] == 0)
-    assert solver_statistics(tampered.statistics(), plan.timing.T_S)["fallbacks"] == len(ys)
+    assert solver_statistics(tampered.statistics(), plan.timing.T_S).fallbacks == len(ys)
 
 
 def test_no_without_any_usable_start_holds_its_last_input_and_the_plant_decides():

@@ -55,3 +55,16 @@ def test_the_settings_reach_the_controller():
 def test_tables_follow_the_registry_order():
     assert paper_order(["no", "ff", "el_initial", "el"]) == ["ff", "el", "el_initial", "no"]
     assert paper_order(["no", "custom", "ff"]) == ["ff", "no", "custom"]
+
+
+def test_an_online_controllers_table_columns_are_summary_statistics_a_sweep_file_keeps():
+    """What the point tables show of an online controller is in every sweep file (and nothing else is asked)."""
+    from dataclasses import fields
+
+    from underact_cli.core.simulation import SolverSummary
+    from underact_cli.storage import SWEEP_SOLVER_STATISTICS
+
+    summary = {f.name for f in fields(SolverSummary)}
+    for entry in CONTROLLERS.values():
+        assert bool(entry.columns) == entry.online, entry.name
+        assert set(entry.columns) <= set(SWEEP_SOLVER_STATISTICS) <= summary, entry.name

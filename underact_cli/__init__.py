@@ -36,7 +36,7 @@ from .core.motion_plan import MotionPlan
 from .core.planning import FeedforwardPlan, PlanningProgress, PlanningSettings, plan_feedforward
 from .core.plant import Plant, make_noise, perturbed_robot
 from .core.pseudoinverse import regularized_solve
-from .core.simulation import RunResult, simulate, solver_statistics
+from .core.simulation import RunResult, SolverSummary, simulate, solver_statistics
 from .core.timing import Timing
 from .errors import ConfigError, Interrupted, PlanningError, ResultFileError, RolloutError, UnderactError
 from .experiment import ExperimentResult, plan, run_experiment
@@ -51,7 +51,7 @@ __all__ = [
     "FeedforwardPlan", "MotionPlan", "PlanningProgress", "PlanningSettings", "plan_feedforward", "regularized_solve",
     # online: controllers, plant, closed loop
     "Controller", "ExtendedLinearization", "Feedforward", "InitialErrorEL", "ShrinkingHorizonNO",
-    "Plant", "RunResult", "make_noise", "perturbed_robot", "simulate", "solver_statistics",
+    "Plant", "RunResult", "SolverSummary", "make_noise", "perturbed_robot", "simulate", "solver_statistics",
     # errors
     "ConfigError", "Interrupted", "PlanningError", "ResultFileError", "RolloutError", "UnderactError",
     "__version__",

@@ -129,6 +129,9 @@ class ControllerEntry:
     panels : tuple of StatisticsPanel
         Its per-sample figure, for an online controller: the statistics it records, as drawn
         (:data:`COMPUTE_TIME_PANEL` last).
+    columns : tuple of str
+        The fields of its run's :class:`~underact_cli.core.simulation.SolverSummary` that the sweep's
+        point tables show (``underact report SWEEP --points``), for an online controller.
     """
 
     name: str
@@ -139,6 +142,7 @@ class ControllerEntry:
     online: bool = False
     iterations: str = "LM steps"
     panels: tuple[StatisticsPanel, ...] = ()
+    columns: tuple[str, ...] = ()
 
     @property
     def settings_required(self) -> bool:
@@ -164,6 +168,10 @@ def _nmpc(plan: MotionPlan, model: DiscreteModel, s: NMPCSettings) -> Controller
                         s.terminal)
 
 
+#: The summary statistics (of :class:`~underact_cli.core.simulation.SolverSummary`) of an online
+#: controller's run in the sweep's point tables.
+ONLINE_COLUMNS = ("iterations_median", "compute_median_ms", "compute_max_ms", "deadline_misses")
+
 #: Every controller, in the paper's order (the order of the tables).
 CONTROLLERS: dict[str, ControllerEntry] = {e.name: e for e in (
     ControllerEntry("ff", "feedforward u_hat, open loop", lambda plan, model, s: Feedforward(plan),
@@ -178,7 +186,7 @@ CONTROLLERS: dict[str, ControllerEntry] = {e.name: e for e in (
                         StatisticsPanel("residual of eq. (20)", "||e|| (rad, rad/s)",
                                         (("residual_before", "before", True), ("residual_after", "after", False)),
                                         log_y=True),
-                        COMPUTE_TIME_PANEL)),
+                        COMPUTE_TIME_PANEL), columns=ONLINE_COLUMNS),
     ControllerEntry("nmpc", "tracking nonlinear MPC (CasADi: IPOPT or real-time iteration), the peer",
                     _nmpc, Style((0, (1, 1)), "o", "tab:orange"), NMPCSettings, online=True,
                     iterations="solver iterations", panels=(
@@ -188,7 +196,7 @@ CONTROLLERS: dict[str, ControllerEntry] = {e.name: e for e in (
                                         (("residual_after", "after", False),), log_y=True),
                         StatisticsPanel("solver status (0 solved, 1 at the iteration cap, 2 failed)", "status",
                                         (("status", "status", False),), step=True),
-                        COMPUTE_TIME_PANEL)),
+                        COMPUTE_TIME_PANEL), columns=ONLINE_COLUMNS),
 )}
 
 #: The controllers' names, in the paper's order.

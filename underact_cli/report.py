@@ -12,6 +12,7 @@ same for a sweep file (:func:`underact_cli.storage.read_sweep`).
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 from pathlib import Path
@@ -110,7 +111,7 @@ def run_content(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> dict[str, 
                   "reason": r.reason, "wall_time_s": r.wall_time, "clipped": r.clipped} for r in runs.values()]}
     for name, run in runs.items():
         if CONTROLLERS[name].online:
-            out[name] = solver_statistics(run.statistics, cfg.build_timing().T_S)
+            out[name] = dataclasses.asdict(solver_statistics(run.statistics, cfg.build_timing().T_S))
     return out
 
 
@@ -394,13 +395,9 @@ def sweep_points(data: SweepData) -> list[dict[str, Any]]:
             row[f"{c}.outcome"] = (None if not ran else "diverged" if diverged
                                    else "reached" if d["success"][i] else "missed")
             row |= {f"{c}.e{j + 1}": _number(e) if ran else None for j, e in enumerate(d["final_error"][i])}
-            row |= {f"{c}.{k}": _number(float(d[k][i])) if ran else None for k in ONLINE_COLUMNS if k in d}
+            row |= {f"{c}.{k}": _number(float(d[k][i])) if ran else None for k in CONTROLLERS[c].columns if k in d}
         rows.append(row)
     return rows
-
-
-#: The solver statistics of an online controller in :func:`sweep_points`.
-ONLINE_COLUMNS = ("iterations_median", "compute_median_ms", "compute_max_ms", "deadline_misses")
 
 
 def render_points(rows: list[dict[str, Any]], fmt: str) -> str:

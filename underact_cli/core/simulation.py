@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -151,11 +150,44 @@ def reached(final_error: Array, bound: float) -> bool:
     return bool(np.all(np.abs(final_error) < bound))
 
 
-def solver_statistics(statistics: dict[str, Array], T_S: float) -> dict[str, Any]:
-    """Summary of an online controller's per-sample statistics over the samples it ran.
+@dataclass(frozen=True)
+class SolverSummary:
+    """An online controller's per-sample statistics summarised over the samples it ran (medians, maxima and
+    margin NaN where no sample ran).
 
-    The real-time margin is ``T_S`` over the longest sample; a deadline miss is
-    a sample whose optimisation took longer than ``T_S``.
+    Attributes
+    ----------
+    iterations_median : float
+    iterations_max : int
+        Iterations per sample.
+    compute_median_ms, compute_max_ms : float
+        Computation time per sample [ms].
+    T_S_ms : float
+        The controller sample time [ms].
+    real_time_margin : float
+        ``T_S`` over the longest sample.
+    deadline_misses : int
+        Samples whose computation took longer than ``T_S``.
+    residual_after_median : float
+        Median terminal residual after a sample's iterations.
+    fallbacks : int
+        Samples whose iterations started from a fallback because the regular start's rollout failed
+        (0 for a controller that does not record ``fallbacks``).
+    """
+
+    iterations_median: float
+    iterations_max: int
+    compute_median_ms: float
+    compute_max_ms: float
+    T_S_ms: float
+    real_time_margin: float
+    deadline_misses: int
+    residual_after_median: float
+    fallbacks: int
+
+
+def solver_statistics(statistics: dict[str, Array], T_S: float) -> SolverSummary:
+    """Summary of an online controller's per-sample statistics over the samples it ran.
 
     Parameters
     ----------
@@ -167,22 +199,13 @@ def solver_statistics(statistics: dict[str, Array], T_S: float) -> dict[str, Any
 
     Returns
     -------
-    dict
-        ``iterations_median``, ``iterations_max``, ``compute_median_ms``,
-        ``compute_max_ms``, ``T_S_ms``, ``real_time_margin``,
-        ``deadline_misses``, ``residual_after_median`` (the medians, maxima and margin NaN
-        where no sample ran), ``fallbacks`` (samples whose iterations started from a fallback
-        because the regular start's rollout failed, where the controller records ``fallbacks``).
+    SolverSummary
     """
     done = np.isfinite(statistics["compute_time"])
     ct, it = statistics["compute_time"][done], statistics["iterations"][done]
     fallbacks = int(np.sum(statistics["fallbacks"][done] > 0)) if "fallbacks" in statistics else 0
     if not np.any(done):  # the run diverged before its first sample
-        return {"iterations_median": np.nan, "iterations_max": 0, "compute_median_ms": np.nan,
-                "compute_max_ms": np.nan, "T_S_ms": T_S * 1e3, "real_time_margin": np.nan, "deadline_misses": 0,
-                "residual_after_median": np.nan, "fallbacks": fallbacks}
-    return {"iterations_median": float(np.median(it)), "iterations_max": int(np.max(it)),
-            "compute_median_ms": float(np.median(ct) * 1e3), "compute_max_ms": float(np.max(ct) * 1e3),
-            "T_S_ms": T_S * 1e3, "real_time_margin": float(T_S / np.max(ct)),
-            "deadline_misses": int(np.sum(ct > T_S)),
-            "residual_after_median": float(np.median(statistics["residual_after"][done])), "fallbacks": fallbacks}
+        return SolverSummary(np.nan, 0, np.nan, np.nan, T_S * 1e3, np.nan, 0, np.nan, fallbacks)
+    return SolverSummary(float(np.median(it)), int(np.max(it)), float(np.median(ct) * 1e3), float(np.max(ct) * 1e3),
+                         T_S * 1e3, float(T_S / np.max(ct)), int(np.sum(ct > T_S)),
+                         float(np.median(statistics["residual_after"][done])), fallbacks)

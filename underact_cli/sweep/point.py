@@ -127,11 +127,11 @@ def run_point(job: PointJob, index: int, base: BaseMotion | None = None) -> Poin
         result = run_experiment(config, _motion_plan(config, base))
         for name, run in result.runs.items():
             errors = config.from_si(run.final_error)
-            stats = (solver_statistics(run.statistics, config.build_timing().T_S) if CONTROLLERS[name].online
-                     else {})
+            summary = (solver_statistics(run.statistics, config.build_timing().T_S) if CONTROLLERS[name].online
+                       else None)
             record.controllers[name] = ControllerOutcome(
                 errors, run.diverged, not run.diverged and reached(errors, job.success_bound),
-                {k: stats[k] for k in SWEEP_SOLVER_STATISTICS if k in stats},
+                {} if summary is None else {k: getattr(summary, k) for k in SWEEP_SOLVER_STATISTICS},
                 run.x if job.keep_signals else None, run.u if job.keep_signals else None)
     except KeyboardInterrupt:
         raise
