@@ -97,6 +97,9 @@ CASES: dict[str, tuple[Callable[[Path], list[str]], tuple[str, ...]]] = {
     "an unknown executor": (lambda d: ["sweep", SWEEP, "--executor", "mpi"], ("--executor: expected local or dask",)),
     "a scheduler without dask": (lambda d: ["sweep", SWEEP, "--scheduler", "tcp://h:1"],
                                  ("--scheduler: needs --executor dask",)),
+    "a connect timeout without a scheduler": (
+        lambda d: ["sweep", SWEEP, "--executor", "dask", "--connect-timeout", "3"],
+        ("--connect-timeout: needs --scheduler",)),
     "brackets in a file name": (lambda d: ["report", str(d / "[b]x.h5")], ("[b]x.h5: no such file",)),
     # result files
     "a config to report": (lambda d: ["report", CONFIG], ("paper_vi_b_2link.yaml: not an HDF5 file",)),

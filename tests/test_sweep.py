@@ -288,7 +288,8 @@ def test_unreachable_dask_scheduler_gives_one_line_and_leaves_nothing(tmp_path):
     pytest.importorskip("distributed")
     path = write_sweep(tmp_path, axes=[{"key": "perturbations.initial_error.1", "values": [0]}])
     out = tmp_path / "none.h5"
-    proc = run_cli("sweep", str(path), "-o", str(out), "--executor", "dask", "--scheduler", "tcp://127.0.0.1:9")
+    proc = run_cli("sweep", str(path), "-o", str(out), "--executor", "dask", "--scheduler", "tcp://127.0.0.1:9",
+                   "--connect-timeout", "1")
     lines = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
     assert proc.returncode == 2 and len(lines) == 1 and "cannot connect" in lines[0], proc.stderr
     assert "Traceback" not in proc.stderr

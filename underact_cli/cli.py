@@ -309,6 +309,9 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
           scheduler: Annotated[str | None, typer.Option(
               "--scheduler", metavar="ADDRESS",
               help="Dask scheduler address, e.g. tcp://host:8786 (default: a local cluster).")] = None,
+          connect_timeout: Annotated[float, typer.Option(
+              "--connect-timeout", metavar="SECONDS", min=0.1,
+              help="With --scheduler: how long to try to reach it before giving up.")] = 10.0,
           resume: Annotated[bool, typer.Option("--resume", help="Run only the points the journal lacks.")] = False,
           keep_signals: Annotated[bool, typer.Option("--keep-signals", help="Store every run's states and inputs.")]
           = False,
@@ -336,6 +339,8 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
         raise UnderactError(f"--executor: expected local or dask (got {executor!r})")
     if scheduler is not None and executor != "dask":
         raise UnderactError("--scheduler: needs --executor dask")
+    if connect_timeout != 10.0 and scheduler is None:
+        raise UnderactError("--connect-timeout: needs --scheduler")
     sw = load_sweep(sweep_file)
     out = output or Path("results") / f"{sw.config.name}_sweep.h5"
     check_output(out)
@@ -365,7 +370,7 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
 
     try:
         records = run_sweep(sw, out, n_workers, executor, scheduler, resume, keep_signals, on_progress=update,
-                            overwrite=overwrite)
+                            overwrite=overwrite, connect_timeout=connect_timeout)
     except KeyboardInterrupt:
         raise Interrupted(f"interrupted; the completed points are in {out} and its journal; "
                           f"continue with --resume") from None

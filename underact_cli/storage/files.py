@@ -165,10 +165,8 @@ def _table_shapes(path: Path, f: h5py.File, group: str, columns: dict[str, tuple
 @contextmanager
 def _reading(path: Path, kinds: tuple[str, ...]) -> Iterator[h5py.File]:
     """Open a file of one of ``kinds`` with its groups; a dataset missing deeper down is named in one line."""
-    with open_result(path) as f:
-        found = str(f.attrs.get("kind", ""))
-        if found not in kinds:
-            raise ResultFileError(f"{path}: a file of kind {found!r}; expected {' or '.join(kinds)}")
+    with open_result(path, kinds=kinds) as f:
+        found = str(f.attrs["kind"])
         missing = [name for name in KINDS[found] if name not in f]
         if missing:
             raise ResultFileError(f"{path}: missing group or dataset /{missing[0]}")

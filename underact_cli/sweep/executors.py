@@ -16,8 +16,8 @@ from ..workers import ignoring_sigint, pool_map, worker_pool
 from .point import BaseMotion, PointJob, plan_base, run_point
 from .spec import Sweep
 
-#: Seconds to wait for a Dask scheduler.
-CONNECT_TIMEOUT = 10
+#: Seconds a sweep tries to reach a Dask scheduler before giving up (`--connect-timeout`).
+CONNECT_TIMEOUT = 10.0
 
 _JOB: PointJob | None = None
 
@@ -67,7 +67,7 @@ def local(sweep: Sweep, job: PointJob, todo: list[int], workers: int) -> Iterato
 
 
 def dask(sweep: Sweep, job: PointJob, todo: list[int], workers: int,
-         scheduler: str | None) -> Iterator[PointRecord]:
+         scheduler: str | None, connect_timeout: float = CONNECT_TIMEOUT) -> Iterator[PointRecord]:
     """Run the points ``todo`` on a Dask cluster: the one at ``scheduler``, or a local one of ``workers``.
 
     Parameters
@@ -78,6 +78,8 @@ def dask(sweep: Sweep, job: PointJob, todo: list[int], workers: int,
         Worker processes of a local cluster.
     scheduler : str or None
         Address of a running scheduler (``tcp://host:8786``); None starts a local cluster.
+    connect_timeout : float
+        Seconds to try to reach the scheduler.
 
     Yields
     ------
@@ -99,7 +101,7 @@ def dask(sweep: Sweep, job: PointJob, todo: list[int], workers: int,
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                                    dashboard_address=None, silence_logs=logging.ERROR)
     try:
-        client = Client(cluster if cluster is not None else scheduler, timeout=CONNECT_TIMEOUT)
+        client = Client(cluster if cluster is not None else scheduler, timeout=connect_timeout)
     except OSError as exc:
         raise UnderactError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
     try:

@@ -68,7 +68,7 @@ def _points_done(head: SweepHeader, output: Path, journal: Journal, resume: bool
 def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local", scheduler: str | None = None,
               resume: bool = False, keep_signals: bool = False, checkpoint_seconds: float = 5.0,
               on_progress: Callable[[SweepProgress], None] | None = None,
-              overwrite: bool = False) -> dict[int, PointRecord]:
+              overwrite: bool = False, connect_timeout: float = executors.CONNECT_TIMEOUT) -> dict[int, PointRecord]:
     """Run every missing point of ``sweep`` and write ``output``.
 
     With ``resume``, the points already done are taken from the journal ``OUTPUT.parts/`` of an
@@ -97,6 +97,8 @@ def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local",
         Called with a :class:`SweepProgress` before the first point and after each.
     overwrite : bool
         Replace an existing ``output``.
+    connect_timeout : float
+        Seconds to try to reach ``scheduler`` before giving up.
 
     Returns
     -------
@@ -113,7 +115,7 @@ def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local",
     resumed = len(records)
     if on_progress:
         on_progress(SweepProgress(len(records), total, failures, resumed=resumed))
-    stream = (executors.dask(sweep, job, todo, workers, scheduler) if executor == "dask"
+    stream = (executors.dask(sweep, job, todo, workers, scheduler, connect_timeout) if executor == "dask"
               else executors.local(sweep, job, todo, workers))
     last = time.monotonic()
     try:
