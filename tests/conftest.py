@@ -171,20 +171,36 @@ def pytest_configure(config: pytest.Config) -> None:
     config.add_cleanup(lambda: shutil.rmtree(folder, ignore_errors=True))
 
 
+#: The compiled entry points other than the rollout and the LM iterations, each called once; run by a second
+#: process while this one compiles those two (the longest, one after the other: the iterations call the rollout).
+_OTHER_KERNELS = """
+import numpy as np
+from underact_cli.core import kernels
+from underact_cli.core.discretization import DiscreteModel
+from underact_cli.core.models import CartPole
+
+model = DiscreteModel(CartPole(1.0, 0.3, 0.25, 0.006, 0.5, input_mode="acceleration"), 0.02, 2)
+x = np.zeros(4)
+model.continuous_jacobians(x, np.zeros(1))
+model.inverse_dynamics(x, np.zeros(2))
+model.distance(x, x)
+kernels.gain_correction(np.zeros((3, 4)), x, x, np.zeros(3))
+kernels.regularized_solve(np.eye(4, 5), 1, np.zeros((4, 1)), 0.1, np.zeros(4))
+"""
+
+
 def _load_kernels() -> None:
-    """Every compiled kernel called once (numba compiles it and writes its cache, or loads the cache)."""
-    from underact_cli.core import kernels
+    """Every compiled kernel called once (numba compiles it and writes its cache, or loads the cache), in two
+    processes at once."""
     from underact_cli.core.discretization import DiscreteModel
 
+    others = subprocess.Popen([sys.executable, "-c", _OTHER_KERNELS], cwd=ROOT)
     model = DiscreteModel(cart_pole("acceleration"), 0.02, 2)
     x, u = np.zeros(4), np.zeros((3, 1))
     model.rollout(x, u)
-    model.step(x, u[0])
     model.lm_solve(x, u, x, 0.1, 1)
-    model.continuous_jacobians(x, u[0])
-    model.inverse_dynamics(x, np.zeros(2))
-    model.distance(x, x)
-    kernels.gain_correction(np.zeros((3, 4)), x, x, np.zeros(3))
+    if others.wait() != 0:
+        raise RuntimeError("compiling the kernels failed (see above)")
 
 
 def without_plan_cache() -> dict[str, str]:
