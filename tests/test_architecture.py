@@ -83,6 +83,16 @@ def test_the_cycle_check_finds_a_cycle_through_a_lazy_import(tmp_path):
     assert _find_cycle(_graph(pkg, tmp_path)) == ["pkg.report", "pkg.storage", "pkg.sweep", "pkg.report"]
 
 
+#: The most lines a module of the package may have: one topic per module.
+MODULE_LINES = 600
+
+
+def test_no_module_of_the_package_is_over_600_lines():
+    long = {str(p.relative_to(PACKAGE)): n for p in PACKAGE.rglob("*.py")
+            if (n := len(p.read_text().splitlines())) > MODULE_LINES}
+    assert not long, long
+
+
 def test_the_core_imports_nothing_of_the_shell():
     stdlib = set(sys.stdlib_module_names)
     modules = set(_graph())
