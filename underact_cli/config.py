@@ -139,8 +139,44 @@ class NoiseConfig(Strict):
     velocity: NonNegativeFloat = Field(0.0, description="[deg/s]")
 
 
+class EncoderConfig(Strict):
+    """The joints' encoders: measured positions are whole multiples of their step."""
+
+    counts_per_rev: PositiveFloat | list[PositiveFloat] | None = Field(
+        None, description="counts per revolution (a cart's per metre), one value or one per joint; none: exact "
+                          "positions")
+
+
+class VelocityConfig(Strict):
+    """What the controllers see of the velocities."""
+
+    estimate: Literal["exact", "difference", "filtered"] = Field(
+        "exact", description="exact: the plant's; difference: backward difference of the measured positions over "
+                             "T_S; filtered: that difference through a first-order low-pass of cutoff")
+    cutoff: PositiveFloat | None = Field(None, description="the low-pass's cutoff frequency [Hz], below the "
+                                                           "Nyquist frequency 1 / (2 T_S)")
+
+
+class DelayConfig(Strict):
+    """Delays on the plant's grid (T_S / perturbations.plant.substeps)."""
+
+    measurement: NonNegativeFloat = Field(0.0, description="the controller sees the measurement of this long ago "
+                                                           "[s]")
+    input: NonNegativeFloat = Field(0.0, description="the plant applies an input this long after it was computed "
+                                                     "[s]")
+
+
+class MotorConfig(Strict):
+    """The actuators' dynamics."""
+
+    time_constant: NonNegativeFloat = Field(0.0, description="the applied input follows the command through a "
+                                                             "first-order lag of this time constant [s]; 0: at once")
+    gain: PositiveFloat = Field(1.0, description="responsiveness: the applied input is gain x the command")
+
+
 class PerturbationsConfig(Strict):
-    """Initial errors, plant mismatch, measurement noise and input limits."""
+    """Initial errors, plant mismatch, sensing (noise, encoders, velocity estimate, delay), actuation (delay,
+    motor lag and gain, torque noise) and input limits."""
 
     initial_error: list[float] | None = Field(None, description="position errors at t = 0 [deg]")
     initial_velocity_error: list[float] | None = Field(None, description="velocity errors at t = 0 [deg/s]")
@@ -148,7 +184,14 @@ class PerturbationsConfig(Strict):
     noise: NoiseConfig = NoiseConfig()
     input_limit: PositiveFloat | None = Field(None, description="the plant's actuators saturate at |u| <= this, every "
                                               "active joint [input units]; none: robot.input_limit")
-    seed: int = Field(0, ge=0, description="seed of the measurement noise")
+    encoder: EncoderConfig = EncoderConfig()
+    velocity: VelocityConfig = VelocityConfig()
+    delay: DelayConfig = DelayConfig()
+    motor: MotorConfig = MotorConfig()
+    torque_noise: NonNegativeFloat | list[NonNegativeFloat] = Field(
+        0.0, description="standard deviation of the noise on the applied input, one value or one per active joint, "
+                         "drawn per controller sample [input units]")
+    seed: int = Field(0, ge=0, description="seed of the measurement and torque noise")
 
 
 class SimulationConfig(Strict):
@@ -247,7 +290,28 @@ class ExperimentConfig(Strict):
                     raise ValueError(f"perturbations.plant.{part}.{name}: has {len(value)} values, "
                                      f"the robot has {n} joints")
         self._physical_plant()
+        self._lab()
         return self
+
+    def _lab(self) -> None:
+        """Encoders, velocity estimate, delays and torque noise that the run can have."""
+        p, timing = self.perturbations, self.build_timing()
+        per = {"perturbations.encoder.counts_per_rev": (p.encoder.counts_per_rev, self.robot.n, "joints"),
+               "perturbations.torque_noise": (p.torque_noise, self.robot.n_active, "active joints")}
+        for key, (value, count, what) in per.items():
+            if isinstance(value, list) and len(value) != count:
+                raise ValueError(f"{key}: has {len(value)} values, the robot has {count} {what}")
+        nyquist = 1.0 / (2.0 * timing.T_S)
+        if p.velocity.estimate == "filtered" and p.velocity.cutoff is None:
+            raise ValueError("perturbations.velocity.cutoff: needed with estimate: filtered")
+        if p.velocity.cutoff is not None and p.velocity.cutoff >= nyquist:
+            raise ValueError(f"perturbations.velocity.cutoff: {p.velocity.cutoff:g} Hz is not below the Nyquist "
+                             f"frequency {nyquist:g} Hz of T_S = {timing.T_S:g} s")
+        for key in ("measurement", "input"):
+            delay = getattr(p.delay, key)
+            if delay >= timing.duration:
+                raise ValueError(f"perturbations.delay.{key}: {delay:g} s is not shorter than the motion "
+                                 f"(m T = {timing.duration:g} s)")
 
     def _physical_plant(self) -> None:
         """The perturbed plant's parameters are physical: masses and lengths positive, the rest non-negative."""

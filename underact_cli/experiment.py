@@ -18,6 +18,7 @@ from numpy.typing import NDArray
 from .config import ExperimentConfig
 from .core.controllers import Controller
 from .core.discretization import DiscreteModel
+from .core.lab import Actuation, Sensing
 from .core.limits import InputLimits
 from .core.motion_plan import MotionPlan
 from .core.planning import FeedforwardPlan, PlanningProgress, plan_feedforward
@@ -177,7 +178,29 @@ def build_plant(config: ExperimentConfig) -> Plant:
     std = np.concatenate([config.to_si(p.noise.position), config.to_si(p.noise.velocity)])
     limits = config.build_limits() if p.input_limit is None else InputLimits(np.full(robot.n_u, p.input_limit))
     return Plant(DiscreteModel(robot, timing.T_S, p.plant.substeps), make_noise(timing.n_samples, std, p.seed),
-                 limits)
+                 limits, build_sensing(config), build_actuation(config))
+
+
+def build_sensing(config: ExperimentConfig) -> Sensing:
+    """The encoders, velocity estimate and measurement delay of ``perturbations`` (:class:`Sensing`)."""
+    p = config.perturbations
+    counts = p.encoder.counts_per_rev
+    step = None
+    if counts is not None:  # one revolution (2 pi rad) or one metre over the counts
+        full = np.where(config.build_robot().coordinate_is_angle, 2.0 * np.pi, 1.0)
+        step = full / np.broadcast_to(np.asarray(counts, dtype=float), full.shape)
+    return Sensing(step, p.velocity.estimate, p.velocity.cutoff or np.inf, p.delay.measurement)
+
+
+def build_actuation(config: ExperimentConfig) -> Actuation:
+    """The input delay, motor lag and gain and the torque noise of ``perturbations`` (:class:`Actuation`); the
+    noise drawn from its own stream of ``perturbations.seed``."""
+    p, timing, n_u = config.perturbations, config.build_timing(), config.robot.n_active
+    sigma = np.broadcast_to(np.asarray(p.torque_noise, dtype=float), (n_u,))
+    noise = None
+    if np.any(sigma > 0):
+        noise = np.random.default_rng([p.seed, 1]).standard_normal((timing.n_samples, n_u)) * sigma
+    return Actuation(p.delay.input, p.motor.time_constant, p.motor.gain, noise)
 
 
 def initial_state(config: ExperimentConfig, motion_plan: MotionPlan) -> Array:

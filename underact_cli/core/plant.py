@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .discretization import DiscreteModel
+from .lab import Actuation, PlantRun, Sensing
 from .limits import InputLimits
 from .models import MISMATCH_PARAMETERS, Robot
 
@@ -63,28 +64,21 @@ class Plant:
         controller sees the same realisation.
     limits : InputLimits
         The actuators' limits, at which the applied input saturates.
+    sensing : Sensing
+        How the controller measures it (encoders, velocity estimate, delay); ideal by default.
+    actuation : Actuation
+        How its actuators apply the input (delay, motor lag and gain, noise); ideal by default.
     """
 
     model: DiscreteModel
     noise: Array
     limits: InputLimits = field(default_factory=InputLimits)
+    sensing: Sensing = field(default_factory=Sensing)
+    actuation: Actuation = field(default_factory=Actuation)
 
-    def measure(self, k: int, x: Array) -> Array:
-        """The measured state at sample k.
-
-        Parameters
-        ----------
-        k : int
-            Sample.
-        x : ndarray, shape (2n,)
-            The plant's state.
-
-        Returns
-        -------
-        ndarray, shape (2n,)
-            ``x`` plus the noise of sample k.
-        """
-        return x + self.noise[k]
+    def start(self, x0: Array, n_samples: int) -> PlantRun:
+        """One run of the plant from ``x0`` over ``n_samples`` controller samples (:class:`PlantRun`)."""
+        return PlantRun(self, x0, n_samples)
 
     def saturate(self, u: Array) -> Array:
         """The input the actuators apply.
@@ -100,22 +94,6 @@ class Plant:
             ``u`` clipped to the limits.
         """
         return self.limits.saturate(u)
-
-    def step(self, x: Array, u: Array) -> Array:
-        """The state one sample later.
-
-        Parameters
-        ----------
-        x : ndarray, shape (2n,)
-            The plant's state.
-        u : ndarray, shape (n_u,)
-            The applied input, held over the sample.
-
-        Returns
-        -------
-        ndarray, shape (2n,)
-        """
-        return self.model.step(x, u)
 
 
 def make_noise(n_samples: int, std: Array, seed: int) -> Array:

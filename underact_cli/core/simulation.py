@@ -111,12 +111,13 @@ def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
     Y = np.full((N + 1, nx), np.nan)
     U = np.full((N, plan.u_samples.shape[1]), np.nan)
     X[0] = x0
+    run = plant.start(x0, N)
     diverged_at, reason = -1, ""
     for k in range(N):
-        Y[k] = plant.measure(k, X[k])
+        Y[k] = run.measure(k)
         try:
             U[k] = plant.saturate(np.asarray(controller.step(k, Y[k]), dtype=float))
-            X[k + 1] = plant.step(X[k], U[k])
+            X[k + 1] = run.advance(k, U[k])
         except RolloutError as exc:
             reason = str(exc)
         reason = reason or _divergence(X[k + 1], plan.x_hat[k + 1], bound, is_angle)
@@ -125,7 +126,7 @@ def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
             X[k + 1] = np.nan
             break
     else:
-        Y[N] = plant.measure(N, X[N])
+        Y[N] = run.measure(N)
     diverged = diverged_at >= 0
     final = np.full(n, np.nan) if diverged else X[N, :n] - plan.x_hat[N, :n]
     return RunResult(controller.name, plan.t, X, Y, U, final, diverged, diverged_at, reason,

@@ -1,0 +1,155 @@
+"""Sensing and actuation as in a lab (underact_cli.core.lab): each perturbation against its definition, and
+all of them off reproducing the ideal sampled loop to the last bit."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import underact_cli as ua
+from underact_cli.core.lab import Actuation, Sensing, low_pass_factor
+from underact_cli.errors import ConfigError
+from underact_cli.experiment import build_plant, initial_state, make_controller
+
+from .conftest import CONFIGS, paper_plan
+
+VI_B = CONFIGS / "paper_vi_b_2link.yaml"
+
+
+def _plant(*overrides: str) -> tuple[ua.ExperimentConfig, ua.MotionPlan, ua.Plant]:
+    config, plan = paper_plan("paper_vi_b_2link.yaml")
+    config = ua.load_config(VI_B, list(overrides))
+    return config, plan, build_plant(config)
+
+
+def test_every_perturbation_off_is_the_ideal_sampled_loop_to_the_last_bit():
+    """The loop of paper section VI written out: y_k = x_k + noise_k, u_k = controller(y_k), x_{k+1} = f(x_k, u_k)
+    with the plant's own RK4 map; the run's states, measurements and inputs are these, bit for bit."""
+    config, plan, plant = _plant("perturbations.noise.position=0.1", "perturbations.noise.velocity=0.5")
+    x0 = initial_state(config, plan)
+    run = ua.simulate(plan, make_controller("no", config, plan), plant, x0)
+    controller = make_controller("no", config, plan)
+    x = x0
+    for k in range(plan.timing.n_samples):
+        y = x + plant.noise[k]
+        np.testing.assert_array_equal(run.y[k], y)
+        u = plant.limits.saturate(np.asarray(controller.step(k, y), dtype=float))
+        np.testing.assert_array_equal(run.u[k], u)
+        x = plant.model.step(x, u)
+        np.testing.assert_array_equal(run.x[k + 1], x)
+
+
+def test_a_quantised_measurement_is_a_whole_multiple_of_the_encoders_step():
+    config, plan, plant = _plant("perturbations.encoder.counts_per_rev=[1000, 360]")
+    run = ua.simulate(plan, make_controller("el", config, plan), plant, initial_state(config, plan))
+    assert not run.diverged
+    steps = 2 * np.pi / np.array([1000.0, 360.0])
+    counts = run.y[:, :2] / steps
+    np.testing.assert_allclose(counts, np.round(counts), atol=1e-9)
+    assert np.max(np.abs(run.y[:, :2] - run.x[:, :2])) <= steps.max() / 2 + 1e-12
+    assert np.any(run.y[:, :2] != run.x[:, :2])
+
+
+def _fine_run(plant: ua.Plant, plan: ua.MotionPlan, x0: np.ndarray):
+    """The plant's run under the feedforward (its inputs do not depend on what is measured)."""
+    run = plant.start(x0, plan.timing.n_samples)
+    ys = []
+    for k in range(plan.timing.n_samples):
+        ys.append(run.measure(k))
+        run.advance(k, plan.u_samples[k])
+    return run, np.array(ys)
+
+
+def test_a_measurement_delay_shifts_the_view_by_it_exactly_on_the_plants_grid():
+    """Delayed by 5 grid cells, the view at sample k is the plant's state 5 of its RK4 steps before t_k: the
+    state at sample k - 1 integrated over the sample's first cells; the plant's motion is not changed."""
+    config, plan, plant = _plant()
+    h, cells = plant.model.h, plant.model.substeps
+    x0 = initial_state(config, plan)
+    run, ys = _fine_run(replace(plant, sensing=Sensing(delay=5 * h)), plan, x0)
+    ideal, _ = _fine_run(plant, plan, x0)
+    samples = slice(None, None, cells)
+    np.testing.assert_array_equal(run.X[samples], ideal.X[samples])
+    cell = ua.DiscreteModel(plant.model.robot, h, 1)
+    for k in range(1, len(ys)):
+        x = ideal.X[(k - 1) * cells]
+        for _ in range(cells - 5):
+            x = cell.step(x, plan.u_samples[k - 1])
+        np.testing.assert_array_equal(ys[k], x)
+    np.testing.assert_array_equal(ys[0], x0)  # before the start: the arm at rest where it starts
+
+
+def test_an_input_delay_applies_each_input_that_long_later():
+    config, plan, plant = _plant()
+    cells, h = plant.model.substeps, plant.model.h
+    x0 = initial_state(config, plan)
+    late = replace(plant, actuation=Actuation(delay=3 * h))
+    run, _ = _fine_run(late, plan, x0)
+    u = plan.u_samples[:, 0]
+    applied = np.concatenate([np.zeros(3), np.repeat(u, cells)[:-3]])  # per cell, 3 cells late
+    x = x0
+    for j, a in enumerate(applied[:4 * cells]):
+        x = ua.DiscreteModel(plant.model.robot, h, 1).step(x, a)
+        np.testing.assert_array_equal(run.X[j + 1], x)
+
+
+def test_the_filtered_velocity_estimate_is_the_first_order_filters_step_response():
+    """Positions that start moving at a constant speed at sample 3: the differences are that speed from sample
+    4 on, and the filter's output rises as 1 - (1 - alpha)^j."""
+    config, plan, plant = _plant()
+    T_S, cells = plant.model.dt, plant.model.substeps
+    cutoff = 2.0
+    run = replace(plant, sensing=Sensing(velocity="filtered", cutoff=cutoff)).start(np.zeros(4), 20)
+    speed = np.array([0.5, -0.2])
+    for k in range(21):
+        run.X[k * cells, :2] = speed * max(k - 3, 0) * T_S
+        run.X[k * cells, 2:] = 0.0
+    v = np.array([run.measure(k)[2:] for k in range(21)])
+    alpha = low_pass_factor(cutoff, T_S)
+    j = np.arange(21) - 3
+    expected = np.where(j[:, None] > 0, speed * (1 - (1 - alpha) ** np.maximum(j, 0))[:, None], 0.0)
+    np.testing.assert_allclose(v, expected, rtol=1e-12, atol=1e-15)
+    tau = 1 / (2 * np.pi * cutoff)
+    assert alpha == pytest.approx(1 - np.exp(-T_S / tau))
+
+
+def test_the_motors_lag_answers_a_step_as_a_first_order_system():
+    """A command step from 0 to 1: each grid cell applies the mean of 1 - exp(-t / tau) over it; the motor's
+    gain scales it."""
+    config, plan, plant = _plant()
+    h, cells, tau, gain = plant.model.h, plant.model.substeps, 0.01, 0.8
+    run = replace(plant, actuation=Actuation(time_constant=tau, gain=gain)).start(np.zeros(4), 4)
+    run.commands[:] = 1.0
+    applied = np.concatenate([run._applied(k)[:, 0] for k in range(4)])
+    t = np.arange(4 * cells) * h
+    mean = 1 - tau / h * (np.exp(-t / tau) - np.exp(-(t + h) / tau))
+    np.testing.assert_allclose(applied, gain * mean, rtol=1e-12)
+
+
+def test_torque_noise_is_drawn_per_sample_and_reproducible():
+    config, plan, plant = _plant("perturbations.torque_noise=0.3", "perturbations.seed=4")
+    again = build_plant(config)
+    np.testing.assert_array_equal(plant.actuation.noise, again.actuation.noise)
+    assert plant.actuation.noise.shape == (plan.timing.n_samples, 1)
+    assert 0.2 < np.std(plant.actuation.noise) < 0.4
+    run = plant.start(initial_state(config, plan), plan.timing.n_samples)
+    run.commands[0] = 1.0
+    np.testing.assert_array_equal(run._applied(0)[:, 0], 1.0 + plant.actuation.noise[0, 0])
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ("perturbations.encoder.counts_per_rev=0", "perturbations.encoder.counts_per_rev"),
+    ("perturbations.encoder.counts_per_rev=[100, 200, 300]", "has 3 values, the robot has 2 joints"),
+    ("perturbations.velocity.estimate=filtered", "perturbations.velocity.cutoff: needed"),
+    ("perturbations.velocity.cutoff=20", "not below the Nyquist frequency 15.625 Hz"),
+    ("perturbations.delay.measurement=-0.01", "perturbations.delay.measurement"),
+    ("perturbations.delay.input=3", "perturbations.delay.input: 3 s is not shorter than the motion"),
+    ("perturbations.motor.gain=0", "perturbations.motor.gain"),
+    ("perturbations.torque_noise=[0.1, 0.2]", "has 2 values, the robot has 1 active joints"),
+])
+def test_impossible_lab_perturbations_are_one_line_naming_the_key(override, message):
+    with pytest.raises(ConfigError) as exc:
+        ua.load_config(VI_B, [override])
+    assert message in str(exc.value) and "\n" not in str(exc.value)

@@ -1,0 +1,203 @@
+"""Sensing and actuation as in a lab: encoders, velocity estimation, measurement and input delays, motor lag,
+motor gain and torque noise, on the plant's own integration grid.
+
+The plant integrates on a grid of ``h = T_S / substeps`` (its RK4 step). A run (:class:`PlantRun`) keeps the
+plant's state at every grid point, so that a measurement delay need not be a whole number of controller
+samples, and holds the applied input constant per grid cell, so that an input delay and the motor's lag act
+within a sample. With every perturbation off the run is the ideal sampled loop of paper section VI, to the
+last bit: the grid cells of a sample are the RK4 steps of one plant step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from .discretization import DiscreteModel
+
+if TYPE_CHECKING:
+    from .plant import Plant
+
+Array = NDArray[np.float64]
+
+VelocityEstimate = Literal["exact", "difference", "filtered"]
+
+
+@dataclass(frozen=True)
+class Sensing:
+    """How the controller measures the plant.
+
+    Attributes
+    ----------
+    position_step : ndarray, shape (n,), or None
+        The encoders' quantum [rad; m for a cart]: ``2 pi / counts per revolution``; a measured position is
+        the nearest whole multiple of it. None: positions as they are.
+    velocity : {"exact", "difference", "filtered"}
+        ``exact``: the plant's velocity; ``difference``: the backward difference of the measured positions over
+        ``T_S``; ``filtered``: that difference through a first-order low-pass of ``cutoff``.
+    cutoff : float
+        The low-pass's cutoff frequency [Hz] (``filtered``).
+    delay : float
+        The controller sees the measurement of this long ago [s], rounded to the plant's grid.
+    """
+
+    position_step: Array | None = None
+    velocity: VelocityEstimate = "exact"
+    cutoff: float = np.inf
+    delay: float = 0.0
+
+
+@dataclass(frozen=True)
+class Actuation:
+    """How the actuators apply the controller's input.
+
+    Attributes
+    ----------
+    delay : float
+        The plant applies an input this long after it was computed [s], rounded to the plant's grid; before the
+        first input arrives it applies none.
+    time_constant : float
+        The applied input follows the command through a first-order lag of this time constant [s] (0: at once),
+        starting from none; each grid cell applies the lag's exact mean output over it.
+    gain : float
+        The motors' responsiveness: the applied input is ``gain`` times the command.
+    noise : ndarray, shape (N, n_u), or None
+        Added to the applied input, one value per controller sample [input units]; None: none.
+    """
+
+    delay: float = 0.0
+    time_constant: float = 0.0
+    gain: float = 1.0
+    noise: Array | None = None
+
+    @property
+    def ideal(self) -> bool:
+        """Whether the actuators apply each command at once and as it is."""
+        return self.delay == 0.0 and self.time_constant == 0.0 and self.gain == 1.0 and self.noise is None
+
+
+def grid_cells(duration: float, h: float) -> int:
+    """``duration`` in whole cells of the plant's grid ``h`` (the nearest)."""
+    return int(round(duration / h))
+
+
+def quantize(q: Array, step: Array) -> Array:
+    """``q`` to the nearest whole multiple of ``step``, per joint.
+
+    Parameters
+    ----------
+    q : ndarray, shape (n,)
+        Positions [rad; m].
+    step : ndarray, shape (n,)
+        Quanta [rad; m].
+
+    Returns
+    -------
+    ndarray, shape (n,)
+    """
+    return step * np.round(q / step)
+
+
+def low_pass_factor(cutoff: float, T_S: float) -> float:
+    """``alpha`` of the discrete first-order low-pass ``v_k = v_{k-1} + alpha (w_k - v_{k-1})`` at sample time
+    ``T_S``: ``1 - exp(-2 pi f_c T_S)``, the exact discretisation of ``tau v' = w - v`` with
+    ``tau = 1 / (2 pi f_c)`` for an input held over each sample."""
+    return 1.0 - float(np.exp(-2.0 * np.pi * cutoff * T_S))
+
+
+class PlantRun:
+    """The plant over one run: its state on the grid, the commands received, the motor's state and what the
+    controller has measured.
+
+    Parameters
+    ----------
+    plant : Plant
+        The plant.
+    x0 : ndarray, shape (2n,)
+        Its initial state.
+    n_samples : int
+        Controller samples of the run ``N``.
+    """
+
+    def __init__(self, plant: Plant, x0: Array, n_samples: int) -> None:
+        model = plant.model
+        self.plant = plant
+        self.cells = model.substeps
+        self.T_S = model.dt
+        self.fine = DiscreteModel(model.robot, model.h, 1)  # one RK4 step of h per grid cell
+        self.n, self.n_u = model.nx // 2, model.n_u
+        self.X = np.full((n_samples * self.cells + 1, model.nx), np.nan)
+        self.X[0] = x0
+        self.commands = np.zeros((n_samples, self.n_u))
+        self.applied = np.zeros(self.n_u)  # the motor's output at the end of the last cell
+        self.measured_q: Array | None = None
+        self.velocity = np.zeros(self.n)
+        self.measurement_cells = grid_cells(plant.sensing.delay, model.h)
+        self.input_cells = grid_cells(plant.actuation.delay, model.h)
+        #: Whether the plant applies each command at once and as it is, and no view is delayed: then a
+        #: sample is one step of the plant's map (the same RK4 steps as its grid cells).
+        self.ideal = plant.actuation.ideal and self.measurement_cells == 0
+
+    def measure(self, k: int) -> Array:
+        """What the controller measures at sample ``k``: the state ``sensing.delay`` ago, with the measurement
+        noise of sample ``k``, the positions quantised, the velocities estimated.
+
+        Returns
+        -------
+        ndarray, shape (2n,)
+        """
+        s, n = self.plant.sensing, self.n
+        y = self.X[max(k * self.cells - self.measurement_cells, 0)] + self.plant.noise[k]
+        if s.position_step is not None:
+            y[:n] = quantize(y[:n], s.position_step)
+        if s.velocity != "exact":
+            difference = np.zeros(n) if self.measured_q is None else (y[:n] - self.measured_q) / self.T_S
+            if s.velocity == "filtered":
+                difference = self.velocity + low_pass_factor(s.cutoff, self.T_S) * (difference - self.velocity)
+            self.measured_q, self.velocity = y[:n].copy(), difference
+            y[n:] = difference + self.plant.noise[k, n:]
+        return y
+
+    def advance(self, k: int, u: Array) -> Array:
+        """Receive the command ``u`` of sample ``k`` and integrate the plant to sample ``k + 1``.
+
+        Parameters
+        ----------
+        k : int
+            Sample.
+        u : ndarray, shape (n_u,)
+            The command (after the plant's saturation of it, :meth:`Plant.saturate`).
+
+        Returns
+        -------
+        ndarray, shape (2n,)
+            The plant's state at sample ``k + 1``.
+        """
+        self.commands[k] = u
+        start, end = k * self.cells, (k + 1) * self.cells
+        if self.ideal:  # the input held over the sample, and no delayed view needs the grid between samples
+            self.X[end] = self.plant.model.step(self.X[start], u)
+        else:
+            self.X[start:end + 1] = self.fine.trajectory(self.X[start], self._applied(k))
+        return self.X[end]
+
+    def _applied(self, k: int) -> Array:
+        """The input the actuators apply in each grid cell of sample ``k``, (cells, n_u)."""
+        a = self.plant.actuation
+        cells = k * self.cells + np.arange(self.cells) - self.input_cells  # when each cell's command was sent
+        sent = np.where((cells >= 0)[:, None], self.commands[np.maximum(cells, 0) // self.cells], 0.0)
+        target = a.gain * sent
+        if a.time_constant > 0.0:
+            keep = float(np.exp(-self.fine.h / a.time_constant))
+            mean = a.time_constant / self.fine.h * (1.0 - keep)  # of exp(-t / tau) over a cell
+            out = np.empty_like(target)
+            for j, goal in enumerate(target):  # the lag's exact response, its command held over the cell
+                out[j] = goal + mean * (self.applied - goal)  # the cell's mean output: the impulse it applies
+                self.applied = goal + keep * (self.applied - goal)
+            target = out
+        if a.noise is not None:
+            target = target + a.noise[k]
+        return self.plant.saturate(target)
