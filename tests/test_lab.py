@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import underact_cli as ua
-from underact_cli.core.lab import Actuation, Sensing, low_pass_factor
+from underact_cli.core.lab import Actuation, Pulse, Sensing, low_pass_factor, pulse_forces, random_pulses
 from underact_cli.errors import ConfigError
 from underact_cli.experiment import build_plant, initial_state, make_controller
 
@@ -148,8 +148,59 @@ def test_torque_noise_is_drawn_per_sample_and_reproducible():
     ("perturbations.delay.input=3", "perturbations.delay.input: 3 s is not shorter than the motion"),
     ("perturbations.motor.gain=0", "perturbations.motor.gain"),
     ("perturbations.torque_noise=[0.1, 0.2]", "has 2 values, the robot has 1 active joints"),
+    ("perturbations.pushes.width=[0.05, 0.01]", "perturbations.pushes.width: the range's first value"),
+    ("perturbations.pushes.width=[0.1, 3]", "perturbations.pushes.width: 3 s is not shorter than the motion"),
+    ("perturbations.pushes.count=40", "perturbations.pushes.count: 40 pushes of up to 0.05 s"),
+    ("perturbations.pushes.pulses=[{joint: 3, start: 0, width: 0.1, amplitude: 1}]",
+     "perturbations.pushes.pulses.0.joint: 3, the robot has 2 joints"),
+    ("perturbations.pushes.pulses=[{joint: 2, start: 2.3, width: 0.1, amplitude: 1}]",
+     "perturbations.pushes.pulses.0: ends at 2.4 s"),
 ])
 def test_impossible_lab_perturbations_are_one_line_naming_the_key(override, message):
     with pytest.raises(ConfigError) as exc:
         ua.load_config(VI_B, [override])
     assert message in str(exc.value) and "\n" not in str(exc.value)
+
+
+def test_a_pulses_forces_on_the_grid_give_its_impulse_to_its_joint_alone():
+    h = 0.002
+    pulses = [Pulse(1, 0.0131, 0.0277, 2.5), Pulse(0, 0.05, 0.004, -1.0)]
+    forces = pulse_forces(pulses, 3, 100, h)
+    np.testing.assert_allclose(forces.sum(axis=0) * h, [-0.004, 2.5 * 0.0277, 0.0], rtol=1e-12)
+    on = np.flatnonzero(forces[:, 1])
+    assert h * on[0] <= 0.0131 < h * (on[0] + 1) and h * on[-1] < 0.0131 + 0.0277 <= h * (on[-1] + 1)
+
+
+def test_a_push_on_a_passive_joint_moves_the_plant_by_its_impulse():
+    """A free horizontal arm at rest (no friction, no input), pushed on its passive joint by a short pulse of
+    impulse J: its generalised momentum M(q) q' jumps by (0, J) (to the pulse's width, during which the arm
+    hardly moves)."""
+    arm = ua.PlanarArm((ua.Link(0.4, 2.0, 0.2, 0.03, active=True), ua.Link(0.35, 1.0, 0.17, 0.01, active=False)))
+    T_S, cells, N = 0.01, 10, 6
+    impulse = 0.02 * 1e-3
+    forces = pulse_forces([Pulse(1, 0.01, 1e-3, 0.02)], 2, N * cells, T_S / cells)
+    plant = ua.Plant(ua.DiscreteModel(arm, T_S, cells), np.zeros((N + 1, 4)), actuation=Actuation(pushes=forces))
+    x0 = np.array([0.3, 0.5, 0.0, 0.0])
+    run = plant.start(x0, N)
+    for k in range(N):
+        x = run.advance(k, np.zeros(1))
+    momentum = arm.mass_matrix(x[:2]) @ x[2:]
+    np.testing.assert_allclose(momentum, [0.0, impulse], atol=1e-3 * impulse)
+    unpushed = ua.Plant(ua.DiscreteModel(arm, T_S, cells), np.zeros((N + 1, 4))).start(x0, N)
+    for k in range(N):
+        still = unpushed.advance(k, np.zeros(1))
+    np.testing.assert_array_equal(still, x0)
+
+
+def test_random_pushes_are_reproducible_and_kept_apart():
+    config, plan, plant = _plant("perturbations.pushes.count=[3, 2]", "perturbations.pushes.spacing=0.2",
+                                 "perturbations.pushes.seed=5")
+    again = build_plant(config)
+    np.testing.assert_array_equal(plant.actuation.pushes, again.actuation.pushes)
+    rng = np.random.default_rng(5)
+    pulses = random_pulses([3, 2], (0.02, 0.05), (0.5, 1.0), 0.2, plan.timing.duration, rng)
+    assert [p.joint for p in pulses] == [0, 0, 0, 1, 1]
+    for joint in (0, 1):
+        mine = [p for p in pulses if p.joint == joint]
+        assert all(b.start - (a.start + a.width) >= 0.2 for a, b in zip(mine, mine[1:]))
+        assert all(0.5 <= abs(p.amplitude) <= 1.0 and p.start + p.width <= plan.timing.duration for p in mine)

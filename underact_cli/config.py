@@ -24,6 +24,7 @@ import yaml
 from pydantic import (
     Field,
     NonNegativeFloat,
+    NonNegativeInt,
     PositiveFloat,
     PositiveInt,
     ValidationError,
@@ -174,6 +175,29 @@ class MotorConfig(Strict):
     gain: PositiveFloat = Field(1.0, description="responsiveness: the applied input is gain x the command")
 
 
+class PulseConfig(Strict):
+    """One push of the plant."""
+
+    joint: PositiveInt = Field(description="the joint pushed, 1 = the first (a passive one too)")
+    start: NonNegativeFloat = Field(description="[s]")
+    width: PositiveFloat = Field(description="how long it lasts [s]")
+    amplitude: float = Field(description="the generalised force [N m; N for a cart]")
+
+
+class PushesConfig(Strict):
+    """Pushes of the plant: random pulses of generalised force on the joints, and given ones."""
+
+    count: NonNegativeInt | list[NonNegativeInt] = Field(0, description="random pushes per joint, one value for "
+                                                                        "every joint or one per joint")
+    width: tuple[PositiveFloat, PositiveFloat] = Field((0.02, 0.05), description="range of a random push's "
+                                                                                 "width [s]")
+    amplitude: tuple[NonNegativeFloat, NonNegativeFloat] = Field(
+        (0.5, 1.0), description="range of a random push's magnitude [N m; N], its sign random")
+    spacing: NonNegativeFloat = Field(0.1, description="least time between two random pushes of a joint [s]")
+    seed: int = Field(0, ge=0, description="seed of the random pushes")
+    pulses: list[PulseConfig] = Field(default_factory=list, description="given pushes, besides the random ones")
+
+
 class PerturbationsConfig(Strict):
     """Initial errors, plant mismatch, sensing (noise, encoders, velocity estimate, delay), actuation (delay,
     motor lag and gain, torque noise) and input limits."""
@@ -188,6 +212,7 @@ class PerturbationsConfig(Strict):
     velocity: VelocityConfig = VelocityConfig()
     delay: DelayConfig = DelayConfig()
     motor: MotorConfig = MotorConfig()
+    pushes: PushesConfig = PushesConfig()
     torque_noise: NonNegativeFloat | list[NonNegativeFloat] = Field(
         0.0, description="standard deviation of the noise on the applied input, one value or one per active joint, "
                          "drawn per controller sample [input units]")
@@ -301,6 +326,28 @@ class ExperimentConfig(Strict):
         for key, (value, count, what) in per.items():
             if isinstance(value, list) and len(value) != count:
                 raise ValueError(f"{key}: has {len(value)} values, the robot has {count} {what}")
+        pushes = p.pushes
+        if isinstance(pushes.count, list) and len(pushes.count) != self.robot.n:
+            raise ValueError(f"perturbations.pushes.count: has {len(pushes.count)} values, the robot has "
+                             f"{self.robot.n} joints")
+        for key, (low, high) in (("width", pushes.width), ("amplitude", pushes.amplitude)):
+            if low > high:
+                raise ValueError(f"perturbations.pushes.{key}: the range's first value {low:g} exceeds its "
+                                 f"second {high:g}")
+        most = max(pushes.count) if isinstance(pushes.count, list) else pushes.count
+        if most and most * pushes.width[1] + (most - 1) * pushes.spacing >= timing.duration:
+            raise ValueError(f"perturbations.pushes.count: {most} pushes of up to {pushes.width[1]:g} s, "
+                             f"{pushes.spacing:g} s apart, do not fit into the motion (m T = {timing.duration:g} s)")
+        if pushes.width[1] >= timing.duration:
+            raise ValueError(f"perturbations.pushes.width: {pushes.width[1]:g} s is not shorter than the motion "
+                             f"(m T = {timing.duration:g} s)")
+        for i, pulse in enumerate(pushes.pulses):
+            if pulse.joint > self.robot.n:
+                raise ValueError(f"perturbations.pushes.pulses.{i}.joint: {pulse.joint}, the robot has "
+                                 f"{self.robot.n} joints")
+            if pulse.start + pulse.width > timing.duration:
+                raise ValueError(f"perturbations.pushes.pulses.{i}: ends at {pulse.start + pulse.width:g} s, after "
+                                 f"the motion (m T = {timing.duration:g} s)")
         nyquist = 1.0 / (2.0 * timing.T_S)
         if p.velocity.estimate == "filtered" and p.velocity.cutoff is None:
             raise ValueError("perturbations.velocity.cutoff: needed with estimate: filtered")

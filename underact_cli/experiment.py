@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from .config import ExperimentConfig
 from .core.controllers import Controller
 from .core.discretization import DiscreteModel
-from .core.lab import Actuation, Sensing
+from .core.lab import Actuation, Pulse, Sensing, pulse_forces, random_pulses
 from .core.limits import InputLimits
 from .core.motion_plan import MotionPlan
 from .core.planning import FeedforwardPlan, PlanningProgress, plan_feedforward
@@ -200,7 +200,21 @@ def build_actuation(config: ExperimentConfig) -> Actuation:
     noise = None
     if np.any(sigma > 0):
         noise = np.random.default_rng([p.seed, 1]).standard_normal((timing.n_samples, n_u)) * sigma
-    return Actuation(p.delay.input, p.motor.time_constant, p.motor.gain, noise)
+    return Actuation(p.delay.input, p.motor.time_constant, p.motor.gain, noise, _pushes(config))
+
+
+def _pushes(config: ExperimentConfig) -> Array | None:
+    """The pushes' forces on the plant's grid (:func:`~underact_cli.core.lab.pulse_forces`); None without any."""
+    p, timing, n = config.perturbations.pushes, config.build_timing(), config.robot.n
+    counts = list(np.broadcast_to(np.asarray(p.count), (n,)))
+    pulses = [Pulse(q.joint - 1, q.start, q.width, q.amplitude) for q in p.pulses]
+    if any(counts):
+        pulses += random_pulses([int(c) for c in counts], p.width, p.amplitude, p.spacing, timing.duration,
+                                np.random.default_rng(p.seed))
+    if not pulses:
+        return None
+    substeps = config.perturbations.plant.substeps
+    return pulse_forces(pulses, n, timing.n_samples * substeps, timing.T_S / substeps)
 
 
 def initial_state(config: ExperimentConfig, motion_plan: MotionPlan) -> Array:

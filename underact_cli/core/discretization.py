@@ -113,11 +113,15 @@ class DiscreteModel:
         Sample time [s] of one step of ``f``.
     substeps : int
         RK4 steps per sample; the integration step is ``dt / substeps``.
+    passive_forces : bool
+        The inputs are the robot's, then a generalised force on each passive joint [N m; N] (a plant pushed
+        by hand); such a model integrates only (:meth:`trajectory`, :meth:`step`).
     """
 
     robot: Robot
     dt: float
     substeps: int = 4
+    passive_forces: bool = False
     _kernel_args: ModelArguments = field(init=False, repr=False, compare=False)
     _sizes: tuple[int, int] = field(init=False, repr=False, compare=False)  # (nx, n_u), read per call
 
@@ -132,10 +136,12 @@ class DiscreteModel:
         known = np.zeros(0, dtype=np.int64) if torque else active
         inp = -np.ones(r.n, dtype=np.int64)
         inp[active] = np.arange(active.size)
+        if self.passive_forces:  # the inputs after the active joints' are forces on the passive joints
+            inp[passive] = active.size + np.arange(passive.size)
         mode = kernels.TORQUE if torque else kernels.ACCELERATION
         args = ModelArguments(r.kind, mode, r.kernel_params(), free, known, inp, r.n)
         object.__setattr__(self, "_kernel_args", args)
-        object.__setattr__(self, "_sizes", (2 * r.n, int(active.size)))
+        object.__setattr__(self, "_sizes", (2 * r.n, int(active.size + (passive.size if self.passive_forces else 0))))
 
     @property
     def model_arguments(self) -> ModelArguments:
@@ -227,6 +233,8 @@ class DiscreteModel:
         return self.rollout(x, np.atleast_1d(np.asarray(u, float))[None, :], jacobians=False)[0]
 
     def _run(self, x0: Array, u: Array, block_len: int, jacobians: bool) -> tuple[Array, Array]:
+        if jacobians and self.passive_forces:
+            raise ValueError("a model with forces on its passive joints integrates only (no Jacobians)")
         u = self._inputs(u)
         x0 = np.ascontiguousarray(x0, dtype=np.float64)
         if x0.shape != (self.nx,):

@@ -137,7 +137,7 @@ def forward_dynamics(kind, mode, params, free, known, inp, n, x, u, with_jac, ma
         s = -vec[BIAS, i]
         for c in range(nk):
             s -= mats[MASS, i, known[c]] * u[c]
-        if mode == TORQUE and inp[i] >= 0:
+        if inp[i] >= 0:  # its torque (torque mode), or a force on a passive joint (a plant's pushes)
             s += u[inp[i]]
         rhs[r, 0] = s
         for c in range(nf):

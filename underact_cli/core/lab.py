@@ -66,17 +66,108 @@ class Actuation:
         The motors' responsiveness: the applied input is ``gain`` times the command.
     noise : ndarray, shape (N, n_u), or None
         Added to the applied input, one value per controller sample [input units]; None: none.
+    pushes : ndarray, shape (N substeps, n), or None
+        Generalised forces on the joints [N m; N], the mean over each grid cell (:func:`pulse_forces`), passive
+        joints included; added to an active joint's torque in torque mode (in acceleration mode its servo takes
+        them). None: none.
     """
 
     delay: float = 0.0
     time_constant: float = 0.0
     gain: float = 1.0
     noise: Array | None = None
+    pushes: Array | None = None
 
     @property
     def ideal(self) -> bool:
-        """Whether the actuators apply each command at once and as it is."""
-        return self.delay == 0.0 and self.time_constant == 0.0 and self.gain == 1.0 and self.noise is None
+        """Whether the actuators apply each command at once and as it is, and nothing pushes the plant."""
+        return (self.delay == 0.0 and self.time_constant == 0.0 and self.gain == 1.0 and self.noise is None
+                and self.pushes is None)
+
+
+@dataclass(frozen=True)
+class Pulse:
+    """A push: a constant generalised force on one joint for a while.
+
+    Attributes
+    ----------
+    joint : int
+        The joint (0-based).
+    start, width : float
+        When it starts and how long it lasts [s].
+    amplitude : float
+        The force [N m; N for a cart].
+    """
+
+    joint: int
+    start: float
+    width: float
+    amplitude: float
+
+
+def random_pulses(counts: list[int], widths: tuple[float, float], amplitudes: tuple[float, float],
+                  spacing: float, duration: float, rng: np.random.Generator) -> list[Pulse]:
+    """Random pushes: per joint its count, each of a width and a magnitude drawn uniformly from their ranges,
+    with a random sign, starting uniformly within the run and at least ``spacing`` apart from the joint's
+    others (drawn again until they are).
+
+    Parameters
+    ----------
+    counts : list of int, length n
+        Pushes per joint.
+    widths, amplitudes : (float, float)
+        Ranges of the width [s] and of the magnitude [N m; N].
+    spacing : float
+        Least time between the end of one push of a joint and the start of its next [s].
+    duration : float
+        The run's length [s]; every push ends within it.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    list of Pulse
+    """
+    pulses = []
+    for joint, count in enumerate(counts):
+        for _ in range(1000):
+            width = rng.uniform(*widths, size=count)
+            start = rng.uniform(0.0, duration - width)
+            order = np.argsort(start)
+            start, width = start[order], width[order]
+            if count < 2 or np.all(start[1:] - (start[:-1] + width[:-1]) >= spacing):
+                break
+        else:
+            raise ValueError(f"{count} pushes of joint {joint + 1} do not fit into {duration:g} s "
+                             f"{spacing:g} s apart")
+        magnitude = rng.uniform(*amplitudes, size=count) * rng.choice([-1.0, 1.0], size=count)
+        pulses += [Pulse(joint, float(s), float(w), float(a)) for s, w, a in zip(start, width, magnitude)]
+    return pulses
+
+
+def pulse_forces(pulses: list[Pulse], n: int, cells: int, h: float) -> Array:
+    """The pulses' mean force over each cell ``[j h, (j + 1) h)`` of the plant's grid: the force held over a cell
+    gives each pulse its impulse ``amplitude x width`` exactly.
+
+    Parameters
+    ----------
+    pulses : list of Pulse
+    n : int
+        Joints.
+    cells : int
+        Grid cells of the run.
+    h : float
+        The grid's step [s].
+
+    Returns
+    -------
+    ndarray, shape (cells, n)
+    """
+    edges = np.arange(cells + 1) * h
+    forces = np.zeros((cells, n))
+    for p in pulses:
+        overlap = np.clip(np.minimum(edges[1:], p.start + p.width) - np.maximum(edges[:-1], p.start), 0.0, None)
+        forces[:, p.joint] += p.amplitude * overlap / h
+    return forces
 
 
 def grid_cells(duration: float, h: float) -> int:
@@ -127,7 +218,8 @@ class PlantRun:
         self.plant = plant
         self.cells = model.substeps
         self.T_S = model.dt
-        self.fine = DiscreteModel(model.robot, model.h, 1)  # one RK4 step of h per grid cell
+        self.pushed = plant.actuation.pushes is not None
+        self.fine = DiscreteModel(model.robot, model.h, 1, self.pushed)  # one RK4 step of h per grid cell
         self.n, self.n_u = model.nx // 2, model.n_u
         self.X = np.full((n_samples * self.cells + 1, model.nx), np.nan)
         self.X[0] = x0
@@ -200,4 +292,11 @@ class PlantRun:
             target = out
         if a.noise is not None:
             target = target + a.noise[k]
-        return self.plant.saturate(target)
+        target = self.plant.saturate(target)
+        if not self.pushed:
+            return target
+        robot, forces = self.fine.robot, a.pushes[k * self.cells:(k + 1) * self.cells]
+        if robot.input_mode == "torque":
+            target = target + forces[:, robot.active]
+        passive = np.setdiff1d(np.arange(self.n), robot.active)
+        return np.hstack([target, forces[:, passive]])
