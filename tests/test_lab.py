@@ -122,7 +122,7 @@ def test_the_motors_lag_answers_a_step_as_a_first_order_system():
     h, cells, tau, gain = plant.model.h, plant.model.substeps, 0.01, 0.8
     run = replace(plant, actuation=Actuation(time_constant=tau, gain=gain)).start(np.zeros(4), 4)
     run.commands[:] = 1.0
-    applied = np.concatenate([run._applied(k)[:, 0] for k in range(4)])
+    applied = np.concatenate([run._applied(k)[:, 0].copy() for k in range(4)])
     t = np.arange(4 * cells) * h
     mean = 1 - tau / h * (np.exp(-t / tau) - np.exp(-(t + h) / tau))
     np.testing.assert_allclose(applied, gain * mean, rtol=1e-12)

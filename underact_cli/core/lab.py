@@ -232,6 +232,14 @@ class PlantRun:
         #: Whether the plant applies each command at once and as it is, and no view is delayed: then a
         #: sample is one step of the plant's map (the same RK4 steps as its grid cells).
         self.ideal = plant.actuation.ideal and self.measurement_cells == 0
+        self._active = model.robot.active
+        self._passive = np.setdiff1d(np.arange(self.n), self._active)
+        self._lower, self._upper = plant.limits.bounds(self.n_u)
+        self._buffer = np.zeros((self.cells, self.fine.n_u))
+        tau = plant.actuation.time_constant
+        keep = float(np.exp(-model.h / tau)) if tau > 0.0 else 0.0
+        self._lag_ends = keep ** np.arange(self.cells + 1)  # the lag's memory after j cells
+        self._lag_means = (tau / model.h * (1.0 - keep) if tau > 0.0 else 0.0) * self._lag_ends[:-1]  # in cell j
 
     def measure(self, k: int) -> Array:
         """What the controller measures at sample ``k``: the state ``sensing.delay`` ago, with the measurement
@@ -277,26 +285,27 @@ class PlantRun:
         return self.X[end]
 
     def _applied(self, k: int) -> Array:
-        """The input the actuators apply in each grid cell of sample ``k``, (cells, n_u)."""
-        a = self.plant.actuation
-        cells = k * self.cells + np.arange(self.cells) - self.input_cells  # when each cell's command was sent
-        sent = np.where((cells >= 0)[:, None], self.commands[np.maximum(cells, 0) // self.cells], 0.0)
-        target = a.gain * sent
-        if a.time_constant > 0.0:
-            keep = float(np.exp(-self.fine.h / a.time_constant))
-            mean = a.time_constant / self.fine.h * (1.0 - keep)  # of exp(-t / tau) over a cell
-            out = np.empty_like(target)
-            for j, goal in enumerate(target):  # the lag's exact response, its command held over the cell
-                out[j] = goal + mean * (self.applied - goal)  # the cell's mean output: the impulse it applies
-                self.applied = goal + keep * (self.applied - goal)
-            target = out
+        """The input the actuators apply in each grid cell of sample ``k``, (cells, n_u), and after it the forces
+        on the passive joints of a pushed plant."""
+        a, cells, n_u = self.plant.actuation, self.cells, self.n_u
+        out = self._buffer
+        whole, part = divmod(self.input_cells, cells)  # the delay in samples and cells
+        for first, last, sent in ((0, part, k - whole - 1), (part, cells, k - whole)):  # cells of one command
+            if first == last:
+                continue
+            goal = a.gain * self.commands[sent] if sent >= 0 else np.zeros(n_u)
+            if a.time_constant > 0.0:  # the lag's exact mean output over each cell: the impulse it applies
+                difference = self.applied - goal
+                out[first:last, :n_u] = goal + self._lag_means[:last - first, None] * difference
+                self.applied = goal + self._lag_ends[last - first] * difference
+            else:
+                out[first:last, :n_u] = goal
         if a.noise is not None:
-            target = target + a.noise[k]
-        target = self.plant.saturate(target)
-        if not self.pushed:
-            return target
-        robot, forces = self.fine.robot, a.pushes[k * self.cells:(k + 1) * self.cells]
-        if robot.input_mode == "torque":
-            target = target + forces[:, robot.active]
-        passive = np.setdiff1d(np.arange(self.n), robot.active)
-        return np.hstack([target, forces[:, passive]])
+            out[:, :n_u] += a.noise[k]
+        np.clip(out[:, :n_u], self._lower, self._upper, out=out[:, :n_u])
+        if self.pushed:
+            forces = a.pushes[k * cells:(k + 1) * cells]
+            if self.fine.robot.input_mode == "torque":
+                out[:, :n_u] += forces[:, self._active]
+            out[:, n_u:] = forces[:, self._passive]
+        return out

@@ -1,0 +1,60 @@
+"""Benchmark: the wall time per controller sample of a closed loop with every lab perturbation on against the
+same loop without.
+
+VI-A (3 links, 180 samples) and VI-B (2 links, 72 samples), EL and NO: each run once with the ideal plant and
+once with encoders, the filtered velocity estimate, measurement and input delays, motor lag and gain, torque
+noise and pushes, interleaved, the median of ROUNDS each. A perturbed run may diverge and stop early: the time
+is per sample run. The ratio is with over without.
+
+    python bench/bench_lab.py
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from datetime import date
+from pathlib import Path
+
+import numpy as np
+
+import underact_cli as ua
+from underact_cli.experiment import build_plant, initial_state, make_controller
+
+CONFIGS = Path(__file__).resolve().parents[1] / "configs"
+ROUNDS = 15
+#: Every lab perturbation.
+LAB = ["perturbations.encoder.counts_per_rev=16384", "perturbations.velocity.estimate=filtered",
+       "perturbations.velocity.cutoff=15", "perturbations.delay.measurement=0.002",
+       "perturbations.delay.input=0.002", "perturbations.motor.time_constant=0.002", "perturbations.motor.gain=0.98",
+       "perturbations.torque_noise=0.01", "perturbations.pushes.count=1", "perturbations.pushes.amplitude=[0.01, 0.02]"]
+
+
+def _seconds(config: ua.ExperimentConfig, plan: ua.MotionPlan, controller: str) -> float:
+    plant, x0 = build_plant(config), initial_state(config, plan)
+    start = time.perf_counter()
+    run = ua.simulate(plan, make_controller(controller, config, plan), plant, x0)
+    seconds = time.perf_counter() - start
+    return seconds / (run.diverged_at if run.diverged else plan.timing.n_samples)
+
+
+def main() -> None:
+    print(f"{date.today()}, {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"load {os.getloadavg()[0]:.2f}")
+    print(f"{'config':<18} {'controller':<10} {'ideal [us]':>10} {'lab [us]':>9} {'ratio':>6}  per sample")
+    for name in ("paper_vi_a_3link.yaml", "paper_vi_b_2link.yaml"):
+        ideal = ua.load_config(CONFIGS / name)
+        lab = ua.load_config(CONFIGS / name, LAB)
+        plan = ua.plan(ideal)
+        for controller in ("el", "no"):
+            times: dict[str, list[float]] = {"ideal": [], "lab": []}
+            for _ in range(ROUNDS):
+                for label, config in (("ideal", ideal), ("lab", lab)):
+                    times[label].append(_seconds(config, plan, controller))
+            a, b = (float(np.median(times[k])) for k in ("ideal", "lab"))
+            print(f"{ideal.name:<18} {controller:<10} {a * 1e6:>10.0f} {b * 1e6:>9.0f} {b / a:>6.3f}")
+
+
+if __name__ == "__main__":
+    main()
