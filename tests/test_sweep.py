@@ -437,3 +437,27 @@ def test_every_damaged_dataset_of_a_sweep_file_is_one_error_or_not_needed(tmp_pa
                 assert message.startswith(str(copy)) and "\n" not in message, message
                 named |= {name} if f"/{name}" in message else set()
     assert named >= {"points/done", "points/status", "points/values", "points/el/final_error", "points/no/diverged"}
+
+
+def test_a_robustness_sweep_steps_each_axis_alone_and_draws_success_and_error_per_axis(tmp_path):
+    """combine: each: the points are each axis's values in turn, the other keys at the base's; the figure has
+    a success and an error panel per axis, with each controller's stored outcomes over the axis's values."""
+    axes = [{"key": "perturbations.delay.measurement", "values": [0.0, 0.03]},
+            {"key": "perturbations.encoder.counts_per_rev", "values": [100000, 64, 8]}]
+    sweep = load_sweep(write_sweep(tmp_path, controllers=["el", "no"], axes=axes, combine="each"))
+    assert sweep.points == [{"perturbations.delay.measurement": 0.0}, {"perturbations.delay.measurement": 0.03},
+                            {"perturbations.encoder.counts_per_rev": 100000},
+                            {"perturbations.encoder.counts_per_rev": 64}, {"perturbations.encoder.counts_per_rev": 8}]
+    assert sweep.configs[3].perturbations.encoder.counts_per_rev == 64
+    assert sweep.configs[3].perturbations.delay.measurement == 0.0
+    out = tmp_path / "robust.h5"
+    run_sweep(sweep, out, workers=1)
+    data = read_sweep(out)
+    spec = next(s for s in sweep_figure_specs(data) if s.name == "robustness")
+    assert len(spec.axes) == 4
+    success, error = spec.axes[2], spec.axes[3]  # the encoder's, over its values in order
+    for s in success.series:
+        np.testing.assert_array_equal(s.x, [8, 64, 100000])
+        np.testing.assert_array_equal(s.y, data.controllers[s.label]["success"][[4, 3, 2]].astype(float))
+    assert {s.label for s in error.series} == {"el", "no"}
+    assert not data.controllers["no"]["success"][4]  # 8 counts per revolution: NO cannot track

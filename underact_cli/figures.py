@@ -370,7 +370,9 @@ def sweep_figure_specs(data: SweepData) -> list[FigureSpec]:
     box plots of the errors for Monte Carlo."""
     axes = data.sweep.get("axes") or []
     specs = []
-    if len(axes) == 2 and not data.sweep.get("random"):
+    if data.sweep.get("combine") == "each":
+        specs.append(_robustness(data))
+    elif len(axes) == 2 and not data.sweep.get("random"):
         specs.append(_roc_maps(data))
     elif len(axes) == 1 and not data.sweep.get("random"):
         specs.append(_error_over_value(data))
@@ -385,7 +387,12 @@ SYMBOLS = {"controllers.el.mu": "mu_EL", "controllers.no.mu": "mu_NO", "controll
            "controllers.no.iterations": "p (LM steps per sample)", "controllers.no.time_budget": "NO time budget [s]",
            "timing.T": "T [s]", "timing.m": "m", "timing.a": "a", "timing.m_S": "m_S",
            "timing.substeps": "RK4 substeps",
-           "perturbations.seed": "noise seed", "perturbations.input_limit": "input limit"}
+           "perturbations.seed": "noise seed", "perturbations.input_limit": "input limit",
+           "perturbations.encoder.counts_per_rev": "encoder counts per revolution",
+           "perturbations.velocity.cutoff": "velocity filter cutoff [Hz]",
+           "perturbations.delay.measurement": "measurement delay [s]", "perturbations.delay.input": "input delay [s]",
+           "perturbations.motor.time_constant": "motor time constant [s]", "perturbations.motor.gain": "motor gain",
+           "perturbations.torque_noise": "torque noise (sigma, input units)"}
 
 
 def axis_label(key: str, data: SweepData) -> str:
@@ -427,11 +434,12 @@ def _roc_maps(data: SweepData) -> FigureSpec:
     return FigureSpec("roc_map", f"{data.attrs.get('name')}: region of convergence", axes, ncols=2)
 
 
-def _log_x(data: SweepData) -> bool:
+def _log_x(data: SweepData, axis: int = 0) -> bool:
     """A logarithmic value axis for a ``logspace`` axis or positive values spanning two decades or more."""
-    x = data.values[:, 0]
-    spans_decades = bool(np.all(x > 0) and x.max() >= 100 * x.min())
-    return data.sweep["axes"][0].get("logspace") is not None or spans_decades
+    x = data.values[:, axis]
+    x = x[np.isfinite(x)]
+    spans_decades = bool(x.size and np.all(x > 0) and x.max() >= 100 * x.min())
+    return data.sweep["axes"][axis].get("logspace") is not None or spans_decades
 
 
 def _error_over_value(data: SweepData) -> FigureSpec:
@@ -443,6 +451,25 @@ def _error_over_value(data: SweepData) -> FigureSpec:
         ax.series.append(Series(x[order], max_abs_error(d["final_error"])[order], c, c))
     ax.hlines.append((data.success_bound, "success bound"))
     return FigureSpec("error_over_value", f"{data.attrs.get('name')}: final error over {data.keys[0]}", [ax])
+
+
+def _robustness(data: SweepData) -> FigureSpec:
+    """Robustness curves (``combine: each``): per axis, each controller's success and its max |final error|
+    against the axis's value (the other keys at the base's)."""
+    axes = []
+    for j, key in enumerate(data.keys):
+        rows = np.flatnonzero(np.isfinite(data.values[:, j]) & data.done)
+        rows = rows[np.argsort(data.values[rows, j])]
+        x, label, log_x = data.values[rows, j], axis_label(key, data), _log_x(data, j)
+        success = AxesSpec("success", label, "reached (1) or not (0)", log_x=log_x, ylim=(-0.1, 1.1))
+        error = AxesSpec("max |final error| (diverged runs not drawn)", label, "max |e| [deg]", log_y=True,
+                         log_x=log_x, hlines=[(data.success_bound, "success bound")])
+        for c, d in data.controllers.items():
+            success.series.append(Series(x, d["success"][rows].astype(float), c, c, markevery=1))
+            error.series.append(Series(x, max_abs_error(d["final_error"])[rows], c, c, markevery=1))
+        axes += [success, error]
+    return FigureSpec("robustness", f"{data.attrs.get('name')}: success and final error, one perturbation at a "
+                      f"time", axes, ncols=2)
 
 
 def _solver_timing_over_value(data: SweepData, c: str) -> FigureSpec:

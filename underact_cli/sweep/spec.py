@@ -15,7 +15,7 @@ import itertools
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import yaml
@@ -116,7 +116,11 @@ class SweepConfig(Strict):
     base: str = Field(description="experiment config, relative to the sweep file")
     controllers: list[ControllerName] = Field(min_length=1, description="the controllers run at every point")
     set: list[str] = Field(default_factory=list, description="overrides applied to every point")
-    axes: list[Axis] = Field(default_factory=list, description="grid: the product of all axes")
+    axes: list[Axis] = Field(default_factory=list, description="the axes: their product (combine: grid) or each "
+                                                               "alone (combine: each)")
+    combine: Literal["grid", "each"] = Field(
+        "grid", description="grid: every combination of the axes' values; each: every axis stepped alone, the other "
+                            "keys at the base config's values (robustness curves, one per axis)")
     random: RandomSamples | None = None
     success: Success = Success()
 
@@ -137,6 +141,8 @@ class SweepConfig(Strict):
         keys = [a.key for a in self.axes] + [d.key for d in (self.random.keys if self.random else [])]
         if len(set(keys)) != len(keys):
             raise ValueError("a key is swept twice")
+        if self.combine == "each" and not self.axes:
+            raise ValueError("combine: each steps axes; give axes")
         return self
 
     @property
@@ -144,9 +150,13 @@ class SweepConfig(Strict):
         return [a.key for a in self.axes] + [d.key for d in (self.random.keys if self.random else [])]
 
     def points(self) -> list[dict[str, Any]]:
-        """Every point as ``{key: value}``: the grid product, times the random samples."""
-        grid = [dict(zip([a.key for a in self.axes], combo))
-                for combo in itertools.product(*(a.expand() for a in self.axes))] or [{}]
+        """Every point as ``{key: value}``: the grid product (or each axis's values in turn), times the random
+        samples."""
+        if self.combine == "each":
+            grid = [{a.key: value} for a in self.axes for value in a.expand()] or [{}]
+        else:
+            grid = [dict(zip([a.key for a in self.axes], combo))
+                    for combo in itertools.product(*(a.expand() for a in self.axes))] or [{}]
         samples: list[dict[str, Any]] = [{}]
         if self.random is not None:
             rng = np.random.default_rng(self.random.seed)
