@@ -204,3 +204,24 @@ def test_random_pushes_are_reproducible_and_kept_apart():
         mine = [p for p in pulses if p.joint == joint]
         assert all(b.start - (a.start + a.width) >= 0.2 for a, b in zip(mine, mine[1:]))
         assert all(0.5 <= abs(p.amplitude) <= 1.0 and p.start + p.width <= plan.timing.duration for p in mine)
+
+
+@pytest.mark.parametrize("controller", ["el", "no"])
+def test_a_known_delay_predicted_forward_gives_the_undelayed_inputs(controller):
+    """On a plant that is the controllers' own model (same RK4 step, no noise), a measurement delay of one
+    sample and a quarter changes EL's and NO's inputs; predicted forward over it with their model and the inputs
+    they sent (controllers.<c>.compensate_delay), the inputs are those of no delay, to rounding."""
+    config, plan = paper_plan("paper_vi_b_2link.yaml")
+    timing = config.build_timing()
+    model = ua.DiscreteModel(config.build_robot(), timing.T_S, timing.substeps)
+    ideal = ua.Plant(model, np.zeros((timing.n_samples + 1, 4)))
+    delay = 1.25 * timing.T_S
+    delayed = replace(ideal, sensing=Sensing(delay=delay))
+    x0 = initial_state(config, plan)
+    reference = ua.simulate(plan, make_controller(controller, config, plan), ideal, x0).u
+    blind = ua.simulate(plan, make_controller(controller, config, plan), delayed, x0).u
+    known = ua.load_config(VI_B, [f"controllers.{controller}.compensate_delay=true",
+                                  f"perturbations.delay.measurement={delay}"])
+    compensated = ua.simulate(plan, make_controller(controller, known, plan), delayed, x0).u
+    assert np.nanmax(np.abs(blind - reference)) > 1e-2
+    np.testing.assert_allclose(compensated, reference, rtol=0, atol=1e-8 * np.abs(reference).max())

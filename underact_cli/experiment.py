@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from .config import ExperimentConfig
 from .core.controllers import Controller
 from .core.discretization import DiscreteModel
-from .core.lab import Actuation, Pulse, Sensing, pulse_forces, random_pulses
+from .core.lab import Actuation, DelayCompensated, Pulse, Sensing, pulse_forces, random_pulses
 from .core.limits import InputLimits
 from .core.motion_plan import MotionPlan
 from .core.planning import FeedforwardPlan, PlanningProgress, plan_feedforward
@@ -258,7 +258,11 @@ def make_controller(name: str, config: ExperimentConfig, motion_plan: MotionPlan
     timing = config.build_timing()
     model = DiscreteModel(config.build_robot(), timing.T_S, timing.substeps)
     settings = getattr(config.controllers, name) if entry.settings is not None else None
-    return entry.build(motion_plan, model, settings)
+    controller = entry.build(motion_plan, model, settings)
+    delay = config.perturbations.delay.measurement
+    if getattr(settings, "compensate_delay", False) and delay > 0:
+        return DelayCompensated(controller, model, delay)
+    return controller
 
 
 @dataclass

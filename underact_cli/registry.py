@@ -29,6 +29,8 @@ class ELSettings(Strict):
 
     mu: PositiveFloat = Field(description="mu_EL, the Tikhonov parameter of the gains (eq. 10)")
     G: float | list[float] = Field(0.0, description="error dynamics (eq. 6): g (G = g I) or diag(G); 0 = dead-beat")
+    compensate_delay: bool = Field(False, description="predict each measurement forward over "
+                                   "perturbations.delay.measurement with the model and the inputs sent")
 
 
 class NOSettings(Strict):
@@ -42,6 +44,8 @@ class NOSettings(Strict):
     start: Literal["guarded", "el"] = Field(
         "guarded", description="initial value at a sub-interval start: eq. (19) or u_hat, whichever has the "
                                "smaller predicted residual, or eq. (19) always (the paper)")
+    compensate_delay: bool = Field(False, description="predict each measurement forward over "
+                                   "perturbations.delay.measurement with the model and the inputs sent")
 
 
 class NMPCSettings(Strict):

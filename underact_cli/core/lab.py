@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 from numpy.typing import NDArray
 
+from .controllers import Controller
 from .discretization import DiscreteModel
 
 if TYPE_CHECKING:
@@ -309,3 +310,55 @@ class PlantRun:
                 out[:, :n_u] += forces[:, self._active]
             out[:, n_u:] = forces[:, self._passive]
         return out
+
+
+class DelayCompensated(Controller):
+    """A controller that knows its measurements are ``delay`` old: each is predicted forward to its sample's
+    time with the controller's model and the inputs it sent (the paper's one-step prediction, over the delay),
+    and the prediction is what ``inner`` sees.
+
+    Parameters
+    ----------
+    inner : Controller
+        The controller (EL, NO, ...).
+    model : DiscreteModel
+        The controller's model at ``T_S``.
+    delay : float
+        The measurement delay [s]; a measurement from before the start is the start's (as the plant gives it).
+    """
+
+    def __init__(self, inner: Controller, model: DiscreteModel, delay: float) -> None:
+        super().__init__(inner.plan)
+        self.inner, self.model, self.name = inner, model, inner.name
+        self.whole = int(delay // model.dt)  # whole samples of the delay
+        rest = delay - self.whole * model.dt
+        steps = grid_cells(rest, model.h)
+        #: the part of the delay within a sample, integrated with the model's own step
+        self.part = DiscreteModel(model.robot, steps * model.h, steps) if steps else None
+        self.sent = np.zeros((len(inner.plan.u_samples), model.n_u))
+
+    @property
+    def clipped(self) -> int:  # type: ignore[override]
+        return self.inner.clipped
+
+    @clipped.setter
+    def clipped(self, value: int) -> None:
+        pass  # the inner controller counts its own
+
+    def predict(self, k: int, y: Array) -> Array:
+        """The state at ``t_k`` from the measurement ``y`` of ``t_k - delay`` and the inputs sent since."""
+        first = k - self.whole - (1 if self.part is not None else 0)  # the sample the measurement falls in
+        x = y
+        if first >= 0 and self.part is not None:
+            x = self.part.step(x, self.sent[first])
+        for j in range(max(first + (1 if self.part is not None else 0), 0), k):
+            x = self.model.step(x, self.sent[j])
+        return x
+
+    def step(self, k: int, y: Array) -> Array:
+        u = np.asarray(self.inner.step(k, self.predict(k, y)), dtype=float)
+        self.sent[k] = u
+        return u
+
+    def statistics(self) -> dict[str, Array]:
+        return self.inner.statistics()
