@@ -225,3 +225,32 @@ def test_a_known_delay_predicted_forward_gives_the_undelayed_inputs(controller):
     compensated = ua.simulate(plan, make_controller(controller, known, plan), delayed, x0).u
     assert np.nanmax(np.abs(blind - reference)) > 1e-2
     np.testing.assert_allclose(compensated, reference, rtol=0, atol=1e-8 * np.abs(reference).max())
+
+
+def test_a_simulation_file_keeps_the_lab_as_realised_and_the_report_draws_the_measured_state(tmp_path):
+    """The plant's group holds the encoders' step, the delays as the grid realised them and the pushes; the
+    report names the lab's keys that were set, and draws each run's measured state beside the plant's."""
+    import h5py
+
+    from underact_cli.figures import figure_specs
+    from underact_cli.report import summarize
+    from underact_cli.storage import read_result, save_simulation
+
+    overrides = ["perturbations.encoder.counts_per_rev=4096", "perturbations.delay.measurement=0.003",
+                 "perturbations.pushes.pulses=[{joint: 2, start: 0.5, width: 0.02, amplitude: 0.1}]",
+                 "simulation.controllers=[el]"]
+    config, plan = ua.load_config(VI_B, overrides), paper_plan("paper_vi_b_2link.yaml")[1]
+    result = ua.run_experiment(config, plan)
+    out = tmp_path / "lab.h5"
+    save_simulation(out, config, str(VI_B), plan, result.plant, result.x0, list(result.runs.values()))
+    h = result.plant.model.h
+    with h5py.File(out, "r") as f:
+        g = f["plant"]
+        np.testing.assert_array_equal(g.attrs["encoder_step"], [2 * np.pi / 4096] * 2)
+        assert g.attrs["measurement_delay"] == round(0.003 / h) * h and g.attrs["input_delay"] == 0.0
+        np.testing.assert_allclose(g["pushes"][()].sum(axis=0) * h, [0.0, 0.1 * 0.02], rtol=1e-12)
+    data = read_result(out)
+    lab = summarize(data)["perturbations"]
+    assert lab["encoder_counts_per_rev"] == 4096 and lab["measurement_delay [s]"] == 0.003 and "pushes" in lab
+    measured = next(s for s in figure_specs(data) if s.name == "measured_el")
+    np.testing.assert_array_equal(measured.axes[0].series[1].y, np.degrees(data.runs["el"].y[:, 0]))

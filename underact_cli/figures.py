@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from .core.simulation import RunResult
 from .registry import CONTROLLERS, DESIRED_STYLE, Style
 from .report import joint_units, max_abs_error
 from .storage import ResultData, SweepData, atomic_path
@@ -104,6 +105,7 @@ def figure_specs(data: ResultData) -> list[FigureSpec]:
     """The figures of a simulation file, as data."""
     specs = [_passive_over_active(data), _joints_over_time(data), _inputs(data)]
     specs += [_solver_statistics(data, c) for c in data.runs if CONTROLLERS[c].online]
+    specs += [_measured(data, c) for c, run in data.runs.items() if _measured_differs(run)]
     specs.append(_arm_snapshots(data))
     return [spec for spec in specs if spec.axes]
 
@@ -152,6 +154,29 @@ def _joints_over_time(data: ResultData) -> FigureSpec:
     kind = data.config.robot_kind.coordinates_title
     return FigureSpec("joints_over_time", f"{data.config.name}: {kind} and errors (desired in black)", axes,
                       ncols=2)
+
+
+def _measured_differs(run: RunResult) -> bool:
+    """Whether what the controller measured (noise, encoders, velocity estimate, delay) is not the state."""
+    ran = np.all(np.isfinite(run.y), axis=1) & np.all(np.isfinite(run.x), axis=1)
+    return bool(np.any(run.y[ran] != run.x[ran]))
+
+
+def _measured(data: ResultData, c: str) -> FigureSpec:
+    """The controller ``c``'s view beside the truth: each position and velocity as the plant had it and as
+    measured (or estimated)."""
+    run, n = data.runs[c], data.config.robot.n
+    units = joint_units(data.config)
+    true, seen = _to_units(data, run.x[:, :n]), _to_units(data, run.y[:, :n])
+    true_v, seen_v = _to_units(data, run.x[:, n:]), _to_units(data, run.y[:, n:])
+    axes = []
+    for i, (name, symbol) in enumerate(coordinate_names(data)):
+        for label, a, b, unit in ((symbol, true, seen, units[i]), (f"{symbol}'", true_v, seen_v, f"{units[i]}/s")):
+            axes.append(AxesSpec(f"{name}: {label}", "t [s]", f"{label} [{unit}]",
+                                 [Series(data.t, a[:, i], "plant", c),
+                                  Series(data.t, b[:, i], "measured", "desired", dashed=True, width=1.0)]))
+    return FigureSpec(f"measured_{c}", f"{data.config.name}: what {c.upper()} measured (black) and the plant's "
+                      f"state", axes, ncols=2)
 
 
 def _input_label(data: ResultData) -> str:

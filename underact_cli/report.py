@@ -79,11 +79,24 @@ def summarize(data: ResultData) -> dict[str, Any]:
                           "plant_offset": pert.plant.offset.model_dump(exclude_none=True),
                           "plant_substeps": pert.plant.substeps,
                           "noise_position": pert.noise.position, "noise_velocity": pert.noise.velocity,
-                          "input_limit": pert.input_limit, "seed": pert.seed},
+                          "input_limit": pert.input_limit, "seed": pert.seed, **lab_perturbations(cfg)},
     }
     if data.kind == "simulation":
         out.update(run_content(cfg, data.runs))
     return out
+
+
+def lab_perturbations(cfg: ExperimentConfig) -> dict[str, Any]:
+    """The lab's sensing and actuation that the config sets (none by default), as the report names them."""
+    p = cfg.perturbations
+    lab = {"encoder_counts_per_rev": p.encoder.counts_per_rev,
+           "velocity_estimate": None if p.velocity.estimate == "exact" else p.velocity.estimate,
+           "velocity_cutoff [Hz]": p.velocity.cutoff, "measurement_delay [s]": p.delay.measurement or None,
+           "input_delay [s]": p.delay.input or None, "motor_time_constant [s]": p.motor.time_constant or None,
+           "motor_gain": None if p.motor.gain == 1.0 else p.motor.gain,
+           "torque_noise": p.torque_noise or None,
+           "pushes": p.pushes.model_dump(mode="json") if p.pushes.count or p.pushes.pulses else None}
+    return {key: value for key, value in lab.items() if value is not None}
 
 
 def run_content(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> dict[str, Any]:

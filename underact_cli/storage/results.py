@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 
 from ..config import ExperimentConfig
 from ..core.gains import Gain
+from ..core.lab import grid_cells
 from ..core.limits import InputLimits
 from ..core.motion_plan import MotionPlan
 from ..core.planning import Attempt, FeedforwardPlan, LocalSolution
@@ -114,6 +115,18 @@ def write_plant(f: h5py.File, plant: Plant, x0: Array) -> None:
     g.attrs["substeps"] = plant.model.substeps
     g.attrs["input_limit"] = _limit_attr(plant.limits.input)
     g.attrs["robot"] = repr(plant.model.robot)
+    s, a, h = plant.sensing, plant.actuation, plant.model.h
+    g.attrs["encoder_step"] = _limit_attr(s.position_step)
+    g.attrs["velocity_estimate"] = s.velocity
+    g.attrs["velocity_cutoff"] = s.cutoff
+    g.attrs["measurement_delay"] = grid_cells(s.delay, h) * h  # as realised on the plant's grid
+    g.attrs["input_delay"] = grid_cells(a.delay, h) * h
+    g.attrs["motor_time_constant"] = a.time_constant
+    g.attrs["motor_gain"] = a.gain
+    if a.noise is not None:
+        g["torque_noise"] = a.noise
+    if a.pushes is not None:
+        g["pushes"] = a.pushes
 
 
 def write_run(f: h5py.File, run: RunResult) -> None:
