@@ -101,6 +101,12 @@ def test_random_samples_are_reproducible_for_a_seed(tmp_path):
     ({}, "give axes, random samples or both"),
     ({"base": "missing.yaml", "axes": [{"key": "perturbations.seed", "values": [0]}]}, "base: "),
     ({"axes": [{"key": "perturbations.seed", "values": [0]}], "sucess": {"max_final_error": 1}}, "sucess: unknown key"),
+    ({"axes": [{"key": "perturbations.velocity.cutoff", "values": [4], "set": ["perturbations.velocity.estimate"]}],
+      "combine": "each"}, "set: each entry is key=value"),
+    ({"axes": [{"key": "perturbations.velocity.cutoff", "values": [4],
+                "set": ["perturbations.velocity.estimate=filtered"]}]}, "an axis's set needs combine: each"),
+    ({"axes": [{"key": "perturbations.velocity.cutoff", "values": [4, 20]}], "combine": "each"},
+     "point 1: perturbations.velocity.cutoff: 20 Hz is not below the Nyquist frequency"),
 ])
 def test_bad_sweeps_are_rejected_before_any_point_runs(tmp_path, body, message):
     path = write_sweep(tmp_path, **body)

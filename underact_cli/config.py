@@ -191,11 +191,17 @@ class PushesConfig(Strict):
                                                                         "every joint or one per joint")
     width: tuple[PositiveFloat, PositiveFloat] = Field((0.02, 0.05), description="range of a random push's "
                                                                                  "width [s]")
-    amplitude: tuple[NonNegativeFloat, NonNegativeFloat] = Field(
-        (0.5, 1.0), description="range of a random push's magnitude [N m; N], its sign random")
+    amplitude: NonNegativeFloat | tuple[NonNegativeFloat, NonNegativeFloat] = Field(
+        (0.5, 1.0), description="a random push's magnitude, or the range it is drawn from [N m; N]; its sign random")
     spacing: NonNegativeFloat = Field(0.1, description="least time between two random pushes of a joint [s]")
     seed: int = Field(0, ge=0, description="seed of the random pushes")
     pulses: list[PulseConfig] = Field(default_factory=list, description="given pushes, besides the random ones")
+
+    @property
+    def magnitudes(self) -> tuple[float, float]:
+        """The range of a random push's magnitude (a single value: both ends)."""
+        a = self.amplitude
+        return (a, a) if isinstance(a, float | int) else (float(a[0]), float(a[1]))
 
 
 class PerturbationsConfig(Strict):
@@ -330,7 +336,7 @@ class ExperimentConfig(Strict):
         if isinstance(pushes.count, list) and len(pushes.count) != self.robot.n:
             raise ValueError(f"perturbations.pushes.count: has {len(pushes.count)} values, the robot has "
                              f"{self.robot.n} joints")
-        for key, (low, high) in (("width", pushes.width), ("amplitude", pushes.amplitude)):
+        for key, (low, high) in (("width", pushes.width), ("amplitude", pushes.magnitudes)):
             if low > high:
                 raise ValueError(f"perturbations.pushes.{key}: the range's first value {low:g} exceeds its "
                                  f"second {high:g}")

@@ -209,7 +209,7 @@ def _pushes(config: ExperimentConfig) -> Array | None:
     counts = list(np.broadcast_to(np.asarray(p.count), (n,)))
     pulses = [Pulse(q.joint - 1, q.start, q.width, q.amplitude) for q in p.pulses]
     if any(counts):
-        pulses += random_pulses([int(c) for c in counts], p.width, p.amplitude, p.spacing, timing.duration,
+        pulses += random_pulses([int(c) for c in counts], p.width, p.magnitudes, p.spacing, timing.duration,
                                 np.random.default_rng(p.seed))
     if not pulses:
         return None

@@ -350,7 +350,7 @@ def build_figure(spec: FigureSpec):  # -> matplotlib.figure.Figure
     for ax in list(axs.flat)[len(spec.axes):]:
         ax.set_visible(False)
     fig.suptitle(spec.title, fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0.0, 0.0, 1.0, 1.0 - 0.35 / fig.get_figheight()))  # 0.35 in for the title
     return fig
 
 
@@ -417,7 +417,8 @@ SYMBOLS = {"controllers.el.mu": "mu_EL", "controllers.no.mu": "mu_NO", "controll
            "perturbations.velocity.cutoff": "velocity filter cutoff [Hz]",
            "perturbations.delay.measurement": "measurement delay [s]", "perturbations.delay.input": "input delay [s]",
            "perturbations.motor.time_constant": "motor time constant [s]", "perturbations.motor.gain": "motor gain",
-           "perturbations.torque_noise": "torque noise (sigma, input units)"}
+           "perturbations.torque_noise": "torque noise (sigma, input units)",
+           "perturbations.pushes.amplitude": "push magnitude [N m; N]"}
 
 
 def axis_label(key: str, data: SweepData) -> str:

@@ -3,8 +3,10 @@
 The suite (``tests/test_shipped_results.py``) checks that the code still gives these results.
 Regenerate them, after a change that is meant to change results, with
 
-    python tests/data/make_shipped_results.py                       # final errors
-    python tests/data/make_shipped_results.py sensitivity [CONTROLLER]  # rounding sensitivity per sweep point
+    python tests/data/make_shipped_results.py [SWEEP ...]                        # final errors
+    python tests/data/make_shipped_results.py sensitivity [CONTROLLER ...] [SWEEP ...]  # rounding sensitivity
+
+(naming shipped sweeps by their file's stem records those alone and keeps the rest as recorded).
 
 The first runs the command line as a user does: ``underact simulate`` of every shipped config with
 every controller, and ``underact sweep`` of every shipped sweep, and reads the final errors [deg; m
@@ -114,9 +116,9 @@ def _processor_spread(sweep: Path, tmp: Path) -> dict[str, np.ndarray]:
                                        axis=1, initial=0.0)) for c in here}
 
 
-def sensitivity(only: list[str], tmp: Path) -> dict:
-    """Per online controller (those in ``only``, else every one) and shipped sweep that runs it, every point's
-    spread under rounding: the larger of :func:`_point_spread` and :func:`_processor_spread`."""
+def sensitivity(only: list[str], sweeps: list[Path], tmp: Path) -> dict:
+    """Per online controller (those in ``only``, else every one) and sweep of ``sweeps`` that runs it, every
+    point's spread under rounding: the larger of :func:`_point_spread` and :func:`_processor_spread`."""
     from concurrent.futures import ProcessPoolExecutor
     from functools import partial
 
@@ -125,7 +127,7 @@ def sensitivity(only: list[str], tmp: Path) -> dict:
 
     out: dict = {}
     with ProcessPoolExecutor(2) as pool:
-        for path in SWEEPS:
+        for path in sweeps:
             sweep = load_sweep(path)
             online = [c for c in sweep.config.controllers if CONTROLLERS[c].online and (not only or c in only)]
             if not online:
@@ -153,11 +155,20 @@ def widest(recorded: dict, measured: dict) -> dict:
 def main() -> None:
     target = Path(__file__).with_name("shipped_results.json")
     recorded = json.loads(target.read_text())
+    args = sys.argv[1:]
+    measure = args[:1] == ["sensitivity"]
+    names = {s.stem: s for s in SWEEPS}
+    chosen = [names[a] for a in args[measure:] if a in names] or SWEEPS
     with tempfile.TemporaryDirectory() as tmp:
-        if sys.argv[1:2] == ["sensitivity"]:
-            out = recorded | {"sensitivity": widest(recorded["sensitivity"], sensitivity(sys.argv[2:], Path(tmp)))}
-        else:
+        if measure:
+            controllers = [a for a in args[1:] if a not in names]
+            out = recorded | {"sensitivity": widest(recorded["sensitivity"],
+                                                    sensitivity(controllers, chosen, Path(tmp)))}
+        elif chosen is SWEEPS:
             out = collect(Path(tmp)) | {"sensitivity": recorded["sensitivity"]}
+        else:
+            out = recorded | {"sweeps": recorded["sweeps"] | {s.stem: sweep_result(s, Path(tmp)) for s in chosen}}
+            out["sweeps"] = dict(sorted(out["sweeps"].items()))
     target.write_text(json.dumps(out, indent=1) + "\n")
     print(f"wrote {target}")
 

@@ -44,6 +44,8 @@ class Axis(Strict):
     values: list[Any] | None = Field(None, description="the values, as listed")
     linspace: Range | None = Field(None, description="evenly spaced values")
     logspace: Range | None = Field(None, description="start and stop are the values (> 0), spaced evenly in log")
+    set: list[str] = Field(default_factory=list, description="combine: each only: overrides of this axis's points "
+                                                             "alone (e.g. the velocity estimate its cutoff needs)")
 
     @model_validator(mode="after")
     def _one_way(self) -> Axis:
@@ -54,6 +56,8 @@ class Axis(Strict):
             raise ValueError("logspace needs start and stop > 0")
         if self.values is not None and not self.values:
             raise ValueError("values must not be empty")
+        if any("=" not in s for s in self.set):
+            raise ValueError("set: each entry is key=value")
         return self
 
     def expand(self) -> list[Any]:
@@ -143,6 +147,8 @@ class SweepConfig(Strict):
             raise ValueError("a key is swept twice")
         if self.combine == "each" and not self.axes:
             raise ValueError("combine: each steps axes; give axes")
+        if self.combine == "grid" and any(a.set for a in self.axes):
+            raise ValueError("an axis's set needs combine: each (a grid point belongs to every axis)")
         return self
 
     @property
@@ -153,7 +159,7 @@ class SweepConfig(Strict):
         """Every point as ``{key: value}``: the grid product (or each axis's values in turn), times the random
         samples."""
         if self.combine == "each":
-            grid = [{a.key: value} for a in self.axes for value in a.expand()] or [{}]
+            grid = [{a.key: value, **_assignments(a.set)} for a in self.axes for value in a.expand()] or [{}]
         else:
             grid = [dict(zip([a.key for a in self.axes], combo))
                     for combo in itertools.product(*(a.expand() for a in self.axes))] or [{}]
@@ -163,6 +169,12 @@ class SweepConfig(Strict):
             drawn = {d.key: d.sample(rng, self.random.samples) for d in self.random.keys}
             samples = [{k: v[i] for k, v in drawn.items()} for i in range(self.random.samples)]
         return [{**g, **s} for g in grid for s in samples]
+
+
+def _assignments(overrides: list[str]) -> dict[str, Any]:
+    """``key=value`` overrides as ``{key: value}`` (each value read as YAML, as an override's is)."""
+    pairs = (o.split("=", 1) for o in overrides)
+    return {key.strip(): yaml.safe_load(value) for key, value in pairs}
 
 
 def point_overrides(point: dict[str, Any]) -> list[str]:
