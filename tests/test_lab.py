@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import underact_cli as ua
-from underact_cli.core.lab import Actuation, Pulse, Sensing, low_pass_factor, pulse_forces, random_pulses
+from underact_cli.core.lab import PlantRun, Pulse, low_pass_factor, pulse_forces, random_pulses
+from underact_cli.core.plant import Actuation, Sensing
 from underact_cli.errors import ConfigError
 from underact_cli.experiment import build_plant, initial_state, make_controller
 
@@ -54,7 +55,7 @@ def test_a_quantised_measurement_is_a_whole_multiple_of_the_encoders_step():
 
 def _fine_run(plant: ua.Plant, plan: ua.MotionPlan, x0: np.ndarray):
     """The plant's run under the feedforward (its inputs do not depend on what is measured)."""
-    run = plant.start(x0, plan.timing.n_samples)
+    run = PlantRun(plant, x0, plan.timing.n_samples)
     ys = []
     for k in range(plan.timing.n_samples):
         ys.append(run.measure(k))
@@ -101,7 +102,7 @@ def test_the_filtered_velocity_estimate_is_the_first_order_filters_step_response
     config, plan, plant = _plant()
     T_S, cells = plant.model.dt, plant.model.substeps
     cutoff = 2.0
-    run = replace(plant, sensing=Sensing(velocity="filtered", cutoff=cutoff)).start(np.zeros(4), 20)
+    run = PlantRun(replace(plant, sensing=Sensing(velocity="filtered", cutoff=cutoff)), np.zeros(4), 20)
     speed = np.array([0.5, -0.2])
     for k in range(21):
         run.X[k * cells, :2] = speed * max(k - 3, 0) * T_S
@@ -120,7 +121,7 @@ def test_the_motors_lag_answers_a_step_as_a_first_order_system():
     gain scales it."""
     config, plan, plant = _plant()
     h, cells, tau, gain = plant.model.h, plant.model.substeps, 0.01, 0.8
-    run = replace(plant, actuation=Actuation(time_constant=tau, gain=gain)).start(np.zeros(4), 4)
+    run = PlantRun(replace(plant, actuation=Actuation(time_constant=tau, gain=gain)), np.zeros(4), 4)
     run.commands[:] = 1.0
     applied = np.concatenate([run._applied(k)[:, 0].copy() for k in range(4)])
     t = np.arange(4 * cells) * h
@@ -134,7 +135,7 @@ def test_torque_noise_is_drawn_per_sample_and_reproducible():
     np.testing.assert_array_equal(plant.actuation.noise, again.actuation.noise)
     assert plant.actuation.noise.shape == (plan.timing.n_samples, 1)
     assert 0.2 < np.std(plant.actuation.noise) < 0.4
-    run = plant.start(initial_state(config, plan), plan.timing.n_samples)
+    run = PlantRun(plant, initial_state(config, plan), plan.timing.n_samples)
     run.commands[0] = 1.0
     np.testing.assert_array_equal(run._applied(0)[:, 0], 1.0 + plant.actuation.noise[0, 0])
 
@@ -181,12 +182,12 @@ def test_a_push_on_a_passive_joint_moves_the_plant_by_its_impulse():
     forces = pulse_forces([Pulse(1, 0.01, 1e-3, 0.02)], 2, N * cells, T_S / cells)
     plant = ua.Plant(ua.DiscreteModel(arm, T_S, cells), np.zeros((N + 1, 4)), actuation=Actuation(pushes=forces))
     x0 = np.array([0.3, 0.5, 0.0, 0.0])
-    run = plant.start(x0, N)
+    run = PlantRun(plant, x0, N)
     for k in range(N):
         x = run.advance(k, np.zeros(1))
     momentum = arm.mass_matrix(x[:2]) @ x[2:]
     np.testing.assert_allclose(momentum, [0.0, impulse], atol=1e-3 * impulse)
-    unpushed = ua.Plant(ua.DiscreteModel(arm, T_S, cells), np.zeros((N + 1, 4))).start(x0, N)
+    unpushed = PlantRun(ua.Plant(ua.DiscreteModel(arm, T_S, cells), np.zeros((N + 1, 4))), x0, N)
     for k in range(N):
         still = unpushed.advance(k, np.zeros(1))
     np.testing.assert_array_equal(still, x0)

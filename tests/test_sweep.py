@@ -337,13 +337,15 @@ def test_one_axis_sweep_with_no_plots_its_timing_over_the_value(tmp_path):
     assert content["points_missing_deadlines"] == int(np.sum(no["deadline_misses"] > 0))
 
 
-@pytest.mark.parametrize("name, points", [("roc_vi_b", 121), ("roc_vi_b_peers", 49), ("mismatch_vi_a", 60),
-                                          ("mu_vi_b", 11), ("iterations_vi_a", 8)])
+SHIPPED_POINTS = {"roc_vi_b": 121, "roc_vi_b_peers": 49, "mismatch_vi_a": 60, "mu_vi_b": 11, "iterations_vi_a": 8,
+                  "robustness_vi_b": 36}
+
+
+@pytest.mark.parametrize(("name", "points"), SHIPPED_POINTS.items())
 def test_shipped_sweeps_validate_every_point(name, points):
     sweep = load_sweep(CONFIGS / "sweeps" / f"{name}.yaml")
     assert len(sweep.points) == len(sweep.configs) == points
-    assert sorted(p.stem for p in (CONFIGS / "sweeps").glob("*.yaml")) == ["iterations_vi_a", "mismatch_vi_a",
-                                                                          "mu_vi_b", "roc_vi_b", "roc_vi_b_peers"]
+    assert sorted(p.stem for p in (CONFIGS / "sweeps").glob("*.yaml")) == sorted(SHIPPED_POINTS)
 
 
 def _datasets(path: Path) -> dict[str, np.ndarray]:

@@ -18,11 +18,11 @@ from numpy.typing import NDArray
 from .config import ExperimentConfig
 from .core.controllers import Controller
 from .core.discretization import DiscreteModel
-from .core.lab import Actuation, DelayCompensated, Pulse, Sensing, pulse_forces, random_pulses
+from .core.lab import DelayCompensated, Pulse, pulse_forces, random_pulses
 from .core.limits import InputLimits
 from .core.motion_plan import MotionPlan
 from .core.planning import FeedforwardPlan, PlanningProgress, plan_feedforward
-from .core.plant import Plant, make_noise, perturbed_robot
+from .core.plant import Actuation, Plant, Sensing, make_noise, perturbed_robot
 from .core.simulation import RunResult, simulate
 from .errors import ConfigError, PlanningError
 from .plan_cache import cached_feedforward

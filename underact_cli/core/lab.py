@@ -11,80 +11,15 @@ last bit: the grid cells of a sample are the RK4 steps of one plant step.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
 from .controllers import Controller
 from .discretization import DiscreteModel
-
-if TYPE_CHECKING:
-    from .plant import Plant
+from .plant import Plant
 
 Array = NDArray[np.float64]
-
-VelocityEstimate = Literal["exact", "difference", "filtered"]
-
-
-@dataclass(frozen=True)
-class Sensing:
-    """How the controller measures the plant.
-
-    Attributes
-    ----------
-    position_step : ndarray, shape (n,), or None
-        The encoders' quantum [rad; m for a cart]: ``2 pi / counts per revolution``; a measured position is
-        the nearest whole multiple of it. None: positions as they are.
-    velocity : {"exact", "difference", "filtered"}
-        ``exact``: the plant's velocity; ``difference``: the backward difference of the measured positions over
-        ``T_S``; ``filtered``: that difference through a first-order low-pass of ``cutoff``.
-    cutoff : float
-        The low-pass's cutoff frequency [Hz] (``filtered``).
-    delay : float
-        The controller sees the measurement of this long ago [s], rounded to the plant's grid.
-    """
-
-    position_step: Array | None = None
-    velocity: VelocityEstimate = "exact"
-    cutoff: float = np.inf
-    delay: float = 0.0
-
-
-@dataclass(frozen=True)
-class Actuation:
-    """How the actuators apply the controller's input.
-
-    Attributes
-    ----------
-    delay : float
-        The plant applies an input this long after it was computed [s], rounded to the plant's grid; before the
-        first input arrives it applies none.
-    time_constant : float
-        The applied input follows the command through a first-order lag of this time constant [s] (0: at once),
-        starting from none; each grid cell applies the lag's exact mean output over it.
-    gain : float
-        The motors' responsiveness: the applied input is ``gain`` times the command.
-    noise : ndarray, shape (N, n_u), or None
-        Added to the applied input, one value per controller sample [input units]; None: none.
-    pushes : ndarray, shape (N substeps, n), or None
-        Generalised forces on the joints [N m; N], the mean over each grid cell (:func:`pulse_forces`), passive
-        joints included; added to an active joint's torque in torque mode (in acceleration mode its servo takes
-        them). None: none.
-    """
-
-    delay: float = 0.0
-    time_constant: float = 0.0
-    gain: float = 1.0
-    noise: Array | None = None
-    pushes: Array | None = None
-
-    @property
-    def ideal(self) -> bool:
-        """Whether the actuators apply each command at once and as it is, and nothing pushes the plant."""
-        return (self.delay == 0.0 and self.time_constant == 0.0 and self.gain == 1.0 and self.noise is None
-                and self.pushes is None)
-
 
 @dataclass(frozen=True)
 class Pulse:

@@ -11,6 +11,7 @@ from numpy.typing import NDArray
 
 from .controllers import Controller
 from .errors import RolloutError
+from .lab import PlantRun
 from .motion_plan import MotionPlan
 from .plant import Plant
 
@@ -111,7 +112,7 @@ def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
     Y = np.full((N + 1, nx), np.nan)
     U = np.full((N, plan.u_samples.shape[1]), np.nan)
     X[0] = x0
-    run = plant.start(x0, N)
+    run = PlantRun(plant, x0, N)
     diverged_at, reason = -1, ""
     for k in range(N):
         Y[k] = run.measure(k)
