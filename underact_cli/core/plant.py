@@ -33,7 +33,8 @@ class Sensing:
         the nearest whole multiple of it. None: positions as they are.
     velocity : {"exact", "difference", "filtered"}
         ``exact``: the plant's velocity; ``difference``: the backward difference of the measured positions over
-        ``T_S``; ``filtered``: that difference through a first-order low-pass of ``cutoff``.
+        ``T_S`` (0 at the first sample, which has no earlier one); ``filtered``: that difference through a
+        first-order low-pass of ``cutoff``, from 0.
     cutoff : float
         The low-pass's cutoff frequency [Hz] (``filtered``).
     delay : float
