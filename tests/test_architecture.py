@@ -195,3 +195,15 @@ def test_the_readme_api_section_uses_only_the_public_api():
 def test_the_package_modules_import():
     for path in PACKAGE.rglob("*.py"):
         importlib.import_module(_module_name(path))
+
+
+@pytest.mark.slow
+def test_the_api_pages_lab_example_runs_and_nos_known_delay_keeps_it_on_track(monkeypatch):
+    """docs/api.md's object-level examples, run in order: the last one puts a lab between plant and NO."""
+    monkeypatch.chdir(ROOT)
+    blocks = re.findall(r"```python\n(.*?)```", (ROOT / "docs" / "api.md").read_text(), flags=re.S)
+    namespace: dict = {}
+    for block in blocks[1:]:
+        exec(compile(block, "docs/api.md", "exec"), namespace)  # noqa: S102 (our own page)
+    run = namespace["run"]
+    assert "Sensing" in blocks[-1] and not run.diverged and np.all(np.abs(np.degrees(run.final_error)) < 5)

@@ -31,10 +31,11 @@ from __future__ import annotations
 from .config import ExperimentConfig, load_config
 from .core.controllers import Controller, ExtendedLinearization, Feedforward, InitialErrorEL, ShrinkingHorizonNO
 from .core.discretization import DiscreteModel, LMResult
+from .core.lab import DelayCompensated, Pulse, pulse_forces
 from .core.models import CartPole, Link, PlanarArm
 from .core.motion_plan import MotionPlan
 from .core.planning import FeedforwardPlan, PlanningProgress, PlanningSettings, plan_feedforward
-from .core.plant import Plant, make_noise, perturbed_robot
+from .core.plant import Actuation, Plant, Sensing, make_noise, perturbed_robot
 from .core.pseudoinverse import regularized_solve
 from .core.simulation import RunResult, SolverSummary, simulate, solver_statistics
 from .core.timing import Timing
@@ -52,6 +53,8 @@ __all__ = [
     # online: controllers, plant, closed loop
     "Controller", "ExtendedLinearization", "Feedforward", "InitialErrorEL", "ShrinkingHorizonNO",
     "Plant", "RunResult", "SolverSummary", "make_noise", "perturbed_robot", "simulate", "solver_statistics",
+    # the lab between plant and controllers
+    "Actuation", "DelayCompensated", "Pulse", "Sensing", "pulse_forces",
     # errors
     "ConfigError", "Interrupted", "PlanningError", "ResultFileError", "RolloutError", "UnderactError",
     "__version__",

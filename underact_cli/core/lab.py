@@ -281,7 +281,19 @@ class DelayCompensated(Controller):
         pass  # the inner controller counts its own
 
     def predict(self, k: int, y: Array) -> Array:
-        """The state at ``t_k`` from the measurement ``y`` of ``t_k - delay`` and the inputs sent since."""
+        """The state at ``t_k`` from the measurement of ``t_k - delay`` and the inputs sent since.
+
+        Parameters
+        ----------
+        k : int
+            Sample.
+        y : ndarray, shape (2n,)
+            The measurement received at sample ``k`` (of the state ``delay`` earlier).
+
+        Returns
+        -------
+        ndarray, shape (2n,)
+        """
         first = k - self.whole - (1 if self.part is not None else 0)  # the sample the measurement falls in
         x = y
         if first >= 0 and self.part is not None:
