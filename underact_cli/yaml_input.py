@@ -60,6 +60,20 @@ def _parse_value(text: str) -> Any:
         return text
 
 
+def split_override(assignment: str, source: str) -> tuple[str, Any]:
+    """``KEY=VALUE`` as ``(KEY, value)``, the value parsed as YAML (text where it is not YAML).
+
+    Raises
+    ------
+    ConfigError
+        Naming ``source`` where the assignment has no ``=``.
+    """
+    if "=" not in assignment:
+        raise ConfigError(f"{source}: override {assignment!r}: expected KEY=VALUE")
+    path, text = assignment.split("=", 1)
+    return path, _parse_value(text)
+
+
 def resolve_key(data: Any, path: str, prefix: str, create: bool = False) -> tuple[Any, str | int]:
     """Walk a dotted key into nested mappings and lists.
 
@@ -137,11 +151,9 @@ def apply_override(data: dict, assignment: str, source: str) -> None:
     ConfigError
         For a malformed assignment or a key that cannot exist.
     """
-    if "=" not in assignment:
-        raise ConfigError(f"{source}: override {assignment!r}: expected KEY=VALUE")
-    path, text = assignment.split("=", 1)
+    path, value = split_override(assignment, source)
     container, key = resolve_key(data, path, f"{source}: override ", create=True)
-    container[key] = _parse_value(text)
+    container[key] = value
 
 
 def _union_member(part: str | int) -> bool:

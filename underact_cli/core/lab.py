@@ -168,6 +168,7 @@ class PlantRun:
         #: Whether the plant applies each command at once and as it is, and no view is delayed: then a
         #: sample is one step of the plant's map (the same RK4 steps as its grid cells).
         self.ideal = plant.actuation.ideal and self.measurement_cells == 0
+        self._alpha = low_pass_factor(plant.sensing.cutoff, self.T_S)  # of the filtered velocity estimate
         self._active = model.robot.active
         self._passive = np.setdiff1d(np.arange(self.n), self._active)
         self._lower, self._upper = plant.limits.bounds(self.n_u)
@@ -192,7 +193,7 @@ class PlantRun:
         if s.velocity != "exact":
             difference = np.zeros(n) if self.measured_q is None else (y[:n] - self.measured_q) / self.T_S
             if s.velocity == "filtered":
-                difference = self.velocity + low_pass_factor(s.cutoff, self.T_S) * (difference - self.velocity)
+                difference = self.velocity + self._alpha * (difference - self.velocity)
             self.measured_q, self.velocity = y[:n].copy(), difference
             y[n:] = difference + self.plant.noise[k, n:]
         return y

@@ -25,7 +25,7 @@ from ..config import ExperimentConfig, checked_name, once_each, validate_config
 from ..errors import ConfigError
 from ..registry import ControllerName
 from ..schema import Strict
-from ..yaml_input import apply_override, read_yaml, resolve_key, validation_message
+from ..yaml_input import apply_override, read_yaml, resolve_key, split_override, validation_message
 
 
 # -- sweep files -----------------------------------------------------------------
@@ -172,9 +172,8 @@ class SweepConfig(Strict):
 
 
 def _assignments(overrides: list[str]) -> dict[str, Any]:
-    """``key=value`` overrides as ``{key: value}`` (each value read as YAML, as an override's is)."""
-    pairs = (o.split("=", 1) for o in overrides)
-    return {key.strip(): yaml.safe_load(value) for key, value in pairs}
+    """``key=value`` overrides as ``{key: value}``, each value read as an override's is."""
+    return {key.strip(): value for key, value in (split_override(o, "axis set") for o in overrides)}
 
 
 def point_overrides(point: dict[str, Any]) -> list[str]:
