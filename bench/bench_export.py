@@ -92,9 +92,9 @@ def machine() -> str:
     return f"{names[0]}, {os.cpu_count()} cores" if names else platform.machine()
 
 
-def numba_no(motion_plan, y: np.ndarray, iterations: int) -> tuple[float, float]:
+def numba_no(config_path: Path, motion_plan, y: np.ndarray, iterations: int) -> tuple[float, float]:
     """Median wall time of one NO step [us] and the mean LM steps per sample."""
-    config = ua.load_config(CONFIG, [f"controllers.no.iterations={iterations}"])
+    config = ua.load_config(config_path, [f"controllers.no.iterations={iterations}"])
     times, steps = [], []
     for _ in range(3):
         controller = make_controller("no", config, motion_plan)
@@ -112,22 +112,28 @@ def c_no(harness: Path, lines: str, iterations: int) -> tuple[float, float]:
     return float(out[0]), float(out[1])
 
 
-def main() -> None:
-    config = ua.load_config(CONFIG)
+def no_harness(config_path: Path, folder: Path):
+    """The config's plan, its NO closed loop's measurements ``y`` (as the harness reads them: ``lines``) and
+    the exported C NO compiled with the timing harness: ``(config, motion_plan, y, harness, lines)``."""
+    config = ua.load_config(config_path)
     motion_plan = ua.plan(config)
     result = run_experiment(config, motion_plan, ["no"])
     y = result.runs["no"].y[:-1]
     lines = "".join(f"{k} " + " ".join(repr(float(v)) for v in row) + "\n" for k, row in enumerate(y))
+    save_simulation(folder / "run.h5", config, str(config_path), motion_plan, result.plant, result.x0,
+                    list(result.runs.values()))
+    export_controller(folder / "run.h5", "c", folder / "c")
+    (folder / "c" / "bench_no.c").write_text(HARNESS)
+    harness = folder / "c" / "bench_no"
+    sources = [str(p) for p in (folder / "c").glob("*.c") if p.name != "ua_example.c"]
+    subprocess.run([shutil.which("cc") or "cc", "-std=c99", "-O2", *sources, "-lm", "-o", str(harness)],
+                   check=True)
+    return config, motion_plan, y, harness, lines
+
+
+def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
-        folder = Path(tmp)
-        save_simulation(folder / "vi_a.h5", config, str(CONFIG), motion_plan, result.plant, result.x0,
-                        list(result.runs.values()))
-        export_controller(folder / "vi_a.h5", "c", folder / "c")
-        (folder / "c" / "bench_no.c").write_text(HARNESS)
-        harness = folder / "c" / "bench_no"
-        sources = [str(p) for p in (folder / "c").glob("*.c") if p.name != "ua_example.c"]
-        subprocess.run([shutil.which("cc") or "cc", "-std=c99", "-O2", *sources, "-lm", "-o", str(harness)],
-                       check=True)
+        config, motion_plan, y, harness, lines = no_harness(CONFIG, Path(tmp))
         cc = subprocess.run(["cc", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
         print(f"{date.today()}, {machine()}, {cc}; VI-A, "
               f"{len(y)} samples of T_S = {config.build_timing().T_S * 1e3:g} ms, median of {ROUNDS} rounds")
@@ -135,7 +141,7 @@ def main() -> None:
         for iterations in (10, 100):
             numba, c = [], []
             for _ in range(ROUNDS):  # interleaved
-                numba.append(numba_no(motion_plan, y, iterations))
+                numba.append(numba_no(CONFIG, motion_plan, y, iterations))
                 c.append(c_no(harness, lines, iterations))
             t_numba, t_c = np.median([t for t, _ in numba]), np.median([t for t, _ in c])
             print(f"{iterations:>9} {t_numba:>14.0f} {t_c:>10.0f} {t_numba / t_c:>10.1f} "

@@ -162,9 +162,10 @@ def test_no_controller_with_large_budget_reaches_the_minimum_of_eq_20():
 
 def test_no_passes_over_a_start_without_rollout_and_counts_it():
     """A start from which the model's rollout fails (here a non-finite sequence put before the regular ones)
-    is passed over for the next: the inputs are those of NO without it, and every sample counts the fallback."""
+    is passed over for the next: the inputs are those of NO without it, and every sample counts the fallback.
+    The Python path (a time budget; the compiled sample's own starts: tests/test_sized_kernels.py)."""
     config, plan = paper_plan(VI_B)
-    regular, tampered = _no(plan, config, 10), _no(plan, config, 10)
+    regular, tampered = _no(plan, config, 10, time_budget=1e9), _no(plan, config, 10, time_budget=1e9)
     starts = tampered.starts
     tampered.starts = lambda *args: [np.full_like(starts(*args)[0], np.inf), *starts(*args)]
     ys = plan.x_hat[:-1] + np.array([0.0, np.deg2rad(-5), 0.0, 0.0])
@@ -178,9 +179,10 @@ def test_no_passes_over_a_start_without_rollout_and_counts_it():
 def test_no_without_any_usable_start_holds_its_last_input_and_the_plant_decides():
     """Where no start has a rollout from the prediction, NO outputs its last input again (every start passed
     over, no iterations, infinite residuals) instead of ending the run; the simulation runs to its end or
-    reports the plant's divergence."""
+    reports the plant's divergence. The Python path (a time budget; the compiled sample:
+    tests/test_sized_kernels.py)."""
     config, plan = paper_plan(VI_B)
-    no = _no(plan, config, 10)
+    no = _no(plan, config, 10, time_budget=1e9)
     no.starts = lambda k, x, target, u_last: [np.full((plan.timing.m_S - k % plan.timing.m_S, 1), np.nan)] * 2
     run = ua.simulate(plan, no, build_plant(config), initial_state(config, plan))
     ran = slice(0, run.diverged_at if run.diverged else len(run.u))

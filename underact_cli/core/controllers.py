@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 from .discretization import DiscreteModel
 from .errors import RolloutError
 from .motion_plan import MotionPlan
+from .shrinking_horizon import AFTER, BEFORE, PASSED, STEPS
 
 Array = NDArray[np.float64]
 
@@ -223,24 +224,41 @@ class ShrinkingHorizonNO(Controller):
                        "residual_after": np.full(N, np.nan), "compute_time": np.full(N, np.nan),
                        "horizon": np.zeros(N, dtype=np.int64), "fallbacks": np.zeros(N, dtype=np.int64)}
         self._r = np.zeros((0, model.n_u))
+        # the compiled sample's fixed arguments: contiguous plan and gains, "no gain" after a sub-interval's
+        # start, the input bounds
+        self._u_samples, self._x_hat = np.ascontiguousarray(plan.u_samples), np.ascontiguousarray(plan.x_hat)
+        self._gains = [np.ascontiguousarray(g.R) for g in plan.gains]
+        self._no_gain = np.zeros((0, model.nx))
+        self._bounds = plan.limits.bounds(model.n_u)
         self._pending: Array | None = None
         self._warm_up()
 
     def _warm_up(self) -> None:
         """Load the compiled kernels before the motion starts, so no sample pays for it."""
         m_S, x0 = self.plan.timing.m_S, self.plan.x_hat[0]
-        self.model.lm_solve(x0, self.plan.u_samples[:m_S], self.plan.x_hat[m_S], self.mu, 1)
         self.model.step(x0, self.plan.u_samples[0])
+        if self.time_budget is None:
+            self._compiled_sample(0, x0, self.plan.u_samples[0], True)
+        else:
+            self.model.lm_solve(x0, self.plan.u_samples[:m_S], self.plan.x_hat[m_S], self.mu, 1)
 
     def step(self, k: int, y: Array) -> Array:
         if k == 0:
-            self._pending = self._solve(0, y, self.plan.u_samples[0])
+            self._pending = self._next(0, y, self.plan.u_samples[0], predict=False)
         assert self._pending is not None
         u = self._pending
         if k + 1 < self.plan.timing.n_samples:
             # computed during [k T_S, (k+1) T_S), ready at k + 1 (section V-B)
-            self._pending = self._solve(k + 1, self.model.step(y, u), u)
+            self._pending = self._next(k + 1, y, u, predict=True)
         return u
+
+    def _next(self, k: int, y: Array, u_last: Array, predict: bool) -> Array:
+        """The input of sample ``k`` from ``x~_k`` (``f(y, u_last)`` with ``predict``, else ``y``): without a
+        time budget in one compiled call (:func:`~.shrinking_horizon.no_sample`), with one by the iterations
+        in chunks between readings of the clock."""
+        if self.time_budget is None:
+            return self._solve_compiled(k, y, u_last, predict)
+        return self._solve(k, self.model.step(y, u_last) if predict else y, u_last)
 
     def statistics(self) -> dict[str, Array]:
         return self._stats
@@ -303,6 +321,33 @@ class ShrinkingHorizonNO(Controller):
         s["horizon"][k], s["fallbacks"][k] = len(r), passed
         s["compute_time"][k] = time.perf_counter() - t0
         return r[0]
+
+    def _solve_compiled(self, k: int, y: Array, u_last: Array, predict: bool) -> Array:
+        t0 = time.perf_counter()
+        r, stats = self._compiled_sample(k, y, u_last, predict)
+        self._r = r
+        s = self._stats
+        s["iterations"][k], s["residual_before"][k], s["residual_after"][k] = stats[STEPS], stats[BEFORE], stats[AFTER]
+        s["horizon"][k], s["fallbacks"][k] = len(r), stats[PASSED]
+        s["compute_time"][k] = time.perf_counter() - t0
+        return r[0]
+
+    def _compiled_sample(self, k: int, y: Array, u_last: Array, predict: bool) -> tuple[Array, Array]:
+        """:func:`~.shrinking_horizon.no_sample` for sample ``k``: the solution over the remaining horizon and
+        the sample's statistics (``STEPS, BEFORE, AFTER, PASSED``)."""
+        m_S = self.plan.timing.m_S
+        j, i = divmod(k, m_S)
+        u_hat, x_hat = self._u_samples[k:(j + 1) * m_S], self._x_hat
+        r, stats = np.empty_like(u_hat), np.empty(4)
+        model = self.model
+        if not model.kernels.no_sample(*model.model_arguments, model.substeps, model.h,
+                                       np.ascontiguousarray(y, dtype=np.float64),
+                                       np.ascontiguousarray(u_last, dtype=np.float64), predict, u_hat,
+                                       self._gains[j] if i == 0 else self._no_gain, x_hat[k], self._r,
+                                       x_hat[(j + 1) * m_S], self.guarded_start, self.mu, self.adaptive,
+                                       DAMPING_FACTOR, self.iterations, self.tolerance, *self._bounds, r, stats):
+            raise RolloutError("rollout failed: non-finite state or non-positive-definite mass matrix")
+        return r, stats
 
     def _iterate(self, x: Array, r: Array, target: Array, t0: float) -> tuple[Array, float, float, int]:
         """LM steps (eq. 15) from ``r`` within the budgets, in compiled code.

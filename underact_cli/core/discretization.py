@@ -26,6 +26,7 @@ from . import kernels
 from .errors import RolloutError
 from .limits import InputLimits
 from .models import Robot
+from .sized_kernels import KernelSet, kernels_for
 
 Array = NDArray[np.float64]
 
@@ -124,6 +125,7 @@ class DiscreteModel:
     passive_forces: bool = False
     _kernel_args: ModelArguments = field(init=False, repr=False, compare=False)
     _sizes: tuple[int, int] = field(init=False, repr=False, compare=False)  # (nx, n_u), read per call
+    _kernels: KernelSet = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.dt <= 0 or self.substeps < 1:
@@ -141,12 +143,19 @@ class DiscreteModel:
         mode = kernels.TORQUE if torque else kernels.ACCELERATION
         args = ModelArguments(r.kind, mode, r.kernel_params(), free, known, inp, r.n)
         object.__setattr__(self, "_kernel_args", args)
+        object.__setattr__(self, "_kernels", kernels_for(args.kind, args.mode, free, known, inp, r.n))
         object.__setattr__(self, "_sizes", (2 * r.n, int(active.size + (passive.size if self.passive_forces else 0))))
 
     @property
     def model_arguments(self) -> ModelArguments:
         """The robot as the compiled kernels take it (also what ``underact export`` writes)."""
         return self._kernel_args
+
+    @property
+    def kernels(self) -> KernelSet:
+        """The compiled rollout, LM iterations and NO sample for this model's joint count
+        (:func:`~.sized_kernels.kernels_for`)."""
+        return self._kernels
 
     # -- sizes -------------------------------------------------------------
     @property
@@ -241,8 +250,7 @@ class DiscreteModel:
             raise ValueError(f"state must have shape ({self.nx},), got {x0.shape}")
         X = np.empty((u.shape[0] * block_len + 1, self.nx))
         Z = np.empty((self.nx, self.nx + u.size) if jacobians else (1, 1))
-        ok = kernels.rollout(*self._kernel_args, x0, u, block_len, self.substeps, self.h,
-                             jacobians, X, Z)
+        ok = self._kernels.rollout(*self._kernel_args, x0, u, block_len, self.substeps, self.h, jacobians, X, Z)
         if not ok:
             raise RolloutError("rollout failed: non-finite state or non-positive-definite mass matrix")
         return X, Z
@@ -336,10 +344,10 @@ class DiscreteModel:
         X = np.empty((r.shape[0] + 1, self.nx))
         Z = np.empty((self.nx, self.nx + r.size))
         mu_io, out = np.array([float(mu)]), np.zeros(3)
-        ok = kernels.lm_solve(*self._kernel_args, np.ascontiguousarray(x0, dtype=np.float64), r,
-                              np.ascontiguousarray(target, dtype=np.float64), self.substeps, self.h, mu_io,
-                              adaptive, float(factor), int(max_steps), float(tolerance), lower, upper, X, Z,
-                              np.empty_like(r), out)
+        ok = self._kernels.lm_solve(*self._kernel_args, np.ascontiguousarray(x0, dtype=np.float64), r,
+                                    np.ascontiguousarray(target, dtype=np.float64), self.substeps, self.h, mu_io,
+                                    adaptive, float(factor), int(max_steps), float(tolerance), lower, upper, X, Z,
+                                    np.empty_like(r), out)
         if not ok:
             raise RolloutError("rollout failed during a Levenberg-Marquardt step")
         return LMResult(r, float(out[0]), float(out[1]), int(out[2]), float(mu_io[0]))

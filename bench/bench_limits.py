@@ -1,0 +1,210 @@
+"""Benchmark: how close the kernels, NO and a sweep come to the machine's limit.
+
+1. ``f^[m_S], A, S`` (one NO sub-interval with its Jacobians) on VI-B and VI-A: the model's own compiled
+   rollout called from compiled code on preallocated buffers, against the same function generated as C by
+   CasADi (``SymbolicModel.rollout``, expanded to scalar operations with shared subexpressions), compiled
+   with the system compiler (``cc -O3``) and called from C on preallocated buffers; and against an
+   estimate of the limit: CasADi's operation count at one operation per clock cycle.
+2. NO per controller sample on VI-A and VI-B: the numba NO against the exported C NO, the closed loop's
+   measurements replayed through both (as bench/bench_export.py).
+3. Closed loops per second: the 10,000-point VI-B grid of EL and NO (configs/sweeps/roc_vi_b_fine.yaml)
+   run by ``underact sweep`` on 2 workers.
+
+Every comparison interleaves its methods over several rounds and gives the median; ratios are ours over
+theirs.
+
+    python bench/bench_limits.py            # all three, as a table
+    python bench/bench_limits.py --json     # the figures as one JSON object
+    python bench/bench_limits.py --no-grid  # without part 3 (a few minutes shorter)
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from datetime import date
+from pathlib import Path
+
+import casadi as ca
+import numba
+import numpy as np
+
+import underact_cli as ua
+from underact_cli.peers.casadi_model import SymbolicModel
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_export import c_no, machine, no_harness, numba_no  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = ROOT / "configs"
+PAPER = {"vi_b": CONFIGS / "paper_vi_b_2link.yaml", "vi_a": CONFIGS / "paper_vi_a_3link.yaml"}
+ROUNDS = 5
+
+#: Times ``calls`` calls of the generated function on preallocated buffers; prints ns per call (median of
+#: ``rounds``) and the outputs, for the check against ours.
+CASADI_HARNESS = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "FUNCTION.c"
+
+static int by_value(const void *a, const void *b)
+{
+    const double x = *(const double *)a, z = *(const double *)b;
+    return (x > z) - (x < z);
+}
+
+int main(int argc, char **argv)
+{
+    long calls = atol(argv[1]), c;
+    int rounds = atoi(argv[2]), r, i;
+    casadi_int n_arg, n_res, n_iw, n_w;
+    static casadi_real x0[NX], u[NU], x[NX], A[NX * NX], S[NX * NU], w[1 << 20], per_call[64];
+    static casadi_int iw[1 << 16];
+    const casadi_real *arg[8];
+    casadi_real *res[8];
+    struct timespec t0, t1;
+    FUNCTION_work(&n_arg, &n_res, &n_iw, &n_w);
+    if (n_w > (1 << 20) || n_iw > (1 << 16) || n_arg > 8 || n_res > 8 || rounds > 64)
+        return 2;
+    for (i = 0; i < NX; ++i)
+        if (scanf("%lf", &x0[i]) != 1)
+            return 1;
+    for (i = 0; i < NU; ++i)
+        if (scanf("%lf", &u[i]) != 1)
+            return 1;
+    arg[0] = x0, arg[1] = u, res[0] = x, res[1] = A, res[2] = S;
+    for (r = 0; r < rounds; ++r) {
+        clock_gettime(CLOCK_MONOTONIC, &t0);
+        for (c = 0; c < calls; ++c)
+            FUNCTION(arg, res, iw, w, 0);
+        clock_gettime(CLOCK_MONOTONIC, &t1);
+        per_call[r] = ((t1.tv_sec - t0.tv_sec) * 1e9 + (t1.tv_nsec - t0.tv_nsec)) / calls;
+    }
+    qsort(per_call, rounds, sizeof *per_call, by_value);
+    printf("%.1f\n", per_call[rounds / 2]);
+    for (i = 0; i < NX * NU; ++i)
+        printf("%.17g\n", S[i]);
+    return 0;
+}
+"""
+
+
+@numba.njit
+def _calls(rollout, kind, mode, params, free, known, inp, n, x0, u, substeps, h, X, Z, calls):
+    for _ in range(calls):
+        rollout(kind, mode, params, free, known, inp, n, x0, u, np.int64(1), substeps, h, np.bool_(True), X, Z)
+
+
+def clock_hz() -> float:
+    """The processor's clock (Linux: the first core's current MHz), for the limit's estimate."""
+    for line in Path("/proc/cpuinfo").read_text().splitlines():
+        if line.startswith("cpu MHz"):
+            return float(line.split(":")[1]) * 1e6
+    raise RuntimeError("no clock rate in /proc/cpuinfo")
+
+
+def operations(function: ca.Function) -> int:
+    """Scalar operations of an SX function (its instructions but inputs, outputs and constants)."""
+    skip = {ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST}
+    return sum(function.instruction_id(k) not in skip for k in range(function.n_instructions()))
+
+
+def kernel(name: str, folder: Path) -> dict[str, float]:
+    """Microseconds per call of ours, CasADi's C and the limit's estimate for one config."""
+    config = ua.load_config(PAPER[name])
+    robot, timing = config.build_robot(), config.build_timing()
+    model = ua.DiscreteModel(robot, timing.T_S, timing.substeps)
+    function = SymbolicModel(robot, timing.T_S, timing.substeps).rollout(timing.m_S).expand()
+    function = ca.Function(f"rollout_{name}", function.sx_in(), function.call(function.sx_in()))
+    ca.CodeGenerator(f"rollout_{name}.c", {"with_header": False}).add(function).generate(str(folder) + "/")
+    nx, nu = model.nx, timing.m_S * model.n_u
+    harness = folder / f"bench_{name}.c"
+    harness.write_text(f"#define NX {nx}\n#define NU {nu}\n" + CASADI_HARNESS.replace("FUNCTION", f"rollout_{name}"))
+    binary = folder / f"bench_{name}"
+    subprocess.run(["cc", "-O3", "-I", str(folder), str(harness), "-lm", "-o", str(binary)], check=True)
+
+    rng = np.random.default_rng(0)
+    x0 = np.concatenate([rng.uniform(-1, 1, robot.n), rng.normal(scale=0.5, size=robot.n)])
+    u = rng.normal(scale=0.3, size=(timing.m_S, model.n_u))
+    X, Z = np.empty((timing.m_S + 1, nx)), np.empty((nx, nx + u.size))
+    arguments = (model.kernels.rollout, *model.model_arguments, x0, u, timing.substeps, model.h, X, Z)
+    _calls(*arguments, 1)
+    stdin = " ".join(repr(float(v)) for v in [*x0, *u.ravel()])
+    calls = 2000
+    ours, theirs = [], []
+    for _ in range(ROUNDS):  # interleaved
+        out = subprocess.run([str(binary), str(calls), "3"], input=stdin, capture_output=True, text=True,
+                             check=True).stdout.split()
+        theirs.append(float(out[0]) * 1e-3)
+        t0 = time.perf_counter()
+        _calls(*arguments, calls)
+        ours.append((time.perf_counter() - t0) / calls * 1e6)
+    S_theirs = np.array(out[1:], dtype=float).reshape(nu, nx).T  # column-major
+    assert np.allclose(S_theirs, Z[:, nx:], rtol=0, atol=1e-9 * np.abs(Z).max()), "CasADi's S differs from ours"
+    limit = operations(function) / clock_hz() * 1e6
+    return {"ours": float(np.median(ours)), "casadi_c": float(np.median(theirs)), "limit": limit,
+            "operations": operations(function)}
+
+
+def no_per_sample(name: str, folder: Path) -> dict[str, float]:
+    """Microseconds per NO sample (10 LM steps): the numba NO and the exported C NO."""
+    _, motion_plan, y, harness, lines = no_harness(PAPER[name], folder)
+    numba_us, c_us = [], []
+    for _ in range(3):  # interleaved
+        numba_us.append(numba_no(PAPER[name], motion_plan, y, 10)[0])
+        c_us.append(c_no(harness, lines, 10)[0])
+    return {"numba": float(np.median(numba_us)), "c": float(np.median(c_us))}
+
+
+def grid_seconds(folder: Path) -> float:
+    """Wall time of ``underact sweep`` on the 10,000-point VI-B grid with 2 workers [s]."""
+    sweep = CONFIGS / "sweeps" / "roc_vi_b_fine.yaml"
+    subprocess.run([sys.executable, "-m", "underact_cli", "plan", str(PAPER["vi_b"]), "-o", str(folder / "p.h5")],
+                   check=True, capture_output=True)  # the plan cached and the kernels loaded: not the grid's time
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "underact_cli", "sweep", str(sweep), "-j", "2", "-o",
+                    str(folder / "grid.h5")], check=True, capture_output=True)
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    as_json, with_grid = "--json" in sys.argv, "--no-grid" not in sys.argv
+    figures: dict[str, float] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        kernels = {name: kernel(name, folder) for name in PAPER}
+        nos = {}
+        for name in PAPER:
+            (folder / name).mkdir()
+            nos[name] = no_per_sample(name, folder / name)
+        grid = grid_seconds(folder) if with_grid else None
+    for name in PAPER:
+        figures[f"kernel_vs_casadi_c_{name}"] = kernels[name]["ours"] / kernels[name]["casadi_c"]
+        figures[f"kernel_vs_limit_{name}"] = kernels[name]["ours"] / kernels[name]["limit"]
+        figures[f"no_numba_vs_c_{name}"] = nos[name]["numba"] / nos[name]["c"]
+    if grid is not None:
+        figures["grid_10000_seconds"] = grid
+    if as_json:
+        print(json.dumps({k: round(v, 3) for k, v in figures.items()}))
+        return
+    print(f"{date.today()}, {machine()}; median of {ROUNDS} interleaved rounds, ratios ours / theirs")
+    print(f"1. f^[m_S], A, S [us per call]   {'ours':>8} {'CasADi C':>9} {'limit':>8} {'ops':>7} "
+          f"{'ours/C':>7} {'ours/limit':>10}")
+    for name, k in kernels.items():
+        print(f"   {name:<29} {k['ours']:>8.1f} {k['casadi_c']:>9.1f} {k['limit']:>8.1f} {k['operations']:>7} "
+              f"{k['ours'] / k['casadi_c']:>6.2f}x {k['ours'] / k['limit']:>9.1f}x")
+    print(f"2. NO per sample, 10 LM steps [us] {'numba':>7} {'C':>8} {'numba/C':>8}")
+    for name, t in nos.items():
+        print(f"   {name:<31} {t['numba']:>7.0f} {t['c']:>8.0f} {t['numba'] / t['c']:>7.2f}x")
+    if grid is not None:
+        print(f"3. 10,000-point VI-B grid of EL and NO on 2 workers: {grid:.1f} s "
+              f"({2e4 / grid:.0f} closed loops per second)")
+
+
+if __name__ == "__main__":
+    main()

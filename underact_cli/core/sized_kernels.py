@@ -1,0 +1,170 @@
+"""The hot kernels compiled for one number of joints: the loops of :mod:`.kernels` with ``n`` a constant.
+
+For ``n`` in :data:`SIZES` the rollout (``f^[m]``, ``A``, ``S``), the Levenberg-Marquardt iterations and
+NO's compiled sample are generated from the general kernels' own source with the joint count a
+compile-time constant and the dynamics and the RK4 step inlined into the rollout. The compiler then
+knows every loop's trip count and every scratch array's shape: it unrolls the small loops, keeps the
+scratch in registers and shares what the stages recompute. The arithmetic is the general kernels' (the
+same operations in the same order, strict IEEE), so the numbers are the same to the last bit (tested);
+only the time differs. Other sizes use the general kernels.
+
+The generated modules are written once per machine into the user's cache directory
+(``$XDG_CACHE_HOME/underact``, ``~/.cache/underact`` by default, or ``$UNDERACT_CACHE_DIR``), in a folder
+named by a hash of the sources they come from, and numba caches their compiled code beside them.
+"""
+
+from __future__ import annotations
+
+import ast
+import functools
+import hashlib
+import importlib.util
+import inspect
+import os
+import sys
+import textwrap
+from pathlib import Path
+from types import ModuleType
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
+
+from . import kernels, shrinking_horizon
+from .models import base, cart_pole, planar_arm, scratch
+
+Array = NDArray[np.int64]
+
+#: Most joints of a model with kernels of its own.
+MAX_JOINTS = 4
+#: Environment variable: ``general`` makes every model use the general kernels (no compiling per model).
+CHOICE = "UNDERACT_KERNELS"
+
+#: Functions copied into a model's module, by their module, in dependency order; the first three are inlined.
+_COPIED = ((kernels, ("make_scratch", "forward_dynamics", "_rk4_step", "rollout", "lm_solve")),
+           (shrinking_horizon, ("_end_residual", "no_sample")))
+_INLINED = {"make_scratch", "forward_dynamics", "_rk4_step"}
+#: The model arguments that become the module's constants.
+_STRUCTURE = ("kind", "mode", "free", "known", "inp", "n")
+#: Every module whose source the generated code depends on (the hash of the cache folder covers them).
+_SOURCES = (kernels, shrinking_horizon, planar_arm, cart_pole, scratch, base)
+
+
+class KernelSet(NamedTuple):
+    """The kernels a :class:`~.discretization.DiscreteModel` and NO's sample call.
+
+    Each takes the model arguments first, as the general kernels do (a model's own kernels ignore them
+    but ``params``).
+    """
+
+    rollout: Any
+    lm_solve: Any
+    no_sample: Any
+
+
+GENERAL = KernelSet(kernels.rollout, kernels.lm_solve, shrinking_horizon.no_sample)
+
+
+class Structure(NamedTuple):
+    """What a model's own kernels fix at compile time: the model arguments but ``params``."""
+
+    kind: int
+    mode: int
+    free: tuple[int, ...]
+    known: tuple[int, ...]
+    inp: tuple[int, ...]
+    n: int
+
+    @classmethod
+    def of(cls, kind: int, mode: int, free: Array, known: Array, inp: Array, n: int) -> Structure:
+        """The structure of the model arguments ``kind, mode, free, known, inp, n`` (see :mod:`.kernels`)."""
+        return cls(int(kind), int(mode), tuple(int(i) for i in free), tuple(int(i) for i in known),
+                   tuple(int(i) for i in inp), int(n))
+
+    @property
+    def name(self) -> str:
+        """A file name: ``k0_m1_f1_k0_ix0`` (kind, mode, free, known, inputs; ``x`` for none)."""
+        def digits(values: tuple[int, ...]) -> str:
+            return "".join("x" if v < 0 else str(v) for v in values)
+
+        return f"k{self.kind}_m{self.mode}_f{digits(self.free)}_k{digits(self.known)}_i{digits(self.inp)}"
+
+
+def kernels_for(kind: int, mode: int, free: Array, known: Array, inp: Array, n: int) -> KernelSet:
+    """The kernels for a model: its own for at most :data:`MAX_JOINTS` joints, else the general ones.
+
+    ``UNDERACT_KERNELS=general`` in the environment selects the general kernels for every model.
+
+    Parameters
+    ----------
+    kind, mode, free, known, inp, n
+        The model arguments but ``params`` (see :mod:`.kernels`).
+
+    Returns
+    -------
+    KernelSet
+    """
+    if n > MAX_JOINTS or os.environ.get(CHOICE, "") == "general":
+        return GENERAL
+    module = _model_module(Structure.of(kind, mode, free, known, inp, n))
+    return KernelSet(module.rollout, module.lm_solve, module.no_sample)
+
+
+def cache_folder() -> Path:
+    """Where the generated modules and their compiled code live (see the module docstring)."""
+    root = (os.environ.get("UNDERACT_CACHE_DIR")
+            or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "underact")
+    sources = [inspect.getsource(m) for m in _SOURCES] + [Path(__file__).read_text()]
+    return Path(root) / f"kernels-{hashlib.sha256(''.join(sources).encode()).hexdigest()[:16]}"
+
+
+def generated_source(structure: Structure) -> str:
+    """The source of a model's own kernels (see the module docstring)."""
+    copied = {name for _, names in _COPIED for name in names}
+    imported: dict[str, str] = {}  # name -> module
+    bodies = []
+    for module, names in _COPIED:
+        for name in names:
+            function = getattr(module, name).py_func
+            for used in function.__code__.co_names:
+                if used not in copied and used in function.__globals__ and used not in ("np", "jit", "inline"):
+                    imported.setdefault(used, module.__name__)
+            bodies.append(_sized_function(function, name in _INLINED))
+    header = [f'"""Generated by {__name__} from the general kernels for {structure}. Do not edit."""',
+              "import numpy as np", "from underact_cli.core.models.scratch import inline, jit"]
+    for module_name in dict.fromkeys(imported.values()):
+        names = sorted(name for name, m in imported.items() if m == module_name)
+        header.append(f"from {module_name} import {', '.join(names)}")
+    constants = [f"{name} = np.array({list(value)!r}, dtype=np.int64)" if isinstance(value, tuple)
+                 else f"{name} = {value!r}" for name, value in structure._asdict().items()]
+    return "\n".join([*header, *constants, "", *bodies]) + "\n"
+
+
+def _sized_function(function: Any, inlined: bool) -> str:
+    """``function``'s source with its structure parameters renamed ``_kind`` ... (unused: the module's
+    constants ``kind`` ... are read)."""
+    tree = ast.parse(textwrap.dedent(inspect.getsource(function)))
+    definition = tree.body[0]
+    assert isinstance(definition, ast.FunctionDef)
+    for arg in definition.args.args:
+        if arg.arg in _STRUCTURE:
+            arg.arg = "_" + arg.arg
+    definition.decorator_list = [ast.Name("inline" if inlined else "jit", ast.Load())]
+    return ast.unparse(definition) + "\n"
+
+
+@functools.cache
+def _model_module(structure: Structure) -> ModuleType:
+    folder = cache_folder()
+    path = folder / f"{structure.name}.py"
+    if not path.exists():  # written whole or not at all: another process may be importing it
+        folder.mkdir(parents=True, exist_ok=True)
+        partial = path.with_suffix(f".{os.getpid()}.tmp")
+        partial.write_text(generated_source(structure))
+        os.replace(partial, path)
+    spec = importlib.util.spec_from_file_location(f"underact_{structure.name}_{folder.name[8:]}", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # numba's cached code finds its module's globals by the module's name
+    spec.loader.exec_module(module)
+    return module
