@@ -121,7 +121,9 @@ def kernel(name: str, folder: Path) -> dict[str, float]:
     model = ua.DiscreteModel(robot, timing.T_S, timing.substeps)
     function = SymbolicModel(robot, timing.T_S, timing.substeps).rollout(timing.m_S).expand()
     function = ca.Function(f"rollout_{name}", function.sx_in(), function.call(function.sx_in()))
-    ca.CodeGenerator(f"rollout_{name}.c", {"with_header": False}).add(function).generate(str(folder) + "/")
+    generator = ca.CodeGenerator(f"rollout_{name}.c", {"with_header": False})
+    generator.add(function)
+    generator.generate(str(folder) + "/")
     nx, nu = model.nx, timing.m_S * model.n_u
     harness = folder / f"bench_{name}.c"
     harness.write_text(f"#define NX {nx}\n#define NU {nu}\n" + CASADI_HARNESS.replace("FUNCTION", f"rollout_{name}"))

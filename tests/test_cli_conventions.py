@@ -7,6 +7,7 @@ import yaml
 from underact_cli import __version__
 from underact_cli.cli import _compiling_note, _sweep_status
 from underact_cli.config import load_config, validate_config
+from underact_cli.core import sized_kernels
 
 from .conftest import CONFIGS, invoke, one_line
 
@@ -60,19 +61,25 @@ def test_validate_a_sweep_counts_and_checks_its_points(tmp_path):
 
 
 def test_a_cold_kernel_cache_is_announced(tmp_path, monkeypatch):
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
-    assert "compiling the kernels" in _compiling_note()
-    (tmp_path / "sub").mkdir()
-    (tmp_path / "sub" / "kernels.rollout-400.py311.nbi").write_bytes(b"")
-    assert _compiling_note() == ""
+    """Both caches are asked: numba's of the general kernels and underact's of the robot's own."""
+    config = load_config(CONFIGS / "paper_vi_b_2link.yaml")
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "numba"))
+    monkeypatch.setenv("UNDERACT_CACHE_DIR", str(tmp_path / "underact"))
+    assert "compiling the kernels" in _compiling_note(config)
+    (tmp_path / "numba" / "sub").mkdir(parents=True)
+    (tmp_path / "numba" / "sub" / "kernels.rollout-400.py311.nbi").write_bytes(b"")
+    assert "compiling the kernels" in _compiling_note(config)  # the arm's own kernels are not compiled yet
+    own = sized_kernels.cache_folder() / "__pycache__"
+    own.mkdir(parents=True, exist_ok=True)
+    (own / "k0_m1_f1_k0_i0x.rollout-190.py311.nbi").write_bytes(b"")
+    assert _compiling_note(config) == ""
 
 
-def test_a_sweep_says_it_plans_before_its_first_point(tmp_path, monkeypatch):
+def test_a_sweep_says_it_plans_before_its_first_point():
     from underact_cli.sweep.runner import SweepProgress
 
-    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))  # a cold cache: said too
-    assert _sweep_status("roc (local, 2 workers)", SweepProgress(0, 121, 0)) == (
-        "roc (local, 2 workers): planning the motion: compiling the kernels first (first run on this machine only, "
-        "about 15-30 s)")
-    assert _sweep_status("roc", SweepProgress(5, 121, 0, resumed=5)).startswith("roc: planning the motion")
-    assert _sweep_status("roc", SweepProgress(6, 121, 0, resumed=5)) == "roc"
+    note = ": compiling the kernels first"
+    assert _sweep_status("roc (local, 2 workers)", SweepProgress(0, 121, 0), note) == (
+        "roc (local, 2 workers): planning the motion: compiling the kernels first")
+    assert _sweep_status("roc", SweepProgress(5, 121, 0, resumed=5), "").startswith("roc: planning the motion")
+    assert _sweep_status("roc", SweepProgress(6, 121, 0, resumed=5), note) == "roc"

@@ -338,7 +338,7 @@ def test_one_axis_sweep_with_no_plots_its_timing_over_the_value(tmp_path):
 
 
 SHIPPED_POINTS = {"roc_vi_b": 121, "roc_vi_b_peers": 49, "mismatch_vi_a": 60, "mu_vi_b": 11, "iterations_vi_a": 8,
-                  "robustness_vi_b": 36}
+                  "robustness_vi_b": 36, "roc_vi_b_fine": 10000}
 
 
 @pytest.mark.parametrize(("name", "points"), SHIPPED_POINTS.items())

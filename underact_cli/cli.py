@@ -103,26 +103,31 @@ def _plan(cfg: ExperimentConfig, workers: int) -> Any:
     def show(progress: Any) -> None:
         status.update(Text(f"planning {cfg.name}: {_progress_line(progress)}", no_wrap=True, overflow="ellipsis"))
 
-    with console.status(Text(f"planning {cfg.name}{_compiling_note()} ...")) as status, \
+    with console.status(Text(f"planning {cfg.name}{_compiling_note(cfg)} ...")) as status, \
             _planning_map(workers) as parallel_map:
         return plan(cfg, parallel_map=parallel_map, progress=show)
 
 
-def _compiling_note() -> str:
-    """``": compiling the kernels ..."`` where numba's on-disk cache holds none of them yet (a first run)."""
+def _compiling_note(cfg: Any) -> str:
+    """``": compiling the kernels ..."`` where this machine's caches lack the kernels the config's robot runs
+    (the general ones in numba's cache, the robot's own in underact's: a first run)."""
     import os
 
-    from .core import kernels
+    from .core import kernels, sized_kernels
+    from .core.discretization import DiscreteModel
 
     folder = Path(os.environ.get("NUMBA_CACHE_DIR") or Path(kernels.__file__).parent / "__pycache__")
-    if folder.is_dir() and any(folder.rglob("kernels.rollout-*.nbi")):
+    general = folder.is_dir() and any(folder.rglob("kernels.rollout-*.nbi"))
+    kind, mode, _, free, known, inp, n = DiscreteModel(cfg.build_robot(), 1.0).model_arguments
+    if general and sized_kernels.compiled(kind, mode, free, known, inp, n):
         return ""
-    return ": compiling the kernels first (first run on this machine only, about 15-30 s)"
+    return ": compiling the kernels first (first run on this machine only, up to a minute)"
 
 
-def _sweep_status(description: str, p: Any) -> str:
-    """The sweep bar's label: before its first point ends (while the base motion is planned), says so."""
-    return description if p.done > p.resumed else f"{description}: planning the motion{_compiling_note()}"
+def _sweep_status(description: str, p: Any, note: str) -> str:
+    """The sweep bar's label: before its first point ends (while the base motion is planned), says so, with
+    ``note`` (:func:`_compiling_note`)."""
+    return description if p.done > p.resumed else f"{description}: planning the motion{note}"
 
 
 def _progress_line(p: Any) -> str:
@@ -358,11 +363,12 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
     plural = "s" * (n_workers != 1)
     description = f"{escape(sw.config.name)} ({executor}, {n_workers} worker{plural})"
     task = bar.add_task(description, total=len(sw.points), failures=0)
+    note = _compiling_note(sw.config)
 
     def update(p: Any) -> None:
         if not bar.live.is_started:
             bar.start()
-        bar.update(task, description=_sweep_status(description, p))
+        bar.update(task, description=_sweep_status(description, p, note))
         if p.record is None and p.resumed:
             bar.console.print(f"resuming: {p.resumed} of {p.total} points were done; running the other "
                               f"{p.total - p.resumed}", highlight=False)

@@ -48,7 +48,10 @@ def degrees(is_angle: list[bool], values: np.ndarray) -> list[float]:
 
 
 CONFIGS = sorted((ROOT / "configs").glob("*.yaml"))
-SWEEPS = sorted((ROOT / "configs" / "sweeps").glob("*.yaml"))
+#: Sweeps that are benchmarks, too large for the suite: roc_vi_b_fine is roc_vi_b's motion and controllers on
+#: a 100 x 100 grid (bench/bench_limits.py times it; the suite validates its points, tests/test_sweep.py).
+BENCHMARKS = {"roc_vi_b_fine"}
+SWEEPS = sorted(p for p in (ROOT / "configs" / "sweeps").glob("*.yaml") if p.stem not in BENCHMARKS)
 
 
 def config_result(config: Path, tmp: Path) -> dict:

@@ -106,8 +106,16 @@ def kernels_for(kind: int, mode: int, free: Array, known: Array, inp: Array, n: 
     """
     if n > MAX_JOINTS or os.environ.get(CHOICE, "") == "general":
         return GENERAL
-    module = _model_module(Structure.of(kind, mode, free, known, inp, n))
+    module = _model_module(Structure.of(kind, mode, free, known, inp, n), cache_folder())
     return KernelSet(module.rollout, module.lm_solve, module.no_sample)
+
+
+def compiled(kind: int, mode: int, free: Array, known: Array, inp: Array, n: int) -> bool:
+    """Whether this machine's cache holds the model's compiled rollout (True where the general kernels serve)."""
+    if n > MAX_JOINTS or os.environ.get(CHOICE, "") == "general":
+        return True
+    name = Structure.of(kind, mode, free, known, inp, n).name
+    return any((cache_folder() / "__pycache__").glob(f"{name}.rollout-*.nbi"))
 
 
 def cache_folder() -> Path:
@@ -154,8 +162,7 @@ def _sized_function(function: Any, inlined: bool) -> str:
 
 
 @functools.cache
-def _model_module(structure: Structure) -> ModuleType:
-    folder = cache_folder()
+def _model_module(structure: Structure, folder: Path) -> ModuleType:
     path = folder / f"{structure.name}.py"
     if not path.exists():  # written whole or not at all: another process may be importing it
         folder.mkdir(parents=True, exist_ok=True)
