@@ -173,14 +173,16 @@ def forward_dynamics(kind, mode, params, free, known, inp, n, x, u, with_jac, ma
 # RK4 step with sensitivities and the m-step map
 # ---------------------------------------------------------------------------
 @jit
-def _rk4_step(kind, mode, params, free, known, inp, n, x, u, h, with_jac, mats, vec, rhs, D, ks, dks):
+def _rk4_step(kind, mode, params, free, known, inp, n, x, u, h, with_jac, mats, vec, rhs, D, ks, dks, xs):
     """One classical RK4 step of length h under constant u (zero-order hold).
 
     ``ks`` (5, 2n) holds the stage slopes in rows 0-3; the new state is left in
-    row 4. With ``with_jac``, ``dks`` (5, 2n, 2n + n_u) holds the stage
-    derivatives ``dk_s = K_s (W + c_s h dk_{s-1}) + [0 | U_s]`` in layers 0-3
-    (``K_s`` the Jacobian of the continuous dynamics at stage s, ``W = [I | 0]``)
-    and receives ``[d x_next/d x, d x_next/d u]`` in layer 4.
+    row 4. ``xs`` (2n,) receives each stage's state (an array of its own: a row
+    of ``ks`` would be a view, which costs reference counting per stage). With
+    ``with_jac``, ``dks`` (5, 2n, 2n + n_u) holds the stage derivatives
+    ``dk_s = K_s (W + c_s h dk_{s-1}) + [0 | U_s]`` in layers 0-3 (``K_s`` the
+    Jacobian of the continuous dynamics at stage s, ``W = [I | 0]``) and
+    receives ``[d x_next/d x, d x_next/d u]`` in layer 4.
     """
     nx = 2 * n
     n_u = u.shape[0]
@@ -189,10 +191,10 @@ def _rk4_step(kind, mode, params, free, known, inp, n, x, u, h, with_jac, mats, 
     for s in range(4):
         c = 0.0 if s == 0 else (1.0 if s == 3 else 0.5)
         for i in range(nx):
-            ks[4, i] = x[i] + c * h * ks[s - 1, i] if s > 0 else x[i]
-        ok &= forward_dynamics(kind, mode, params, free, known, inp, n, ks[4], u, with_jac, mats, vec, rhs, D)
+            xs[i] = x[i] + c * h * ks[s - 1, i] if s > 0 else x[i]
+        ok &= forward_dynamics(kind, mode, params, free, known, inp, n, xs, u, with_jac, mats, vec, rhs, D)
         for i in range(n):
-            ks[s, i] = ks[4, n + i]
+            ks[s, i] = xs[n + i]
             ks[s, n + i] = D[i, 0]
         if not with_jac:
             continue
@@ -247,6 +249,7 @@ def rollout(kind, mode, params, free, known, inp, n, x0, u, block_len, substeps,
     ks = np.zeros((5, nx))
     dks = np.zeros((5, nx, nx + n_u))
     xcur = np.zeros(nx)
+    xs = np.zeros(nx)
     ucur = np.zeros(n_u)
     tmp = np.zeros((nx, Z.shape[1]) if with_jac else (1, 1))
     for i in range(nx):
@@ -264,7 +267,7 @@ def rollout(kind, mode, params, free, known, inp, n, x0, u, block_len, substeps,
         for _ in range(block_len):
             for _s in range(substeps):
                 if not _rk4_step(kind, mode, params, free, known, inp, n, xcur, ucur, h, with_jac,
-                                 mats, vec, rhs, D, ks, dks):
+                                 mats, vec, rhs, D, ks, dks, xs):
                     return False
                 for i in range(nx):
                     xcur[i] = ks[4, i]

@@ -41,11 +41,13 @@ MAX_JOINTS = 4
 CHOICE = "UNDERACT_KERNELS"
 
 #: Functions copied into a model's module, by their module, in dependency order; the first three are inlined.
-_COPIED = ((kernels, ("make_scratch", "forward_dynamics", "_rk4_step", "rollout", "lm_solve")),
+_COPIED = ((kernels, ("make_scratch", "forward_dynamics", "_rk4_step", "rollout", "_residual", "regularized_solve",
+                      "_damped_step", "lm_solve")),
            (shrinking_horizon, ("_end_residual", "no_sample")))
 _INLINED = {"make_scratch", "forward_dynamics", "_rk4_step"}
-#: The model arguments that become the module's constants.
-_STRUCTURE = ("kind", "mode", "free", "known", "inp", "n")
+#: The names that become the module's constants: the model arguments but ``params``, the inputs per sample and
+#: the state's size.
+_CONSTANTS = ("kind", "mode", "free", "known", "inp", "n", "n_u", "nx")
 #: Every module whose source the generated code depends on (the hash of the cache folder covers them).
 _SOURCES = (kernels, shrinking_horizon, planar_arm, cart_pole, scratch, base)
 
@@ -143,20 +145,33 @@ def generated_source(structure: Structure) -> str:
     for module_name in dict.fromkeys(imported.values()):
         names = sorted(name for name, m in imported.items() if m == module_name)
         header.append(f"from {module_name} import {', '.join(names)}")
+    values = structure._asdict() | {"n_u": max(structure.inp) + 1, "nx": 2 * structure.n}  # inp: input indices
     constants = [f"{name} = np.array({list(value)!r}, dtype=np.int64)" if isinstance(value, tuple)
-                 else f"{name} = {value!r}" for name, value in structure._asdict().items()]
+                 else f"{name} = {value!r}" for name, value in values.items()]
     return "\n".join([*header, *constants, "", *bodies]) + "\n"
 
 
+class _ReadConstants(ast.NodeTransformer):
+    """Renames the parameters and local assignments of the structure's names (``n``, ``n_u`` = ``u.shape[1]``,
+    ...) with a leading ``_``: the function then reads the module's constants of those names instead."""
+
+    def visit_arg(self, node: ast.arg) -> ast.arg:
+        if node.arg in _CONSTANTS:
+            node.arg = "_" + node.arg
+        return node
+
+    def visit_Name(self, node: ast.Name) -> ast.Name:
+        if isinstance(node.ctx, ast.Store) and node.id in _CONSTANTS:
+            node.id = "_" + node.id
+        return node
+
+
 def _sized_function(function: Any, inlined: bool) -> str:
-    """``function``'s source with its structure parameters renamed ``_kind`` ... (unused: the module's
-    constants ``kind`` ... are read)."""
-    tree = ast.parse(textwrap.dedent(inspect.getsource(function)))
-    definition = tree.body[0]
+    """``function``'s source reading the structure's constants (:class:`_ReadConstants`), decorated ``inline``
+    or ``jit``."""
+    definition = ast.parse(textwrap.dedent(inspect.getsource(function))).body[0]
     assert isinstance(definition, ast.FunctionDef)
-    for arg in definition.args.args:
-        if arg.arg in _STRUCTURE:
-            arg.arg = "_" + arg.arg
+    definition = _ReadConstants().visit(definition)
     definition.decorator_list = [ast.Name("inline" if inlined else "jit", ast.Load())]
     return ast.unparse(definition) + "\n"
 
