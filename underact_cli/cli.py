@@ -363,7 +363,7 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
     plural = "s" * (n_workers != 1)
     description = f"{escape(sw.config.name)} ({executor}, {n_workers} worker{plural})"
     task = bar.add_task(description, total=len(sw.points), failures=0)
-    note = _compiling_note(sw.config)
+    note = _compiling_note(sw.base)
 
     def update(p: Any) -> None:
         if not bar.live.is_started:

@@ -31,7 +31,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import kernels, shrinking_horizon
-from .models import base, cart_pole, planar_arm, scratch
 
 Array = NDArray[np.int64]
 
@@ -48,8 +47,6 @@ _INLINED = {"make_scratch", "forward_dynamics", "_rk4_step"}
 #: The names that become the module's constants: the model arguments but ``params``, the inputs per sample and
 #: the state's size.
 _CONSTANTS = ("kind", "mode", "free", "known", "inp", "n", "n_u", "nx")
-#: Every module whose source the generated code depends on (the hash of the cache folder covers them).
-_SOURCES = (kernels, shrinking_horizon, planar_arm, cart_pole, scratch, base)
 
 
 class KernelSet(NamedTuple):
@@ -121,11 +118,13 @@ def compiled(kind: int, mode: int, free: Array, known: Array, inp: Array, n: int
 
 
 def cache_folder() -> Path:
-    """Where the generated modules and their compiled code live (see the module docstring)."""
+    """Where the generated modules and their compiled code live (see the module docstring): a folder named by
+    a hash of every source they depend on (the kernels, NO's sample, every model's dynamics, this module)."""
     root = (os.environ.get("UNDERACT_CACHE_DIR")
             or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "underact")
-    sources = [inspect.getsource(m) for m in _SOURCES] + [Path(__file__).read_text()]
-    return Path(root) / f"kernels-{hashlib.sha256(''.join(sources).encode()).hexdigest()[:16]}"
+    core = Path(__file__).parent
+    sources = [core / "kernels.py", core / "shrinking_horizon.py", Path(__file__), *sorted(core.glob("models/*.py"))]
+    return Path(root) / f"kernels-{hashlib.sha256(b''.join(p.read_bytes() for p in sources)).hexdigest()[:16]}"
 
 
 def generated_source(structure: Structure) -> str:
