@@ -4,7 +4,8 @@
    rollout called from compiled code on preallocated buffers, against the same function generated as C by
    CasADi (``SymbolicModel.rollout``, expanded to scalar operations with shared subexpressions), compiled
    with the system compiler (``cc -O3``) and called from C on preallocated buffers; and against an
-   estimate of the limit: CasADi's operation count at one operation per clock cycle.
+   estimate of the limit: CasADi's operation count at one operation per clock cycle; and the general
+   kernels (what every model ran before it had its own).
 2. NO per controller sample on VI-A and VI-B: the numba NO against the exported C NO, the closed loop's
    measurements replayed through both (as bench/bench_export.py).
 3. Closed loops per second: the 10,000-point VI-B grid of EL and NO (configs/sweeps/roc_vi_b_fine.yaml)
@@ -33,6 +34,7 @@ import numba
 import numpy as np
 
 import underact_cli as ua
+from underact_cli.core.sized_kernels import GENERAL
 from underact_cli.peers.casadi_model import SymbolicModel
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -115,7 +117,8 @@ def operations(function: ca.Function) -> int:
 
 
 def kernel(name: str, folder: Path) -> dict[str, float]:
-    """Microseconds per call of ours, CasADi's C and the limit's estimate for one config."""
+    """Microseconds per call of the model's own kernel, the general one, CasADi's C and CasADi's operation
+    count at one per clock cycle, for one config."""
     config = ua.load_config(PAPER[name])
     robot, timing = config.build_robot(), config.build_timing()
     model = ua.DiscreteModel(robot, timing.T_S, timing.substeps)
@@ -134,23 +137,26 @@ def kernel(name: str, folder: Path) -> dict[str, float]:
     x0 = np.concatenate([rng.uniform(-1, 1, robot.n), rng.normal(scale=0.5, size=robot.n)])
     u = rng.normal(scale=0.3, size=(timing.m_S, model.n_u))
     X, Z = np.empty((timing.m_S + 1, nx)), np.empty((nx, nx + u.size))
-    arguments = (model.kernels.rollout, *model.model_arguments, x0, u, timing.substeps, model.h, X, Z)
-    _calls(*arguments, 1)
+    arguments = {which: (kernels.rollout, *model.model_arguments, x0, u, timing.substeps, model.h, X, Z)
+                 for which, kernels in (("own", model.kernels), ("general", GENERAL))}
+    for args in arguments.values():
+        _calls(*args, 1)
     stdin = " ".join(repr(float(v)) for v in [*x0, *u.ravel()])
     calls = 2000
-    ours, theirs = [], []
+    ours, general, theirs = [], [], []
     for _ in range(ROUNDS):  # interleaved
         out = subprocess.run([str(binary), str(calls), "3"], input=stdin, capture_output=True, text=True,
                              check=True).stdout.split()
         theirs.append(float(out[0]) * 1e-3)
-        t0 = time.perf_counter()
-        _calls(*arguments, calls)
-        ours.append((time.perf_counter() - t0) / calls * 1e6)
+        for which, times in (("own", ours), ("general", general)):
+            t0 = time.perf_counter()
+            _calls(*arguments[which], calls)
+            times.append((time.perf_counter() - t0) / calls * 1e6)
     S_theirs = np.array(out[1:], dtype=float).reshape(nu, nx).T  # column-major
     assert np.allclose(S_theirs, Z[:, nx:], rtol=0, atol=1e-9 * np.abs(Z).max()), "CasADi's S differs from ours"
-    limit = operations(function) / clock_hz() * 1e6
-    return {"ours": float(np.median(ours)), "casadi_c": float(np.median(theirs)), "limit": limit,
-            "operations": operations(function)}
+    per_cycle = operations(function) / clock_hz() * 1e6
+    return {"ours": float(np.median(ours)), "general": float(np.median(general)),
+            "casadi_c": float(np.median(theirs)), "per_cycle": per_cycle, "operations": operations(function)}
 
 
 def no_per_sample(name: str, folder: Path) -> dict[str, float]:
@@ -187,7 +193,8 @@ def main() -> None:
         grid = grid_seconds(folder) if with_grid else None
     for name in PAPER:
         figures[f"kernel_vs_casadi_c_{name}"] = kernels[name]["ours"] / kernels[name]["casadi_c"]
-        figures[f"kernel_vs_limit_{name}"] = kernels[name]["ours"] / kernels[name]["limit"]
+        figures[f"kernel_vs_operations_per_cycle_{name}"] = kernels[name]["ours"] / kernels[name]["per_cycle"]
+        figures[f"kernel_general_vs_own_{name}"] = kernels[name]["general"] / kernels[name]["ours"]
         figures[f"no_numba_vs_c_{name}"] = nos[name]["numba"] / nos[name]["c"]
     if grid is not None:
         figures["grid_10000_seconds"] = grid
@@ -195,11 +202,11 @@ def main() -> None:
         print(json.dumps({k: round(v, 3) for k, v in figures.items()}))
         return
     print(f"{date.today()}, {machine()}; median of {ROUNDS} interleaved rounds, ratios ours / theirs")
-    print(f"1. f^[m_S], A, S [us per call]   {'ours':>8} {'CasADi C':>9} {'limit':>8} {'ops':>7} "
-          f"{'ours/C':>7} {'ours/limit':>10}")
+    print(f"1. f^[m_S], A, S [us per call]  {'ours':>6} {'general':>8} {'CasADi C':>9} {'ops/cycle':>10} "
+          f"{'ops':>7} {'ours/C':>7} {'general/ours':>12}")
     for name, k in kernels.items():
-        print(f"   {name:<29} {k['ours']:>8.1f} {k['casadi_c']:>9.1f} {k['limit']:>8.1f} {k['operations']:>7} "
-              f"{k['ours'] / k['casadi_c']:>6.2f}x {k['ours'] / k['limit']:>9.1f}x")
+        print(f"   {name:<28} {k['ours']:>6.1f} {k['general']:>8.1f} {k['casadi_c']:>9.1f} {k['per_cycle']:>10.1f} "
+              f"{k['operations']:>7} {k['ours'] / k['casadi_c']:>6.2f}x {k['general'] / k['ours']:>11.2f}x")
     print(f"2. NO per sample, 10 LM steps [us] {'numba':>7} {'C':>8} {'numba/C':>8}")
     for name, t in nos.items():
         print(f"   {name:<31} {t['numba']:>7.0f} {t['c']:>8.0f} {t['numba'] / t['c']:>7.2f}x")
