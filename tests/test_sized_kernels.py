@@ -3,6 +3,7 @@ kernels' and the Python path's numbers, to the last bit."""
 
 from __future__ import annotations
 
+import pickle
 from dataclasses import replace
 
 import numpy as np
@@ -134,3 +135,12 @@ def test_the_compiled_sample_passes_over_starts_without_rollout_as_the_python_pa
     else:
         m_S = motion_plan.timing.m_S
         assert len(compiled[0]) == 12 and fallbacks[0] == fallbacks[m_S] == 1 and fallbacks[1] == 0
+
+
+def test_a_pickled_model_finds_its_kernels_again_instead_of_carrying_them():
+    """Planning's and a sweep's worker processes receive models by pickle: a dispatcher pickled by value would
+    compile afresh in every worker (seconds per process); the model is rebuilt from its settings instead."""
+    model = DiscreteModel(random_arm(2, np.random.default_rng(1), "acceleration"), 0.032)
+    copy = pickle.loads(pickle.dumps(model))
+    assert copy == model and copy.kernels.rollout is model.kernels.rollout
+    assert b"no_sample" not in pickle.dumps(model)

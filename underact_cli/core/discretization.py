@@ -146,6 +146,11 @@ class DiscreteModel:
         object.__setattr__(self, "_kernels", kernels_for(args.kind, args.mode, free, known, inp, r.n))
         object.__setattr__(self, "_sizes", (2 * r.n, int(active.size + (passive.size if self.passive_forces else 0))))
 
+    def __reduce__(self) -> tuple[type[DiscreteModel], tuple[Robot, float, int, bool]]:
+        # rebuilt from its settings in another process: the compiled kernels are found there again (from the
+        # on-disk caches), not pickled (a dispatcher pickled by value compiles afresh)
+        return DiscreteModel, (self.robot, self.dt, self.substeps, self.passive_forces)
+
     @property
     def model_arguments(self) -> ModelArguments:
         """The robot as the compiled kernels take it (also what ``underact export`` writes)."""
