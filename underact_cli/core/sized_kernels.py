@@ -1,12 +1,13 @@
-"""The hot kernels compiled for one number of joints: the loops of :mod:`.kernels` with ``n`` a constant.
+"""The hot kernels compiled for one model's structure: the loops of :mod:`.kernels` with its sizes constant.
 
-For ``n`` in :data:`SIZES` the rollout (``f^[m]``, ``A``, ``S``), the Levenberg-Marquardt iterations and
-NO's compiled sample are generated from the general kernels' own source with the joint count a
-compile-time constant and the dynamics and the RK4 step inlined into the rollout. The compiler then
-knows every loop's trip count and every scratch array's shape: it unrolls the small loops, keeps the
-scratch in registers and shares what the stages recompute. The arithmetic is the general kernels' (the
-same operations in the same order, strict IEEE), so the numbers are the same to the last bit (tested);
-only the time differs. Other sizes use the general kernels.
+For a model of at most :data:`MAX_JOINTS` joints the rollout (``f^[m]``, ``A``, ``S``), the
+Levenberg-Marquardt iterations and NO's compiled sample are generated from the general kernels' own
+source with the model's structure (kind, input mode, the free, known and driven joints, ``n``, ``n_u``,
+``2n``) compile-time constants and the dynamics and the RK4 step inlined into the rollout. The compiler
+then knows every loop's trip count and every scratch array's shape: it unrolls the small loops, keeps the
+scratch in registers and drops the branches of other models and modes. The arithmetic is the general
+kernels' (the same operations in the same order, strict IEEE), so the numbers are the same to the last
+bit (tested); only the time differs. Larger models use the general kernels.
 
 The generated modules are written once per machine into the user's cache directory
 (``$XDG_CACHE_HOME/underact``, ``~/.cache/underact`` by default, or ``$UNDERACT_CACHE_DIR``), in a folder
@@ -103,15 +104,19 @@ def kernels_for(kind: int, mode: int, free: Array, known: Array, inp: Array, n: 
     -------
     KernelSet
     """
-    if n > MAX_JOINTS or os.environ.get(CHOICE, "") == "general":
+    if _general_serves(n):
         return GENERAL
     module = _model_module(Structure.of(kind, mode, free, known, inp, n), cache_folder())
     return KernelSet(module.rollout, module.lm_solve, module.no_sample)
 
 
+def _general_serves(n: int) -> bool:
+    return n > MAX_JOINTS or os.environ.get(CHOICE, "") == "general"
+
+
 def compiled(kind: int, mode: int, free: Array, known: Array, inp: Array, n: int) -> bool:
     """Whether this machine's cache holds the model's compiled rollout (True where the general kernels serve)."""
-    if n > MAX_JOINTS or os.environ.get(CHOICE, "") == "general":
+    if _general_serves(n):
         return True
     name = Structure.of(kind, mode, free, known, inp, n).name
     return any((cache_folder() / "__pycache__").glob(f"{name}.rollout-*.nbi"))
