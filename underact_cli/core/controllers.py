@@ -315,20 +315,20 @@ class ShrinkingHorizonNO(Controller):
                 continue  # no rollout from this start: the next one
         else:  # no start has a rollout: the last input held, without iterations
             r, res_before, res_after, tried, passed = np.tile(u_last, (len(start), 1)), np.inf, np.inf, 0, passed + 1
-        self._r = r
-        s = self._stats
-        s["iterations"][k], s["residual_before"][k], s["residual_after"][k] = tried, res_before, res_after
-        s["horizon"][k], s["fallbacks"][k] = len(r), passed
-        s["compute_time"][k] = time.perf_counter() - t0
-        return r[0]
+        return self._solved(k, r, tried, res_before, res_after, passed, t0)
 
     def _solve_compiled(self, k: int, y: Array, u_last: Array, predict: bool) -> Array:
         t0 = time.perf_counter()
         r, stats = self._compiled_sample(k, y, u_last, predict)
+        return self._solved(k, r, stats[STEPS], stats[BEFORE], stats[AFTER], stats[PASSED], t0)
+
+    def _solved(self, k: int, r: Array, tried: float, before: float, after: float, passed: float,
+                t0: float) -> Array:
+        """Keeps sample ``k``'s solution ``r`` (for the next sample's start) and statistics; its first input."""
         self._r = r
         s = self._stats
-        s["iterations"][k], s["residual_before"][k], s["residual_after"][k] = stats[STEPS], stats[BEFORE], stats[AFTER]
-        s["horizon"][k], s["fallbacks"][k] = len(r), stats[PASSED]
+        s["iterations"][k], s["residual_before"][k], s["residual_after"][k] = tried, before, after
+        s["horizon"][k], s["fallbacks"][k] = len(r), passed
         s["compute_time"][k] = time.perf_counter() - t0
         return r[0]
 
