@@ -16,8 +16,9 @@ import underact_cli as ua
 from .conftest import ROOT
 
 PACKAGE = ROOT / "underact_cli"
-#: What the core may import besides itself: the standard library and these.
-CORE_THIRD_PARTY = {"numpy", "scipy", "numba"}
+#: What the core may import besides itself: the standard library and these (llvmlite: numba's code generator, for
+#: the clock read inside compiled code).
+CORE_THIRD_PARTY = {"numpy", "scipy", "numba", "llvmlite"}
 
 
 def _module_name(path, root=ROOT) -> str:

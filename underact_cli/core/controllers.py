@@ -27,7 +27,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .discretization import DiscreteModel
-from .errors import RolloutError
+from .errors import ROLLOUT_FAILURE, RolloutError
 from .motion_plan import MotionPlan
 from .shrinking_horizon import AFTER, BEFORE, PASSED, STEPS
 
@@ -346,7 +346,7 @@ class ShrinkingHorizonNO(Controller):
                                        self._gains[j] if i == 0 else self._no_gain, x_hat[k], self._r,
                                        x_hat[(j + 1) * m_S], self.guarded_start, self.mu, self.adaptive,
                                        DAMPING_FACTOR, self.iterations, self.tolerance, *self._bounds, r, stats):
-            raise RolloutError("rollout failed: non-finite state or non-positive-definite mass matrix")
+            raise RolloutError(ROLLOUT_FAILURE)
         return r, stats
 
     def _iterate(self, x: Array, r: Array, target: Array, t0: float) -> tuple[Array, float, float, int]:

@@ -23,7 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import kernels
-from .errors import RolloutError
+from .errors import ROLLOUT_FAILURE, RolloutError
 from .limits import InputLimits
 from .models import Robot
 from .sized_kernels import KernelSet, kernels_for
@@ -257,7 +257,7 @@ class DiscreteModel:
         Z = np.empty((self.nx, self.nx + u.size) if jacobians else (1, 1))
         ok = self._kernels.rollout(*self._kernel_args, x0, u, block_len, self.substeps, self.h, jacobians, X, Z)
         if not ok:
-            raise RolloutError("rollout failed: non-finite state or non-positive-definite mass matrix")
+            raise RolloutError(ROLLOUT_FAILURE)
         return X, Z
 
     @staticmethod

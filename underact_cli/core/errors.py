@@ -45,6 +45,10 @@ class PlanningError(UnderactError):
         self.limited = limited
 
 
+#: What a failed rollout says.
+ROLLOUT_FAILURE = "rollout failed: non-finite state or non-positive-definite mass matrix"
+
+
 class RolloutError(UnderactError):
     """The state became non-finite, or the mass matrix lost positive definiteness."""
 

@@ -9,9 +9,17 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from .controllers import Controller
-from .errors import RolloutError
-from .lab import PlantRun
+from . import closed_loop
+from .controllers import (
+    DAMPING_FACTOR,
+    Controller,
+    ExtendedLinearization,
+    Feedforward,
+    InitialErrorEL,
+    ShrinkingHorizonNO,
+)
+from .errors import ROLLOUT_FAILURE, RolloutError
+from .lab import PlantRun, grid_cells, low_pass_factor
 from .motion_plan import MotionPlan
 from .plant import Plant
 
@@ -81,8 +89,12 @@ def _divergence(x: Array, x_hat: Array, bound: Array, is_angle: NDArray[np.bool_
 
 
 def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
-             divergence_bound: float | Array = np.pi) -> RunResult:
+             divergence_bound: float | Array = np.pi, compiled: bool = True) -> RunResult:
     """Run ``controller`` on ``plant`` from the plant state ``x0`` over the whole motion.
+
+    Where the controller and the plant have a compiled form (:mod:`.closed_loop`: FF, EL and NO without a time
+    budget, on a plant without pushes) the run is one compiled call, else a Python loop over the samples;
+    the two give the same numbers to the last bit.
 
     Parameters
     ----------
@@ -98,6 +110,8 @@ def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
         A run whose position error leaves ``|q_i - q_hat_i| <= bound_i`` [rad;
         m for a cart], one bound for every joint or one per joint, or whose
         state becomes non-finite, stops and is reported as diverged.
+    compiled : bool
+        Use the compiled closed loop where it serves (False: the Python loop always).
 
     Returns
     -------
@@ -107,6 +121,9 @@ def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
     N, nx = plan.timing.n_samples, len(x0)
     n = nx // 2
     bound = np.broadcast_to(np.asarray(divergence_bound, dtype=float), (n,))
+    settings = _compiled_controller(controller, plant) if compiled else None
+    if settings is not None:
+        return _compiled_run(plan, controller, plant, x0, bound, settings, t_start)
     is_angle = plant.model.robot.coordinate_is_angle
     X = np.full((N + 1, nx), np.nan)
     Y = np.full((N + 1, nx), np.nan)
@@ -132,6 +149,89 @@ def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
     final = np.full(n, np.nan) if diverged else X[N, :n] - plan.x_hat[N, :n]
     return RunResult(controller.name, plan.t, X, Y, U, final, diverged, diverged_at, reason,
                      controller.statistics(), time.perf_counter() - t_start, controller.clipped)
+
+
+#: NO's statistics in the order of the columns of the compiled loop's ``no_stats``, integer ones marked.
+_NO_STATISTICS = (("iterations", True), ("residual_before", False), ("residual_after", False),
+                  ("compute_time", False), ("horizon", True), ("fallbacks", True))
+
+
+def _compiled_controller(controller: Controller, plant: Plant) -> tuple[int, tuple] | None:
+    """The controller's code in :mod:`.closed_loop` and NO's settings, or None where the run needs the Python
+    loop: another controller (NMPC, a delay-compensated one), NO with a time budget or with a model of
+    another structure than the plant's, a pushed plant."""
+    if plant.actuation.pushes is not None:
+        return None
+    no = (True, 1.0, True, DAMPING_FACTOR, 1, 0.0)  # unused but for NO
+    if type(controller) is Feedforward:
+        return closed_loop.FF, no
+    if type(controller) is ExtendedLinearization:
+        return closed_loop.EL, no
+    if type(controller) is InitialErrorEL:
+        return closed_loop.EL_INITIAL, no
+    if type(controller) is ShrinkingHorizonNO and controller.time_budget is None:
+        ours, theirs = controller.model.model_arguments, plant.model.model_arguments
+        if ours.kind != theirs.kind or ours.mode != theirs.mode or any(
+                not np.array_equal(getattr(ours, a), getattr(theirs, a)) for a in ("free", "known", "inp")):
+            return None
+        return closed_loop.NO, (controller.guarded_start, float(controller.mu), controller.adaptive, DAMPING_FACTOR,
+                                int(controller.iterations), float(controller.tolerance))
+    return None
+
+
+def _compiled_run(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array, bound: Array,
+                  settings: tuple[int, tuple], t_start: float) -> RunResult:
+    """:func:`simulate` in one call of :func:`.closed_loop.closed_loop`."""
+    code, no = settings
+    model = plant.model
+    ours = controller.model if code == closed_loop.NO else model  # the controller's model (NO) or the plant's
+    args = ours.model_arguments
+    timing, N, nx, n_u = plan.timing, plan.timing.n_samples, model.nx, model.n_u
+    s, a = plant.sensing, plant.actuation
+    cells = model.substeps
+    measurement_cells, input_cells = grid_cells(s.delay, model.h), grid_cells(a.delay, model.h)
+    tau = a.time_constant
+    keep = float(np.exp(-model.h / tau)) if tau > 0.0 else 0.0  # as PlantRun
+    lag_ends = keep ** np.arange(cells + 1)
+    lag_means = (tau / model.h * (1.0 - keep) if tau > 0.0 else 0.0) * lag_ends[:-1]
+    velocity = {"exact": closed_loop.EXACT, "difference": closed_loop.DIFFERENCE,
+                "filtered": closed_loop.FILTERED}[s.velocity]
+    initial = plan.initial_gain.R if code == closed_loop.EL_INITIAL else np.zeros((0, nx))
+    X, Y, U = np.full((N + 1, nx), np.nan), np.full((N + 1, nx), np.nan), np.full((N, n_u), np.nan)
+    stats = np.full((N, len(_NO_STATISTICS)), np.nan)
+    stats[:, [i for i, (_, whole) in enumerate(_NO_STATISTICS) if whole]] = 0.0
+    info, err = np.zeros(4, dtype=np.int64), np.zeros(1)
+    c = np.ascontiguousarray
+    ours.kernels.closed_loop(
+        *args, ours.substeps, ours.h, model.model_arguments.params, model.substeps, model.h,
+        code, c(plan.u_samples), c(plan.x_hat), c(np.stack([g.R for g in plan.gains])), timing.m_S, c(initial),
+        timing.samples_per_T, *plan.limits.bounds(n_u), *no, c(x0, dtype=np.float64), c(plant.noise),
+        *plant.limits.bounds(n_u), np.zeros(0) if s.position_step is None else c(s.position_step, dtype=np.float64),
+        velocity, low_pass_factor(s.cutoff, model.dt), model.dt, measurement_cells, input_cells,
+        a.ideal and measurement_cells == 0, float(a.gain), tau > 0.0, lag_means, lag_ends,
+        np.zeros((0, n_u)) if a.noise is None else c(a.noise), np.array(bound, dtype=np.float64), X, Y, U, stats, info,
+        err)
+    diverged_at = int(info[closed_loop.DIVERGED_AT])
+    reason = _reason(int(info[closed_loop.REASON]), int(info[closed_loop.WORST]), float(err[0]),
+                     model.robot.coordinate_is_angle)
+    final = np.full(nx // 2, np.nan) if diverged_at >= 0 else X[N, :nx // 2] - plan.x_hat[N, :nx // 2]
+    statistics = {} if code != closed_loop.NO else {
+        name: stats[:, i].astype(np.int64) if whole else stats[:, i].copy()
+        for i, (name, whole) in enumerate(_NO_STATISTICS)}
+    return RunResult(controller.name, plan.t, X, Y, U, final, diverged_at >= 0, diverged_at, reason, statistics,
+                     time.perf_counter() - t_start, int(info[closed_loop.CLIPPED]))
+
+
+def _reason(code: int, worst: int, err: float, is_angle: NDArray[np.bool_]) -> str:
+    """The compiled loop's reason code as :func:`_divergence` and the rollout's error word it."""
+    if code == closed_loop.NONE:
+        return ""
+    if code == closed_loop.NON_FINITE:
+        return "non-finite state"
+    if code == closed_loop.ROLLOUT_FAILED:
+        return ROLLOUT_FAILURE
+    return (f"position error {np.degrees(err):.1f} deg beyond the bound" if is_angle[worst] else
+            f"position error {err:.3g} m beyond the bound")
 
 
 def reached(final_error: Array, bound: float) -> bool:

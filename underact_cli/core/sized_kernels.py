@@ -1,13 +1,13 @@
 """The hot kernels compiled for one model's structure: the loops of :mod:`.kernels` with its sizes constant.
 
 For a model of at most :data:`MAX_JOINTS` joints the rollout (``f^[m]``, ``A``, ``S``), the
-Levenberg-Marquardt iterations and NO's compiled sample are generated from the general kernels' own
-source with the model's structure (kind, input mode, the free, known and driven joints, ``n``, ``n_u``,
-``2n``) compile-time constants and the dynamics and the RK4 step inlined into the rollout. The compiler
-then knows every loop's trip count and every scratch array's shape: it unrolls the small loops, keeps the
-scratch in registers and drops the branches of other models and modes. The arithmetic is the general
-kernels' (the same operations in the same order, strict IEEE), so the numbers are the same to the last
-bit (tested); only the time differs. Larger models use the general kernels.
+Levenberg-Marquardt iterations, NO's compiled sample and the compiled closed loop are generated from the
+general kernels' own source with the model's structure (kind, input mode, the free, known and driven
+joints, ``n``, ``n_u``, ``2n``) compile-time constants and the dynamics and the RK4 step inlined into the
+rollout. The compiler then knows every loop's trip count and every scratch array's shape: it unrolls the
+small loops, keeps the scratch in registers and drops the branches of other models and modes. The
+arithmetic is the general kernels' (the same operations in the same order, strict IEEE), so the numbers
+are the same to the last bit (tested); only the time differs. Larger models use the general kernels.
 
 The generated modules are written once per machine into the user's cache directory
 (``$XDG_CACHE_HOME/underact``, ``~/.cache/underact`` by default, or ``$UNDERACT_CACHE_DIR``), in a folder
@@ -31,7 +31,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from . import kernels, shrinking_horizon
+from . import closed_loop, kernels, shrinking_horizon
 
 Array = NDArray[np.int64]
 
@@ -43,7 +43,8 @@ CHOICE = "UNDERACT_KERNELS"
 #: Functions copied into a model's module, by their module, in dependency order; the first three are inlined.
 _COPIED = ((kernels, ("make_scratch", "forward_dynamics", "_rk4_step", "rollout", "_residual", "regularized_solve",
                       "_damped_step", "lm_solve")),
-           (shrinking_horizon, ("_end_residual", "no_sample")))
+           (shrinking_horizon, ("_end_residual", "no_sample")),
+           (closed_loop, ("_no_next", "closed_loop")))
 _INLINED = {"make_scratch", "forward_dynamics", "_rk4_step"}
 #: The names that become the module's constants: the model arguments but ``params``, the inputs per sample and
 #: the state's size.
@@ -51,7 +52,7 @@ _CONSTANTS = ("kind", "mode", "free", "known", "inp", "n", "n_u", "nx")
 
 
 class KernelSet(NamedTuple):
-    """The kernels a :class:`~.discretization.DiscreteModel` and NO's sample call.
+    """The kernels a :class:`~.discretization.DiscreteModel`, NO's sample and the compiled closed loop call.
 
     Each takes the model arguments first, as the general kernels do (a model's own kernels ignore them
     but ``params``).
@@ -60,9 +61,10 @@ class KernelSet(NamedTuple):
     rollout: Any
     lm_solve: Any
     no_sample: Any
+    closed_loop: Any
 
 
-GENERAL = KernelSet(kernels.rollout, kernels.lm_solve, shrinking_horizon.no_sample)
+GENERAL = KernelSet(kernels.rollout, kernels.lm_solve, shrinking_horizon.no_sample, closed_loop.closed_loop)
 
 
 class Structure(NamedTuple):
@@ -107,7 +109,7 @@ def kernels_for(kind: int, mode: int, free: Array, known: Array, inp: Array, n: 
     if _general_serves(n):
         return GENERAL
     module = _model_module(Structure.of(kind, mode, free, known, inp, n), cache_folder())
-    return KernelSet(module.rollout, module.lm_solve, module.no_sample)
+    return KernelSet(module.rollout, module.lm_solve, module.no_sample, module.closed_loop)
 
 
 def _general_serves(n: int) -> bool:
@@ -124,11 +126,13 @@ def compiled(kind: int, mode: int, free: Array, known: Array, inp: Array, n: int
 
 def cache_folder() -> Path:
     """Where the generated modules and their compiled code live (see the module docstring): a folder named by
-    a hash of every source they depend on (the kernels, NO's sample, every model's dynamics, this module)."""
+    a hash of every source they depend on (the kernels, NO's sample, the closed loop and its clock, every
+    model's dynamics, this module)."""
     root = (os.environ.get("UNDERACT_CACHE_DIR")
             or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "underact")
     core = Path(__file__).parent
-    sources = [core / "kernels.py", core / "shrinking_horizon.py", Path(__file__), *sorted(core.glob("models/*.py"))]
+    sources = [core / "kernels.py", core / "shrinking_horizon.py", core / "closed_loop.py", core / "clock.py",
+               Path(__file__), *sorted(core.glob("models/*.py"))]
     return Path(root) / f"kernels-{hashlib.sha256(b''.join(p.read_bytes() for p in sources)).hexdigest()[:16]}"
 
 
@@ -143,7 +147,7 @@ def generated_source(structure: Structure) -> str:
             for used in function.__code__.co_names:
                 if used not in copied and used in function.__globals__ and used not in ("np", "jit", "inline"):
                     imported.setdefault(used, module.__name__)
-            bodies.append(_sized_function(function, name in _INLINED))
+            bodies.append(_sized_function(function, name in _INLINED, copied))
     header = [f'"""Generated by {__name__} from the general kernels for {structure}. Do not edit."""',
               "import numpy as np", "from underact_cli.core.models.scratch import inline, jit"]
     for module_name in dict.fromkeys(imported.values()):
@@ -157,7 +161,20 @@ def generated_source(structure: Structure) -> str:
 
 class _ReadConstants(ast.NodeTransformer):
     """Renames the parameters and local assignments of the structure's names (``n``, ``n_u`` = ``u.shape[1]``,
-    ...) with a leading ``_``: the function then reads the module's constants of those names instead."""
+    ...) with a leading ``_``: the function then reads the module's constants of those names instead.
+
+    A call of another copied function passes the caller's own parameters on (``rollout(_kind, ...)``), not the
+    constants: so every kernel is compiled for the argument types of a call from Python (a constant would be
+    a literal or a read-only array, and a second signature to compile)."""
+
+    def __init__(self, copied: set[str]) -> None:
+        self.copied = copied
+        self.parameters: set[str] = set()
+
+    def visit_FunctionDef(self, node: ast.FunctionDef) -> ast.FunctionDef:
+        self.parameters = {a.arg for a in node.args.args if a.arg in _CONSTANTS}
+        self.generic_visit(node)
+        return node
 
     def visit_arg(self, node: ast.arg) -> ast.arg:
         if node.arg in _CONSTANTS:
@@ -169,13 +186,21 @@ class _ReadConstants(ast.NodeTransformer):
             node.id = "_" + node.id
         return node
 
+    def visit_Call(self, node: ast.Call) -> ast.Call:
+        self.generic_visit(node)
+        if isinstance(node.func, ast.Name) and node.func.id in self.copied:
+            for arg in node.args:
+                if isinstance(arg, ast.Name) and arg.id in self.parameters:
+                    arg.id = "_" + arg.id
+        return node
 
-def _sized_function(function: Any, inlined: bool) -> str:
+
+def _sized_function(function: Any, inlined: bool, copied: set[str]) -> str:
     """``function``'s source reading the structure's constants (:class:`_ReadConstants`), decorated ``inline``
     or ``jit``."""
     definition = ast.parse(textwrap.dedent(inspect.getsource(function))).body[0]
     assert isinstance(definition, ast.FunctionDef)
-    definition = _ReadConstants().visit(definition)
+    definition = _ReadConstants(copied).visit(definition)
     definition.decorator_list = [ast.Name("inline" if inlined else "jit", ast.Load())]
     return ast.unparse(definition) + "\n"
 
