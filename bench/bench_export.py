@@ -98,6 +98,7 @@ def numba_no(config_path: Path, motion_plan, y: np.ndarray, iterations: int) -> 
     times, steps = [], []
     for _ in range(3):
         controller = make_controller("no", config, motion_plan)
+        controller.warm_up()
         for k in range(len(y)):
             t0 = time.perf_counter()
             controller.step(k, y[k])

@@ -17,8 +17,9 @@ import yaml
 from underact_cli.errors import ConfigError, ResultFileError
 from underact_cli.figures import sweep_figure_specs
 from underact_cli.report import sweep_summary
-from underact_cli.storage import read_sweep
+from underact_cli.storage import PointRecord, read_sweep
 from underact_cli.sweep import load_sweep, run_sweep
+from underact_cli.sweep.journal import Journal
 from underact_cli.sweep.runner import _recorded, header
 
 from .conftest import CONFIGS, damaged_copies, documented_datasets, leaves_nothing, one_line, run_cli, shape_of
@@ -198,6 +199,21 @@ def test_resume_after_a_kill_runs_only_the_missing_points(resume_reference, tmp_
         assert pids[i] == pid
     assert not set(pids[sorted(set(range(16)) - done_before)]) & set(pids_before.values())
     assert not parts.exists()
+
+
+def test_a_journal_file_that_a_power_cut_left_unreadable_is_dropped_and_its_point_runs_again(tmp_path):
+    """Journal files are renamed into place but not synced one by one: after a power cut one may be empty or
+    cut short; reopening the journal keeps the readable points and removes the rest."""
+    out = tmp_path / "x.h5"
+    journal = Journal(out, "fingerprint")
+    journal.open(resume=False)
+    for i in range(3):
+        journal.add(PointRecord(i, "ok", "", os.getpid(), 0.1))
+    whole = (journal.dir / "point_000001.pkl").read_bytes()
+    (journal.dir / "point_000001.pkl").write_bytes(whole[:len(whole) // 2])
+    (journal.dir / "point_000002.pkl").write_bytes(b"")
+    assert sorted(Journal(out, "fingerprint").open(resume=True)) == [0]
+    assert sorted(p.name for p in journal.dir.glob("point_*.pkl")) == ["point_000000.pkl"]
 
 
 def test_a_journal_with_points_needs_resume_and_one_without_is_started_afresh(tmp_path):

@@ -27,9 +27,11 @@ class Strict(BaseModel):
         if not isinstance(data, dict):
             return data
         for key, value in data.items():
+            if not (value is True or value is False
+                    or (isinstance(value, list) and any(v is True or v is False for v in value))):
+                continue
             field = cls.model_fields.get(key) if isinstance(key, str) else None
-            values = value if isinstance(value, list) else [value]
-            if field is not None and any(isinstance(v, bool) for v in values) and not _admits_bool(field.annotation):
+            if field is not None and not _admits_bool(field.annotation):
                 raise ValueError(f"{key}: expected a number, not the boolean {str(value).lower()}")
         return data
 

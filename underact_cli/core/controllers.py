@@ -75,6 +75,10 @@ class Controller(ABC):
             ``u_k``, held over ``[k T_S, (k + 1) T_S)``.
         """
 
+    def warm_up(self) -> None:  # noqa: B027 (a hook: most controllers have nothing to load)
+        """Load what the controller's samples call before the motion starts, so that no sample's time pays for
+        it (nothing by default)."""
+
     def statistics(self) -> dict[str, Array]:
         """Per-sample statistics of the run (empty for controllers without online work).
 
@@ -231,10 +235,8 @@ class ShrinkingHorizonNO(Controller):
         self._no_gain = np.zeros((0, model.nx))
         self._bounds = plan.limits.bounds(model.n_u)
         self._pending: Array | None = None
-        self._warm_up()
 
-    def _warm_up(self) -> None:
-        """Load the compiled kernels before the motion starts, so no sample pays for it."""
+    def warm_up(self) -> None:
         m_S, x0 = self.plan.timing.m_S, self.plan.x_hat[0]
         self.model.step(x0, self.plan.u_samples[0])
         if self.time_budget is None:

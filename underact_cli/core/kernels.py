@@ -412,9 +412,10 @@ def lm_solve(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h
              factor, max_steps, tol, lower, upper, X, Z, r_try, out):
     """Levenberg-Marquardt iterations (eq. 15) from ``r``, in place, within ``lower <= r[:, i] <= upper[i]``.
 
-    Tries at most ``max_steps`` steps while ``||e|| > tol``. Each trial costs
-    one rollout without sensitivities; only an accepted one (lower ``||e||``)
-    pays for the Jacobian at the new point. After a failed trial an
+    Tries at most ``max_steps`` steps while ``||e|| > tol``. Each trial is rolled
+    out with its sensitivities, so an accepted one (lower ``||e||``) brings the
+    Jacobian at the new point with it (the states of a rollout do not depend on
+    whether it computes sensitivities). After a failed trial an
     ``adaptive`` ``mu`` rises by ``factor`` and the step is retried from the
     Jacobian already at hand (Marquardt); a fixed ``mu`` ends the iterations.
     After a successful step an adaptive ``mu`` falls by ``factor``.
@@ -427,11 +428,13 @@ def lm_solve(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h
     n_blocks = r.shape[0]
     mu = mu_io[0]
     # typed, not literal, arguments: one compiled rollout serves every call (a literal would compile its own)
-    one, jac, no_jac = np.int64(1), np.bool_(True), np.bool_(False)
+    one, jac = np.int64(1), np.bool_(True)
     if not rollout(kind, mode, params, free, known, inp, n, x0, r, one, substeps, h, jac, X, Z):
         return False
     e = np.empty((nx, 1))
     e_try = np.empty((nx, 1))
+    X_try = np.empty_like(X)
+    Z_try = np.empty_like(Z)
     res = _residual(X, n_blocks, target, nx, e)
     out[0] = res
     tried = 0
@@ -441,12 +444,14 @@ def lm_solve(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h
             for i in range(r.shape[1]):
                 r_try[b, i] = min(max(r_try[b, i], lower[i]), upper[i])
         tried += 1
-        ok = rollout(kind, mode, params, free, known, inp, n, x0, r_try, one, substeps, h, no_jac, X, Z)
-        res_try = _residual(X, n_blocks, target, nx, e_try) if ok else np.inf
+        ok = rollout(kind, mode, params, free, known, inp, n, x0, r_try, one, substeps, h, jac, X_try, Z_try)
+        res_try = _residual(X_try, n_blocks, target, nx, e_try) if ok else np.inf
         if res_try < res:
             r[:, :] = r_try
-            rollout(kind, mode, params, free, known, inp, n, x0, r, one, substeps, h, jac, X, Z)
-            res = _residual(X, n_blocks, target, nx, e)
+            X[:, :] = X_try
+            Z[:, :] = Z_try
+            e[:, :] = e_try
+            res = res_try
             if adaptive:
                 mu /= factor
         elif adaptive:

@@ -308,5 +308,8 @@ class DelayCompensated(Controller):
         self.sent[k] = u
         return u
 
+    def warm_up(self) -> None:
+        self.inner.warm_up()
+
     def statistics(self) -> dict[str, Array]:
         return self.inner.statistics()

@@ -130,6 +130,7 @@ def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
     U = np.full((N, plan.u_samples.shape[1]), np.nan)
     X[0] = x0
     run = PlantRun(plant, x0, N)
+    controller.warm_up()
     diverged_at, reason = -1, ""
     for k in range(N):
         Y[k] = run.measure(k)

@@ -130,10 +130,16 @@ def cache_folder() -> Path:
     model's dynamics, this module)."""
     root = (os.environ.get("UNDERACT_CACHE_DIR")
             or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "underact")
+    return Path(root) / f"kernels-{_sources_hash()}"
+
+
+@functools.cache
+def _sources_hash() -> str:
+    """The hash of the generated kernels' sources (read once per process)."""
     core = Path(__file__).parent
     sources = [core / "kernels.py", core / "shrinking_horizon.py", core / "closed_loop.py", core / "clock.py",
                Path(__file__), *sorted(core.glob("models/*.py"))]
-    return Path(root) / f"kernels-{hashlib.sha256(b''.join(p.read_bytes() for p in sources)).hexdigest()[:16]}"
+    return hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest()[:16]
 
 
 def generated_source(structure: Structure) -> str:

@@ -4,6 +4,12 @@ It lives in ``OUTPUT.parts/`` beside the sweep's HDF5 file, so that a crash or
 Ctrl-C loses no completed point and ``--resume`` runs only the points it lacks.
 Its stamp ``sweep.json`` holds the sweep's fingerprint: a journal is continued
 only by the very sweep that wrote it.
+
+A point's file is written under a temporary name and renamed into place: a process that dies, however it
+dies, leaves each point whole or absent. It is not synced to the disk on its own (a sync per point cost more
+than a VI-B point's closed loops); the operating system writes it within seconds, and the sweep's HDF5
+checkpoints, which are synced, hold every point completed before them. Only a power cut can lose a
+journaled point (then its file is missing or unreadable, and ``--resume`` runs it again).
 """
 
 from __future__ import annotations
@@ -74,16 +80,21 @@ class Journal:
         return {}
 
     def read(self) -> dict[int, PointRecord]:
-        """Every journaled point's record, by index."""
+        """Every journaled point's record, by index; a file that a power cut left unreadable is removed (its
+        point runs again)."""
         records = {}
         for p in sorted(self.dir.glob("point_*.pkl")):
-            with p.open("rb") as f:
-                rec = pickle.load(f)  # noqa: S301 (our own journal)
+            try:
+                with p.open("rb") as f:
+                    rec = pickle.load(f)  # noqa: S301 (our own journal)
+            except (pickle.UnpicklingError, EOFError, AttributeError, ValueError):
+                p.unlink()
+                continue
             records[rec.index] = rec
         return records
 
     def add(self, record: PointRecord) -> None:
-        """Journal one completed point, atomically and durably (fsync before the rename).
+        """Journal one completed point, atomically (a temporary file renamed; see the module docstring).
 
         Raises
         ------
@@ -92,7 +103,7 @@ class Journal:
         """
         path = self.dir / f"point_{record.index:06d}.pkl"
         try:
-            self._write(path, pickle.dumps(record))
+            self._write(path, pickle.dumps(record), durable=False)
         except OSError as exc:
             raise OutputError(f"{path}: point {record.index} could not be journaled ({exc.strerror or exc}); "
                               f"the points journaled before it are kept: continue with --resume") from None
@@ -110,11 +121,15 @@ class Journal:
             pass
 
     @staticmethod
-    def _write(path: Path, data: bytes) -> None:
-        """``data`` to ``path`` by a synced temporary file and a rename; no temporary file left on an error."""
+    def _write(path: Path, data: bytes, durable: bool = True) -> None:
+        """``data`` to ``path`` by a temporary file (synced where ``durable``) and a rename; no temporary file
+        left on an error."""
         tmp = path.with_suffix(".tmp")
         try:
-            write_durably(tmp, data)
+            if durable:
+                write_durably(tmp, data)
+            else:
+                tmp.write_bytes(data)
             os.replace(tmp, path)
         except BaseException:
             tmp.unlink(missing_ok=True)

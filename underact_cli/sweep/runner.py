@@ -3,7 +3,7 @@
 Every point is validated before any runs (:func:`~.spec.load_sweep`); then
 the points run on local processes or a Dask cluster (:mod:`.executors`). Each
 completed point is journaled at once (:class:`~.journal.Journal`), and the
-HDF5 file is rewritten atomically from the records every few seconds and at
+HDF5 file is rewritten atomically and synced from the records every few seconds and at
 the end, so a crash or Ctrl-C loses no completed point; ``--resume`` runs only
 the points the journal (or the file) lacks. The journal is removed once every
 point is in the HDF5 file.

@@ -9,10 +9,10 @@ and the random samples; every point is one set of overrides on the base config.
 
 from __future__ import annotations
 
-import copy
 import hashlib
 import itertools
 import json
+import pickle
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal
@@ -240,10 +240,12 @@ def load_sweep(path: str | Path) -> Sweep:
     for key in sweep.keys:
         resolve_key(resolved, key, f"{path}: base {sweep.base}: ")
     points, configs = sweep.points(), []
+    frozen = pickle.dumps(resolved)  # a fresh copy per point (plain data: faster than a deep copy)
     for i, point in enumerate(points):
-        data = copy.deepcopy(resolved)
-        for assignment in point_overrides(point):
-            apply_override(data, assignment, f"{path}: point {i}")
+        data = pickle.loads(frozen)
+        for key, value in point.items():  # each value as an override's ``KEY=VALUE`` gives it (JSON: plain)
+            container, last = resolve_key(data, key, f"{path}: point {i}: override ", create=True)
+            container[last] = json.loads(json.dumps(value))
         configs.append(validate_config(data, f"{path}: point {i}"))
     return Sweep(path, sweep, base, points, configs)
 
