@@ -18,7 +18,7 @@ from underact_cli.errors import ConfigError, ResultFileError
 from underact_cli.figures import sweep_figure_specs
 from underact_cli.report import sweep_summary
 from underact_cli.storage import PointRecord, read_sweep
-from underact_cli.sweep import load_sweep, run_sweep
+from underact_cli.sweep import executors, load_sweep, run_sweep
 from underact_cli.sweep.journal import Journal
 from underact_cli.sweep.runner import _recorded, header
 
@@ -230,6 +230,17 @@ def test_a_journal_with_points_needs_resume_and_one_without_is_started_afresh(tm
     proc = run_cli("sweep", str(sweep_path), "-o", str(out))
     assert proc.returncode == 0, proc.stderr
     assert read_sweep(out).done.all() and not parts.exists()
+
+
+def test_local_workers_taking_points_in_chunks_give_every_point_once_as_one_process_does(tmp_path):
+    path = write_sweep(tmp_path, controllers=["el"],
+                       axes=[{"key": "perturbations.initial_error.1", "linspace": {"start": -9, "stop": 9, "num": 40}}])
+    assert executors.chunk_size(40, 2) == 2
+    one, two = tmp_path / "one.h5", tmp_path / "two.h5"
+    run_sweep(load_sweep(path), one, workers=1)
+    records = run_sweep(load_sweep(path), two, workers=2)
+    assert sorted(records) == list(range(40))
+    np.testing.assert_array_equal(_final(two)["el"], _final(one)["el"])
 
 
 def test_dask_executor_on_a_local_cluster_matches_local(tmp_path):

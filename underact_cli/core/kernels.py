@@ -173,58 +173,6 @@ def forward_dynamics(kind, mode, params, free, known, inp, n, x, u, with_jac, ma
 # RK4 step with sensitivities and the m-step map
 # ---------------------------------------------------------------------------
 @jit
-def _rk4_step(kind, mode, params, free, known, inp, n, x, u, h, with_jac, mats, vec, rhs, D, ks, dks, xs):
-    """One classical RK4 step of length h under constant u (zero-order hold).
-
-    ``ks`` (5, 2n) holds the stage slopes in rows 0-3; the new state is left in
-    row 4. ``xs`` (2n,) receives each stage's state (an array of its own: a row
-    of ``ks`` would be a view, which costs reference counting per stage). With
-    ``with_jac``, ``dks`` (5, 2n, 2n + n_u) holds the stage derivatives
-    ``dk_s = K_s (W + c_s h dk_{s-1}) + [0 | U_s]`` in layers 0-3 (``K_s`` the
-    Jacobian of the continuous dynamics at stage s, ``W = [I | 0]``) and
-    receives ``[d x_next/d x, d x_next/d u]`` in layer 4.
-    """
-    nx = 2 * n
-    n_u = u.shape[0]
-    nz = nx + n_u
-    ok = True
-    for s in range(4):
-        c = 0.0 if s == 0 else (1.0 if s == 3 else 0.5)
-        for i in range(nx):
-            xs[i] = x[i] + c * h * ks[s - 1, i] if s > 0 else x[i]
-        ok &= forward_dynamics(kind, mode, params, free, known, inp, n, xs, u, with_jac, mats, vec, rhs, D)
-        for i in range(n):
-            ks[s, i] = xs[n + i]
-            ks[s, n + i] = D[i, 0]
-        if not with_jac:
-            continue
-        # Y = W + c_s h dk_{s-1}, built in layer 4 (free until the end of the step)
-        ch = c * h
-        for i in range(nx):
-            for col in range(nz):
-                dks[4, i, col] = ch * dks[s - 1, i, col] if s > 0 else 0.0
-            dks[4, i, i] += 1.0
-        # dk_s = K_s Y + [0 | U_s],  K_s Y = [Y_bottom; Jq Y_top + Jv Y_bottom]
-        for i in range(n):
-            for col in range(nz):
-                dks[s, i, col] = dks[4, n + i, col]
-                dks[s, n + i, col] = D[i, 1 + col] if col >= nx else 0.0
-            for j in range(n):
-                jq, jv = D[i, 1 + j], D[i, 1 + n + j]
-                for col in range(nz):
-                    dks[s, n + i, col] += jq * dks[4, j, col] + jv * dks[4, n + j, col]
-    for i in range(nx):
-        ks[4, i] = x[i] + h / 6.0 * (ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i])
-    if with_jac:
-        for i in range(nx):
-            for col in range(nz):
-                dks[4, i, col] = h / 6.0 * (dks[0, i, col] + 2.0 * dks[1, i, col] + 2.0 * dks[2, i, col]
-                                            + dks[3, i, col])
-            dks[4, i, i] += 1.0
-    return ok
-
-
-@jit
 def rollout(kind, mode, params, free, known, inp, n, x0, u, block_len, substeps, h, with_jac, X, Z):
     """Zero-order-hold rollout and the exact Jacobians of its final state.
 
@@ -245,6 +193,7 @@ def rollout(kind, mode, params, free, known, inp, n, x0, u, block_len, substeps,
     """
     nx = 2 * n
     n_blocks, n_u = u.shape
+    nz = nx + n_u
     mats, vec, rhs, D = make_scratch(n, n_u)
     ks = np.zeros((5, nx))
     dks = np.zeros((5, nx, nx + n_u))
@@ -266,8 +215,49 @@ def rollout(kind, mode, params, free, known, inp, n, x0, u, block_len, substeps,
         ncols = nx + (b + 1) * n_u  # columns of later blocks are still zero
         for _ in range(block_len):
             for _s in range(substeps):
-                if not _rk4_step(kind, mode, params, free, known, inp, n, xcur, ucur, h, with_jac,
-                                 mats, vec, rhs, D, ks, dks, xs):
+                # one classical RK4 step of length h under constant u (zero-order hold), written out here
+                # rather than called: a call, even an inlined one, binds its array arguments, and each
+                # binding costs an atomic reference-count increment and decrement per step.
+                # ks (5, 2n) holds the stage slopes in rows 0-3 and the new state in row 4; xs (2n,) each
+                # stage's state. With with_jac, dks (5, 2n, 2n + n_u) holds the stage derivatives
+                # dk_s = K_s (W + c_s h dk_{s-1}) + [0 | U_s] in layers 0-3 (K_s the Jacobian of the
+                # continuous dynamics at stage s, W = [I | 0]) and [d x_next/d x, d x_next/d u] in layer 4.
+                ok = True
+                for stage in range(4):
+                    coef = 0.0 if stage == 0 else (1.0 if stage == 3 else 0.5)
+                    for i in range(nx):
+                        xs[i] = xcur[i] + coef * h * ks[stage - 1, i] if stage > 0 else xcur[i]
+                    ok &= forward_dynamics(kind, mode, params, free, known, inp, n, xs, ucur, with_jac, mats, vec,
+                                           rhs, D)
+                    for i in range(n):
+                        ks[stage, i] = xs[n + i]
+                        ks[stage, n + i] = D[i, 0]
+                    if not with_jac:
+                        continue
+                    # Y = W + c_s h dk_{s-1}, built in layer 4 (free until the end of the step)
+                    ch = coef * h
+                    for i in range(nx):
+                        for col in range(nz):
+                            dks[4, i, col] = ch * dks[stage - 1, i, col] if stage > 0 else 0.0
+                        dks[4, i, i] += 1.0
+                    # dk_s = K_s Y + [0 | U_s],  K_s Y = [Y_bottom; Jq Y_top + Jv Y_bottom]
+                    for i in range(n):
+                        for col in range(nz):
+                            dks[stage, i, col] = dks[4, n + i, col]
+                            dks[stage, n + i, col] = D[i, 1 + col] if col >= nx else 0.0
+                        for j in range(n):
+                            jq, jv = D[i, 1 + j], D[i, 1 + n + j]
+                            for col in range(nz):
+                                dks[stage, n + i, col] += jq * dks[4, j, col] + jv * dks[4, n + j, col]
+                for i in range(nx):
+                    ks[4, i] = xcur[i] + h / 6.0 * (ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i])
+                if with_jac:
+                    for i in range(nx):
+                        for col in range(nz):
+                            dks[4, i, col] = h / 6.0 * (dks[0, i, col] + 2.0 * dks[1, i, col]
+                                                        + 2.0 * dks[2, i, col] + dks[3, i, col])
+                        dks[4, i, i] += 1.0
+                if not ok:
                     return False
                 for i in range(nx):
                     xcur[i] = ks[4, i]

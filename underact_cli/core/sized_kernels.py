@@ -40,12 +40,12 @@ MAX_JOINTS = 4
 #: Environment variable: ``general`` makes every model use the general kernels (no compiling per model).
 CHOICE = "UNDERACT_KERNELS"
 
-#: Functions copied into a model's module, by their module, in dependency order; the first three are inlined.
-_COPIED = ((kernels, ("make_scratch", "forward_dynamics", "_rk4_step", "rollout", "_residual", "regularized_solve",
+#: Functions copied into a model's module, by their module, in dependency order; the first two are inlined.
+_COPIED = ((kernels, ("make_scratch", "forward_dynamics", "rollout", "_residual", "regularized_solve",
                       "_damped_step", "lm_solve")),
            (shrinking_horizon, ("_end_residual", "no_sample")),
            (closed_loop, ("_no_next", "closed_loop")))
-_INLINED = {"make_scratch", "forward_dynamics", "_rk4_step"}
+_INLINED = {"make_scratch", "forward_dynamics"}
 #: The names that become the module's constants: the model arguments but ``params``, the inputs per sample and
 #: the state's size.
 _CONSTANTS = ("kind", "mode", "free", "known", "inp", "n", "n_u", "nx")

@@ -2,7 +2,8 @@
 
 Both plan the base motion once (its attempts spread over the workers), send
 every worker the :class:`~.point.PointJob` once, and yield each point's
-record as it completes. An interrupt stops the workers at once.
+record as it completes (local workers take the points in small chunks, see
+:func:`chunk_size`). An interrupt stops the workers at once.
 """
 
 from __future__ import annotations
@@ -27,9 +28,21 @@ def _init_worker(job: PointJob) -> None:
     _JOB = job
 
 
-def _run_in_worker(index: int, base: BaseMotion | None) -> PointRecord:
+def _run_in_worker(indices: list[int], base: BaseMotion | None) -> list[PointRecord]:
     assert _JOB is not None
-    return run_point(_JOB, index, base)
+    return [run_point(_JOB, index, base) for index in indices]
+
+
+#: Most points a local worker takes at once.
+MAX_CHUNK = 16
+
+
+def chunk_size(points: int, workers: int) -> int:
+    """Points per task of the local workers: one task per point costs its sending (the base motion with it)
+    and its bookkeeping, about as much as a fast point's closed loops; chunks of up to :data:`MAX_CHUNK`
+    points cost it once per chunk, and at least eight chunks per worker keep the workers evenly loaded.
+    A killed sweep loses at most the chunks in flight (``--resume`` runs them again)."""
+    return max(1, min(MAX_CHUNK, points // (8 * workers)))
 
 
 def local(sweep: Sweep, job: PointJob, todo: list[int], workers: int) -> Iterator[PointRecord]:
@@ -61,9 +74,10 @@ def local(sweep: Sweep, job: PointJob, todo: list[int], workers: int) -> Iterato
     # the job (every point's config) goes to each worker once, not with every task
     with worker_pool(workers, initializer=_init_worker, initargs=(job,)) as pool:
         base = plan_base(sweep.base, sweep.configs, todo, pool_map(pool))
-        futures = [pool.submit(_run_in_worker, i, base) for i in todo]
+        size = chunk_size(len(todo), workers)
+        futures = [pool.submit(_run_in_worker, todo[i:i + size], base) for i in range(0, len(todo), size)]
         for fut in as_completed(futures):  # on an interrupt, worker_pool kills the workers
-            yield fut.result()
+            yield from fut.result()
 
 
 def dask(sweep: Sweep, job: PointJob, todo: list[int], workers: int,
