@@ -369,7 +369,10 @@ class ExperimentConfig(Strict):
     def _physical_plant(self) -> None:
         """The perturbed plant's parameters are physical: masses and lengths positive, the rest non-negative."""
         plant = self.perturbations.plant
-        robot = perturbed_robot(self.build_robot(), plant.scale.model_dump(), plant.offset.model_dump())
+        scale, offset = plant.scale.model_dump(exclude_none=True), plant.offset.model_dump(exclude_none=True)
+        if not scale and not offset:  # the plant is the robot, whose own checks hold
+            return
+        robot = perturbed_robot(self.build_robot(), scale, offset)
         for parameter, joint, value in robot.mismatch_values():
             positive = parameter in ("mass", "length")
             if value > 0 or (value == 0 and not positive):

@@ -238,7 +238,14 @@ def initial_state(config: ExperimentConfig, motion_plan: MotionPlan) -> Array:
     return motion_plan.x_hat[0] + error
 
 
-def make_controller(name: str, config: ExperimentConfig, motion_plan: MotionPlan) -> Controller:
+def controller_model(config: ExperimentConfig) -> DiscreteModel:
+    """The controllers' model: the config's robot at ``T_S`` with its RK4 steps per sample."""
+    timing = config.build_timing()
+    return DiscreteModel(config.build_robot(), timing.T_S, timing.substeps)
+
+
+def make_controller(name: str, config: ExperimentConfig, motion_plan: MotionPlan,
+                    model: DiscreteModel | None = None) -> Controller:
     """A fresh controller of the registry (:data:`~underact_cli.registry.CONTROLLERS`) for one run.
 
     Parameters
@@ -249,14 +256,15 @@ def make_controller(name: str, config: ExperimentConfig, motion_plan: MotionPlan
         The experiment; the controller's section ``controllers.<name>``.
     motion_plan : MotionPlan
         The plan the controller tracks.
+    model : DiscreteModel, optional
+        The controllers' model (:func:`controller_model`), built here when not given.
 
     Returns
     -------
     Controller
     """
     entry = CONTROLLERS[name]
-    timing = config.build_timing()
-    model = DiscreteModel(config.build_robot(), timing.T_S, timing.substeps)
+    model = model or controller_model(config)
     settings = getattr(config.controllers, name) if entry.settings is not None else None
     controller = entry.build(motion_plan, model, settings)
     delay = config.perturbations.delay.measurement
@@ -308,6 +316,7 @@ def run_experiment(config: ExperimentConfig, motion_plan: MotionPlan | None = No
     plant = build_plant(config)
     x0 = initial_state(config, motion_plan)
     bound = config.to_si(config.simulation.divergence_bound)
-    runs = {name: simulate(motion_plan, make_controller(name, config, motion_plan), plant, x0, bound)
+    model = controller_model(config)  # one for every controller: a model is immutable
+    runs = {name: simulate(motion_plan, make_controller(name, config, motion_plan, model), plant, x0, bound)
             for name in controllers or config.simulation.controllers}
     return ExperimentResult(motion_plan, plant, x0, runs)

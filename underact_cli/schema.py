@@ -9,6 +9,7 @@ anything at ``.nan`` or ``.inf``) and a boolean where a number is expected
 
 from __future__ import annotations
 
+import functools
 import typing
 from typing import Any
 
@@ -26,14 +27,18 @@ class Strict(BaseModel):
     def _no_boolean_for_a_number(cls, data: Any) -> Any:
         if not isinstance(data, dict):
             return data
-        for key, value in data.items():
-            if not (value is True or value is False
-                    or (isinstance(value, list) and any(v is True or v is False for v in value))):
-                continue
-            field = cls.model_fields.get(key) if isinstance(key, str) else None
-            if field is not None and not _admits_bool(field.annotation):
+        for key in _numeric_fields(cls):
+            value = data.get(key)
+            if value is True or value is False or (isinstance(value, list)
+                                                   and any(v is True or v is False for v in value)):
                 raise ValueError(f"{key}: expected a number, not the boolean {str(value).lower()}")
         return data
+
+
+@functools.cache
+def _numeric_fields(model: type[BaseModel]) -> tuple[str, ...]:
+    """The fields of a section that take no boolean."""
+    return tuple(key for key, field in model.model_fields.items() if not _admits_bool(field.annotation))
 
 
 def _admits_bool(annotation: Any) -> bool:

@@ -183,12 +183,14 @@ def _records(f: h5py.File, status: list[str], error: list[str],
              columns: dict[str, dict[str, Array]]) -> dict[int, PointRecord]:
     """The completed points as the records they were written from (a failed point keeps its message only)."""
     g = f["points"]
+    pid, wall_time = g["pid"][()], g["wall_time"][()]  # each dataset read once, not once per point
+    with_signals = set(f["signals"]) if "signals" in f else set()
     records = {}
     for i in (int(i) for i in np.flatnonzero(g["done"][()])):
-        rec = PointRecord(i, status[i], error[i], int(g["pid"][i]), float(g["wall_time"][i]))
+        rec = PointRecord(i, status[i], error[i], int(pid[i]), float(wall_time[i]))
         if rec.ok:
             for c, col in columns.items():
-                signals = f.get(f"signals/{i}/{c}")
+                signals = f.get(f"signals/{i}/{c}") if str(i) in with_signals else None
                 rec.controllers[c] = ControllerOutcome(
                     col["final_error"][i], bool(col["diverged"][i]), bool(col["success"][i]),
                     {k: float(col[k][i]) for k in SWEEP_SOLVER_STATISTICS if k in col},
