@@ -8,8 +8,10 @@
    kernels (what every model ran before it had its own).
 2. NO per controller sample on VI-A and VI-B: the numba NO against the exported C NO, the closed loop's
    measurements replayed through both (as bench/bench_export.py).
-3. Closed loops per second: the 10,000-point VI-B grid of EL and NO (configs/sweeps/roc_vi_b_fine.yaml)
-   run by ``underact sweep`` on 2 workers.
+3. Closed loops: one run of EL and of NO on VI-A and VI-B, the Python loop over the samples against the
+   compiled closed loop (``simulate(..., compiled=False)`` and ``True``, the same numbers); and closed loops
+   per second: the 10,000-point VI-B grid of EL and NO (configs/sweeps/roc_vi_b_fine.yaml) run by
+   ``underact sweep`` on 2 workers.
 
 Every comparison interleaves its methods over several rounds and gives the median; ratios are ours over
 theirs.
@@ -34,7 +36,9 @@ import numba
 import numpy as np
 
 import underact_cli as ua
+from underact_cli.core.simulation import simulate
 from underact_cli.core.sized_kernels import GENERAL
+from underact_cli.experiment import build_plant, initial_state, make_controller
 from underact_cli.peers.casadi_model import SymbolicModel
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -169,6 +173,25 @@ def no_per_sample(name: str, folder: Path) -> dict[str, float]:
     return {"numba": float(np.median(numba_us)), "c": float(np.median(c_us))}
 
 
+def closed_loop_ms(name: str) -> dict[str, dict[str, float]]:
+    """Milliseconds per closed-loop run of EL and NO: the Python loop and the compiled one."""
+    config = ua.load_config(PAPER[name])
+    motion_plan = ua.plan(config)
+    plant, x0 = build_plant(config), initial_state(config, motion_plan)
+    bound = config.to_si(config.simulation.divergence_bound)
+    times: dict[str, dict[str, list[float]]] = {c: {"python": [], "compiled": []} for c in ("el", "no")}
+    for controller in times:
+        simulate(motion_plan, make_controller(controller, config, motion_plan), plant, x0, bound)  # loaded
+    for _ in range(ROUNDS):  # interleaved
+        for controller, by in times.items():
+            for how, compiled in (("python", False), ("compiled", True)):
+                run = make_controller(controller, config, motion_plan)
+                t0 = time.perf_counter()
+                simulate(motion_plan, run, plant, x0, bound, compiled=compiled)
+                by[how].append((time.perf_counter() - t0) * 1e3)
+    return {c: {how: float(np.median(t)) for how, t in by.items()} for c, by in times.items()}
+
+
 def grid_seconds(folder: Path) -> float:
     """Wall time of ``underact sweep`` on the 10,000-point VI-B grid with 2 workers [s]."""
     sweep = CONFIGS / "sweeps" / "roc_vi_b_fine.yaml"
@@ -190,12 +213,15 @@ def main() -> None:
         for name in PAPER:
             (folder / name).mkdir()
             nos[name] = no_per_sample(name, folder / name)
+        loops = {name: closed_loop_ms(name) for name in PAPER}
         grid = grid_seconds(folder) if with_grid else None
     for name in PAPER:
         figures[f"kernel_vs_casadi_c_{name}"] = kernels[name]["ours"] / kernels[name]["casadi_c"]
         figures[f"kernel_vs_operations_per_cycle_{name}"] = kernels[name]["ours"] / kernels[name]["per_cycle"]
         figures[f"kernel_general_vs_own_{name}"] = kernels[name]["general"] / kernels[name]["ours"]
         figures[f"no_numba_vs_c_{name}"] = nos[name]["numba"] / nos[name]["c"]
+        for c, t in loops[name].items():
+            figures[f"closed_loop_python_vs_compiled_{c}_{name}"] = t["python"] / t["compiled"]
     if grid is not None:
         figures["grid_10000_seconds"] = grid
     if as_json:
@@ -210,8 +236,12 @@ def main() -> None:
     print(f"2. NO per sample, 10 LM steps [us] {'numba':>7} {'C':>8} {'numba/C':>8}")
     for name, t in nos.items():
         print(f"   {name:<31} {t['numba']:>7.0f} {t['c']:>8.0f} {t['numba'] / t['c']:>7.2f}x")
+    print(f"3. one closed-loop run [ms]          {'Python':>7} {'compiled':>8} {'Python/compiled':>15}")
+    for name, by in loops.items():
+        for c, t in by.items():
+            print(f"   {name} {c:<27} {t['python']:>7.2f} {t['compiled']:>8.2f} {t['python'] / t['compiled']:>14.2f}x")
     if grid is not None:
-        print(f"3. 10,000-point VI-B grid of EL and NO on 2 workers: {grid:.1f} s "
+        print(f"   10,000-point VI-B grid of EL and NO on 2 workers: {grid:.1f} s "
               f"({2e4 / grid:.0f} closed loops per second)")
 
 
