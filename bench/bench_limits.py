@@ -195,10 +195,10 @@ def closed_loop_ms(name: str) -> dict[str, dict[str, float]]:
 def grid_seconds(folder: Path) -> float:
     """Wall time of ``underact sweep`` on the 10,000-point VI-B grid with 2 workers [s]."""
     sweep = CONFIGS / "sweeps" / "roc_vi_b_fine.yaml"
-    subprocess.run([sys.executable, "-m", "underact_cli", "plan", str(PAPER["vi_b"]), "-o", str(folder / "p.h5")],
+    subprocess.run([sys.executable, "-m", "underact_cli.cli", "plan", str(PAPER["vi_b"]), "-o", str(folder / "p.h5")],
                    check=True, capture_output=True)  # the plan cached and the kernels loaded: not the grid's time
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "underact_cli", "sweep", str(sweep), "-j", "2", "-o",
+    subprocess.run([sys.executable, "-m", "underact_cli.cli", "sweep", str(sweep), "-j", "2", "-o",
                     str(folder / "grid.h5")], check=True, capture_output=True)
     return time.perf_counter() - t0
 
