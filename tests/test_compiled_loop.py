@@ -112,6 +112,13 @@ def test_a_plant_whose_state_becomes_non_finite_ends_the_compiled_run_as_the_pyt
     assert compiled.diverged and compiled.diverged_at == 1 and compiled.reason.startswith("rollout failed")
 
 
+def test_a_model_on_the_general_kernels_keeps_the_python_loop(monkeypatch):
+    monkeypatch.setenv("UNDERACT_KERNELS", "general")
+    config = ua.load_config(VI_B)
+    plan = _motion_plan(config, None)
+    assert _compiled_controller(make_controller("el", config, plan), build_plant(config)) is None
+
+
 @pytest.mark.parametrize("overrides, name", [
     (["perturbations.pushes.amplitude=0.1", "perturbations.pushes.count=[0, 1]"], "el"),
     (["perturbations.delay.measurement=0.004", "controllers.no.compensate_delay=true"], "no"),

@@ -8,9 +8,11 @@ of the Python loop to the last bit (tests compare the two on points of every shi
 (:mod:`.clock`) around it.
 
 What it covers: the ideal sampled loop of paper section VI; measurement noise, encoders, the velocity
-estimates, measurement and input delays, the motor's lag and gain, torque noise and the input limits. What
-keeps the Python loop (:func:`arguments` returns None): pushes (their plant has inputs of its own on the
-passive joints), delay compensation, NO with a time budget, and controllers without a compiled form (NMPC).
+estimates, measurement and input delays, the motor's lag and gain, torque noise and the input limits. It is
+compiled per model structure (:mod:`.sized_kernels`), from this source. What keeps the Python loop
+(:func:`~underact_cli.core.simulation.simulate` decides): models on the general kernels, pushes (their
+plant has inputs of its own on the passive joints), delay compensation, NO with a time budget, and
+controllers without a compiled form (NMPC).
 
 Codes: controllers :data:`FF`, :data:`EL`, :data:`EL_INITIAL`, :data:`NO`; velocity estimates
 :data:`EXACT`, :data:`DIFFERENCE`, :data:`FILTERED`; why a run stopped (``info[REASON]``) :data:`NONE`,

@@ -135,6 +135,32 @@ def low_pass_factor(cutoff: float, T_S: float) -> float:
     return 1.0 - float(np.exp(-2.0 * np.pi * cutoff * T_S))
 
 
+def motor_lag(time_constant: float, h: float, cells: int) -> tuple[Array, Array]:
+    """The first-order motor lag on the plant's grid: its memory after ``j`` cells and the weight of the
+    difference in its exact mean output over cell ``j``.
+
+    Parameters
+    ----------
+    time_constant : float
+        The lag's time constant [s] (0: none).
+    h : float
+        The grid's step [s].
+    cells : int
+        Grid cells per controller sample.
+
+    Returns
+    -------
+    ends : ndarray, shape (cells + 1,)
+        ``exp(-j h / tau)`` (0 without a lag, 1 at j = 0).
+    means : ndarray, shape (cells,)
+        ``tau / h (1 - exp(-h / tau)) exp(-j h / tau)`` (0 without a lag).
+    """
+    keep = float(np.exp(-h / time_constant)) if time_constant > 0.0 else 0.0
+    ends = keep ** np.arange(cells + 1)
+    means = (time_constant / h * (1.0 - keep) if time_constant > 0.0 else 0.0) * ends[:-1]
+    return ends, means
+
+
 class PlantRun:
     """The plant over one run: its state on the grid, the commands received, the motor's state and what the
     controller has measured.
@@ -173,10 +199,7 @@ class PlantRun:
         self._passive = np.setdiff1d(np.arange(self.n), self._active)
         self._lower, self._upper = plant.limits.bounds(self.n_u)
         self._buffer = np.zeros((self.cells, self.fine.n_u))
-        tau = plant.actuation.time_constant
-        keep = float(np.exp(-model.h / tau)) if tau > 0.0 else 0.0
-        self._lag_ends = keep ** np.arange(self.cells + 1)  # the lag's memory after j cells
-        self._lag_means = (tau / model.h * (1.0 - keep) if tau > 0.0 else 0.0) * self._lag_ends[:-1]  # in cell j
+        self._lag_ends, self._lag_means = motor_lag(plant.actuation.time_constant, model.h, self.cells)
 
     def measure(self, k: int) -> Array:
         """What the controller measures at sample ``k``: the state ``sensing.delay`` ago, with the measurement

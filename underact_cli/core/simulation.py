@@ -19,7 +19,7 @@ from .controllers import (
     ShrinkingHorizonNO,
 )
 from .errors import ROLLOUT_FAILURE, RolloutError
-from .lab import PlantRun, grid_cells, low_pass_factor
+from .lab import PlantRun, grid_cells, low_pass_factor, motor_lag
 from .motion_plan import MotionPlan
 from .plant import Plant
 
@@ -83,8 +83,12 @@ def _divergence(x: Array, x_hat: Array, bound: Array, is_angle: NDArray[np.bool_
     worst = int(np.argmax(excess))
     if excess[worst] <= 1.0:
         return ""
-    err = abs(float(x[worst] - x_hat[worst]))
-    return (f"position error {np.degrees(err):.1f} deg beyond the bound" if is_angle[worst] else
+    return _beyond_bound(abs(float(x[worst] - x_hat[worst])), bool(is_angle[worst]))
+
+
+def _beyond_bound(err: float, is_angle: bool) -> str:
+    """The divergence message of a position error ``err`` [rad; m] beyond its bound, in deg (m)."""
+    return (f"position error {np.degrees(err):.1f} deg beyond the bound" if is_angle else
             f"position error {err:.3g} m beyond the bound")
 
 
@@ -93,8 +97,8 @@ def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
     """Run ``controller`` on ``plant`` from the plant state ``x0`` over the whole motion.
 
     Where the controller and the plant have a compiled form (:mod:`.closed_loop`: FF, EL and NO without a time
-    budget, on a plant without pushes) the run is one compiled call, else a Python loop over the samples;
-    the two give the same numbers to the last bit.
+    budget, on a plant without pushes, a model with kernels of its own) the run is one compiled call, else a
+    Python loop over the samples; the two give the same numbers to the last bit.
 
     Parameters
     ----------
@@ -160,8 +164,8 @@ _NO_STATISTICS = (("iterations", True), ("residual_before", False), ("residual_a
 def _compiled_controller(controller: Controller, plant: Plant) -> tuple[int, tuple] | None:
     """The controller's code in :mod:`.closed_loop` and NO's settings, or None where the run needs the Python
     loop: another controller (NMPC, a delay-compensated one), NO with a time budget or with a model of
-    another structure than the plant's, a pushed plant."""
-    if plant.actuation.pushes is not None:
+    another structure than the plant's, a pushed plant, a model on the general kernels."""
+    if plant.actuation.pushes is not None or plant.model.kernels.closed_loop is None:
         return None
     no = (True, 1.0, True, DAMPING_FACTOR, 1, 0.0)  # unused but for NO
     if type(controller) is Feedforward:
@@ -191,10 +195,7 @@ def _compiled_run(plan: MotionPlan, controller: Controller, plant: Plant, x0: Ar
     s, a = plant.sensing, plant.actuation
     cells = model.substeps
     measurement_cells, input_cells = grid_cells(s.delay, model.h), grid_cells(a.delay, model.h)
-    tau = a.time_constant
-    keep = float(np.exp(-model.h / tau)) if tau > 0.0 else 0.0  # as PlantRun
-    lag_ends = keep ** np.arange(cells + 1)
-    lag_means = (tau / model.h * (1.0 - keep) if tau > 0.0 else 0.0) * lag_ends[:-1]
+    lag_ends, lag_means = motor_lag(a.time_constant, model.h, cells)
     velocity = {"exact": closed_loop.EXACT, "difference": closed_loop.DIFFERENCE,
                 "filtered": closed_loop.FILTERED}[s.velocity]
     initial = plan.initial_gain.R if code == closed_loop.EL_INITIAL else np.zeros((0, nx))
@@ -209,7 +210,7 @@ def _compiled_run(plan: MotionPlan, controller: Controller, plant: Plant, x0: Ar
         timing.samples_per_T, *plan.limits.bounds(n_u), *no, c(x0, dtype=np.float64), c(plant.noise),
         *plant.limits.bounds(n_u), np.zeros(0) if s.position_step is None else c(s.position_step, dtype=np.float64),
         velocity, low_pass_factor(s.cutoff, model.dt), model.dt, measurement_cells, input_cells,
-        a.ideal and measurement_cells == 0, float(a.gain), tau > 0.0, lag_means, lag_ends,
+        a.ideal and measurement_cells == 0, float(a.gain), a.time_constant > 0.0, lag_means, lag_ends,
         np.zeros((0, n_u)) if a.noise is None else c(a.noise), np.array(bound, dtype=np.float64), X, Y, U, stats, info,
         err)
     diverged_at = int(info[closed_loop.DIVERGED_AT])
@@ -231,8 +232,7 @@ def _reason(code: int, worst: int, err: float, is_angle: NDArray[np.bool_]) -> s
         return "non-finite state"
     if code == closed_loop.ROLLOUT_FAILED:
         return ROLLOUT_FAILURE
-    return (f"position error {np.degrees(err):.1f} deg beyond the bound" if is_angle[worst] else
-            f"position error {err:.3g} m beyond the bound")
+    return _beyond_bound(err, bool(is_angle[worst]))
 
 
 def reached(final_error: Array, bound: float) -> bool:

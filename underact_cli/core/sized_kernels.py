@@ -69,7 +69,10 @@ class KernelSet(NamedTuple):
     closed_loop: Any
 
 
-GENERAL = KernelSet(kernels.rollout, kernels.lm_solve, shrinking_horizon.no_sample, closed_loop.closed_loop)
+#: The general kernels; a closed loop is compiled per model structure only (the general kernels keep the
+#: Python loop: compiling the whole loop for every model of more joints would cost a minute once per machine
+#: for what the kernels already do there).
+GENERAL = KernelSet(kernels.rollout, kernels.lm_solve, shrinking_horizon.no_sample, None)
 
 
 class Structure(NamedTuple):
