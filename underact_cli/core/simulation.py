@@ -175,9 +175,7 @@ def _compiled_controller(controller: Controller, plant: Plant) -> tuple[int, tup
     if type(controller) is InitialErrorEL:
         return closed_loop.EL_INITIAL, no
     if type(controller) is ShrinkingHorizonNO and controller.time_budget is None:
-        ours, theirs = controller.model.model_arguments, plant.model.model_arguments
-        if ours.kind != theirs.kind or ours.mode != theirs.mode or any(
-                not np.array_equal(getattr(ours, a), getattr(theirs, a)) for a in ("free", "known", "inp")):
+        if controller.model.kernels != plant.model.kernels:  # kernels of another structure than the plant's
             return None
         return closed_loop.NO, (controller.guarded_start, float(controller.mu), controller.adaptive, DAMPING_FACTOR,
                                 int(controller.iterations), float(controller.tolerance))
