@@ -60,8 +60,6 @@ def test_points_of_every_shipped_sweep_run_compiled_as_in_the_python_loop(sweep_
     sweep = load_sweep(sweep_path)
     for index in _sample(sweep_path):
         config = sweep.configs[index]
-        if build_plant(config).actuation.pushes is not None:  # a pushed plant keeps the Python loop
-            continue
         for name in config.simulation.controllers:
             if name != "nmpc":  # NMPC has no compiled form
                 _assert_same(*_both(config, name))
@@ -70,7 +68,8 @@ def test_points_of_every_shipped_sweep_run_compiled_as_in_the_python_loop(sweep_
 LAB = ["perturbations.encoder.counts_per_rev=4096", "perturbations.velocity.estimate=difference",
        "perturbations.delay.measurement=0.0005", "perturbations.delay.input=0.001",
        "perturbations.motor.time_constant=0.002", "perturbations.motor.gain=0.95", "perturbations.torque_noise=0.5",
-       "perturbations.noise.position=0.01", "perturbations.noise.velocity=0.05", "perturbations.seed=7"]
+       "perturbations.noise.position=0.01", "perturbations.noise.velocity=0.05", "perturbations.pushes.count=[1, 2]",
+       "perturbations.pushes.amplitude=[0.05, 0.2]", "perturbations.seed=7"]
 
 
 @pytest.mark.parametrize("name", ["ff", "el", "el_initial", "no"])
@@ -78,6 +77,19 @@ def test_every_lab_perturbation_at_once_runs_compiled_as_in_the_python_loop(name
     compiled, python = _both(ua.load_config(VI_B, LAB), name)
     _assert_same(compiled, python)
     assert not compiled.diverged or compiled.diverged_at > len(compiled.u) // 3, "most of the run is compared"
+
+
+def test_a_pushed_arm_under_torque_input_runs_compiled_as_in_the_python_loop():
+    """VI-A's arm takes torques: a push of an active joint adds to its motor's torque, the passive joints'
+    pushes are inputs of their own (VI-B's arm, above, takes accelerations)."""
+    config = ua.load_config(CONFIGS / "paper_vi_a_3link.yaml", ["perturbations.pushes.count=[1, 1, 1]",
+                                                               "perturbations.pushes.amplitude=[0.2, 0.5]"])
+    plan = _motion_plan(config, None)
+    compiled, python = _both(config, "ff", plan)
+    _assert_same(compiled, python)
+    unpushed = simulate(plan, make_controller("ff", config, plan),
+                        build_plant(ua.load_config(CONFIGS / "paper_vi_a_3link.yaml")), compiled.x[0])
+    assert np.nanmax(np.abs(compiled.x[:50] - unpushed.x[:50])) > 1e-3, "the pushes move the arm"
 
 
 @pytest.mark.parametrize("name", ["ff", "el", "el_initial", "no"])
@@ -120,7 +132,6 @@ def test_a_model_on_the_general_kernels_keeps_the_python_loop(monkeypatch):
 
 
 @pytest.mark.parametrize("overrides, name", [
-    (["perturbations.pushes.amplitude=0.1", "perturbations.pushes.count=[0, 1]"], "el"),
     (["perturbations.delay.measurement=0.004", "controllers.no.compensate_delay=true"], "no"),
     (["controllers.no.time_budget=0.01"], "no"),
     ([], "nmpc")])

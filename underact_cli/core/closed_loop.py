@@ -8,11 +8,12 @@ of the Python loop to the last bit (tests compare the two on points of every shi
 (:mod:`.clock`) around it.
 
 What it covers: the ideal sampled loop of paper section VI; measurement noise, encoders, the velocity
-estimates, measurement and input delays, the motor's lag and gain, torque noise and the input limits. It is
-compiled per model structure (:mod:`.sized_kernels`), from this source. What keeps the Python loop
-(:func:`~underact_cli.core.simulation.simulate` decides): models on the general kernels, pushes (their
-plant has inputs of its own on the passive joints), delay compensation, NO with a time budget, and
-controllers without a compiled form (NMPC).
+estimates, measurement and input delays, the motor's lag and gain, torque noise, pushes and the input limits.
+It is compiled per model structure (:mod:`.sized_kernels`), from this source; a pushed plant, whose passive
+joints have inputs of their own, steps with :func:`plant_rollout`, in a module of its own the same structure
+with those inputs. What keeps the Python loop (:func:`~underact_cli.core.simulation.simulate` decides):
+models on the general kernels, delay compensation, NO with a time budget, and controllers without a
+compiled form (NMPC).
 
 Codes: controllers :data:`FF`, :data:`EL`, :data:`EL_INITIAL`, :data:`NO`; velocity estimates
 :data:`EXACT`, :data:`DIFFERENCE`, :data:`FILTERED`; why a run stopped (``info[REASON]``) :data:`NONE`,
@@ -24,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from .clock import monotonic
-from .kernels import gain_correction, jit, rollout
+from .kernels import TORQUE, gain_correction, jit, rollout
 from .shrinking_horizon import AFTER, BEFORE, PASSED, STEPS, no_sample
 
 FF, EL, EL_INITIAL, NO = 0, 1, 2, 3
@@ -35,6 +36,9 @@ NONE, NON_FINITE, BEYOND_BOUND, ROLLOUT_FAILED = 0, 1, 2, 3
 DIVERGED_AT, REASON, WORST, CLIPPED = 0, 1, 2, 3
 #: Columns of ``no_stats``: LM steps, residuals before and after, compute time [s], horizon, starts passed over.
 ITERATIONS, RESIDUAL_BEFORE, RESIDUAL_AFTER, COMPUTE_TIME, HORIZON, FALLBACKS = 0, 1, 2, 3, 4, 5
+#: The plant's rollout: the model's own, or in a pushed plant's module the one whose inputs after the
+#: actuators' are the forces on the passive joints (``plant_inp``).
+plant_rollout = rollout
 
 
 @jit
@@ -111,6 +115,20 @@ def _applied(k, commands, gain, lagged, lag_means, lag_ends, input_cells, torque
 
 
 @jit
+def _pushed(k, applied, forces, active, passive, torque, out):
+    """``out`` (cells, n_u + passive) = the applied inputs of sample ``k`` and the pushes' forces of its cells
+    (as the end of :meth:`~underact_cli.core.lab.PlantRun._applied`): on the active joints added to their
+    torques (``torque``), on the passive ones as inputs of their own."""
+    cells, n_u = applied.shape
+    for j in range(cells):
+        row = k * cells + j
+        for c in range(n_u):
+            out[j, c] = applied[j, c] + forces[row, active[c]] if torque else applied[j, c]
+        for p in range(passive.shape[0]):
+            out[j, n_u + p] = forces[row, passive[p]]
+
+
+@jit
 def _diverged(x, x_hat, bound, info, err):
     """Whether ``x`` has left the bounds about ``x_hat`` (as :func:`~underact_cli.core.simulation._divergence`),
     recording why in ``info`` and the worst coordinate's error in ``err[0]``."""
@@ -166,7 +184,8 @@ def closed_loop(kind, mode, params, free, known, inp, n, substeps, h, plant_para
                 controller, u_samples, x_hat, gains, m_S, initial_gain, samples_per_T, plan_lower, plan_upper,
                 guarded, mu, adaptive, factor, max_steps, tol, x0, noise, plant_lower, plant_upper,
                 position_step, velocity, alpha, T_S, measurement_cells, input_cells, ideal, gain, lagged,
-                lag_means, lag_ends, torque_noise, bound, X, Y, U, no_stats, info, err):
+                lag_means, lag_ends, torque_noise, plant_inp, forces, active, passive, bound, X, Y, U, no_stats,
+                info, err):
     """One closed-loop run of ``N = a m m_S`` samples (as :func:`~underact_cli.core.simulation.simulate`).
 
     Parameters
@@ -193,6 +212,10 @@ def closed_loop(kind, mode, params, free, known, inp, n, substeps, h, plant_para
     gain, lagged, lag_means, lag_ends : the motor's gain, whether it lags, the lag's mean in each cell and
         its memory after j cells (:class:`~underact_cli.core.lab.PlantRun`).
     torque_noise : (N, n_u) noise on the applied input, or (0, n_u) for none.
+    plant_inp : (n,) the plant's input index per joint (see :mod:`.kernels`): the model's ``inp``, or for a
+        pushed plant its passive joints' forces after the actuators' inputs.
+    forces : (N plant_substeps, n) the pushes' mean force per cell and joint [N m; N], or (0, n) for none.
+    active, passive : the active and the passive joints.
     bound : (n,) the divergence bound per coordinate [rad; m].
     X, Y : (N + 1, 2n) outputs, the plant's states and the measurements (NaN-filled on entry).
     U : (N, n_u) output, the applied inputs (NaN-filled on entry).
@@ -212,6 +235,7 @@ def closed_loop(kind, mode, params, free, known, inp, n, substeps, h, plant_para
     commands = np.zeros((N, n_u))
     held = np.empty((1, n_u))
     applied = np.empty((cells, n_u))
+    forced = np.empty((cells if forces.shape[0] > 0 else 0, n_u + passive.shape[0]))  # with the pushes
     motor = np.zeros(n_u)
     measured_q = np.zeros(n + 1)
     estimate = np.zeros(n)
@@ -275,10 +299,13 @@ def closed_loop(kind, mode, params, free, known, inp, n, substeps, h, plant_para
             else:
                 _applied(k, commands, gain, lagged, lag_means, lag_ends, input_cells, torque_noise, plant_lower,
                          plant_upper, motor, applied)
+                if forces.shape[0] > 0:
+                    _pushed(k, applied, forces, active, passive, mode == TORQUE, forced)
                 for i in range(nx):
                     start[i] = grid[k * cells, i]
-                ok = rollout(kind, mode, plant_params, free, known, inp, n, start, applied, np.int64(1), np.int64(1),
-                             plant_h, np.bool_(False), grid[k * cells:(k + 1) * cells + 1], Z)
+                ok = plant_rollout(kind, mode, plant_params, free, known, plant_inp, n, start,
+                                   forced if forces.shape[0] > 0 else applied, np.int64(1), np.int64(1), plant_h,
+                                   np.bool_(False), grid[k * cells:(k + 1) * cells + 1], Z)
                 if ok:
                     for i in range(nx):
                         X[k + 1, i] = grid[(k + 1) * cells, i]

@@ -22,6 +22,7 @@ from .errors import ROLLOUT_FAILURE, RolloutError
 from .lab import PlantRun, grid_cells, low_pass_factor, motor_lag
 from .motion_plan import MotionPlan
 from .plant import Plant
+from .sized_kernels import pushed_closed_loop
 
 Array = NDArray[np.float64]
 
@@ -97,7 +98,7 @@ def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
     """Run ``controller`` on ``plant`` from the plant state ``x0`` over the whole motion.
 
     Where the controller and the plant have a compiled form (:mod:`.closed_loop`: FF, EL and NO without a time
-    budget, on a plant without pushes, a model with kernels of its own) the run is one compiled call, else a
+    budget, on a model with kernels of its own) the run is one compiled call, else a
     Python loop over the samples; the two give the same numbers to the last bit.
 
     Parameters
@@ -164,8 +165,8 @@ _NO_STATISTICS = (("iterations", True), ("residual_before", False), ("residual_a
 def _compiled_controller(controller: Controller, plant: Plant) -> tuple[int, tuple] | None:
     """The controller's code in :mod:`.closed_loop` and NO's settings, or None where the run needs the Python
     loop: another controller (NMPC, a delay-compensated one), NO with a time budget or with a model of
-    another structure than the plant's, a pushed plant, a model on the general kernels."""
-    if plant.actuation.pushes is not None or plant.model.kernels.closed_loop is None:
+    another structure than the plant's, a model on the general kernels."""
+    if plant.model.kernels.closed_loop is None:
         return None
     no = (True, 1.0, True, DAMPING_FACTOR, 1, 0.0)  # unused but for NO
     if type(controller) is Feedforward:
@@ -202,15 +203,22 @@ def _compiled_run(plan: MotionPlan, controller: Controller, plant: Plant, x0: Ar
     stats[:, [i for i, (_, whole) in enumerate(_NO_STATISTICS) if whole]] = 0.0
     info, err = np.zeros(4, dtype=np.int64), np.zeros(1)
     c = np.ascontiguousarray
-    ours.kernels.closed_loop(
+    run = ours.kernels.closed_loop if a.pushes is None else pushed_closed_loop(ours.kernels)
+    robot = model.robot
+    passive = np.setdiff1d(np.arange(nx // 2), robot.active).astype(np.int64)
+    structure = ours.kernels.structure
+    assert structure is not None  # a model with a closed loop has kernels of its own
+    plant_inp = np.array(structure.inp if a.pushes is None else structure.pushed_inp, dtype=np.int64)
+    run(
         *args, ours.substeps, ours.h, model.model_arguments.params, model.substeps, model.h,
         code, c(plan.u_samples), c(plan.x_hat), c(np.stack([g.R for g in plan.gains])), timing.m_S, c(initial),
         timing.samples_per_T, *plan.limits.bounds(n_u), *no, c(x0, dtype=np.float64), c(plant.noise),
         *plant.limits.bounds(n_u), np.zeros(0) if s.position_step is None else c(s.position_step, dtype=np.float64),
         velocity, low_pass_factor(s.cutoff, model.dt), model.dt, measurement_cells, input_cells,
         a.ideal and measurement_cells == 0, float(a.gain), a.time_constant > 0.0, lag_means, lag_ends,
-        np.zeros((0, n_u)) if a.noise is None else c(a.noise), np.array(bound, dtype=np.float64), X, Y, U, stats, info,
-        err)
+        np.zeros((0, n_u)) if a.noise is None else c(a.noise), plant_inp,
+        np.zeros((0, nx // 2)) if a.pushes is None else c(a.pushes, dtype=np.float64),
+        c(robot.active, dtype=np.int64), passive, np.array(bound, dtype=np.float64), X, Y, U, stats, info, err)
     diverged_at = int(info[closed_loop.DIVERGED_AT])
     reason = _reason(int(info[closed_loop.REASON]), int(info[closed_loop.WORST]), float(err[0]),
                      model.robot.coordinate_is_angle)

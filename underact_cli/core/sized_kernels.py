@@ -9,6 +9,11 @@ small loops, keeps the scratch in registers and drops the branches of other mode
 arithmetic is the general kernels' (the same operations in the same order, strict IEEE), so the numbers
 are the same to the last bit (tested); only the time differs. Larger models use the general kernels.
 
+A pushed plant's passive joints have inputs of their own (the pushes' forces, :mod:`.lab`): its closed loop
+is generated in a module of its own (:func:`pushed_closed_loop`), which imports the model's kernels from the
+model's module and the plant's rollout (``plant_rollout``) from the module of the pushed plant's structure,
+the one the Python loop steps that plant with.
+
 The generated modules are written once per machine into the user's cache directory
 (``$XDG_CACHE_HOME/underact``, ``~/.cache/underact`` by default, or ``$UNDERACT_CACHE_DIR``), in a folder
 named by a hash of the sources they come from, and numba caches their compiled code beside them.
@@ -67,12 +72,8 @@ class KernelSet(NamedTuple):
     lm_solve: Any
     no_sample: Any
     closed_loop: Any
-
-
-#: The general kernels; a closed loop is compiled per model structure only (the general kernels keep the
-#: Python loop: compiling the whole loop for every model of more joints would cost a minute once per machine
-#: for what the kernels already do there).
-GENERAL = KernelSet(kernels.rollout, kernels.lm_solve, shrinking_horizon.no_sample, None)
+    #: The structure they were generated for (None: the general kernels).
+    structure: Structure | None = None
 
 
 class Structure(NamedTuple):
@@ -99,6 +100,19 @@ class Structure(NamedTuple):
 
         return f"k{self.kind}_m{self.mode}_f{digits(self.free)}_k{digits(self.known)}_i{digits(self.inp)}"
 
+    @property
+    def pushed_inp(self) -> tuple[int, ...]:
+        """``inp`` of the pushed plant: each passive joint's force an input after the actuators'."""
+        passive = [i for i, v in enumerate(self.inp) if v < 0]
+        n_u = max(self.inp) + 1
+        return tuple(n_u + passive.index(i) if v < 0 else v for i, v in enumerate(self.inp))
+
+
+#: The general kernels; a closed loop is compiled per model structure only (the general kernels keep the
+#: Python loop: compiling the whole loop for every model of more joints would cost a minute once per machine
+#: for what the kernels already do there).
+GENERAL = KernelSet(kernels.rollout, kernels.lm_solve, shrinking_horizon.no_sample, None)
+
 
 def kernels_for(kind: int, mode: int, free: Array, known: Array, inp: Array, n: int) -> KernelSet:
     """The kernels for a model: its own for at most :data:`MAX_JOINTS` joints, else the general ones.
@@ -116,8 +130,17 @@ def kernels_for(kind: int, mode: int, free: Array, known: Array, inp: Array, n: 
     """
     if _general_serves(n):
         return GENERAL
-    module = _model_module(Structure.of(kind, mode, free, known, inp, n), cache_folder())
-    return KernelSet(module.rollout, module.lm_solve, module.no_sample, module.closed_loop)
+    structure = Structure.of(kind, mode, free, known, inp, n)
+    module = _model_module(structure, cache_folder())
+    return KernelSet(module.rollout, module.lm_solve, module.no_sample, module.closed_loop, structure)
+
+
+def pushed_closed_loop(own: KernelSet) -> Any:
+    """The closed loop of a pushed plant of the structure of ``own`` (a model's own kernels), generated on
+    first use (see the module docstring); None for the general kernels."""
+    if own.structure is None:
+        return None
+    return _pushed_module(own.structure, cache_folder()).closed_loop
 
 
 def _general_serves(n: int) -> bool:
@@ -157,26 +180,43 @@ def _sources_hash() -> str:
 
 def generated_source(structure: Structure) -> str:
     """The source of a model's own kernels (see the module docstring)."""
-    copied = {name for _, names in _COPIED for name in names}
+    copied = {name for _, names in _COPIED for name in names} | {"plant_rollout"}
+    bodies = [_sized_function(getattr(module, name).py_func, name in _INLINED, copied, _WRITTEN_OUT.get(name))
+              for module, names in _COPIED for name in names]
+    bodies.append("plant_rollout = rollout  # the plant's inputs are the model's\n")
+    return _module_source(structure, [getattr(m, name).py_func for m, names in _COPIED for name in names], {}, bodies)
+
+
+def pushed_source(structure: Structure, model_module: str, plant_module: str) -> str:
+    """The source of a pushed plant's closed loop for a model of ``structure`` whose own kernels are the
+    module ``model_module``, the pushed plant's those of ``plant_module`` (see the module docstring)."""
+    copied = {name for _, names in _COPIED for name in names} | {"plant_rollout"}
+    body = _sized_function(closed_loop.closed_loop.py_func, False, copied)
+    own = {name: model_module for name in copied - {"closed_loop", "plant_rollout"}}
+    return _module_source(structure, [closed_loop.closed_loop.py_func], own,
+                          [f"from {plant_module} import rollout as plant_rollout", "", body])
+
+
+def _module_source(structure: Structure, functions: list[Any], own: dict[str, str], bodies: list[str]) -> str:
+    """A generated module: its imports (of the names ``functions`` use that it does not define: from the
+    module ``own`` names, else from where they come from), the structure's constants, then ``bodies``."""
+    defined = ({name for _, names in _COPIED for name in names} | {"plant_rollout"}) - set(own)
     written_out = {f.__name__ for f in _WRITTEN_OUT.values()}
     imported: dict[str, str] = {}  # name -> module
-    bodies = []
-    for module, names in _COPIED:
-        for name in names:
-            function = getattr(module, name).py_func
-            used_by = [function] + ([_WRITTEN_OUT[name].py_func] if name in _WRITTEN_OUT else [])
-            for f in used_by:
-                for used in f.__code__.co_names:
-                    if (used not in copied | written_out and used in f.__globals__
-                            and used not in ("np", "jit", "inline")):
-                        imported.setdefault(used, f.__module__)
-            bodies.append(_sized_function(function, name in _INLINED, copied, _WRITTEN_OUT.get(name)))
+    for function in functions:
+        used_by = [function] + ([_WRITTEN_OUT[function.__name__].py_func] if function.__name__ in _WRITTEN_OUT
+                                else [])
+        for f in used_by:
+            for used in f.__code__.co_names:
+                if (used not in defined | written_out and used in f.__globals__
+                        and used not in ("np", "jit", "inline")):
+                    imported.setdefault(used, own.get(used, f.__module__))
     header = [f'"""Generated by {__name__} from the general kernels for {structure}. Do not edit."""',
               "import numpy as np", "from underact_cli.core.models.scratch import inline, jit"]
     for module_name in dict.fromkeys(imported.values()):
         names = sorted(name for name, m in imported.items() if m == module_name)
         header.append(f"from {module_name} import {', '.join(names)}")
-    values = structure._asdict() | {"n_u": max(structure.inp) + 1, "nx": 2 * structure.n}  # inp: input indices
+    values = structure._asdict() | {"n_u": max(structure.inp) + 1, "nx": 2 * structure.n}
     constants = [f"{name} = np.array({list(value)!r}, dtype=np.int64)" if isinstance(value, tuple)
                  else f"{name} = {value!r}" for name, value in values.items()]
     return "\n".join([*header, *constants, "", *bodies]) + "\n"
@@ -295,13 +335,24 @@ def _sized_function(function: Any, inlined: bool, copied: set[str], written_out:
 
 @functools.cache
 def _model_module(structure: Structure, folder: Path) -> ModuleType:
-    path = folder / f"{structure.name}.py"
+    return _load(structure.name, folder, lambda: generated_source(structure))
+
+
+@functools.cache
+def _pushed_module(structure: Structure, folder: Path) -> ModuleType:
+    own, plant = _model_module(structure, folder), _model_module(structure._replace(inp=structure.pushed_inp), folder)
+    return _load(f"{structure.name}_pushed", folder, lambda: pushed_source(structure, own.__name__, plant.__name__))
+
+
+def _load(name: str, folder: Path, source: Any) -> ModuleType:
+    """The generated module ``name`` of ``folder``, its file written from ``source()`` if it is not there."""
+    path = folder / f"{name}.py"
     if not path.exists():  # written whole or not at all: another process may be importing it
         folder.mkdir(parents=True, exist_ok=True)
         partial = path.with_suffix(f".{os.getpid()}.tmp")
-        partial.write_text(generated_source(structure))
+        partial.write_text(source())
         os.replace(partial, path)
-    spec = importlib.util.spec_from_file_location(f"underact_{structure.name}_{folder.name[8:]}", path)
+    spec = importlib.util.spec_from_file_location(f"underact_{name}_{folder.name[8:]}", path)
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module  # numba's cached code finds its module's globals by the module's name
