@@ -1,10 +1,12 @@
 """Benchmark: the wall time per controller sample of a closed loop with every lab perturbation on against the
 same loop without.
 
-VI-A (3 links, 180 samples) and VI-B (2 links, 72 samples), EL and NO: each run once with the ideal plant and
-once with encoders, the filtered velocity estimate, measurement and input delays, motor lag and gain, torque
-noise and pushes, interleaved, the median of ROUNDS each. A perturbed run may diverge and stop early: the time
-is per sample run. The ratio is with over without.
+VI-A (3 links, 180 samples) and VI-B (2 links, 72 samples), FF, EL and NO: each run once with the ideal plant
+and once with encoders, the filtered velocity estimate, measurement and input delays, motor lag and gain,
+torque noise and pushes, interleaved, the median of ROUNDS each. A perturbed run may diverge and stop early
+(the column ``stops`` gives the sample): the time is per sample run. The ratio is with over without. FF's
+inputs do not depend on what it measures, so where both of its runs go the whole way the ratio is the lab's
+own cost; EL and NO do other work under the lab (NO other LM steps: ``steps`` per sample, without / with).
 
     python bench/bench_lab.py
 """
@@ -31,29 +33,37 @@ LAB = ["perturbations.encoder.counts_per_rev=16384", "perturbations.velocity.est
        "perturbations.torque_noise=0.01", "perturbations.pushes.count=1", "perturbations.pushes.amplitude=[0.01, 0.02]"]
 
 
-def _seconds(config: ua.ExperimentConfig, plan: ua.MotionPlan, controller: str) -> float:
+def _run(config: ua.ExperimentConfig, plan: ua.MotionPlan, controller: str) -> tuple[float, int, float]:
+    """Seconds per sample run, the sample at which the run stopped (-1: none), LM steps per sample."""
     plant, x0 = build_plant(config), initial_state(config, plan)
     start = time.perf_counter()
     run = ua.simulate(plan, make_controller(controller, config, plan), plant, x0)
     seconds = time.perf_counter() - start
-    return seconds / (run.diverged_at if run.diverged else plan.timing.n_samples)
+    steps = float(np.nanmean(run.statistics["iterations"][:run.diverged_at])) if run.statistics else 0.0
+    return seconds / (run.diverged_at if run.diverged else plan.timing.n_samples), run.diverged_at, steps
 
 
 def main() -> None:
     print(f"{date.today()}, {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"load {os.getloadavg()[0]:.2f}")
-    print(f"{'config':<18} {'controller':<10} {'ideal [us]':>10} {'lab [us]':>9} {'ratio':>6}  per sample")
+    print(f"{'config':<18} {'controller':<10} {'ideal [us]':>10} {'lab [us]':>9} {'ratio':>6} {'stops':>11} "
+          f"{'steps':>11}  per sample")
     for name in ("paper_vi_a_3link.yaml", "paper_vi_b_2link.yaml"):
         ideal = ua.load_config(CONFIGS / name)
         lab = ua.load_config(CONFIGS / name, LAB)
         plan = ua.plan(ideal)
-        for controller in ("el", "no"):
+        for controller in ("ff", "el", "no"):
             times: dict[str, list[float]] = {"ideal": [], "lab": []}
+            runs = {}
             for _ in range(ROUNDS):
                 for label, config in (("ideal", ideal), ("lab", lab)):
-                    times[label].append(_seconds(config, plan, controller))
+                    seconds, *runs[label] = _run(config, plan, controller)
+                    times[label].append(seconds)
             a, b = (float(np.median(times[k])) for k in ("ideal", "lab"))
-            print(f"{ideal.name:<18} {controller:<10} {a * 1e6:>10.0f} {b * 1e6:>9.0f} {b / a:>6.3f}")
+            stops = "/".join(str(runs[k][0]) for k in ("ideal", "lab"))
+            steps = "/".join(f"{runs[k][1]:.1f}" for k in ("ideal", "lab"))
+            print(f"{ideal.name:<18} {controller:<10} {a * 1e6:>10.0f} {b * 1e6:>9.0f} {b / a:>6.3f} {stops:>11} "
+                  f"{steps:>11}")
 
 
 if __name__ == "__main__":
