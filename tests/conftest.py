@@ -120,6 +120,31 @@ def error_line(proc: subprocess.CompletedProcess, returncode: int = 2) -> str:
     return errors[0]
 
 
+def assert_kept_as_said(line: str, out: Path) -> None:
+    """What a sweep that stopped early says it kept is there: ``the N completed points are in OUT`` (a sweep file
+    of N done points) or ``... are kept in OUT.parts`` (N journaled points), each with ``continue with
+    --resume``; or ``nothing was written`` and neither the file nor its journal exists (but a file that was there
+    before, which it then says is as it was)."""
+    import re
+
+    import h5py
+
+    parts = out.with_name(out.name + ".parts")
+    if "nothing was written" in line:
+        assert not parts.exists() and "--resume" not in line, line
+        assert out.exists() == line.endswith(f"{out} is as it was"), line
+        return
+    found = re.search(r"the (\d+) completed points are (in|kept in) (\S+): continue with --resume$", line)
+    assert found, line
+    count, where = int(found[1]), Path(found[3])
+    if found[2] == "in":
+        assert where == out
+        with h5py.File(out, "r") as f:
+            assert int(f["points/done"][()].sum()) == count, line
+    else:
+        assert where == parts and len(list(parts.glob("point_*.pkl"))) == count, line
+
+
 def assert_shown(cell: str, value: float, decimals: int = 2) -> None:
     """A final error as the tables show it: to the decimals, or where that would read as zero in two
     significant digits (never ``-0.00`` for a result of 3e-9); ``-`` where the run has none."""

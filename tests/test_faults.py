@@ -24,7 +24,16 @@ from underact_cli.errors import OutputError
 from underact_cli.storage import atomic_h5
 from underact_cli.workers import pool_map, reraise_lost_interrupts, worker_pool
 
-from .conftest import CONFIGS, error_line, invoke, leaves_nothing, one_line, run_cli, without_plan_cache
+from .conftest import (
+    CONFIGS,
+    assert_kept_as_said,
+    error_line,
+    invoke,
+    leaves_nothing,
+    one_line,
+    run_cli,
+    without_plan_cache,
+)
 
 VI_A = str(CONFIGS / "paper_vi_a_3link.yaml")  # plans for seconds: long enough to be interrupted
 VI_B = str(CONFIGS / "paper_vi_b_2link.yaml")
@@ -217,7 +226,7 @@ def test_sigterm_is_an_interrupt_and_stops_the_workers(command, tmp_path):
     if command == "plan":
         assert _lines(stderr) == INTERRUPTED and list(tmp_path.iterdir()) == []
     else:
-        assert "continue with --resume" in error_line(subprocess.CompletedProcess([], 130, "", stderr), 130)
+        assert_kept_as_said(error_line(subprocess.CompletedProcess([], 130, "", stderr), 130), out)
     assert _all_gone(workers, seconds=10), [_state(pid) for pid in workers]
 
 

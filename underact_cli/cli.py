@@ -5,7 +5,7 @@ from __future__ import annotations
 import functools
 import sys
 from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -16,7 +16,7 @@ from rich.markup import escape
 from rich.text import Text
 
 from .config import ExperimentConfig, load_config
-from .errors import Interrupted, UnderactError
+from .errors import UnderactError
 from .registry import CONTROLLER_NAMES, CONTROLLERS
 from .workers import interrupt, reraise_lost_interrupts
 
@@ -82,6 +82,18 @@ def _workers(workers: int | None) -> int:
     if workers is not None and workers < 1:
         raise UnderactError(f"-j/--workers: at least 1 worker process, got {workers}")
     return workers or os.cpu_count() or 1
+
+
+@contextmanager
+def _writing(path: Path, directory: bool = False, replace: bool = True) -> Iterator[None]:
+    """Check the output ``path`` can be written and hold it (refused at once where another command writes
+    it; :mod:`.storage.lock`), before any work; checked again once held (it may have appeared meanwhile)."""
+    from .storage import check_output, output_lock
+
+    check_output(path, directory=directory, replace=replace)
+    with output_lock(path):
+        check_output(path, directory=directory, replace=replace)
+        yield
 
 
 @contextmanager
@@ -169,13 +181,13 @@ def plan(config: ConfigArgument, output: _out_option("results/NAME_plan.h5") = N
 
     Example: underact plan configs/paper_vi_b_2link.yaml --set timing.m=8
     """
-    from .storage import check_output, save_plan
+    from .storage import save_plan
 
     cfg = load_config(config, set_ or [])
     out = output or _default_output(cfg, "plan")
-    check_output(out, replace=overwrite)
-    result = _plan(cfg, _workers(workers))
-    save_plan(out, cfg, str(config), result)
+    with _writing(out, replace=overwrite):
+        result = _plan(cfg, _workers(workers))
+        save_plan(out, cfg, str(config), result, replace=overwrite)
     from .report import plan_summary
 
     console.print(plan_summary(cfg, result, out))
@@ -198,7 +210,7 @@ def simulate(config: ConfigArgument, controllers: ControllersOption = None,
     Example: underact simulate configs/paper_vi_b_2link.yaml --controllers el,no
     """
     from .experiment import run_experiment
-    from .storage import check_output, save_simulation
+    from .storage import save_simulation
 
     overrides = list(set_ or [])
     if controllers is not None:
@@ -210,14 +222,15 @@ def simulate(config: ConfigArgument, controllers: ControllersOption = None,
         overrides.append(f"simulation.controllers=[{', '.join(names)}]")
     cfg = load_config(config, overrides)
     out = output or _default_output(cfg, "simulation")
-    check_output(out, replace=overwrite)
-    if plan_file is not None:
-        motion_plan = _reuse_plan(cfg, plan_file)
-    else:
-        motion_plan = _plan(cfg, _workers(workers))
-    with console.status(f"simulating {', '.join(cfg.simulation.controllers)} ..."):
-        result = run_experiment(cfg, motion_plan)
-    save_simulation(out, cfg, str(config), result.plan, result.plant, result.x0, list(result.runs.values()))
+    with _writing(out, replace=overwrite):
+        if plan_file is not None:
+            motion_plan = _reuse_plan(cfg, plan_file)
+        else:
+            motion_plan = _plan(cfg, _workers(workers))
+        with console.status(f"simulating {', '.join(cfg.simulation.controllers)} ..."):
+            result = run_experiment(cfg, motion_plan)
+        save_simulation(out, cfg, str(config), result.plan, result.plant, result.x0, list(result.runs.values()),
+                        replace=overwrite)
     from .report import error_table, online_sections, run_content
 
     content = run_content(cfg, result.runs)
@@ -270,7 +283,7 @@ def report(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default
     Example: underact report results/paper_vi_b_2link_simulation.h5 --plots figures/
     """
     from .report import FORMATS, emit, render, render_points, render_sweep, summarize, sweep_points, sweep_summary
-    from .storage import SweepData, check_output, read_result, read_sweep, result_kind
+    from .storage import holder, read_result, read_sweep, result_kind
 
     if format_ not in FORMATS:
         raise UnderactError(f"--format: expected one of {', '.join(FORMATS)} (got {format_!r})")
@@ -278,28 +291,35 @@ def report(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default
         raise UnderactError("--gif: needs --plots DIR")
     if points and format_ not in ("csv", "json"):
         raise UnderactError("--points: needs --format csv or --format json")
-    if plots is not None:
-        check_output(plots, directory=True)
-    kind = result_kind(result)
-    if points and kind != "sweep":
-        raise UnderactError(f"--points: {result} is a {kind} file; per-point rows are of a sweep file")
-    if kind == "sweep":
-        data: Any = read_sweep(result)
-        emit(console, render_points(sweep_points(data), format_) if points else render_sweep(sweep_summary(data),
-                                                                                             format_))
-    else:
-        data = read_result(result)
-        emit(console, render(summarize(data), format_, precision))
-    if plots is not None:
-        from .figures import write_figures
+    with _writing(plots, directory=True) if plots is not None else nullcontext():
+        kind = result_kind(result)
+        if points and kind != "sweep":
+            raise UnderactError(f"--points: {result} is a {kind} file; per-point rows are of a sweep file")
+        writer = holder(result)
+        if kind == "sweep":
+            data: Any = read_sweep(result)
+            if writer is not None:
+                err_console.print(f"note: {escape(str(result))} is being written by {writer}: its last checkpoint, "
+                                  f"{sum(data.done)} of {len(data.done)} points", highlight=False)
+            emit(console, render_points(sweep_points(data), format_) if points
+                 else render_sweep(sweep_summary(data), format_))
+        else:
+            data = read_result(result)
+            emit(console, render(summarize(data), format_, precision))
+        if plots is not None:
+            _write_figures(data, plots, gif)
 
-        paths = write_figures(data, plots)
-        if gif and not isinstance(data, SweepData):
-            from .figures import write_animation
 
-            paths.append(write_animation(data, plots / "arm_motion.gif"))
-        for path in paths:
-            err_console.print(f"wrote {escape(str(path))}", highlight=False)
+def _write_figures(data: Any, plots: Path, gif: bool) -> None:
+    """The figures of ``data`` (and its animation, with ``gif``) into ``plots``, each named as written."""
+    from .figures import write_animation, write_figures
+    from .storage import SweepData
+
+    paths = write_figures(data, plots)
+    if gif and not isinstance(data, SweepData):
+        paths.append(write_animation(data, plots / "arm_motion.gif"))
+    for path in paths:
+        err_console.print(f"wrote {escape(str(path))}", highlight=False)
 
 
 @app.command()
@@ -337,7 +357,6 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
         TimeRemainingColumn,
     )
 
-    from .storage import check_output
     from .sweep import load_sweep, run_sweep
 
     if executor not in ("local", "dask"):
@@ -348,10 +367,11 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
         raise UnderactError("--connect-timeout: needs --scheduler")
     sw = load_sweep(sweep_file)
     out = output or Path("results") / f"{sw.config.name}_sweep.h5"
-    check_output(out)
     if dry_run:
         from .report import dry_run_points
+        from .storage import check_output
 
+        check_output(out)
         console.print(dry_run_points(sw, out))
         return
     n_workers = _workers(workers)
@@ -372,23 +392,24 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
         if p.record is None and p.resumed:
             bar.console.print(f"resuming: {p.resumed} of {p.total} points were done; running the other "
                               f"{p.total - p.resumed}", highlight=False)
+        if p.note:
+            bar.console.print(f"note: {escape(p.note)}", highlight=False)
         bar.update(task, completed=p.done, failures=p.failures)
 
-    try:
-        records = run_sweep(sw, out, n_workers, executor, scheduler, resume, keep_signals, on_progress=update,
-                            overwrite=overwrite, connect_timeout=connect_timeout)
-    except KeyboardInterrupt:
-        raise Interrupted(f"interrupted; the completed points are in {out} and its journal; "
-                          f"continue with --resume") from None
-    finally:
-        if bar.live.is_started:
-            bar.stop()
-    failed = sum(not r.ok for r in records.values())
-    from .report import render_sweep, sweep_summary
-    from .storage import read_sweep
+    with _writing(out):
+        try:
+            records = run_sweep(sw, out, n_workers, executor, scheduler, resume, keep_signals, on_progress=update,
+                                overwrite=overwrite, connect_timeout=connect_timeout)
+        finally:
+            if bar.live.is_started:
+                bar.stop()
+        failed = sum(not r.ok for r in records.values())
+        from .report import render_sweep, sweep_summary
+        from .storage import read_sweep
 
+        summary = sweep_summary(read_sweep(out))
     console.print(f"{len(records)} points, {failed} failed; written {escape(str(out))}", highlight=False)
-    console.print(render_sweep(sweep_summary(read_sweep(out)), "table"))
+    console.print(render_sweep(summary, "table"))
 
 
 @app.command()

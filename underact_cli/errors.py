@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from .core.errors import PlanningError, RolloutError, UnderactError
 
-__all__ = ["ConfigError", "Interrupted", "PlanningError", "ResultFileError", "RolloutError", "UnderactError"]
+__all__ = ["ConfigError", "Interrupted", "PlanningError", "ResultFileError", "RolloutError", "UnderactError",
+           "WorkerDied"]
 
 
 class ConfigError(UnderactError):
@@ -27,3 +28,7 @@ class Interrupted(UnderactError):
     """The user stopped a run (Ctrl-C); the message says what was kept."""
 
     exit_code = 130
+
+
+class WorkerDied(UnderactError):
+    """A worker process of a sweep died (killed by a signal, as the OOM killer does) twice on the same point."""

@@ -41,6 +41,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .core.simulation import RunResult
+from .errors import OutputError
 from .registry import CONTROLLERS, DESIRED_STYLE, Style
 from .report import joint_units, max_abs_error
 from .storage import ResultData, SweepData, atomic_path
@@ -383,10 +384,24 @@ def _edges(centres: Array) -> Array:
 
 
 def write_figures(data: ResultData | SweepData, directory: str | Path) -> list[Path]:
-    """Every figure of :func:`figure_specs` (or :func:`sweep_figure_specs`) as ``DIRECTORY/<name>.png``."""
+    """Every figure of :func:`figure_specs` (or :func:`sweep_figure_specs`) as ``DIRECTORY/<name>.png``.
+
+    Raises
+    ------
+    OutputError
+        Where a figure cannot be written (a full disk), naming the figures written before it.
+    """
     directory = Path(directory)
     specs = sweep_figure_specs(data) if isinstance(data, SweepData) else figure_specs(data)
-    return [draw(spec, directory / f"{spec.name}.png") for spec in specs]
+    written: list[Path] = []
+    for spec in specs:
+        try:
+            written.append(draw(spec, directory / f"{spec.name}.png"))
+        except OutputError as exc:
+            before = (f"{len(written)} of {len(specs)} figures were written before it: "
+                      f"{', '.join(p.name for p in written)}" if written else "no figure was written")
+            raise OutputError(f"{exc}; {before}") from None
+    return written
 
 
 # -- sweeps ----------------------------------------------------------------------

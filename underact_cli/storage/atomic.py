@@ -58,16 +58,26 @@ def check_output(path: str | Path, directory: bool = False, replace: bool = True
 
 
 @contextmanager
-def atomic_path(path: str | Path) -> Iterator[Path]:
+def atomic_path(path: str | Path, replace: bool = True) -> Iterator[Path]:
     """A temporary path beside ``path`` to write, renamed to ``path`` once the block completes; an OS
-    error (a full disk) leaves no file behind, nor a folder made for it, and becomes an :class:`OutputError`."""
+    error (a full disk) leaves no file behind, nor a folder made for it, and becomes an :class:`OutputError`.
+    Without ``replace``, a file that appeared at ``path`` meanwhile is kept and the new one is not written (the
+    rename is a link, which fails where a file exists)."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp{path.suffix}")
     made = [p for p in (path.parent, *path.parent.parents) if not p.exists()]  # innermost first
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         yield tmp
-        os.replace(tmp, path)
+        if replace:
+            os.replace(tmp, path)
+        else:
+            try:
+                os.link(tmp, path)
+            except FileExistsError:
+                raise OutputError(f"{path}: appeared while this result was computed and was kept; pass "
+                                  f"--overwrite to replace it") from None
+            tmp.unlink()
     except BaseException as exc:
         tmp.unlink(missing_ok=True)
         for folder in made:
@@ -82,8 +92,9 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
 
 
 @contextmanager
-def atomic_h5(path: str | Path) -> Iterator[h5py.File]:
-    """An HDF5 file to write that appears at ``path`` only once complete (:func:`atomic_path`).
+def atomic_h5(path: str | Path, replace: bool = True) -> Iterator[h5py.File]:
+    """An HDF5 file to write that appears at ``path`` only once complete (:func:`atomic_path`, which
+    ``replace`` is passed on to).
 
     The file is built in memory (HDF5's core driver) and written out by one plain, synced write: a
     full disk is then an ``OSError`` of that write, never a failed write inside the HDF5 library,
@@ -92,7 +103,7 @@ def atomic_h5(path: str | Path) -> Iterator[h5py.File]:
         yield f
         f.flush()
         image = f.id.get_file_image()
-    with atomic_path(path) as tmp:
+    with atomic_path(path, replace) as tmp:
         write_durably(tmp, image)
 
 

@@ -144,9 +144,10 @@ def write_run(f: h5py.File, run: RunResult) -> None:
 
 
 def save_simulation(path: str | Path, config: ExperimentConfig, config_path: str, plan: MotionPlan,
-                    plant: Plant, x0: Array, runs: list[RunResult]) -> None:
-    """Write a simulation file (plan, plant and every run) atomically."""
-    with atomic_h5(path) as f:
+                    plant: Plant, x0: Array, runs: list[RunResult], replace: bool = True) -> None:
+    """Write a simulation file (plan, plant and every run) atomically; without ``replace``, never onto a file
+    that exists (:func:`~.atomic.atomic_path`)."""
+    with atomic_h5(path, replace) as f:
         write_provenance(f, "simulation", config, config_path)
         write_plan(f, plan)
         write_plant(f, plant, x0)
@@ -154,9 +155,11 @@ def save_simulation(path: str | Path, config: ExperimentConfig, config_path: str
             write_run(f, run)
 
 
-def save_plan(path: str | Path, config: ExperimentConfig, config_path: str, plan: MotionPlan) -> None:
-    """Write a plan file atomically."""
-    with atomic_h5(path) as f:
+def save_plan(path: str | Path, config: ExperimentConfig, config_path: str, plan: MotionPlan,
+              replace: bool = True) -> None:
+    """Write a plan file atomically; without ``replace``, never onto a file that exists
+    (:func:`~.atomic.atomic_path`)."""
+    with atomic_h5(path, replace) as f:
         write_provenance(f, "plan", config, config_path)
         write_plan(f, plan)
 

@@ -4,14 +4,23 @@ Both plan the base motion once (its attempts spread over the workers), send
 every worker the :class:`~.point.PointJob` once, and yield each point's
 record as it completes (local workers take the points in small chunks, see
 :func:`chunk_size`). An interrupt stops the workers at once.
+
+A local worker that dies (killed by a signal, as the out-of-memory killer does) breaks its pool: the points
+not completed run again on new workers, the point it was running once more; a point whose worker dies a
+second time ends the sweep (:class:`~underact_cli.errors.WorkerDied`, naming the point and the signal).
 """
 
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterator
+import multiprocessing
+import os
+import signal
+from collections.abc import Callable, Iterator
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any
 
-from ..errors import UnderactError
+from ..errors import UnderactError, WorkerDied
 from ..storage import PointRecord
 from ..workers import ignoring_sigint, pool_map, worker_pool
 from .point import BaseMotion, PointJob, plan_base, run_point
@@ -21,16 +30,27 @@ from .spec import Sweep
 CONNECT_TIMEOUT = 10.0
 
 _JOB: PointJob | None = None
+#: What each local worker runs: pairs (pid, point; -1 for none), shared with the main process.
+_SLOTS: Any = None
+_SLOT = -1
 
 
-def _init_worker(job: PointJob) -> None:
-    global _JOB
-    _JOB = job
+def _init_worker(job: PointJob, slots: Any) -> None:
+    global _JOB, _SLOTS, _SLOT
+    _JOB, _SLOTS = job, slots
+    with slots.get_lock():
+        _SLOT = next(k for k in range(0, len(slots), 2) if slots[k] == 0)
+        slots[_SLOT], slots[_SLOT + 1] = os.getpid(), -1
 
 
 def _run_in_worker(indices: list[int], base: BaseMotion | None) -> list[PointRecord]:
     assert _JOB is not None
-    return [run_point(_JOB, index, base) for index in indices]
+    records = []
+    for index in indices:
+        _SLOTS[_SLOT + 1] = index
+        records.append(run_point(_JOB, index, base))
+    _SLOTS[_SLOT + 1] = -1
+    return records
 
 
 #: Most points a local worker takes at once.
@@ -45,7 +65,8 @@ def chunk_size(points: int, workers: int) -> int:
     return max(1, min(MAX_CHUNK, points // (8 * workers)))
 
 
-def local(sweep: Sweep, job: PointJob, todo: list[int], workers: int) -> Iterator[PointRecord]:
+def local(sweep: Sweep, job: PointJob, todo: list[int], workers: int,
+          on_note: Callable[[str], None] | None = None) -> Iterator[PointRecord]:
     """Run the points ``todo`` on ``workers`` local processes (in this process for one).
 
     Parameters
@@ -58,26 +79,100 @@ def local(sweep: Sweep, job: PointJob, todo: list[int], workers: int) -> Iterato
         The points to run.
     workers : int
         Worker processes.
+    on_note : callable, optional
+        Told, in one line, of a worker that died and of what runs again.
 
     Yields
     ------
     PointRecord
         Each point's record (of :func:`~.point.run_point`), in the order completed.
+
+    Raises
+    ------
+    WorkerDied
+        When the worker running a point dies a second time (see the module docstring).
     """
     if workers == 1:
         base = plan_base(sweep.base, sweep.configs, todo, map)
         for i in todo:
             yield run_point(job, i, base)
         return
+    remaining, deaths = list(todo), _Deaths()
+    planned: list[BaseMotion | None] = []
+    while remaining:
+        slots = multiprocessing.Array("q", 2 * workers)
+        processes: dict[int, Any] = {}
+        try:
+            with worker_pool(workers, initializer=_init_worker, initargs=(job, slots)) as pool:
+                for record in _pool_points(sweep, job, remaining, workers, pool, planned, processes):
+                    remaining.remove(record.index)
+                    yield record
+        except BrokenProcessPool:
+            note = deaths.record(slots, {pid: p.exitcode for pid, p in processes.items()}, bool(planned))
+            if on_note is not None:
+                on_note(f"{note}; the {len(remaining)} points left run on new workers")
+
+
+def _pool_points(sweep: Sweep, job: PointJob, todo: list[int], workers: int, pool: Any,
+                 planned: list[BaseMotion | None], processes: dict[int, Any]) -> Iterator[PointRecord]:
+    """The points ``todo`` on ``pool``, the base motion planned first (once: kept in ``planned``); the pool's
+    worker processes by pid into ``processes`` (their exit codes tell how a dead one died)."""
     from concurrent.futures import as_completed
 
-    # the job (every point's config) goes to each worker once, not with every task
-    with worker_pool(workers, initializer=_init_worker, initargs=(job,)) as pool:
-        base = plan_base(sweep.base, sweep.configs, todo, pool_map(pool))
-        size = chunk_size(len(todo), workers)
-        futures = [pool.submit(_run_in_worker, todo[i:i + size], base) for i in range(0, len(todo), size)]
-        for fut in as_completed(futures):  # on an interrupt, worker_pool kills the workers
-            yield from fut.result()
+    def workers_of_pool() -> None:
+        processes.update(getattr(pool, "_processes", None) or {})  # private, as in workers._terminate
+
+    if not planned:
+        tasks = pool_map(pool)
+
+        def mapped(fn: Callable[..., Any], items: Any) -> Iterator[Any]:
+            results = tasks(fn, items)
+            workers_of_pool()
+            return results
+
+        planned.append(plan_base(sweep.base, sweep.configs, todo, mapped))
+    size = chunk_size(len(todo), workers)
+    futures = [pool.submit(_run_in_worker, todo[i:i + size], planned[0]) for i in range(0, len(todo), size)]
+    workers_of_pool()
+    for fut in as_completed(futures):  # on an interrupt, worker_pool kills the workers
+        yield from fut.result()
+
+
+class _Deaths:
+    """What the workers that died were running: a point (or the planning of the base motion) whose worker dies
+    twice ends the sweep."""
+
+    def __init__(self) -> None:
+        self.struck: set[str] = set()
+
+    def record(self, slots: Any, exit_codes: dict[int, int | None], planned: bool) -> str:
+        """A death in the pool whose workers ran what ``slots`` holds and ended with ``exit_codes``: the
+        one-line note of it.
+
+        Raises
+        ------
+        WorkerDied
+            Where what the dead worker ran had killed one before.
+        """
+        running = {slots[k]: slots[k + 1] for k in range(0, len(slots), 2) if slots[k] != 0}
+        # the pool stops its other workers with SIGTERM: the dead one is the one ended otherwise, if any
+        killed = {pid: code for pid, code in exit_codes.items() if code not in (None, 0, -signal.SIGTERM)}
+        dead = killed or {pid: code for pid, code in exit_codes.items() if code == -signal.SIGTERM}
+        points = sorted(point for pid, point in running.items() if pid in dead and point >= 0)
+        how = _how(sorted({code for code in dead.values() if code is not None}))
+        what = (f"point {' or '.join(map(str, points))}" if points
+                else "the planning of the base motion" if not planned else "the points")
+        culprits = {f"point {p}" for p in points} or {what}
+        if culprits & self.struck:
+            raise WorkerDied(f"{what}: its worker process {how}, a second time")
+        self.struck |= culprits
+        return f"a worker process {how} while running {what}"
+
+
+def _how(codes: list[int]) -> str:
+    """``was killed by SIGKILL`` (from negative exit codes), ``died`` where they are not known."""
+    names = [signal.Signals(-c).name for c in codes if c < 0 and -c in signal.Signals._value2member_map_]
+    return f"was killed by {' or '.join(names)}" if names else "died"
 
 
 def dask(sweep: Sweep, job: PointJob, todo: list[int], workers: int,

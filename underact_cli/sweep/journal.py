@@ -99,14 +99,13 @@ class Journal:
         Raises
         ------
         OutputError
-            When it cannot be written (a full disk); the points journaled before are kept.
+            When it cannot be written (a full disk); the points journaled before are kept (the caller says so).
         """
         path = self.dir / f"point_{record.index:06d}.pkl"
         try:
             self._write(path, pickle.dumps(record), durable=False)
         except OSError as exc:
-            raise OutputError(f"{path}: point {record.index} could not be journaled ({exc.strerror or exc}); "
-                              f"the points journaled before it are kept: continue with --resume") from None
+            raise OutputError(f"{path}: point {record.index} could not be journaled ({exc.strerror or exc})") from None
 
     def remove(self) -> None:
         """Delete the journal (once every point is in the HDF5 file)."""

@@ -6,7 +6,8 @@ completed point is journaled at once (:class:`~.journal.Journal`), and the
 HDF5 file is rewritten atomically and synced from the records every few seconds and at
 the end, so a crash or Ctrl-C loses no completed point; ``--resume`` runs only
 the points the journal (or the file) lacks. The journal is removed once every
-point is in the HDF5 file.
+point is in the HDF5 file. A sweep that stops early says what it kept: how many
+points, where, and that ``--resume`` continues them, or that nothing was written.
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..errors import OutputError, ResultFileError, UnderactError
+from ..errors import Interrupted, OutputError, ResultFileError, UnderactError
 from ..storage import PointRecord, SweepHeader, read_sweep, save_sweep
 from . import executors
 from .journal import Journal
@@ -36,6 +37,8 @@ class SweepProgress:
         The point just completed (None for the report before the first).
     resumed : int
         Points that were done before this run.
+    note : str or None
+        Something to tell in one line (a worker that died and what runs again).
     """
 
     done: int
@@ -43,6 +46,7 @@ class SweepProgress:
     failures: int
     record: PointRecord | None = None
     resumed: int = 0
+    note: str | None = None
 
 
 def header(sweep: Sweep) -> SweepHeader:
@@ -115,8 +119,13 @@ def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local",
     resumed = len(records)
     if on_progress:
         on_progress(SweepProgress(len(records), total, failures, resumed=resumed))
+
+    def note(text: str) -> None:
+        if on_progress:
+            on_progress(SweepProgress(len(records), total, failures, resumed=resumed, note=text))
+
     stream = (executors.dask(sweep, job, todo, workers, scheduler, connect_timeout) if executor == "dask"
-              else executors.local(sweep, job, todo, workers))
+              else executors.local(sweep, job, todo, workers, note))
     last = time.monotonic()
     try:
         for record in stream:
@@ -126,15 +135,40 @@ def run_sweep(sweep: Sweep, output: Path, workers: int, executor: str = "local",
             if on_progress:
                 on_progress(SweepProgress(len(records), total, failures, record, resumed))
             if time.monotonic() - last > checkpoint_seconds:
-                _checkpoint(output, head, records, journal)
+                save_sweep(output, head, records)
                 last = time.monotonic()
-    finally:  # also after Ctrl-C, a full disk, a crash of the executor or a scheduler that cannot be reached
-        if records:
-            _checkpoint(output, head, records, journal)
-        else:
-            journal.remove()  # nothing ran: leave nothing behind
+        save_sweep(output, head, records)
+    except BaseException as exc:  # Ctrl-C, a full disk, a dead worker, a scheduler that cannot be reached
+        kept = _keep(output, head, records, journal)
+        if isinstance(exc, KeyboardInterrupt):
+            raise Interrupted(f"interrupted; {kept}") from None
+        if isinstance(exc, UnderactError):
+            raise _with(exc, kept) from None
+        raise
     journal.remove()
     return records
+
+
+def _with(exc: UnderactError, kept: str) -> UnderactError:
+    """``exc`` with what was kept after its message (its class, exit code and all)."""
+    exc.args = (f"{exc}; {kept}",)
+    return exc
+
+
+def _keep(output: Path, head: SweepHeader, records: dict[int, PointRecord], journal: Journal) -> str:
+    """Keep what a sweep that stops early has done: its points into ``output`` (else the journal keeps them),
+    or nothing where none is done; what was kept, to tell the user."""
+    if not records:
+        journal.remove()  # nothing ran: leave nothing behind
+        return "nothing was written" + (f"; {output} is as it was" if output.exists() else "")
+    try:
+        save_sweep(output, head, records)
+    except OutputError:
+        journaled = len(list(journal.dir.glob("point_*.pkl")))
+        if journaled:
+            return f"the {journaled} completed points are kept in {journal.dir}: continue with --resume"
+        return "nothing was written" + (f"; {output} is as it was" if output.exists() else "")
+    return f"the {len(records)} completed points are in {output}: continue with --resume"
 
 
 def _recorded(output: Path, head: SweepHeader) -> dict[int, PointRecord]:
@@ -146,12 +180,3 @@ def _recorded(output: Path, head: SweepHeader) -> dict[int, PointRecord]:
     if data.sha256 != head.sha256:
         raise ResultFileError(f"{output}: holds a different sweep or base config; cannot resume from it")
     return data.records
-
-
-def _checkpoint(output: Path, head: SweepHeader, records: dict[int, PointRecord], journal: Journal) -> None:
-    """Rewrite ``output`` from the records; where it cannot be written, say that the journal keeps them."""
-    try:
-        save_sweep(output, head, records)
-    except OutputError as exc:
-        raise OutputError(f"{exc}; the {len(records)} completed points are kept in {journal.dir}: "
-                          f"continue with --resume") from None
