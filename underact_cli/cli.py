@@ -18,13 +18,14 @@ from rich.text import Text
 from .config import ExperimentConfig, load_config
 from .errors import UnderactError
 from .registry import CONTROLLER_NAMES, CONTROLLERS
+from .terminal import stdout_console, write_stdout
 from .workers import interrupt, reraise_lost_interrupts
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   context_settings={"help_option_names": ["-h", "--help"]},
                   help="Discrete-time control of underactuated manipulators (FF, EL, NO).")
 # tables piped to a file or a test keep all their columns (rich would squeeze them to 80)
-console = Console(width=None if sys.stdout.isatty() else 160)
+console = stdout_console(width=None if sys.stdout.isatty() else 160)
 err_console = Console(stderr=True)
 
 SetOption = Annotated[list[str] | None, typer.Option(
@@ -454,7 +455,7 @@ def schema(kind: Annotated[str, typer.Argument(metavar="[config|sweep]",
     if kind not in models:
         raise UnderactError(f"schema: expected config or sweep (got {kind!r})")
     model = models[kind]
-    sys.stdout.write(key_table(model) if table else json.dumps(model.model_json_schema(), indent=2) + "\n")
+    write_stdout(key_table(model) if table else json.dumps(model.model_json_schema(), indent=2) + "\n")
 
 
 @app.command()
@@ -480,12 +481,12 @@ def validate(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=F
         if set_:
             raise UnderactError("--set: applies to an experiment config; a sweep file sets its keys with set:")
         sw = load_sweep(file)
-        sys.stdout.write(f"# {file}: a sweep of {len(sw.points)} points, every one valid\n{sweep_to_yaml(sw)}"
+        write_stdout(f"# {file}: a sweep of {len(sw.points)} points, every one valid\n{sweep_to_yaml(sw)}"
                          f"# base {sw.config.base}, resolved (controllers from the sweep)\n"
                          f"{config_to_yaml(sw.base)}")
         return
     cfg = load_config(file, set_ or [])
-    sys.stdout.write(f"# {file}: valid{' with ' + ' '.join(set_) if set_ else ''}; resolved\n{config_to_yaml(cfg)}")
+    write_stdout(f"# {file}: valid{' with ' + ' '.join(set_) if set_ else ''}; resolved\n{config_to_yaml(cfg)}")
 
 
 def main() -> None:
