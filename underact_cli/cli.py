@@ -344,7 +344,11 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
           overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace an existing results file.")]
           = False,
           dry_run: Annotated[bool, typer.Option("--dry-run", help="Validate every point and list them; run nothing.")]
-          = False) -> None:
+          = False,
+          checkpoint: Annotated[float, typer.Option(
+              "--checkpoint", metavar="SECONDS", min=0.0,
+              help="Seconds between two rewrites of the results file while the sweep runs (each completed "
+                   "point is journaled at once).")] = 5.0) -> None:
     """Run every point of a sweep (grid and/or Monte Carlo) in parallel; store them in one HDF5 file.
 
     Example: underact sweep configs/sweeps/roc_vi_b.yaml -j 2
@@ -394,13 +398,13 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
             bar.console.print(f"resuming: {p.resumed} of {p.total} points were done; running the other "
                               f"{p.total - p.resumed}", highlight=False)
         if p.note:
-            bar.console.print(f"note: {escape(p.note)}", highlight=False)
+            bar.console.print(f"note: {escape(p.note)}", highlight=False, soft_wrap=True)
         bar.update(task, completed=p.done, failures=p.failures)
 
     with _writing(out):
         try:
-            records = run_sweep(sw, out, n_workers, executor, scheduler, resume, keep_signals, on_progress=update,
-                                overwrite=overwrite, connect_timeout=connect_timeout)
+            records = run_sweep(sw, out, n_workers, executor, scheduler, resume, keep_signals, checkpoint,
+                                on_progress=update, overwrite=overwrite, connect_timeout=connect_timeout)
         finally:
             if bar.live.is_started:
                 bar.stop()

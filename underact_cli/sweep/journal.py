@@ -76,7 +76,7 @@ class Journal:
         except OSError as exc:
             self._remove_quietly()
             raise OutputError(f"{self.dir}: the sweep's journal could not be created "
-                              f"({exc.strerror or exc})") from None
+                              f"({exc.strerror or exc}); nothing was written") from None
         return {}
 
     def read(self) -> dict[int, PointRecord]:
