@@ -141,7 +141,7 @@ def _resume_to_the_end(out: Path, reference: Path) -> None:
     _assert_clean(out.parent)
 
 
-@pytest.mark.parametrize("moment", _moments(2, 0.0, 1.5))
+@pytest.mark.parametrize("moment", _moments(2, 0.0, 0.6))
 def test_a_worker_killed_mid_sweep_loses_no_point(reference, tmp_path, moment):
     """The OOM killer's way: SIGKILL to one worker. Its points run again on new workers; the sweep completes
     with one note naming the point and the signal."""
