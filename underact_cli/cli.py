@@ -31,7 +31,17 @@ err_console = Console(stderr=True)
 SetOption = Annotated[list[str] | None, typer.Option(
     "--set", metavar="KEY=VALUE", help="Override a config key, e.g. --set robot.links.1.mass=1.2 (repeatable).")]
 OverwriteOption = Annotated[bool, typer.Option("--overwrite", help="Replace an existing output file.")]
-ConfigArgument = Annotated[Path, typer.Argument(metavar="CONFIG", help="Experiment config (YAML).", show_default=False)]
+
+def _shipped_or_file(path: Path) -> Path:
+    """A config argument: the file, or where no such file exists the shipped config of that name."""
+    from .shipped import resolve
+
+    return resolve(path)
+
+
+ConfigArgument = Annotated[Path, typer.Argument(
+    metavar="CONFIG", help="Experiment config (YAML), or the name of a shipped one (underact init lists them).",
+    show_default=False, callback=_shipped_or_file)]
 
 
 def _out_option(default: str) -> Any:
@@ -326,7 +336,8 @@ def _write_figures(data: Any, plots: Path, gif: bool) -> None:
 @app.command()
 @_one_line_errors
 def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_default=False,
-                                                     help="Sweep file (YAML).")],
+                                                     help="Sweep file (YAML), or the name of a shipped one.",
+                                                     callback=_shipped_or_file)],
           output: _out_option("results/NAME_sweep.h5") = None,
           workers: WorkersOption = None,
           executor: Annotated[str, typer.Option("--executor", metavar="local|dask",
@@ -464,8 +475,34 @@ def schema(kind: Annotated[str, typer.Argument(metavar="[config|sweep]",
 
 @app.command()
 @_one_line_errors
+def init(name: Annotated[str | None, typer.Argument(metavar="[NAME]", show_default=False,
+                                                   help="A shipped config or sweep (none: list them).")] = None,
+         folder: Annotated[Path, typer.Argument(metavar="[DIR]", help="Where to copy it.")] = Path("."),
+         overwrite: Annotated[bool, typer.Option("--overwrite", help="Replace files of the same names.")]
+         = False) -> None:
+    """Copy a shipped config (a sweep with its base config) to edit, or list the shipped ones.
+
+    Example: underact init paper_vi_b_2link my_arm/
+    """
+    from rich.table import Table
+
+    from .shipped import copy_shipped, shipped_configs, summary
+
+    if name is None:
+        table = Table("name", "kind", "what it runs", box=None, pad_edge=False)
+        for key, path in shipped_configs().items():
+            table.add_row(key, *summary(path))
+        console.print(table)
+        return
+    for path in copy_shipped(name, folder, overwrite):
+        err_console.print(f"wrote {escape(str(path))}", highlight=False)
+
+
+@app.command()
+@_one_line_errors
 def validate(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=False,
-                                                help="Experiment config or sweep file (YAML).")],
+                                                help="Experiment config or sweep file (YAML), or a shipped one's "
+                                                     "name.", callback=_shipped_or_file)],
              set_: SetOption = None) -> None:
     """Check a config or sweep file and print it resolved: every key, with the defaults that apply.
 
