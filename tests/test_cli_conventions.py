@@ -9,9 +9,9 @@ from underact_cli.cli import _compiling_note, _sweep_status
 from underact_cli.config import load_config, validate_config
 from underact_cli.core import sized_kernels
 
-from .conftest import CONFIGS, invoke, one_line
+from .conftest import CONFIGS, invoke, one_line, run_cli
 
-COMMANDS = ("plan", "simulate", "report", "sweep", "export", "schema", "validate")
+COMMANDS = ("plan", "simulate", "report", "sweep", "export", "schema", "init", "validate")
 
 
 def test_version_and_short_help():
@@ -83,3 +83,51 @@ def test_a_sweep_says_it_plans_before_its_first_point():
         "roc (local, 2 workers): planning the motion: compiling the kernels first")
     assert _sweep_status("roc", SweepProgress(5, 121, 0, resumed=5), "").startswith("roc: planning the motion")
     assert _sweep_status("roc", SweepProgress(6, 121, 0, resumed=5), note) == "roc"
+
+
+def test_flags_show_no_value_type_in_the_help():
+    """A flag takes no value: the help shows none after it (typer writes ``<bool>``)."""
+    for command in ("", *COMMANDS):
+        text = invoke(*([command] if command else []), "--help").stdout
+        assert "<bool>" not in text, command
+        assert "--help" in text and "-h" in text
+
+
+def test_shell_completion_is_offered_for_the_usual_shells():
+    proc = run_cli("--show-completion", "bash")  # it ends by SystemExit: in a process of its own
+    assert proc.returncode == 0 and "_underact_completion" in proc.stdout and "complete " in proc.stdout
+    assert "--install-completion" in invoke("--help").stdout
+
+
+def test_controller_names_are_taken_in_any_case_and_a_near_miss_is_named():
+    config = load_config(CONFIGS / "paper_vi_b_2link.yaml", ["simulation.controllers=[FF, El, NO]"])
+    assert config.simulation.controllers == ["ff", "el", "no"]
+    line = one_line(invoke("simulate", str(CONFIGS / "paper_vi_b_2link.yaml"), "--controllers", "EL,NOO"))
+    assert line == ("error: --controllers: unknown controller 'noo' (did you mean 'no'?); expected a "
+                    "comma-separated list of ff, el, el_initial, no, nmpc")
+    line = one_line(invoke("validate", str(CONFIGS / "paper_vi_b_2link.yaml"), "--set",
+                           "simulation.controllers=[el, nmcp]"))
+    assert line.endswith("simulation.controllers.1: Input should be 'ff', 'el', 'el_initial', 'no' or 'nmpc' "
+                         "(got 'nmcp') (did you mean 'nmpc'?)")
+
+
+def test_a_mistyped_key_names_the_key_meant_among_its_siblings():
+    path = CONFIGS / "paper_vi_b_2link.yaml"
+    cases = {"robot.links.1.mas=2": "robot.links.1.mas: unknown key (did you mean 'mass'?)",
+             "perturbatons.seed=1": "perturbatons: unknown key (did you mean 'perturbations'?)",
+             "controllers.no.iteration=5": "controllers.no.iteration: unknown key (did you mean 'iterations'?)",
+             "timing.zzz=1": "timing.zzz: unknown key"}
+    for override, message in cases.items():
+        assert one_line(invoke("validate", str(path), "--set", override)) == f"error: {path}: {message}", override
+
+
+def test_set_on_a_sweep_overrides_its_base_and_is_kept_in_its_set(tmp_path):
+    sweep = CONFIGS / "sweeps" / "mu_vi_b.yaml"
+    proc = invoke("validate", str(sweep), "--set", "timing.m=4")
+    assert proc.returncode == 0, proc.stderr
+    assert "timing.m=4" in yaml.safe_load(proc.stdout.split("# base ")[0])["set"]
+    assert yaml.safe_load(proc.stdout.split("(controllers from the sweep)\n")[1])["timing"]["m"] == 4
+    from underact_cli.sweep import load_sweep
+
+    assert load_sweep(sweep, ["timing.m=4"]).sha256 != load_sweep(sweep).sha256  # --resume tells them apart
+    assert all(c.timing.m == 4 for c in load_sweep(sweep, ["timing.m=4"]).configs)

@@ -20,8 +20,9 @@ from .errors import UnderactError
 from .registry import CONTROLLER_NAMES, CONTROLLERS
 from .terminal import stdout_console, write_stdout
 from .workers import interrupt, reraise_lost_interrupts
+from .yaml_input import did_you_mean
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+app = typer.Typer(add_completion=True, no_args_is_help=True, pretty_exceptions_enable=False,
                   context_settings={"help_option_names": ["-h", "--help"]},
                   help="Discrete-time control of underactuated manipulators (FF, EL, NO).")
 # tables piped to a file or a test keep all their columns (rich would squeeze them to 80)
@@ -225,11 +226,12 @@ def simulate(config: ConfigArgument, controllers: ControllersOption = None,
 
     overrides = list(set_ or [])
     if controllers is not None:
-        names = [name.strip() for name in controllers.split(",")]
+        names = [name.strip().lower() for name in controllers.split(",")]
         unknown = [name for name in names if name not in CONTROLLER_NAMES]
         if unknown or not controllers.strip():
-            raise UnderactError(f"--controllers: unknown controller {unknown[0] if unknown else controllers!r}; "
-                                f"expected a comma-separated list of {', '.join(CONTROLLER_NAMES)}")
+            hint = did_you_mean(unknown[0], CONTROLLER_NAMES) if unknown else ""
+            raise UnderactError(f"--controllers: unknown controller {unknown[0] if unknown else controllers!r}"
+                                f"{hint}; expected a comma-separated list of {', '.join(CONTROLLER_NAMES)}")
         overrides.append(f"simulation.controllers=[{', '.join(names)}]")
     cfg = load_config(config, overrides)
     out = output or _default_output(cfg, "simulation")
@@ -359,7 +361,10 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
           checkpoint: Annotated[float, typer.Option(
               "--checkpoint", metavar="SECONDS", min=0.0,
               help="Seconds between two rewrites of the results file while the sweep runs (each completed "
-                   "point is journaled at once).")] = 5.0) -> None:
+                   "point is journaled at once).")] = 5.0,
+          set_: Annotated[list[str] | None, typer.Option(
+              "--set", metavar="KEY=VALUE",
+              help="Override a key of the base config, after the sweep's own set: (repeatable).")] = None) -> None:
     """Run every point of a sweep (grid and/or Monte Carlo) in parallel; store them in one HDF5 file.
 
     Example: underact sweep configs/sweeps/roc_vi_b.yaml -j 2
@@ -381,7 +386,7 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
         raise UnderactError("--scheduler: needs --executor dask")
     if connect_timeout != 10.0 and scheduler is None:
         raise UnderactError("--connect-timeout: needs --scheduler")
-    sw = load_sweep(sweep_file)
+    sw = load_sweep(sweep_file, set_ or [])
     out = output or Path("results") / f"{sw.config.name}_sweep.h5"
     if dry_run:
         from .report import dry_run_points
@@ -519,9 +524,7 @@ def validate(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=F
         from .sweep import load_sweep
         from .sweep.spec import sweep_to_yaml
 
-        if set_:
-            raise UnderactError("--set: applies to an experiment config; a sweep file sets its keys with set:")
-        sw = load_sweep(file)
+        sw = load_sweep(file, set_ or [])
         write_stdout(f"# {file}: a sweep of {len(sw.points)} points, every one valid\n{sweep_to_yaml(sw)}"
                          f"# base {sw.config.base}, resolved (controllers from the sweep)\n"
                          f"{config_to_yaml(sw.base)}")
@@ -544,11 +547,35 @@ def main() -> None:
     sys.exit(run())
 
 
+def _command() -> Any:
+    """The command line as typer builds it, its flags shown without a value type in the help (typer writes
+    ``<bool>`` after each, as if it took one)."""
+    command = typer.main.get_command(app)
+    subcommands = getattr(command, "commands", {}).values()
+    for each in (command, *subcommands):
+        for param in each.params:
+            if getattr(param, "is_flag", False):
+                param.metavar = ""
+        each.get_help_option = _flag_shown_bare(each.get_help_option)
+    return command
+
+
+def _flag_shown_bare(get_help_option: Callable[..., Any]) -> Callable[..., Any]:
+    """``get_help_option`` (click makes ``--help`` as each command's help is shown) without a value type."""
+    def shown_bare(ctx: Any) -> Any:
+        option = get_help_option(ctx)
+        if option is not None:
+            option.metavar = ""
+        return option
+
+    return shown_bare
+
+
 def run(argv: list[str] | None = None) -> int:
     """Run the command line on ``argv`` (default: ``sys.argv[1:]``); the exit status. A usage error (an
     unknown option, a value of the wrong type, a missing argument) is one line, as every other error."""
     try:
-        code = app(args=argv, prog_name="underact", standalone_mode=False)
+        code = _command().main(args=argv, prog_name="underact", standalone_mode=False)
     except typer.TyperException as exc:
         if not exc.format_message():  # no arguments at all: the help was printed
             return int(getattr(exc, "exit_code", 2))

@@ -41,7 +41,7 @@ from .core.timing import Timing
 from .errors import ConfigError
 from .registry import CONTROLLERS, ControllerName
 from .robots import KINDS, RobotConfig, RobotKind
-from .schema import Strict
+from .schema import Strict, dotted_keys
 from .yaml_input import apply_override, read_yaml, validation_message
 
 
@@ -447,7 +447,7 @@ def validate_config(data: dict, source: str) -> ExperimentConfig:
     try:
         return ExperimentConfig.model_validate(data)
     except ValidationError as err:
-        raise ConfigError(validation_message(source, err)) from None
+        raise ConfigError(validation_message(source, err, dotted_keys(ExperimentConfig))) from None
 
 
 def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> ExperimentConfig:

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import Field, PositiveFloat, PositiveInt, ValidationError
+from pydantic import BeforeValidator, Field, PositiveFloat, PositiveInt, ValidationError
 
 from .core.controllers import Controller, ExtendedLinearization, Feedforward, InitialErrorEL, ShrinkingHorizonNO
 from .core.discretization import DiscreteModel
@@ -206,8 +206,14 @@ CONTROLLERS: dict[str, ControllerEntry] = {e.name: e for e in (
 #: The controllers' names, in the paper's order.
 CONTROLLER_NAMES: tuple[str, ...] = tuple(CONTROLLERS)
 
-#: The type of a controller name in configs and sweep files.
-ControllerName = Literal[CONTROLLER_NAMES]  # type: ignore[valid-type]
+
+
+def _lower(name: Any) -> Any:
+    return name.lower() if isinstance(name, str) else name
+
+
+#: The type of a controller name in configs and sweep files, in any case (``NO`` as the pages write it).
+ControllerName = Annotated[Literal[CONTROLLER_NAMES], BeforeValidator(_lower)]  # type: ignore[valid-type]
 
 #: The style of the ideal (desired) trajectory in the figures.
 DESIRED_STYLE = Style("-", "o", "black")

@@ -85,6 +85,12 @@ def key_rows(model: type[BaseModel], prefix: str = "", note: str = "") -> list[t
     return rows
 
 
+@functools.cache
+def dotted_keys(model: type[BaseModel]) -> tuple[str, ...]:
+    """Every key of a config model as :func:`key_rows` writes it (``robot.links[].mass``), once each."""
+    return tuple(dict.fromkeys(row[0] for row in key_rows(model)))
+
+
 def _sections(annotation: Any) -> list[tuple[str, type[BaseModel], str]]:
     """The sections a field holds: itself, each of a list, or each member of a union (with its ``kind``)."""
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):

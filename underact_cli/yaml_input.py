@@ -7,7 +7,9 @@ pydantic error becomes one line naming the source, the key and what was given.
 
 from __future__ import annotations
 
+import difflib
 import re
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -162,8 +164,28 @@ def _union_member(part: str | int) -> bool:
     return isinstance(part, str) and (any(c in part for c in "-[") or part in ("float", "int", "str", "bool"))
 
 
-def validation_message(source: str, err: ValidationError) -> str:
-    """One line for a pydantic error: the source, the key path and what is wrong (and a moved key's place)."""
+def did_you_mean(word: str, known: Iterable[str]) -> str:
+    """``" (did you mean 'mass'?)"`` where ``word`` is close to one of ``known``, else ``""``."""
+    close = difflib.get_close_matches(word, list(known), n=1, cutoff=0.6)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _key_hint(key: str, known_keys: Iterable[str]) -> str:
+    """The known key closest to the unknown dotted ``key`` among its siblings (:func:`did_you_mean`); list
+    indices (``links.1``) match the rows of every item (``links[]``)."""
+    parts = key.split(".")
+    shape = ["#" if p.isdigit() else p for p in parts]
+    siblings = set()
+    for known in known_keys:
+        segments = known.replace("[]", ".#").split(".")
+        if segments[:len(shape) - 1] == shape[:-1] and len(segments) >= len(shape):
+            siblings.add(segments[len(shape) - 1])
+    return did_you_mean(parts[-1], sorted(siblings))
+
+
+def validation_message(source: str, err: ValidationError, known_keys: Iterable[str] = ()) -> str:
+    """One line for a pydantic error: the source, the key path and what is wrong (and a moved key's place, or
+    the key or value meant where one of ``known_keys`` or of the allowed values is close)."""
     errors = err.errors()
 
     def keys(e: Any) -> list[str]:
@@ -179,9 +201,11 @@ def validation_message(source: str, err: ValidationError) -> str:
         loc = path if path[:len(loc)] == loc and len(path) > 1 else loc + path
         msg = named.group(2)
     if first["type"] == "extra_forbidden":
-        msg = "unknown key" + moved_key_hint(".".join(loc))
+        msg = "unknown key" + (moved_key_hint(".".join(loc)) or _key_hint(".".join(loc), known_keys))
     elif "input" in first and first["type"] not in ("missing",) and not isinstance(first["input"], dict):
         msg = f"{msg} (got {first['input']!r})"
+        if first["type"] == "literal_error" and isinstance(first["input"], str):
+            msg += did_you_mean(first["input"].lower(), re.findall(r"'([^']*)'", first["ctx"]["expected"]))
     more = f" (+{len(errors) - 1} more)" if len(errors) > 1 else ""
     return f"{source}: {'.'.join(loc) + ': ' if loc else ''}{msg}{more}"
 

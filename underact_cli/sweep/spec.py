@@ -24,7 +24,7 @@ from pydantic import Field, PositiveFloat, PositiveInt, ValidationError, field_v
 from ..config import ExperimentConfig, checked_name, once_each, validate_config
 from ..errors import ConfigError
 from ..registry import ControllerName
-from ..schema import Strict
+from ..schema import Strict, dotted_keys
 from ..yaml_input import apply_override, read_yaml, resolve_key, split_override, validation_message
 
 
@@ -210,8 +210,16 @@ class Sweep:
         return hashlib.sha256(self.fingerprint.encode()).hexdigest()
 
 
-def load_sweep(path: str | Path) -> Sweep:
+def load_sweep(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -> Sweep:
     """Load a sweep file, its base config, and validate every point before anything runs.
+
+    Parameters
+    ----------
+    path : str or Path
+        The sweep file.
+    overrides : list of str
+        ``KEY=VALUE`` for the base config, after the file's own ``set`` (the command line's ``--set``); kept
+        in the sweep's ``set``, so that the results file records them and ``--resume`` checks them.
 
     Raises
     ------
@@ -226,7 +234,7 @@ def load_sweep(path: str | Path) -> Sweep:
     try:
         sweep = SweepConfig.model_validate(data)
     except ValidationError as err:
-        raise ConfigError(validation_message(str(path), err)) from None
+        raise ConfigError(validation_message(str(path), err, dotted_keys(SweepConfig))) from None
     base_path = (path.parent / sweep.base).resolve()
     if not base_path.is_file():
         what = "a folder, not a file" if base_path.is_dir() else "no such file"
@@ -234,6 +242,9 @@ def load_sweep(path: str | Path) -> Sweep:
     base_data = read_yaml(base_path)
     for assignment in sweep.set:
         apply_override(base_data, assignment, f"{path}: set")
+    for assignment in overrides:
+        apply_override(base_data, assignment, f"{path}: --set")
+    sweep = sweep.model_copy(update={"set": [*sweep.set, *overrides]})
     base = validate_config(base_data, f"{path}: base {sweep.base}")
     base = base.model_copy(update={"simulation": base.simulation.model_copy(update={"controllers": sweep.controllers})})
     resolved = base.model_dump(mode="json")
