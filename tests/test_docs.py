@@ -3,7 +3,9 @@ the config key reference is the schema's, and no link leaves the repository."""
 
 from __future__ import annotations
 
+import os
 import re
+from pathlib import Path
 
 import pytest
 
@@ -25,6 +27,27 @@ def test_an_output_block_is_what_its_commands_print(page, index):
     block = doc_outputs.blocks(page)[index]
     stale = doc_outputs.differences(doc_outputs.run(block), block)
     assert not stale, f"{page.name}: output block {index} is stale ({stale}); python -m tests.doc_outputs rewrites it"
+
+
+@pytest.mark.slow
+@pytest.mark.long
+def test_the_readmes_commands_run_in_order_as_written(tmp_path):
+    """Every command of the README's bash blocks but the set-up's (install, tests), top to bottom, in a folder
+    holding the repository's configs, as a reader would run them after the set-up."""
+    import shutil
+    import subprocess
+    import sys
+
+    blocks = re.findall(r"```bash\n(.*?)```", (ROOT / "README.md").read_text(), flags=re.S)
+    lines = [line for block in blocks for line in block.splitlines()
+             if line.strip() and not line.startswith(("pip install", "pytest"))]
+    assert lines and any(line.startswith("underact simulate") for line in lines)
+    shutil.copytree(ROOT / "configs", tmp_path / "configs")
+    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
+    for line in lines:
+        proc = subprocess.run(["bash", "-e", "-o", "pipefail", "-c", line], cwd=tmp_path, env=env,
+                              capture_output=True, text=True, timeout=600)
+        assert proc.returncode == 0, (line, proc.stderr[-2000:])
 
 
 def test_the_config_key_reference_is_the_schemas():
