@@ -19,7 +19,6 @@ from underact_cli.report import (
     render_points,
     run_content,
     summarize,
-    sweep_points,
     sweep_summary,
 )
 from underact_cli.storage import read_result, read_sweep, save_simulation
@@ -84,7 +83,7 @@ def test_per_point_rows_of_a_sweep(tmp_path):
     out = tmp_path / "sweep.h5"
     run_sweep(load_sweep(sweep), out, workers=1)
     data = read_sweep(out)
-    rows = sweep_points(data)
+    rows = data.to_records()
     with h5py.File(out, "r") as f:
         final = {c: f[f"points/{c}/final_error"][()] for c in ("el", "no")}
         diverged = f["points/el/diverged"][()]

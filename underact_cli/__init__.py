@@ -9,6 +9,11 @@ The config level, as the command line uses it::
     result = ua.run_experiment(config, plan)  # FF, EL, NO on the perturbed plant
     result.runs["no"].final_error             # q(mT) - q_hat(mT) [rad]
 
+A result file back in Python::
+
+    sim = ua.load_result("results/paper_vi_b_2link_simulation.h5")   # config, plan, runs, plant
+    points = ua.load_result("results/roc_vi_b_sweep.h5").to_records()  # one dict per sweep point
+
 The object level, for your own robots and loops::
 
     arm = ua.PlanarArm((ua.Link(0.4, 2.0, 0.2, 0.027, active=True),
@@ -41,11 +46,14 @@ from .core.simulation import RunResult, SolverSummary, simulate, solver_statisti
 from .core.timing import Timing
 from .errors import ConfigError, Interrupted, PlanningError, ResultFileError, RolloutError, UnderactError
 from .experiment import ExperimentResult, plan, run_experiment
+from .storage import ResultData, StoredPlant, SweepData, load_result
 from .version import __version__
 
 __all__ = [
     # config level
     "ExperimentConfig", "ExperimentResult", "load_config", "plan", "run_experiment",
+    # result files read back
+    "ResultData", "StoredPlant", "SweepData", "load_result",
     # robots and their discrete map
     "CartPole", "Link", "PlanarArm", "DiscreteModel", "LMResult", "Timing",
     # offline: feedforward and gains

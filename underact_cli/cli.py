@@ -295,7 +295,7 @@ def report(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default
 
     Example: underact report results/paper_vi_b_2link_simulation.h5 --plots figures/
     """
-    from .report import FORMATS, emit, render, render_points, render_sweep, summarize, sweep_points, sweep_summary
+    from .report import FORMATS, emit, render, render_points, render_sweep, summarize, sweep_summary
     from .storage import holder, read_result, read_sweep, result_kind
 
     if format_ not in FORMATS:
@@ -314,7 +314,7 @@ def report(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default
             if writer is not None:
                 err_console.print(f"note: {escape(str(result))} is being written by {writer}: its last checkpoint, "
                                   f"{sum(data.done)} of {len(data.done)} points", highlight=False)
-            emit(console, render_points(sweep_points(data), format_) if points
+            emit(console, render_points(data.to_records(), format_) if points
                  else render_sweep(sweep_summary(data), format_))
         else:
             data = read_result(result)

@@ -383,38 +383,9 @@ QUANTILES_NOTE = ("max|e|: the largest |final error| of a point over the joints 
                   "leave out the points that diverged (counted under diverged)")
 
 
-def sweep_points(data: SweepData) -> list[dict[str, Any]]:
-    """One row per sweep point: its overrides and values, status, and per controller its outcome, final errors
-    [deg; m for a cart] and (an online controller) its solver statistics; ``None`` where a point has none.
-
-    Parameters
-    ----------
-    data : SweepData
-        A sweep file, as read by :func:`underact_cli.storage.read_sweep`.
-
-    Returns
-    -------
-    list of dict
-        Flat rows (the same keys in every row), for a spreadsheet or ``pandas.DataFrame``.
-    """
-    rows = []
-    for i in range(len(data.done)):
-        ran = bool(data.done[i]) and data.status[i] == "ok"
-        row: dict[str, Any] = {"point": i, "overrides": data.overrides[i]}
-        row |= {key: _number(v) for key, v in zip(data.keys, data.values[i])}
-        row |= {"status": data.status[i], "error": data.error[i] or None}
-        for c, d in data.controllers.items():
-            diverged = bool(d["diverged"][i]) if ran else None
-            row[f"{c}.outcome"] = (None if not ran else "diverged" if diverged
-                                   else "reached" if d["success"][i] else "missed")
-            row |= {f"{c}.e{j + 1}": _number(e) if ran else None for j, e in enumerate(d["final_error"][i])}
-            row |= {f"{c}.{k}": _number(float(d[k][i])) if ran else None for k in CONTROLLERS[c].columns if k in d}
-        rows.append(row)
-    return rows
-
-
 def render_points(rows: list[dict[str, Any]], fmt: str) -> str:
-    """:func:`sweep_points` as CSV (a header row; numbers at full precision) or JSON (a list of objects)."""
+    """:meth:`~underact_cli.storage.SweepData.to_records` as CSV (a header row; numbers at full precision) or
+    JSON (a list of objects)."""
     if fmt == "json":
         return json.dumps(rows, indent=1) + "\n"
     buf = io.StringIO()

@@ -184,6 +184,33 @@ def _result_shapes(path: Path, f: h5py.File, config: ExperimentConfig) -> dict[s
 
 # -- plan and simulation files, read back --------------------------------------------
 @dataclass
+class StoredPlant:
+    """What every run of a simulation file shared: the plant's start, its noise and its lab as realised.
+
+    Attributes
+    ----------
+    x0 : ndarray, shape (2n,)
+        The plant's initial state [rad, rad/s; m, m/s for a cart].
+    noise : ndarray, shape (N + 1, 2n)
+        The measurement noise of every sample.
+    torque_noise : ndarray, shape (N, n_u), or None
+        The noise on the applied inputs (input units).
+    pushes : ndarray, shape (N substeps, n), or None
+        The pushes' mean force per cell of the plant's grid and joint [N m; N].
+    attrs : dict
+        The plant's settings: ``substeps``, ``input_limit``, ``robot`` (the perturbed robot), ``encoder_step``
+        [rad; m], ``velocity_estimate``, ``velocity_cutoff`` [Hz], ``measurement_delay`` and ``input_delay``
+        [s] as the grid realised them, ``motor_time_constant`` [s], ``motor_gain``.
+    """
+
+    x0: Array
+    noise: Array
+    torque_noise: Array | None
+    pushes: Array | None
+    attrs: dict[str, Any]
+
+
+@dataclass
 class ResultData:
     """What a plan or simulation file holds, as arrays.
 
@@ -215,7 +242,9 @@ class ResultData:
         ``/plan`` as planned: the feedforward, its attempts and local solutions, the limits it respects
         (to reuse with ``underact simulate --plan``).
     runs : dict of str to RunResult
-        The runs of a simulation file, in the registry's order.
+        The runs of a simulation file, in the registry's order (final errors in rad; m for a cart).
+    plant : StoredPlant or None
+        What the runs shared (None for a plan file).
     """
 
     path: Path
@@ -231,6 +260,7 @@ class ResultData:
     R: Array
     feedforward: FeedforwardPlan
     runs: dict[str, RunResult] = field(default_factory=dict)
+    plant: StoredPlant | None = None
 
 
 def read_result(path: str | Path) -> ResultData:
@@ -264,4 +294,12 @@ def read_result(path: str | Path) -> ResultData:
                                    stats, float(g.attrs["wall_time"]), int(g.attrs.get("clipped", 0)))
         return ResultData(path, str(f.attrs["kind"]), _attrs(f), config, _attrs(plan), plan["t"][()],
                           plan["x_hat"][()], plan["u_hat"][()], plan["u_samples"][()], f["gains/condition"][()],
-                          f["gains/R"][()], _read_feedforward(f), runs)
+                          f["gains/R"][()], _read_feedforward(f), runs, _read_plant(f))
+
+
+def _read_plant(f: h5py.File) -> StoredPlant | None:
+    if "plant" not in f:
+        return None
+    g = f["plant"]
+    optional = {name: g[name][()] if name in g else None for name in ("torque_noise", "pushes")}
+    return StoredPlant(g["x0"][()], g["noise"][()], optional["torque_noise"], optional["pushes"], _attrs(g))

@@ -246,6 +246,33 @@ class SweepData:
     base: ExperimentConfig
     records: dict[int, PointRecord]
 
+    def to_records(self) -> list[dict[str, Any]]:
+        """One row per point: its overrides and values, status, and per controller its outcome (``reached``,
+        ``missed``, ``diverged``), final errors [deg; m for a cart] and (an online controller) its solver
+        statistics; ``None`` where a point has none.
+
+        Returns
+        -------
+        list of dict
+            Flat rows of plain values (the same keys in every row), for a spreadsheet, ``csv`` or
+            ``pandas.DataFrame(rows)``.
+        """
+        rows = []
+        for i in range(len(self.done)):
+            ran = bool(self.done[i]) and self.status[i] == "ok"
+            row: dict[str, Any] = {"point": i, "overrides": self.overrides[i]}
+            row |= {key: _plain(v) for key, v in zip(self.keys, self.values[i])}
+            row |= {"status": self.status[i], "error": self.error[i] or None}
+            for c, d in self.controllers.items():
+                diverged = bool(d["diverged"][i]) if ran else None
+                row[f"{c}.outcome"] = (None if not ran else "diverged" if diverged
+                                       else "reached" if d["success"][i] else "missed")
+                row |= {f"{c}.e{j + 1}": _plain(e) if ran else None for j, e in enumerate(d["final_error"][i])}
+                row |= {f"{c}.{k}": _plain(float(d[k][i])) if ran else None
+                        for k in CONTROLLERS[c].columns if k in d}
+            rows.append(row)
+        return rows
+
     @property
     def sha256(self) -> str:
         """The hash of the sweep and its base config (:attr:`SweepHeader.sha256`)."""
@@ -255,6 +282,11 @@ class SweepData:
     def success_bound(self) -> float:
         """Every |final error| below it is a success [deg; m for a cart]."""
         return float(self.attrs["success_bound"])
+
+
+def _plain(x: float) -> float | None:
+    """A JSON-safe float (None for NaN)."""
+    return None if not np.isfinite(x) else float(x)
 
 
 def read_sweep(path: str | Path) -> SweepData:
