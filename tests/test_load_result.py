@@ -79,3 +79,19 @@ def test_a_file_that_is_no_result_is_one_error_naming_it(tmp_path):
     other.write_bytes(b"not hdf5")
     with pytest.raises(ua.ResultFileError, match=str(other)):
         ua.load_result(other)
+
+
+@pytest.mark.slow
+def test_the_api_pages_reading_example_runs_on_the_files_the_commands_write(tmp_path, monkeypatch):
+    import re
+
+    from .conftest import ROOT, run_cli
+
+    monkeypatch.chdir(tmp_path)
+    assert run_cli("simulate", "paper_vi_b_2link", cwd=tmp_path).returncode == 0
+    assert run_cli("sweep", "roc_vi_b", "-j", "2", cwd=tmp_path).returncode == 0
+    blocks = re.findall(r"```python\n(.*?)```", (ROOT / "docs" / "api.md").read_text(), flags=re.S)
+    (block,) = [b for b in blocks if "ua.load_result(" in b]
+    namespace: dict = {"ua": ua}
+    exec(compile(block, "docs/api.md", "exec"), namespace)  # noqa: S102 (our own page)
+    assert len(namespace["rows"]) == 121 and set(namespace["sim"].runs) == {"ff", "el", "no"}
