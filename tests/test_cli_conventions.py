@@ -5,13 +5,13 @@ from __future__ import annotations
 import yaml
 
 from underact_cli import __version__
-from underact_cli.cli import _compiling_note, _sweep_status
 from underact_cli.config import load_config, validate_config
 from underact_cli.core import sized_kernels
+from underact_cli.progress import compiling_note, sweep_status
 
 from .conftest import CONFIGS, invoke, one_line, run_cli
 
-COMMANDS = ("plan", "simulate", "report", "sweep", "export", "schema", "init", "validate")
+COMMANDS = ("plan", "simulate", "report", "compare", "sweep", "export", "schema", "init", "validate")
 
 
 def test_version_and_short_help():
@@ -65,24 +65,24 @@ def test_a_cold_kernel_cache_is_announced(tmp_path, monkeypatch):
     config = load_config(CONFIGS / "paper_vi_b_2link.yaml")
     monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "numba"))
     monkeypatch.setenv("UNDERACT_CACHE_DIR", str(tmp_path / "underact"))
-    assert "compiling the kernels" in _compiling_note(config)
+    assert "compiling the kernels" in compiling_note(config)
     (tmp_path / "numba" / "sub").mkdir(parents=True)
     (tmp_path / "numba" / "sub" / "kernels.rollout-400.py311.nbi").write_bytes(b"")
-    assert "compiling the kernels" in _compiling_note(config)  # the arm's own kernels are not compiled yet
+    assert "compiling the kernels" in compiling_note(config)  # the arm's own kernels are not compiled yet
     own = sized_kernels.cache_folder() / "__pycache__"
     own.mkdir(parents=True, exist_ok=True)
     (own / "k0_m1_f1_k0_i0x.rollout-190.py311.nbi").write_bytes(b"")
-    assert _compiling_note(config) == ""
+    assert compiling_note(config) == ""
 
 
 def test_a_sweep_says_it_plans_before_its_first_point():
     from underact_cli.sweep.runner import SweepProgress
 
     note = ": compiling the kernels first"
-    assert _sweep_status("roc (local, 2 workers)", SweepProgress(0, 121, 0), note) == (
+    assert sweep_status("roc (local, 2 workers)", SweepProgress(0, 121, 0), note) == (
         "roc (local, 2 workers): planning the motion: compiling the kernels first")
-    assert _sweep_status("roc", SweepProgress(5, 121, 0, resumed=5), "").startswith("roc: planning the motion")
-    assert _sweep_status("roc", SweepProgress(6, 121, 0, resumed=5), note) == "roc"
+    assert sweep_status("roc", SweepProgress(5, 121, 0, resumed=5), "").startswith("roc: planning the motion")
+    assert sweep_status("roc", SweepProgress(6, 121, 0, resumed=5), note) == "roc"
 
 
 def test_flags_show_no_value_type_in_the_help():

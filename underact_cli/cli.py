@@ -17,6 +17,7 @@ from rich.text import Text
 
 from .config import ExperimentConfig, load_config
 from .errors import UnderactError
+from .progress import compiling_note, progress_line, sweep_status
 from .registry import CONTROLLER_NAMES, CONTROLLERS
 from .terminal import stdout_console, write_stdout
 from .workers import interrupt, reraise_lost_interrupts
@@ -125,60 +126,11 @@ def _plan(cfg: ExperimentConfig, workers: int) -> Any:
     from .experiment import plan
 
     def show(progress: Any) -> None:
-        status.update(Text(f"planning {cfg.name}: {_progress_line(progress)}", no_wrap=True, overflow="ellipsis"))
+        status.update(Text(f"planning {cfg.name}: {progress_line(progress)}", no_wrap=True, overflow="ellipsis"))
 
-    with console.status(Text(f"planning {cfg.name}{_compiling_note(cfg)} ...")) as status, \
+    with console.status(Text(f"planning {cfg.name}{compiling_note(cfg)} ...")) as status, \
             _planning_map(workers) as parallel_map:
         return plan(cfg, parallel_map=parallel_map, progress=show)
-
-
-def _compiling_note(cfg: Any) -> str:
-    """``": compiling the kernels ..."`` where this machine's caches lack the kernels the config's robot runs
-    (the general ones in numba's cache, the robot's own in underact's: a first run)."""
-    import os
-
-    from .core import kernels, sized_kernels
-    from .core.discretization import DiscreteModel
-
-    folder = Path(os.environ.get("NUMBA_CACHE_DIR") or Path(kernels.__file__).parent / "__pycache__")
-    general = folder.is_dir() and any(folder.rglob("kernels.rollout-*.nbi"))
-    kind, mode, _, free, known, inp, n = DiscreteModel(cfg.build_robot(), 1.0).model_arguments
-    if general and sized_kernels.compiled(kind, mode, free, known, inp, n):
-        return ""
-    return ": compiling the kernels first (first run on this machine only, up to a minute)"
-
-
-def _sweep_status(description: str, p: Any, note: str) -> str:
-    """The sweep bar's label: before its first point ends (while the base motion is planned), says so, with
-    ``note`` (:func:`_compiling_note`)."""
-    return description if p.done > p.resumed else f"{description}: planning the motion{note}"
-
-
-def _progress_line(p: Any) -> str:
-    """A :class:`PlanningProgress` in one short line: the stage and its runs, the time so far, an estimate
-    of the stage's rest (before a run ended: of one minimum-norm iteration), the best norm, the budget."""
-    left = p.stage_left
-    parts = [f"{p.stage} {p.done}/{p.total}", _clock(p.elapsed)]
-    if left is not None:
-        parts.append(f"~{_clock(left)} left")
-    elif p.iteration_time == p.iteration_time:  # known (not NaN)
-        parts.append(f"~{_clock(p.iteration_time)} per min-norm iteration")
-    if p.best_norm == p.best_norm:  # not NaN
-        parts.append(f"|u_hat| {p.best_norm:.4g}")
-    if p.budget_left is not None:
-        parts.append(f"budget {_clock(p.budget_left)}")
-    return " · ".join(parts)
-
-
-def _clock(seconds: float) -> str:
-    """``0.4 s``, ``42 s``, ``3:07`` or ``2:05:00``."""
-    if seconds < 10:
-        return f"{seconds:.1f} s"
-    if seconds < 60:
-        return f"{seconds:.0f} s"
-    minutes, secs = divmod(round(seconds), 60)
-    hours, minutes = divmod(minutes, 60)
-    return f"{hours}:{minutes:02d}:{secs:02d}" if hours else f"{minutes}:{secs:02d}"
 
 
 def _default_output(config: ExperimentConfig, suffix: str) -> Path:
@@ -337,6 +289,36 @@ def _write_figures(data: Any, plots: Path, gif: bool) -> None:
 
 @app.command()
 @_one_line_errors
+def compare(results: Annotated[list[Path], typer.Argument(metavar="RESULT...", show_default=False,
+                                                        help="Two or more plan or simulation files (HDF5).")],
+            plots: PlotsOption = None,
+            format_: Annotated[str, typer.Option("--format", "-f", metavar="table|markdown|json",
+                                                 help="How to print the tables.")] = "table",
+            precision: Annotated[int, typer.Option("--precision", "-p", metavar="N", min=0, max=15,
+                                                   help="Decimals of the final errors.")] = 2) -> None:
+    """Several runs side by side: outcomes, final errors and solver statistics, and how their configs differ.
+
+    Example: underact compare results/a_simulation.h5 results/b_simulation.h5 --plots figs/
+    """
+    from .compare import compare_content, compare_figures, render_compare
+    from .report import emit
+    from .storage import read_result, result_kind
+
+    if len(results) < 2:
+        raise UnderactError("compare: needs two or more result files")
+    for path in results:
+        if result_kind(path) == "sweep":
+            raise UnderactError(f"{path}: a sweep file; compare takes plan and simulation files (report a sweep)")
+    files = [read_result(path) for path in results]
+    emit(console, render_compare(compare_content(files), format_, precision))
+    if plots is not None:
+        with _writing(plots, directory=True):
+            for path in compare_figures(files, plots):
+                err_console.print(f"wrote {escape(str(path))}", highlight=False)
+
+
+@app.command()
+@_one_line_errors
 def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_default=False,
                                                      help="Sweep file (YAML), or the name of a shipped one.",
                                                      callback=_shipped_or_file)],
@@ -404,12 +386,12 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
     plural = "s" * (n_workers != 1)
     description = f"{escape(sw.config.name)} ({executor}, {n_workers} worker{plural})"
     task = bar.add_task(description, total=len(sw.points), failures=0)
-    note = _compiling_note(sw.base)
+    note = compiling_note(sw.base)
 
     def update(p: Any) -> None:
         if not bar.live.is_started:
             bar.start()
-        bar.update(task, description=_sweep_status(description, p, note))
+        bar.update(task, description=sweep_status(description, p, note))
         if p.record is None and p.resumed:
             bar.console.print(f"resuming: {p.resumed} of {p.total} points were done; running the other "
                               f"{p.total - p.resumed}", highlight=False)

@@ -118,7 +118,7 @@ def run_content(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> dict[str, 
     bound = cfg.simulation.success_bound
     out: dict[str, Any] = {
         "final_errors": _final_errors(cfg, runs),
-        "runs": [{"controller": r.controller, "outcome": _outcome(cfg, r), "success_bound": bound,
+        "runs": [{"controller": r.controller, "outcome": outcome(cfg, r), "success_bound": bound,
                   "max_error": None if r.diverged else float(np.max(np.abs(cfg.from_si(r.final_error)))),
                   "diverged": r.diverged, "diverged_at_s": _number(r.t[r.diverged_at]) if r.diverged else None,
                   "reason": r.reason, "wall_time_s": r.wall_time, "clipped": r.clipped} for r in runs.values()]}
@@ -128,7 +128,7 @@ def run_content(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> dict[str, 
     return out
 
 
-def _outcome(cfg: ExperimentConfig, run: RunResult) -> str:
+def outcome(cfg: ExperimentConfig, run: RunResult) -> str:
     """``reached`` (every |final error| below ``simulation.success_bound``), ``missed`` or ``diverged``."""
     if run.diverged:
         return "diverged"
@@ -280,7 +280,7 @@ def _as_rich(content: dict[str, Any], precision: int) -> Group:
     return Group(*parts)
 
 
-def _md_table(header: list[str], rows: list[list[str]]) -> str:
+def md_table(header: list[str], rows: list[list[str]]) -> str:
     def cells(values: list[str]) -> str:
         return "| " + " | ".join(str(v).replace("|", "\\|") for v in values) + " |"
 
@@ -290,9 +290,9 @@ def _md_table(header: list[str], rows: list[list[str]]) -> str:
 def _as_markdown(content: dict[str, Any], precision: int) -> str:
     parts = [f"# {content['experiment']['name']}"]
     if "final_errors" in content:
-        parts.append(f"## Final errors\n\n{error_caption(content)}\n\n" + _md_table(*_error_rows(content, precision)))
+        parts.append(f"## Final errors\n\n{error_caption(content)}\n\n" + md_table(*_error_rows(content, precision)))
     for title, values in _sections(content):
-        parts.append(f"## {title}\n\n" + _md_table(["key", "value"], [[k, _fmt(v)] for k, v in values.items()]))
+        parts.append(f"## {title}\n\n" + md_table(["key", "value"], [[k, _fmt(v)] for k, v in values.items()]))
     return "\n\n".join(parts) + "\n"
 
 
@@ -425,10 +425,10 @@ def render_sweep(content: dict[str, Any], fmt: str) -> str | Group:
     failures = [[str(fl["index"]), fl["overrides"], fl["error"]] for fl in content["failures"]]
     timing = [_timing_line(c, s) for c, s in content["controllers"].items() if "compute_max_ms" in s]
     if fmt == "markdown":
-        parts = [f"# sweep {content['name']}", _md_table(header, rows), QUANTILES_NOTE, *timing,
-                 _md_table(["key", "value"], [[k, _fmt(v)] for k, v in info.items()])]
+        parts = [f"# sweep {content['name']}", md_table(header, rows), QUANTILES_NOTE, *timing,
+                 md_table(["key", "value"], [[k, _fmt(v)] for k, v in info.items()])]
         if failures:
-            parts.append("## failed points\n\n" + _md_table(["point", "overrides", "error"], failures))
+            parts.append("## failed points\n\n" + md_table(["point", "overrides", "error"], failures))
         return "\n\n".join(parts) + "\n"
     t = Table(title=f"sweep {content['name']}: {content['done']} of {content['points']} points done, "
                     f"success = every |e| < {content['success_bound']:g}", title_justify="left",

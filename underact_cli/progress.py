@@ -1,0 +1,56 @@
+"""What the command line shows while it works: a planning run's progress in one line, a sweep's status, the
+note that the kernels are compiled first."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+
+def compiling_note(cfg: Any) -> str:
+    """``": compiling the kernels ..."`` where this machine's caches lack the kernels the config's robot runs
+    (the general ones in numba's cache, the robot's own in underact's: a first run)."""
+    import os
+
+    from .core import kernels, sized_kernels
+    from .core.discretization import DiscreteModel
+
+    folder = Path(os.environ.get("NUMBA_CACHE_DIR") or Path(kernels.__file__).parent / "__pycache__")
+    general = folder.is_dir() and any(folder.rglob("kernels.rollout-*.nbi"))
+    kind, mode, _, free, known, inp, n = DiscreteModel(cfg.build_robot(), 1.0).model_arguments
+    if general and sized_kernels.compiled(kind, mode, free, known, inp, n):
+        return ""
+    return ": compiling the kernels first (first run on this machine only, up to a minute)"
+
+
+def sweep_status(description: str, p: Any, note: str) -> str:
+    """The sweep bar's label: before its first point ends (while the base motion is planned), says so, with
+    ``note`` (:func:`compiling_note`)."""
+    return description if p.done > p.resumed else f"{description}: planning the motion{note}"
+
+
+def progress_line(p: Any) -> str:
+    """A :class:`PlanningProgress` in one short line: the stage and its runs, the time so far, an estimate
+    of the stage's rest (before a run ended: of one minimum-norm iteration), the best norm, the budget."""
+    left = p.stage_left
+    parts = [f"{p.stage} {p.done}/{p.total}", clock(p.elapsed)]
+    if left is not None:
+        parts.append(f"~{clock(left)} left")
+    elif p.iteration_time == p.iteration_time:  # known (not NaN)
+        parts.append(f"~{clock(p.iteration_time)} per min-norm iteration")
+    if p.best_norm == p.best_norm:  # not NaN
+        parts.append(f"|u_hat| {p.best_norm:.4g}")
+    if p.budget_left is not None:
+        parts.append(f"budget {clock(p.budget_left)}")
+    return " · ".join(parts)
+
+
+def clock(seconds: float) -> str:
+    """``0.4 s``, ``42 s``, ``3:07`` or ``2:05:00``."""
+    if seconds < 10:
+        return f"{seconds:.1f} s"
+    if seconds < 60:
+        return f"{seconds:.0f} s"
+    minutes, secs = divmod(round(seconds), 60)
+    hours, minutes = divmod(minutes, 60)
+    return f"{hours}:{minutes:02d}:{secs:02d}" if hours else f"{minutes}:{secs:02d}"
