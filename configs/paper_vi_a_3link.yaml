@@ -7,7 +7,7 @@
 name: paper_vi_a_3link
 description: >
   90 deg turn of link 1 with links 2 and 3 back at 0 deg, m = 15, m_S = 6,
-  a = 2, mu_EL = 1e-3 (paper 1e-4, see below); no initial error, the plant differs from the model.
+  a = 2, mu_EL = 1e-3 (paper 1e-4; why: docs/reproduction.md); no initial error, the plant differs from the model.
 
 robot:
   kind: planar_arm
@@ -36,7 +36,7 @@ controllers:
   # Paper: mu_EL = 1e-4. On this arm the weak singular values of S_j reach
   # 1e-9 and a gain direction with sigma ~ mu_EL gets |R| ~ 1 / (2 mu_EL);
   # with 1e-4 the EL tracking diverges under the mismatch below, and so it
-  # does with 2e-3 (measured, see README). 1e-3 is the working value here;
+  # does with 2e-3 (measured: docs/reproduction.md). 1e-3 is the working value here;
   # the paper's mu_EL is tied to its unstated robot and units.
   el:
     mu: 1.0e-3                   # mu_EL

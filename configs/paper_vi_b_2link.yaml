@@ -6,7 +6,7 @@
 name: paper_vi_b_2link
 description: >
   90 deg turn of link 1 and 45 deg turn of link 2, m = m_S = 6, a = 2,
-  mu_EL = 3e-2 (paper 1e-6, see below), mu_NO = 0.01, initial error e2(0) = -20 deg.
+  mu_EL = 3e-2 (paper 1e-6; why: docs/reproduction.md), mu_NO = 0.01, initial error e2(0) = -20 deg.
 
 robot:
   kind: planar_arm
@@ -34,8 +34,8 @@ timing:
 controllers:
   # Paper: mu_EL = 1e-6. On this arm S_0 has singular values down to 4.5e-6,
   # so with 1e-6 R_0 reaches 1e5 and the EL answers the 20 deg error with
-  # 1.6e4 rad/s^2 and diverges, even from a 0.1 deg error (measured, see
-  # README). The regularisation that matters is mu_EL against the weak
+  # 1.6e4 rad/s^2 and diverges, even from a 0.1 deg error (measured:
+  # docs/reproduction.md). The regularisation that matters is mu_EL against the weak
   # singular values of S_j, which depend on the robot and on units the paper
   # does not give; 3e-2 gives EL the paper's behaviour (large errors on both
   # joints). NO starts from eq. (19) with these gains, or from u_hat when that

@@ -252,6 +252,6 @@ def test_a_simulation_file_keeps_the_lab_as_realised_and_the_report_draws_the_me
         np.testing.assert_allclose(g["pushes"][()].sum(axis=0) * h, [0.0, 0.1 * 0.02], rtol=1e-12)
     data = read_result(out)
     lab = summarize(data)["perturbations"]
-    assert lab["encoder_counts_per_rev"] == 4096 and lab["measurement_delay [s]"] == 0.003 and "pushes" in lab
+    assert lab["encoder_counts_per_rev"] == 4096 and lab["measurement_delay"] == 0.003 and "pushes" in lab
     measured = next(s for s in figure_specs(data) if s.name == "measured_el")
     np.testing.assert_array_equal(measured.axes[0].series[1].y, np.degrees(data.runs["el"].y[:, 0]))

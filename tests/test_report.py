@@ -112,7 +112,7 @@ def test_cli_report_formats_and_settings(simulated):
     assert float(rows["real_time_margin"]) == pytest.approx(t.T_S / longest, rel=1e-3)  # printed to 4 digits
     proc = invoke("report", str(path), "--format", "json")
     content = json.loads(proc.stdout)
-    assert content["settings"]["T_S [s]"] == pytest.approx(config.build_timing().T_S)
+    assert content["settings"]["T_S"] == pytest.approx(config.build_timing().T_S)
     assert content["no"]["T_S_ms"] == pytest.approx(32.0)
     with h5py.File(path, "r") as f:
         ct = f["runs/no/statistics/compute_time"][()]
@@ -217,7 +217,7 @@ def test_plan_file_reports_settings_without_runs(tmp_path):
     save_plan(out, config, "x.yaml", plan)
     content = summarize(read_result(out))
     assert "final_errors" not in content and content["experiment"]["kind"] == "plan"
-    assert content["settings"]["plan_residual"] < 1e-8
+    assert content["settings"]["terminal_residual"] < 1e-8
 
 
 def test_bad_result_files_give_one_line(simulated, tmp_path):

@@ -151,8 +151,10 @@ def _joints_over_time(data: ResultData) -> FigureSpec:
             q = _to_units(data, run.x[:, :n])
             ax.series.append(Series(data.t, q[:, i], c, c))
             err.series.append(Series(data.t, q[:, i] - q_hat[:, i], c, c))
-        axes += [ax, err]
+        axes += [ax, err] if data.runs else [ax]  # a plan file: the plan only
     kind = data.config.robot_kind.coordinates_title
+    if not data.runs:
+        return FigureSpec("joints_over_time", f"{data.config.name}: {kind}, as planned", axes, ncols=2)
     return FigureSpec("joints_over_time", f"{data.config.name}: {kind} and errors (desired in black)", axes,
                       ncols=2)
 
@@ -211,7 +213,14 @@ def _solver_statistics(data: ResultData, c: str) -> FigureSpec:
                              step=panel.step) for key, label, desired in panel.series],
                      hlines=[(T_S * 1e3, "T_S")] if panel.deadline else [], log_y=panel.log_y)
             for panel in CONTROLLERS[c].panels]
+    axes = [ax for ax in axes if not all(_constant(series.y) for series in ax.series)]  # a count zero throughout
     return FigureSpec(f"{c}_statistics", f"{data.config.name}: {c.upper()} per sample", axes)
+
+
+def _constant(y: Array) -> bool:
+    """Whether a series holds one value throughout (where it has values)."""
+    finite = y[np.isfinite(y)]
+    return finite.size == 0 or bool(np.all(finite == finite[0]))
 
 
 def arm_frames(data: ResultData, x: Array) -> list[Array]:

@@ -68,22 +68,41 @@ def summarize(data: ResultData) -> dict[str, Any]:
         "settings": {"robot": f"{cfg.robot.kind.replace('_', ' ')}, {cfg.robot.n} joints, active "
                               f"{_fmt(_active(cfg))}, {cfg.robot.input} input",
                      "motion": f"{_fmt(cfg.motion.start)} -> {_fmt(cfg.motion.goal)} [{units}]",
-                     "T [s]": p["T"], "T_S [s]": p["T_S"], "a": p["a"], "m": p["m"], "m_S": p["m_S"],
-                     "duration [s]": p["duration"], "mu_EL": el.mu, "G": el.G, "mu_NO": no.mu,
+                     "T": _decimal(p["T"]), "T_S": _decimal(p["T_S"]), "a": p["a"], "m": p["m"], "m_S": p["m_S"],
+                     "duration": _decimal(p["duration"]), "mu_EL": el.mu, "G": el.G, "mu_NO": no.mu,
                      "iterations": no.iterations, "damping": no.damping,
-                     "plan_residual": p["residual"], "cond_S_max": float(np.max(data.condition)),
-                     f"success_bound [{units}]": cfg.simulation.success_bound},
-        "perturbations": {f"initial_error [{units}]": pert.initial_error,
-                          f"initial_velocity_error [{units}/s]": pert.initial_velocity_error,
+                     "terminal_residual": p["residual"], "max_cond_S": float(np.max(data.condition)),
+                     "success_bound": cfg.simulation.success_bound},
+        "perturbations": {"initial_error": pert.initial_error,
+                          "initial_velocity_error": pert.initial_velocity_error,
                           "plant_scale": pert.plant.scale.model_dump(exclude_none=True),
                           "plant_offset": pert.plant.offset.model_dump(exclude_none=True),
                           "plant_substeps": pert.plant.substeps,
                           "noise_position": pert.noise.position, "noise_velocity": pert.noise.velocity,
                           "input_limit": pert.input_limit, "seed": pert.seed, **lab_perturbations(cfg)},
+        "units": {"T": "s", "T_S": "s", "duration": "s", "success_bound": units, "initial_error": units,
+                  "initial_velocity_error": f"{units}/s", **LAB_UNITS},
     }
     if data.kind == "simulation":
         out.update(run_content(cfg, data.runs))
     return out
+
+
+#: The units of the lab's settings in the report.
+LAB_UNITS = {"velocity_cutoff": "Hz", "measurement_delay": "s", "input_delay": "s", "motor_time_constant": "s"}
+#: How the tables name a setting whose key is not what it is.
+LABELS = {"terminal_residual": "plan's terminal residual", "max_cond_S": "largest cond(S_j)"}
+
+
+def _decimal(x: float) -> float:
+    """A derived time (``T_S = T / (a m_S)``, ``a m T``) as its decimal: ``2.304``, not ``2.3040000000000003``."""
+    return float(f"{x:.12g}")
+
+
+def _label(key: str, units: dict[str, str]) -> str:
+    """A setting's name in the tables: with its unit (``T [s]``)."""
+    name = LABELS.get(key, key)
+    return f"{name} [{units[key]}]" if key in units else name
 
 
 def lab_perturbations(cfg: ExperimentConfig) -> dict[str, Any]:
@@ -91,8 +110,8 @@ def lab_perturbations(cfg: ExperimentConfig) -> dict[str, Any]:
     p = cfg.perturbations
     lab = {"encoder_counts_per_rev": p.encoder.counts_per_rev,
            "velocity_estimate": None if p.velocity.estimate == "exact" else p.velocity.estimate,
-           "velocity_cutoff [Hz]": p.velocity.cutoff, "measurement_delay [s]": p.delay.measurement or None,
-           "input_delay [s]": p.delay.input or None, "motor_time_constant [s]": p.motor.time_constant or None,
+           "velocity_cutoff": p.velocity.cutoff, "measurement_delay": p.delay.measurement or None,
+           "input_delay": p.delay.input or None, "motor_time_constant": p.motor.time_constant or None,
            "motor_gain": None if p.motor.gain == 1.0 else p.motor.gain,
            "torque_noise": p.torque_noise or None,
            "pushes": p.pushes.model_dump(mode="json") if p.pushes.count or p.pushes.pulses else None}
@@ -275,7 +294,7 @@ def _as_rich(content: dict[str, Any], precision: int) -> Group:
         t.add_column(style="bold")
         t.add_column()
         for k, v in values.items():
-            t.add_row(escape(k), escape(_fmt(v)))
+            t.add_row(escape(_label(k, content.get("units", {}))), escape(_fmt(v)))
         parts.append(t)
     return Group(*parts)
 
@@ -292,7 +311,8 @@ def _as_markdown(content: dict[str, Any], precision: int) -> str:
     if "final_errors" in content:
         parts.append(f"## Final errors\n\n{error_caption(content)}\n\n" + md_table(*_error_rows(content, precision)))
     for title, values in _sections(content):
-        parts.append(f"## {title}\n\n" + md_table(["key", "value"], [[k, _fmt(v)] for k, v in values.items()]))
+        parts.append(f"## {title}\n\n" + md_table(["key", "value"], [[_label(k, content.get("units", {})), _fmt(v)]
+                                                                    for k, v in values.items()]))
     return "\n\n".join(parts) + "\n"
 
 
@@ -326,6 +346,8 @@ def _as_csv(content: dict[str, Any]) -> str:
     for title, values in _sections(content):
         for k, v in values.items():
             w.writerow([title, k, _full(v)])
+    for k, unit in content.get("units", {}).items():
+        w.writerow(["units", k, unit])
     return buf.getvalue()
 
 
