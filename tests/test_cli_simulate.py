@@ -43,12 +43,16 @@ def _simulate(name: str, out, *extra: str):
     return invoke("simulate", str(CONFIGS / f"{name}.yaml"), "-o", str(out), *extra)
 
 
+#: Datasets a simulation file has only where its config asks for them.
+OPTIONAL = ("/plant/torque_noise", "/plant/pushes")
+
+
 def _expected(dataset: str, controllers: list[str]) -> list[str]:
     if "{c}" in dataset:
         return [dataset.replace("{c}", c) for c in controllers]
-    if dataset.startswith("/runs/no/"):
-        return [dataset] if "no" in controllers else []
-    return [dataset]
+    if dataset.startswith("/runs/"):  # a controller's own statistics
+        return [dataset] if dataset.split("/")[2] in controllers else []
+    return [] if dataset in OPTIONAL else [dataset]
 
 
 @pytest.mark.parametrize("name", NAMES)

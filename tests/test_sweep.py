@@ -287,8 +287,10 @@ def test_sweep_file_matches_documented_layout(tmp_path):
     run_sweep(load_sweep(path), out, workers=1)
     expected = {}
     for dataset, expr in documented_datasets("sweep").items():
-        for c in (["el", "no"] if "{c}" in dataset else [None]):
-            expected[dataset.replace("{c}", c) if c else dataset] = expr
+        if dataset.startswith("/signals/"):  # with --keep-signals only
+            continue
+        for c in (["el", "no"] if "{c}" in dataset else ["no"] if "{o}" in dataset else [None]):
+            expected[dataset.replace("{c}", c).replace("{o}", c) if c else dataset] = expr
     with h5py.File(out, "r") as f:
         assert f.attrs["kind"] == "sweep"
         found = []

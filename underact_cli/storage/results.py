@@ -31,6 +31,7 @@ from .files import (
     _table_shapes,
     write_provenance,
 )
+from .units import label_units
 
 Array = NDArray[np.float64]
 
@@ -153,6 +154,7 @@ def save_simulation(path: str | Path, config: ExperimentConfig, config_path: str
         write_plant(f, plant, x0)
         for run in runs:
             write_run(f, run)
+        label_units(f, config)
 
 
 def save_plan(path: str | Path, config: ExperimentConfig, config_path: str, plan: MotionPlan,
@@ -162,6 +164,7 @@ def save_plan(path: str | Path, config: ExperimentConfig, config_path: str, plan
     with atomic_h5(path, replace) as f:
         write_provenance(f, "plan", config, config_path)
         write_plan(f, plan)
+        label_units(f, config)
 
 
 def _result_shapes(path: Path, f: h5py.File, config: ExperimentConfig) -> dict[str, tuple[int, ...]]:

@@ -26,6 +26,7 @@ from .files import (
     stored_yaml,
     write_provenance,
 )
+from .units import label_units
 
 Array = NDArray[np.float64]
 
@@ -177,6 +178,7 @@ def save_sweep(path: str | Path, header: SweepHeader, records: dict[int, PointRe
                 if x.x is not None:
                     sg = f.create_group(f"signals/{r.index}/{c}")
                     sg["x"], sg["u"] = x.x, x.u
+        label_units(f, header.base)
 
 
 def _records(f: h5py.File, status: list[str], error: list[str],
