@@ -1,0 +1,66 @@
+"""What a figure shows, as data: :class:`FigureSpec` of :class:`AxesSpec` of :class:`Series`; tests check these
+against the stored data, so what is plotted is what is stored."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ..registry import CONTROLLERS, DESIRED_STYLE, Style
+
+Array = NDArray[np.float64]
+
+
+def style(key: str) -> Style:
+    """The line of a trajectory: the desired one, or a controller's from the registry."""
+    return DESIRED_STYLE if key == "desired" else CONTROLLERS[key].style
+
+
+@dataclass
+class Series:
+    """One line: ``y`` over ``x``, drawn as a step function if ``step``."""
+
+    x: Array
+    y: Array
+    label: str
+    key: str = "desired"  # selects the style: "desired" or a controller's name
+    markevery: int | None = None  # markers every so many points; None: a plain line
+    step: bool = False
+    dashed: bool = False
+    alpha: float = 1.0
+    width: float = 1.5
+    zorder: float = 2.0
+
+
+@dataclass
+class AxesSpec:
+    title: str
+    xlabel: str
+    ylabel: str
+    series: list[Series] = field(default_factory=list)
+    vlines: list[float] = field(default_factory=list)
+    hlines: list[tuple[float, str]] = field(default_factory=list)
+    log_y: bool = False
+    log_x: bool = False
+    equal: bool = False
+    image: Array | None = None  # heat map, (len(image_y), len(image_x)), drawn over the grid values
+    image_x: Array | None = None
+    image_y: Array | None = None
+    clabel: str = ""
+    log_color: bool = False
+    box: dict[str, Array] = field(default_factory=dict)  # box plot, one box per label
+    bands: list[tuple[float, float]] = field(default_factory=list)  # shaded x spans
+    xlim: tuple[float, float] | None = None
+    ylim: tuple[float, float] | None = None
+    rectangles: list[tuple[float, float, float, float, float]] = field(default_factory=list)  # x, y, w, h, alpha
+    categories: tuple[str, str] | None = None  # a two-colour map of 0 / 1: the names of its two values
+
+
+@dataclass
+class FigureSpec:
+    name: str
+    title: str
+    axes: list[AxesSpec]
+    ncols: int = 1

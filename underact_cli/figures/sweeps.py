@@ -1,0 +1,146 @@
+"""The figures of a sweep file (:func:`sweep_figure_specs`)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..registry import CONTROLLERS
+from ..report import joint_units, max_abs_error
+from ..storage import SweepData
+from .spec import AxesSpec, FigureSpec, Series
+
+
+def sweep_figure_specs(data: SweepData) -> list[FigureSpec]:
+    """Region-of-convergence maps for a 2-axis grid, error against the value for one axis,
+    box plots of the errors for Monte Carlo."""
+    axes = data.sweep.get("axes") or []
+    specs = []
+    if data.sweep.get("combine") == "each":
+        specs.append(_robustness(data))
+    elif len(axes) == 2 and not data.sweep.get("random"):
+        specs.append(_roc_maps(data))
+    elif len(axes) == 1 and not data.sweep.get("random"):
+        specs.append(_error_over_value(data))
+        specs += [_solver_timing_over_value(data, c) for c, d in data.controllers.items()
+                  if CONTROLLERS[c].online]
+    specs.append(_error_boxes(data))
+    return specs
+
+
+#: Sweep keys by the paper's symbol (and unit, where fixed).
+SYMBOLS = {"controllers.el.mu": "mu_EL", "controllers.no.mu": "mu_NO", "controllers.el.G": "G",
+           "controllers.no.iterations": "p (LM steps per sample)", "controllers.no.time_budget": "NO time budget [s]",
+           "timing.T": "T [s]", "timing.m": "m", "timing.a": "a", "timing.m_S": "m_S",
+           "timing.substeps": "RK4 substeps",
+           "perturbations.seed": "noise seed", "perturbations.input_limit": "input limit",
+           "perturbations.encoder.counts_per_rev": "encoder counts per revolution",
+           "perturbations.velocity.cutoff": "velocity filter cutoff [Hz]",
+           "perturbations.delay.measurement": "measurement delay [s]", "perturbations.delay.input": "input delay [s]",
+           "perturbations.motor.time_constant": "motor time constant [s]", "perturbations.motor.gain": "motor gain",
+           "perturbations.torque_noise": "torque noise (sigma, input units)",
+           "perturbations.pushes.amplitude": "push magnitude [N m; N]"}
+
+
+def axis_label(key: str, data: SweepData) -> str:
+    """A swept key as an axis is named: ``e1(0) [deg]`` for ``perturbations.initial_error.0``, ``mu_EL`` for
+    ``controllers.el.mu``, a plant parameter's scale by joint; the key itself where it has no symbol."""
+    if key in SYMBOLS:
+        return SYMBOLS[key]
+    parts = key.split(".")
+    units = joint_units(data.base)
+    joint = int(parts[-1]) if parts[-1].isdigit() else None
+    if joint is not None and joint < len(units):
+        if key.startswith("perturbations.initial_error."):
+            return f"e{joint + 1}(0) [{units[joint]}]"
+        if key.startswith("perturbations.initial_velocity_error."):
+            return f"e{joint + 1}'(0) [{units[joint]}/s]"
+        if key.startswith(("perturbations.plant.scale.", "perturbations.plant.offset.")) and len(parts) == 5:
+            kind = "factor" if parts[2] == "scale" else "offset"
+            return f"plant {parts[3]} {kind}, joint {joint + 1}"
+    return key
+
+
+def _roc_maps(data: SweepData) -> FigureSpec:
+    kx, ky = data.keys[:2]
+    xs, ys = np.unique(data.values[:, 0]), np.unique(data.values[:, 1])
+    ix, iy = np.searchsorted(xs, data.values[:, 0]), np.searchsorted(ys, data.values[:, 1])
+    axes = []
+    for c, d in data.controllers.items():
+        success = np.full((len(ys), len(xs)), np.nan)
+        error = np.full((len(ys), len(xs)), np.nan)
+        ran = data.done
+        success[iy[ran], ix[ran]] = d["success"][ran].astype(float)
+        error[iy[ran], ix[ran]] = max_abs_error(d["final_error"])[ran]
+        axes.append(AxesSpec(f"{c}: reached (every |e| < {data.success_bound:g})", axis_label(kx, data),
+                             axis_label(ky, data), image=success, image_x=xs, image_y=ys, clabel="reached",
+                             categories=("missed or diverged", "reached")))
+        axes.append(AxesSpec(f"{c}: max |final error| (blank: diverged)", axis_label(kx, data), axis_label(ky, data),
+                             image=error,
+                             image_x=xs, image_y=ys, clabel="max |e| [deg]", log_color=True))
+    return FigureSpec("roc_map", f"{data.attrs.get('name')}: region of convergence", axes, ncols=2)
+
+
+def _log_x(data: SweepData, axis: int = 0) -> bool:
+    """A logarithmic value axis for a ``logspace`` axis or positive values spanning two decades or more."""
+    x = data.values[:, axis]
+    x = x[np.isfinite(x)]
+    spans_decades = bool(x.size and np.all(x > 0) and x.max() >= 100 * x.min())
+    return data.sweep["axes"][axis].get("logspace") is not None or spans_decades
+
+
+def _error_over_value(data: SweepData) -> FigureSpec:
+    x = data.values[:, 0]
+    order = np.argsort(x)
+    ax = AxesSpec("max |final error| against the swept value (diverged runs not drawn)", axis_label(data.keys[0], data),
+                  "max |e| [deg]", log_y=True, log_x=_log_x(data))
+    for c, d in data.controllers.items():
+        ax.series.append(Series(x[order], max_abs_error(d["final_error"])[order], c, c))
+    ax.hlines.append((data.success_bound, "success bound"))
+    return FigureSpec("error_over_value", f"{data.attrs.get('name')}: final error over {data.keys[0]}", [ax])
+
+
+def _robustness(data: SweepData) -> FigureSpec:
+    """Robustness curves (``combine: each``): per axis, each controller's success and its max |final error|
+    against the axis's value (the other keys at the base's)."""
+    axes = []
+    for j, key in enumerate(data.keys):
+        rows = np.flatnonzero(np.isfinite(data.values[:, j]) & data.done)
+        rows = rows[np.argsort(data.values[rows, j])]
+        x, label, log_x = data.values[rows, j], axis_label(key, data), _log_x(data, j)
+        success = AxesSpec("success", label, "reached (1) or not (0)", log_x=log_x, ylim=(-0.1, 1.1))
+        error = AxesSpec("max |final error| (diverged runs not drawn)", label, "max |e| [deg]", log_y=True,
+                         log_x=log_x, hlines=[(data.success_bound, "success bound")])
+        for c, d in data.controllers.items():
+            success.series.append(Series(x, d["success"][rows].astype(float), c, c, markevery=1))
+            error.series.append(Series(x, max_abs_error(d["final_error"])[rows], c, c, markevery=1))
+        axes += [success, error]
+    return FigureSpec("robustness", f"{data.attrs.get('name')}: success and final error, one perturbation at a "
+                      f"time", axes, ncols=2)
+
+
+def _solver_timing_over_value(data: SweepData, c: str) -> FigureSpec:
+    """An online controller's compute time per sample (median, longest) and deadline misses against the
+    swept value."""
+    x = data.values[:, 0]
+    order = np.argsort(x)
+    d = {k: v[order] for k, v in data.controllers[c].items()}
+    log_x = _log_x(data)
+    time_ax = AxesSpec(f"{c.upper()} compute time per sample (the deadline is T_S)", axis_label(data.keys[0], data),
+                       "time [ms]", [Series(x[order], d["compute_median_ms"], "median", "desired"),
+                                     Series(x[order], d["compute_max_ms"], "longest", c),
+                                     Series(x[order], d["T_S_ms"], "T_S", "ff", dashed=True)],
+                       log_y=True, log_x=log_x)
+    miss_ax = AxesSpec("samples whose optimisation took longer than T_S", axis_label(data.keys[0], data), "samples",
+                       [Series(x[order], d["deadline_misses"], "deadline misses", c)], log_x=log_x)
+    return FigureSpec(f"{c}_timing_over_value", f"{data.attrs.get('name')}: {c.upper()} timing over {data.keys[0]}",
+                      [time_ax, miss_ax])
+
+
+def _error_boxes(data: SweepData) -> FigureSpec:
+    ax = AxesSpec("max |final error| per point (diverged points left out)", "controller", "max |e| [deg]",
+                  log_y=True)
+    for c, d in data.controllers.items():
+        e = max_abs_error(d["final_error"])
+        ax.box[c] = e[data.done & np.isfinite(e)]
+    ax.hlines.append((data.success_bound, "success bound"))
+    return FigureSpec("error_distribution", f"{data.attrs.get('name')}: final errors", [ax])
