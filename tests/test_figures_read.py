@@ -15,6 +15,7 @@ from underact_cli.figures import (
     figure_specs,
     sweep_figure_specs,
 )
+from underact_cli.figures.draw import OUTCOME_COLOURS
 from underact_cli.storage import read_result, read_sweep, save_simulation
 from underact_cli.sweep import load_sweep, run_sweep
 
@@ -23,7 +24,9 @@ from .conftest import CONFIGS, paper_plan
 pytestmark = pytest.mark.slow
 
 
-def test_sweep_maps_name_their_axes_and_read_in_two_colours(tmp_path):
+def test_sweep_maps_name_their_axes_and_tell_reached_missed_and_diverged_apart(tmp_path):
+    """The outcome map in three colours of Okabe and Ito's palette (not red against green); the error maps of
+    every controller on one colour scale, the success bound drawn on them."""
     sweep = tmp_path / "sweep.yaml"
     sweep.write_text(yaml.safe_dump({"name": "t", "base": str(CONFIGS / "paper_vi_b_2link.yaml"), "controllers": ["el"],
                                      "axes": [{"key": "perturbations.initial_error.0", "values": [-1, 1]},
@@ -34,12 +37,15 @@ def test_sweep_maps_name_their_axes_and_read_in_two_colours(tmp_path):
     roc, boxes = sweep_figure_specs(data)
     success, error = roc.axes
     assert (success.xlabel, success.ylabel) == ("e1(0) [deg]", "e2(0) [deg]") == (error.xlabel, error.ylabel)
-    assert success.categories == ("missed or diverged", "reached")
-    assert set(np.unique(success.image[np.isfinite(success.image)])) <= {0.0, 1.0}
+    assert success.categories == ("diverged", "missed", "reached")
+    assert set(np.unique(success.image[np.isfinite(success.image)])) <= {0.0, 1.0, 2.0}
+    assert error.contour is not None and error.contour[0] == data.success_bound and error.clim is not None
     fig = build_figure(roc)
     mesh = fig.axes[0].collections[0]
-    assert mesh.cmap.N == 2  # two colours, not a gradient
-    assert [t.get_text() for t in mesh.colorbar.ax.get_yticklabels()] == ["missed or diverged", "reached"]
+    assert mesh.cmap.N == 3  # three colours, not a gradient
+    assert [matplotlib.colors.to_hex(mesh.cmap(i)) for i in range(3)] == [
+        OUTCOME_COLOURS[k].lower() for k in ("diverged", "missed", "reached")]
+    assert [t.get_text() for t in mesh.colorbar.ax.get_yticklabels()] == ["diverged", "missed", "reached"]
     matplotlib.pyplot.close(fig)
     fig = build_figure(boxes)
     finite = np.isfinite(np.max(np.abs(data.controllers["el"]["final_error"]), axis=1)).sum()

@@ -151,7 +151,11 @@ def test_simulate_runs_no_and_nmpc_side_by_side_and_the_report_shows_both(tmp_pa
     data = read_result(out)
     specs = {spec.name: spec for spec in figure_specs(data)}
     for c in ("no", "nmpc"):
-        axes, panels = specs[f"{c}_statistics"].axes, CONTROLLERS[c].panels
+        stats = data.runs[c].statistics
+        axes = specs[f"{c}_statistics"].axes
+        # the registry's panels but one whose statistics are zero throughout (NMPC's status where every solve ended)
+        panels = [panel for panel in CONTROLLERS[c].panels
+                  if not all(np.all(np.nan_to_num(stats[key]) == 0) for key, _, _ in panel.series)]
         assert [ax.title for ax in axes] == [panel.title for panel in panels]
         for ax, panel in zip(axes, panels):
             for series, (key, _, _) in zip(ax.series, panel.series, strict=True):

@@ -269,9 +269,11 @@ def test_roc_map_shows_the_stored_success_and_errors(tmp_path):
         final = f["points/el/final_error"][()]
     np.testing.assert_array_equal(success.image_x, [-1, 1])
     np.testing.assert_array_equal(success.image_y, [-2, 0, 2])
-    for (x, y), s, e in zip(values, ok, final):
+    with h5py.File(out, "r") as f:
+        diverged = f["points/el/diverged"][()]
+    for (x, y), s, d, e in zip(values, ok, diverged, final):
         i, j = list(success.image_y).index(y), list(success.image_x).index(x)
-        assert success.image[i, j] == float(s)
+        assert success.image[i, j] == (0.0 if d else 2.0 if s else 1.0)  # diverged, missed, reached
         assert error.image[i, j] == pytest.approx(np.max(np.abs(e)))
     np.testing.assert_allclose(np.sort(boxes.axes[0].box["el"]), np.sort(np.max(np.abs(final), axis=1)))
     proc = run_cli("report", str(out), "--plots", str(tmp_path / "plots"), "--format", "json")
@@ -350,7 +352,7 @@ def test_one_axis_sweep_with_no_plots_its_timing_over_the_value(tmp_path):
     run_sweep(load_sweep(path), out, workers=1)
     specs = {s.name: s for s in sweep_figure_specs(read_sweep(out))}
     assert set(specs) == {"error_over_value", "no_timing_over_value", "error_distribution"}
-    time_ax, miss_ax = specs["no_timing_over_value"].axes
+    time_ax, *misses = specs["no_timing_over_value"].axes
     assert time_ax.log_x and specs["error_over_value"].axes[0].log_x  # values span two decades
     with h5py.File(out, "r") as f:
         no = {k: f[f"points/no/{k}"][()] for k in f["points/no"]}
@@ -358,7 +360,10 @@ def test_one_axis_sweep_with_no_plots_its_timing_over_the_value(tmp_path):
     np.testing.assert_array_equal(median.y, no["compute_median_ms"])
     np.testing.assert_array_equal(longest.y, no["compute_max_ms"])
     np.testing.assert_array_equal(deadline.y, [32.0, 32.0])  # T_S of VI-B
-    np.testing.assert_array_equal(miss_ax.series[0].y, no["deadline_misses"])
+    if no["deadline_misses"].max() > 0:  # the panel of deadline misses is drawn where there are any
+        np.testing.assert_array_equal(misses[0].series[0].y, no["deadline_misses"])
+    else:
+        assert misses == []
     assert no["iterations_median"][0] == 1 and no["iterations_median"][1] <= 100  # the budget bounds the steps
     assert np.all(no["compute_median_ms"] <= no["compute_max_ms"])
     content = sweep_summary(read_sweep(out))["controllers"]["no"]

@@ -62,6 +62,11 @@ class NMPCSettings(Strict):
     terminal: PositiveFloat = Field(100.0, description="factor on the state weights at the horizon's end")
 
 
+#: Okabe and Ito's colours, told apart by readers with any common colour-vision deficiency.
+OKABE_ITO = {"orange": "#E69F00", "sky blue": "#56B4E9", "bluish green": "#009E73", "yellow": "#F0E442",
+             "blue": "#0072B2", "vermillion": "#D55E00", "reddish purple": "#CC79A7", "black": "#000000"}
+
+
 @dataclass(frozen=True)
 class Style:
     """How a trajectory is drawn (after the paper's figures)."""
@@ -179,20 +184,21 @@ ONLINE_COLUMNS = ("iterations_median", "compute_median_ms", "compute_max_ms", "d
 #: Every controller, in the paper's order (the order of the tables).
 CONTROLLERS: dict[str, ControllerEntry] = {e.name: e for e in (
     ControllerEntry("ff", "feedforward u_hat, open loop", lambda plan, model, s: Feedforward(plan),
-                    Style("-.", "D", "tab:red")),
+                    Style("-.", "D", OKABE_ITO["vermillion"])),
     ControllerEntry("el", "extended-linearisation tracking controller (section IV-A)",
-                    lambda plan, model, s: ExtendedLinearization(plan), Style(":", "v", "tab:blue"), ELSettings),
+                    lambda plan, model, s: ExtendedLinearization(plan), Style(":", "v", OKABE_ITO["blue"]), ELSettings),
     ControllerEntry("el_initial", "one-shot initial-error controller (eq. 4-9)",
-                    lambda plan, model, s: InitialErrorEL(plan), Style((0, (5, 2, 1, 2)), "^", "tab:purple")),
+                    lambda plan, model, s: InitialErrorEL(plan),
+                    Style((0, (5, 2, 1, 2)), "^", OKABE_ITO["reddish purple"])),
     ControllerEntry("no", "nonlinear online optimisation on shrinking horizons (section V)", _no,
-                    Style("--", "s", "tab:green"), NOSettings, online=True, panels=(
+                    Style("--", "s", OKABE_ITO["bluish green"]), NOSettings, online=True, panels=(
                         StatisticsPanel("LM steps per sample", "steps", (("iterations", "steps", False),), step=True),
                         StatisticsPanel("residual of eq. (20)", "||e|| (rad, rad/s)",
                                         (("residual_before", "before", True), ("residual_after", "after", False)),
                                         log_y=True),
                         COMPUTE_TIME_PANEL), columns=ONLINE_COLUMNS),
     ControllerEntry("nmpc", "tracking nonlinear MPC (CasADi: IPOPT or real-time iteration), the peer",
-                    _nmpc, Style((0, (1, 1)), "o", "tab:orange"), NMPCSettings, online=True,
+                    _nmpc, Style((0, (1, 1)), "o", OKABE_ITO["orange"]), NMPCSettings, online=True,
                     iterations="solver iterations", panels=(
                         StatisticsPanel("solver iterations per sample", "iterations",
                                         (("iterations", "iterations", False),), step=True),

@@ -9,24 +9,33 @@ from typing import Any
 import numpy as np
 
 from ..errors import OutputError
+from ..registry import OKABE_ITO
 from ..storage import ResultData, SweepData, atomic_path
 from .results import animation_frames, figure_specs
-from .spec import Array, AxesSpec, FigureSpec, style
+from .spec import Array, AxesSpec, FigureSpec, experiment_title, legend_label, style
 from .sweeps import sweep_figure_specs
 
-#: Resolution of the PNG files [dots per inch].
+#: Resolution of the raster figures by default [dots per inch].
 DPI = 110
+#: The formats a figure is written in: PNG, or vector graphics for a paper.
+FIGURE_FORMATS = ("png", "pdf", "svg")
+#: The classes of an outcome map, in the order of their values, and their colours (Okabe and Ito's).
+OUTCOME_COLOURS = {"diverged": OKABE_ITO["black"], "missed": OKABE_ITO["orange"], "reached": OKABE_ITO["sky blue"]}
 
 
-def draw(spec: FigureSpec, path: Path) -> Path:
-    """Render one figure to ``path`` (PNG), atomically.
+def draw(spec: FigureSpec, path: Path, fmt: str = "png", dpi: int = DPI) -> Path:
+    """Render one figure to ``path`` in ``fmt`` (:data:`FIGURE_FORMATS`), atomically.
 
     Parameters
     ----------
     spec : FigureSpec
         What to draw.
     path : Path
-        The PNG file.
+        The file.
+    fmt : str
+        ``png``, ``pdf`` or ``svg``.
+    dpi : int
+        Resolution of a PNG [dots per inch] (and of a vector figure's images).
 
     Returns
     -------
@@ -36,7 +45,7 @@ def draw(spec: FigureSpec, path: Path) -> Path:
 
     fig = build_figure(spec)
     try:
-        return _write_atomically(path, lambda tmp: fig.savefig(tmp, dpi=DPI, format="png"))
+        return _write_atomically(path, lambda tmp: fig.savefig(tmp, dpi=dpi, format=fmt))
     finally:
         plt.close(fig)
 
@@ -75,12 +84,20 @@ def build_figure(spec: FigureSpec):  # -> matplotlib.figure.Figure
             ax.boxplot(list(a.box.values()), tick_labels=[f"{k}\nn = {len(v)}" for k, v in a.box.items()])
         for s in a.series:
             line = style(s.key)
-            kw = dict(label=s.label or None, color=line.color, alpha=s.alpha, linewidth=s.width, zorder=s.zorder)
+            kw = dict(label=legend_label(s.label) or None, color=line.color, alpha=s.alpha, linewidth=s.width,
+                      zorder=s.zorder)
             if s.step:
                 ax.step(s.x, s.y, where="post", linestyle="--" if s.dashed else "-", **kw)
             else:
                 ax.plot(s.x, s.y, linestyle=line.linestyle, marker=line.marker if s.markevery else None,
                         markevery=s.markevery, markersize=4, **kw)
+        stops = [(s, _stopped_at(s.y)) for s in a.series]
+        for i, (s, stop) in enumerate((s, stop) for s, stop in stops if stop is not None):  # where a run diverged
+            ax.plot(s.x[stop], s.y[stop], marker="X", markersize=8, color=style(s.key).color, linestyle="none",
+                    label=None if i else "diverged", zorder=6)
+        for x, y, marker, label in a.points:
+            ax.plot(x, y, marker=marker, markersize=9, color="black", markerfacecolor="white", linestyle="none",
+                    label=label, zorder=7)
         for v in a.vlines:
             ax.axvline(v, color="0.8", linewidth=0.6, zorder=0)
         for lo, hi in a.bands:
@@ -101,7 +118,7 @@ def build_figure(spec: FigureSpec):  # -> matplotlib.figure.Figure
             ax.set_aspect("equal", adjustable="box" if a.xlim is not None else "datalim")
         ax.set(title=a.title, xlabel=a.xlabel, ylabel=a.ylabel)
         ax.grid(True, linewidth=0.3)
-        if any(s.label for s in a.series) or a.hlines:
+        if any(s.label for s in a.series) or a.hlines or a.points:
             ax.legend(fontsize=7)
     for ax in list(axs.flat)[len(spec.axes):]:
         ax.set_visible(False)
@@ -114,19 +131,27 @@ def _draw_image(fig, ax, a: AxesSpec) -> None:
     from matplotlib.colors import BoundaryNorm, ListedColormap, LogNorm, Normalize
 
     image = np.ma.masked_invalid(a.image)
-    if a.categories is not None:  # two colours: 0 and 1
+    if a.categories is not None:  # one colour per class: 0, 1, ...
+        k = len(a.categories)
+        colours = [OUTCOME_COLOURS.get(name, "0.5") for name in a.categories]
         mesh = ax.pcolormesh(_edges(a.image_x), _edges(a.image_y), image, shading="flat",
-                             cmap=ListedColormap(["tab:red", "tab:green"]), norm=BoundaryNorm([-0.5, 0.5, 1.5], 2))
-        bar = fig.colorbar(mesh, ax=ax, ticks=[0, 1])
+                             cmap=ListedColormap(colours), norm=BoundaryNorm(np.arange(k + 1) - 0.5, k))
+        bar = fig.colorbar(mesh, ax=ax, ticks=list(range(k)))
         bar.ax.set_yticklabels(list(a.categories))
         return
+    lo, hi = a.clim if a.clim is not None else (float(np.ma.min(image)), float(np.ma.max(image))) \
+        if image.count() else (np.nan, np.nan)
     norm = Normalize(0.0, 1.0)  # a linear map is a fraction: on [0, 1] even where all cells agree
     if a.log_color:
-        norm = LogNorm(vmin=float(np.ma.min(image)), vmax=float(np.ma.max(image))) \
-            if image.count() and np.ma.min(image) > 0 else None
+        norm = LogNorm(vmin=lo, vmax=hi) if lo > 0 else None
     mesh = ax.pcolormesh(_edges(a.image_x), _edges(a.image_y), image, norm=norm, shading="flat",
-                         cmap="viridis" if a.log_color else "RdYlGn")
-    fig.colorbar(mesh, ax=ax, label=a.clabel)
+                         cmap="viridis" if a.log_color else "cividis")
+    bar = fig.colorbar(mesh, ax=ax, label=a.clabel)
+    if a.contour is not None and image.count() and lo < a.contour[0] < hi:
+        level, name = a.contour
+        ax.contour(a.image_x, a.image_y, image, levels=[level], colors="white", linewidths=1.2)
+        bar.ax.axhline(level, color="white", linewidth=1.5)
+        ax.set_title(f"{ax.get_title()} (white: {name})", fontsize=9)
 
 
 def _edges(centres: Array) -> Array:
@@ -138,8 +163,18 @@ def _edges(centres: Array) -> Array:
     return np.concatenate([[2 * c[0] - mid[0]], mid, [2 * c[-1] - mid[-1]]])
 
 
-def write_figures(data: ResultData | SweepData, directory: str | Path) -> list[Path]:
-    """Every figure of :func:`figure_specs` (or :func:`sweep_figure_specs`) as ``DIRECTORY/<name>.png``.
+def _stopped_at(y: Array) -> int | None:
+    """The last value of a curve that ends in NaN after values (a run that diverged), or None."""
+    finite = np.flatnonzero(np.isfinite(y))
+    if finite.size == 0 or finite[-1] == len(y) - 1:
+        return None
+    return int(finite[-1])
+
+
+def write_figures(data: ResultData | SweepData, directory: str | Path, fmt: str = "png",
+                  dpi: int = DPI) -> list[Path]:
+    """Every figure of :func:`figure_specs` (or :func:`sweep_figure_specs`) as ``DIRECTORY/<name>.<fmt>``
+    (:func:`draw`).
 
     Raises
     ------
@@ -151,7 +186,7 @@ def write_figures(data: ResultData | SweepData, directory: str | Path) -> list[P
     written: list[Path] = []
     for spec in specs:
         try:
-            written.append(draw(spec, directory / f"{spec.name}.png"))
+            written.append(draw(spec, directory / f"{spec.name}.{fmt}", fmt, dpi))
         except OutputError as exc:
             before = (f"{len(written)} of {len(specs)} figures were written before it: "
                       f"{', '.join(p.name for p in written)}" if written else "no figure was written")
@@ -184,7 +219,7 @@ def write_animation(data: ResultData, path: str | Path, every: int = 2, fps: int
         for key, line in lines.items():
             p = frames[i].get(key)
             line.set_data(([], []) if p is None else (p[:, 0], p[:, 1]))
-        title.set_text(f"{data.config.name}: t = {data.t[i * every]:.2f} s")
+        title.set_text(f"{experiment_title(data)}: t = {data.t[i * every]:.2f} s")
         return [*lines.values(), title]
 
     anim = FuncAnimation(fig, update, frames=len(frames), blit=False)

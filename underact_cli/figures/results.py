@@ -8,7 +8,7 @@ from ..core.simulation import RunResult
 from ..registry import CONTROLLERS
 from ..report import joint_units
 from ..storage import ResultData
-from .spec import Array, AxesSpec, FigureSpec, Series
+from .spec import Array, AxesSpec, FigureSpec, Series, experiment_title
 
 
 def figure_specs(data: ResultData) -> list[FigureSpec]:
@@ -36,8 +36,11 @@ def _passive_over_active(data: ResultData) -> FigureSpec:
         for key, x in [("desired", data.x_hat), *((c, r.x) for c, r in data.runs.items())]:
             q = _to_units(data, x[:, :n])
             ax.series.append(Series(q[:, a], q[:, p], key if key != "desired" else "desired", key, every))
+        q_hat = _to_units(data, data.x_hat[:, :n])
+        ax.points = [(float(q_hat[0, a]), float(q_hat[0, p]), "o", "start"),
+                     (float(q_hat[-1, a]), float(q_hat[-1, p]), "*", "goal")]
         axes.append(ax)
-    return FigureSpec("passive_over_active", f"{data.config.name}: passive joints over the active joint "
+    return FigureSpec("passive_over_active", f"{experiment_title(data)}: passive joints over the active joint "
                       f"(markers every {every} samples)", axes, ncols=len(axes))
 
 
@@ -63,8 +66,8 @@ def _joints_over_time(data: ResultData) -> FigureSpec:
         axes += [ax, err] if data.runs else [ax]  # a plan file: the plan only
     kind = data.config.robot_kind.coordinates_title
     if not data.runs:
-        return FigureSpec("joints_over_time", f"{data.config.name}: {kind}, as planned", axes, ncols=2)
-    return FigureSpec("joints_over_time", f"{data.config.name}: {kind} and errors (desired in black)", axes,
+        return FigureSpec("joints_over_time", f"{experiment_title(data)}: {kind}, as planned", axes, ncols=2)
+    return FigureSpec("joints_over_time", f"{experiment_title(data)}: {kind} and errors (desired in black)", axes,
                       ncols=2)
 
 
@@ -87,7 +90,7 @@ def _measured(data: ResultData, c: str) -> FigureSpec:
             axes.append(AxesSpec(f"{name}: {label}", "t [s]", f"{label} [{unit}]",
                                  [Series(data.t, a[:, i], "plant", c),
                                   Series(data.t, b[:, i], "measured", "desired", dashed=True, width=1.0)]))
-    return FigureSpec(f"measured_{c}", f"{data.config.name}: what {c.upper()} measured (black) and the plant's "
+    return FigureSpec(f"measured_{c}", f"{experiment_title(data)}: what {c.upper()} measured (black) and the plant's "
                       f"state", axes, ncols=2)
 
 
@@ -108,7 +111,7 @@ def _inputs(data: ResultData) -> FigureSpec:
                        Series(t_in, data.u_samples[:, 0], "u_hat", "desired", step=True, width=1.0, zorder=3)],
                       bands=bands)
         axes.append(ax)
-    return FigureSpec("inputs", f"{data.config.name}: inputs (shaded: every other sub-interval of {m_S} T_S = "
+    return FigureSpec("inputs", f"{experiment_title(data)}: inputs (shaded: every other sub-interval of {m_S} T_S = "
                       f"{length:g} s)", axes)
 
 
@@ -122,14 +125,14 @@ def _solver_statistics(data: ResultData, c: str) -> FigureSpec:
                              step=panel.step) for key, label, desired in panel.series],
                      hlines=[(T_S * 1e3, "T_S")] if panel.deadline else [], log_y=panel.log_y)
             for panel in CONTROLLERS[c].panels]
-    axes = [ax for ax in axes if not all(_constant(series.y) for series in ax.series)]  # a count zero throughout
-    return FigureSpec(f"{c}_statistics", f"{data.config.name}: {c.upper()} per sample", axes)
+    axes = [ax for ax in axes if not all(_zero(series.y) for series in ax.series)]  # a count zero throughout
+    return FigureSpec(f"{c}_statistics", f"{experiment_title(data)}: {c.upper()} per sample", axes)
 
 
-def _constant(y: Array) -> bool:
-    """Whether a series holds one value throughout (where it has values)."""
+def _zero(y: Array) -> bool:
+    """Whether a series is zero throughout (where it has values): a panel that says nothing."""
     finite = y[np.isfinite(y)]
-    return finite.size == 0 or bool(np.all(finite == finite[0]))
+    return bool(np.all(finite == 0.0))
 
 
 def arm_frames(data: ResultData, x: Array) -> list[Array]:
@@ -164,8 +167,8 @@ def _arm_snapshots(data: ResultData) -> FigureSpec:
             ax.series.append(Series(frame[:, 0], frame[:, 1], c if i == len(frames) - 1 else "", c, 1, alpha=alpha))
             ax.rectangles += [(*body, alpha) for body in kind.bodies(robot, frame)]
         axes.append(ax)
-    return FigureSpec("arm_snapshots", f"{data.config.name}: {kind.title} at every T, faint at t = 0 to solid at m T "
-                      f"(desired grey)", axes, ncols=len(axes))
+    return FigureSpec("arm_snapshots", f"{experiment_title(data)}: {kind.title} at every T, faint at t = 0 to solid "
+                      f"at m T (desired grey)", axes, ncols=len(axes))
 
 
 def _span(frames: list[Array], axis: int, margin: float = 0.08) -> tuple[float, float]:

@@ -9,6 +9,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..registry import CONTROLLERS, DESIRED_STYLE, Style
+from ..storage import ResultData
 
 Array = NDArray[np.float64]
 
@@ -16,6 +17,23 @@ Array = NDArray[np.float64]
 def style(key: str) -> Style:
     """The line of a trajectory: the desired one, or a controller's from the registry."""
     return DESIRED_STYLE if key == "desired" else CONTROLLERS[key].style
+
+
+def legend_label(label: str) -> str:
+    """A controller's name as the paper writes it (``NO``, ``EL (initial)``); other labels as they are."""
+    if label in CONTROLLERS:
+        return "EL (initial)" if label == "el_initial" else label.upper()
+    return label
+
+
+def experiment_title(data: ResultData) -> str:
+    """A figure's title: the experiment (the paper's section it reproduces, else its description's first clause),
+    not its config file's name."""
+    cfg = data.config
+    if cfg.reference is not None:
+        return cfg.reference.source[0].upper() + cfg.reference.source[1:]
+    description = (cfg.description or "").strip()
+    return description.split(";")[0].split(". ")[0].rstrip(".") if description else cfg.name
 
 
 @dataclass
@@ -55,7 +73,10 @@ class AxesSpec:
     xlim: tuple[float, float] | None = None
     ylim: tuple[float, float] | None = None
     rectangles: list[tuple[float, float, float, float, float]] = field(default_factory=list)  # x, y, w, h, alpha
-    categories: tuple[str, str] | None = None  # a two-colour map of 0 / 1: the names of its two values
+    categories: tuple[str, ...] | None = None  # a map of the values 0, 1, ...: the names of its classes
+    clim: tuple[float, float] | None = None  # the colour scale's range (shared by maps side by side)
+    contour: tuple[float, str] | None = None  # a level of the image drawn as a line, and its name
+    points: list[tuple[float, float, str, str]] = field(default_factory=list)  # x, y, marker, label (start, goal)
 
 
 @dataclass

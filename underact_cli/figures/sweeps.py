@@ -7,7 +7,7 @@ import numpy as np
 from ..registry import CONTROLLERS
 from ..report import joint_units, max_abs_error
 from ..storage import SweepData
-from .spec import AxesSpec, FigureSpec, Series
+from .spec import AxesSpec, FigureSpec, Series, legend_label
 
 
 def sweep_figure_specs(data: SweepData) -> list[FigureSpec]:
@@ -64,20 +64,33 @@ def _roc_maps(data: SweepData) -> FigureSpec:
     kx, ky = data.keys[:2]
     xs, ys = np.unique(data.values[:, 0]), np.unique(data.values[:, 1])
     ix, iy = np.searchsorted(xs, data.values[:, 0]), np.searchsorted(ys, data.values[:, 1])
+    ran = data.done
+    errors = {c: max_abs_error(d["final_error"]) for c, d in data.controllers.items()}
+    shown = np.concatenate([e[ran & np.isfinite(e) & (e > 0)] for e in errors.values()])
+    clim = (float(shown.min()), float(shown.max())) if shown.size else None  # one scale for every error map
     axes = []
     for c, d in data.controllers.items():
-        success = np.full((len(ys), len(xs)), np.nan)
+        outcome = np.full((len(ys), len(xs)), np.nan)
         error = np.full((len(ys), len(xs)), np.nan)
-        ran = data.done
-        success[iy[ran], ix[ran]] = d["success"][ran].astype(float)
-        error[iy[ran], ix[ran]] = max_abs_error(d["final_error"])[ran]
-        axes.append(AxesSpec(f"{c}: reached (every |e| < {data.success_bound:g})", axis_label(kx, data),
-                             axis_label(ky, data), image=success, image_x=xs, image_y=ys, clabel="reached",
-                             categories=("missed or diverged", "reached")))
-        axes.append(AxesSpec(f"{c}: max |final error| (blank: diverged)", axis_label(kx, data), axis_label(ky, data),
-                             image=error,
-                             image_x=xs, image_y=ys, clabel="max |e| [deg]", log_color=True))
-    return FigureSpec("roc_map", f"{data.attrs.get('name')}: region of convergence", axes, ncols=2)
+        outcome[iy[ran], ix[ran]] = np.where(d["diverged"][ran], 0.0, np.where(d["success"][ran], 2.0, 1.0))
+        error[iy[ran], ix[ran]] = errors[c][ran]
+        axes.append(AxesSpec(f"{legend_label(c)}: outcome (reached: every |e| < {data.success_bound:g})",
+                             axis_label(kx, data), axis_label(ky, data), image=outcome, image_x=xs, image_y=ys,
+                             clabel="outcome", categories=OUTCOMES))
+        axes.append(AxesSpec(f"{legend_label(c)}: max |final error| (blank: diverged)", axis_label(kx, data),
+                             axis_label(ky, data), image=error, image_x=xs, image_y=ys, clabel="max |e| [deg]",
+                             log_color=True, clim=clim,
+                             contour=(data.success_bound, f"|e| = {data.success_bound:g}, the success bound")))
+    return FigureSpec("roc_map", f"{_title(data)}: region of convergence", axes, ncols=2)
+
+
+#: The classes of an outcome map, by their values 0, 1, 2.
+OUTCOMES = ("diverged", "missed", "reached")
+
+
+def _title(data: SweepData) -> str:
+    """A sweep figure's title: the sweep's opening comment's first sentence is not stored; its name and base."""
+    return f"{data.attrs.get('name')} (on {data.base.name})"
 
 
 def _log_x(data: SweepData, axis: int = 0) -> bool:
@@ -96,7 +109,7 @@ def _error_over_value(data: SweepData) -> FigureSpec:
     for c, d in data.controllers.items():
         ax.series.append(Series(x[order], max_abs_error(d["final_error"])[order], c, c))
     ax.hlines.append((data.success_bound, "success bound"))
-    return FigureSpec("error_over_value", f"{data.attrs.get('name')}: final error over {data.keys[0]}", [ax])
+    return FigureSpec("error_over_value", f"{_title(data)}: final error over {data.keys[0]}", [ax])
 
 
 def _robustness(data: SweepData) -> FigureSpec:
@@ -114,7 +127,7 @@ def _robustness(data: SweepData) -> FigureSpec:
             success.series.append(Series(x, d["success"][rows].astype(float), c, c, markevery=1))
             error.series.append(Series(x, max_abs_error(d["final_error"])[rows], c, c, markevery=1))
         axes += [success, error]
-    return FigureSpec("robustness", f"{data.attrs.get('name')}: success and final error, one perturbation at a "
+    return FigureSpec("robustness", f"{_title(data)}: success and final error, one perturbation at a "
                       f"time", axes, ncols=2)
 
 
@@ -132,8 +145,10 @@ def _solver_timing_over_value(data: SweepData, c: str) -> FigureSpec:
                        log_y=True, log_x=log_x)
     miss_ax = AxesSpec("samples whose optimisation took longer than T_S", axis_label(data.keys[0], data), "samples",
                        [Series(x[order], d["deadline_misses"], "deadline misses", c)], log_x=log_x)
-    return FigureSpec(f"{c}_timing_over_value", f"{data.attrs.get('name')}: {c.upper()} timing over {data.keys[0]}",
-                      [time_ax, miss_ax])
+    missed = d["deadline_misses"][np.isfinite(d["deadline_misses"])]
+    axes = [time_ax, miss_ax] if missed.size and missed.max() > 0 else [time_ax]  # no panel of zeros only
+    return FigureSpec(f"{c}_timing_over_value", f"{_title(data)}: {c.upper()} timing over {data.keys[0]}",
+                      axes)
 
 
 def _error_boxes(data: SweepData) -> FigureSpec:
@@ -143,4 +158,4 @@ def _error_boxes(data: SweepData) -> FigureSpec:
         e = max_abs_error(d["final_error"])
         ax.box[c] = e[data.done & np.isfinite(e)]
     ax.hlines.append((data.success_bound, "success bound"))
-    return FigureSpec("error_distribution", f"{data.attrs.get('name')}: final errors", [ax])
+    return FigureSpec("error_distribution", f"{_title(data)}: final errors", [ax])
