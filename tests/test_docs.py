@@ -71,3 +71,29 @@ def test_links_stay_in_the_repository_and_resolve():
                 (page.name, target)
             assert (page.parent / target).exists(), (page.name, target)
         assert "../shared" not in page.read_text(), page.name
+
+
+def test_every_figure_in_docs_is_made_by_one_command_and_not_older_than_the_code_that_draws_it():
+    """docs/make_figures.py makes every figure of docs/figures; git's history says that none was committed before
+    the last change to the figure code (the figures package and the registry's styles)."""
+    import subprocess
+    import sys
+
+    sys.path.insert(0, str(ROOT / "docs"))
+    try:
+        import make_figures
+    finally:
+        sys.path.remove(str(ROOT / "docs"))
+    figures = sorted(p.name for p in (ROOT / "docs" / "figures").iterdir())
+    assert figures == sorted(make_figures.SOURCES)
+
+    def committed(*paths: str) -> int:
+        proc = subprocess.run(["git", "log", "-1", "--format=%ct", "--", *paths], cwd=ROOT, capture_output=True,
+                              text=True)
+        if proc.returncode or not proc.stdout.strip():
+            pytest.skip("needs the repository's git history")
+        return int(proc.stdout)
+
+    code = committed("underact_cli/figures", "underact_cli/registry.py")
+    stale = [name for name in figures if committed(f"docs/figures/{name}") < code]
+    assert not stale, f"older than the figure code: {stale}; python docs/make_figures.py redraws them"

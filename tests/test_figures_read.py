@@ -39,7 +39,7 @@ def test_sweep_maps_name_their_axes_and_tell_reached_missed_and_diverged_apart(t
     assert (success.xlabel, success.ylabel) == ("e1(0) [deg]", "e2(0) [deg]") == (error.xlabel, error.ylabel)
     assert success.categories == ("diverged", "missed", "reached")
     assert set(np.unique(success.image[np.isfinite(success.image)])) <= {0.0, 1.0, 2.0}
-    assert error.contour is not None and error.contour[0] == data.success_bound and error.clim is not None
+    assert error.contour == data.success_bound and error.clim is not None
     fig = build_figure(roc)
     mesh = fig.axes[0].collections[0]
     assert mesh.cmap.N == 3  # three colours, not a gradient

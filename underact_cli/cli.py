@@ -228,7 +228,21 @@ def _reuse_plan(cfg: ExperimentConfig, path: Path) -> Any:
 FormatOption = Annotated[str, typer.Option("--format", "-f", metavar="table|markdown|json|csv",
                                            help="How to print the tables.")]
 PlotsOption = Annotated[Path | None, typer.Option("--plots", metavar="DIR",
-                                                     help="Write the figures (PNG) into this folder.")]
+                                                     help="Write the figures into this folder.")]
+FigureFormatOption = Annotated[str, typer.Option("--figure-format", metavar="png|pdf|svg",
+                                                 help="With --plots: the figures' format (pdf, svg: for a paper).")]
+DpiOption = Annotated[int, typer.Option("--dpi", metavar="N", min=30, max=1200,
+                                        help="With --plots: the resolution of PNG figures [dots per inch].")]
+
+
+def _figure_settings(plots: Path | None, figure_format: str, dpi: int) -> None:
+    """Check ``--figure-format`` and ``--dpi`` (they need ``--plots``)."""
+    from .figures import DPI, FIGURE_FORMATS
+
+    if figure_format not in FIGURE_FORMATS:
+        raise UnderactError(f"--figure-format: expected one of {', '.join(FIGURE_FORMATS)} (got {figure_format!r})")
+    if plots is None and (figure_format != "png" or dpi != DPI):
+        raise UnderactError("--figure-format and --dpi: need --plots DIR")
 
 
 @app.command()
@@ -242,7 +256,7 @@ def report(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default
                                                   help="Decimals of the final errors in table and markdown.")] = 2,
            points: Annotated[bool, typer.Option("--points", help="A sweep file: one row per point (its overrides, "
                                                 "status, final errors, NO's timing), with --format csv or json.")]
-           = False) -> None:
+           = False, figure_format: FigureFormatOption = "png", dpi: DpiOption = 110) -> None:
     """Print the paper-style tables of a result file (no recomputation); optionally write its figures.
 
     Example: underact report results/paper_vi_b_2link_simulation.h5 --plots figures/
@@ -256,6 +270,7 @@ def report(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default
         raise UnderactError("--gif: needs --plots DIR")
     if points and format_ not in ("csv", "json"):
         raise UnderactError("--points: needs --format csv or --format json")
+    _figure_settings(plots, figure_format, dpi)
     with _writing(plots, directory=True) if plots is not None else nullcontext():
         kind = result_kind(result)
         if points and kind != "sweep":
@@ -272,15 +287,15 @@ def report(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default
             data = read_result(result)
             emit(console, render(summarize(data), format_, precision))
         if plots is not None:
-            _write_figures(data, plots, gif)
+            _write_figures(data, plots, gif, figure_format, dpi)
 
 
-def _write_figures(data: Any, plots: Path, gif: bool) -> None:
+def _write_figures(data: Any, plots: Path, gif: bool, figure_format: str, dpi: int) -> None:
     """The figures of ``data`` (and its animation, with ``gif``) into ``plots``, each named as written."""
     from .figures import write_animation, write_figures
     from .storage import SweepData
 
-    paths = write_figures(data, plots)
+    paths = write_figures(data, plots, figure_format, dpi)
     if gif and not isinstance(data, SweepData):
         paths.append(write_animation(data, plots / "arm_motion.gif"))
     for path in paths:
@@ -295,7 +310,8 @@ def compare(results: Annotated[list[Path], typer.Argument(metavar="RESULT...", s
             format_: Annotated[str, typer.Option("--format", "-f", metavar="table|markdown|json",
                                                  help="How to print the tables.")] = "table",
             precision: Annotated[int, typer.Option("--precision", "-p", metavar="N", min=0, max=15,
-                                                   help="Decimals of the final errors.")] = 2) -> None:
+                                                   help="Decimals of the final errors.")] = 2,
+            figure_format: FigureFormatOption = "png", dpi: DpiOption = 110) -> None:
     """Several runs side by side: outcomes, final errors and solver statistics, and how their configs differ.
 
     Example: underact compare results/a_simulation.h5 results/b_simulation.h5 --plots figs/
@@ -306,6 +322,7 @@ def compare(results: Annotated[list[Path], typer.Argument(metavar="RESULT...", s
 
     if len(results) < 2:
         raise UnderactError("compare: needs two or more result files")
+    _figure_settings(plots, figure_format, dpi)
     for path in results:
         if result_kind(path) == "sweep":
             raise UnderactError(f"{path}: a sweep file; compare takes plan and simulation files (report a sweep)")
@@ -313,7 +330,7 @@ def compare(results: Annotated[list[Path], typer.Argument(metavar="RESULT...", s
     emit(console, render_compare(compare_content(files), format_, precision))
     if plots is not None:
         with _writing(plots, directory=True):
-            for path in compare_figures(files, plots):
+            for path in compare_figures(files, plots, figure_format, dpi):
                 err_console.print(f"wrote {escape(str(path))}", highlight=False)
 
 

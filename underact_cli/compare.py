@@ -12,7 +12,7 @@ from rich.markup import escape
 from rich.table import Table
 
 from .errors import UnderactError
-from .figures import AxesSpec, FigureSpec, Series, coordinate_names, draw
+from .figures import DPI, AxesSpec, FigureSpec, Series, coordinate_names, draw, legend_label
 from .registry import CONTROLLERS, paper_order
 from .report import fixed, joint_units, md_table, outcome
 from .storage import ResultData
@@ -127,9 +127,9 @@ def _value(v: Any) -> str:
     return "-" if v is None else json.dumps(v) if isinstance(v, (list, dict)) else str(v)
 
 
-def compare_figures(files: list[ResultData], folder: Path) -> list[Path]:
+def compare_figures(files: list[ResultData], folder: Path, fmt: str = "png", dpi: int = DPI) -> list[Path]:
     """Per controller, each coordinate over time in every file that ran it, overlaid (one line per file,
-    the desired trajectories dashed): ``FOLDER/compare_<controller>.png``."""
+    the desired trajectories dashed): ``FOLDER/compare_<controller>.<fmt>``."""
     names = labels([f.path for f in files])
     written = []
     for controller in paper_order({c for f in files for c in f.runs}):
@@ -146,7 +146,7 @@ def compare_figures(files: list[ResultData], folder: Path) -> list[Path]:
                                         width=1.5 + 0.8 * (len(having) - 1 - k)))
                 ax.series.append(Series(f.t, q_hat[:, i], f"{name}: desired", dashed=True, width=0.8))
             axes.append(ax)
-        spec = FigureSpec(f"compare_{controller}", f"{controller.upper()}: {' vs '.join(n for n, _ in having)}",
+        spec = FigureSpec(f"compare_{controller}", f"{legend_label(controller)}: {' vs '.join(n for n, _ in having)}",
                           axes, ncols=min(len(axes), 2))
-        written.append(draw(spec, folder / f"{spec.name}.png"))
+        written.append(draw(spec, folder / f"{spec.name}.{fmt}", fmt, dpi))
     return written

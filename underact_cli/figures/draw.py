@@ -147,11 +147,9 @@ def _draw_image(fig, ax, a: AxesSpec) -> None:
     mesh = ax.pcolormesh(_edges(a.image_x), _edges(a.image_y), image, norm=norm, shading="flat",
                          cmap="viridis" if a.log_color else "cividis")
     bar = fig.colorbar(mesh, ax=ax, label=a.clabel)
-    if a.contour is not None and image.count() and lo < a.contour[0] < hi:
-        level, name = a.contour
-        ax.contour(a.image_x, a.image_y, image, levels=[level], colors="white", linewidths=1.2)
-        bar.ax.axhline(level, color="white", linewidth=1.5)
-        ax.set_title(f"{ax.get_title()} (white: {name})", fontsize=9)
+    if a.contour is not None and image.count() and lo < a.contour < hi:  # the level as a white line
+        ax.contour(a.image_x, a.image_y, image, levels=[a.contour], colors="white", linewidths=1.2)
+        bar.ax.axhline(a.contour, color="white", linewidth=1.5)
 
 
 def _edges(centres: Array) -> Array:

@@ -75,7 +75,7 @@ class AxesSpec:
     rectangles: list[tuple[float, float, float, float, float]] = field(default_factory=list)  # x, y, w, h, alpha
     categories: tuple[str, ...] | None = None  # a map of the values 0, 1, ...: the names of its classes
     clim: tuple[float, float] | None = None  # the colour scale's range (shared by maps side by side)
-    contour: tuple[float, str] | None = None  # a level of the image drawn as a line, and its name
+    contour: float | None = None  # a level of the image drawn as a white line (the success bound)
     points: list[tuple[float, float, str, str]] = field(default_factory=list)  # x, y, marker, label (start, goal)
 
 

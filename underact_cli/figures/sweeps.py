@@ -77,10 +77,9 @@ def _roc_maps(data: SweepData) -> FigureSpec:
         axes.append(AxesSpec(f"{legend_label(c)}: outcome (reached: every |e| < {data.success_bound:g})",
                              axis_label(kx, data), axis_label(ky, data), image=outcome, image_x=xs, image_y=ys,
                              clabel="outcome", categories=OUTCOMES))
-        axes.append(AxesSpec(f"{legend_label(c)}: max |final error| (blank: diverged)", axis_label(kx, data),
-                             axis_label(ky, data), image=error, image_x=xs, image_y=ys, clabel="max |e| [deg]",
-                             log_color=True, clim=clim,
-                             contour=(data.success_bound, f"|e| = {data.success_bound:g}, the success bound")))
+        axes.append(AxesSpec(f"{legend_label(c)}: max |final error| (blank: diverged; white: {data.success_bound:g})",
+                             axis_label(kx, data), axis_label(ky, data), image=error, image_x=xs, image_y=ys,
+                             clabel="max |e| [deg]", log_color=True, clim=clim, contour=data.success_bound))
     return FigureSpec("roc_map", f"{_title(data)}: region of convergence", axes, ncols=2)
 
 

@@ -1,0 +1,55 @@
+"""Regenerate the figures of docs/figures from the shipped configs, with the command line as a user runs it.
+
+    python docs/make_figures.py
+
+Each figure is what ``underact report RESULT --plots DIR`` draws of a shipped experiment or sweep; the test
+suite checks that none is older than the code that draws it (tests/test_docs.py).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+FIGURES = ROOT / "docs" / "figures"
+#: Each figure of docs/figures: the command that writes the result, the result, the figure report draws of it.
+SOURCES = {
+    "vi_a_passive_over_active.png": (["simulate", "paper_vi_a_3link"], "paper_vi_a_3link_simulation.h5",
+                                     "passive_over_active.png"),
+    "vi_b_passive_over_active.png": (["simulate", "paper_vi_b_2link"], "paper_vi_b_2link_simulation.h5",
+                                     "passive_over_active.png"),
+    "roc_vi_b.png": (["sweep", "roc_vi_b"], "roc_vi_b_sweep.h5", "roc_map.png"),
+    "roc_vi_b_peers.png": (["sweep", "roc_vi_b_peers"], "roc_vi_b_peers_sweep.h5", "roc_map.png"),
+    "robustness_vi_b.png": (["sweep", "robustness_vi_b"], "robustness_vi_b_sweep.h5", "robustness.png"),
+    "iterations_vi_a_timing.png": (["sweep", "iterations_vi_a"], "iterations_vi_a_sweep.h5",
+                                   "no_timing_over_value.png"),
+}
+
+
+def underact(*args: str, cwd: Path) -> None:
+    proc = subprocess.run([sys.executable, "-m", "underact_cli.cli", *args], cwd=cwd, capture_output=True,
+                          text=True, env=os.environ | {"COLUMNS": "120"})
+    if proc.returncode:
+        sys.exit(f"underact {' '.join(args)}: {proc.stderr.strip()}")
+
+
+def main() -> None:
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        done: set[str] = set()
+        for target, (command, result, figure) in SOURCES.items():
+            if result not in done:
+                underact(*command, "-o", f"results/{result}", cwd=work)
+                underact("report", f"results/{result}", "--plots", f"plots/{result}", cwd=work)
+                done.add(result)
+            shutil.copyfile(work / "plots" / result / figure, FIGURES / target)
+            print(f"wrote docs/figures/{target}")
+
+
+if __name__ == "__main__":
+    main()
