@@ -60,8 +60,21 @@ def test_a_command_takes_a_shipped_config_by_name_where_no_file_has_it(tmp_path,
 def test_init_and_a_shipped_config_by_name_work_from_an_installed_wheel(tmp_path):
     """The wheel built from the repository, installed into a folder of its own (its dependencies this
     environment's), run from a folder outside the repository."""
-    wheels, site = tmp_path / "wheels", tmp_path / "site"
-    build = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(ROOT)],
+    import shutil
+
+    wheels, site, source = tmp_path / "wheels", tmp_path / "site", tmp_path / "source"
+    # a copy of the repository's tracked files: building in the checkout would leave build/ there
+    tracked = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True)
+    if tracked.returncode:
+        pytest.skip("needs the repository's git checkout")
+    for name in tracked.stdout.splitlines():
+        target = source / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if (ROOT / name).is_symlink():
+            target.symlink_to(os.readlink(ROOT / name))
+        else:
+            shutil.copy2(ROOT / name, target)
+    build = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels), str(source)],
                            capture_output=True, text=True, timeout=600)
     assert build.returncode == 0, build.stderr
     (wheel,) = wheels.glob("underact-*.whl")
