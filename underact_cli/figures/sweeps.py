@@ -108,7 +108,7 @@ def _error_over_value(data: SweepData) -> FigureSpec:
     for c, d in data.controllers.items():
         ax.series.append(Series(x[order], max_abs_error(d["final_error"])[order], c, c))
     ax.hlines.append((data.success_bound, "success bound"))
-    return FigureSpec("error_over_value", f"{_title(data)}: final error over {data.keys[0]}", [ax])
+    return FigureSpec("error_over_value", f"{_title(data)}: final error over {axis_label(data.keys[0], data)}", [ax])
 
 
 def _robustness(data: SweepData) -> FigureSpec:
@@ -146,7 +146,8 @@ def _solver_timing_over_value(data: SweepData, c: str) -> FigureSpec:
                        [Series(x[order], d["deadline_misses"], "deadline misses", c)], log_x=log_x)
     missed = d["deadline_misses"][np.isfinite(d["deadline_misses"])]
     axes = [time_ax, miss_ax] if missed.size and missed.max() > 0 else [time_ax]  # no panel of zeros only
-    return FigureSpec(f"{c}_timing_over_value", f"{_title(data)}: {c.upper()} timing over {data.keys[0]}",
+    return FigureSpec(f"{c}_timing_over_value", f"{_title(data)}: {legend_label(c)} timing over "
+                      f"{axis_label(data.keys[0], data)}",
                       axes)
 
 
