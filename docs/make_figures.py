@@ -2,12 +2,14 @@
 
     python docs/make_figures.py
 
-Each figure is what ``underact report RESULT --plots DIR`` draws of a shipped experiment or sweep; the test
-suite checks that none is older than the code that draws it (tests/test_docs.py).
+Each figure is what ``underact report RESULT --plots DIR`` draws of a shipped experiment or sweep. The script
+also writes ``figure_code.sha256``, the hash of the code that drew them; the test suite checks it against the
+code as it is (tests/test_docs.py), so that no figure is older than the code that draws it.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import shutil
 import subprocess
@@ -17,6 +19,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 FIGURES = ROOT / "docs" / "figures"
+#: Where the hash of the code that drew the figures is kept.
+STAMP = FIGURES / "figure_code.sha256"
 #: Each figure of docs/figures: the command that writes the result, the result, the figure report draws of it.
 SOURCES = {
     "vi_a_passive_over_active.png": (["simulate", "paper_vi_a_3link"], "paper_vi_a_3link_simulation.h5",
@@ -29,6 +33,13 @@ SOURCES = {
     "iterations_vi_a_timing.png": (["sweep", "iterations_vi_a"], "iterations_vi_a_sweep.h5",
                                    "no_timing_over_value.png"),
 }
+
+
+def figure_code_hash() -> str:
+    """The hash of the code that draws the figures: the figures package and the registry's styles."""
+    package = ROOT / "underact_cli"
+    sources = [*sorted((package / "figures").glob("*.py")), package / "registry.py"]
+    return hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest()
 
 
 def underact(*args: str, cwd: Path) -> None:
@@ -49,6 +60,7 @@ def main() -> None:
                 done.add(result)
             shutil.copyfile(work / "plots" / result / figure, FIGURES / target)
             print(f"wrote docs/figures/{target}")
+    STAMP.write_text(figure_code_hash() + "\n")
 
 
 if __name__ == "__main__":

@@ -74,9 +74,8 @@ def test_links_stay_in_the_repository_and_resolve():
 
 
 def test_every_figure_in_docs_is_made_by_one_command_and_not_older_than_the_code_that_draws_it():
-    """docs/make_figures.py makes every figure of docs/figures; git's history says that none was committed before
-    the last change to the figure code (the figures package and the registry's styles)."""
-    import subprocess
+    """docs/make_figures.py makes every figure of docs/figures, and the code that drew them (its hash, which the
+    script keeps beside them) is the figure code as it is."""
     import sys
 
     sys.path.insert(0, str(ROOT / "docs"))
@@ -84,16 +83,7 @@ def test_every_figure_in_docs_is_made_by_one_command_and_not_older_than_the_code
         import make_figures
     finally:
         sys.path.remove(str(ROOT / "docs"))
-    figures = sorted(p.name for p in (ROOT / "docs" / "figures").iterdir())
+    figures = sorted(p.name for p in (ROOT / "docs" / "figures").glob("*.png"))
     assert figures == sorted(make_figures.SOURCES)
-
-    def committed(*paths: str) -> int:
-        proc = subprocess.run(["git", "log", "-1", "--format=%ct", "--", *paths], cwd=ROOT, capture_output=True,
-                              text=True)
-        if proc.returncode or not proc.stdout.strip():
-            pytest.skip("needs the repository's git history")
-        return int(proc.stdout)
-
-    code = committed("underact_cli/figures", "underact_cli/registry.py")
-    stale = [name for name in figures if committed(f"docs/figures/{name}") < code]
-    assert not stale, f"older than the figure code: {stale}; python docs/make_figures.py redraws them"
+    assert make_figures.STAMP.read_text().strip() == make_figures.figure_code_hash(), \
+        "the figure code changed since docs/figures were drawn; python docs/make_figures.py redraws them"
