@@ -29,8 +29,7 @@ def test_an_output_block_is_what_its_commands_print(page, index):
     assert not stale, f"{page.name}: output block {index} is stale ({stale}); python -m tests.doc_outputs rewrites it"
 
 
-@pytest.mark.slow
-@pytest.mark.long
+@pytest.mark.workflow
 def test_the_readmes_commands_run_in_order_as_written(tmp_path):
     """Every command of the README's bash blocks but the set-up's (install, tests), top to bottom, in a folder
     holding the repository's configs, as a reader would run them after the set-up."""

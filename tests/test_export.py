@@ -294,30 +294,6 @@ def test_export_errors_are_one_line_and_leave_nothing(vi_b_file, tmp_path):
 
 @needs_cc
 @pytest.mark.slow
-def test_the_readmes_three_commands_run_a_c_controller(tmp_path):
-    """The README's commands from a simulation (the set-up's main job) to a running C controller, as a user
-    types them."""
-    import os
-    import re
-    import sys
-
-    readme = (CONFIGS.parent / "README.md").read_text()
-    section = readme[readme.index("## From a simulation to the lab"):]
-    block = section[section.index("```bash\n") + 8:section.index("```\n", section.index("```bash\n") + 8)]
-    assert len(block.splitlines()) == 2 and block.startswith("underact export results/paper_vi_b_2link_simulation.h5")
-    main_job = re.search(r"^underact simulate configs/paper_vi_b_2link.yaml", readme, flags=re.M)
-    assert main_job, "the set-up's main job writes the simulation that the export reads"
-    block = f"{main_job[0]}\n{block}"
-    (tmp_path / "configs").symlink_to(CONFIGS)
-    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ['PATH']}"}
-    proc = subprocess.run(["bash", "-e", "-c", block], cwd=tmp_path, env=env, capture_output=True, text=True,
-                          timeout=600)
-    assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.splitlines()[-1] == "same"
-
-
-@needs_cc
-@pytest.mark.slow
 def test_a_plan_file_exports_the_same_controller_without_runs(vi_b_file, tmp_path):
     from underact_cli.storage import save_plan
 
