@@ -203,7 +203,9 @@ def test_a_stop_before_the_first_point_or_during_says_only_what_was_kept(referen
     if proc.returncode == 0:  # it had finished
         _assert_equal(out, reference)
         return
-    assert proc.returncode == 130, stderr
+    # 130, or ended by SIGINT after its line (a shell reports both as 130): the SIGINT that the command re-sends
+    # for an interrupt a finalizer swallowed can land as the interpreter exits (1 to 2 tries in 10 here)
+    assert proc.returncode in (130, -signal.SIGINT), stderr
     assert_kept_as_said(_one_error(proc, stderr), out)
     _resume_to_the_end(out, reference)
 
