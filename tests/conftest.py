@@ -123,14 +123,19 @@ def error_line(proc: subprocess.CompletedProcess, returncode: int = 2) -> str:
 def assert_kept_as_said(line: str, out: Path) -> None:
     """What a sweep that stopped early says it kept is there: ``the N completed points are in OUT`` (a sweep file
     of N done points) or ``... are kept in OUT.parts`` (N journaled points), each with ``continue with
-    --resume``; or ``nothing was written`` (``no result file was written``: stopped before the sweep began) and
-    neither the file nor its journal exists (but a file that was there before, which it then says is as it
-    was)."""
+    --resume``; or ``interrupted after OUT was written`` (every point done); or ``nothing was written`` (``no
+    result file was written``: stopped before the sweep began) and neither the file nor its journal exists
+    (but a file that was there before, which it then says is as it was)."""
     import re
 
     import h5py
 
     parts = out.with_name(out.name + ".parts")
+    if line == f"error: interrupted after {out} was written":  # the interrupt landed once all was done
+        with h5py.File(out, "r") as f:
+            assert f["points/done"][()].all(), line
+        assert not parts.exists(), line
+        return
     if "nothing was written" in line or line == "error: interrupted; no result file was written":
         assert not parts.exists() and "--resume" not in line, line
         assert out.exists() == line.endswith(f"{out} is as it was"), line

@@ -141,7 +141,7 @@ def _resume_to_the_end(out: Path, reference: Path) -> None:
     _assert_clean(out.parent)
 
 
-@pytest.mark.parametrize("moment", _moments(2, 0.0, 0.6))
+@pytest.mark.parametrize("moment", _moments(2, 0.0, 2.0))  # to past the end of the sweep
 def test_a_worker_killed_mid_sweep_loses_no_point(reference, tmp_path, moment):
     """The OOM killer's way: SIGKILL to one worker. Its points run again on new workers; the sweep completes
     with one note naming the point and the signal."""
@@ -154,13 +154,7 @@ def test_a_worker_killed_mid_sweep_loses_no_point(reference, tmp_path, moment):
         os.kill(victim, signal.SIGKILL)
     except ProcessLookupError:
         pass  # the sweep had ended
-    try:
-        _, stderr = proc.communicate(timeout=90)
-    except subprocess.TimeoutExpired:  # known: a kill at some moments leaves the sweep waiting (see below)
-        for pid in [*_children(proc.pid), proc.pid]:
-            os.kill(pid, signal.SIGKILL)
-        proc.communicate()
-        pytest.xfail("a worker killed at this moment left the sweep waiting for it (open: where the pool hangs)")
+    _, stderr = proc.communicate(timeout=300)
     notes = [line for line in stderr.splitlines() if line.startswith("note: a worker process")]
     if proc.returncode == 0:
         assert not _errors(stderr) and len(notes) <= 1, stderr
@@ -200,18 +194,19 @@ def test_a_stop_before_the_first_point_or_during_says_only_what_was_kept(referen
         time.sleep(0.005)
     time.sleep(moment)
     workers = _children(proc.pid) if proc.poll() is None else []
-    if sig == signal.SIGINT:
-        os.killpg(proc.pid, sig)  # Ctrl-C: the whole process group
-    else:
-        os.kill(proc.pid, sig)  # a scheduler's stop: the main process only
+    try:
+        if sig == signal.SIGINT:
+            os.killpg(proc.pid, sig)  # Ctrl-C: the whole process group
+        else:
+            os.kill(proc.pid, sig)  # a scheduler's stop: the main process only
+    except ProcessLookupError:
+        pass  # the sweep had ended
     _, stderr = proc.communicate(timeout=120)
     assert _all_gone(workers, seconds=10)
     if proc.returncode == 0:  # it had finished
         _assert_equal(out, reference)
         return
-    # 130, or ended by SIGINT after its line (a shell reports both as 130): the SIGINT that the command re-sends
-    # for an interrupt a finalizer swallowed can land as the interpreter exits (1 to 2 tries in 10 here)
-    assert proc.returncode in (130, -signal.SIGINT), stderr
+    assert proc.returncode == 130, stderr
     assert_kept_as_said(_one_error(proc, stderr), out)
     _resume_to_the_end(out, reference)
 

@@ -56,3 +56,29 @@ def test_ignoring_sigint_restores_the_handler():
     with ignoring_sigint():
         assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
     assert signal.getsignal(signal.SIGINT) is before
+
+
+_IDLE_WORKER_KILLED = """
+import os, signal, sys, time
+from underact_cli.workers import worker_pool
+signal.signal(signal.SIGTERM, lambda *_: sys.exit(3))  # as the CLI's: the workers must not inherit it
+with worker_pool(2) as pool:
+    list(pool.map(abs, range(8)))
+    time.sleep(0.3)  # both idle: one waits in the task queue's read, holding its lock
+    victim = sorted(pool._processes)[int(sys.argv[1])]
+    os.kill(victim, signal.SIGKILL)  # and the block ends at once: the pool is shutting down when it dies
+print("shut down")
+"""
+
+
+@pytest.mark.parametrize("victim", [0, 1])
+def test_a_pool_whose_idle_worker_was_killed_still_shuts_down(victim):
+    """A worker killed while it waits for a task dies holding the task queue's lock; the shutdown at the
+    block's end must not wait for ever for the other worker, which waits for that lock."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run([sys.executable, "-c", _IDLE_WORKER_KILLED, str(victim)], capture_output=True,
+                          text=True, timeout=60)
+    assert proc.returncode == 0 and proc.stdout.strip() == "shut down", proc.stderr
+    assert "Traceback" not in proc.stderr

@@ -17,6 +17,7 @@ from rich.text import Text
 
 from .config import ExperimentConfig, load_config
 from .errors import UnderactError
+from .outputs import interrupted, writing
 from .progress import compiling_note, progress_line, sweep_status
 from .registry import CONTROLLER_NAMES, CONTROLLERS
 from .terminal import stdout_console, write_stdout
@@ -78,7 +79,7 @@ def _one_line_errors(func: Callable[..., Any]) -> Callable[..., Any]:
             err_console.print(f"[bold red]error:[/] {escape(f'{prefix}{exc}')}", highlight=False, soft_wrap=True)
             raise typer.Exit(exc.exit_code) from None
         except KeyboardInterrupt:
-            err_console.print("[bold red]error:[/] interrupted; no result file was written", highlight=False)
+            err_console.print(f"[bold red]error:[/] {escape(interrupted())}", highlight=False, soft_wrap=True)
             raise typer.Exit(130) from None
 
     return wrapper
@@ -95,18 +96,6 @@ def _workers(workers: int | None) -> int:
     if workers is not None and workers < 1:
         raise UnderactError(f"-j/--workers: at least 1 worker process, got {workers}")
     return workers or os.cpu_count() or 1
-
-
-@contextmanager
-def _writing(path: Path, directory: bool = False, replace: bool = True) -> Iterator[None]:
-    """Check the output ``path`` can be written and hold it (refused at once where another command writes
-    it; :mod:`.storage.lock`), before any work; checked again once held (it may have appeared meanwhile)."""
-    from .storage import check_output, output_lock
-
-    check_output(path, directory=directory, replace=replace)
-    with output_lock(path):
-        check_output(path, directory=directory, replace=replace)
-        yield
 
 
 @contextmanager
@@ -149,7 +138,7 @@ def plan(config: ConfigArgument, output: _out_option("results/NAME_plan.h5") = N
 
     cfg = load_config(config, set_ or [])
     out = output or _default_output(cfg, "plan")
-    with _writing(out, replace=overwrite):
+    with writing(out, replace=overwrite):
         result = _plan(cfg, _workers(workers))
         save_plan(out, cfg, str(config), result, replace=overwrite)
     from .report import plan_summary
@@ -187,7 +176,7 @@ def simulate(config: ConfigArgument, controllers: ControllersOption = None,
         overrides.append(f"simulation.controllers=[{', '.join(names)}]")
     cfg = load_config(config, overrides)
     out = output or _default_output(cfg, "simulation")
-    with _writing(out, replace=overwrite):
+    with writing(out, replace=overwrite):
         if plan_file is not None:
             motion_plan = _reuse_plan(cfg, plan_file)
         else:
@@ -271,7 +260,7 @@ def report(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default
     if points and format_ not in ("csv", "json"):
         raise UnderactError("--points: needs --format csv or --format json")
     _figure_settings(plots, figure_format, dpi)
-    with _writing(plots, directory=True) if plots is not None else nullcontext():
+    with writing(plots, directory=True) if plots is not None else nullcontext():
         kind = result_kind(result)
         if points and kind != "sweep":
             raise UnderactError(f"--points: {result} is a {kind} file; per-point rows are of a sweep file")
@@ -329,7 +318,7 @@ def compare(results: Annotated[list[Path], typer.Argument(metavar="RESULT...", s
     files = [read_result(path) for path in results]
     emit(console, render_compare(compare_content(files), format_, precision))
     if plots is not None:
-        with _writing(plots, directory=True):
+        with writing(plots, directory=True):
             for path in compare_figures(files, plots, figure_format, dpi):
                 err_console.print(f"wrote {escape(str(path))}", highlight=False)
 
@@ -416,7 +405,7 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
             bar.console.print(f"note: {escape(p.note)}", highlight=False, soft_wrap=True)
         bar.update(task, completed=p.done, failures=p.failures)
 
-    with _writing(out):
+    with writing(out):
         try:
             records = run_sweep(sw, out, n_workers, executor, scheduler, resume, keep_signals, checkpoint,
                                 on_progress=update, overwrite=overwrite, connect_timeout=connect_timeout)
@@ -543,7 +532,14 @@ def main() -> None:
     sys.unraisablehook = reraise_lost_interrupts
     np.seterr(all="ignore")
     warnings.filterwarnings("ignore", category=RuntimeWarning)
-    sys.exit(run())
+    code = run()
+    for stop in (signal.SIGINT, signal.SIGTERM):  # the command has ended and said so: its status stands
+        signal.signal(stop, signal.SIG_IGN)
+    # CPython (3.11) flags an interrupt that ends source run by exec() as unhandled, even where the caller
+    # catches it (one landing in a dataclass's or numba's generated code, handled as any other), and then
+    # ends the process by SIGINT however the command ended; its next exec() clears the flag
+    exec("")
+    sys.exit(code)
 
 
 def _command() -> Any:

@@ -10,6 +10,7 @@ interrupt lost in a finalizer is raised again (:func:`reraise_lost_interrupts`).
 
 from __future__ import annotations
 
+import multiprocessing.connection
 import os
 import signal
 import sys
@@ -36,6 +37,7 @@ def ignoring_sigint() -> Iterator[None]:
 
 def _ignore_sigint_then(initializer: Callable[..., Any] | None, *initargs: Any) -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # the pool's way to stop a worker, not an interrupt here
     _die_with_parent()
     if initializer is not None:
         initializer(*initargs)
@@ -67,17 +69,40 @@ def worker_pool(workers: int, initializer: Callable[..., Any] | None = None,
     the workers are killed and the pending tasks fail; by an error, the pending
     tasks are cancelled and the running ones finish (killing the workers of a
     pool that is still in use races with its manager thread); on a normal exit
-    the pool shuts down as usual.
+    the pool shuts down as usual. Either way a worker that died meanwhile does
+    not hold the shutdown up (:func:`_shutdown`).
     """
     pool = ProcessPoolExecutor(workers, initializer=_ignore_sigint_then, initargs=(initializer, *initargs))
     try:
         yield pool
     except Exception:
-        pool.shutdown(wait=True, cancel_futures=True)
+        _shutdown(pool, cancel_futures=True)
         raise
     except BaseException:
         _terminate(pool)
         raise
+    _shutdown(pool, cancel_futures=False)
+
+
+def _shutdown(pool: ProcessPoolExecutor, cancel_futures: bool) -> None:
+    """Shut the pool down, its workers ending when their tasks are done; but once one of them has died
+    (killed by a signal), the others are killed.
+
+    A worker killed while it waits for a task dies holding the task queue's lock, and the other workers
+    then wait for that lock for ever; a pool shutting down joins them without looking for the dead one
+    (Python's ``ProcessPoolExecutor`` notices a dead worker only while tasks are pending). Killing the
+    rest loses nothing: their tasks are done or, where the block ended by an error, cancelled.
+    """
+    processes = list((getattr(pool, "_processes", None) or {}).values())  # private, as in _terminate
+    pool.shutdown(wait=False, cancel_futures=cancel_futures)
+    alive = [p for p in processes if p.exitcode is None]
+    while alive:
+        if any(p.exitcode not in (None, 0) for p in processes):
+            for process in alive:
+                process.kill()
+            break
+        multiprocessing.connection.wait([p.sentinel for p in alive])
+        alive = [p for p in alive if p.exitcode is None]
     pool.shutdown(wait=True)
 
 
