@@ -25,8 +25,9 @@ CONFIGS = ROOT / "configs"
 
 
 def random_arm(n: int, rng: np.random.Generator, input_mode: str = "torque", gravity: float = 0.0,
-               friction: bool = True) -> PlanarArm:
-    """An n-link arm with random plausible parameters; joint 1 active, joint n-1 active for n >= 4."""
+               friction: bool = True, offset: bool = True) -> PlanarArm:
+    """An n-link arm with random plausible parameters; joint 1 active, joint n-1 active for n >= 4; with
+    ``offset``, centres of mass off the links' lines (by up to a fifth of the length, either side)."""
     links = []
     for i in range(n):
         length = rng.uniform(0.2, 0.5)
@@ -35,7 +36,8 @@ def random_arm(n: int, rng: np.random.Generator, input_mode: str = "torque", gra
                           inertia=mass * length**2 / 12 * rng.uniform(0.5, 1.5),
                           active=(i == 0 or (n >= 4 and i == n - 2)),
                           viscous=rng.uniform(0.0, 0.05) if friction else 0.0,
-                          dry=rng.uniform(0.0, 0.1) if friction else 0.0))
+                          dry=rng.uniform(0.0, 0.1) if friction else 0.0,
+                          com_offset=rng.uniform(-0.2, 0.2) * length if offset else 0.0))
     return PlanarArm(tuple(links), friction_smoothing=0.05, gravity=gravity, input_mode=input_mode)
 
 

@@ -36,7 +36,8 @@ def mass_matrix_from_jacobians(arm: PlanarArm, q: np.ndarray) -> np.ndarray:
         for j in range(i + 1):  # joint j moves everything from link j on
             # position of the centre of mass relative to joint j
             r = sum(arm.links[k].length * np.array([np.cos(theta[k]), np.sin(theta[k])]) for k in range(j, i))
-            r = r + link.com * np.array([np.cos(theta[i]), np.sin(theta[i])])
+            r = r + link.com * np.array([np.cos(theta[i]), np.sin(theta[i])]) \
+                + link.com_offset * np.array([-np.sin(theta[i]), np.cos(theta[i])])  # left of the line
             Jv[:, j] = [-r[1], r[0]]
         Jw = (np.arange(n) <= i).astype(float)
         M += link.mass * Jv.T @ Jv + link.inertia * np.outer(Jw, Jw)
@@ -60,7 +61,7 @@ def coriolis_from_christoffel(arm: PlanarArm, q: np.ndarray, qd: np.ndarray, eps
 
 
 def test_two_link_matches_textbook(rng):
-    arm = random_arm(2, rng)
+    arm = random_arm(2, rng, offset=False)  # the textbook's centres of mass lie on the links' lines
     for _ in range(5):
         q, qd = rng.uniform(-np.pi, np.pi, 2), rng.normal(size=2)
         M, c = textbook_two_link(arm, q, qd)
@@ -84,13 +85,40 @@ def test_gravity_torque_is_gradient_of_potential(rng):
         y = np.cumsum(q)
         heights, base = [], 0.0
         for i, link in enumerate(arm.links):
-            heights.append(base + link.com * np.sin(y[i]))
+            heights.append(base + link.com * np.sin(y[i]) + link.com_offset * np.cos(y[i]))
             base += link.length * np.sin(y[i])
         return 9.81 * sum(link.mass * h for link, h in zip(arm.links, heights))
 
     eps = 1e-6
     grad = [(potential(q + eps * e) - potential(q - eps * e)) / (2 * eps) for e in np.eye(3)]
     np.testing.assert_allclose(arm.gravity_torque(q), grad, rtol=1e-7, atol=1e-9)
+
+
+def _potential(arm: PlanarArm, q: np.ndarray) -> float:
+    """g sum_i m_i y_i from the centres of mass's positions (offsets to the left of the links' lines)."""
+    theta, base, energy = np.cumsum(q), 0.0, 0.0
+    for i, link in enumerate(arm.links):
+        energy += link.mass * (base + link.com * np.sin(theta[i]) + link.com_offset * np.cos(theta[i]))
+        base += link.length * np.sin(theta[i])
+    return arm.gravity * energy
+
+
+def test_an_arm_under_gravity_with_offset_centres_of_mass_conserves_its_energy(rng):
+    """Without friction and input, 1/2 q'^T M q' (M built from the centres of mass's Jacobians) plus the
+    potential of their heights stays constant over a second of free swinging, to the integrator's error."""
+    arm = random_arm(3, rng, gravity=9.81, friction=False)
+    assert all(link.com_offset != 0.0 for link in arm.links)
+    X = DiscreteModel(arm, 0.01, substeps=8).trajectory(np.array([0.4, -0.8, 1.1, 0.0, 0.5, -0.3]),
+                                                         np.zeros((100, 1)))
+
+    def energy(x: np.ndarray) -> float:
+        q, qd = x[:3], x[3:]
+        return 0.5 * qd @ mass_matrix_from_jacobians(arm, q) @ qd + _potential(arm, q)
+
+    energies = np.array([energy(x) for x in X])
+    swing = np.ptp([_potential(arm, x[:3]) for x in X])
+    assert swing > 1.0  # the arm does swing: energy moves between its kinetic and potential parts
+    assert np.ptp(energies) < 1e-6 * swing
 
 
 def test_acceleration_mode_realises_the_commanded_acceleration(rng):

@@ -15,6 +15,7 @@ from rich.console import Console
 from rich.markup import escape
 from rich.text import Text
 
+from .command_line import built_command
 from .config import ExperimentConfig, load_config
 from .errors import UnderactError
 from .outputs import interrupted, writing
@@ -444,6 +445,29 @@ def export(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default
 
 @app.command()
 @_one_line_errors
+def robot(file: Annotated[Path, typer.Argument(metavar="FILE.urdf", show_default=False, help="A URDF file.")],
+          passive: Annotated[str | None, typer.Option(metavar="JOINTS", help="Comma-separated passive joints "
+                                                      "(default: those without a <transmission>).")] = None,
+          tip: Annotated[str | None, typer.Option(metavar="LINK", help="The link that ends the chain.")] = None,
+          inertia_about: Annotated[str, typer.Option(metavar="com|joint", help="What the file's inertia tensors "
+                                                     "are about.")] = "com",
+          gravity: Annotated[float, typer.Option(metavar="G", help="Gravity along the URDF's -z, in m/s^2.")] = 9.81,
+          ) -> None:
+    """Print the planar arm of a URDF: its parameters as a table, then as a config's robot block.
+
+    Example: underact robot arm.urdf --passive elbow
+    """
+    from .robot_info import parameter_table, planar_arm_block, read_urdf
+
+    if inertia_about not in ("com", "joint"):
+        raise UnderactError(f"--inertia-about: expected com or joint (got {inertia_about!r})")
+    chain = read_urdf(file, passive.split(",") if passive is not None else None, tip, inertia_about, gravity)
+    stdout_console().print(parameter_table(chain, file))
+    write_stdout(planar_arm_block(chain))
+
+
+@app.command()
+@_one_line_errors
 def schema(kind: Annotated[str, typer.Argument(metavar="[config|sweep]",
                                                help="config (experiment configs) or sweep (sweep files).")]
            = "config",
@@ -542,35 +566,11 @@ def main() -> None:
     sys.exit(code)
 
 
-def _command() -> Any:
-    """The command line as typer builds it, its flags shown without a value type in the help (typer writes
-    ``<bool>`` after each, as if it took one)."""
-    command = typer.main.get_command(app)
-    subcommands = getattr(command, "commands", {}).values()
-    for each in (command, *subcommands):
-        for param in each.params:
-            if getattr(param, "is_flag", False):
-                param.metavar = ""
-        each.get_help_option = _flag_shown_bare(each.get_help_option)
-    return command
-
-
-def _flag_shown_bare(get_help_option: Callable[..., Any]) -> Callable[..., Any]:
-    """``get_help_option`` (click makes ``--help`` as each command's help is shown) without a value type."""
-    def shown_bare(ctx: Any) -> Any:
-        option = get_help_option(ctx)
-        if option is not None:
-            option.metavar = ""
-        return option
-
-    return shown_bare
-
-
 def run(argv: list[str] | None = None) -> int:
     """Run the command line on ``argv`` (default: ``sys.argv[1:]``); the exit status. A usage error (an
     unknown option, a value of the wrong type, a missing argument) is one line, as every other error."""
     try:
-        code = _command().main(args=argv, prog_name="underact", standalone_mode=False)
+        code = built_command(app).main(args=argv, prog_name="underact", standalone_mode=False)
     except typer.TyperException as exc:
         if not exc.format_message():  # no arguments at all: the help was printed
             return int(getattr(exc, "exit_code", 2))

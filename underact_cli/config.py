@@ -468,9 +468,17 @@ def load_config(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) -
         raise ConfigError(f"{path}: a sweep file (it has base:), not an experiment config: run it with underact sweep")
     for assignment in overrides:
         apply_override(data, assignment, str(path))
+    _files_relative_to(data, Path(path).parent)
     if any(not assignment.split("=", 1)[0].strip().startswith(REFERENCE_NEUTRAL) for assignment in overrides):
         data.pop("reference", None)  # the paper's results belong to the experiment as the file gives it
     return validate_config(data, str(path))
+
+
+def _files_relative_to(data: dict, folder: Path) -> None:
+    """A robot's description file (``robot.file``) named relative to the config, as the path from here."""
+    robot = data.get("robot")
+    if isinstance(robot, dict) and isinstance(robot.get("file"), str) and not Path(robot["file"]).is_absolute():
+        robot["file"] = str(folder / robot["file"])
 
 
 #: Keys whose override keeps a config the paper's experiment (its ``reference`` applies): what is run and

@@ -38,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import closed_loop, kernels, shrinking_horizon
+from .models.scratch import compiled_sources
 
 Array = NDArray[np.int64]
 
@@ -172,9 +173,7 @@ def _cache_root(underact_cache_dir: str | None, xdg_cache_home: str | None) -> P
 @functools.cache
 def _sources_hash() -> str:
     """The hash of the generated kernels' sources (read once per process)."""
-    core = Path(__file__).parent
-    sources = [core / "kernels.py", core / "shrinking_horizon.py", core / "closed_loop.py", core / "clock.py",
-               Path(__file__), *sorted(core.glob("models/*.py"))]
+    sources = [Path(__file__), *compiled_sources()]
     return hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest()[:16]
 
 

@@ -34,6 +34,8 @@ class LinkConfig(Strict):
     length: PositiveFloat = Field(description="joint to next joint [m]")
     mass: PositiveFloat = Field(description="[kg]")
     com: NonNegativeFloat = Field(description="joint to centre of mass, along the link [m]")
+    com_offset: float = Field(0.0, description="centre of mass off the link's line, + to the side of increasing "
+                                               "angle [m]")
     inertia: NonNegativeFloat = Field(description="about the centre of mass [kg m^2]")
     joint: Literal["active", "passive"] = Field(description="active: driven; passive: no actuator")
     viscous: NonNegativeFloat = Field(0.0, description="[N m s/rad]")
@@ -72,7 +74,7 @@ class PlanarArmConfig(RobotConfigBase):
         return sum(link.joint == "active" for link in self.links)
 
     def build(self) -> PlanarArm:
-        links = tuple(Link(k.length, k.mass, k.com, k.inertia, k.joint == "active", k.viscous, k.dry)
+        links = tuple(Link(k.length, k.mass, k.com, k.inertia, k.joint == "active", k.viscous, k.dry, k.com_offset)
                       for k in self.links)
         return PlanarArm(links, self.friction_smoothing, self.gravity, self.input)
 
@@ -85,21 +87,24 @@ def coordinates(arm: PlanarArm) -> list[Coordinate]:
 
 def symbolic_terms(ca: Any, arm: PlanarArm, q: Any, qd: Any) -> tuple[Any, Any]:
     """``M(q)`` and ``h = c + g + d`` in relative angles as CasADi expressions (the equations of
-    :class:`PlanarArm`: absolute angles ``theta = L q``, ``M = L^T (C o cos(theta_j - theta_k)) L``)."""
+    :class:`PlanarArm`: absolute angles ``theta = L q``,
+    ``M = L^T (C o cos(theta_j - theta_k) + S o sin(theta_j - theta_k)) L``)."""
     n = arm.n
     C, G = arm.coupling_matrix(), arm.gravity_coefficients()
+    S, H = arm.offset_coupling(), arm.offset_gravity()
     theta = ca.cumsum(q)
     omega = ca.cumsum(qd)
-    H = ca.SX(n, n)
+    M_theta = ca.SX(n, n)
     s = ca.SX(n, 1)
     for j in range(n):
         for k in range(n):
-            H[j, k] = C[j, k] * ca.cos(theta[j] - theta[k])
-            s[j] += C[j, k] * ca.sin(theta[j] - theta[k]) * omega[k] ** 2
+            delta = theta[j] - theta[k]
+            M_theta[j, k] = C[j, k] * ca.cos(delta) + S[j, k] * ca.sin(delta)
+            s[j] += (C[j, k] * ca.sin(delta) - S[j, k] * ca.cos(delta)) * omega[k] ** 2
     L = ca.DM(np.tril(np.ones((n, n))))
-    M = L.T @ H @ L
+    M = L.T @ M_theta @ L
     coriolis = L.T @ s
-    gravity = L.T @ (ca.DM(G) * ca.cos(theta))
+    gravity = L.T @ (ca.DM(G) * ca.cos(theta) - ca.DM(H) * ca.sin(theta))
     viscous = ca.DM([link.viscous for link in arm.links])
     dry = ca.DM([link.dry for link in arm.links])
     friction = viscous * qd + dry * ca.tanh(qd / arm.friction_smoothing)

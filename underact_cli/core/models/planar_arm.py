@@ -40,6 +40,9 @@ class Link:
         Viscous friction coefficient of the joint [N m s/rad].
     dry : float
         Dry (Coulomb) friction torque of the joint [N m].
+    com_offset : float
+        Distance of the centre of mass from the link's line (joint to next joint), to the left of it as seen
+        from above the plane (the side of increasing angle) [m]; 0 for a centre of mass on the line.
     """
 
     length: float
@@ -49,6 +52,7 @@ class Link:
     active: bool
     viscous: float = 0.0
     dry: float = 0.0
+    com_offset: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -124,21 +128,39 @@ class PlanarArm(RigidBodyModel):
         """Constant coefficients ``C`` of the mass matrix in absolute angles, (n, n) [kg m^2].
 
         In absolute angles ``theta`` the kinetic energy is
-        ``1/2 sum_jk C_jk cos(theta_j - theta_k) theta'_j theta'_k`` with
-        ``C_jk = sum_{i >= max(j,k)} m_i a_ij a_ik + delta_jk I_j``, where
+        ``1/2 sum_jk (C_jk cos(theta_j - theta_k) + S_jk sin(theta_j - theta_k)) theta'_j theta'_k`` with
+        ``C_jk = sum_{i >= max(j,k)} m_i a_ij a_ik + delta_jk (I_j + m_j o_j^2)``, where
         ``a_ij`` is ``l_j`` for ``j < i``, the centre-of-mass distance for
-        ``j = i`` and 0 otherwise.
+        ``j = i`` and 0 otherwise, and ``o_j`` the centre of mass's offset from the link's line
+        (:meth:`offset_coupling` for ``S``).
         """
-        lever, masses = self._lever_arms(), self._masses()
+        lever, masses, offsets = self._lever_arms(), self._masses(), self._offsets()
         inertias = np.array([link.inertia for link in self.links])
-        return lever.T @ (masses[:, None] * lever) + np.diag(inertias)
+        return lever.T @ (masses[:, None] * lever) + np.diag(inertias + masses * offsets**2)
+
+    def offset_coupling(self) -> Array:
+        """Coefficients ``S`` of the mass matrix's sine terms (see :meth:`coupling_matrix`), (n, n) [kg m^2]:
+        ``S_jk = m_k l_j o_k`` for ``j < k`` (link k's offset centre of mass against the joints before it),
+        ``S = -S^T``; zero for centres of mass on the links' lines."""
+        lengths = np.array([link.length for link in self.links])
+        upper = np.triu(np.outer(lengths, self._masses() * self._offsets()), 1)
+        return upper - upper.T
 
     def gravity_coefficients(self) -> Array:
-        """``G_j = g sum_i m_i a_ij``: gravity torque on absolute angle j is ``G_j cos(theta_j)``, (n,) [N m]."""
+        """``G_j = g sum_i m_i a_ij``: gravity torque on absolute angle j is ``G_j cos(theta_j) -
+        H_j sin(theta_j)``, (n,) [N m] (:meth:`offset_gravity` for ``H``)."""
         return self.gravity * (self._masses() @ self._lever_arms())
+
+    def offset_gravity(self) -> Array:
+        """``H_j = g m_j o_j``, the gravity of link j's offset centre of mass (see :meth:`gravity_coefficients`),
+        (n,) [N m]."""
+        return self.gravity * self._masses() * self._offsets()
 
     def _masses(self) -> Array:
         return np.array([link.mass for link in self.links])
+
+    def _offsets(self) -> Array:
+        return np.array([link.com_offset for link in self.links])
 
     def _lever_arms(self) -> Array:
         """``a_ij``: lever of absolute angle ``j`` on the centre of mass of link ``i``, (n, n) [m]."""
@@ -150,17 +172,20 @@ class PlanarArm(RigidBodyModel):
 
     def mass_matrix(self, q: Array) -> Array:
         theta = np.cumsum(q)
-        H = self.coupling_matrix() * np.cos(theta[:, None] - theta[None, :])
+        delta = theta[:, None] - theta[None, :]
+        H = self.coupling_matrix() * np.cos(delta) + self.offset_coupling() * np.sin(delta)
         L = np.tril(np.ones((self.n, self.n)))
         return L.T @ H @ L
 
     def coriolis(self, q: Array, qd: Array) -> Array:
         theta, omega = np.cumsum(q), np.cumsum(qd)
-        s = (self.coupling_matrix() * np.sin(theta[:, None] - theta[None, :])) @ omega**2
+        delta = theta[:, None] - theta[None, :]
+        s = (self.coupling_matrix() * np.sin(delta) - self.offset_coupling() * np.cos(delta)) @ omega**2
         return np.cumsum(s[::-1])[::-1]  # L^T s
 
     def gravity_torque(self, q: Array) -> Array:
-        g_theta = self.gravity_coefficients() * np.cos(np.cumsum(q))
+        theta = np.cumsum(q)
+        g_theta = self.gravity_coefficients() * np.cos(theta) - self.offset_gravity() * np.sin(theta)
         return np.cumsum(g_theta[::-1])[::-1]
 
     def friction(self, qd: Array) -> Array:
@@ -180,15 +205,17 @@ class PlanarArm(RigidBodyModel):
         return ([f"b_{i} viscous friction [N m s/rad]" for i in n] + [f"c_{i} dry friction [N m]" for i in n]
                 + ["eps friction smoothing [rad/s]"]
                 + [f"C_{j}{k} coupling of absolute angles {j}, {k} [kg m^2]" for j in n for k in n]
-                + [f"G_{j} gravity on absolute angle {j} [N m]" for j in n])
+                + [f"G_{j} gravity on absolute angle {j} [N m]" for j in n]
+                + [f"S_{j}{k} offset coupling of absolute angles {j}, {k} [kg m^2]" for j in n for k in n]
+                + [f"H_{j} offset gravity on absolute angle {j} [N m]" for j in n])
 
     def kernel_params(self) -> Array:
-        # layout: [b (n), c (n), eps, C (n*n, row-major), G (n)]
+        # layout: [b (n), c (n), eps, C (n*n, row-major), G (n), S (n*n, row-major), H (n)]
         viscous = [link.viscous for link in self.links]
         dry = [link.dry for link in self.links]
         return np.concatenate(
             [viscous, dry, [self.friction_smoothing], self.coupling_matrix().ravel(),
-             self.gravity_coefficients()]
+             self.gravity_coefficients(), self.offset_coupling().ravel(), self.offset_gravity()]
         ).astype(np.float64)
 
 
@@ -213,11 +240,14 @@ def _suffix_both(mats, a, n):
 def mass_bias(params, n, x, mats, vec):
     """Planar arm in absolute angles theta = L q:
 
-    M = L^T (C o cos(theta_j - theta_k)) L,
-    bias = L^T (C o sin(theta_j - theta_k)) omega^2 + L^T (G o cos theta) + d(q').
+    M = L^T (C o cos(theta_j - theta_k) + S o sin(theta_j - theta_k)) L,
+    bias = L^T (C o sin(theta_j - theta_k) - S o cos(theta_j - theta_k)) omega^2
+           + L^T (G o cos theta - H o sin theta) + d(q').
     """
-    oc = 2 * n + 1  # offset of C (n*n, row-major), then G (n)
+    oc = 2 * n + 1  # offset of C (n*n, row-major), then G (n), S (n*n, row-major), H (n)
     og = oc + n * n
+    os_ = og + n
+    oh = os_ + n * n
     theta = 0.0
     omega = 0.0
     for j in range(n):
@@ -232,13 +262,14 @@ def mass_bias(params, n, x, mats, vec):
             s = vec[SIN, j] * vec[COS, k] - vec[COS, j] * vec[SIN, k]  # sin(theta_j - theta_k)
             mats[CD, j, k] = c
             mats[SD, j, k] = s
-            mats[MASS, j, k] = params[oc + j * n + k] * c
+            mats[MASS, j, k] = params[oc + j * n + k] * c + params[os_ + j * n + k] * s
     _suffix_both(mats, MASS, n)
     acc = 0.0
     for j in range(n - 1, -1, -1):
-        s = params[og + j] * vec[COS, j]
+        s = params[og + j] * vec[COS, j] - params[oh + j] * vec[SIN, j]
         for k in range(n):
-            s += params[oc + j * n + k] * mats[SD, j, k] * vec[OMEGA, k] * vec[OMEGA, k]
+            f = params[oc + j * n + k] * mats[SD, j, k] - params[os_ + j * n + k] * mats[CD, j, k]
+            s += f * vec[OMEGA, k] * vec[OMEGA, k]
         acc += s
         vec[BIAS, j] = acc
     add_friction(params, n, x, vec)
@@ -248,12 +279,15 @@ def mass_bias(params, n, x, mats, vec):
 def id_jacobians(params, n, x, mats, vec, D):
     """dID/dq and dID/dq' at fixed q'' (reuses the trig of mass_bias).
 
-    With P_jk = C_jk (sin(theta_jk) alpha_k - cos(theta_jk) omega_k^2):
-    dID_theta/dtheta = P - diag(rowsum P) - diag(G o sin theta), and
-    dID_theta/domega_jk = 2 C_jk sin(theta_jk) omega_k; both mapped by L^T (.) L.
+    With P_jk = C_jk (sin(theta_jk) alpha_k - cos(theta_jk) omega_k^2)
+              - S_jk (cos(theta_jk) alpha_k + sin(theta_jk) omega_k^2):
+    dID_theta/dtheta = P - diag(rowsum P) - diag(G o sin theta + H o cos theta), and
+    dID_theta/domega_jk = 2 (C_jk sin(theta_jk) - S_jk cos(theta_jk)) omega_k; both mapped by L^T (.) L.
     """
     oc = 2 * n + 1
     og = oc + n * n
+    os_ = og + n
+    oh = os_ + n * n
     acc = 0.0
     for j in range(n):
         acc += D[j, 0]
@@ -262,12 +296,15 @@ def id_jacobians(params, n, x, mats, vec, D):
         row = 0.0
         for k in range(n):
             cjk = params[oc + j * n + k]
+            sjk = params[os_ + j * n + k]
             sd = mats[SD, j, k]
-            p = cjk * (sd * vec[ALPHA, k] - mats[CD, j, k] * vec[OMEGA, k] * vec[OMEGA, k])
+            cd = mats[CD, j, k]
+            p = (cjk * (sd * vec[ALPHA, k] - cd * vec[OMEGA, k] * vec[OMEGA, k])
+                 - sjk * (cd * vec[ALPHA, k] + sd * vec[OMEGA, k] * vec[OMEGA, k]))
             mats[JQ, j, k] = p
             row += p
-            mats[JQD, j, k] = 2.0 * cjk * sd * vec[OMEGA, k]
-        mats[JQ, j, j] -= row + params[og + j] * vec[SIN, j]
+            mats[JQD, j, k] = 2.0 * (cjk * sd - sjk * cd) * vec[OMEGA, k]
+        mats[JQ, j, j] -= row + (params[og + j] * vec[SIN, j] + params[oh + j] * vec[COS, j])
     _suffix_both(mats, JQ, n)
     _suffix_both(mats, JQD, n)
     for i in range(n):

@@ -9,6 +9,9 @@ its own scratch. :mod:`underact_cli.core.kernels` selects the model by its kerne
 
 from __future__ import annotations
 
+import hashlib
+from pathlib import Path
+
 import numpy as np
 from numba import njit
 
@@ -21,6 +24,56 @@ jit = njit(cache=True, error_model="numpy")
 # Small helpers of the dynamics are inlined into their callers at numba's IR level: a call
 # between compiled functions still pays reference counting for each array argument.
 inline = njit(cache=True, error_model="numpy", inline="always")
+
+#: The modules of compiled code, which inline or call one another's functions.
+_COMPILED = ("kernels", "shrinking_horizon", "closed_loop", "clock")
+
+
+def compiled_sources() -> list[Path]:
+    """The source files of the compiled code: the kernels, NO's sample, the closed loop, its clock and the
+    models' dynamics."""
+    core = Path(__file__).parents[1]
+    return [core / f"{name}.py" for name in _COMPILED] + sorted((core / "models").glob("*.py"))
+
+
+def drop_stale_cache() -> None:
+    """Remove the cached compiled code of :data:`_COMPILED` where any of :func:`compiled_sources` changed since
+    it was compiled.
+
+    numba keys a function's cached code by its own file's time stamp, but the code holds what it inlines or
+    calls from other files (the models' dynamics in the kernels, the kernels in NO's sample): edited there, the
+    cache would serve the old dynamics. A hash of all the sources, kept beside the cache, tells. (The
+    generated per-model kernels of :mod:`..sized_kernels` live in a folder named by the same sources' hash.)
+    """
+    from numba.core.caching import CacheImpl
+
+    sources = compiled_sources()
+    digest = hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest()
+    kernels = sources[0]
+    for locator_class in CacheImpl._locator_classes:  # numba's own choice of the cache folder, in its order
+        locator = locator_class.from_function(drop_stale_cache, str(kernels))
+        if locator is not None:
+            break
+    else:
+        return
+    folder = Path(locator.get_cache_path())
+    stamp = folder / "compiled_sources.sha256"
+    try:
+        if stamp.read_text() == digest:
+            return
+    except OSError:
+        pass
+    try:
+        for name in _COMPILED:
+            for cached in [*folder.glob(f"{name}.*.nbi"), *folder.glob(f"{name}.*.nbc")]:
+                cached.unlink(missing_ok=True)
+        folder.mkdir(parents=True, exist_ok=True)
+        stamp.write_text(digest)
+    except OSError:  # a cache that cannot be written: numba compiles in memory then
+        pass
+
+
+drop_stale_cache()
 
 # layers of the matrix scratch ``mats`` (6, n, n): mass matrix, dID/dq, dID/dq',
 # Cholesky factor of M_FF, cos and sin of the absolute-angle differences
