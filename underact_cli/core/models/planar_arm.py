@@ -207,15 +207,17 @@ class PlanarArm(RigidBodyModel):
                 + [f"C_{j}{k} coupling of absolute angles {j}, {k} [kg m^2]" for j in n for k in n]
                 + [f"G_{j} gravity on absolute angle {j} [N m]" for j in n]
                 + [f"S_{j}{k} offset coupling of absolute angles {j}, {k} [kg m^2]" for j in n for k in n]
-                + [f"H_{j} offset gravity on absolute angle {j} [N m]" for j in n])
+                + [f"H_{j} offset gravity on absolute angle {j} [N m]" for j in n]
+                + ["off_line 1 where a centre of mass lies off its link's line, else 0"])
 
     def kernel_params(self) -> Array:
-        # layout: [b (n), c (n), eps, C (n*n, row-major), G (n), S (n*n, row-major), H (n)]
+        # layout: [b (n), c (n), eps, C (n*n, row-major), G (n), S (n*n, row-major), H (n), off_line]
         viscous = [link.viscous for link in self.links]
         dry = [link.dry for link in self.links]
+        off_line = float(any(link.com_offset != 0.0 for link in self.links))
         return np.concatenate(
             [viscous, dry, [self.friction_smoothing], self.coupling_matrix().ravel(),
-             self.gravity_coefficients(), self.offset_coupling().ravel(), self.offset_gravity()]
+             self.gravity_coefficients(), self.offset_coupling().ravel(), self.offset_gravity(), [off_line]]
         ).astype(np.float64)
 
 
@@ -242,12 +244,14 @@ def mass_bias(params, n, x, mats, vec):
 
     M = L^T (C o cos(theta_j - theta_k) + S o sin(theta_j - theta_k)) L,
     bias = L^T (C o sin(theta_j - theta_k) - S o cos(theta_j - theta_k)) omega^2
-           + L^T (G o cos theta - H o sin theta) + d(q').
+           + L^T (G o cos theta - H o sin theta) + d(q');
+    the S and H terms only where a centre of mass lies off its link's line (the flag after H).
     """
-    oc = 2 * n + 1  # offset of C (n*n, row-major), then G (n), S (n*n, row-major), H (n)
+    oc = 2 * n + 1  # offset of C (n*n, row-major), then G (n), S (n*n, row-major), H (n), the flag
     og = oc + n * n
     os_ = og + n
     oh = os_ + n * n
+    off_line = params[oh + n] != 0.0
     theta = 0.0
     omega = 0.0
     for j in range(n):
@@ -262,14 +266,21 @@ def mass_bias(params, n, x, mats, vec):
             s = vec[SIN, j] * vec[COS, k] - vec[COS, j] * vec[SIN, k]  # sin(theta_j - theta_k)
             mats[CD, j, k] = c
             mats[SD, j, k] = s
-            mats[MASS, j, k] = params[oc + j * n + k] * c + params[os_ + j * n + k] * s
+            mats[MASS, j, k] = params[oc + j * n + k] * c
+    if off_line:
+        for j in range(n):
+            for k in range(n):
+                mats[MASS, j, k] += params[os_ + j * n + k] * mats[SD, j, k]
     _suffix_both(mats, MASS, n)
     acc = 0.0
     for j in range(n - 1, -1, -1):
-        s = params[og + j] * vec[COS, j] - params[oh + j] * vec[SIN, j]
+        s = params[og + j] * vec[COS, j]
         for k in range(n):
-            f = params[oc + j * n + k] * mats[SD, j, k] - params[os_ + j * n + k] * mats[CD, j, k]
-            s += f * vec[OMEGA, k] * vec[OMEGA, k]
+            s += params[oc + j * n + k] * mats[SD, j, k] * vec[OMEGA, k] * vec[OMEGA, k]
+        if off_line:
+            s -= params[oh + j] * vec[SIN, j]
+            for k in range(n):
+                s -= params[os_ + j * n + k] * mats[CD, j, k] * vec[OMEGA, k] * vec[OMEGA, k]
         acc += s
         vec[BIAS, j] = acc
     add_friction(params, n, x, vec)
@@ -283,11 +294,13 @@ def id_jacobians(params, n, x, mats, vec, D):
               - S_jk (cos(theta_jk) alpha_k + sin(theta_jk) omega_k^2):
     dID_theta/dtheta = P - diag(rowsum P) - diag(G o sin theta + H o cos theta), and
     dID_theta/domega_jk = 2 (C_jk sin(theta_jk) - S_jk cos(theta_jk)) omega_k; both mapped by L^T (.) L.
+    The S and H terms as in mass_bias.
     """
     oc = 2 * n + 1
     og = oc + n * n
     os_ = og + n
     oh = os_ + n * n
+    off_line = params[oh + n] != 0.0
     acc = 0.0
     for j in range(n):
         acc += D[j, 0]
@@ -296,15 +309,22 @@ def id_jacobians(params, n, x, mats, vec, D):
         row = 0.0
         for k in range(n):
             cjk = params[oc + j * n + k]
-            sjk = params[os_ + j * n + k]
             sd = mats[SD, j, k]
-            cd = mats[CD, j, k]
-            p = (cjk * (sd * vec[ALPHA, k] - cd * vec[OMEGA, k] * vec[OMEGA, k])
-                 - sjk * (cd * vec[ALPHA, k] + sd * vec[OMEGA, k] * vec[OMEGA, k]))
+            p = cjk * (sd * vec[ALPHA, k] - mats[CD, j, k] * vec[OMEGA, k] * vec[OMEGA, k])
             mats[JQ, j, k] = p
             row += p
-            mats[JQD, j, k] = 2.0 * (cjk * sd - sjk * cd) * vec[OMEGA, k]
-        mats[JQ, j, j] -= row + (params[og + j] * vec[SIN, j] + params[oh + j] * vec[COS, j])
+            mats[JQD, j, k] = 2.0 * cjk * sd * vec[OMEGA, k]
+        mats[JQ, j, j] -= row + params[og + j] * vec[SIN, j]
+        if off_line:
+            row = 0.0
+            for k in range(n):
+                sjk = params[os_ + j * n + k]
+                cd = mats[CD, j, k]
+                p = -sjk * (cd * vec[ALPHA, k] + mats[SD, j, k] * vec[OMEGA, k] * vec[OMEGA, k])
+                mats[JQ, j, k] += p
+                row += p
+                mats[JQD, j, k] -= 2.0 * sjk * cd * vec[OMEGA, k]
+            mats[JQ, j, j] -= row + params[oh + j] * vec[COS, j]
     _suffix_both(mats, JQ, n)
     _suffix_both(mats, JQD, n)
     for i in range(n):

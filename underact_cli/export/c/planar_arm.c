@@ -24,10 +24,12 @@ static void suffix_both(double a[UA_N][UA_N])
 /* Planar arm in absolute angles theta = L q:
  * M = L^T (C o cos(theta_j - theta_k) + S o sin(theta_j - theta_k)) L,
  * bias = L^T (C o sin(theta_j - theta_k) - S o cos(theta_j - theta_k)) omega^2
- *        + L^T (G o cos theta - H o sin theta) + d(q'). */
+ *        + L^T (G o cos theta - H o sin theta) + d(q');
+ * the S and H terms only where a centre of mass lies off its link's line (the flag after H). */
 static void mass_bias(const double *x, ua_workspace *w)
 {
     const double *C = ua_params + 2 * UA_N + 1, *G = C + UA_N * UA_N, *S = G + UA_N, *H = S + UA_N * UA_N;
+    const int off_line = H[UA_N] != 0.0;
     double theta = 0.0, omega = 0.0, acc = 0.0;
     int j, k;
     for (j = 0; j < UA_N; ++j) {
@@ -43,15 +45,22 @@ static void mass_bias(const double *x, ua_workspace *w)
             const double s = w->vec[V_SIN][j] * w->vec[V_COS][k] - w->vec[V_COS][j] * w->vec[V_SIN][k];
             w->mats[L_CD][j][k] = c;
             w->mats[L_SD][j][k] = s;
-            w->mats[L_M][j][k] = C[j * UA_N + k] * c + S[j * UA_N + k] * s;
+            w->mats[L_M][j][k] = C[j * UA_N + k] * c;
         }
     }
+    if (off_line)
+        for (j = 0; j < UA_N; ++j)
+            for (k = 0; k < UA_N; ++k)
+                w->mats[L_M][j][k] += S[j * UA_N + k] * w->mats[L_SD][j][k];
     suffix_both(w->mats[L_M]);
     for (j = UA_N - 1; j >= 0; --j) {
-        double s = G[j] * w->vec[V_COS][j] - H[j] * w->vec[V_SIN][j];
-        for (k = 0; k < UA_N; ++k) {
-            const double f = C[j * UA_N + k] * w->mats[L_SD][j][k] - S[j * UA_N + k] * w->mats[L_CD][j][k];
-            s += f * w->vec[V_OMEGA][k] * w->vec[V_OMEGA][k];
+        double s = G[j] * w->vec[V_COS][j];
+        for (k = 0; k < UA_N; ++k)
+            s += C[j * UA_N + k] * w->mats[L_SD][j][k] * w->vec[V_OMEGA][k] * w->vec[V_OMEGA][k];
+        if (off_line) {
+            s -= H[j] * w->vec[V_SIN][j];
+            for (k = 0; k < UA_N; ++k)
+                s -= S[j * UA_N + k] * w->mats[L_CD][j][k] * w->vec[V_OMEGA][k] * w->vec[V_OMEGA][k];
         }
         acc += s;
         w->vec[V_BIAS][j] = acc;
@@ -62,10 +71,11 @@ static void mass_bias(const double *x, ua_workspace *w)
 /* dID/dq and dID/dq' at fixed q'' (D[:, 0]). With P_jk = C_jk (sin(theta_jk) alpha_k - cos(theta_jk) omega_k^2)
  * - S_jk (cos(theta_jk) alpha_k + sin(theta_jk) omega_k^2): dID_theta/dtheta = P - diag(rowsum P)
  * - diag(G o sin theta + H o cos theta), dID_theta/domega_jk = 2 (C_jk sin(theta_jk) - S_jk cos(theta_jk)) omega_k,
- * both mapped by L^T (.) L. */
+ * both mapped by L^T (.) L; the S and H terms as in mass_bias. */
 static void id_jacobians(const double *x, ua_workspace *w)
 {
     const double *C = ua_params + 2 * UA_N + 1, *G = C + UA_N * UA_N, *S = G + UA_N, *H = S + UA_N * UA_N;
+    const int off_line = H[UA_N] != 0.0;
     double acc = 0.0;
     int i, j, k;
     (void)x;
@@ -76,15 +86,26 @@ static void id_jacobians(const double *x, ua_workspace *w)
     for (j = 0; j < UA_N; ++j) {
         double row = 0.0;
         for (k = 0; k < UA_N; ++k) {
-            const double cjk = C[j * UA_N + k], sjk = S[j * UA_N + k];
-            const double sd = w->mats[L_SD][j][k], cd = w->mats[L_CD][j][k];
-            const double p = cjk * (sd * w->vec[V_ALPHA][k] - cd * w->vec[V_OMEGA][k] * w->vec[V_OMEGA][k])
-                             - sjk * (cd * w->vec[V_ALPHA][k] + sd * w->vec[V_OMEGA][k] * w->vec[V_OMEGA][k]);
+            const double cjk = C[j * UA_N + k], sd = w->mats[L_SD][j][k];
+            const double p = cjk * (sd * w->vec[V_ALPHA][k]
+                                    - w->mats[L_CD][j][k] * w->vec[V_OMEGA][k] * w->vec[V_OMEGA][k]);
             w->mats[L_JQ][j][k] = p;
             row += p;
-            w->mats[L_JQD][j][k] = 2.0 * (cjk * sd - sjk * cd) * w->vec[V_OMEGA][k];
+            w->mats[L_JQD][j][k] = 2.0 * cjk * sd * w->vec[V_OMEGA][k];
         }
-        w->mats[L_JQ][j][j] -= row + (G[j] * w->vec[V_SIN][j] + H[j] * w->vec[V_COS][j]);
+        w->mats[L_JQ][j][j] -= row + G[j] * w->vec[V_SIN][j];
+        if (off_line) {
+            row = 0.0;
+            for (k = 0; k < UA_N; ++k) {
+                const double sjk = S[j * UA_N + k], cd = w->mats[L_CD][j][k];
+                const double p = -sjk * (cd * w->vec[V_ALPHA][k]
+                                         + w->mats[L_SD][j][k] * w->vec[V_OMEGA][k] * w->vec[V_OMEGA][k]);
+                w->mats[L_JQ][j][k] += p;
+                row += p;
+                w->mats[L_JQD][j][k] -= 2.0 * sjk * cd * w->vec[V_OMEGA][k];
+            }
+            w->mats[L_JQ][j][j] -= row + H[j] * w->vec[V_COS][j];
+        }
     }
     suffix_both(w->mats[L_JQ]);
     suffix_both(w->mats[L_JQD]);
