@@ -17,8 +17,8 @@ from .conftest import ROOT
 
 PACKAGE = ROOT / "underact_cli"
 #: What the core may import besides itself: the standard library and these (llvmlite: numba's code generator, for
-#: the clock read inside compiled code).
-CORE_THIRD_PARTY = {"numpy", "scipy", "numba", "llvmlite"}
+#: the clock read inside compiled code; mujoco: the optional engine of a MuJoCo plant, imported where asked for).
+CORE_THIRD_PARTY = {"numpy", "scipy", "numba", "llvmlite", "mujoco"}
 
 
 def _module_name(path, root=ROOT) -> str:

@@ -131,6 +131,9 @@ class PlantConfig(Strict):
     scale: ParameterChange = ParameterChange()
     offset: ParameterChange = ParameterChange()
     substeps: PositiveInt = Field(16, description="RK4 steps of the plant per T_S")
+    engine: Literal["internal", "mujoco"] = Field(
+        "internal", description="what integrates the plant: internal (the model's RK4) or mujoco (MuJoCo's model "
+                                "of the arm and its RK4, at the same step; pip install 'underact[mujoco]')")
 
 
 class NoiseConfig(Strict):
@@ -322,7 +325,20 @@ class ExperimentConfig(Strict):
                                      f"the robot has {n} joints")
         self._physical_plant()
         self._lab()
+        self._engine()
         return self
+
+    def _engine(self) -> None:
+        """MuJoCo as the plant: installed, and an arm."""
+        if self.perturbations.plant.engine != "mujoco":
+            return
+        try:
+            import mujoco  # noqa: F401
+        except ImportError:
+            raise ValueError("perturbations.plant.engine: mujoco needs MuJoCo, not installed here: "
+                             "pip install 'underact[mujoco]'") from None
+        if self.robot.kind == "cart_pole":
+            raise ValueError("perturbations.plant.engine: mujoco is for arms (planar_arm, urdf), not a cart_pole")
 
     def _lab(self) -> None:
         """Encoders, velocity estimate, delays and torque noise that the run can have."""

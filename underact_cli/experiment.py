@@ -178,7 +178,7 @@ def build_plant(config: ExperimentConfig) -> Plant:
     std = np.concatenate([config.to_si(p.noise.position), config.to_si(p.noise.velocity)])
     limits = config.build_limits() if p.input_limit is None else InputLimits(np.full(robot.n_u, p.input_limit))
     return Plant(DiscreteModel(robot, timing.T_S, p.plant.substeps), make_noise(timing.n_samples, std, p.seed),
-                 limits, build_sensing(config), build_actuation(config))
+                 limits, build_sensing(config), build_actuation(config), p.plant.engine)
 
 
 def build_sensing(config: ExperimentConfig) -> Sensing:

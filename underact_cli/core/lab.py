@@ -11,6 +11,7 @@ last bit: the grid cells of a sample are the RK4 steps of one plant step.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,6 +19,9 @@ from numpy.typing import NDArray
 from .controllers import Controller
 from .discretization import DiscreteModel
 from .plant import Plant
+
+if TYPE_CHECKING:
+    from .mujoco_plant import MujocoArm
 
 Array = NDArray[np.float64]
 
@@ -161,6 +165,17 @@ def motor_lag(time_constant: float, h: float, cells: int) -> tuple[Array, Array]
     return ends, means
 
 
+def _grid_integrator(plant: Plant, pushed: bool) -> DiscreteModel | MujocoArm:
+    """What steps the plant one grid cell per input row (``trajectory(x0, inputs)``): its model at the step
+    ``h``, or MuJoCo's (:class:`~.mujoco_plant.MujocoArm`)."""
+    model = plant.model
+    if plant.engine == "mujoco":
+        from .mujoco_plant import MujocoArm
+
+        return MujocoArm(model.robot, model.h, pushed)
+    return DiscreteModel(model.robot, model.h, 1, pushed)
+
+
 class PlantRun:
     """The plant over one run: its state on the grid, the commands received, the motor's state and what the
     controller has measured.
@@ -181,7 +196,7 @@ class PlantRun:
         self.cells = model.substeps
         self.T_S = model.dt
         self.pushed = plant.actuation.pushes is not None
-        self.fine = DiscreteModel(model.robot, model.h, 1, self.pushed)  # one RK4 step of h per grid cell
+        self.fine = _grid_integrator(plant, self.pushed)  # one RK4 step of h per grid cell
         self.n, self.n_u = model.nx // 2, model.n_u
         self.X = np.full((n_samples * self.cells + 1, model.nx), np.nan)
         self.X[0] = x0
@@ -193,7 +208,7 @@ class PlantRun:
         self.input_cells = grid_cells(plant.actuation.delay, model.h)
         #: Whether the plant applies each command at once and as it is, and no view is delayed: then a
         #: sample is one step of the plant's map (the same RK4 steps as its grid cells).
-        self.ideal = plant.actuation.ideal and self.measurement_cells == 0
+        self.ideal = plant.actuation.ideal and self.measurement_cells == 0 and plant.engine == "internal"
         self._alpha = low_pass_factor(plant.sensing.cutoff, self.T_S)  # of the filtered velocity estimate
         self._active = model.robot.active
         self._passive = np.setdiff1d(np.arange(self.n), self._active)

@@ -20,6 +20,7 @@ from .models import MISMATCH_PARAMETERS, Robot
 Array = NDArray[np.float64]
 
 VelocityEstimate = Literal["exact", "difference", "filtered"]
+PlantEngine = Literal["internal", "mujoco"]
 
 
 @dataclass(frozen=True)
@@ -131,6 +132,9 @@ class Plant:
         How the controller measures it (encoders, velocity estimate, delay); ideal by default.
     actuation : Actuation
         How its actuators apply the input (delay, motor lag and gain, noise); ideal by default.
+    engine : {"internal", "mujoco"}
+        What integrates it at ``model.h``: the model's own RK4 (``model``), or MuJoCo's model of the same
+        robot and its RK4 (:mod:`.mujoco_plant`; arms only).
     """
 
     model: DiscreteModel
@@ -138,6 +142,7 @@ class Plant:
     limits: InputLimits = field(default_factory=InputLimits)
     sensing: Sensing = field(default_factory=Sensing)
     actuation: Actuation = field(default_factory=Actuation)
+    engine: PlantEngine = "internal"
 
 
     def saturate(self, u: Array) -> Array:

@@ -165,8 +165,8 @@ _NO_STATISTICS = (("iterations", True), ("residual_before", False), ("residual_a
 def _compiled_controller(controller: Controller, plant: Plant) -> tuple[int, tuple] | None:
     """The controller's code in :mod:`.closed_loop` and NO's settings, or None where the run needs the Python
     loop: another controller (NMPC, a delay-compensated one), NO with a time budget or with a model of
-    another structure than the plant's, a model on the general kernels."""
-    if plant.model.kernels.closed_loop is None:
+    another structure than the plant's, a model on the general kernels, a plant MuJoCo integrates."""
+    if plant.model.kernels.closed_loop is None or plant.engine != "internal":
         return None
     no = (True, 1.0, True, DAMPING_FACTOR, 1, 0.0)  # unused but for NO
     if type(controller) is Feedforward:
