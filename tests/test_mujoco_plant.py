@@ -118,3 +118,83 @@ def test_engine_mujoco_where_it_is_not_installed_is_one_line(tmp_path):
     assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
     assert proc.stderr.strip().endswith("perturbations.plant.engine: mujoco needs MuJoCo, not installed here: "
                                         "pip install 'underact[mujoco]'"), proc.stderr
+
+
+# -- arms from MJCF ----------------------------------------------------------------------------------------
+@pytest.mark.parametrize("gravity", [0.0, 9.81])
+def test_an_arms_own_mjcf_reads_back_as_the_arm(tmp_path, gravity):
+    from underact_cli.core.mujoco_plant import arm_mjcf
+    from underact_cli.robots.mjcf import read_mjcf
+
+    arm = random_arm(4, np.random.default_rng(7), gravity=gravity)
+    path = tmp_path / "arm.xml"
+    path.write_text(arm_mjcf(arm, 0.002))
+    chain = read_mjcf(path)
+    assert chain.gravity == gravity and [j.offset for j in chain.joints] == [0.0] * 4
+    for ours, read in zip(arm.links, chain.links):
+        for key in ("length", "mass", "com", "com_offset", "inertia", "viscous", "dry"):
+            assert getattr(read, key) == pytest.approx(getattr(ours, key), abs=1e-15), key
+        assert read.active == ours.active
+
+
+@pytest.mark.parametrize("name, tip, passive", [("THREE_LINK", None, "j2"), ("FOUR_LINK", "payload", "j3")])
+def test_mujocos_reading_of_a_urdf_is_ours(tmp_path, rng, name, tip, passive):
+    """MuJoCo loads the URDF itself (its fixed links fused into their parents, so the last link's line runs to
+    its centre of mass): every parameter but that line's agrees, and the arms' M(q) and gravity agree in the
+    file's angles."""
+    from underact_cli.robots.mjcf import read_mjcf
+    from underact_cli.robots.urdf_chain import read_chain
+
+    from . import test_urdf
+
+    path = tmp_path / "arm.urdf"
+    path.write_text(getattr(test_urdf, name))
+    ours, theirs = read_chain(path, tip=tip), read_mjcf(path, passive=[passive])
+    assert theirs.gravity == pytest.approx(ours.gravity)
+    for a, b in zip(ours.links[:-1], theirs.links[:-1]):
+        for key in ("length", "mass", "com", "com_offset", "inertia", "viscous", "dry", "active"):
+            assert getattr(b, key) == pytest.approx(getattr(a, key), abs=1e-14), key
+    arms = [PlanarArm(c.links, gravity=c.gravity) for c in (ours, theirs)]
+    for _ in range(3):
+        q_file = rng.uniform(-np.pi, np.pi, len(ours.links))
+        terms = []
+        for chain, arm in zip((ours, theirs), arms):
+            S, q = np.diag([j.sign for j in chain.joints]), chain.to_planar(q_file)
+            terms.append((S @ arm.mass_matrix(q) @ S, S @ arm.gravity_torque(q)))
+        np.testing.assert_allclose(terms[1][0], terms[0][0], rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(terms[1][1], terms[0][1], rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("body, expected", [
+    ("<mujoco><worldbody><body><joint type='hinge'/>", "MuJoCo cannot load it"),
+    ("<mujoco><worldbody><body name='a'><joint type='slide'/><inertial pos='0 0 0' mass='1' diaginertia='1 1 1'/>"
+     "</body></worldbody></mujoco>", "body 'a' has slide; an arm's bodies turn on one hinge each"),
+    ("<mujoco><worldbody><body name='a'><joint name='j1' axis='0 0 1'/><inertial pos='0.1 0 0' mass='1' "
+     "diaginertia='1 1 1'/><body name='b' pos='0.3 0 0'><joint axis='0 0 1'/><inertial pos='0.1 0 0' mass='1' "
+     "diaginertia='1 1 1'/></body><body name='c' pos='0.3 0 0'><joint axis='0 0 1'/><inertial pos='0.1 0 0' "
+     "mass='1' diaginertia='1 1 1'/></body></body></worldbody></mujoco>", "the chain branches at body 'a'"),
+])
+def test_a_bad_mjcf_is_one_line_naming_the_file(tmp_path, body, expected):
+    from underact_cli.robots.chain import RobotFileError
+    from underact_cli.robots.mjcf import read_mjcf
+
+    path = tmp_path / "arm.xml"
+    path.write_text(body)
+    with pytest.raises(RobotFileError) as err:
+        read_mjcf(path)
+    assert str(err.value).startswith(f"{path}: ") and expected in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_config_of_kind_mjcf_builds_the_arm_of_its_file(tmp_path):
+    from underact_cli.core.mujoco_plant import arm_mjcf
+
+    arm = load_config(CONFIGS / "paper_vi_b_2link.yaml").build_robot()
+    (tmp_path / "arm.xml").write_text(arm_mjcf(arm, 0.002))
+    config = tmp_path / "arm.yaml"
+    config.write_text("name: a\nrobot: {kind: mjcf, file: arm.xml, input: acceleration}\n"
+                      "motion: {start: [0, 0], goal: [90, 45]}\ntiming: {T: 0.384, m: 6, a: 2, m_S: 6}\n"
+                      "controllers: {el: {mu: 0.03}, no: {mu: 0.01}}\n")
+    built = load_config(config).build_robot()
+    q, qd = np.array([0.3, -0.7]), np.array([1.0, 0.5])
+    np.testing.assert_allclose(built.mass_matrix(q), arm.mass_matrix(q), rtol=1e-14)
+    np.testing.assert_allclose(built.bias(q, qd), arm.bias(q, qd), rtol=1e-14)

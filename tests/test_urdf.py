@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 import yaml
 
-from underact_cli.robots.urdf_chain import UrdfError, read_chain
+from underact_cli.robots.chain import RobotFileError
+from underact_cli.robots.urdf_chain import read_chain
 
 DATA = Path(__file__).parent / "data" / "double_pendulum"
 
@@ -38,7 +39,7 @@ def _robot(*parts: str, driven: tuple[str, ...] = ()) -> str:
 #: mass off the links' lines, link 1's inertia tensor turned, a tip frame ending link 3.
 THREE_LINK = _robot(
     _link("base", 1.0, "0 0 0"),
-    _link("l1", 1.2, "0.15 0 0.02", rpy="0.3 0.2 0.1", inertia=(0.004, 0.02, 0.03, 0.001, -0.0005, 0.002)),
+    _link("l1", 1.2, "0.15 0 0.02", rpy="0.3 0.2 0.1", inertia=(0.012, 0.02, 0.03, 0.001, -0.0005, 0.002)),
     _link("l2", 0.8, "0.1 0 -0.03"),
     _link("l3", 0.5, "0.12 0 0.01"),
     '<link name="tip"/>',
@@ -88,7 +89,7 @@ def test_a_three_link_arm_in_a_vertical_plane_has_its_hand_derived_parameters(tm
     Ry = np.array([[np.cos(pitch), 0, np.sin(pitch)], [0, 1, 0], [-np.sin(pitch), 0, np.cos(pitch)]])
     Rz = np.array([[np.cos(yaw), -np.sin(yaw), 0], [np.sin(yaw), np.cos(yaw), 0], [0, 0, 1]])
     row = (Rz @ Ry @ Rx)[1]
-    tensor = np.array([[0.004, 0.001, -0.0005], [0.001, 0.02, 0.002], [-0.0005, 0.002, 0.03]])
+    tensor = np.array([[0.012, 0.001, -0.0005], [0.001, 0.02, 0.002], [-0.0005, 0.002, 0.03]])
     assert l1.inertia == pytest.approx(row @ tensor @ row, rel=1e-14)
     assert [j.offset for j in chain.joints] == pytest.approx([-np.pi, 0.4, 0.0], abs=1e-14)
     assert [j.sign for j in chain.joints] == [1.0, 1.0, 1.0]  # j3's -y, flipped with its frame, is +y
@@ -255,7 +256,7 @@ _TWO = (_link("base", 1.0, "0 0 0"), _link("a", 1.0, "0.1 0 0"), _link("b", 1.0,
 ])
 def test_a_bad_urdf_is_one_line_naming_the_file_and_the_element(tmp_path, text, kwargs, expected):
     path = _write(tmp_path, text)
-    with pytest.raises(UrdfError) as err:
+    with pytest.raises(RobotFileError) as err:
         read_chain(path, **kwargs)
     message = str(err.value)
     assert message.startswith(f"{path}: ") and expected in message and "\n" not in message, message

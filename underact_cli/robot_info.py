@@ -11,7 +11,8 @@ from rich.table import Table
 from rich.text import Text
 
 from .errors import UnderactError
-from .robots.urdf_chain import PlanarChain, UrdfError, read_chain
+from .robots.chain import PlanarChain, RobotFileError
+from .robots.urdf_chain import read_chain
 
 
 def read_urdf(file: Path, passive: list[str] | None, tip: str | None, inertia_about: str,
@@ -27,7 +28,7 @@ def read_urdf(file: Path, passive: list[str] | None, tip: str | None, inertia_ab
         raise UnderactError(f"{file}: no such file")
     try:
         return read_chain(file, tip=tip, passive=passive, inertia_about=inertia_about, gravity=world_gravity)
-    except UrdfError as exc:
+    except RobotFileError as exc:
         raise UnderactError(str(exc)) from None
 
 

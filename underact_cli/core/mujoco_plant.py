@@ -58,6 +58,7 @@ def arm_mjcf(arm: PlanarArm, h: float) -> str:
         The model as XML text.
     """
     body, close = "", ""
+    tip = f'<site name="tip" pos="{_num(arm.links[-1].length)} 0 0"/>'  # where the last link's line ends
     for i, link in enumerate(arm.links):
         at = 0.0 if i == 0 else arm.links[i - 1].length
         inertia = _num(max(link.inertia, MIN_INERTIA))
@@ -65,7 +66,7 @@ def arm_mjcf(arm: PlanarArm, h: float) -> str:
                  f'<joint name="q{i + 1}" type="hinge" axis="0 0 1" damping="{_num(link.viscous)}" '
                  f'frictionloss="{_num(link.dry)}"/>'
                  f'<inertial pos="{_num(link.com)} {_num(link.com_offset)} 0" mass="{_num(link.mass)}" '
-                 f'diaginertia="{inertia} {inertia} {inertia}"/>')
+                 f'diaginertia="{inertia} {inertia} {inertia}"/>' + (tip if i == arm.n - 1 else ""))
         close += "</body>"
     motors = "".join(f'<motor joint="q{i + 1}" gear="1"/>' for i in arm.active)
     return (f'<mujoco model="planar_arm"><compiler angle="radian"/>'

@@ -8,6 +8,7 @@ shows each joint's offset and sign against the URDF's own angles.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Literal
 
@@ -16,8 +17,9 @@ from pydantic import Field, NonNegativeFloat, PositiveFloat, PrivateAttr, model_
 from ..core.models import PlanarArm
 from ..schema import Strict
 from .base import INPUT_LIMIT, INPUT_MODE_FIELD, TORQUE_LIMIT, InputModeName, PerActive, RobotConfigBase, RobotKind
+from .chain import PlanarChain, RobotFileError
 from .planar_arm import KIND as PLANAR_ARM
-from .urdf_chain import PlanarChain, UrdfError, read_chain
+from .urdf_chain import read_chain
 
 
 class JointFriction(Strict):
@@ -27,7 +29,55 @@ class JointFriction(Strict):
     dry: NonNegativeFloat = Field(0.0, description="Coulomb friction [N m]")
 
 
-class UrdfArmConfig(RobotConfigBase):
+class DescribedArm:
+    """What the arm kinds read from a description file share (:class:`UrdfArmConfig`, and ``mjcf``'s): the chain,
+    read once by :meth:`_read`, and the arm it builds with ``friction`` in place of the file's."""
+
+    friction: dict[str, JointFriction]
+    friction_smoothing: float
+    input: InputModeName
+    _chain: PlanarChain | None
+
+    def _read(self) -> PlanarChain:
+        raise NotImplementedError
+
+    @property
+    def chain(self) -> PlanarChain:
+        """The file's chain, read once.
+
+        Raises
+        ------
+        ValueError
+            ``robot.file: FILE: ...``, one line (a :class:`~.chain.RobotFileError`'s).
+        """
+        if self._chain is None:
+            try:
+                self._chain = self._read()
+            except RobotFileError as exc:
+                raise ValueError(f"robot.file: {exc}") from None
+        return self._chain
+
+    def _known_joints(self) -> None:
+        names = [j.name for j in self.chain.joints]
+        unknown = [name for name in self.friction if name not in names]
+        if unknown:
+            raise ValueError(f"robot.friction: {unknown[0]!r} is not a joint of the chain ({', '.join(names)})")
+
+    @property
+    def n(self) -> int:
+        return len(self.chain.links)
+
+    @property
+    def n_active(self) -> int:
+        return sum(link.active for link in self.chain.links)
+
+    def build(self) -> PlanarArm:
+        links = tuple(replace(link, **self.friction[joint.name].model_dump()) if joint.name in self.friction
+                      else link for link, joint in zip(self.chain.links, self.chain.joints))
+        return PlanarArm(links, self.friction_smoothing, self.chain.gravity, self.input)
+
+
+class UrdfArmConfig(DescribedArm, RobotConfigBase):
     """A planar arm read from a URDF file."""
 
     kind: Literal["urdf"] = Field(description="a planar serial arm read from a URDF file")
@@ -52,43 +102,12 @@ class UrdfArmConfig(RobotConfigBase):
 
     @model_validator(mode="after")
     def _extract(self) -> UrdfArmConfig:
-        unknown = [name for name in self.friction if name not in {j.name for j in self.chain.joints}]
-        if unknown:
-            raise ValueError(f"robot.friction: {unknown[0]!r} is not a joint of the chain "
-                             f"({', '.join(j.name for j in self.chain.joints)})")
+        self._known_joints()
         return self
 
-    @property
-    def chain(self) -> PlanarChain:
-        """The URDF's chain, read once.
-
-        Raises
-        ------
-        ValueError
-            ``robot.file: FILE: ...``, one line (a :class:`~.urdf_chain.UrdfError`'s).
-        """
-        if self._chain is None:
-            try:
-                self._chain = read_chain(Path(self.file), self.joints, self.tip, self.passive, self.inertia_about,
-                                         self.world_gravity)
-            except UrdfError as exc:
-                raise ValueError(f"robot.file: {exc}") from None
-        return self._chain
-
-    @property
-    def n(self) -> int:
-        return len(self.chain.links)
-
-    @property
-    def n_active(self) -> int:
-        return sum(link.active for link in self.chain.links)
-
-    def build(self) -> PlanarArm:
-        from dataclasses import replace
-
-        links = tuple(replace(link, **self.friction[joint.name].model_dump()) if joint.name in self.friction
-                      else link for link, joint in zip(self.chain.links, self.chain.joints))
-        return PlanarArm(links, self.friction_smoothing, self.chain.gravity, self.input)
+    def _read(self) -> PlanarChain:
+        return read_chain(Path(self.file), self.joints, self.tip, self.passive, self.inertia_about,
+                          self.world_gravity)
 
 
 KIND = RobotKind(
