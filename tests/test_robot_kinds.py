@@ -13,7 +13,10 @@ from underact_cli.core.plant import perturbed_robot
 from underact_cli.robots import KINDS, kind_of
 
 #: A shipped config of each kind.
-EXAMPLES = {"planar_arm": "configs/paper_vi_a_3link.yaml", "cart_pole": "configs/cart_pole_transfer.yaml"}
+EXAMPLES = {"planar_arm": "configs/paper_vi_a_3link.yaml", "cart_pole": "configs/cart_pole_transfer.yaml",
+            "urdf": "examples/urdf_arm/three_link.yaml", "mjcf": "examples/mjcf_arm/pendubot.yaml"}
+#: Kinds whose model is another kind's: the arms read from description files are planar arms.
+BUILDS = {"urdf": "planar_arm", "mjcf": "planar_arm"}
 
 
 def test_every_kind_has_an_example_and_a_kernel():
@@ -26,7 +29,8 @@ def test_every_kind_has_an_example_and_a_kernel():
 def test_a_kind_builds_its_model_and_names_each_coordinate(name):
     cfg = load_config(EXAMPLES[name])
     kind, robot = cfg.robot_kind, cfg.build_robot()
-    assert kind.name == name and isinstance(robot, kind.model) and kind_of(robot) is kind
+    assert kind.name == name and isinstance(robot, kind.model)
+    assert kind_of(robot) is KINDS[BUILDS.get(name, name)]
     coordinates = kind.coordinates(robot)
     assert len(coordinates) == robot.n == cfg.robot.n
     assert [c.unit == "deg" for c in coordinates] == list(robot.coordinate_is_angle)

@@ -209,7 +209,7 @@ def test_the_planar_model_has_the_urdfs_own_mass_matrix_and_gravity(tmp_path, ur
         q = chain.to_planar(q_urdf)
         np.testing.assert_allclose(S @ arm.mass_matrix(q) @ S, M, rtol=1e-8, atol=1e-10)
         np.testing.assert_allclose(S @ arm.gravity_torque(q), grad, rtol=1e-7, atol=1e-9)
-        np.testing.assert_allclose(chain.to_urdf(q), q_urdf, atol=1e-12)
+        np.testing.assert_allclose(chain.to_file(q), q_urdf, atol=1e-12)
 
 
 # -- the double-pendulum benchmark's identified model ------------------------------------------------------
@@ -284,7 +284,7 @@ def test_underact_robot_prints_a_planar_arm_block_that_builds_the_same_arm(tmp_p
     path = _write(tmp_path, THREE_LINK)
     proc = run_cli("robot", str(path))
     assert proc.returncode == 0, proc.stderr
-    assert "com_offset [m]" in proc.stdout and "q at URDF 0 [deg]" in proc.stdout
+    assert "com_offset [m]" in proc.stdout and "q at the file's 0 [deg]" in proc.stdout
     block = yaml.safe_load(proc.stdout[proc.stdout.index("robot:"):])["robot"]
     from_block = PlanarArmConfig(**block).build()
     from_urdf = UrdfArmConfig(kind="urdf", file=str(path)).build()

@@ -445,7 +445,7 @@ def export(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default
 
 @app.command()
 @_one_line_errors
-def robot(file: Annotated[Path, typer.Argument(metavar="FILE.urdf", show_default=False, help="A URDF file.")],
+def robot(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=False, help="A URDF or MJCF file.")],
           passive: Annotated[str | None, typer.Option(metavar="JOINTS", help="Comma-separated passive joints "
                                                       "(default: those without a <transmission>).")] = None,
           tip: Annotated[str | None, typer.Option(metavar="LINK", help="The link that ends the chain.")] = None,
@@ -453,15 +453,16 @@ def robot(file: Annotated[Path, typer.Argument(metavar="FILE.urdf", show_default
                                                      "are about.")] = "com",
           gravity: Annotated[float, typer.Option(metavar="G", help="Gravity along the URDF's -z, in m/s^2.")] = 9.81,
           ) -> None:
-    """Print the planar arm of a URDF: its parameters as a table, then as a config's robot block.
+    """Print the planar arm of a URDF or MJCF file: its parameters as a table, then as a config's robot block.
 
     Example: underact robot arm.urdf --passive elbow
     """
-    from .robot_info import parameter_table, planar_arm_block, read_urdf
+    from .robot_info import parameter_table, planar_arm_block, read_description
 
     if inertia_about not in ("com", "joint"):
         raise UnderactError(f"--inertia-about: expected com or joint (got {inertia_about!r})")
-    chain = read_urdf(file, passive.split(",") if passive is not None else None, tip, inertia_about, gravity)
+    chain = read_description(file, passive.split(",") if passive is not None else None, tip, inertia_about,
+                             gravity)
     stdout_console().print(parameter_table(chain, file))
     write_stdout(planar_arm_block(chain))
 

@@ -85,7 +85,7 @@ class PlanarChain:
         """The arm's joint angles of the file's joint angles ``q_file`` (n,) [rad]."""
         return np.array([j.offset + j.sign * q for j, q in zip(self.joints, q_file)])
 
-    def to_urdf(self, q: Array) -> Array:
+    def to_file(self, q: Array) -> Array:
         """The file's joint angles of the arm's ``q`` (n,) [rad]."""
         return np.array([(qi - j.offset) * j.sign for j, qi in zip(self.joints, q)])
 

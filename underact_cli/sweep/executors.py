@@ -206,9 +206,12 @@ def dask(sweep: Sweep, job: PointJob, todo: list[int], workers: int,
         raise UnderactError("--executor dask: needs dask.distributed (pip install 'dask[distributed]')") from None
     cluster = None
     if scheduler is None:
-        with ignoring_sigint():  # its worker processes inherit it: Ctrl-C is the main process's to handle
+        # its worker processes inherit the ignored SIGINT: Ctrl-C is the main process's to handle; and they log
+        # nothing below CRITICAL (a worker whose heartbeat finds the stopped scheduler gone logs an ERROR with
+        # its traceback; what fails in a point reaches the sweep through its future)
+        with ignoring_sigint():
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                   dashboard_address=None, silence_logs=logging.ERROR)
+                                   dashboard_address=None, silence_logs=logging.CRITICAL)
     try:
         client = Client(cluster if cluster is not None else scheduler, timeout=connect_timeout)
     except OSError as exc:
