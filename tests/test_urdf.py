@@ -291,3 +291,19 @@ def test_underact_robot_prints_a_planar_arm_block_that_builds_the_same_arm(tmp_p
     q, qd = rng.uniform(-np.pi, np.pi, 3), rng.normal(size=3)
     np.testing.assert_allclose(from_block.mass_matrix(q), from_urdf.mass_matrix(q), rtol=1e-15)
     np.testing.assert_allclose(from_block.bias(q, qd), from_urdf.bias(q, qd), rtol=1e-15)
+
+
+def test_the_urdf_example_is_planned_and_simulated_end_to_end(tmp_path):
+    """examples/urdf_arm: VI-A's motion on an arm read from its URDF; NO ends on target (FF does not, the
+    plant's passive links being heavier than the model's)."""
+    import h5py
+
+    from .conftest import ROOT, run_cli
+
+    out = tmp_path / "urdf.h5"
+    proc = run_cli("simulate", str(ROOT / "examples" / "urdf_arm" / "three_link.yaml"), "-o", str(out),
+                   "--controllers", "ff,no")
+    assert proc.returncode == 0, proc.stderr
+    with h5py.File(out, "r") as f:
+        no, ff = f["runs/no/final_error"][()], f["runs/ff/final_error"][()]
+    assert np.all(np.abs(np.degrees(no)) < 2.0) and np.abs(np.degrees(ff)).max() > 2.0
