@@ -198,3 +198,47 @@ def test_a_config_of_kind_mjcf_builds_the_arm_of_its_file(tmp_path):
     q, qd = np.array([0.3, -0.7]), np.array([1.0, 0.5])
     np.testing.assert_allclose(built.mass_matrix(q), arm.mass_matrix(q), rtol=1e-14)
     np.testing.assert_allclose(built.bias(q, qd), arm.bias(q, qd), rtol=1e-14)
+
+
+def test_the_robots_own_urdf_as_mujocos_plant_moves_as_our_plant(tmp_path):
+    """perturbations.plant.model: file: MuJoCo compiles the URDF itself (in the file's angles, its fixed links
+    fused); with dry friction off, FF and EL follow the same trajectory on it, on MuJoCo's model of the
+    extracted parameters and on our plant, to 1e-9 rad."""
+    from underact_cli.experiment import plan, run_experiment
+
+    from .conftest import ROOT
+
+    config = ROOT / "examples" / "urdf_arm" / "three_link.yaml"
+    no_dry = [f"robot.friction.{joint}.viscous={b}" for joint, b in (("shoulder", 0.05), ("elbow", 0.002),
+                                                                      ("wrist", 0.002))]
+    motion = plan(load_config(config, no_dry))
+    runs = {}
+    for engine, model in (("internal", "parameters"), ("mujoco", "parameters"), ("mujoco", "file")):
+        cfg = load_config(config, [*no_dry, "simulation.controllers=[ff, el]", f"perturbations.plant.engine={engine}",
+                                   f"perturbations.plant.model={model}"])
+        runs[engine, model] = run_experiment(cfg, motion).runs
+    for name in ("ff", "el"):
+        ours = runs["internal", "parameters"][name].x
+        assert np.ptp(ours[:, 0]) > 1.0
+        for key in (("mujoco", "parameters"), ("mujoco", "file")):
+            np.testing.assert_allclose(runs[key][name].x, ours, rtol=0, atol=1e-9, err_msg=f"{name} {key}")
+
+
+def test_a_plant_model_file_refuses_what_it_cannot_apply():
+    from underact_cli.errors import ConfigError
+
+    from .conftest import ROOT
+
+    config = ROOT / "examples" / "urdf_arm" / "three_link.yaml"
+    cases = {"perturbations.plant.model=file": "perturbations.plant.model: file needs engine: mujoco",
+             "perturbations.plant.offset.length=0.01": "perturbations.plant.offset.length: not with plant.model: file"}
+    for override, expected in cases.items():
+        extra = [] if "needs engine" in expected else ["perturbations.plant.engine=mujoco",
+                                                        "perturbations.plant.model=file"]
+        with pytest.raises(ConfigError) as err:
+            load_config(config, [*extra, override])
+        assert expected in str(err.value)
+    with pytest.raises(ConfigError) as err:
+        load_config(CONFIGS / "paper_vi_b_2link.yaml", ["perturbations.plant.engine=mujoco",
+                                                        "perturbations.plant.model=file"])
+    assert "needs a robot read from one" in str(err.value)

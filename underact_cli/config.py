@@ -134,6 +134,9 @@ class PlantConfig(Strict):
     engine: Literal["internal", "mujoco"] = Field(
         "internal", description="what integrates the plant: internal (the model's RK4) or mujoco (MuJoCo's model "
                                 "of the arm and its RK4, at the same step; pip install 'underact[mujoco]')")
+    model: Literal["parameters", "file"] = Field(
+        "parameters", description="engine mujoco: MuJoCo's model of the arm's parameters (as MJCF), or of the "
+                                  "robot's own file (urdf and mjcf kinds; scale of mass and inertia only)")
 
 
 class NoiseConfig(Strict):
@@ -331,6 +334,8 @@ class ExperimentConfig(Strict):
     def _engine(self) -> None:
         """MuJoCo as the plant: installed, and an arm."""
         if self.perturbations.plant.engine != "mujoco":
+            if self.perturbations.plant.model == "file":
+                raise ValueError("perturbations.plant.model: file needs engine: mujoco")
             return
         try:
             import mujoco  # noqa: F401
@@ -339,6 +344,17 @@ class ExperimentConfig(Strict):
                              "pip install 'underact[mujoco]'") from None
         if self.robot.kind == "cart_pole":
             raise ValueError("perturbations.plant.engine: mujoco is for arms (planar_arm, urdf), not a cart_pole")
+        plant = self.perturbations.plant
+        if plant.model != "file":
+            return
+        if self.robot.kind not in ("urdf", "mjcf"):
+            raise ValueError("perturbations.plant.model: file needs a robot read from one (robot.kind urdf or mjcf)")
+        changed = [f"{part}.{name}" for part in ("scale", "offset")
+                   for name in getattr(plant, part).model_dump(exclude_none=True)
+                   if name in ("length", "com") or (part == "offset" and name in ("mass", "inertia"))]
+        if changed:
+            raise ValueError(f"perturbations.plant.{changed[0]}: not with plant.model: file (the file's bodies keep "
+                             "their geometry; scale mass and inertia, change viscous and dry)")
 
     def _lab(self) -> None:
         """Encoders, velocity estimate, delays and torque noise that the run can have."""

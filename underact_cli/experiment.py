@@ -21,10 +21,11 @@ from .core.discretization import DiscreteModel
 from .core.lab import DelayCompensated, Pulse, pulse_forces, random_pulses
 from .core.limits import InputLimits
 from .core.motion_plan import MotionPlan
+from .core.mujoco_plant import FileModel
 from .core.planning import FeedforwardPlan, PlanningProgress, plan_feedforward
 from .core.plant import Actuation, Plant, Sensing, make_noise, perturbed_robot
 from .core.simulation import RunResult, simulate
-from .errors import ConfigError, PlanningError
+from .errors import ConfigError, PlanningError, UnderactError
 from .plan_cache import cached_feedforward
 from .registry import CONTROLLERS
 
@@ -177,8 +178,36 @@ def build_plant(config: ExperimentConfig) -> Plant:
     timing = config.build_timing()
     std = np.concatenate([config.to_si(p.noise.position), config.to_si(p.noise.velocity)])
     limits = config.build_limits() if p.input_limit is None else InputLimits(np.full(robot.n_u, p.input_limit))
+    own = _own_model(config) if p.plant.model == "file" else None
     return Plant(DiscreteModel(robot, timing.T_S, p.plant.substeps), make_noise(timing.n_samples, std, p.seed),
-                 limits, build_sensing(config), build_actuation(config), p.plant.engine)
+                 limits, build_sensing(config), build_actuation(config), p.plant.engine, own)
+
+
+def _own_model(config: ExperimentConfig) -> FileModel:
+    """The robot's own file as MuJoCo compiles it, for ``perturbations.plant.model: file``.
+
+    Raises
+    ------
+    UnderactError
+        Where MuJoCo cannot load the file, or it moves more than the chain.
+    """
+    import mujoco
+
+    robot, n = config.robot, config.robot.n
+    try:
+        model = mujoco.MjModel.from_xml_path(robot.file)
+    except ValueError as exc:
+        raise UnderactError(f"robot.file: {robot.file}: MuJoCo cannot load it as the plant "
+                            f"({' '.join(str(exc).split())})") from None
+    if model.nv != n:
+        raise UnderactError(f"robot.file: {robot.file}: MuJoCo's model of it has {model.nv} degrees of freedom, the "
+                            f"arm {n}; perturbations.plant.model: file takes a file of the chain alone")
+    scale = config.perturbations.plant.scale
+    factors = {key: np.broadcast_to(np.asarray(getattr(scale, key) or 1.0, dtype=float), (n,))
+               for key in ("mass", "inertia")}
+    joints = robot.chain.joints
+    return FileModel(model, tuple(j.name for j in joints), np.array([j.sign for j in joints]),
+                     np.array([j.offset for j in joints]), factors["mass"], factors["inertia"])
 
 
 def build_sensing(config: ExperimentConfig) -> Sensing:

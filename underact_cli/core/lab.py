@@ -172,7 +172,7 @@ def _grid_integrator(plant: Plant, pushed: bool) -> DiscreteModel | MujocoArm:
     if plant.engine == "mujoco":
         from .mujoco_plant import MujocoArm
 
-        return MujocoArm(model.robot, model.h, pushed)
+        return MujocoArm(model.robot, model.h, pushed, plant.own_model)
     return DiscreteModel(model.robot, model.h, 1, pushed)
 
 

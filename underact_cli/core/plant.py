@@ -8,7 +8,7 @@ state corrupted by measurement noise, and may saturate the input.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -135,6 +135,8 @@ class Plant:
     engine : {"internal", "mujoco"}
         What integrates it at ``model.h``: the model's own RK4 (``model``), or MuJoCo's model of the same
         robot and its RK4 (:mod:`.mujoco_plant`; arms only).
+    own_model : FileModel, optional
+        With ``engine="mujoco"``: the robot's own file as MuJoCo's model (else ``model.robot`` as MJCF).
     """
 
     model: DiscreteModel
@@ -143,6 +145,7 @@ class Plant:
     sensing: Sensing = field(default_factory=Sensing)
     actuation: Actuation = field(default_factory=Actuation)
     engine: PlantEngine = "internal"
+    own_model: Any = None
 
 
     def saturate(self, u: Array) -> Array:
