@@ -3,8 +3,10 @@ kernels' and the Python path's numbers, to the last bit."""
 
 from __future__ import annotations
 
+import os
 import pickle
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -144,3 +146,41 @@ def test_a_pickled_model_finds_its_kernels_again_instead_of_carrying_them():
     copy = pickle.loads(pickle.dumps(model))
     assert copy == model and copy.kernels.rollout is model.kernels.rollout
     assert b"no_sample" not in pickle.dumps(model)
+
+
+_CACHE_FOLDER = """
+from underact_cli.core.models import scratch
+from numba.core.caching import CacheImpl
+kernels = scratch.compiled_sources()[0]
+for cls in CacheImpl._locator_classes:
+    locator = cls.from_function(scratch.drop_stale_cache, str(kernels))
+    if locator is not None:
+        break
+print(locator.get_cache_path())
+"""
+
+
+def test_compiled_code_cached_before_its_sources_changed_is_dropped(tmp_path):
+    """numba keys a cached function by its own file only; the compiled modules' cache goes where a source it
+    inlines or calls changed (a stamp of all their sources' hash beside the cache), and nothing else does."""
+    import subprocess
+    import sys
+
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+
+    def run(code: str) -> str:
+        proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=120)
+        assert proc.returncode == 0, proc.stderr
+        return proc.stdout.strip()
+
+    folder = Path(run(_CACHE_FOLDER))
+    stamp = folder / "compiled_sources.sha256"
+    digest = stamp.read_text()
+    stale, other = folder / "kernels.rollout-1.py311.1.nbc", folder / "elsewhere.f-1.py311.nbi"
+    for path in (stale, other):
+        path.write_bytes(b"cached")
+    run("import underact_cli.core.models.scratch")  # the stamp matches: the cache stays
+    assert stale.exists()
+    stamp.write_text("a hash of other sources")
+    run("import underact_cli.core.models.scratch")
+    assert not stale.exists() and other.exists() and stamp.read_text() == digest
