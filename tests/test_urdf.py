@@ -307,3 +307,49 @@ def test_the_urdf_example_is_planned_and_simulated_end_to_end(tmp_path):
     with h5py.File(out, "r") as f:
         no, ff = f["runs/no/final_error"][()], f["runs/ff/final_error"][()]
     assert np.all(np.abs(np.degrees(no)) < 2.0) and np.abs(np.degrees(ff)).max() > 2.0
+
+
+def _benchmark_model(p: dict, q: np.ndarray, qd: np.ndarray, tau: np.ndarray):
+    """The double-pendulum benchmark's equations of motion (its 'UnderactuatedLecture' formulas: q = 0 hangs
+    down, q2 relative, inertias about the joints, motor inertia Ir and gear ratio gr): M, C qd, the gravity
+    vector G (M qdd + C qd = G + tau - F) and the accelerations; written out here from its published formulas."""
+    m1, m2, l1, r1, r2, I1, I2, Ir, gr, g = (p[k] for k in ("m1", "m2", "l1", "r1", "r2", "I1", "I2", "Ir", "gr",
+                                                               "g"))
+    c2, s2 = np.cos(q[1]), np.sin(q[1])
+    M = np.array([[I1 + I2 + m2 * l1**2 + 2 * m2 * l1 * r2 * c2 + gr**2 * Ir + Ir, I2 + m2 * l1 * r2 * c2 - gr * Ir],
+                  [I2 + m2 * l1 * r2 * c2 - gr * Ir, I2 + gr**2 * Ir]])
+    C = np.array([[-2 * m2 * l1 * r2 * s2 * qd[1], -m2 * l1 * r2 * s2 * qd[1]], [m2 * l1 * r2 * s2 * qd[0], 0.0]])
+    G = np.array([-m1 * g * r1 * np.sin(q[0]) - m2 * g * (l1 * np.sin(q[0]) + r2 * np.sin(q[0] + q[1])),
+                  -m2 * g * r2 * np.sin(q[0] + q[1])])
+    return M, C @ qd, G, np.linalg.solve(M, G + tau - C @ qd)
+
+
+def test_the_double_pendulum_has_the_benchmarks_equations_of_motion(rng):
+    """With the benchmark's simulation settings (motor inertia, damping and Coulomb friction zero), our arm of its
+    identified parameters has its M(q), Coriolis, gravity and accelerations to 1e-12 at random states and
+    torques, as a pendubot and as an acrobot; our angles are theirs with link 1 turned by -90 deg (their zero
+    hangs down), our inertias theirs moved from the joints to the centres of mass. The arm read from the URDF
+    has them to 1e-4 (the file's rpy of -3.1416 for pi turns link 2 by 7e-6 rad)."""
+    from dataclasses import replace
+
+    from underact_cli.core.models import Link, PlanarArm, forward_dynamics
+
+    p = dict(yaml.safe_load((DATA / "model_parameters.yml").read_text()), Ir=0.0)
+    ours = (Link(p["l1"], p["m1"], p["r1"], p["I1"] - p["m1"] * p["r1"] ** 2, True),
+            Link(p["l2"], p["m2"], p["r2"], p["I2"] - p["m2"] * p["r2"] ** 2, True))
+    chain = read_chain(DATA / "pendubot.urdf", inertia_about="joint")
+    from_urdf = tuple(replace(link, viscous=0.0, dry=0.0) for link in chain.links)
+    offsets = np.array([-np.pi / 2, 0.0])
+    for links, to_planar, tolerance in ((ours, lambda q: q + offsets, 1e-12), (from_urdf, chain.to_planar, 1e-4)):
+        for active in ((True, False), (False, True)):  # pendubot and acrobot
+            arm = PlanarArm(tuple(replace(link, active=a) for link, a in zip(links, active)), gravity=p["g"])
+            for _ in range(10):
+                q_theirs, qd, tau = rng.uniform(-np.pi, np.pi, 2), rng.normal(0.0, 3.0, 2), rng.normal(0.0, 3.0, 2)
+                tau[[not a for a in active]] = 0.0
+                M, coriolis, G, qdd = _benchmark_model(p, q_theirs, qd, tau)
+                q = to_planar(q_theirs)
+                np.testing.assert_allclose(arm.mass_matrix(q), M, rtol=tolerance, atol=1e-14)
+                np.testing.assert_allclose(arm.coriolis(q, qd), coriolis, rtol=tolerance, atol=tolerance)
+                np.testing.assert_allclose(arm.gravity_torque(q), -G, rtol=tolerance, atol=tolerance)
+                np.testing.assert_allclose(forward_dynamics(arm, q, qd, tau[list(active)]), qdd, rtol=tolerance,
+                                           atol=tolerance)
