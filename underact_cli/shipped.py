@@ -14,6 +14,7 @@ from pathlib import Path
 import yaml
 
 from .errors import ConfigError, OutputError
+from .storage.atomic import atomic_path
 
 #: Where the shipped configs are.
 SHIPPED = (Path(__file__).resolve().parent / "configs").resolve()
@@ -85,6 +86,6 @@ def copy_shipped(name: str, folder: Path, overwrite: bool = False) -> list[Path]
     if existing and not overwrite:
         raise OutputError(f"{existing[0]}: exists; pass --overwrite to replace it")
     for s, t in zip(sources, targets):
-        t.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(s, t)
+        with atomic_path(t, replace=overwrite) as tmp:  # whole or not at all, and never over a file that appeared
+            shutil.copyfile(s, tmp)
     return targets
