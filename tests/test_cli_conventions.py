@@ -104,11 +104,11 @@ def test_controller_names_are_taken_in_any_case_and_a_near_miss_is_named():
     assert config.simulation.controllers == ["ff", "el", "no"]
     line = one_line(invoke("simulate", str(CONFIGS / "paper_vi_b_2link.yaml"), "--controllers", "EL,NOO"))
     assert line == ("error: --controllers: unknown controller 'noo' (did you mean 'no'?); expected a "
-                    "comma-separated list of ff, el, el_initial, no, nmpc")
+                    "comma-separated list of ff, el, el_initial, no, nmpc, lqr")
     line = one_line(invoke("validate", str(CONFIGS / "paper_vi_b_2link.yaml"), "--set",
                            "simulation.controllers=[el, nmcp]"))
-    assert line.endswith("simulation.controllers.1: Input should be 'ff', 'el', 'el_initial', 'no' or 'nmpc' "
-                         "(got 'nmcp') (did you mean 'nmpc'?)")
+    assert line.endswith("simulation.controllers.1: Input should be 'ff', 'el', 'el_initial', 'no', 'nmpc' or "
+                         "'lqr' (got 'nmcp') (did you mean 'nmpc'?)")
 
 
 def test_a_mistyped_key_names_the_key_meant_among_its_siblings():

@@ -15,7 +15,8 @@ VI_B = CONFIGS / "paper_vi_b_2link.yaml"
 
 
 def test_every_registered_controller_is_selectable_built_and_drawn():
-    config, plan = paper_plan("paper_vi_b_2link.yaml")
+    """On the cart-pole, whose goal (at rest, the pole hanging) every controller can hold, LQR too."""
+    config, plan = paper_plan("cart_pole_transfer.yaml")
     selected = ua.load_config(VI_B, [f"simulation.controllers=[{','.join(CONTROLLER_NAMES)}]"])
     assert selected.simulation.controllers == list(CONTROLLER_NAMES)
     styles = set()

@@ -62,6 +62,14 @@ class NMPCSettings(Strict):
     terminal: PositiveFloat = Field(100.0, description="factor on the state weights at the horizon's end")
 
 
+class LQRSettings(Strict):
+    """``controllers.lqr``: the discrete LQR about the goal, on the model's exact A, B at T_S."""
+
+    q_position: PositiveFloat = Field(100.0, description="weight per position deviation in Q [1/rad^2]")
+    q_velocity: PositiveFloat = Field(1.0, description="weight per velocity deviation in Q [s^2/rad^2]")
+    r: PositiveFloat = Field(1.0, description="weight per input deviation in R [1/(N m)^2; (s^2/rad)^2]")
+
+
 #: Okabe and Ito's colours, told apart by readers with any common colour-vision deficiency.
 OKABE_ITO = {"orange": "#E69F00", "sky blue": "#56B4E9", "bluish green": "#009E73", "yellow": "#F0E442",
              "blue": "#0072B2", "vermillion": "#D55E00", "reddish purple": "#CC79A7", "black": "#000000"}
@@ -170,6 +178,16 @@ def _no(plan: MotionPlan, model: DiscreteModel, s: NOSettings) -> Controller:
                               guarded_start=s.start == "guarded")
 
 
+def _lqr(plan: MotionPlan, model: DiscreteModel, s: LQRSettings) -> Controller:
+    from .core.lqr import LQR
+    from .errors import ConfigError
+
+    try:
+        return LQR(plan, model, s.q_position, s.q_velocity, s.r)
+    except ValueError as exc:
+        raise ConfigError(f"simulation.controllers: lqr: {exc}") from None
+
+
 def _nmpc(plan: MotionPlan, model: DiscreteModel, s: NMPCSettings) -> Controller:
     from .peers.nmpc import TrackingNMPC
 
@@ -207,6 +225,8 @@ CONTROLLERS: dict[str, ControllerEntry] = {e.name: e for e in (
                         StatisticsPanel("solver status (0 solved, 1 at the iteration cap, 2 failed)", "status",
                                         (("status", "status", False),), step=True),
                         COMPUTE_TIME_PANEL), columns=ONLINE_COLUMNS),
+    ControllerEntry("lqr", "discrete LQR about the goal (exact A, B at T_S), the classical baseline", _lqr,
+                    Style((0, (3, 1, 1, 1, 1, 1)), "x", OKABE_ITO["sky blue"]), LQRSettings),
 )}
 
 #: The controllers' names, in the paper's order.

@@ -1,0 +1,77 @@
+"""The discrete LQR about the goal: its gain against the Riccati recursion, the equilibrium it holds, and the
+balance of the double-pendulum benchmark's pendubot upright, where the paper's controllers let it fall."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from underact_cli.core.discretization import DiscreteModel
+from underact_cli.core.lqr import equilibrium_input, lqr_gain
+from underact_cli.core.models import Link, PlanarArm
+
+#: The benchmark's double pendulum (design C.1, model 1.0), friction off, as a pendubot.
+PENDUBOT = PlanarArm((Link(0.2, 0.5234602302310271, 0.2, 0.010948790382272026, True),
+                      Link(0.3, 0.6255677234174437, 0.25569305436052964, 0.009970894693799519, False)),
+                     gravity=9.81)
+UPRIGHT = np.array([np.pi / 2, 0.0])
+
+
+def test_the_upright_pendubot_is_held_by_the_shoulders_share_of_gravity():
+    model = DiscreteModel(PENDUBOT, 0.01, 5)
+    u = equilibrium_input(model, UPRIGHT)
+    x = np.r_[UPRIGHT, 0.0, 0.0]
+    np.testing.assert_allclose(model.step(x, u), x, atol=1e-14)  # it stays: an equilibrium of the map
+    assert np.abs(model.step(x, u + 0.01) - x).max() > 1e-6  # and not for any input
+
+
+def test_a_goal_where_gravity_turns_the_passive_joint_is_refused():
+    with pytest.raises(ValueError, match="the goal is no equilibrium: gravity turns the passive joint"):
+        equilibrium_input(DiscreteModel(PENDUBOT, 0.01, 5), np.array([np.pi / 2, 0.5]))
+
+
+def test_the_gain_is_the_limit_of_the_riccati_recursion_and_stabilises():
+    """scipy's DARE against the backward recursion P <- Q + A^T P A - A^T P B (R + B^T P B)^-1 B^T P A, run to
+    its fixed point; the closed loop A - B K has every eigenvalue inside the unit circle (the upright arm's
+    open loop has one outside)."""
+    model = DiscreteModel(PENDUBOT, 0.01, 5)
+    u = equilibrium_input(model, UPRIGHT)
+    step = model.rollout(np.r_[UPRIGHT, 0.0, 0.0], u[None, :])
+    A, B = step.A, step.S
+    Q, R = np.diag([100.0, 100.0, 1.0, 1.0]), np.eye(1)
+    K = lqr_gain(A, B, Q, R)
+    P = Q.copy()
+    for _ in range(20000):
+        P = Q + A.T @ P @ A - A.T @ P @ B @ np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A)
+    np.testing.assert_allclose(K, np.linalg.solve(R + B.T @ P @ B, B.T @ P @ A), rtol=1e-8)
+    assert np.abs(np.linalg.eigvals(A)).max() > 1.0 > np.abs(np.linalg.eigvals(A - B @ K)).max()
+
+
+def test_lqr_balances_the_upright_pendubot_where_the_papers_controllers_let_it_fall(tmp_path):
+    from underact_cli.config import load_config
+    from underact_cli.experiment import plan, run_experiment
+
+    links = "".join(f"\n  - {{joint: {j}, length: {k.length!r}, mass: {k.mass!r}, com: {k.com!r}, "
+                    f"inertia: {k.inertia!r}}}" for j, k in zip(("active", "passive"), PENDUBOT.links))
+    config = tmp_path / "balance.yaml"
+    config.write_text(f"name: balance\nrobot:\n  kind: planar_arm\n  gravity: 9.81\n  input_limit: 6.0\n"
+                      f"  links:{links}\nmotion: {{start: [90, 0], goal: [90, 0]}}\n"
+                      "timing: {T: 0.2, m: 10, a: 2, m_S: 10, substeps: 5}\n"
+                      "controllers: {el: {mu: 1.0e-3}, no: {mu: 0.01}}\n"
+                      "simulation: {controllers: [ff, lqr]}\n"
+                      "perturbations: {initial_error: [0, 3], plant: {substeps: 5}}\n")
+    cfg = load_config(config)
+    runs = run_experiment(cfg, plan(cfg)).runs
+    assert runs["ff"].diverged
+    assert not runs["lqr"].diverged and np.abs(np.degrees(runs["lqr"].final_error)).max() < 0.01
+
+
+def test_lqr_on_a_horizontal_arm_is_one_line(tmp_path):
+    """In the horizontal plane a passive joint at rest is not controllable to first order: no gain exists."""
+    from .conftest import CONFIGS, run_cli
+
+    proc = run_cli("simulate", str(CONFIGS / "paper_vi_b_2link.yaml"), "--controllers", "lqr", "-o",
+                   str(tmp_path / "lqr.h5"))
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    (line,) = proc.stderr.strip().splitlines()[-1:]
+    assert "simulation.controllers: lqr: the linearisation at the goal is not stabilisable" in line
