@@ -14,12 +14,12 @@ from pathlib import Path
 from typing import Any, Literal
 
 import numpy as np
-from pydantic import Field, PositiveFloat, PrivateAttr, model_validator
+from pydantic import Field
 
-from .base import INPUT_LIMIT, INPUT_MODE_FIELD, TORQUE_LIMIT, InputModeName, PerActive, RobotConfigBase, RobotKind
+from .base import RobotKind
 from .chain import ChainJoint, PlanarChain, RobotFileError, planar_chain
 from .urdf import KIND as URDF
-from .urdf import DescribedArm, JointFriction
+from .urdf import DescribedArm
 
 
 def read_mjcf(path: Path, joints: list[str] | None = None, tip: str | None = None,
@@ -153,7 +153,7 @@ def _chain_bodies(path: Path, model: Any, joints: list[str] | None, tip: str | N
     return chain
 
 
-class MjcfArmConfig(DescribedArm, RobotConfigBase):
+class MjcfArmConfig(DescribedArm):
     """A planar arm read from an MJCF model (through MuJoCo)."""
 
     kind: Literal["mjcf"] = Field(description="a planar serial arm read from an MJCF model (needs MuJoCo)")
@@ -163,19 +163,6 @@ class MjcfArmConfig(DescribedArm, RobotConfigBase):
     tip: str | None = Field(None, description="the body that ends the chain")
     passive: list[str] | None = Field(None, description="the hinges without actuator (default: those no "
                                                         "<actuator> drives)")
-    friction: dict[str, JointFriction] = Field(default_factory=dict, description="per joint name, in place "
-                                                                                 "of the model's damping and "
-                                                                                 "frictionloss")
-    friction_smoothing: PositiveFloat = Field(0.05, description="dry-friction smoothing velocity [rad/s]")
-    input: InputModeName = Field("torque", description=INPUT_MODE_FIELD)
-    input_limit: PerActive | None = INPUT_LIMIT
-    torque_limit: PerActive | None = TORQUE_LIMIT
-    _chain: PlanarChain | None = PrivateAttr(None)
-
-    @model_validator(mode="after")
-    def _extract(self) -> MjcfArmConfig:
-        self._known_joints()
-        return self
 
     def _read(self) -> PlanarChain:
         return read_mjcf(Path(self.file), self.joints, self.tip, self.passive)

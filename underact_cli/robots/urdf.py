@@ -23,23 +23,41 @@ from .urdf_chain import read_chain
 
 
 class JointFriction(Strict):
-    """A joint's friction, in place of the URDF's ``<dynamics damping friction>``."""
+    """A joint's friction, in place of the file's (a URDF's ``<dynamics damping friction>``, an MJCF's
+    ``damping`` and ``frictionloss``)."""
 
     viscous: NonNegativeFloat = Field(0.0, description="[N m s/rad]")
     dry: NonNegativeFloat = Field(0.0, description="Coulomb friction [N m]")
 
 
-class DescribedArm:
-    """What the arm kinds read from a description file share (:class:`UrdfArmConfig`, and ``mjcf``'s): the chain,
+class DescribedArm(RobotConfigBase):
+    """What the arm kinds read from a description file share (:class:`UrdfArmConfig`, and ``mjcf``'s): their
+    keys (each kind words ``kind``, ``file``, ``joints``, ``tip`` and ``passive`` and adds its own), the chain,
     read once by :meth:`_read`, and the arm it builds with ``friction`` in place of the file's."""
 
-    friction: dict[str, JointFriction]
-    friction_smoothing: float
-    input: InputModeName
-    _chain: PlanarChain | None
+    kind: str  # each kind's literal, and the next four its own words, in these places
+    file: str
+    joints: list[str] | None = None
+    tip: str | None = None
+    passive: list[str] | None = None
+    friction: dict[str, JointFriction] = Field(default_factory=dict, description="per joint name, in place "
+                                                                                 "of the file's friction")
+    friction_smoothing: PositiveFloat = Field(0.05, description="dry-friction smoothing velocity [rad/s]")
+    input: InputModeName = Field("torque", description=INPUT_MODE_FIELD)
+    input_limit: PerActive | None = INPUT_LIMIT
+    torque_limit: PerActive | None = TORQUE_LIMIT
+    _chain: PlanarChain | None = PrivateAttr(None)
 
     def _read(self) -> PlanarChain:
         raise NotImplementedError
+
+    @model_validator(mode="after")
+    def _known_joints(self) -> DescribedArm:
+        names = [j.name for j in self.chain.joints]
+        unknown = [name for name in self.friction if name not in names]
+        if unknown:
+            raise ValueError(f"robot.friction: {unknown[0]!r} is not a joint of the chain ({', '.join(names)})")
+        return self
 
     @property
     def chain(self) -> PlanarChain:
@@ -57,12 +75,6 @@ class DescribedArm:
                 raise ValueError(f"robot.file: {exc}") from None
         return self._chain
 
-    def _known_joints(self) -> None:
-        names = [j.name for j in self.chain.joints]
-        unknown = [name for name in self.friction if name not in names]
-        if unknown:
-            raise ValueError(f"robot.friction: {unknown[0]!r} is not a joint of the chain ({', '.join(names)})")
-
     @property
     def n(self) -> int:
         return len(self.chain.links)
@@ -77,7 +89,7 @@ class DescribedArm:
         return PlanarArm(links, self.friction_smoothing, self.chain.gravity, self.input)
 
 
-class UrdfArmConfig(DescribedArm, RobotConfigBase):
+class UrdfArmConfig(DescribedArm):
     """A planar arm read from a URDF file."""
 
     kind: Literal["urdf"] = Field(description="a planar serial arm read from a URDF file")
@@ -92,18 +104,6 @@ class UrdfArmConfig(DescribedArm, RobotConfigBase):
                            "the link's joint)")
     world_gravity: NonNegativeFloat = Field(9.81, description="gravity along the URDF's -z [m/s^2]; the arm "
                                                               "feels its part in the plane")
-    friction: dict[str, JointFriction] = Field(default_factory=dict, description="per joint name, in place "
-                                                                                 "of the URDF's <dynamics>")
-    friction_smoothing: PositiveFloat = Field(0.05, description="dry-friction smoothing velocity [rad/s]")
-    input: InputModeName = Field("torque", description=INPUT_MODE_FIELD)
-    input_limit: PerActive | None = INPUT_LIMIT
-    torque_limit: PerActive | None = TORQUE_LIMIT
-    _chain: PlanarChain | None = PrivateAttr(None)
-
-    @model_validator(mode="after")
-    def _extract(self) -> UrdfArmConfig:
-        self._known_joints()
-        return self
 
     def _read(self) -> PlanarChain:
         return read_chain(Path(self.file), self.joints, self.tip, self.passive, self.inertia_about,
