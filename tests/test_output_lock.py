@@ -91,3 +91,19 @@ def test_a_worker_stopped_by_sigterm_names_every_point_that_may_have_stopped_it(
     assert note == "a worker process was killed by SIGTERM while running point 3 or 4"
     note = _Deaths().record(_slots((1, -1), (2, -1)), {1: -signal.SIGKILL, 2: -signal.SIGTERM}, planned=False)
     assert note == "a worker process was killed by SIGKILL while running the planning of the base motion"
+
+
+def test_an_interrupt_names_only_the_outputs_its_own_command_wrote(tmp_path):
+    """``interrupted()`` compares each output the command holds with what was at its path when it began: a file
+    it wrote is named; one an earlier command of the same process wrote is not."""
+    from underact_cli import outputs
+
+    first, second = tmp_path / "first.h5", tmp_path / "second.h5"
+    outputs.begin()
+    with outputs.writing(first):
+        first.write_bytes(b"a result")
+    assert outputs.interrupted() == f"interrupted after {first} was written"
+    outputs.begin()  # the next command
+    with outputs.writing(second):
+        pass
+    assert outputs.interrupted() == "interrupted; no result file was written"

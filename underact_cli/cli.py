@@ -18,7 +18,7 @@ from rich.text import Text
 from .command_line import built_command
 from .config import ExperimentConfig, load_config
 from .errors import UnderactError
-from .outputs import interrupted, writing
+from .outputs import begin, interrupted, writing
 from .progress import compiling_note, progress_line, sweep_status
 from .registry import CONTROLLER_NAMES, CONTROLLERS
 from .terminal import stdout_console, write_stdout
@@ -72,6 +72,7 @@ def _one_line_errors(func: Callable[..., Any]) -> Callable[..., Any]:
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        begin()
         try:
             return func(*args, **kwargs)
         except UnderactError as exc:

@@ -27,6 +27,12 @@ def _identity(path: Path) -> object:
     return st.st_ino, st.st_mtime_ns
 
 
+def begin() -> None:
+    """A command begins: the outputs held before are another command's (one process may run several: the API,
+    the tests)."""
+    _HELD.clear()
+
+
 @contextmanager
 def writing(path: Path, directory: bool = False, replace: bool = True) -> Iterator[None]:
     """Check the output ``path`` can be written and hold it (refused at once where another command writes
