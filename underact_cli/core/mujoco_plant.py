@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 
 from .errors import RolloutError
 from .models import PlanarArm
+from .models.base import commanded_accelerations
 
 Array = NDArray[np.float64]
 
@@ -129,7 +130,7 @@ class MujocoArm:
     def __init__(self, arm: PlanarArm, h: float, pushed: bool = False, own: FileModel | None = None) -> None:
         mujoco = load_mujoco()
         self._mujoco = mujoco
-        self.arm, self.h, self.pushed = arm, h, pushed
+        self.arm, self.pushed = arm, pushed
         if own is None:
             self.model = mujoco.MjModel.from_xml_string(arm_mjcf(arm, h))
             self._qpos, self._dof = np.arange(arm.n), np.arange(arm.n)
@@ -143,7 +144,6 @@ class MujocoArm:
         self.n, self._n_active = arm.n, arm.n_u
         self.n_u = arm.n_u + (arm.n if pushed else 0)  # columns of an input row
         self._active = arm.active
-        self._passive = np.setdiff1d(np.arange(arm.n), arm.active)
         self._command = np.zeros(arm.n_u)
         self._push = np.zeros(arm.n)
 
@@ -214,13 +214,10 @@ class MujocoArm:
     def _servo(self, model: Any, data: Any) -> None:
         """MuJoCo's control callback at each RK4 stage: the active joints' torques that give them the commanded
         accelerations (inverse dynamics, the passive rows solved for theirs, the pushes on them included)."""
-        a, p, u = self._active, self._passive, self._command
+        a = self._active
         M, h = self._terms(model, data)
         h = h - self._push
-        qdd = np.empty(self.n)
-        qdd[a] = u
-        if p.size:
-            qdd[p] = np.linalg.solve(M[np.ix_(p, p)], -h[p] - M[np.ix_(p, a)] @ u)
+        qdd = commanded_accelerations(M, h, a, self._command)
         self._apply(M[a] @ qdd + h[a])
 
     def dynamics(self, x: Array, tau: Array) -> tuple[Array, Array, Array]:

@@ -49,7 +49,7 @@ def read_mjcf(path: Path, joints: list[str] | None = None, tip: str | None = Non
         raise RobotFileError(f"{path}: MuJoCo cannot load it ({' '.join(str(exc).split())})") from None
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
-    chain = _chain_bodies(path, model, joints, tip)
+    chain = _chain_bodies(path, mujoco, model, joints, tip)
     driven = {int(j) for j, kind in zip(model.actuator_trnid[:, 0], model.actuator_trntype)
               if kind == mujoco.mjtTrn.mjTRN_JOINT}
     names = [_name(mujoco, model, "joint", int(model.body_jntadr[b])) for b in chain]
@@ -93,10 +93,8 @@ def _name(mujoco: Any, model: Any, kind: str, index: int) -> str:
     return mujoco.mj_id2name(model, getattr(mujoco.mjtObj, f"mjOBJ_{kind.upper()}"), index) or f"{kind} {index}"
 
 
-def _chain_bodies(path: Path, model: Any, joints: list[str] | None, tip: str | None) -> list[int]:
+def _chain_bodies(path: Path, mujoco: Any, model: Any, joints: list[str] | None, tip: str | None) -> list[int]:
     """The moving bodies of the chain from the base, each with one hinge, each moved by the one before."""
-    import mujoco
-
     for b in range(1, model.nbody):
         first = int(model.body_jntadr[b])
         kinds = [int(model.jnt_type[j]) for j in range(first, first + int(model.body_jntnum[b]))]

@@ -275,9 +275,27 @@ def forward_dynamics(robot: RigidBodyModel, q: Array, qd: Array, u: Array) -> Ar
         tau = np.zeros(robot.n)
         tau[act] = u
         return np.linalg.solve(M, tau - h)
-    pas = np.setdiff1d(np.arange(robot.n), act)
-    qdd = np.zeros(robot.n)
-    qdd[act] = u
-    if pas.size:
-        qdd[pas] = np.linalg.solve(M[np.ix_(pas, pas)], -h[pas] - M[np.ix_(pas, act)] @ u)
+    return commanded_accelerations(M, h, act, u)
+
+
+def commanded_accelerations(M: Array, h: Array, active: NDArray[np.int64], u: Array) -> Array:
+    """The accelerations under acceleration input: ``u`` on the active joints, the passive rows
+    ``M_pp q''_p = -h_p - M_pa u`` solved for the others, (n,).
+
+    Parameters
+    ----------
+    M : ndarray, shape (n, n)
+        The mass matrix.
+    h : ndarray, shape (n,)
+        The bias forces less any external ones on the joints.
+    active : ndarray of int
+        The active joints.
+    u : ndarray, shape (n_u,)
+        Their accelerations.
+    """
+    passive = np.setdiff1d(np.arange(len(h)), active)
+    qdd = np.zeros(len(h))
+    qdd[active] = u
+    if passive.size:
+        qdd[passive] = np.linalg.solve(M[np.ix_(passive, passive)], -h[passive] - M[np.ix_(passive, active)] @ u)
     return qdd
