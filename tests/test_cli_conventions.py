@@ -104,11 +104,12 @@ def test_controller_names_are_taken_in_any_case_and_a_near_miss_is_named():
     assert config.simulation.controllers == ["ff", "el", "no"]
     line = one_line(invoke("simulate", str(CONFIGS / "paper_vi_b_2link.yaml"), "--controllers", "EL,NOO"))
     assert line == ("error: --controllers: unknown controller 'noo' (did you mean 'no'?); expected a "
-                    "comma-separated list of ff, el, el_initial, no, nmpc, lqr")
+                    "comma-separated list of ff, el, el_initial, no, nmpc, lqr (each may be followed by a holder: "
+                    "no+lqr)")
     line = one_line(invoke("validate", str(CONFIGS / "paper_vi_b_2link.yaml"), "--set",
                            "simulation.controllers=[el, nmcp]"))
     assert line.endswith("simulation.controllers.1: Input should be 'ff', 'el', 'el_initial', 'no', 'nmpc' or "
-                         "'lqr' (got 'nmcp') (did you mean 'nmpc'?)")
+                         "'lqr', or one of them then a holder: 'no+lqr' (did you mean 'nmpc'?) (got 'nmcp')")
 
 
 def test_a_mistyped_key_names_the_key_meant_among_its_siblings():

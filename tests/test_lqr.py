@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from underact_cli.core.discretization import DiscreteModel
-from underact_cli.core.lqr import equilibrium_input, lqr_gain
+from underact_cli.core.lqr import lqr_gain
 from underact_cli.core.models import Link, PlanarArm
+from underact_cli.core.motion_plan import equilibrium_input
 
 #: The benchmark's double pendulum (design C.1, model 1.0), friction off, as a pendubot.
 PENDUBOT = PlanarArm((Link(0.2, 0.5234602302310271, 0.2, 0.010948790382272026, True),
@@ -19,7 +20,7 @@ UPRIGHT = np.array([np.pi / 2, 0.0])
 
 def test_the_upright_pendubot_is_held_by_the_shoulders_share_of_gravity():
     model = DiscreteModel(PENDUBOT, 0.01, 5)
-    u = equilibrium_input(model, UPRIGHT)
+    u = equilibrium_input(model.robot, UPRIGHT)
     x = np.r_[UPRIGHT, 0.0, 0.0]
     np.testing.assert_allclose(model.step(x, u), x, atol=1e-14)  # it stays: an equilibrium of the map
     assert np.abs(model.step(x, u + 0.01) - x).max() > 1e-6  # and not for any input
@@ -27,7 +28,7 @@ def test_the_upright_pendubot_is_held_by_the_shoulders_share_of_gravity():
 
 def test_a_goal_where_gravity_turns_the_passive_joint_is_refused():
     with pytest.raises(ValueError, match="the goal is no equilibrium: gravity turns the passive joint"):
-        equilibrium_input(DiscreteModel(PENDUBOT, 0.01, 5), np.array([np.pi / 2, 0.5]))
+        equilibrium_input(PENDUBOT, np.array([np.pi / 2, 0.5]))
 
 
 def test_the_gain_is_the_limit_of_the_riccati_recursion_and_stabilises():
@@ -35,7 +36,7 @@ def test_the_gain_is_the_limit_of_the_riccati_recursion_and_stabilises():
     its fixed point; the closed loop A - B K has every eigenvalue inside the unit circle (the upright arm's
     open loop has one outside)."""
     model = DiscreteModel(PENDUBOT, 0.01, 5)
-    u = equilibrium_input(model, UPRIGHT)
+    u = equilibrium_input(model.robot, UPRIGHT)
     step = model.rollout(np.r_[UPRIGHT, 0.0, 0.0], u[None, :])
     A, B = step.A, step.S
     Q, R = np.diag([100.0, 100.0, 1.0, 1.0]), np.eye(1)

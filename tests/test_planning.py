@@ -283,24 +283,27 @@ def test_default_planning_finds_the_best_solution_of_the_exhaustive_search(name)
 
 
 def test_the_wide_search_runs_only_where_no_first_attempt_converged_and_the_budget_stops_the_rounds():
-    """VI-B with 3 iterations per first attempt converges nowhere; the wide search's long attempts then
-    find a plan, and the search that follows keeps their length. Without wide rounds, or with no time left
-    after the first attempts, the plan fails after the first attempts alone."""
+    """VI-B with 3 iterations per first attempt converges nowhere, nor do the multiple-shooting attempts with as
+    few; the wide search's long attempts then find a plan, and the search that follows keeps their length.
+    Without wide rounds the plan fails after the multiple-shooting attempts, with no time left after the first
+    attempts it fails after those alone."""
     config = ua.load_config(CONFIGS / "paper_vi_b_2link.yaml")
     robot, timing = config.build_robot(), config.build_timing()
     settings = PlanningSettings(max_iterations=3, random_starts=2, continuation_stages=2, wide_iterations=200,
                                 search_rounds=1, round_starts=4)
     first = 1 + settings.random_starts + 1 + 1  # zero, random starts, goal and friction continuation
     plan = plan_feedforward(robot, timing, config.q_start, config.q_goal, settings)
+    shooting = first + settings.round_starts
     strategies = [a.strategy for a in plan.attempts]
-    assert not any(a.converged for a in plan.attempts[:first])
-    assert strategies[first].startswith("wide search round 1")
+    assert not any(a.converged for a in plan.attempts[:shooting])
+    assert all(s.startswith("multiple shooting in 2 segments") for s in strategies[first:shooting])
+    assert strategies[shooting].startswith("wide search round 1")
     assert plan.residual < settings.tolerance and plan.stationarity <= 1e-8
-    assert max(a.iterations for a in plan.attempts[first:]) > settings.max_iterations  # the long attempts
-    for cut in ({"wide_rounds": 0}, {"time_budget": 1e-9}):
+    assert max(a.iterations for a in plan.attempts[shooting:]) > settings.max_iterations  # the long attempts
+    for cut, attempts in (({"wide_rounds": 0}, shooting), ({"time_budget": 1e-9}, first)):
         with pytest.raises(PlanningError) as exc:
             plan_feedforward(robot, timing, config.q_start, config.q_goal, replace(settings, **cut))
-        assert f"after {first} attempts" in str(exc.value)
+        assert f"after {attempts} attempts" in str(exc.value)
 
 
 @pytest.mark.slow
@@ -315,7 +318,8 @@ def test_progress_reports_each_stage_and_run_as_the_attempts_list_them():
     plan = plan_feedforward(config.build_robot(), config.build_timing(), config.q_start, config.q_goal, settings,
                             progress=reports.append)
     stages = list(dict.fromkeys(r.stage for r in reports))
-    assert stages == ["first attempts", "dry-friction continuation", "wide search round 1", "search round 1"]
+    assert stages == ["first attempts", "dry-friction continuation", "multiple shooting", "wide search round 1",
+                      "search round 1"]
     runs = []
     for stage in stages:
         done = [r.done for r in reports if r.stage == stage]

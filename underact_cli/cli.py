@@ -19,11 +19,10 @@ from .command_line import built_command
 from .config import ExperimentConfig, load_config
 from .errors import UnderactError
 from .outputs import begin, interrupted, writing
-from .progress import compiling_note, progress_line, sweep_status
-from .registry import CONTROLLER_NAMES, CONTROLLERS
+from .progress import SweepBar, compiling_note, progress_line
+from .registry import CONTROLLER_NAMES, CONTROLLERS, HOLDERS, check_names_option
 from .terminal import stdout_console, write_stdout
 from .workers import interrupt, reraise_lost_interrupts
-from .yaml_input import did_you_mean
 
 app = typer.Typer(add_completion=True, no_args_is_help=True, pretty_exceptions_enable=False,
                   context_settings={"help_option_names": ["-h", "--help"]},
@@ -150,7 +149,8 @@ def plan(config: ConfigArgument, output: _out_option("results/NAME_plan.h5") = N
 
 ControllersOption = Annotated[str | None, typer.Option(
     "--controllers", metavar="NAMES",
-    help=f"Comma-separated controllers to run: {', '.join(CONTROLLER_NAMES)} (default: the config's).")]
+    help=f"Comma-separated controllers to run: {', '.join(CONTROLLER_NAMES)}, or one then a holder "
+         f"({', '.join(HOLDERS)}) after the motion: no+lqr (default: the config's).")]
 PlanOption = Annotated[Path | None, typer.Option(
     "--plan", metavar="PATH", help="Reuse the feedforward of this plan or simulation file instead of planning.")]
 
@@ -169,12 +169,10 @@ def simulate(config: ConfigArgument, controllers: ControllersOption = None,
 
     overrides = list(set_ or [])
     if controllers is not None:
-        names = [name.strip().lower() for name in controllers.split(",")]
-        unknown = [name for name in names if name not in CONTROLLER_NAMES]
-        if unknown or not controllers.strip():
-            hint = did_you_mean(unknown[0], CONTROLLER_NAMES) if unknown else ""
-            raise UnderactError(f"--controllers: unknown controller {unknown[0] if unknown else controllers!r}"
-                                f"{hint}; expected a comma-separated list of {', '.join(CONTROLLER_NAMES)}")
+        try:
+            names = check_names_option(controllers)
+        except ValueError as exc:
+            raise UnderactError(f"--controllers: {exc}") from None
         overrides.append(f"simulation.controllers=[{', '.join(names)}]")
     cfg = load_config(config, overrides)
     out = output or _default_output(cfg, "simulation")
@@ -359,15 +357,6 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
 
     Example: underact sweep configs/sweeps/roc_vi_b.yaml -j 2
     """
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-        TimeRemainingColumn,
-    )
-
     from .sweep import load_sweep, run_sweep
 
     if executor not in ("local", "dask"):
@@ -386,34 +375,12 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
         console.print(dry_run_points(sw, out))
         return
     n_workers = _workers(workers)
-    columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-               TextColumn("[red]{task.fields[failures]} failed[/]"), TimeElapsedColumn(), TextColumn("eta"),
-               TimeRemainingColumn())
-    # the bar appears with the first progress report, after the checks of the output and journal
-    bar = Progress(*columns, console=err_console, transient=False)
     plural = "s" * (n_workers != 1)
-    description = f"{escape(sw.config.name)} ({executor}, {n_workers} worker{plural})"
-    task = bar.add_task(description, total=len(sw.points), failures=0)
-    note = compiling_note(sw.base)
-
-    def update(p: Any) -> None:
-        if not bar.live.is_started:
-            bar.start()
-        bar.update(task, description=sweep_status(description, p, note))
-        if p.record is None and p.resumed:
-            bar.console.print(f"resuming: {p.resumed} of {p.total} points were done; running the other "
-                              f"{p.total - p.resumed}", highlight=False)
-        if p.note:
-            bar.console.print(f"note: {escape(p.note)}", highlight=False, soft_wrap=True)
-        bar.update(task, completed=p.done, failures=p.failures)
-
-    with writing(out):
-        try:
-            records = run_sweep(sw, out, n_workers, executor, scheduler, resume, keep_signals, checkpoint,
-                                on_progress=update, overwrite=overwrite, connect_timeout=connect_timeout)
-        finally:
-            if bar.live.is_started:
-                bar.stop()
+    bar = SweepBar(f"{escape(sw.config.name)} ({executor}, {n_workers} worker{plural})", len(sw.points),
+                   compiling_note(sw.base), err_console)
+    with writing(out), bar:
+        records = run_sweep(sw, out, n_workers, executor, scheduler, resume, keep_signals, checkpoint,
+                            on_progress=bar.update, overwrite=overwrite, connect_timeout=connect_timeout)
         failed = sum(not r.ok for r in records.values())
         from .report import render_sweep, sweep_summary
         from .storage import read_sweep
@@ -421,6 +388,40 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
         summary = sweep_summary(read_sweep(out))
     console.print(f"{len(records)} points, {failed} failed; written {escape(str(out))}", highlight=False)
     console.print(render_sweep(summary, "table"))
+
+
+@app.command()
+@_one_line_errors
+def score(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=False,
+                                               help="A simulation file (HDF5), or a trajectory CSV of the "
+                                                    "double-pendulum leaderboard's layout.")],
+          controller: Annotated[str | None, typer.Option("--controller", metavar="NAME", show_default=False,
+                                                         help="The run to score (default: every run).")] = None,
+          robot: Annotated[Path | None, typer.Option("--robot", metavar="CONFIG", show_default=False,
+                                                     help="For a CSV: the config of its two-link arm.",
+                                                     callback=lambda p: p and _shipped_or_file(p))] = None,
+          weights: Annotated[str | None, typer.Option("--weights", metavar="KEY=VALUE,...", show_default=False,
+                                                      help="Weights over the simulation leaderboard v2's.")] = None,
+          normalize: Annotated[str | None, typer.Option("--normalize", metavar="KEY=VALUE,...",
+                                                        show_default=False, help="Normalisations over v2's.")]
+          = None, format_: Annotated[str, typer.Option("--format", "-f", metavar="table|json|csv")] = "table",
+          csv_out: Annotated[Path | None, typer.Option("--csv", metavar="OUT", show_default=False,
+                                                       help="Write the run as a leaderboard trajectory CSV.")]
+          = None) -> None:
+    """Score runs by the double-pendulum benchmark's leaderboard rules: success, swing-up time, energy,
+    torques, smoothness, velocity cost, RealAI scores v1 and v2.
+
+    Example: underact score results/pendubot_swingup_simulation.h5 --controller no --csv no.csv
+    """
+    from .scoring import score_file
+
+    rendered = score_file(file, controller, robot, weights, normalize, format_, csv_out)
+    if isinstance(rendered, str):
+        write_stdout(rendered)
+    else:
+        console.print(rendered)
+    if csv_out is not None:
+        err_console.print(f"written {escape(str(csv_out))}", highlight=False)
 
 
 @app.command()

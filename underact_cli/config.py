@@ -51,6 +51,8 @@ class MotionConfig(Strict):
 
     start: list[float] = Field(description="rest position per joint [deg; m for a cart]")
     goal: list[float] = Field(description="rest position to reach at m T [deg; m for a cart]")
+    hold: float = Field(0.0, ge=0, description="time the controllers keep the goal after the motion [s], whole "
+                                               "periods timing.T; the run lasts m T + hold")
 
 
 class TimingConfig(Strict):
@@ -317,6 +319,14 @@ class ExperimentConfig(Strict):
                              f"substeps), make one minimum-norm iteration of planning {steps:,} steps, more than "
                              f"the {MAX_ITERATION_STEPS:,} planning takes on (its time grows with m^3; "
                              f"see docs/planning.md)")
+        periods = self.motion.hold / self.timing.T
+        if abs(periods - round(periods)) > 1e-9 * max(1.0, periods):
+            raise ValueError(f"motion.hold: {self.motion.hold:g} s is not a whole number of periods timing.T = "
+                             f"{self.timing.T:g} s")
+        held = [name for name in self.simulation.controllers if "+" in name]
+        if held and not self.hold_periods:
+            raise ValueError(f"simulation.controllers: {held[0]}: {held[0].split('+')[1]} holds the goal after the "
+                             "motion, and motion.hold is 0 s")
         G = self.controllers.el.G
         if isinstance(G, list) and len(G) != 2 * n:
             raise ValueError(f"controllers.el.G: has {len(G)} values, the state has {2 * n}")
@@ -358,7 +368,7 @@ class ExperimentConfig(Strict):
 
     def _lab(self) -> None:
         """Encoders, velocity estimate, delays and torque noise that the run can have."""
-        p, timing = self.perturbations, self.build_timing()
+        p, timing = self.perturbations, self.run_timing()
         per = {"perturbations.encoder.counts_per_rev": (p.encoder.counts_per_rev, self.robot.n, "joints"),
                "perturbations.torque_noise": (p.torque_noise, self.robot.n_active, "active joints")}
         for key, (value, count, what) in per.items():
@@ -375,17 +385,17 @@ class ExperimentConfig(Strict):
         most = max(pushes.count) if isinstance(pushes.count, list) else pushes.count
         if most and most * pushes.width[1] + (most - 1) * pushes.spacing >= timing.duration:
             raise ValueError(f"perturbations.pushes.count: {most} pushes of up to {pushes.width[1]:g} s, "
-                             f"{pushes.spacing:g} s apart, do not fit into the motion (m T = {timing.duration:g} s)")
+                             f"{pushes.spacing:g} s apart, do not fit into {self.run_span()}")
         if pushes.width[1] >= timing.duration:
-            raise ValueError(f"perturbations.pushes.width: {pushes.width[1]:g} s is not shorter than the motion "
-                             f"(m T = {timing.duration:g} s)")
+            raise ValueError(f"perturbations.pushes.width: {pushes.width[1]:g} s is not shorter than "
+                             f"{self.run_span()}")
         for i, pulse in enumerate(pushes.pulses):
             if pulse.joint > self.robot.n:
                 raise ValueError(f"perturbations.pushes.pulses.{i}.joint: {pulse.joint}, the robot has "
                                  f"{self.robot.n} joints")
             if pulse.start + pulse.width > timing.duration:
                 raise ValueError(f"perturbations.pushes.pulses.{i}: ends at {pulse.start + pulse.width:g} s, after "
-                                 f"the motion (m T = {timing.duration:g} s)")
+                                 f"{self.run_span()}")
         nyquist = 1.0 / (2.0 * timing.T_S)
         if p.velocity.estimate == "filtered" and p.velocity.cutoff is None:
             raise ValueError("perturbations.velocity.cutoff: needed with estimate: filtered")
@@ -431,6 +441,21 @@ class ExperimentConfig(Strict):
         """The motion's time grid (``T``, ``m``, ``a``, ``m_S``, substeps)."""
         t = self.timing
         return Timing(t.T, t.m, t.a, t.m_S, t.substeps)
+
+    @property
+    def hold_periods(self) -> int:
+        """The periods ``T`` of ``motion.hold``."""
+        return round(self.motion.hold / self.timing.T)
+
+    def run_timing(self) -> Timing:
+        """The run's time grid: the motion's and the hold's periods (:meth:`Timing.with_hold`)."""
+        return self.build_timing().with_hold(self.hold_periods)
+
+    def run_span(self) -> str:
+        """The run's length in words, for messages: ``the motion (m T = 3 s)`` or with a hold ``the run (m T +
+        hold = 10 s)``."""
+        what = "the motion (m T" if not self.hold_periods else "the run (m T + hold"
+        return f"{what} = {self.run_timing().duration:g} s)"
 
     def to_si(self, values: list[float] | float) -> np.ndarray:
         """Per-joint values from config units to SI.

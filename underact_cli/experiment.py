@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .config import ExperimentConfig
-from .core.controllers import Controller
+from .core.controllers import Controller, Sequenced
 from .core.discretization import DiscreteModel
 from .core.lab import DelayCompensated, Pulse, pulse_forces, random_pulses
 from .core.limits import InputLimits
@@ -27,7 +27,7 @@ from .core.plant import Actuation, Plant, Sensing, make_noise, perturbed_robot
 from .core.simulation import RunResult, simulate
 from .errors import ConfigError, PlanningError, UnderactError
 from .plan_cache import cached_feedforward
-from .registry import CONTROLLERS
+from .registry import CONTROLLERS, parts
 
 Array = NDArray[np.float64]
 
@@ -78,7 +78,10 @@ def plan(config: ExperimentConfig, feedforward: FeedforwardPlan | None = None,
                                 f"{timing.T:g} s and m T = {timing.duration:g} s: timing.T or the robot's "
                                 f"parameters are beyond the numbers the planner can scale") from None
     el = config.controllers.el
-    return MotionPlan.from_feedforward(robot, timing, feedforward, el.mu, el.G)
+    try:
+        return MotionPlan.from_feedforward(robot, timing, feedforward, el.mu, el.G, config.hold_periods)
+    except ValueError as exc:  # a hold at a goal that is no equilibrium
+        raise ConfigError(f"motion.hold: {exc}") from None
 
 
 def _planner(config: ExperimentConfig) -> Callable[..., FeedforwardPlan]:
@@ -120,7 +123,10 @@ def motion_key(config: ExperimentConfig | dict[str, Any]) -> str:
         Equal for two configs exactly when they have the same feedforward.
     """
     data = config.model_dump(mode="json") if isinstance(config, ExperimentConfig) else config
-    return json.dumps({s: data.get(s) for s in PLAN_SECTIONS}, sort_keys=True)
+    sections = {s: data.get(s) for s in PLAN_SECTIONS}
+    if isinstance(sections["motion"], dict):  # the hold after the motion is no part of its feedforward
+        sections["motion"] = {k: v for k, v in sections["motion"].items() if k != "hold"}
+    return json.dumps(sections, sort_keys=True)
 
 
 def check_same_motion(config: ExperimentConfig, stored: ExperimentConfig, source: str) -> None:
@@ -175,7 +181,7 @@ def build_plant(config: ExperimentConfig) -> Plant:
     """
     p = config.perturbations
     robot = perturbed_robot(config.build_robot(), p.plant.scale.model_dump(), p.plant.offset.model_dump())
-    timing = config.build_timing()
+    timing = config.run_timing()
     std = np.concatenate([config.to_si(p.noise.position), config.to_si(p.noise.velocity)])
     limits = config.build_limits() if p.input_limit is None else InputLimits(np.full(robot.n_u, p.input_limit))
     own = _own_model(config) if p.plant.model == "file" else None
@@ -224,7 +230,7 @@ def build_sensing(config: ExperimentConfig) -> Sensing:
 def build_actuation(config: ExperimentConfig) -> Actuation:
     """The input delay, motor lag and gain and the torque noise of ``perturbations`` (:class:`Actuation`); the
     noise drawn from its own stream of ``perturbations.seed``."""
-    p, timing, n_u = config.perturbations, config.build_timing(), config.robot.n_active
+    p, timing, n_u = config.perturbations, config.run_timing(), config.robot.n_active
     sigma = np.broadcast_to(np.asarray(p.torque_noise, dtype=float), (n_u,))
     noise = None
     if np.any(sigma > 0):
@@ -234,7 +240,7 @@ def build_actuation(config: ExperimentConfig) -> Actuation:
 
 def _pushes(config: ExperimentConfig) -> Array | None:
     """The pushes' forces on the plant's grid (:func:`~underact_cli.core.lab.pulse_forces`); None without any."""
-    p, timing, n = config.perturbations.pushes, config.build_timing(), config.robot.n
+    p, timing, n = config.perturbations.pushes, config.run_timing(), config.robot.n
     counts = list(np.broadcast_to(np.asarray(p.count), (n,)))
     pulses = [Pulse(q.joint - 1, q.start, q.width, q.amplitude) for q in p.pulses]
     if any(counts):
@@ -280,7 +286,8 @@ def make_controller(name: str, config: ExperimentConfig, motion_plan: MotionPlan
     Parameters
     ----------
     name : str
-        The controller's name (``ff``, ``el``, ``el_initial``, ``no``).
+        The controller's name (``ff``, ``el``, ``el_initial``, ``no``, ...; ``no+lqr``: NO over the motion, then
+        LQR holding the goal, :class:`~underact_cli.core.controllers.Sequenced`).
     config : ExperimentConfig
         The experiment; the controller's section ``controllers.<name>``.
     motion_plan : MotionPlan
@@ -292,8 +299,12 @@ def make_controller(name: str, config: ExperimentConfig, motion_plan: MotionPlan
     -------
     Controller
     """
-    entry = CONTROLLERS[name]
     model = model or controller_model(config)
+    first, holder = parts(name)
+    if holder is not None:
+        return Sequenced(make_controller(first, config, motion_plan, model),
+                         make_controller(holder, config, motion_plan, model), motion_plan.motion_samples, name)
+    entry = CONTROLLERS[name]
     settings = getattr(config.controllers, name) if entry.settings is not None else None
     controller = entry.build(motion_plan, model, settings)
     delay = config.perturbations.delay.measurement

@@ -54,3 +54,60 @@ def clock(seconds: float) -> str:
     minutes, secs = divmod(round(seconds), 60)
     hours, minutes = divmod(minutes, 60)
     return f"{hours}:{minutes:02d}:{secs:02d}" if hours else f"{minutes}:{secs:02d}"
+
+
+class SweepBar:
+    """A sweep's progress bar on ``console`` (rich), shown from the first progress report on (after the checks
+    of the output and the journal), with the points failed, the resumed ones and the runner's notes; a context
+    that stops it however the sweep ends.
+
+    Parameters
+    ----------
+    description : str
+        What runs (the sweep's name, executor and workers).
+    total : int
+        The points.
+    note : str
+        :func:`compiling_note` of the base config.
+    console : rich.console.Console
+        Where the bar is drawn (stderr).
+    """
+
+    def __init__(self, description: str, total: int, note: str, console: Any) -> None:
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeElapsedColumn,
+            TimeRemainingColumn,
+        )
+
+        columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                   TextColumn("[red]{task.fields[failures]} failed[/]"), TimeElapsedColumn(), TextColumn("eta"),
+                   TimeRemainingColumn())
+        self.bar = Progress(*columns, console=console, transient=False)
+        self.description, self.note = description, note
+        self.task = self.bar.add_task(description, total=total, failures=0)
+
+    def update(self, p: Any) -> None:
+        """Show a progress report of the runner."""
+        from rich.markup import escape
+
+        bar = self.bar
+        if not bar.live.is_started:
+            bar.start()
+        bar.update(self.task, description=sweep_status(self.description, p, self.note))
+        if p.record is None and p.resumed:
+            bar.console.print(f"resuming: {p.resumed} of {p.total} points were done; running the other "
+                              f"{p.total - p.resumed}", highlight=False)
+        if p.note:
+            bar.console.print(f"note: {escape(p.note)}", highlight=False, soft_wrap=True)
+        bar.update(self.task, completed=p.done, failures=p.failures)
+
+    def __enter__(self) -> SweepBar:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self.bar.live.is_started:
+            self.bar.stop()

@@ -12,15 +12,16 @@ controller is one entry here.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Annotated, Any, Literal
 
-from pydantic import BeforeValidator, Field, PositiveFloat, PositiveInt, ValidationError
+from pydantic import BeforeValidator, Field, PositiveFloat, PositiveInt, ValidationError, WithJsonSchema
 
 from .core.controllers import Controller, ExtendedLinearization, Feedforward, InitialErrorEL, ShrinkingHorizonNO
 from .core.discretization import DiscreteModel
 from .core.motion_plan import MotionPlan
 from .schema import Strict
+from .yaml_input import did_you_mean
 
 
 class ELSettings(Strict):
@@ -199,8 +200,39 @@ def _nmpc(plan: MotionPlan, model: DiscreteModel, s: NMPCSettings) -> Controller
 #: controller's run in the sweep's point tables.
 ONLINE_COLUMNS = ("iterations_median", "compute_median_ms", "compute_max_ms", "deadline_misses")
 
+#: The controllers that can take a run over after another tracked the motion (``no+lqr``): they start from the
+#: measurement alone, nothing of the samples before.
+HOLDERS = ("el", "lqr")
+
+
+def parts(name: str) -> tuple[str, str | None]:
+    """A run's controller name as the one that tracks the motion and the one that holds the goal after it
+    (``no+lqr``: ``("no", "lqr")``; ``no``: ``("no", None)``)."""
+    first, plus, holder = name.partition("+")
+    return first, holder if plus else None
+
+
+class _Registry(dict[str, ControllerEntry]):
+    """The entries by name; a name ``FIRST+HOLDER`` (``no+lqr``) of two of them is one too: the first's entry,
+    drawn in the holder's colour, whose statistics are the first's."""
+
+    def __missing__(self, name: str) -> ControllerEntry:
+        first, holder = parts(name)
+        if holder is None or not dict.__contains__(self, first) or holder not in HOLDERS:
+            raise KeyError(name)
+        entry, holds = self[first], self[holder]
+        return replace(entry, name=name, title=f"{entry.title}; then {holder} holds the goal",
+                       style=replace(entry.style, color=holds.style.color), settings=None)
+
+    def __contains__(self, name: object) -> bool:
+        if not isinstance(name, str):
+            return False
+        first, holder = parts(name)
+        return dict.__contains__(self, name) or (holder in HOLDERS and dict.__contains__(self, first))
+
+
 #: Every controller, in the paper's order (the order of the tables).
-CONTROLLERS: dict[str, ControllerEntry] = {e.name: e for e in (
+CONTROLLERS: dict[str, ControllerEntry] = _Registry({e.name: e for e in (
     ControllerEntry("ff", "feedforward u_hat, open loop", lambda plan, model, s: Feedforward(plan),
                     Style("-.", "D", OKABE_ITO["vermillion"])),
     ControllerEntry("el", "extended-linearisation tracking controller (section IV-A)",
@@ -227,26 +259,80 @@ CONTROLLERS: dict[str, ControllerEntry] = {e.name: e for e in (
                         COMPUTE_TIME_PANEL), columns=ONLINE_COLUMNS),
     ControllerEntry("lqr", "discrete LQR about the goal (exact A, B at T_S), the classical baseline", _lqr,
                     Style((0, (3, 1, 1, 1, 1, 1)), "x", OKABE_ITO["sky blue"]), LQRSettings),
-)}
+)})
 
 #: The controllers' names, in the paper's order.
 CONTROLLER_NAMES: tuple[str, ...] = tuple(CONTROLLERS)
 
 
 
-def _lower(name: Any) -> Any:
-    return name.lower() if isinstance(name, str) else name
+def check_name(name: Any) -> str:
+    """A controller name of a config, a sweep or the command line, in lower case: one of the registry's, or
+    ``FIRST+HOLDER`` with a holder of :data:`HOLDERS`.
+
+    Raises
+    ------
+    ValueError
+        Naming the part that is not a controller, or that cannot hold.
+    """
+    if not isinstance(name, str):
+        raise ValueError(f"a controller name is text, not {name!r}")
+    name = name.strip().lower()
+    first, holder = parts(name)
+    if first not in CONTROLLER_NAMES:
+        known = ", ".join(repr(c) for c in CONTROLLER_NAMES[:-1])
+        raise ValueError(f"Input should be {known} or {CONTROLLER_NAMES[-1]!r}, or one of them then a holder: "
+                         f"'no+lqr'{did_you_mean(first, CONTROLLER_NAMES)}")
+    _check_holder(name, holder)
+    return name
 
 
-#: The type of a controller name in configs and sweep files, in any case (``NO`` as the pages write it).
-ControllerName = Annotated[Literal[CONTROLLER_NAMES], BeforeValidator(_lower)]  # type: ignore[valid-type]
+def check_names_option(text: str) -> list[str]:
+    """The controllers of a comma-separated list (``--controllers el,no+lqr``), each checked as
+    :func:`check_name` does.
+
+    Raises
+    ------
+    ValueError
+        Naming the first unknown controller (and the nearest known one).
+    """
+    names = [name.strip().lower() for name in text.split(",")]
+    for name in names:
+        first, holder = parts(name)
+        if first not in CONTROLLER_NAMES:
+            raise ValueError(f"unknown controller {first!r}{did_you_mean(first, CONTROLLER_NAMES)}; expected a "
+                             f"comma-separated list of {', '.join(CONTROLLER_NAMES)} (each may be followed by a "
+                             f"holder: no+lqr)")
+        _check_holder(name, holder)
+    return names
+
+
+def _check_holder(name: str, holder: str | None) -> None:
+    if holder is not None and holder not in HOLDERS:
+        raise ValueError(f"{name}: {holder!r} cannot hold the goal after another controller "
+                         f"(it starts from its own samples before); the controllers that can: {', '.join(HOLDERS)}")
+
+
+#: The type of a controller name in configs and sweep files, in any case (``NO`` as the pages write it), a
+#: controller of the registry or ``FIRST+HOLDER`` (``no+lqr``).
+ControllerName = Annotated[str, BeforeValidator(check_name), WithJsonSchema({
+    "type": "string", "pattern": f"^({'|'.join(CONTROLLER_NAMES)})(\\+({'|'.join(HOLDERS)}))?$",
+    "description": f"one of {', '.join(CONTROLLER_NAMES)}, or one of them then a holder ({', '.join(HOLDERS)}): "
+                   "no+lqr"})]
 
 #: The style of the ideal (desired) trajectory in the figures.
 DESIRED_STYLE = Style("-", "o", "black")
 
 
 def paper_order(names: Any) -> list[str]:
-    """Controller names sorted in the registry's order (unknown names last, as given)."""
+    """Controller names sorted in the registry's order, a held run after its first's own (unknown names last, as
+    given)."""
     names = list(names)
-    return sorted(names, key=lambda c: (CONTROLLER_NAMES.index(c) if c in CONTROLLERS else len(CONTROLLERS),
-                                        names.index(c)))
+
+    def place(c: str) -> tuple[int, bool, int]:  # a run held by another after its first's own
+        first, holder = parts(c)
+        known = first in CONTROLLER_NAMES and (holder is None or c in CONTROLLERS)
+        return (CONTROLLER_NAMES.index(first) if known else len(CONTROLLER_NAMES), holder is not None,
+                names.index(c))
+
+    return sorted(names, key=place)

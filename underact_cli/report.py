@@ -28,7 +28,7 @@ from rich.text import Text
 from .config import ExperimentConfig
 from .core.motion_plan import FINER, MotionPlan
 from .core.simulation import RunResult, reached, solver_statistics
-from .registry import CONTROLLERS
+from .registry import CONTROLLERS, paper_order
 from .robots import InputQuantity
 from .storage import ResultData, SweepData
 from .sweep.spec import Sweep, point_overrides
@@ -165,7 +165,7 @@ def _clipped(samples: int) -> str:
 
 def online_sections(content: dict[str, Any]) -> list[str]:
     """The online controllers whose solver statistics the content holds, in its order."""
-    return [name for name in CONTROLLERS if CONTROLLERS[name].online and name in content]
+    return [name for name in paper_order(content) if name in CONTROLLERS and CONTROLLERS[name].online]
 
 
 def _active(cfg: ExperimentConfig) -> list[int]:

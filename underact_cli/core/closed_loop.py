@@ -264,8 +264,9 @@ def closed_loop(kind, mode, params, free, known, inp, n, substeps, h, plant_para
             if k == 0:  # eq. (4)-(9), once
                 gain_correction(initial_gain, Y[0], x_hat[0], correction)
             b = k // samples_per_T
+            corrected = b * n_u < initial_gain.shape[0]  # the correction spans the motion, not a hold after it
             for c in range(n_u):
-                u[c] = u_samples[k, c] + correction[b * n_u + c]
+                u[c] = u_samples[k, c] + correction[b * n_u + c] if corrected else u_samples[k, c]
             if _within(u, plan_lower, plan_upper):
                 info[CLIPPED] += 1
         else:  # NO: u_k was computed during the sample before, from the prediction (section V-B)

@@ -146,11 +146,45 @@ class InitialErrorEL(Controller):
         self._u = plan.u_samples
 
     def step(self, k: int, y: Array) -> Array:
-        if k == 0:
-            t = self.plan.timing
-            delta = self.plan.initial_gain.correction(y, self.plan.x_hat[0])
-            self._u = t.hold(self.plan.u_hat + delta.reshape(t.m, -1))
+        if k == 0:  # the correction spans the motion's m values; a hold after it keeps u_hat
+            plan = self.plan
+            delta = plan.initial_gain.correction(y, plan.x_hat[0]).reshape(plan.u_hat.shape)
+            self._u = plan.u_samples.copy()
+            self._u[:plan.motion_samples] += np.repeat(delta, plan.timing.samples_per_T, axis=0)
         return self._within_limits(self._u[k])
+
+
+class Sequenced(Controller):
+    """One controller tracks the motion, another holds the goal after it (``no+lqr``): ``first`` gives the
+    inputs of the samples before ``switch`` (the motion's, :attr:`MotionPlan.motion_samples`), ``holder`` those
+    from it on, from its measurement alone.
+
+    Parameters
+    ----------
+    first, holder : Controller
+        Fresh controllers of the same plan.
+    switch : int
+        The first sample the holder gives.
+    name : str
+        The run's name, ``FIRST+HOLDER``.
+    """
+
+    def __init__(self, first: Controller, holder: Controller, switch: int, name: str) -> None:
+        super().__init__(first.plan)
+        self.first, self.holder, self.switch, self.name = first, holder, switch, name
+
+    def warm_up(self) -> None:
+        self.first.warm_up()
+        self.holder.warm_up()
+
+    def step(self, k: int, y: Array) -> Array:
+        u = (self.first if k < self.switch else self.holder).step(k, y)
+        self.clipped = self.first.clipped + self.holder.clipped
+        return u
+
+    def statistics(self) -> dict[str, Array]:
+        """The first's statistics (the holder's samples have none)."""
+        return self.first.statistics()
 
 
 #: Residual ``||e||`` at which NO's iterations of a sample stop early.

@@ -43,9 +43,10 @@ SIMULATION_V2_NORMALIZE = {"swingup_time": 20.0, "max_tau": 1.0, "energy": 60.0,
 UP_HEIGHT = 0.9
 #: The protocol's duration [s] and the fraction of it a run must last to be scored.
 DURATION, LEAST_FRACTION = 10.0, 0.99
-#: The benchmark's unit for each criterion, for tables.
-UNITS = {"swingup_time": "s", "max_tau": "N m", "energy": "J", "integ_tau": "N m s", "tau_cost": "N^2 m^2 s",
-         "tau_smoothness": "N m", "velocity_cost": "rad^2/s"}
+#: Each criterion's short name and unit, for tables.
+HEADINGS = {"swingup_time": "swing-up [s]", "max_tau": "max tau [N m]", "energy": "energy [J]",
+            "integ_tau": "int tau [N m s]", "tau_cost": "tau cost [N^2 m^2 s]", "tau_smoothness": "smooth [N m]",
+            "velocity_cost": "vel cost [rad^2/s]"}
 
 
 @dataclass(frozen=True)

@@ -16,29 +16,9 @@ from scipy.linalg import solve_discrete_are
 
 from .controllers import Controller
 from .discretization import DiscreteModel
-from .motion_plan import MotionPlan
+from .motion_plan import MotionPlan, equilibrium_input
 
 Array = NDArray[np.float64]
-
-
-def equilibrium_input(model: DiscreteModel, q: Array) -> Array:
-    """The input that holds the robot at rest at ``q``: the active joints' share of gravity under torque input,
-    zero under acceleration input.
-
-    Raises
-    ------
-    ValueError
-        Where gravity turns a passive joint at ``q``: no input holds the robot there.
-    """
-    robot = model.robot
-    bias = robot.bias(np.asarray(q, dtype=float), np.zeros(robot.n))  # gravity at rest (friction is 0 there)
-    passive = np.setdiff1d(np.arange(robot.n), robot.active)
-    if passive.size and np.abs(bias[passive]).max() > 1e-9 * max(1.0, float(np.abs(bias).max())):
-        raise ValueError(f"the goal is no equilibrium: gravity turns the passive joint{'s' * (passive.size > 1)} "
-                         f"there ({', '.join(f'{t:.3g} N m' for t in bias[passive])}); no input holds it")
-    if robot.input_mode == "acceleration":
-        return np.zeros(robot.n_u)
-    return bias[robot.active]
 
 
 def lqr_gain(A: Array, B: Array, Q: Array, R: Array) -> Array:
@@ -96,7 +76,7 @@ class LQR(Controller):
         super().__init__(plan)
         n = model.robot.n
         self.x_goal = np.concatenate([plan.x_hat[-1, :n], np.zeros(n)])
-        self.u_goal = equilibrium_input(model, self.x_goal[:n])
+        self.u_goal = equilibrium_input(model.robot, self.x_goal[:n])
         step = model.rollout(self.x_goal, self.u_goal[None, :])
         Q = np.diag(np.r_[np.full(n, q_position), np.full(n, q_velocity)])
         self.K = lqr_gain(step.A, step.S, Q, r * np.eye(model.n_u))

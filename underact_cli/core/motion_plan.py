@@ -5,7 +5,10 @@
 3. the tracking gains ``R_j`` per sub-interval and the one-shot gain
    (:mod:`.gains`).
 
-:meth:`MotionPlan.from_feedforward` computes 2 and 3 from 1.
+:meth:`MotionPlan.from_feedforward` computes 2 and 3 from 1. With a hold of ``k`` periods ``T`` after the
+motion, the plan goes on at the goal: ``x_hat`` is the goal and ``u_hat`` the input that holds it there
+(:func:`equilibrium_input`) over ``k a m_S`` more samples, with their gains (a goal-to-goal plan), so that EL and
+NO keep correcting about the goal and NO's shrinking horizons renew each sub-interval.
 """
 
 from __future__ import annotations
@@ -32,7 +35,8 @@ class MotionPlan:
     Attributes
     ----------
     timing : Timing
-        The motion's time grid.
+        The run's time grid: the motion's ``m`` periods ``T`` and the hold's (``N = a (m + hold) m_S``
+        samples; the arrays below span them all).
     feedforward : FeedforwardPlan
         The planned feedforward ``u_hat``.
     t : ndarray, shape (a m m_S + 1,)
@@ -56,6 +60,8 @@ class MotionPlan:
         The controller's integrator's share of the model error: the final
         state under ``u_hat`` integrated with :data:`FINER` times the
         substeps, minus ``x_hat`` at ``m T`` [rad, rad/s; m, m/s].
+    hold_periods : int
+        Periods ``T`` held at the goal after the motion (0: none).
     """
 
     timing: Timing
@@ -69,6 +75,12 @@ class MotionPlan:
     mu_EL: float
     G: float | Array
     integration_error: Array
+    hold_periods: int = 0
+
+    @property
+    def motion_samples(self) -> int:
+        """The controller samples of the motion itself, ``a m m_S`` (the hold's follow)."""
+        return (self.timing.m - self.hold_periods) * self.timing.samples_per_T
 
     @property
     def u_hat(self) -> Array:
@@ -82,7 +94,7 @@ class MotionPlan:
 
     @classmethod
     def from_feedforward(cls, robot: Robot, timing: Timing, feedforward: FeedforwardPlan, mu_EL: float,
-                         G: float | Array = 0.0) -> MotionPlan:
+                         G: float | Array = 0.0, hold_periods: int = 0) -> MotionPlan:
         """The ideal trajectory and the EL gains about a planned feedforward.
 
         Cheap next to planning the feedforward; used also to reuse a stored
@@ -100,20 +112,64 @@ class MotionPlan:
             Tikhonov parameter of the gains (eq. 10).
         G : float or ndarray
             Error dynamics (scalar, diagonal or matrix); 0 is dead-beat.
+        hold_periods : int
+            Periods ``T`` at the goal after the motion.
 
         Returns
         -------
         MotionPlan
+
+        Raises
+        ------
+        ValueError
+            With a hold, where the goal is no equilibrium (:func:`equilibrium_input`).
         """
         model = DiscreteModel(robot, timing.T_S, timing.substeps)
         u_samples = timing.hold(feedforward.u_hat)
         x_hat = model.trajectory(feedforward.x_start, u_samples)
-        gains = tracking_gains(model, timing, x_hat, u_samples, mu_EL, G)
-        initial = initial_error_gain(model, timing, feedforward.x_start, feedforward.u_hat, mu_EL, G)
         finer = DiscreteModel(robot, timing.T_S, FINER * timing.substeps)
         x_end = finer.rollout(feedforward.x_start, u_samples, jacobians=False)[0]
-        return cls(timing, feedforward, timing.sample_times(), x_hat, u_samples,
-                   implied_torques(robot, x_hat, u_samples), gains, initial, mu_EL, G, x_end - x_hat[-1])
+        integration_error = x_end - x_hat[-1]
+        initial = initial_error_gain(model, timing, feedforward.x_start, feedforward.u_hat, mu_EL, G)
+        run = timing.with_hold(hold_periods)
+        if hold_periods:
+            held = hold_periods * timing.samples_per_T
+            u_goal = equilibrium_input(robot, feedforward.x_goal[:robot.n])
+            u_samples = np.vstack([u_samples, np.tile(u_goal, (held, 1))])
+            x_hat = np.vstack([x_hat, np.tile(feedforward.x_goal, (held, 1))])  # the goal itself, not a rollout
+        gains = tracking_gains(model, run, x_hat, u_samples, mu_EL, G)
+        return cls(run, feedforward, run.sample_times(), x_hat, u_samples, implied_torques(robot, x_hat, u_samples),
+                   gains, initial, mu_EL, G, integration_error, hold_periods)
+
+
+def equilibrium_input(robot: Robot, q: Array) -> Array:
+    """The input that holds the robot at rest at ``q``: the active joints' share of gravity under torque input,
+    zero under acceleration input.
+
+    Parameters
+    ----------
+    robot : PlanarArm or CartPole
+        The model.
+    q : ndarray, shape (n,)
+        The positions [rad; m for a cart].
+
+    Returns
+    -------
+    ndarray, shape (n_u,)
+
+    Raises
+    ------
+    ValueError
+        Where gravity turns a passive joint at ``q``: no input holds the robot there.
+    """
+    bias = robot.bias(np.asarray(q, dtype=float), np.zeros(robot.n))  # gravity at rest (friction is 0 there)
+    passive = np.setdiff1d(np.arange(robot.n), robot.active)
+    if passive.size and np.abs(bias[passive]).max() > 1e-9 * max(1.0, float(np.abs(bias).max())):
+        raise ValueError(f"the goal is no equilibrium: gravity turns the passive joint{'s' * (passive.size > 1)} "
+                         f"there ({', '.join(f'{t:.3g} N m' for t in bias[passive])}); no input holds it")
+    if robot.input_mode == "acceleration":
+        return np.zeros(robot.n_u)
+    return bias[robot.active]
 
 
 #: How many times the substeps the integrator's share of the model error is measured against.

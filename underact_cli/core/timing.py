@@ -12,7 +12,7 @@ samples in all. Within a ``T`` interval the feedforward value is held for
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -75,6 +75,10 @@ class Timing:
     def duration(self) -> float:
         """Motion duration ``m T`` [s]."""
         return self.m * self.T
+
+    def with_hold(self, periods: int) -> Timing:
+        """The grid of the motion followed by ``periods`` more periods ``T`` (a hold at the goal)."""
+        return replace(self, m=self.m + periods)
 
     def sample_times(self) -> NDArray[np.float64]:
         """Times of the controller samples ``0, T_S, ..., a m m_S T_S``, (a m m_S + 1,) [s]."""

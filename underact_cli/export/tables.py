@@ -142,7 +142,7 @@ def controller_tables(motion: ResultData, source: str, provenance: str) -> Contr
     for name, values in (("plan/u_samples", motion.u_samples), ("plan/x_hat", motion.x_hat), ("gains/R", motion.R)):
         if not np.all(np.isfinite(values)):
             raise ResultFileError(f"{source}: /{name} holds non-finite numbers; such a motion cannot be exported")
-    t = config.build_timing()
+    t = config.run_timing()
     robot = config.build_robot()
     model = DiscreteModel(robot, t.T_S, t.substeps)
     no = config.controllers.no

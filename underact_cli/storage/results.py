@@ -57,8 +57,9 @@ def write_plan(f: h5py.File, plan: MotionPlan) -> None:
     g.attrs.update(residual=ff.residual, strategy=ff.strategy, iterations=ff.iterations,
                    stationarity=ff.stationarity, input_limit=_limit_attr(ff.limits.input),
                    torque_limit=_limit_attr(ff.limits.torque),
-                   T=plan.timing.T, T_S=plan.timing.T_S, m=plan.timing.m, a=plan.timing.a,
-                   m_S=plan.timing.m_S, substeps=plan.timing.substeps, duration=plan.timing.duration)
+                   T=plan.timing.T, T_S=plan.timing.T_S, m=plan.timing.m - plan.hold_periods, a=plan.timing.a,
+                   m_S=plan.timing.m_S, substeps=plan.timing.substeps,
+                   duration=(plan.timing.m - plan.hold_periods) * plan.timing.T, hold_periods=plan.hold_periods)
     att = g.create_group("attempts")
     att["kind"] = np.array([a.kind for a in ff.attempts], dtype=h5py.string_dtype())
     att["strategy"] = np.array([a.strategy for a in ff.attempts], dtype=h5py.string_dtype())
@@ -169,8 +170,8 @@ def save_plan(path: str | Path, config: ExperimentConfig, config_path: str, plan
 
 def _result_shapes(path: Path, f: h5py.File, config: ExperimentConfig) -> dict[str, tuple[int, ...]]:
     """The shapes that a plan or simulation file's config implies for the datasets the readers use."""
-    t = config.build_timing()
-    n, n_u, N, m = config.robot.n, config.robot.n_active, t.n_samples, t.m
+    t = config.run_timing()
+    n, n_u, N, m = config.robot.n, config.robot.n_active, t.n_samples, config.timing.m
     shapes = {"plan/t": (N + 1,), "plan/x_hat": (N + 1, 2 * n), "plan/u_hat": (m, n_u), "plan/u_samples": (N, n_u),
               "plan/x_start": (2 * n,), "plan/x_goal": (2 * n,), "gains/condition": (t.n_sub_intervals,),
               "gains/R": (t.n_sub_intervals, t.m_S * n_u, 2 * n)}

@@ -22,6 +22,7 @@ from ..pseudoinverse import regularized_solve
 from .problem import Constraints, Iterate, MotionProblem, stationarity
 from .results import Attempt
 from .settings import PlanningSettings
+from .shooting import shooting_start
 
 Array = NDArray[np.float64]
 
@@ -73,13 +74,18 @@ def feasibility(problem: MotionProblem, it0: Iterate, settings: PlanningSettings
 
 
 def min_norm_solve(problem: MotionProblem, u0: Array, settings: PlanningSettings, kind: str,
-                   strategy: str) -> Attempt:
-    """Reach the goal from ``u0`` (:func:`feasibility`), then a minimum-norm point of the solution set
-    (:func:`kkt_point`); the attempt of that ``kind`` and ``strategy`` (:class:`Attempt`)."""
+                   strategy: str, segments: int = 1) -> Attempt:
+    """Reach the goal from ``u0`` (:func:`feasibility`; with ``segments`` > 1 first by multiple shooting,
+    :func:`~.shooting.shooting_start`), then a minimum-norm point of the solution set (:func:`kkt_point`); the
+    attempt of that ``kind`` and ``strategy`` (:class:`Attempt`)."""
+    shooting = 0
+    if segments > 1:
+        u0, shooting = shooting_start(problem, u0, settings, segments)
     cur = problem.terminal(u0)
     if cur is None:
-        return Attempt(kind, strategy, u0, np.inf, 0, False, np.nan)
+        return Attempt(kind, strategy, u0, np.inf, shooting, False, np.nan)
     cur, iterations = feasibility(problem, cur, settings)
+    iterations += shooting
     if cur.residual < settings.tolerance:
         cur, kkt_iterations = kkt_point(problem.terminal, cur, settings)
         iterations += kkt_iterations
@@ -196,6 +202,8 @@ class AttemptSpec:
         The solver's settings.
     kind, strategy : str
         The attempt's :attr:`Attempt.kind` and :attr:`Attempt.strategy`.
+    segments : int
+        Multiple-shooting segments of each stage's first iterations (1: single shooting alone).
     """
 
     problems: list[MotionProblem]
@@ -203,6 +211,7 @@ class AttemptSpec:
     settings: PlanningSettings
     kind: str
     strategy: str
+    segments: int = 1
 
 
 def continuation(spec: AttemptSpec) -> Attempt:
@@ -211,7 +220,7 @@ def continuation(spec: AttemptSpec) -> Attempt:
     u, total = spec.u0, 0
     attempt = None
     for problem in spec.problems:
-        attempt = min_norm_solve(problem, u, spec.settings, spec.kind, spec.strategy)
+        attempt = min_norm_solve(problem, u, spec.settings, spec.kind, spec.strategy, spec.segments)
         total += attempt.iterations
         if not attempt.converged:  # the path of solutions is lost: later stages start from a non-solution
             break

@@ -14,7 +14,7 @@ Array = NDArray[np.float64]
 #: The kinds of attempt: the first attempts (from zero, from random starts, the goal continuation), the
 #: continuation in the dry friction, the wider search, the search rounds, and IPOPT's starts.
 ATTEMPT_KINDS = ("direct from zero", "random starts", "goal continuation", "dry-friction continuation",
-                 "wide search", "search", "ipopt")
+                 "multiple shooting", "wide search", "search", "ipopt")
 
 
 @dataclass

@@ -5,11 +5,12 @@ The problem is non-convex and has several local minimum-norm solutions, and plai
 start can fail (the 3-link 90 deg turn does). :func:`plan_feedforward` therefore tries: the direct problem
 from zero and from seeded random starts, continuation in the goal (stepping the goal from the start to its
 value and reusing each solution), continuation in the dry friction (stepping it from 0 to its value) when
-nothing else converged, a wider search at larger scales when still nothing did (:func:`_wide_search`), and
-then rounds of hops from the best solution (:func:`_search`). It keeps the converged solution of smallest
-norm among those at a KKT point (stationarity at most :data:`~.problem.KKT_TOLERANCE`), reports how it was
-found, and lists the distinct local solutions of those points. With actuator limits, the limited problem
-is solved from them (:func:`~.limited.within_limits`).
+nothing else converged, multiple shooting (:mod:`.shooting`, :func:`_shooting`) when still nothing did, a wider
+search at larger scales when even that did not (:func:`_wide_search`), and then rounds of hops from the best
+solution (:func:`_search`). It keeps the converged solution of smallest norm among those at a KKT point
+(stationarity at most :data:`~.problem.KKT_TOLERANCE`), reports how it was found, and lists the distinct
+local solutions of those points. With actuator limits, the limited problem is solved from them
+(:func:`~.limited.within_limits`).
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from .local import AttemptSpec, continuation
 from .problem import KKT_TOLERANCE, Iterate, MotionProblem
 from .results import Attempt, FeedforwardPlan, LocalSolution, PlanningProgress
 from .settings import PlanningSettings
+from .shooting import segment_count
 from .stages import PlanningStages
 
 Array = NDArray[np.float64]
@@ -136,12 +138,16 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
             AttemptSpec(frictionless + friction, np.zeros(shape), settings, "dry-friction continuation",
                         f"goal then dry-friction continuation in {2 * len(fractions)} stages")])
     stages.start_budget(settings.time_budget)
-    search_settings = settings
+    search_settings, segments = settings, 1
+    if not any(a.converged for a in attempts):
+        # an unstable or long motion: the constraint split into segments (a swing-up)
+        segments = segment_count(settings, shape[0])
+        attempts += _shooting(problem, sigma, rng, settings, segments, stages)
     if not any(a.converged for a in attempts):
         # a hard problem: wider starts, and long attempts from here on
-        search_settings = replace(settings, max_iterations=settings.wide_iterations)
+        search_settings, segments = replace(settings, max_iterations=settings.wide_iterations), 1
         attempts += _wide_search(problem, sigma, rng, search_settings, stages)
-    attempts += _search(problem, attempts, sigma, rng, search_settings, stages)
+    attempts += _search(problem, attempts, sigma, rng, search_settings, stages, segments)
     if not any(a.converged for a in attempts):
         raise _failure(robot, attempts, x0[:n], xg[:n], settings.tolerance,
                        at_zero.residual if at_zero is not None else np.inf)
@@ -212,6 +218,20 @@ def _timed_terminal(problem: MotionProblem, u: Array) -> tuple[Iterate | None, f
     return it, time.perf_counter() - t0
 
 
+def _shooting(problem: MotionProblem, sigma: float, rng: np.random.Generator, settings: PlanningSettings,
+              segments: int, stages: PlanningStages) -> list[Attempt]:
+    """One round of :attr:`PlanningSettings.round_starts` multiple-shooting attempts (:mod:`.shooting`): from zero
+    and from random starts at the start scale, the states on the straight line from start to goal."""
+    if stages.over_budget():
+        return []
+    starts = [np.zeros(problem.shape)] + [sigma * rng.standard_normal(problem.shape)
+                                          for _ in range(settings.round_starts - 1)]
+    specs = [AttemptSpec([problem], u0, settings, "multiple shooting",
+                         f"multiple shooting in {segments} segments from {'zero' if i == 0 else f'random start {i}'}",
+                         segments) for i, u0 in enumerate(starts)]
+    return stages.run("multiple shooting", continuation, specs, parallel=True)
+
+
 def _wide_search(problem: MotionProblem, sigma: float, rng: np.random.Generator, settings: PlanningSettings,
                  stages: PlanningStages) -> list[Attempt]:
     """Rounds of random starts at 1 and 3 times the start scale, until one converges.
@@ -237,12 +257,13 @@ def _wide_search(problem: MotionProblem, sigma: float, rng: np.random.Generator,
 
 
 def _search(problem: MotionProblem, attempts: list[Attempt], sigma: float, rng: np.random.Generator,
-            settings: PlanningSettings, stages: PlanningStages) -> list[Attempt]:
+            settings: PlanningSettings, stages: PlanningStages, segments: int = 1) -> list[Attempt]:
     """Rounds of further attempts that look for a local solution of lower norm than the best so far.
 
     Each round of :attr:`PlanningSettings.round_starts` attempts mixes hops from the best solution
     (relative perturbations of 30 % and 100 %) with random starts at 0.3 and 3 times the start scale;
-    the search ends after :attr:`PlanningSettings.search_rounds` rounds, or after
+    with ``segments`` > 1 each attempt starts by multiple shooting (where that found the first solution); the
+    search ends after :attr:`PlanningSettings.search_rounds` rounds, or after
     :attr:`PlanningSettings.patience` rounds that did not lower the best norm, or at the time budget. Nothing
     is searched before a first attempt converged. Deterministic for a seed (a round depends only on the
     ones before) unless the time budget cuts it short.
@@ -259,7 +280,7 @@ def _search(problem: MotionProblem, attempts: list[Attempt], sigma: float, rng: 
             noise = rng.standard_normal(best.u.shape)
             u0 = best.u * (1.0 + scale * noise) if start == "hop" else scale * sigma * noise
             what = f"{scale:.0%} hop from the best" if start == "hop" else f"random start at {scale:g} sigma"
-            specs.append(AttemptSpec([problem], u0, settings, "search", f"search round {r + 1}: {what}"))
+            specs.append(AttemptSpec([problem], u0, settings, "search", f"search round {r + 1}: {what}", segments))
         round_attempts = stages.run(f"search round {r + 1}", continuation, specs, parallel=True)
         found += round_attempts
         better = min((a for a in round_attempts if a.converged and a.norm < best.norm * (1 - 1e-9)),

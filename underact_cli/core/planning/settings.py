@@ -36,8 +36,9 @@ class PlanningSettings:
 
     Each field's default, description and bounds are given once, here (``dataclasses.fields``, the field's
     ``metadata``); the config's section, its validation and ``underact schema config --table`` are made from
-    them. The search (:func:`~.search.plan_feedforward`): the first attempts, the wider search where none of them
-    converged (``wide_rounds`` rounds of ``round_starts`` starts, ``wide_iterations`` each), then at most
+    them. The search (:func:`~.search.plan_feedforward`): the first attempts; where none of them converged
+    ``round_starts`` multiple-shooting attempts in ``shooting_segments`` segments; where none of those did the
+    wider search (``wide_rounds`` rounds of ``round_starts`` starts, ``wide_iterations`` each); then at most
     ``search_rounds`` rounds of ``round_starts`` attempts for a lower norm, ending after ``patience`` rounds
     without one or at ``time_budget``. An attempt stops as stalled where ``stall_window`` iterations lowered its
     residual by less than the fraction ``stall_decrease``.
@@ -64,6 +65,8 @@ class PlanningSettings:
     wide_rounds: int = _setting(4, "rounds of random starts at larger scales where no first attempt converged "
                                    "(round_starts each)", ge=0)
     wide_iterations: int = _setting(1000, "iterations per attempt of those rounds", gt=0)
+    shooting_segments: int = _setting(0, "segments of the multiple-shooting attempts where no first attempt "
+                                         "converged; 0: one per 3 feedforward values", ge=0)
     time_budget: float = _setting(300.0, "seconds after which no further search round starts (the first "
                                          "attempts always run)", gt=0)
 

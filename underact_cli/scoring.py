@@ -1,0 +1,236 @@
+"""Runs scored by the double-pendulum benchmark's leaderboard rules (``underact score``).
+
+A simulation's run is taken onto the plant's grid (between two controller samples the plant's own RK4 steps
+from the stored state under the stored input: what the plant did, with ideal actuators) and into the
+benchmark's convention (``q1`` from hanging down, the passive joint's torque 0): the layout of its trajectory
+CSV (:mod:`.storage.leaderboard_csv`). Its criteria and scores are :mod:`.core.leaderboard`'s.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from rich.table import Table
+
+from .config import ExperimentConfig
+from .core import leaderboard as lb
+from .core.discretization import DiscreteModel
+from .core.models import PlanarArm
+from .core.simulation import RunResult
+from .errors import UnderactError
+from .experiment import build_plant
+from .storage.leaderboard_csv import BenchmarkTrajectory
+
+Array = NDArray[np.float64]
+
+#: The columns of a score table, after the run's name.
+SCORE_COLUMNS = ("success", *lb.CRITERIA, "score_v1", "score_v2")
+
+
+def two_link_lengths(cfg: ExperimentConfig, source: str) -> Array:
+    """``l1, l2`` [m] of a config's two-link arm under gravity, the benchmark's robot.
+
+    Raises
+    ------
+    UnderactError
+        Naming ``source`` and the key, for any other robot.
+    """
+    robot = cfg.build_robot()
+    if not isinstance(robot, PlanarArm) or robot.n != 2 or robot.gravity <= 0:
+        what = (f"a {robot.n}-link arm" if isinstance(robot, PlanarArm) and robot.n != 2 else
+                "an arm in the horizontal plane" if isinstance(robot, PlanarArm) else f"a {cfg.robot.kind}")
+        raise UnderactError(f"{source}: robot: {what}; the leaderboard's criteria are for a two-link arm under "
+                            "gravity (a pendubot or an acrobot)")
+    return np.array([link.length for link in robot.links])
+
+
+def benchmark_trajectory(cfg: ExperimentConfig, run: RunResult, source: str) -> BenchmarkTrajectory:
+    """A simulated run on the plant's grid in the benchmark's convention.
+
+    Parameters
+    ----------
+    cfg : ExperimentConfig
+        The run's config (a two-link arm under gravity, torque input, ideal actuators).
+    run : RunResult
+        The run, not diverged.
+    source : str
+        The file, named in errors.
+
+    Returns
+    -------
+    BenchmarkTrajectory
+        ``N substeps + 1`` rows at the plant's step.
+
+    Raises
+    ------
+    UnderactError
+        For another robot, acceleration input, non-ideal actuators or a diverged run.
+    """
+    two_link_lengths(cfg, source)
+    if cfg.robot.input != "torque":
+        raise UnderactError(f"{source}: robot.input: acceleration; the leaderboard scores torques (robot.input: "
+                            "torque)")
+    plant = build_plant(cfg)
+    if not plant.actuation.ideal or plant.actuation.pushes is not None:
+        raise UnderactError(f"{source}: perturbations: the actuators lag, are delayed, noisy or pushed; the "
+                            "applied torque within a sample is not stored, so the plant's grid cannot be rebuilt")
+    if run.diverged:
+        raise UnderactError(f"{source}: {run.controller} diverged at t = {run.t[run.diverged_at]:.3f} s; the "
+                            "leaderboard scores whole runs")
+    model = plant.model
+    fine = DiscreteModel(model.robot, model.h, 1)
+    cells = model.substeps
+    x = np.empty((len(run.u) * cells + 1, model.nx))
+    x[0] = run.x[0]
+    for k, u in enumerate(run.u):
+        x[k * cells + 1:(k + 1) * cells + 1] = fine.trajectory(run.x[k], np.tile(u, (cells, 1)))[1:]
+    tau = np.zeros((len(x), 2))
+    tau[:-1, model.robot.active] = np.repeat(run.u, cells, axis=0)
+    tau[-1] = tau[-2]  # the last row's torque, as the benchmark's recorder holds it
+    x[:, 0] += np.pi / 2  # q1 from the horizontal to the benchmark's from hanging down
+    return BenchmarkTrajectory(np.arange(len(x)) * model.h, x, tau)
+
+
+def parse_weights(text: str | None, option: str, defaults: dict[str, float]) -> dict[str, float]:
+    """``KEY=VALUE,...`` over ``defaults`` (keys of :data:`~.core.leaderboard.CRITERIA`).
+
+    Raises
+    ------
+    UnderactError
+        Naming the option and the key where one is unknown or not a number.
+    """
+    out = dict(defaults)
+    for item in filter(None, (p.strip() for p in (text or "").split(","))):
+        key, _, value = item.partition("=")
+        key = key.strip()
+        if key not in lb.CRITERIA:
+            raise UnderactError(f"{option}: unknown criterion {key!r}; expected KEY=VALUE with KEY one of "
+                                f"{', '.join(lb.CRITERIA)}")
+        try:
+            out[key] = float(value)
+        except ValueError:
+            raise UnderactError(f"{option}: {key}={value!r} is not a number") from None
+        if option == "--normalize" and not out[key] > 0:
+            raise UnderactError(f"{option}: {key}={value} must be above 0")
+    return out
+
+
+def score_row(name: str, trajectory: BenchmarkTrajectory, lengths: Array, weights: dict[str, float],
+              normalize: dict[str, float]) -> dict[str, Any]:
+    """One run's criteria and scores v1 and v2, by name."""
+    c = lb.criteria(trajectory.t, trajectory.x, trajectory.tau, lengths)
+    return {"run": name, **c.as_dict(), "score_v1": lb.score_v1(c, weights, normalize),
+            "score_v2": lb.score_v2(c, weights, normalize)}
+
+
+def render_scores(rows: list[dict[str, Any]], fmt: str, weights: dict[str, float],
+                  normalize: dict[str, float]) -> str | Table:
+    """Score rows as a rich table, JSON (with the weights and normalisations) or CSV."""
+    if fmt == "json":
+        return json.dumps({"weights": weights, "normalize": normalize, "runs": [_json_row(r) for r in rows]},
+                          indent=2) + "\n"
+    if fmt == "csv":
+        out = io.StringIO()
+        writer = csv.writer(out, lineterminator="\n")
+        writer.writerow(["run", *SCORE_COLUMNS])
+        writer.writerows([r["run"], *(repr(float(r[c])) if c != "success" else int(r[c]) for c in SCORE_COLUMNS)]
+                         for r in rows)
+        return out.getvalue()
+    table = Table(title="double-pendulum leaderboard criteria", caption=_caption(weights, normalize),
+                  title_justify="left", caption_justify="left")
+    for head in ("run", "success", *(lb.HEADINGS[c] for c in lb.CRITERIA), "RealAI v1", "RealAI v2"):
+        table.add_column(head, justify="left" if head == "run" else "right")
+    for r in rows:
+        table.add_row(r["run"], "yes" if r["success"] else "no", *("-" if np.isnan(r[c]) else f"{r[c]:.4g}"
+                                                                  for c in lb.CRITERIA),
+                      f"{r['score_v1']:.3f}", f"{r['score_v2']:.3f}")
+    return table
+
+
+def _caption(weights: dict[str, float], normalize: dict[str, float]) -> str:
+    used = [c for c in lb.CRITERIA if weights.get(c, 0.0)]
+    return "scores of " + ", ".join(f"{c} (w {weights[c]:g}, n {normalize[c]:g})" for c in used)
+
+
+def _json_row(row: dict[str, Any]) -> dict[str, Any]:
+    return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in row.items()}
+
+
+def selected_runs(runs: dict[str, RunResult], controller: str | None, source: Path) -> Iterable[str]:
+    """The runs to score: ``--controller``'s, or every run of the file.
+
+    Raises
+    ------
+    UnderactError
+        Where the file holds no runs or not that one.
+    """
+    if not runs:
+        raise UnderactError(f"{source}: a plan file holds no runs; score a simulation file or a trajectory CSV")
+    if controller is None:
+        return list(runs)
+    if controller not in runs:
+        raise UnderactError(f"--controller: {source} holds no run of {controller!r}; it holds "
+                            f"{', '.join(runs)}")
+    return [controller]
+
+
+#: The output formats of ``underact score``.
+SCORE_FORMATS = ("table", "json", "csv")
+
+
+def score_file(path: Path, controller: str | None, robot: Path | None, weights: str | None,
+               normalize: str | None, fmt: str, csv_out: Path | None) -> str | Table:
+    """``underact score``: the rendered scores of a simulation file's runs or of a trajectory CSV, and with
+    ``csv_out`` the scored run written as a trajectory CSV.
+
+    Raises
+    ------
+    UnderactError
+        One line for a bad option, file or robot (naming it).
+    """
+    from .config import load_config
+    from .storage import read_result
+    from .storage.leaderboard_csv import read_trajectory, write_trajectory
+
+    if fmt not in SCORE_FORMATS:
+        raise UnderactError(f"--format: expected one of {', '.join(SCORE_FORMATS)} (got {fmt!r})")
+    w = parse_weights(weights, "--weights", lb.SIMULATION_V2_WEIGHTS)
+    n = parse_weights(normalize, "--normalize", lb.SIMULATION_V2_NORMALIZE)
+    diverged: list[dict[str, Any]] = []
+    order: list[str] = []
+    if path.suffix.lower() == ".csv":
+        if robot is None:
+            raise UnderactError(f"--robot: {path} is a trajectory CSV; give the config of its arm (--robot CONFIG)")
+        if controller is not None:
+            raise UnderactError("--controller: a trajectory CSV holds one run")
+        trajectories = {path.stem: read_trajectory(path)}
+        lengths = two_link_lengths(load_config(robot), str(robot))
+    else:
+        if robot is not None:
+            raise UnderactError(f"--robot: {path} is a simulation file; it holds its config")
+        data = read_result(path)
+        names = order = list(selected_runs(data.runs, controller, path))
+        lengths = two_link_lengths(data.config, str(path))
+        if len(names) > 1:  # a diverged run among several fails, as the leaderboard counts a failed swing-up
+            diverged = [diverged_row(name) for name in names if data.runs[name].diverged]
+            names = [name for name in names if not data.runs[name].diverged]
+        trajectories = {name: benchmark_trajectory(data.config, data.runs[name], str(path)) for name in names}
+    if csv_out is not None:
+        if len(trajectories) != 1 or diverged:
+            raise UnderactError(f"--csv: {path} holds {len(trajectories) + len(diverged)} runs; choose one with "
+                                "--controller")
+        write_trajectory(csv_out, next(iter(trajectories.values())))
+    rows = [score_row(name, t, lengths, w, n) for name, t in trajectories.items()] + diverged
+    return render_scores(sorted(rows, key=lambda r: order.index(r["run"])) if order else rows, fmt, w, n)
+
+
+def diverged_row(name: str) -> dict[str, Any]:
+    """A diverged run's row: no criteria, success 0 and scores 0."""
+    return {"run": name, "success": False, **dict.fromkeys(lb.CRITERIA, np.nan), "score_v1": 0.0, "score_v2": 0.0}
