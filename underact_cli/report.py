@@ -136,7 +136,7 @@ def run_content(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> dict[str, 
     """
     bound = cfg.simulation.success_bound
     out: dict[str, Any] = {
-        "final_errors": _final_errors(cfg, runs),
+        "final_errors": _final_errors(cfg, runs), "hold_s": cfg.motion.hold,
         "runs": [{"controller": r.controller, "outcome": outcome(cfg, r), "success_bound": bound,
                   "max_error": None if r.diverged else float(np.max(np.abs(cfg.from_si(r.final_error)))),
                   "diverged": r.diverged, "diverged_at_s": _number(r.t[r.diverged_at]) if r.diverged else None,
@@ -261,7 +261,8 @@ def _error_rows(content: dict[str, Any], precision: int) -> tuple[list[str], lis
 def error_caption(content: dict[str, Any]) -> str:
     """What the final-error table's numbers are: the sign convention, the success bound, the paper's columns."""
     bound = content["runs"][0]["success_bound"] if content["runs"] else None
-    text = f"e = q(mT) - q_hat(mT); reached: every |e| < {bound:g}" if bound is not None else "e = q(mT) - q_hat(mT)"
+    end = "mT + hold" if content.get("hold_s") else "mT"
+    text = f"e = q({end}) - q_hat({end})" + (f"; reached: every |e| < {bound:g}" if bound is not None else "")
     if any(r["paper"] is not None for r in content["final_errors"]):
         text += "; paper: the paper's result, diff = e - paper"
     return text

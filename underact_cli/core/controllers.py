@@ -183,8 +183,14 @@ class Sequenced(Controller):
         return u
 
     def statistics(self) -> dict[str, Array]:
-        """The first's statistics (the holder's samples have none)."""
-        return self.first.statistics()
+        """The first's statistics over its samples (after them none: NaN, 0 for counts; NO prepares one sample
+        ahead, which the holder's input replaces)."""
+        out = {}
+        for key, values in self.first.statistics().items():
+            values = values.copy()
+            values[self.switch:] = np.nan if values.dtype.kind == "f" else 0
+            out[key] = values
+        return out
 
 
 #: Residual ``||e||`` at which NO's iterations of a sample stop early.
