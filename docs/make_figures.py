@@ -32,6 +32,10 @@ SOURCES = {
     "robustness_vi_b.png": (["sweep", "robustness_vi_b"], "robustness_vi_b_sweep.h5", "robustness.png"),
     "iterations_vi_a_timing.png": (["sweep", "iterations_vi_a"], "iterations_vi_a_sweep.h5",
                                    "no_timing_over_value.png"),
+    "pendubot_swingup.png": (["simulate", "benchmarks/pendubot_swingup"], "pendubot_swingup_simulation.h5",
+                             "swingup.png"),
+    "pendubot_swingup.gif": (["simulate", "benchmarks/pendubot_swingup"], "pendubot_swingup_simulation.h5",
+                             "arm_motion.gif"),
 }
 
 
@@ -55,8 +59,9 @@ def main() -> None:
         done: set[str] = set()
         for target, (command, result, figure) in SOURCES.items():
             if result not in done:
+                gif = ["--gif"] * any(r == result and f.endswith(".gif") for _, r, f in SOURCES.values())
                 underact(*command, "-o", f"results/{result}", cwd=work)
-                underact("report", f"results/{result}", "--plots", f"plots/{result}", cwd=work)
+                underact("report", f"results/{result}", "--plots", f"plots/{result}", *gif, cwd=work)
                 done.add(result)
             shutil.copyfile(work / "plots" / result / figure, FIGURES / target)
             print(f"wrote docs/figures/{target}")

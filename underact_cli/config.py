@@ -243,6 +243,10 @@ class SimulationConfig(Strict):
                            "every joint, or one per joint")
     success_bound: PositiveFloat = Field(2.0, description="a run reached the goal where every |final error| is "
                                                           "below this [deg; m for a cart]")
+    success: Literal["final_error", "swingup"] = Field(
+        "final_error", description="when a run succeeded: final_error, every |final error| below success_bound; "
+                                   "swingup, the double-pendulum benchmark's rule (the end effector above 0.9 "
+                                   "(l1 + l2) from some time to the end; a two-link arm under gravity)")
 
     @field_validator("controllers")
     @classmethod
@@ -323,6 +327,11 @@ class ExperimentConfig(Strict):
         if abs(periods - round(periods)) > 1e-9 * max(1.0, periods):
             raise ValueError(f"motion.hold: {self.motion.hold:g} s is not a whole number of periods timing.T = "
                              f"{self.timing.T:g} s")
+        if self.simulation.success == "swingup" and not (n == 2 and self.robot.kind != "cart_pole" and
+                                                         self.robot.input == "torque" and
+                                                         getattr(self.robot, "gravity", 1.0) > 0):
+            raise ValueError("simulation.success: swingup is the double-pendulum benchmark's rule, for a two-link "
+                             "arm under gravity with torque input")
         held = [name for name in self.simulation.controllers if "+" in name]
         if held and not self.hold_periods:
             raise ValueError(f"simulation.controllers: {held[0]}: {held[0].split('+')[1]} holds the goal after the "

@@ -20,7 +20,7 @@ from pydantic import BeforeValidator, Field, PositiveFloat, PositiveInt, Validat
 from .core.controllers import Controller, ExtendedLinearization, Feedforward, InitialErrorEL, ShrinkingHorizonNO
 from .core.discretization import DiscreteModel
 from .core.motion_plan import MotionPlan
-from .schema import Strict
+from .schema import Strict, TypeWords
 from .yaml_input import did_you_mean
 
 
@@ -318,7 +318,7 @@ def _check_holder(name: str, holder: str | None) -> None:
 ControllerName = Annotated[str, BeforeValidator(check_name), WithJsonSchema({
     "type": "string", "pattern": f"^({'|'.join(CONTROLLER_NAMES)})(\\+({'|'.join(HOLDERS)}))?$",
     "description": f"one of {', '.join(CONTROLLER_NAMES)}, or one of them then a holder ({', '.join(HOLDERS)}): "
-                   "no+lqr"})]
+                   "no+lqr"}), TypeWords(f"{' | '.join(CONTROLLER_NAMES)}, each alone or + {' | '.join(HOLDERS)}")]
 
 #: The style of the ideal (desired) trajectory in the figures.
 DESIRED_STYLE = Style("-", "o", "black")

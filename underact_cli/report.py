@@ -27,7 +27,7 @@ from rich.text import Text
 
 from .config import ExperimentConfig
 from .core.motion_plan import FINER, MotionPlan
-from .core.simulation import RunResult, reached, solver_statistics
+from .core.simulation import RunResult, solver_statistics
 from .registry import CONTROLLERS, paper_order
 from .robots import InputQuantity
 from .storage import ResultData, SweepData
@@ -138,6 +138,7 @@ def run_content(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> dict[str, 
     out: dict[str, Any] = {
         "final_errors": _final_errors(cfg, runs), "hold_s": cfg.motion.hold,
         "runs": [{"controller": r.controller, "outcome": outcome(cfg, r), "success_bound": bound,
+                  "rule": cfg.simulation.success,
                   "max_error": None if r.diverged else float(np.max(np.abs(cfg.from_si(r.final_error)))),
                   "diverged": r.diverged, "diverged_at_s": _number(r.t[r.diverged_at]) if r.diverged else None,
                   "reason": r.reason, "wall_time_s": r.wall_time, "clipped": r.clipped} for r in runs.values()]}
@@ -148,10 +149,13 @@ def run_content(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> dict[str, 
 
 
 def outcome(cfg: ExperimentConfig, run: RunResult) -> str:
-    """``reached`` (every |final error| below ``simulation.success_bound``), ``missed`` or ``diverged``."""
+    """``reached`` (by ``simulation.success``: every |final error| below ``simulation.success_bound``, or the
+    benchmark's swing-up rule), ``missed`` or ``diverged``."""
+    from .scoring import succeeded
+
     if run.diverged:
         return "diverged"
-    return "reached" if reached(cfg.from_si(run.final_error), cfg.simulation.success_bound) else "missed"
+    return "reached" if succeeded(cfg, run) else "missed"
 
 
 def joint_units(cfg: ExperimentConfig) -> list[str]:
@@ -229,6 +233,8 @@ def status_text(run: dict[str, Any]) -> str:
     """A run's outcome in words: ``reached``, ``missed (max |e| 105.3 >= 2)`` or ``diverged at t = ...``."""
     if run["diverged"]:
         text = f"diverged at t = {run['diverged_at_s']:.3f} s: {run['reason']}"
+    elif run["outcome"] == "missed" and run.get("rule") == "swingup":
+        text = "missed (the end effector not above 0.9 (l1 + l2) to the end)"
     elif run["outcome"] == "missed":
         text = f"missed (max |e| {run['max_error']:.3g} >= {run['success_bound']:g})"
     else:
@@ -262,7 +268,10 @@ def error_caption(content: dict[str, Any]) -> str:
     """What the final-error table's numbers are: the sign convention, the success bound, the paper's columns."""
     bound = content["runs"][0]["success_bound"] if content["runs"] else None
     end = "mT + hold" if content.get("hold_s") else "mT"
-    text = f"e = q({end}) - q_hat({end})" + (f"; reached: every |e| < {bound:g}" if bound is not None else "")
+    rule = content["runs"][0].get("rule") if content["runs"] else None
+    reach = ("; reached: the end effector above 0.9 (l1 + l2) from some time to the end" if rule == "swingup" else
+             f"; reached: every |e| < {bound:g}" if bound is not None else "")
+    text = f"e = q({end}) - q_hat({end}){reach}"
     if any(r["paper"] is not None for r in content["final_errors"]):
         text += "; paper: the paper's result, diff = e - paper"
     return text

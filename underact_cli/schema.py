@@ -9,6 +9,7 @@ anything at ``.nan`` or ``.inf``) and a boolean where a number is expected
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import typing
 from typing import Any
@@ -106,13 +107,21 @@ def _sections(annotation: Any) -> list[tuple[str, type[BaseModel], str]]:
     return []
 
 
+@dataclasses.dataclass(frozen=True)
+class TypeWords:
+    """Metadata of an ``Annotated`` type: its words in the key tables (where the type alone says too little)."""
+
+    words: str
+
+
 def _type_name(annotation: Any) -> str:
     """A field's type in words: ``number > 0``, ``list of number``, ``torque | acceleration``."""
     origin, args = typing.get_origin(annotation), typing.get_args(annotation)
     if origin is typing.Literal:
         return " | ".join(str(a) for a in args)
     if origin is typing.Annotated:
-        return " ".join([_type_name(args[0]), *_bounds(annotation.__metadata__)])
+        words = [m.words for m in annotation.__metadata__ if isinstance(m, TypeWords)]
+        return " ".join([words[0] if words else _type_name(args[0]), *_bounds(annotation.__metadata__)])
     if origin is list:
         return f"list of {_type_name(args[0])}" if args else "list"
     if origin is dict:

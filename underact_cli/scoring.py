@@ -23,7 +23,7 @@ from .config import ExperimentConfig
 from .core import leaderboard as lb
 from .core.discretization import DiscreteModel
 from .core.models import PlanarArm
-from .core.simulation import RunResult
+from .core.simulation import RunResult, reached
 from .errors import UnderactError
 from .experiment import build_plant
 from .storage.leaderboard_csv import BenchmarkTrajectory
@@ -52,12 +52,12 @@ def two_link_lengths(cfg: ExperimentConfig, source: str) -> Array:
 
 
 def benchmark_trajectory(cfg: ExperimentConfig, run: RunResult, source: str) -> BenchmarkTrajectory:
-    """A simulated run on the plant's grid in the benchmark's convention.
+    """A simulated run in the benchmark's convention, on the plant's grid where its actuators are ideal.
 
     Parameters
     ----------
     cfg : ExperimentConfig
-        The run's config (a two-link arm under gravity, torque input, ideal actuators).
+        The run's config (a two-link arm under gravity, torque input).
     run : RunResult
         The run, not diverged.
     source : str
@@ -66,36 +66,51 @@ def benchmark_trajectory(cfg: ExperimentConfig, run: RunResult, source: str) -> 
     Returns
     -------
     BenchmarkTrajectory
-        ``N substeps + 1`` rows at the plant's step.
+        ``N substeps + 1`` rows at the plant's step; with actuators that lag, are delayed, noisy or pushed (the
+        torque applied within a sample is not stored) the ``N + 1`` controller samples and their commands.
 
     Raises
     ------
     UnderactError
-        For another robot, acceleration input, non-ideal actuators or a diverged run.
+        For another robot, acceleration input or a diverged run.
     """
     two_link_lengths(cfg, source)
     if cfg.robot.input != "torque":
         raise UnderactError(f"{source}: robot.input: acceleration; the leaderboard scores torques (robot.input: "
                             "torque)")
-    plant = build_plant(cfg)
-    if not plant.actuation.ideal or plant.actuation.pushes is not None:
-        raise UnderactError(f"{source}: perturbations: the actuators lag, are delayed, noisy or pushed; the "
-                            "applied torque within a sample is not stored, so the plant's grid cannot be rebuilt")
     if run.diverged:
         raise UnderactError(f"{source}: {run.controller} diverged at t = {run.t[run.diverged_at]:.3f} s; the "
                             "leaderboard scores whole runs")
-    model = plant.model
-    fine = DiscreteModel(model.robot, model.h, 1)
-    cells = model.substeps
-    x = np.empty((len(run.u) * cells + 1, model.nx))
-    x[0] = run.x[0]
-    for k, u in enumerate(run.u):
-        x[k * cells + 1:(k + 1) * cells + 1] = fine.trajectory(run.x[k], np.tile(u, (cells, 1)))[1:]
+    plant = build_plant(cfg)
+    model, cells = plant.model, plant.model.substeps
+    if not plant.actuation.ideal or plant.actuation.pushes is not None:
+        cells = 1
+        x, t = run.x.copy(), run.t
+    else:
+        fine = DiscreteModel(model.robot, model.h, 1)
+        x = np.empty((len(run.u) * cells + 1, model.nx))
+        x[0] = run.x[0]
+        for k, u in enumerate(run.u):
+            x[k * cells + 1:(k + 1) * cells + 1] = fine.trajectory(run.x[k], np.tile(u, (cells, 1)))[1:]
+        t = np.arange(len(x)) * model.h
     tau = np.zeros((len(x), 2))
     tau[:-1, model.robot.active] = np.repeat(run.u, cells, axis=0)
     tau[-1] = tau[-2]  # the last row's torque, as the benchmark's recorder holds it
     x[:, 0] += np.pi / 2  # q1 from the horizontal to the benchmark's from hanging down
-    return BenchmarkTrajectory(np.arange(len(x)) * model.h, x, tau)
+    return BenchmarkTrajectory(t, x, tau)
+
+
+def succeeded(cfg: ExperimentConfig, run: RunResult, bound: float | None = None) -> bool:
+    """Whether a run succeeded by the config's rule (``simulation.success``): every |final error| below ``bound``
+    (default ``simulation.success_bound``), or the benchmark's swing-up rule
+    (:func:`~.core.leaderboard.swingup_time`)."""
+    if run.diverged:
+        return False
+    if cfg.simulation.success == "final_error":
+        return reached(cfg.from_si(run.final_error), cfg.simulation.success_bound if bound is None else bound)
+    tr = benchmark_trajectory(cfg, run, cfg.name)
+    time = lb.swingup_time(tr.t, tr.x[:, :2], two_link_lengths(cfg, cfg.name), duration=tr.t[-1])
+    return bool(time < tr.t[-1])
 
 
 def parse_weights(text: str | None, option: str, defaults: dict[str, float]) -> dict[str, float]:

@@ -192,14 +192,20 @@ def write_figures(data: ResultData | SweepData, directory: str | Path, fmt: str 
     return written
 
 
+#: The most frames of an animation: a long run is drawn at every ``ceil(N / MAX_FRAMES)`` samples.
+MAX_FRAMES = 200
+
+
 def write_animation(data: ResultData, path: str | Path, every: int = 2, fps: int = 15) -> Path:
-    """An animated GIF of the arm: desired (faint) and every controller, one frame every ``every`` samples."""
+    """An animated GIF of the arm: desired (faint) and every controller, one frame every ``every`` samples (more
+    where that would make more than :data:`MAX_FRAMES`)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.animation import FuncAnimation, PillowWriter
 
+    every = max(every, -(-len(data.t) // MAX_FRAMES))
     frames = animation_frames(data, every)
     reach = max(np.max(np.abs(p)) for f in frames for p in f.values()) * 1.1
     fig, ax = plt.subplots(figsize=(5, 5))

@@ -16,6 +16,8 @@ def figure_specs(data: ResultData) -> list[FigureSpec]:
     specs = [_passive_over_active(data), _joints_over_time(data), _inputs(data)]
     specs += [_solver_statistics(data, c) for c in data.runs if CONTROLLERS[c].online]
     specs += [_measured(data, c) for c, run in data.runs.items() if _measured_differs(run)]
+    if data.config.simulation.success == "swingup":
+        specs.append(_swingup(data))
     specs.append(_arm_snapshots(data))
     return [spec for spec in specs if spec.axes]
 
@@ -113,6 +115,30 @@ def _inputs(data: ResultData) -> FigureSpec:
         axes.append(ax)
     return FigureSpec("inputs", f"{experiment_title(data)}: inputs (shaded: every other sub-interval of {m_S} T_S = "
                       f"{length:g} s)", axes)
+
+
+def _swingup(data: ResultData) -> FigureSpec:
+    """A swing-up by the benchmark's rule: the angles, the active joint's torque within its limit and the end
+    effector's height against the threshold 0.9 (l1 + l2)."""
+    robot = data.config.build_robot()
+    n, a = robot.n, int(robot.active[0])
+    reach = sum(link.length for link in robot.links)
+    limit = data.feedforward.limits.input
+    angles = AxesSpec("joint angles", "t [s]", "q [deg]", [Series(data.t, np.degrees(data.x_hat[:, i]), f"q{i + 1} "
+                                                                 "desired", "desired", dashed=i > 0)
+                                                          for i in range(n)])
+    torque = AxesSpec(f"torque of joint {a + 1} and its limit", "t [s]", "tau [N m]",
+                      hlines=[] if limit is None else [(float(limit[0]), "limit"), (-float(limit[0]), "")])
+    height = AxesSpec("end effector's height and the benchmark's threshold", "t [s]", "y [m]",
+                      hlines=[(0.9 * reach, "0.9 (l1 + l2)")])
+    for c, run in data.runs.items():
+        for i in range(n):
+            angles.series.append(Series(data.t, np.degrees(run.x[:, i]), f"q{i + 1} {c}" if i == 0 else "", c,
+                                        dashed=i > 0))
+        torque.series.append(Series(data.t[:-1], run.u[:, 0], c, c, step=True))
+        ends = np.array([robot.joint_positions(x[:n])[-1, 1] if np.all(np.isfinite(x)) else np.nan for x in run.x])
+        height.series.append(Series(data.t, ends, c, c))
+    return FigureSpec("swingup", f"{experiment_title(data)}: the swing-up (q2 dashed)", [angles, torque, height])
 
 
 def _solver_statistics(data: ResultData, c: str) -> FigureSpec:

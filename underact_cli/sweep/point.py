@@ -19,10 +19,11 @@ from typing import Any
 from ..config import ExperimentConfig
 from ..core.motion_plan import MotionPlan
 from ..core.planning import FeedforwardPlan
-from ..core.simulation import reached, solver_statistics
+from ..core.simulation import solver_statistics
 from ..errors import PlanningError, UnderactError
 from ..experiment import motion_key, plan, run_experiment
 from ..registry import CONTROLLERS
+from ..scoring import succeeded
 from ..storage import SWEEP_SOLVER_STATISTICS, ControllerOutcome, PointRecord
 
 #: The base motion's ``(motion key, feedforward)``, planned once per sweep and sent with every task.
@@ -130,7 +131,7 @@ def run_point(job: PointJob, index: int, base: BaseMotion | None = None) -> Poin
             summary = (solver_statistics(run.statistics, config.build_timing().T_S) if CONTROLLERS[name].online
                        else None)
             record.controllers[name] = ControllerOutcome(
-                errors, run.diverged, not run.diverged and reached(errors, job.success_bound),
+                errors, run.diverged, succeeded(config, run, job.success_bound),
                 {} if summary is None else {k: getattr(summary, k) for k in SWEEP_SOLVER_STATISTICS},
                 run.x if job.keep_signals else None, run.u if job.keep_signals else None)
     except KeyboardInterrupt:

@@ -1,0 +1,99 @@
+"""The double-pendulum benchmark end to end: the shipped pendubot swing-up swings up and balances by the
+benchmark's rule, `underact score` scores its runs as the criteria of its written trajectory CSV, and the
+command's bad inputs are one line each."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import underact_cli as ua
+from underact_cli.core import leaderboard as lb
+from underact_cli.scoring import benchmark_trajectory
+from underact_cli.storage import read_result
+from underact_cli.storage.leaderboard_csv import read_trajectory
+
+from .conftest import CONFIGS, assert_one_line_error, invoke
+
+PENDUBOT = CONFIGS / "benchmarks" / "pendubot_swingup.yaml"
+LENGTHS = np.array([0.2, 0.3])
+
+
+@pytest.mark.slow
+@pytest.mark.long
+def test_the_shipped_pendubot_swings_up_balances_and_is_scored(tmp_path):
+    """One simulation of the shipped config (planning it is most of the time), three checks:
+
+    1. NO (holding itself, or with LQR holding) and EL with LQR end upright by the benchmark's rule, the run
+       10 s on its 2 ms grid; FF's open loop falls in the hold.
+    2. The 2 ms grid rebuilt from a run passes through its stored states: every fifth row is a controller
+       sample, in the benchmark's angles, with the run's torques.
+    3. `underact score RESULT --controller no+lqr --csv OUT -f json` and `underact score OUT --robot CONFIG`
+       agree to the last digit, and both are the criteria computed here from the CSV read back.
+    """
+    out = tmp_path / "pendubot.h5"
+    proc = invoke("simulate", str(PENDUBOT), "-o", str(out))
+    assert proc.returncode == 0, proc.stderr
+    data = read_result(out)
+    reached = {r for r in data.runs if ua.report.outcome(data.config, data.runs[r]) == "reached"}
+    assert {"no", "no+lqr", "el+lqr"} <= reached and data.runs["ff"].diverged
+    assert "the end effector above 0.9 (l1 + l2)" in proc.stdout
+    tr = benchmark_trajectory(data.config, data.runs["no+lqr"], str(out))
+    assert len(tr.t) == 5001 and tr.t[-1] == pytest.approx(10.0, abs=1e-12)
+    c = lb.criteria(tr.t, tr.x, tr.tau, LENGTHS)
+    assert c.success and c.swingup_time < data.config.timing.m * data.config.timing.T and c.max_tau <= 6.0
+
+    run = data.runs["no"]
+    tr = benchmark_trajectory(data.config, run, str(out))
+    stored = run.x.copy()
+    stored[:, 0] += np.pi / 2
+    np.testing.assert_allclose(tr.x[::5], stored, rtol=0, atol=1e-12)
+    assert np.array_equal(tr.tau[:-1:5, 0], run.u[:, 0]) and not tr.tau[:, 1].any()
+
+    csv_out = tmp_path / "no_lqr.csv"
+    first = invoke("score", str(out), "--controller", "no+lqr", "--csv", str(csv_out), "-f", "json")
+    assert first.returncode == 0, first.stderr
+    again = invoke("score", str(csv_out), "--robot", str(PENDUBOT), "-f", "json")
+    a, b = json.loads(first.stdout)["runs"][0], json.loads(again.stdout)["runs"][0]
+    assert {k: v for k, v in a.items() if k != "run"} == {k: v for k, v in b.items() if k != "run"}
+    tr = read_trajectory(csv_out)
+    c = lb.criteria(tr.t, tr.x, tr.tau, LENGTHS)
+    assert a["score_v2"] == lb.score_v2(c, lb.SIMULATION_V2_WEIGHTS, lb.SIMULATION_V2_NORMALIZE)
+    assert a["success"] is True and 0.0 < a["score_v2"] < 1.0
+    table = invoke("score", str(out))
+    assert table.returncode == 0 and "no+lqr" in table.stdout and "RealAI v2" in table.stdout
+
+
+@pytest.mark.parametrize("args, says", [
+    (["score", "{csv}"], "--robot: {csv} is a trajectory CSV; give the config of its arm"),
+    (["score", "{csv}", "--robot", str(CONFIGS / "paper_vi_a_3link.yaml")],
+     "robot: a 3-link arm; the leaderboard's criteria are for a two-link arm under gravity"),
+    (["score", "{csv}", "--robot", str(CONFIGS / "paper_vi_b_2link.yaml")],
+     "robot: an arm in the horizontal plane; the leaderboard's criteria are for a two-link arm"),
+    (["score", "{csv}", "--robot", str(PENDUBOT), "--weights", "speed=1"], "--weights: unknown criterion 'speed'"),
+    (["score", "{csv}", "--robot", str(PENDUBOT), "--normalize", "energy=0"], "--normalize: energy=0 must be above 0"),
+    (["score", "{csv}", "--robot", str(PENDUBOT), "-f", "xml"], "--format: expected one of table, json, csv"),
+    (["score", "{bad}", "--robot", str(PENDUBOT)], "no column tau_con2"),
+])
+def test_bad_score_inputs_are_one_line(tmp_path, args, says):
+    csv_file = tmp_path / "run.csv"
+    csv_file.write_text("time,pos_meas1,pos_meas2,vel_meas1,vel_meas2,tau_con1,tau_con2\n" +
+                        "".join(f"{0.002 * k},0,0,0,0,0,0\n" for k in range(5)))
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time,pos_meas1,pos_meas2,vel_meas1,vel_meas2,tau_con1\n0,0,0,0,0,0\n")
+    proc = invoke(*(a.format(csv=csv_file, bad=bad) for a in args))
+    assert_one_line_error(proc, says.format(csv=csv_file))
+
+
+def test_swingup_success_is_refused_for_a_robot_it_cannot_judge():
+    with pytest.raises(ua.ConfigError, match="simulation.success: swingup is the double-pendulum benchmark's rule"):
+        ua.load_config(CONFIGS / "paper_vi_a_3link.yaml", ["simulation.success=swingup"])
+
+
+def test_our_end_effector_height_is_the_benchmarks_in_its_angles(rng):
+    """Ours (from the horizontal) l1 sin q1 + l2 sin(q1 + q2) at q1 is theirs at q1 + 90 deg."""
+    q = rng.uniform(-np.pi, np.pi, (50, 2))
+    ours = LENGTHS[0] * np.sin(q[:, 0]) + LENGTHS[1] * np.sin(q[:, 0] + q[:, 1])
+    np.testing.assert_allclose(lb.end_effector_height(q + [np.pi / 2, 0.0], LENGTHS), ours, atol=1e-15)
