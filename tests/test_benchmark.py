@@ -24,7 +24,8 @@ LENGTHS = np.array([0.2, 0.3])
 @pytest.mark.slow
 @pytest.mark.long
 def test_the_shipped_pendubot_swings_up_balances_and_is_scored(tmp_path):
-    """One simulation of the shipped config (planning it is most of the time), three checks:
+    """One simulation of the shipped config (its planner's search for a lower norm left out, for time), three
+    checks:
 
     1. NO (holding itself, or with LQR holding) and EL with LQR end upright by the benchmark's rule, the run
        10 s on its 2 ms grid; FF's open loop falls in the hold.
@@ -34,7 +35,7 @@ def test_the_shipped_pendubot_swings_up_balances_and_is_scored(tmp_path):
        agree to the last digit, and both are the criteria computed here from the CSV read back.
     """
     out = tmp_path / "pendubot.h5"
-    proc = invoke("simulate", str(PENDUBOT), "-o", str(out))
+    proc = invoke("simulate", str(PENDUBOT), "-o", str(out), "--set", "planning.search_rounds=0")
     assert proc.returncode == 0, proc.stderr
     data = read_result(out)
     reached = {r for r in data.runs if ua.report.outcome(data.config, data.runs[r]) == "reached"}
@@ -56,6 +57,9 @@ def test_the_shipped_pendubot_swings_up_balances_and_is_scored(tmp_path):
     first = invoke("score", str(out), "--controller", "no+lqr", "--csv", str(csv_out), "-f", "json")
     assert first.returncode == 0, first.stderr
     again = invoke("score", str(csv_out), "--robot", str(PENDUBOT), "-f", "json")
+    plan = data.feedforward
+    assert not any(a.converged for a in plan.attempts if a.kind in ("direct from zero", "random starts"))
+    assert any(a.converged for a in plan.attempts if a.kind == "multiple shooting")
     a, b = json.loads(first.stdout)["runs"][0], json.loads(again.stdout)["runs"][0]
     assert {k: v for k, v in a.items() if k != "run"} == {k: v for k, v in b.items() if k != "run"}
     tr = read_trajectory(csv_out)

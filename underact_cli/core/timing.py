@@ -77,7 +77,18 @@ class Timing:
         return self.m * self.T
 
     def with_hold(self, periods: int) -> Timing:
-        """The grid of the motion followed by ``periods`` more periods ``T`` (a hold at the goal)."""
+        """The grid of the motion followed by more periods ``T`` (a hold at the goal).
+
+        Parameters
+        ----------
+        periods : int
+            The periods ``T`` added, >= 0.
+
+        Returns
+        -------
+        Timing
+            ``m + periods`` values of ``T``.
+        """
         return replace(self, m=self.m + periods)
 
     def sample_times(self) -> NDArray[np.float64]:
