@@ -68,6 +68,13 @@ def test_the_shipped_pendubot_swings_up_balances_and_is_scored(tmp_path):
     assert a["success"] is True and 0.0 < a["score_v2"] < 1.0
     table = invoke("score", str(out))
     assert table.returncode == 0 and "no+lqr" in table.stdout and "RealAI v2" in table.stdout
+    weights = {**lb.SIMULATION_V2_WEIGHTS, "energy": 0.0, "max_tau": 2.0}
+    custom = invoke("score", str(csv_out), "--robot", str(PENDUBOT), "-f", "json", "--weights", "energy=0,max_tau=2",
+                    "--normalize", "max_tau=6")
+    assert json.loads(custom.stdout)["runs"][0]["score_v2"] == lb.score_v2(
+        c, weights, {**lb.SIMULATION_V2_NORMALIZE, "max_tau": 6.0})
+    assert_one_line_error(invoke("score", str(out), "--csv", str(tmp_path / "all.csv")),
+                          "--csv: ", "holds 5 runs; choose one with --controller")
 
 
 @pytest.mark.parametrize("args, says", [

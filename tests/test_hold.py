@@ -13,7 +13,7 @@ from underact_cli.core.simulation import simulate
 from underact_cli.experiment import build_plant, controller_model, initial_state, make_controller
 
 from .conftest import CONFIGS, paper_plan
-from .test_lqr import PENDUBOT
+from .test_lqr import balance_config
 
 VI_B = CONFIGS / "paper_vi_b_2link.yaml"
 
@@ -49,23 +49,10 @@ def test_the_compiled_loop_and_the_python_loop_agree_over_a_hold(name):
     assert runs[0].x.shape[0] == motion.timing.n_samples + 1
 
 
-def _balance_config(tmp_path, controllers: str):
-    links = "".join(f"\n  - {{joint: {j}, length: {k.length!r}, mass: {k.mass!r}, com: {k.com!r}, "
-                    f"inertia: {k.inertia!r}}}" for j, k in zip(("active", "passive"), PENDUBOT.links))
-    path = tmp_path / "balance.yaml"
-    path.write_text(f"name: balance\nrobot:\n  kind: planar_arm\n  gravity: 9.81\n  input_limit: 6.0\n"
-                    f"  links:{links}\nmotion: {{start: [90, 0], goal: [90, 0], hold: 1.0}}\n"
-                    "timing: {T: 0.2, m: 5, a: 2, m_S: 10, substeps: 5}\n"
-                    "controllers: {el: {mu: 1.0e-3}, no: {mu: 0.01}}\n"
-                    f"simulation: {{controllers: [{controllers}]}}\n"
-                    "perturbations: {initial_error: [0, 1], plant: {substeps: 5}}\n")
-    return ua.load_config(path)
-
-
 def test_el_and_no_hold_the_upright_pendubot_where_ff_lets_it_fall(tmp_path):
     """From a 1 deg error of the passive joint, a 1 s motion from upright to upright and 1 s held: FF's
     equilibrium input lets the arm fall, EL and NO go on correcting about the goal to the end."""
-    runs = ua.run_experiment(_balance_config(tmp_path, "ff, el, no")).runs
+    runs = ua.run_experiment(balance_config(tmp_path, "ff, el, no")).runs
     assert runs["ff"].diverged
     for name in ("el", "no"):
         assert not runs[name].diverged and np.abs(np.degrees(runs[name].final_error)).max() < 1.0, name
@@ -74,7 +61,7 @@ def test_el_and_no_hold_the_upright_pendubot_where_ff_lets_it_fall(tmp_path):
 def test_a_holder_takes_the_run_over_at_the_motions_end(tmp_path):
     """The upright pendubot from a 1 deg error: no+lqr gives NO's inputs over the motion, bit for bit, and from
     the motion's end LQR's law u_g - K (y - x_g) of the measurements; it ends upright."""
-    config = _balance_config(tmp_path, "no, no+lqr")
+    config = balance_config(tmp_path, "no, no+lqr")
     result = ua.run_experiment(config)
     no, held = result.runs["no"], result.runs["no+lqr"]
     k = result.plan.motion_samples
@@ -104,7 +91,7 @@ def test_a_bad_hold_is_one_line_naming_the_key(overrides, says):
 
 def test_a_hold_at_a_goal_that_is_no_equilibrium_is_one_line(tmp_path):
     """The pendubot's passive link held horizontal under gravity: no input holds it."""
-    _balance_config(tmp_path, "el")
+    balance_config(tmp_path, "el")
     config = ua.load_config(tmp_path / "balance.yaml", ["motion.goal=[90, 90]", "motion.start=[90, 90]"])
     with pytest.raises(ua.ConfigError, match="motion.hold: the goal is no equilibrium: gravity turns the passive"):
         ua.plan(config)

@@ -48,20 +48,27 @@ def test_the_gain_is_the_limit_of_the_riccati_recursion_and_stabilises():
     assert np.abs(np.linalg.eigvals(A)).max() > 1.0 > np.abs(np.linalg.eigvals(A - B @ K)).max()
 
 
-def test_lqr_balances_the_upright_pendubot_where_the_papers_controllers_let_it_fall(tmp_path):
+def balance_config(tmp_path, controllers: str, m: int = 5, hold: float = 1.0, error: tuple[float, float] = (0, 1)):
+    """The benchmark's pendubot balancing upright: a motion from upright to upright of m periods T = 0.2 s, the
+    hold, the passive joint's initial error [deg]."""
     from underact_cli.config import load_config
-    from underact_cli.experiment import plan, run_experiment
 
     links = "".join(f"\n  - {{joint: {j}, length: {k.length!r}, mass: {k.mass!r}, com: {k.com!r}, "
                     f"inertia: {k.inertia!r}}}" for j, k in zip(("active", "passive"), PENDUBOT.links))
-    config = tmp_path / "balance.yaml"
-    config.write_text(f"name: balance\nrobot:\n  kind: planar_arm\n  gravity: 9.81\n  input_limit: 6.0\n"
-                      f"  links:{links}\nmotion: {{start: [90, 0], goal: [90, 0]}}\n"
-                      "timing: {T: 0.2, m: 10, a: 2, m_S: 10, substeps: 5}\n"
-                      "controllers: {el: {mu: 1.0e-3}, no: {mu: 0.01}}\n"
-                      "simulation: {controllers: [ff, lqr]}\n"
-                      "perturbations: {initial_error: [0, 3], plant: {substeps: 5}}\n")
-    cfg = load_config(config)
+    path = tmp_path / "balance.yaml"
+    path.write_text(f"name: balance\nrobot:\n  kind: planar_arm\n  gravity: 9.81\n  input_limit: 6.0\n"
+                    f"  links:{links}\nmotion: {{start: [90, 0], goal: [90, 0], hold: {hold}}}\n"
+                    f"timing: {{T: 0.2, m: {m}, a: 2, m_S: 10, substeps: 5}}\n"
+                    "controllers: {el: {mu: 1.0e-3}, no: {mu: 0.01}}\n"
+                    f"simulation: {{controllers: [{controllers}]}}\n"
+                    f"perturbations: {{initial_error: [{error[0]}, {error[1]}], plant: {{substeps: 5}}}}\n")
+    return load_config(path)
+
+
+def test_lqr_balances_the_upright_pendubot_where_the_papers_controllers_let_it_fall(tmp_path):
+    from underact_cli.experiment import plan, run_experiment
+
+    cfg = balance_config(tmp_path, "ff, lqr", m=10, hold=0.0, error=(0, 3))
     runs = run_experiment(cfg, plan(cfg)).runs
     assert runs["ff"].diverged
     assert not runs["lqr"].diverged and np.abs(np.degrees(runs["lqr"].final_error)).max() < 0.01
