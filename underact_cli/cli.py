@@ -415,7 +415,8 @@ def score(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=Fals
     """
     from .scoring import score_file
 
-    rendered = score_file(file, controller, robot, weights, normalize, format_, csv_out)
+    with writing(csv_out) if csv_out is not None else nullcontext():  # checked and held before any work
+        rendered = score_file(file, controller, robot, weights, normalize, format_, csv_out)
     if isinstance(rendered, str):
         write_stdout(rendered)
     else:

@@ -210,40 +210,53 @@ def score_file(path: Path, controller: str | None, robot: Path | None, weights: 
     UnderactError
         One line for a bad option, file or robot (naming it).
     """
-    from .config import load_config
-    from .storage import read_result
-    from .storage.leaderboard_csv import read_trajectory, write_trajectory
+    from .storage.leaderboard_csv import write_trajectory
 
     if fmt not in SCORE_FORMATS:
         raise UnderactError(f"--format: expected one of {', '.join(SCORE_FORMATS)} (got {fmt!r})")
     w = parse_weights(weights, "--weights", lb.SIMULATION_V2_WEIGHTS)
     n = parse_weights(normalize, "--normalize", lb.SIMULATION_V2_NORMALIZE)
-    diverged: list[dict[str, Any]] = []
-    order: list[str] = []
     if path.suffix.lower() == ".csv":
-        if robot is None:
-            raise UnderactError(f"--robot: {path} is a trajectory CSV; give the config of its arm (--robot CONFIG)")
-        if controller is not None:
-            raise UnderactError("--controller: a trajectory CSV holds one run")
-        trajectories = {path.stem: read_trajectory(path)}
-        lengths = two_link_lengths(load_config(robot), str(robot))
+        trajectories, lengths, names = _csv_run(path, controller, robot)
     else:
-        if robot is not None:
-            raise UnderactError(f"--robot: {path} is a simulation file; it holds its config")
-        data = read_result(path)
-        names = order = list(selected_runs(data.runs, controller, path))
-        lengths = two_link_lengths(data.config, str(path))
-        if len(names) > 1:  # a diverged run among several fails, as the leaderboard counts a failed swing-up
-            diverged = [diverged_row(name) for name in names if data.runs[name].diverged]
-            names = [name for name in names if not data.runs[name].diverged]
-        trajectories = {name: benchmark_trajectory(data.config, data.runs[name], str(path)) for name in names}
+        trajectories, lengths, names = _simulated_runs(path, controller, robot)
     if csv_out is not None:
-        if len(trajectories) != 1 or diverged:
-            raise UnderactError(f"--csv: {path} holds {len(trajectories) + len(diverged)} runs; choose one with "
-                                "--controller")
-        write_trajectory(csv_out, next(iter(trajectories.values())))
-    rows = [score_row(name, t, lengths, w, n) for name, t in trajectories.items()] + diverged
-    return render_scores(sorted(rows, key=lambda r: order.index(r["run"])) if order else rows, fmt, w, n)
+        if len(names) != 1:
+            raise UnderactError(f"--csv: {path} holds {len(names)} runs; choose one with --controller")
+        write_trajectory(csv_out, trajectories[names[0]])
+    rows = [score_row(name, trajectories[name], lengths, w, n) if name in trajectories else diverged_row(name)
+            for name in names]
+    return render_scores(rows, fmt, w, n)
+
+
+def _csv_run(path: Path, controller: str | None,
+             robot: Path | None) -> tuple[dict[str, BenchmarkTrajectory], Array, list[str]]:
+    """A trajectory CSV's run, its arm's lengths (from ``--robot``) and its name."""
+    from .config import load_config
+    from .storage.leaderboard_csv import read_trajectory
+
+    if robot is None:
+        raise UnderactError(f"--robot: {path} is a trajectory CSV; give the config of its arm (--robot CONFIG)")
+    if controller is not None:
+        raise UnderactError("--controller: a trajectory CSV holds one run")
+    trajectory = read_trajectory(path)
+    return {path.stem: trajectory}, two_link_lengths(load_config(robot), str(robot)), [path.stem]
+
+
+def _simulated_runs(path: Path, controller: str | None,
+                    robot: Path | None) -> tuple[dict[str, BenchmarkTrajectory], Array, list[str]]:
+    """A simulation file's runs on the benchmark's grid (:func:`benchmark_trajectory`), its arm's lengths and the
+    runs' names; among several runs a diverged one has no trajectory (it scores as failed, as the leaderboard
+    counts a failed swing-up), asked for alone it is an error."""
+    from .storage import read_result
+
+    if robot is not None:
+        raise UnderactError(f"--robot: {path} is a simulation file; it holds its config")
+    data = read_result(path)
+    names = list(selected_runs(data.runs, controller, path))
+    lengths = two_link_lengths(data.config, str(path))
+    scored = [name for name in names if len(names) == 1 or not data.runs[name].diverged]
+    return {name: benchmark_trajectory(data.config, data.runs[name], str(path)) for name in scored}, lengths, names
 
 
 def diverged_row(name: str) -> dict[str, Any]:

@@ -39,19 +39,19 @@ class MotionPlan:
         samples; the arrays below span them all).
     feedforward : FeedforwardPlan
         The planned feedforward ``u_hat``.
-    t : ndarray, shape (a m m_S + 1,)
+    t : ndarray, shape (N + 1,)
         Controller sample times [s].
-    x_hat : ndarray, shape (a m m_S + 1, 2n)
+    x_hat : ndarray, shape (N + 1, 2n)
         Ideal states [rad, rad/s; m, m/s for a cart].
-    u_samples : ndarray, shape (a m m_S, n_u)
+    u_samples : ndarray, shape (N, n_u)
         Feedforward held at every controller sample.
-    torque_hat : ndarray, shape (a m m_S + 1, n_u)
+    torque_hat : ndarray, shape (N + 1, n_u)
         Active-joint torque of the ideal motion at every sample (equal to
         ``u`` in torque mode) [N m; N for a cart].
     gains : list of Gain
-        One per sub-interval (a m).
+        One per sub-interval, ``a (m + hold)``.
     initial_gain : Gain
-        The one-shot controller over the whole motion.
+        The one-shot controller over the whole motion (not its hold).
     mu_EL : float
         Tikhonov parameter of the gains (eq. 10).
     G : float or ndarray
