@@ -67,7 +67,8 @@ def test_points_of_every_shipped_sweep_run_compiled_as_in_the_python_loop(sweep_
 
 LAB = ["perturbations.encoder.counts_per_rev=4096", "perturbations.velocity.estimate=difference",
        "perturbations.delay.measurement=0.0005", "perturbations.delay.input=0.001",
-       "perturbations.motor.time_constant=0.002", "perturbations.motor.gain=0.95", "perturbations.torque_noise=0.5",
+       "perturbations.motor.time_constant=0.002", "perturbations.motor.gain=0.95",
+       "perturbations.motor.responsiveness=0.9", "perturbations.torque_noise=0.5",
        "perturbations.noise.position=0.01", "perturbations.noise.velocity=0.05", "perturbations.pushes.count=[1, 2]",
        "perturbations.pushes.amplitude=[0.05, 0.2]", "perturbations.seed=7"]
 

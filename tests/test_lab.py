@@ -129,6 +129,19 @@ def test_the_motors_lag_answers_a_step_as_a_first_order_system():
     np.testing.assert_allclose(applied, gain * mean, rtol=1e-12)
 
 
+@pytest.mark.parametrize("r", [0.3, 1.6])
+def test_the_motors_responsiveness_answers_a_step_geometrically(r):
+    """The double-pendulum benchmark's motor, u_out = u_last + r (u - u_last) each grid cell: a command step from 0
+    to 1 applies 1 - (1 - r)^(j + 1) in cell j, lagging below r = 1 and overshooting (alternating) above."""
+    _, _, plant = _plant()
+    cells = plant.model.substeps
+    run = PlantRun(replace(plant, actuation=Actuation(responsiveness=r)), np.zeros(4), 3)
+    run.commands[:] = 1.0
+    applied = np.concatenate([run._applied(k)[:, 0].copy() for k in range(3)])
+    np.testing.assert_allclose(applied, 1.0 - (1.0 - r) ** np.arange(1, 3 * cells + 1), rtol=1e-12)
+    assert (applied.max() > 1.0) == (r > 1.0)
+
+
 def test_torque_noise_is_drawn_per_sample_and_reproducible():
     config, plan, plant = _plant("perturbations.torque_noise=0.3", "perturbations.seed=4")
     again = build_plant(config)

@@ -180,7 +180,10 @@ class MotorConfig(Strict):
 
     time_constant: NonNegativeFloat = Field(0.0, description="the applied input follows the command through a "
                                                              "first-order lag of this time constant [s]; 0: at once")
-    gain: PositiveFloat = Field(1.0, description="responsiveness: the applied input is gain x the command")
+    gain: PositiveFloat = Field(1.0, description="the applied input is gain x the command")
+    responsiveness: float = Field(1.0, gt=0.0, le=2.0, description="the double-pendulum benchmark's motor: each "
+                                          "plant step applies u_last + r (u - u_last); 1: as commanded, below 1 it "
+                                          "lags, above 1 it overshoots")
 
 
 class PulseConfig(Strict):

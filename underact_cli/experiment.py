@@ -235,7 +235,8 @@ def build_actuation(config: ExperimentConfig) -> Actuation:
     noise = None
     if np.any(sigma > 0):
         noise = np.random.default_rng([p.seed, 1]).standard_normal((timing.n_samples, n_u)) * sigma
-    return Actuation(p.delay.input, p.motor.time_constant, p.motor.gain, noise, _pushes(config))
+    return Actuation(p.delay.input, p.motor.time_constant, p.motor.gain, noise, _pushes(config),
+                     p.motor.responsiveness)
 
 
 def _pushes(config: ExperimentConfig) -> Array | None:

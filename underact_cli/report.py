@@ -113,6 +113,7 @@ def lab_perturbations(cfg: ExperimentConfig) -> dict[str, Any]:
            "velocity_cutoff": p.velocity.cutoff, "measurement_delay": p.delay.measurement or None,
            "input_delay": p.delay.input or None, "motor_time_constant": p.motor.time_constant or None,
            "motor_gain": None if p.motor.gain == 1.0 else p.motor.gain,
+           "motor_responsiveness": None if p.motor.responsiveness == 1.0 else p.motor.responsiveness,
            "torque_noise": p.torque_noise or None,
            "pushes": p.pushes.model_dump(mode="json") if p.pushes.count or p.pushes.pulses else None}
     return {key: value for key, value in lab.items() if value is not None}

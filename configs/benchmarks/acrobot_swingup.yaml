@@ -45,6 +45,10 @@ controllers:
     q_velocity: 1.0
     r: 1.0
 
+planning:
+  kkt_iterations: 300            # the minimum-norm iterations a swing-up takes (the default 50 stop short of a
+                                 # KKT point: a plan of 1.6 times the norm, a score of 0.21 against 0.35)
+
 simulation:
   controllers: [ff, el, no, el+lqr, no+lqr]
   success: swingup               # the benchmark's rule: the end effector above 0.9 (l1 + l2) to the end

@@ -8,7 +8,8 @@ of the Python loop to the last bit (tests compare the two on points of every shi
 (:mod:`.clock`) around it.
 
 What it covers: the ideal sampled loop of paper section VI; measurement noise, encoders, the velocity
-estimates, measurement and input delays, the motor's lag and gain, torque noise, pushes and the input limits.
+estimates, measurement and input delays, the motor's lag, gain and responsiveness, torque noise, pushes and the
+input limits.
 It is compiled per model structure (:mod:`.sized_kernels`), from this source; a pushed plant, whose passive
 joints have inputs of their own, steps with :func:`plant_rollout`, in a module of its own the same structure
 with those inputs. What keeps the Python loop (:func:`~underact_cli.core.simulation.simulate` decides):
@@ -82,10 +83,11 @@ def _within(u, lower, upper):
 
 
 @jit
-def _applied(k, commands, gain, lagged, lag_means, lag_ends, input_cells, torque_noise, lower, upper, motor,
-             out):
+def _applied(k, commands, gain, responsiveness, lagged, lag_means, lag_ends, input_cells, torque_noise, lower,
+             upper, motor, responded, out):
     """The input the actuators apply in each grid cell of sample ``k`` (as
-    :meth:`~underact_cli.core.lab.PlantRun._applied`); ``motor`` (n_u) is the lag's output, carried on."""
+    :meth:`~underact_cli.core.lab.PlantRun._applied`); ``motor`` (n_u) is the lag's output and ``responded`` (n_u)
+    the responsiveness filter's, carried on."""
     cells, width = out.shape
     whole = input_cells // cells
     part = input_cells - whole * cells
@@ -106,6 +108,11 @@ def _applied(k, commands, gain, lagged, lag_means, lag_ends, input_cells, torque
             else:
                 for j in range(first, last):
                     out[j, c] = goal[c]
+    if responsiveness != 1.0:  # each cell u_last + r (u - u_last)
+        for j in range(cells):
+            for c in range(width):
+                responded[c] = responded[c] + responsiveness * (out[j, c] - responded[c])
+                out[j, c] = responded[c]
     if torque_noise.shape[0] > 0:
         for j in range(cells):
             for c in range(width):
@@ -183,9 +190,9 @@ def _no_next(kind, mode, params, free, known, inp, n, substeps, h, k, y, u_last,
 def closed_loop(kind, mode, params, free, known, inp, n, substeps, h, plant_params, plant_substeps, plant_h,
                 controller, u_samples, x_hat, gains, m_S, initial_gain, samples_per_T, plan_lower, plan_upper,
                 guarded, mu, adaptive, factor, max_steps, tol, x0, noise, plant_lower, plant_upper,
-                position_step, velocity, alpha, T_S, measurement_cells, input_cells, ideal, gain, lagged,
-                lag_means, lag_ends, torque_noise, plant_inp, forces, active, passive, bound, X, Y, U, no_stats,
-                info, err):
+                position_step, velocity, alpha, T_S, measurement_cells, input_cells, ideal, gain, responsiveness,
+                lagged, lag_means, lag_ends, torque_noise, plant_inp, forces, active, passive, bound, X, Y, U,
+                no_stats, info, err):
     """One closed-loop run of ``N = a m m_S`` samples (as :func:`~underact_cli.core.simulation.simulate`).
 
     Parameters
@@ -209,8 +216,8 @@ def closed_loop(kind, mode, params, free, known, inp, n, substeps, h, plant_para
         the sample time [s].
     measurement_cells, input_cells : the delays in cells of the plant's grid.
     ideal : bool, every command applied at once and as it is, no delayed view: a sample is one plant step.
-    gain, lagged, lag_means, lag_ends : the motor's gain, whether it lags, the lag's mean in each cell and
-        its memory after j cells (:class:`~underact_cli.core.lab.PlantRun`).
+    gain, responsiveness, lagged, lag_means, lag_ends : the motor's gain, its responsiveness, whether it lags,
+        the lag's mean in each cell and its memory after j cells (:class:`~underact_cli.core.lab.PlantRun`).
     torque_noise : (N, n_u) noise on the applied input, or (0, n_u) for none.
     plant_inp : (n,) the plant's input index per joint (see :mod:`.kernels`): the model's ``inp``, or for a
         pushed plant its passive joints' forces after the actuators' inputs.
@@ -237,6 +244,7 @@ def closed_loop(kind, mode, params, free, known, inp, n, substeps, h, plant_para
     applied = np.empty((cells, n_u))
     forced = np.empty((cells if forces.shape[0] > 0 else 0, n_u + passive.shape[0]))  # with the pushes
     motor = np.zeros(n_u)
+    responded = np.zeros(n_u)
     measured_q = np.zeros(n + 1)
     estimate = np.zeros(n)
     correction = np.zeros(max(gains.shape[1], initial_gain.shape[0]))
@@ -298,8 +306,8 @@ def closed_loop(kind, mode, params, free, known, inp, n, substeps, h, plant_para
                     for i in range(nx):
                         X[k + 1, i] = step_states[1, i]
             else:
-                _applied(k, commands, gain, lagged, lag_means, lag_ends, input_cells, torque_noise, plant_lower,
-                         plant_upper, motor, applied)
+                _applied(k, commands, gain, responsiveness, lagged, lag_means, lag_ends, input_cells, torque_noise,
+                         plant_lower, plant_upper, motor, responded, applied)
                 if forces.shape[0] > 0:
                     _pushed(k, applied, forces, active, passive, mode == TORQUE, forced)
                 for i in range(nx):

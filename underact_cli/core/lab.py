@@ -202,6 +202,7 @@ class PlantRun:
         self.X[0] = x0
         self.commands = np.zeros((n_samples, self.n_u))
         self.applied = np.zeros(self.n_u)  # the motor's output at the end of the last cell
+        self.responded = np.zeros(self.n_u)  # the responsiveness filter's output in the last cell
         self.measured_q: Array | None = None
         self.velocity = np.zeros(self.n)
         self.measurement_cells = grid_cells(plant.sensing.delay, model.h)
@@ -275,6 +276,10 @@ class PlantRun:
                 self.applied = goal + self._lag_ends[last - first] * difference
             else:
                 out[first:last, :n_u] = goal
+        if a.responsiveness != 1.0:  # each cell u_last + r (u - u_last)
+            for j in range(cells):
+                self.responded = self.responded + a.responsiveness * (out[j, :n_u] - self.responded)
+                out[j, :n_u] = self.responded
         if a.noise is not None:
             out[:, :n_u] += a.noise[k]
         np.clip(out[:, :n_u], self._lower, self._upper, out=out[:, :n_u])

@@ -61,7 +61,11 @@ class Actuation:
         The applied input follows the command through a first-order lag of this time constant [s] (0: at once),
         starting from none; each grid cell applies the lag's exact mean output over it.
     gain : float
-        The motors' responsiveness: the applied input is ``gain`` times the command.
+        The applied input is ``gain`` times the command.
+    responsiveness : float
+        The double-pendulum benchmark's motor responsiveness ``r``: each grid cell applies ``u_last + r (u -
+        u_last)``, ``u_last`` the cell before's (after the lag, before noise and pushes; none before the first
+        command). 1: as commanded; below 1 it lags, above 1 it overshoots.
     noise : ndarray, shape (N, n_u), or None
         Added to the applied input, one value per controller sample [input units]; None: none.
     pushes : ndarray, shape (N substeps, n), or None
@@ -75,12 +79,13 @@ class Actuation:
     gain: float = 1.0
     noise: Array | None = None
     pushes: Array | None = None
+    responsiveness: float = 1.0
 
     @property
     def ideal(self) -> bool:
         """Whether the actuators apply each command at once and as it is, and nothing pushes the plant."""
         return (self.delay == 0.0 and self.time_constant == 0.0 and self.gain == 1.0 and self.noise is None
-                and self.pushes is None)
+                and self.pushes is None and self.responsiveness == 1.0)
 
 
 def _per_joint(value: float | list[float] | None, n: int, neutral: float) -> Array:

@@ -215,7 +215,8 @@ def _compiled_run(plan: MotionPlan, controller: Controller, plant: Plant, x0: Ar
         timing.samples_per_T, *plan.limits.bounds(n_u), *no, c(x0, dtype=np.float64), c(plant.noise),
         *plant.limits.bounds(n_u), np.zeros(0) if s.position_step is None else c(s.position_step, dtype=np.float64),
         velocity, low_pass_factor(s.cutoff, model.dt), model.dt, measurement_cells, input_cells,
-        a.ideal and measurement_cells == 0, float(a.gain), a.time_constant > 0.0, lag_means, lag_ends,
+        a.ideal and measurement_cells == 0, float(a.gain), float(a.responsiveness), a.time_constant > 0.0,
+        lag_means, lag_ends,
         np.zeros((0, n_u)) if a.noise is None else c(a.noise), plant_inp,
         np.zeros((0, nx // 2)) if a.pushes is None else c(a.pushes, dtype=np.float64),
         c(robot.active, dtype=np.int64), passive, np.array(bound, dtype=np.float64), X, Y, U, stats, info, err)

@@ -37,6 +37,7 @@ SYMBOLS = {"controllers.el.mu": "mu_EL", "controllers.no.mu": "mu_NO", "controll
            "perturbations.velocity.cutoff": "velocity filter cutoff [Hz]",
            "perturbations.delay.measurement": "measurement delay [s]", "perturbations.delay.input": "input delay [s]",
            "perturbations.motor.time_constant": "motor time constant [s]", "perturbations.motor.gain": "motor gain",
+           "perturbations.motor.responsiveness": "motor responsiveness",
            "perturbations.torque_noise": "torque noise (sigma, input units)",
            "perturbations.pushes.amplitude": "push magnitude [N m; N]"}
 

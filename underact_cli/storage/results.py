@@ -125,6 +125,7 @@ def write_plant(f: h5py.File, plant: Plant, x0: Array) -> None:
     g.attrs["input_delay"] = grid_cells(a.delay, h) * h
     g.attrs["motor_time_constant"] = a.time_constant
     g.attrs["motor_gain"] = a.gain
+    g.attrs["motor_responsiveness"] = a.responsiveness
     if a.noise is not None:
         g["torque_noise"] = a.noise
     if a.pushes is not None:
