@@ -70,7 +70,7 @@ LAB = ["perturbations.encoder.counts_per_rev=4096", "perturbations.velocity.esti
        "perturbations.motor.time_constant=0.002", "perturbations.motor.gain=0.95",
        "perturbations.motor.responsiveness=0.9", "perturbations.torque_noise=0.5",
        "perturbations.noise.position=0.01", "perturbations.noise.velocity=0.05", "perturbations.pushes.count=[1, 2]",
-       "perturbations.pushes.amplitude=[0.05, 0.2]", "perturbations.seed=7"]
+       "perturbations.pushes.amplitude=[0.05, 0.2]", "perturbations.pushes.shape=gaussian", "perturbations.seed=7"]
 
 
 @pytest.mark.parametrize("name", ["ff", "el", "el_initial", "no"])

@@ -185,6 +185,24 @@ def test_a_pulses_forces_on_the_grid_give_its_impulse_to_its_joint_alone():
     assert h * on[0] <= 0.0131 < h * (on[0] + 1) and h * on[-1] < 0.0131 + 0.0277 <= h * (on[-1] + 1)
 
 
+def test_a_gaussian_pulse_gives_the_gaussians_impulse_and_its_shape():
+    """A Gaussian pulse of width 0.6 s (sigma 0.1 s, the double-pendulum benchmark's largest) on a 2 ms grid: its
+    impulse is A sigma sqrt(2 pi) erf(3 / sqrt 2) (the Gaussian cut at 3 sigma), each cell's force the Gaussian
+    at the cell's middle to second order in h / sigma, nothing outside its width."""
+    from math import erf
+
+    h, A, start, width = 0.002, -4.0, 0.5, 0.6
+    forces = pulse_forces([Pulse(0, start, width, A)], 2, 1000, h, shape="gaussian")
+    sigma = width / 6
+    assert forces[:, 0].sum() * h == pytest.approx(A * sigma * np.sqrt(2 * np.pi) * erf(3 / np.sqrt(2)), rel=1e-12)
+    middle = (np.arange(1000) + 0.5) * h
+    inside = (middle > start + h) & (middle < start + width - h)
+    gauss = A * np.exp(-(middle - start - width / 2) ** 2 / (2 * sigma**2))
+    np.testing.assert_allclose(forces[inside, 0], gauss[inside], atol=abs(A) * (h / sigma) ** 2)
+    outside = (np.arange(1001)[1:] * h <= start) | (np.arange(1000) * h >= start + width)
+    assert not forces[outside].any() and not forces[:, 1].any()
+
+
 def test_a_push_on_a_passive_joint_moves_the_plant_by_its_impulse():
     """A free horizontal arm at rest (no friction, no input), pushed on its passive joint by a short pulse of
     impulse J: its generalised momentum M(q) q' jumps by (0, J) (to the pulse's width, during which the arm

@@ -207,6 +207,10 @@ class PushesConfig(Strict):
     spacing: NonNegativeFloat = Field(0.1, description="least time between two random pushes of a joint [s]")
     seed: int = Field(0, ge=0, description="seed of the random pushes")
     pulses: list[PulseConfig] = Field(default_factory=list, description="given pushes, besides the random ones")
+    shape: Literal["rectangle", "gaussian"] = Field(
+        "rectangle", description="every push's shape: rectangle, its amplitude over its width; gaussian, peaking "
+                                 "at its amplitude in the middle of its width, sigma = width / 6 (the "
+                                 "double-pendulum benchmark's pulses)")
 
     @property
     def magnitudes(self) -> tuple[float, float]:

@@ -250,7 +250,7 @@ def _pushes(config: ExperimentConfig) -> Array | None:
     if not pulses:
         return None
     substeps = config.perturbations.plant.substeps
-    return pulse_forces(pulses, n, timing.n_samples * substeps, timing.T_S / substeps)
+    return pulse_forces(pulses, n, timing.n_samples * substeps, timing.T_S / substeps, p.shape)
 
 
 def initial_state(config: ExperimentConfig, motion_plan: MotionPlan) -> Array:

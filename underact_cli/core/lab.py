@@ -84,9 +84,13 @@ def random_pulses(counts: list[int], widths: tuple[float, float], amplitudes: tu
     return pulses
 
 
-def pulse_forces(pulses: list[Pulse], n: int, cells: int, h: float) -> Array:
+#: Standard deviations of a Gaussian pulse in its width: it lasts from 3 sigma before its peak to 3 after.
+GAUSSIAN_WIDTH = 6.0
+
+
+def pulse_forces(pulses: list[Pulse], n: int, cells: int, h: float, shape: str = "rectangle") -> Array:
     """The pulses' mean force over each cell ``[j h, (j + 1) h)`` of the plant's grid: the force held over a cell
-    gives each pulse its impulse ``amplitude x width`` exactly.
+    gives each pulse its impulse exactly.
 
     Parameters
     ----------
@@ -97,16 +101,29 @@ def pulse_forces(pulses: list[Pulse], n: int, cells: int, h: float) -> Array:
         Grid cells of the run.
     h : float
         The grid's step [s].
+    shape : str
+        ``rectangle``: ``amplitude`` from ``start`` for ``width`` (impulse ``amplitude x width``); ``gaussian``:
+        ``amplitude exp(-(t - c)^2 / (2 sigma^2))`` with ``c`` the pulse's middle and ``sigma = width /``
+        :data:`GAUSSIAN_WIDTH`, cut to the width (the double-pendulum benchmark's pulses).
 
     Returns
     -------
     ndarray, shape (cells, n)
     """
+    from scipy.special import erf
+
     edges = np.arange(cells + 1) * h
     forces = np.zeros((cells, n))
     for p in pulses:
-        overlap = np.clip(np.minimum(edges[1:], p.start + p.width) - np.maximum(edges[:-1], p.start), 0.0, None)
-        forces[:, p.joint] += p.amplitude * overlap / h
+        lo, hi = np.maximum(edges[:-1], p.start), np.minimum(edges[1:], p.start + p.width)
+        if shape == "rectangle":
+            impulse = p.amplitude * np.clip(hi - lo, 0.0, None)
+        else:  # the Gaussian's integral over each cell's part of the pulse
+            sigma, middle = p.width / GAUSSIAN_WIDTH, p.start + p.width / 2
+            scaled = np.sqrt(2.0) * sigma
+            impulse = np.where(hi > lo, p.amplitude * sigma * np.sqrt(np.pi / 2) *
+                               (erf((hi - middle) / scaled) - erf((lo - middle) / scaled)), 0.0)
+        forces[:, p.joint] += impulse / h
     return forces
 
 
