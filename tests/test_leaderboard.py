@@ -59,6 +59,27 @@ def test_the_published_simulation_leaderboard_v2_is_reproduced_from_its_whole_fi
         np.testing.assert_allclose(ours, published, rtol=1e-9, err_msg=str(scores))
 
 
+@pytest.mark.skipif(LEADERBOARD_DATA is None, reason="on demand: UNDERACT_LEADERBOARD_DATA=<the leaderboard "
+                    "repository's data folder>")
+def test_the_published_real_system_scores_are_reproduced_from_their_whole_files():
+    """Every published real-system run (data/{pendubot,acrobot}/real_system/<entry>/experimentNN) against its
+    scores.csv, criteria and the real-system leaderboard's v1 score, to 1e-9. A run the hardware stopped early
+    (before 0.99 of the 10 s) has swing-up time infinity by the current rule, where files older than the rule say
+    its last time: both fail it, with score 0."""
+    entries = sorted(Path(LEADERBOARD_DATA).glob("*/real_system/*/experiment*/scores.csv"))
+    assert entries
+    for scores in entries:
+        published = [float(v) for v in scores.read_text().splitlines()[1].split(",")]
+        tr = read_trajectory(scores.parent / "trajectory.csv")
+        c = lb.criteria(tr.t, tr.x, tr.tau, LENGTHS)
+        ours = [float(c.success), c.swingup_time, c.energy, c.max_tau, c.integ_tau, c.tau_cost, c.tau_smoothness,
+                c.velocity_cost, lb.score_v1(c, *REAL_V1)]
+        if tr.t[-1] < lb.LEAST_FRACTION * lb.DURATION:
+            assert c.swingup_time == np.inf and published[0] == 0.0 and published[-1] == 0.0, str(scores)
+            ours[1] = published[1]
+        np.testing.assert_allclose(ours, published, rtol=1e-9, err_msg=str(scores))
+
+
 def test_published_leaderboard_table_matches_the_shipped_excerpts_entry():
     """The shipped published table holds the v2 scores of the excerpt's entries; the excerpt's swing-up time
     (it ends after the swing-up) is the whole run's."""
