@@ -41,37 +41,38 @@ def test_the_criteria_and_scores_of_the_benchmarks_excerpts_are_its_own_code_s(n
 
 
 LEADERBOARD_DATA = os.environ.get("UNDERACT_LEADERBOARD_DATA")
+#: The tests of the whole published files, run where the leaderboard repository's data folder is given.
+on_demand = pytest.mark.skipif(LEADERBOARD_DATA is None, reason="on demand: UNDERACT_LEADERBOARD_DATA=<the "
+                               "leaderboard repository's data folder>")
 
 
-@pytest.mark.skipif(LEADERBOARD_DATA is None, reason="on demand: UNDERACT_LEADERBOARD_DATA=<the leaderboard "
-                    "repository's data folder>")
-def test_the_published_simulation_leaderboard_v2_is_reproduced_from_its_whole_files():
-    """Every entry's whole published run against its published scores, to 1e-9 (the folder as in the
-    leaderboard repository: data/{pendubot,acrobot}/simulation_v2/<entry>/{sim_swingup,scores}.csv)."""
-    entries = sorted(Path(LEADERBOARD_DATA).glob("*/simulation_v2/*/scores.csv"))
+def _published(pattern: str, trajectory: str):
+    """Each published run under the data folder: its scores.csv, the numbers it holds, the run's criteria."""
+    entries = sorted(Path(LEADERBOARD_DATA).glob(pattern))
     assert entries
     for scores in entries:
         published = [float(v) for v in scores.read_text().splitlines()[1].split(",")]
-        tr = read_trajectory(scores.parent / "sim_swingup.csv")
-        c = lb.criteria(tr.t, tr.x, tr.tau, LENGTHS)
+        tr = read_trajectory(scores.parent / trajectory)
+        yield scores, published, tr, lb.criteria(tr.t, tr.x, tr.tau, LENGTHS)
+
+
+@on_demand
+def test_the_published_simulation_leaderboard_v2_is_reproduced_from_its_whole_files():
+    """Every entry's whole published run against its published scores, to 1e-9 (the folder as in the
+    leaderboard repository: data/{pendubot,acrobot}/simulation_v2/<entry>/{sim_swingup,scores}.csv)."""
+    for scores, published, _, c in _published("*/simulation_v2/*/scores.csv", "sim_swingup.csv"):
         ours = [float(c.success), c.swingup_time, c.energy, c.tau_cost, c.tau_smoothness, c.velocity_cost,
                 lb.score_v2(c, lb.SIMULATION_V2_WEIGHTS, lb.SIMULATION_V2_NORMALIZE)]
         np.testing.assert_allclose(ours, published, rtol=1e-9, err_msg=str(scores))
 
 
-@pytest.mark.skipif(LEADERBOARD_DATA is None, reason="on demand: UNDERACT_LEADERBOARD_DATA=<the leaderboard "
-                    "repository's data folder>")
+@on_demand
 def test_the_published_real_system_scores_are_reproduced_from_their_whole_files():
     """Every published real-system run (data/{pendubot,acrobot}/real_system/<entry>/experimentNN) against its
     scores.csv, criteria and the real-system leaderboard's v1 score, to 1e-9. A run the hardware stopped early
     (before 0.99 of the 10 s) has swing-up time infinity by the current rule, where files older than the rule say
     its last time: both fail it, with score 0."""
-    entries = sorted(Path(LEADERBOARD_DATA).glob("*/real_system/*/experiment*/scores.csv"))
-    assert entries
-    for scores in entries:
-        published = [float(v) for v in scores.read_text().splitlines()[1].split(",")]
-        tr = read_trajectory(scores.parent / "trajectory.csv")
-        c = lb.criteria(tr.t, tr.x, tr.tau, LENGTHS)
+    for scores, published, tr, c in _published("*/real_system/*/experiment*/scores.csv", "trajectory.csv"):
         ours = [float(c.success), c.swingup_time, c.energy, c.max_tau, c.integ_tau, c.tau_cost, c.tau_smoothness,
                 c.velocity_cost, lb.score_v1(c, *REAL_V1)]
         if tr.t[-1] < lb.LEAST_FRACTION * lb.DURATION:
