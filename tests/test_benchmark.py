@@ -108,3 +108,27 @@ def test_our_end_effector_height_is_the_benchmarks_in_its_angles(rng):
     q = rng.uniform(-np.pi, np.pi, (50, 2))
     ours = LENGTHS[0] * np.sin(q[:, 0]) + LENGTHS[1] * np.sin(q[:, 0] + q[:, 1])
     np.testing.assert_allclose(lb.end_effector_height(q + [np.pi / 2, 0.0], LENGTHS), ours, atol=1e-15)
+
+
+@pytest.mark.parametrize("error, velocity, velocity_bound, final_state, final_error", [
+    ([2 * np.pi + 0.1, -0.05], [0.0, 0.0], 57.3, True, False),   # a whole turn off counts as there
+    ([0.1, -0.05], [2.0, 0.0], 57.3, False, True),               # too fast at the end
+    ([0.1, -0.05], [2.0, 0.0], None, True, True),                # velocities unchecked
+    ([0.4, 0.0], [0.0, 0.0], 57.3, False, False),                # 22.9 deg off
+    ([-2 * np.pi - 0.3, 0.0], [0.0, 0.0], 57.3, True, False),
+])
+def test_the_final_state_rule_takes_angles_within_a_turn_and_bounds_the_velocities(error, velocity,
+                                                                                  velocity_bound, final_state,
+                                                                                  final_error):
+    """The benchmark's robustness rule: every final angle within 20 deg (0.35 rad) of the goal up to whole turns,
+    every final velocity below 57.3 deg/s (1 rad/s); the plain rule takes the error as it is."""
+    from underact_cli.core.simulation import RunResult
+    from underact_cli.scoring import succeeded
+
+    x = np.array([[np.pi / 2 + error[0], error[1], *velocity]])
+    run = RunResult("no", np.zeros(1), x, x, np.zeros((0, 1)), np.array(error), False, -1, "")
+    keys = ["simulation.success_bound=20"] + ([f"simulation.success_velocity_bound={velocity_bound}"]
+                                              if velocity_bound else [])
+    rule = ua.load_config(PENDUBOT, ["simulation.success=final_state", *keys])
+    plain = ua.load_config(PENDUBOT, ["simulation.success=final_error", *keys])
+    assert succeeded(rule, run) is final_state and succeeded(plain, run) is final_error

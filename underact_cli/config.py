@@ -250,10 +250,16 @@ class SimulationConfig(Strict):
                            "every joint, or one per joint")
     success_bound: PositiveFloat = Field(2.0, description="a run reached the goal where every |final error| is "
                                                           "below this [deg; m for a cart]")
-    success: Literal["final_error", "swingup"] = Field(
+    success: Literal["final_error", "final_state", "swingup"] = Field(
         "final_error", description="when a run succeeded: final_error, every |final error| below success_bound; "
-                                   "swingup, the double-pendulum benchmark's rule (the end effector above 0.9 "
-                                   "(l1 + l2) from some time to the end; a two-link arm under gravity)")
+                                   "final_state, every final angle within success_bound of its goal up to whole "
+                                   "turns and every |final velocity| below success_velocity_bound (the "
+                                   "double-pendulum benchmark's robustness rule); swingup, the benchmark's rule "
+                                   "(the end effector above 0.9 (l1 + l2) from some time to the end; a two-link arm "
+                                   "under gravity)")
+    success_velocity_bound: PositiveFloat | None = Field(
+        None, description="with success: final_state, the bound on every |final velocity| [deg/s; m/s for a "
+                          "cart]; none: velocities unchecked")
 
     @field_validator("controllers")
     @classmethod

@@ -236,6 +236,8 @@ def status_text(run: dict[str, Any]) -> str:
         text = f"diverged at t = {run['diverged_at_s']:.3f} s: {run['reason']}"
     elif run["outcome"] == "missed" and run.get("rule") == "swingup":
         text = "missed (the end effector not above 0.9 (l1 + l2) to the end)"
+    elif run["outcome"] == "missed" and run.get("rule") == "final_state":
+        text = "missed (the final state beyond simulation.success_bound or success_velocity_bound)"
     elif run["outcome"] == "missed":
         text = f"missed (max |e| {run['max_error']:.3g} >= {run['success_bound']:g})"
     else:
@@ -271,7 +273,8 @@ def error_caption(content: dict[str, Any]) -> str:
     end = "mT + hold" if content.get("hold_s") else "mT"
     rule = content["runs"][0].get("rule") if content["runs"] else None
     reach = ("; reached: the end effector above 0.9 (l1 + l2) from some time to the end" if rule == "swingup" else
-             f"; reached: every |e| < {bound:g}" if bound is not None else "")
+             f"; reached: every |e| within a turn < {bound:g} and the final velocities within their bound"
+             if rule == "final_state" else f"; reached: every |e| < {bound:g}" if bound is not None else "")
     text = f"e = q({end}) - q_hat({end}){reach}"
     if any(r["paper"] is not None for r in content["final_errors"]):
         text += "; paper: the paper's result, diff = e - paper"

@@ -102,12 +102,22 @@ def benchmark_trajectory(cfg: ExperimentConfig, run: RunResult, source: str) -> 
 
 def succeeded(cfg: ExperimentConfig, run: RunResult, bound: float | None = None) -> bool:
     """Whether a run succeeded by the config's rule (``simulation.success``): every |final error| below ``bound``
-    (default ``simulation.success_bound``), or the benchmark's swing-up rule
+    (default ``simulation.success_bound``); with ``final_state`` the angles' errors taken within a turn and the
+    final velocities below ``simulation.success_velocity_bound`` too; or the benchmark's swing-up rule
     (:func:`~.core.leaderboard.swingup_time`)."""
     if run.diverged:
         return False
-    if cfg.simulation.success == "final_error":
-        return reached(cfg.from_si(run.final_error), cfg.simulation.success_bound if bound is None else bound)
+    sim = cfg.simulation
+    bound = sim.success_bound if bound is None else bound
+    if sim.success == "final_error":
+        return reached(cfg.from_si(run.final_error), bound)
+    if sim.success == "final_state":
+        n = len(run.final_error)
+        turn = np.where(cfg.build_robot().coordinate_is_angle, 2.0 * np.pi, np.inf)
+        error = np.where(np.isfinite(turn), (run.final_error + np.pi) % turn - np.pi, run.final_error)
+        fast = sim.success_velocity_bound is not None and not reached(cfg.from_si(run.x[-1, n:]),
+                                                                      sim.success_velocity_bound)
+        return reached(cfg.from_si(error), bound) and not fast
     tr = benchmark_trajectory(cfg, run, cfg.name)
     time = lb.swingup_time(tr.t, tr.x[:, :2], two_link_lengths(cfg, cfg.name), duration=tr.t[-1])
     return bool(time < tr.t[-1])
