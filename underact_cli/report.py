@@ -150,8 +150,8 @@ def run_content(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> dict[str, 
 
 
 def outcome(cfg: ExperimentConfig, run: RunResult) -> str:
-    """``reached`` (by ``simulation.success``: every |final error| below ``simulation.success_bound``, or the
-    benchmark's swing-up rule), ``missed`` or ``diverged``."""
+    """``reached`` (by ``simulation.success``, :func:`~underact_cli.scoring.succeeded`: the final errors, the final
+    state or the benchmark's swing-up rule), ``missed`` or ``diverged``."""
     from .scoring import succeeded
 
     if run.diverged:
