@@ -21,15 +21,11 @@ from numpy.typing import NDArray
 from ..pseudoinverse import regularized_solve
 from .problem import Constraints, Iterate, MotionProblem, stationarity
 from .results import Attempt
-from .settings import PlanningSettings
+from .settings import Damping, PlanningSettings
 from .shooting import shooting_start
 
 Array = NDArray[np.float64]
 
-#: Factors by which the planner's LM damping ``mu`` falls after an accepted step and rises after a
-#: rejected one.
-_DAMPING_DOWN = np.sqrt(5.0)
-_DAMPING_UP = np.sqrt(8.0)
 #: Minimum-norm Newton corrections that :func:`project` takes at most.
 _PROJECTION_STEPS = 8
 #: Relative step of the forward differences of the Lagrangian's gradient (about the root of the rounding unit).
@@ -44,31 +40,25 @@ _ROUNDING = 1e-13
 _STEP_HALVINGS = 20
 
 
-def _row_scale(S: Array) -> float:
-    """RMS row norm of ``S``: the unit of the planner's damping ``mu``."""
-    return float(np.sqrt(np.mean(np.sum(S**2, axis=1)))) or 1.0
-
-
 def feasibility(problem: MotionProblem, it0: Iterate, settings: PlanningSettings) -> tuple[Iterate, int]:
     """Levenberg-Marquardt on the terminal error from ``it0``, steps ``-S_mu^+ e`` (eq. 15), at most
     :attr:`PlanningSettings.max_iterations`; the end and the iterations taken."""
     cur = it0
-    scale = _row_scale(cur.S)
-    mu = settings.mu0 * scale
+    damping = Damping(cur.S, settings.mu0)
     it = 0
     history = [cur.residual]
-    while it < settings.max_iterations and cur.residual >= settings.tolerance and mu < 1e6 * scale:
+    while it < settings.max_iterations and cur.residual >= settings.tolerance and not damping.exhausted:
         if len(history) > settings.stall_window and \
                 cur.residual > (1.0 - settings.stall_decrease) * history[-1 - settings.stall_window]:
             break  # stalled at a local minimum of the residual
         it += 1
-        step = -regularized_solve(cur.S, cur.e, mu).reshape(cur.u.shape)  # eq. (15)
+        step = -regularized_solve(cur.S, cur.e, damping.mu).reshape(cur.u.shape)  # eq. (15)
         new = problem.terminal(cur.u + step)
         if new is not None and new.residual < cur.residual:
             cur = new
-            mu = max(mu / _DAMPING_DOWN, 1e-7 * scale)
+            damping.accepted()
         else:
-            mu *= _DAMPING_UP
+            damping.rejected()
         history.append(cur.residual)
     return cur, it
 

@@ -19,6 +19,40 @@ Array = NDArray[np.float64]
 MAX_ITERATION_STEPS = 2_000_000
 
 
+class Damping:
+    """The planner's Levenberg-Marquardt damping ``mu`` (eq. 15), in units of the RMS row norm of the first
+    Jacobian: ``mu0`` of them at first, falling by ``sqrt 5`` after an accepted step (to no less than 1e-7 of
+    them) and rising by ``sqrt 8`` after a rejected one; at 1e6 of them the iterations give up. Both the
+    single-shooting and the multiple-shooting iterations take it.
+
+    Parameters
+    ----------
+    S : ndarray, shape (p, q)
+        The first Jacobian.
+    mu0 : float
+        :attr:`PlanningSettings.mu0`.
+    """
+
+    DOWN, UP = float(np.sqrt(5.0)), float(np.sqrt(8.0))
+
+    def __init__(self, S: Array, mu0: float) -> None:
+        self.scale = float(np.sqrt(np.mean(np.sum(S**2, axis=1)))) or 1.0
+        self.mu = mu0 * self.scale
+
+    @property
+    def exhausted(self) -> bool:
+        """Whether the damping has grown so large that no step will help."""
+        return self.mu >= 1e6 * self.scale
+
+    def accepted(self) -> None:
+        """After a step that lowered the residual."""
+        self.mu = max(self.mu / self.DOWN, 1e-7 * self.scale)
+
+    def rejected(self) -> None:
+        """After a step that did not, or whose rollout failed."""
+        self.mu *= self.UP
+
+
 def iteration_steps(timing: Timing, n_u: int) -> int:
     """RK4 steps of one minimum-norm iteration: one rollout of ``timing.m`` samples per input."""
     return timing.m * n_u * timing.m * timing.samples_per_T * timing.substeps

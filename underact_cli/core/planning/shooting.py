@@ -22,14 +22,12 @@ from numpy.typing import NDArray
 from ..errors import RolloutError
 from ..pseudoinverse import regularized_solve
 from .problem import MotionProblem
-from .settings import PlanningSettings
+from .settings import Damping, PlanningSettings
 
 Array = NDArray[np.float64]
 
 #: Feedforward values per segment where ``planning.shooting_segments`` is 0 (automatic).
 VALUES_PER_SEGMENT = 3
-#: LM damping factors after an accepted and a rejected step (as the single-shooting solver's).
-_DOWN, _UP = np.sqrt(5.0), np.sqrt(8.0)
 
 
 def segment_count(settings: PlanningSettings, m: int) -> int:
@@ -99,20 +97,19 @@ def shooting_start(problem: MotionProblem, u0: Array, settings: PlanningSettings
         r, J = shooting.residual(u, s)
     except RolloutError:
         return u0, 0
-    scale = float(np.sqrt(np.mean(np.sum(J**2, axis=1)))) or 1.0
-    mu, it = settings.mu0 * scale, 0
-    while it < settings.max_iterations and np.linalg.norm(r) >= settings.tolerance and mu < 1e6 * scale:
+    damping, it = Damping(J, settings.mu0), 0
+    while it < settings.max_iterations and np.linalg.norm(r) >= settings.tolerance and not damping.exhausted:
         it += 1
-        dz = -regularized_solve(J, r, mu)
+        dz = -regularized_solve(J, r, damping.mu)
         trial_u, trial_s = u + dz[:u.size].reshape(u.shape), s + dz[u.size:].reshape(s.shape)
         try:
             trial_r, trial_J = shooting.residual(trial_u, trial_s)
         except RolloutError:
-            mu *= _UP
+            damping.rejected()
             continue
         if np.linalg.norm(trial_r) < np.linalg.norm(r):
             u, s, r, J = trial_u, trial_s, trial_r, trial_J
-            mu = max(mu / _DOWN, 1e-7 * scale)
+            damping.accepted()
         else:
-            mu *= _UP
+            damping.rejected()
     return u, it
