@@ -23,7 +23,8 @@ import numpy as np
 import pytest
 
 from .conftest import CONFIGS, assert_kept_as_said, run_cli
-from .test_faults import _all_gone, _children, small_disk  # noqa: F401 (a fixture)
+from .processes import Handle, all_ended, child_handles, signal_group
+from .test_faults import small_disk  # noqa: F401 (a fixture)
 
 pytestmark = pytest.mark.fault
 
@@ -150,10 +151,7 @@ def test_a_worker_killed_mid_sweep_loses_no_point(reference, tmp_path, moment):
     workers = _wait_for_points(proc, out)
     time.sleep(moment)
     victim = random.Random(moment).choice(workers)
-    try:
-        os.kill(victim, signal.SIGKILL)
-    except ProcessLookupError:
-        pass  # the sweep had ended
+    victim.send(signal.SIGKILL)  # nothing where the sweep had ended
     _, stderr = proc.communicate(timeout=300)
     notes = [line for line in stderr.splitlines() if line.startswith("note: a worker process")]
     if proc.returncode == 0:
@@ -165,7 +163,7 @@ def test_a_worker_killed_mid_sweep_loses_no_point(reference, tmp_path, moment):
     else:
         assert_kept_as_said(_one_error(proc, stderr), out)
         _resume_to_the_end(out, reference)
-    assert _all_gone(workers, seconds=10)
+    assert all_ended(workers, seconds=10), workers
 
 
 @pytest.mark.parametrize("moment", _moments(3, 0.0, 4.0))
@@ -175,10 +173,10 @@ def test_the_main_process_killed_at_any_moment_loses_no_point(reference, tmp_pat
     out = tmp_path / "sweep.h5"
     proc = _start("sweep", SWEEP, "-o", str(out), "-j", "2", "--checkpoint", "0")
     time.sleep(moment)
-    workers = _children(proc.pid) if proc.poll() is None else []
+    workers = child_handles(proc)
     proc.kill()
     proc.communicate(timeout=60)
-    assert _all_gone(workers, seconds=10)
+    assert all_ended(workers, seconds=10), workers
     _resume_to_the_end(out, reference)
 
 
@@ -193,16 +191,13 @@ def test_a_stop_before_the_first_point_or_during_says_only_what_was_kept(referen
     while not out.with_name(out.name + ".lock").exists() and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.005)
     time.sleep(moment)
-    workers = _children(proc.pid) if proc.poll() is None else []
-    try:
-        if sig == signal.SIGINT:
-            os.killpg(proc.pid, sig)  # Ctrl-C: the whole process group
-        else:
-            os.kill(proc.pid, sig)  # a scheduler's stop: the main process only
-    except ProcessLookupError:
-        pass  # the sweep had ended
+    workers = child_handles(proc)
+    if sig == signal.SIGINT:
+        signal_group(proc, sig)  # Ctrl-C: the whole process group
+    else:
+        proc.send_signal(sig)  # a scheduler's stop: the main process only
     _, stderr = proc.communicate(timeout=120)
-    assert _all_gone(workers, seconds=10)
+    assert all_ended(workers, seconds=10), workers
     if proc.returncode == 0:  # it had finished
         _assert_equal(out, reference)
         return
@@ -211,13 +206,13 @@ def test_a_stop_before_the_first_point_or_during_says_only_what_was_kept(referen
     _resume_to_the_end(out, reference)
 
 
-def _wait_for_points(proc: subprocess.Popen, out: Path, seconds: float = 120) -> list[int]:
+def _wait_for_points(proc: subprocess.Popen, out: Path, seconds: float = 120) -> list[Handle]:
     """The worker processes of ``proc`` once its first points are journaled."""
     parts = out.with_name(out.name + ".parts")
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline and proc.poll() is None:
         if any(parts.glob("point_*.pkl")):
-            workers = _children(proc.pid)
+            workers = child_handles(proc)
             if len(workers) >= 2:
                 return workers
         time.sleep(0.02)

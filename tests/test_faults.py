@@ -34,6 +34,7 @@ from .conftest import (
     run_cli,
     without_plan_cache,
 )
+from .processes import Handle, all_ended, child_handles, signal_group
 
 VI_A = str(CONFIGS / "paper_vi_a_3link.yaml")  # plans for seconds: long enough to be interrupted
 VI_B = str(CONFIGS / "paper_vi_b_2link.yaml")
@@ -149,7 +150,7 @@ def test_ctrl_c_while_planning_leaves_no_file_and_one_line(tmp_path):
     proc = _cli("plan", VI_A, "-o", str(tmp_path / "plan.h5"), start_new_session=True)
     _wait_for_workers(proc)  # the pool of planning attempts is running (VI-A plans for 8 s or more)
     assert proc.poll() is None, "planning ended before the interrupt"
-    os.killpg(proc.pid, signal.SIGINT)  # as Ctrl-C: to the process group, the pool's workers too
+    signal_group(proc, signal.SIGINT)  # as Ctrl-C: to the process group, the pool's workers too
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "Traceback" not in stderr, stderr
     assert _lines(stderr) == INTERRUPTED
@@ -220,69 +221,35 @@ def test_sigterm_is_an_interrupt_and_stops_the_workers(command, tmp_path):
     out = tmp_path / "out.h5"
     proc = _cli(command, VI_A if command == "plan" else SWEEP, "-o", str(out), "-j", "2")
     workers = _wait_for_workers(proc)
-    os.kill(proc.pid, signal.SIGTERM)  # the main process only, as a scheduler or kill does
+    proc.send_signal(signal.SIGTERM)  # the main process only, as a scheduler or kill does
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130 and "Traceback" not in stderr, stderr
     if command == "plan":
         assert _lines(stderr) == INTERRUPTED and list(tmp_path.iterdir()) == []
     else:
         assert_kept_as_said(error_line(subprocess.CompletedProcess([], 130, "", stderr), 130), out)
-    assert _all_gone(workers, seconds=10), [_state(pid) for pid in workers]
+    assert all_ended(workers, seconds=10), workers
 
 
 @pytest.mark.parametrize("command", ["plan", "sweep"])
 def test_workers_die_with_a_main_process_killed_outright(command, tmp_path):
     proc = _cli(command, VI_A if command == "plan" else SWEEP, "-o", str(tmp_path / "out.h5"), "-j", "2")
     workers = _wait_for_workers(proc)
-    os.kill(proc.pid, signal.SIGKILL)
+    proc.kill()
     proc.communicate(timeout=10)
-    assert _all_gone(workers, seconds=10), [_state(pid) for pid in workers]
+    assert all_ended(workers, seconds=10), workers
 
 
-def _wait_for_workers(proc: subprocess.Popen, seconds: float = 60) -> list[int]:
+def _wait_for_workers(proc: subprocess.Popen, seconds: float = 60) -> list[Handle]:
     """The worker processes of ``proc`` once its pool runs (two of them)."""
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline and proc.poll() is None:
-        workers = _children(proc.pid)
+        workers = child_handles(proc)
         if len(workers) >= 2:
             time.sleep(0.5)  # the pool's tasks are under way
             return workers
         time.sleep(0.05)
     pytest.fail(f"no worker processes appeared (exit {proc.poll()})")
-
-
-def _all_gone(pids: list[int], seconds: float) -> bool:
-    deadline = time.monotonic() + seconds
-    while time.monotonic() < deadline:
-        if not [pid for pid in pids if _alive(pid)]:
-            return True
-        time.sleep(0.1)
-    return False
-
-
-def _alive(pid: int) -> bool:
-    return _state(pid) not in ("gone", "Z")
-
-
-def _state(pid: int) -> str:
-    """The process's state letter (R, S, Z, ...), or "gone"."""
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0]
-    except FileNotFoundError:
-        return "gone"
-
-
-def _children(pid: int) -> list[int]:
-    """The child processes of ``pid``, from /proc (Linux)."""
-    if not os.path.exists(f"/proc/{pid}/task"):
-        pytest.skip("needs /proc")
-    found = []
-    for task in os.listdir(f"/proc/{pid}/task"):
-        path = f"/proc/{pid}/task/{task}/children"
-        if os.path.exists(path):
-            found += [int(c) for c in open(path).read().split()]
-    return found
 
 
 def test_the_pools_exit_handler_on_a_closed_pipe_prints_nothing(monkeypatch):

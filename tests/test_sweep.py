@@ -23,6 +23,7 @@ from underact_cli.sweep.journal import Journal
 from underact_cli.sweep.runner import _recorded, header
 
 from .conftest import CONFIGS, damaged_copies, documented_datasets, leaves_nothing, one_line, run_cli, shape_of
+from .processes import signal_group
 
 pytestmark = pytest.mark.slow  # the command line on whole experiments
 
@@ -172,7 +173,7 @@ def test_resume_after_a_kill_runs_only_the_missing_points(resume_reference, tmp_
     deadline = time.monotonic() + 120
     while len(list(parts.glob("point_*.pkl"))) < 4 and time.monotonic() < deadline and proc.poll() is None:
         time.sleep(0.05)
-    os.killpg(proc.pid, sig)
+    signal_group(proc, sig)
     stderr = proc.communicate()[1]
     done_before = {int(p.stem.split("_")[1]) for p in parts.glob("point_*.pkl")}
     assert 4 <= len(done_before) < 16, "the kill came too late to test a resume"
