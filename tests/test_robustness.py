@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from underact_cli.core import robustness as rb
@@ -49,3 +50,168 @@ def test_a_value_passes_on_more_than_half_of_its_repetitions():
     for empty in ([], [[]]):
         with pytest.raises(ValueError):
             rb.group_score(empty)
+
+
+# -- the protocol's model axes: the benchmark's parameterisation ------------------------------------------
+BENCHMARK = Path(__file__).parents[1] / "configs" / "benchmarks" / "pendubot_swingup.yaml"
+#: Each model axis as an override of ours and the parameter of theirs it changes, with their rule: their
+#: m1 r1 and m2 r2 axes move the centre of mass (r = value / m), every inertia about its joint stays.
+AXES = {"m1r1": ("scale.com=[{s}, 1]", "r1"), "I1": ("scale.inertia=[{s}, 1]", "I1"),
+        "m2r2": ("scale.com=[1, {s}]", "r2"), "m2": ("scale.mass=[1, {s}]", "m2"),
+        "I2": ("scale.inertia=[1, {s}]", "I2")}
+
+
+@pytest.mark.parametrize("axis", sorted(AXES))
+@pytest.mark.parametrize("s", [0.75, 1.25])
+def test_the_model_axes_perturb_the_plant_as_the_benchmark_does(axis, s, rng):
+    """With ``inertia_about: joint`` a plant scaled on one of the protocol's model axes has the benchmark's
+    equations of motion of its parameters so changed (tests/test_urdf.py's statement of them), to 1e-12."""
+    import yaml
+
+    from underact_cli import load_config
+    from underact_cli.experiment import build_plant
+
+    from .test_urdf import DATA, _benchmark_model
+
+    override, theirs = AXES[axis]
+    cfg = load_config(BENCHMARK, ["perturbations.plant.inertia_about=joint",
+                                  "perturbations.plant." + override.format(s=s)])
+    arm = build_plant(cfg).model.robot
+    p = dict(yaml.safe_load((DATA / "model_parameters.yml").read_text()), Ir=0.0)
+    p[theirs] *= s
+    for _ in range(5):
+        q_theirs, qd = rng.uniform(-np.pi, np.pi, 2), rng.normal(0.0, 3.0, 2)
+        M, coriolis, G, _ = _benchmark_model(p, q_theirs, qd, np.zeros(2))
+        q = q_theirs + [-np.pi / 2, 0.0]
+        np.testing.assert_allclose(arm.mass_matrix(q), M, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(arm.coriolis(q, qd), coriolis, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(arm.gravity_torque(q), -G, rtol=1e-12, atol=1e-12)
+
+
+def test_negative_friction_is_refused_unless_asked_for():
+    """The protocol's damping and friction axes reach -0.1 N m s and -0.2 N m: the plant then feeds energy in,
+    which a config must ask for; the friction law keeps its sign."""
+    from underact_cli import load_config
+    from underact_cli.errors import ConfigError
+    from underact_cli.experiment import build_plant
+
+    with pytest.raises(ConfigError, match=r"offset\.viscous: makes the plant's link 1 viscous -0\.1; it must be "
+                                          r"non-negative \(or set perturbations\.plant\.negative_friction: true\)"):
+        load_config(BENCHMARK, ["perturbations.plant.offset.viscous=[-0.1, 0]"])
+    cfg = load_config(BENCHMARK, ["perturbations.plant.offset.viscous=[-0.1, 0.05]",
+                                  "perturbations.plant.offset.dry=[0, -0.2]",
+                                  "perturbations.plant.negative_friction=true"])
+    arm = build_plant(cfg).model.robot
+    qd = np.array([2.0, 3.0])
+    np.testing.assert_allclose(arm.friction(qd), [-0.2, 0.15 - 0.2 * np.tanh(3.0 / arm.friction_smoothing)], rtol=1e-15)
+
+
+def test_inertia_about_the_joints_is_refused_where_it_cannot_hold():
+    from underact_cli import load_config
+    from underact_cli.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="makes the plant's link 1 inertia about its joint -0.008"):
+        load_config(BENCHMARK, ["perturbations.plant.inertia_about=joint",
+                                "perturbations.plant.offset.inertia=[-0.04, 0]"])
+    with pytest.raises(ConfigError, match="inertia_about: joint is a planar arm's parameterisation"):
+        load_config(BENCHMARK.parents[1] / "cart_pole_transfer.yaml", ["perturbations.plant.inertia_about=joint"])
+
+
+# -- robustness sweeps: repeated values, groups, the score of a sweep file --------------------------------
+VI_B = str(Path(__file__).parents[1] / "configs" / "paper_vi_b_2link.yaml")
+AXES_OF_A_SWEEP = [
+    {"key": "perturbations.noise.velocity", "values": [0.0, 300.0], "repeat": 3, "group": "sensing"},
+    {"key": "perturbations.motor.responsiveness", "values": [0.3, 1.7]},
+    {"key": "perturbations.initial_error.1", "values": [5.0], "group": "sensing"}]
+
+
+def _write_sweep(tmp_path: Path, **body) -> Path:
+    import yaml
+
+    data = {"name": "robust", "base": VI_B, "controllers": ["ff", "el"], "combine": "each",
+            "axes": AXES_OF_A_SWEEP, "set": ["perturbations.initial_error=[0, 0]"], **body}
+    path = tmp_path / "robust.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_a_repeated_value_runs_with_seeds_0_1_and_its_group_pools_with_others(tmp_path):
+    from underact_cli.sweep import load_sweep
+
+    sweep = load_sweep(_write_sweep(tmp_path))
+    assert len(sweep.points) == 2 * 3 + 2 + 1
+    assert [p.get("perturbations.seed") for p in sweep.points] == [0, 1, 2, 0, 1, 2, None, None, None]
+    assert [c.perturbations.seed for c in sweep.configs[:6]] == [0, 1, 2, 0, 1, 2]
+    assert sweep.config.keys[-1] == "perturbations.seed"
+    assert sweep.config.tested_values() == {"sensing": [[0, 1, 2], [3, 4, 5], [8]],
+                                            "perturbations.motor.responsiveness": [[6], [7]]}
+
+
+@pytest.mark.parametrize("body, message", [
+    ({"combine": "grid"}, "an axis's repeat needs combine: each"),
+    ({"axes": [{"key": "perturbations.seed", "values": [1], "repeat": 2}]},
+     "repeat_key: the axis's own key"),
+])
+def test_bad_robustness_sweeps_are_one_line(tmp_path, body, message):
+    from underact_cli.errors import ConfigError
+    from underact_cli.sweep import load_sweep
+
+    with pytest.raises(ConfigError, match=message):
+        load_sweep(_write_sweep(tmp_path, **body))
+
+
+def test_underact_score_gives_a_sweeps_robustness_by_the_benchmarks_rules(tmp_path):
+    """The score of a sweep file: per value the majority of its runs' stored successes, per group the share
+    passing, overall their mean; as JSON and as a table; a grid, an unfinished sweep and a run's options
+    refused in one line each."""
+    from .conftest import run_cli
+
+    path, out = _write_sweep(tmp_path), tmp_path / "robust.h5"
+    assert run_cli("sweep", str(path), "-o", str(out)).returncode == 0
+    import h5py
+
+    with h5py.File(out, "r") as f:
+        success = {c: f[f"points/{c}/success"][()] for c in ("ff", "el")}
+    proc = run_cli("score", str(out), "-f", "json")
+    assert proc.returncode == 0, proc.stderr
+    scored = json.loads(proc.stdout)
+    for c, s in success.items():
+        sensing = [2 * s[0:3].sum() > 3, 2 * s[3:6].sum() > 3, bool(s[8])]
+        groups = {"sensing": sum(sensing) / 3, "perturbations.motor.responsiveness": s[6:8].sum() / 2}
+        assert scored[c] == {"groups": pytest.approx(groups), "robustness": pytest.approx(sum(groups.values()) / 2)}
+    assert 0 < scored["el"]["robustness"] < scored["ff"]["robustness"] < 1  # EL misses the 5 deg start, as FF
+    table = run_cli("score", str(out), "--controller", "el")
+    assert table.returncode == 0 and "robustness of robust" in table.stdout and "sensing [%]" in table.stdout
+    for args, message in ((["--robot", VI_B], "--robot: "), (["--controller", "no"], "holds no run of 'no'")):
+        proc = run_cli("score", str(out), *args)
+        assert proc.returncode != 0 and message in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_staggered_pushes_are_drawn_as_the_benchmarks_pulses():
+    """Six pulses in 10 s, at least 1 s apart: each centre 1 s plus a uniform part of (10 - 7) / 6 s after the
+    one before (the first after the start), three per joint dealt at random; widths and magnitudes in range."""
+    from underact_cli.core.lab import staggered_pulses
+
+    gaps, first_on_joint_1 = [], 0
+    for seed in range(300):
+        pulses = staggered_pulses([3, 3], (0.3, 0.6), (0.5, 5.0), 1.0, 10.0, np.random.default_rng(seed))
+        assert [sum(p.joint == j for p in pulses) for j in (0, 1)] == [3, 3]
+        assert all(0.3 <= p.width <= 0.6 and 0.5 <= abs(p.amplitude) <= 5.0 for p in pulses)
+        by_time = sorted(pulses, key=lambda p: p.start + p.width / 2)
+        d = np.diff([0.0, *(p.start + p.width / 2 for p in by_time)])
+        assert d.min() >= 1.0 and d.max() <= 1.5
+        gaps += list(d - 1.0)
+        first_on_joint_1 += by_time[0].joint == 0
+    assert abs(np.mean(gaps) - 0.25) < 0.012 and abs(np.var(gaps) - 0.5**2 / 12) < 0.002
+    assert 110 < first_on_joint_1 < 190  # half of 300, within 4.6 standard deviations
+
+
+def test_staggered_pushes_that_cannot_fit_are_one_line():
+    from underact_cli import load_config
+    from underact_cli.errors import ConfigError
+
+    pushes = ["perturbations.pushes.placement=staggered", "perturbations.pushes.width=[0.3, 0.6]"]
+    with pytest.raises(ConfigError, match=r"pushes\.count: 10 pushes 1 s apart \(and from the start\) do not fit"):
+        load_config(BENCHMARK, [*pushes, "perturbations.pushes.count=5", "perturbations.pushes.spacing=1.0"])
+    with pytest.raises(ConfigError, match=r"pushes\.width: staggered pushes up to 0\.6 s wide need a spacing"):
+        load_config(BENCHMARK, [*pushes, "perturbations.pushes.count=3", "perturbations.pushes.spacing=0.2"])

@@ -393,8 +393,9 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
 @app.command()
 @_one_line_errors
 def score(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=False,
-                                               help="A simulation file (HDF5), or a trajectory CSV of the "
-                                                    "double-pendulum leaderboard's layout.")],
+                                               help="A simulation file (HDF5), a trajectory CSV of the "
+                                                    "double-pendulum leaderboard's layout, or a robustness "
+                                                    "sweep's file.")],
           controller: Annotated[str | None, typer.Option("--controller", metavar="NAME", show_default=False,
                                                          help="The run to score (default: every run).")] = None,
           robot: Annotated[Path | None, typer.Option("--robot", metavar="CONFIG", show_default=False,
@@ -409,7 +410,7 @@ def score(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=Fals
                                                        help="Write the run as a leaderboard trajectory CSV.")]
           = None) -> None:
     """Score runs by the double-pendulum benchmark's leaderboard rules: success, swing-up time, energy,
-    torques, smoothness, velocity cost, RealAI scores v1 and v2.
+    torques, smoothness, velocity cost, RealAI scores v1 and v2; a sweep by its robustness rules.
 
     Example: underact score results/pendubot_swingup_simulation.h5 --controller no --csv no.csv
     """

@@ -23,8 +23,6 @@ import numpy as np
 import yaml
 from pydantic import (
     Field,
-    NonNegativeFloat,
-    NonNegativeInt,
     PositiveFloat,
     PositiveInt,
     ValidationError,
@@ -36,9 +34,10 @@ from pydantic import (
 from .core.limits import InputLimits
 from .core.models import Robot
 from .core.planning import MAX_ITERATION_STEPS, PlanningSettings, iteration_steps
-from .core.plant import perturbed_robot
+from .core.plant import joint_inertias, perturbed_robot
 from .core.timing import Timing
 from .errors import ConfigError
+from .perturbations_config import PerturbationsConfig
 from .registry import CONTROLLERS, ControllerName
 from .robots import KINDS, RobotConfig, RobotKind
 from .schema import Strict, dotted_keys
@@ -111,135 +110,7 @@ PlanningConfig = create_model("PlanningConfig", __base__=_PlanningSection, __doc
                               **_planning_keys())
 
 
-# -- perturbations and reference -------------------------------------------------
-PerLink = float | list[float]
-
-
-class ParameterChange(Strict):
-    """Per-parameter factors (``scale``) or additions (``offset``); a number applies to every link."""
-
-    mass: PerLink | None = Field(None, description="scale: factor; offset: addition [kg]")
-    inertia: PerLink | None = Field(None, description="scale: factor; offset: addition [kg m^2]")
-    length: PerLink | None = Field(None, description="scale: factor; offset: addition [m]")
-    com: PerLink | None = Field(None, description="scale: factor; offset: addition [m]")
-    viscous: PerLink | None = Field(None, description="scale: factor; offset: addition [N m s/rad; N s/m]")
-    dry: PerLink | None = Field(None, description="scale: factor; offset: addition [N m; N]; an offset gives the "
-                                                  "plant dry friction the model lacks")
-
-
-class PlantConfig(Strict):
-    """How the plant differs from the controller's model."""
-
-    scale: ParameterChange = ParameterChange()
-    offset: ParameterChange = ParameterChange()
-    substeps: PositiveInt = Field(16, description="RK4 steps of the plant per T_S")
-    engine: Literal["internal", "mujoco"] = Field(
-        "internal", description="what integrates the plant: internal (the model's RK4) or mujoco (MuJoCo's model "
-                                "of the arm and its RK4, at the same step; pip install 'underact[mujoco]')")
-    model: Literal["parameters", "file"] = Field(
-        "parameters", description="engine mujoco: MuJoCo's model of the arm's parameters (as MJCF), or of the "
-                                  "robot's own file (urdf and mjcf kinds; scale of mass and inertia only)")
-
-
-class NoiseConfig(Strict):
-    """Gaussian measurement noise (standard deviations)."""
-
-    position: NonNegativeFloat = Field(0.0, description="[deg]")
-    velocity: NonNegativeFloat = Field(0.0, description="[deg/s]")
-
-
-class EncoderConfig(Strict):
-    """The joints' encoders: measured positions are whole multiples of their step."""
-
-    counts_per_rev: PositiveFloat | list[PositiveFloat] | None = Field(
-        None, description="counts per revolution (a cart's per metre), one value or one per joint; none: exact "
-                          "positions")
-
-
-class VelocityConfig(Strict):
-    """What the controllers see of the velocities."""
-
-    estimate: Literal["exact", "difference", "filtered"] = Field(
-        "exact", description="exact: the plant's; difference: backward difference of the measured positions over "
-                             "T_S; filtered: that difference through a first-order low-pass of cutoff")
-    cutoff: PositiveFloat | None = Field(None, description="the low-pass's cutoff frequency [Hz], below the "
-                                                           "Nyquist frequency 1 / (2 T_S)")
-
-
-class DelayConfig(Strict):
-    """Delays on the plant's grid (T_S / perturbations.plant.substeps)."""
-
-    measurement: NonNegativeFloat = Field(0.0, description="the controller sees the measurement of this long ago "
-                                                           "[s]")
-    input: NonNegativeFloat = Field(0.0, description="the plant applies an input this long after it was computed "
-                                                     "[s]")
-
-
-class MotorConfig(Strict):
-    """The actuators' dynamics."""
-
-    time_constant: NonNegativeFloat = Field(0.0, description="the applied input follows the command through a "
-                                                             "first-order lag of this time constant [s]; 0: at once")
-    gain: PositiveFloat = Field(1.0, description="the applied input is gain x the command")
-    responsiveness: float = Field(1.0, gt=0.0, le=2.0, description="the double-pendulum benchmark's motor: each "
-                                          "plant step applies u_last + r (u - u_last); 1: as commanded, below 1 it "
-                                          "lags, above 1 it overshoots")
-
-
-class PulseConfig(Strict):
-    """One push of the plant."""
-
-    joint: PositiveInt = Field(description="the joint pushed, 1 = the first (a passive one too)")
-    start: NonNegativeFloat = Field(description="[s]")
-    width: PositiveFloat = Field(description="how long it lasts [s]")
-    amplitude: float = Field(description="the generalised force [N m; N for a cart]")
-
-
-class PushesConfig(Strict):
-    """Pushes of the plant: random pulses of generalised force on the joints, and given ones."""
-
-    count: NonNegativeInt | list[NonNegativeInt] = Field(0, description="random pushes per joint, one value for "
-                                                                        "every joint or one per joint")
-    width: tuple[PositiveFloat, PositiveFloat] = Field((0.02, 0.05), description="range of a random push's "
-                                                                                 "width [s]")
-    amplitude: NonNegativeFloat | tuple[NonNegativeFloat, NonNegativeFloat] = Field(
-        (0.5, 1.0), description="a random push's magnitude, or the range it is drawn from [N m; N]; its sign random")
-    spacing: NonNegativeFloat = Field(0.1, description="least time between two random pushes of a joint [s]")
-    seed: int = Field(0, ge=0, description="seed of the random pushes")
-    pulses: list[PulseConfig] = Field(default_factory=list, description="given pushes, besides the random ones")
-    shape: Literal["rectangle", "gaussian"] = Field(
-        "rectangle", description="every push's shape: rectangle, its amplitude over its width; gaussian, peaking "
-                                 "at its amplitude in the middle of its width, sigma = width / 6 (the "
-                                 "double-pendulum benchmark's pulses)")
-
-    @property
-    def magnitudes(self) -> tuple[float, float]:
-        """The range of a random push's magnitude (a single value: both ends)."""
-        a = self.amplitude
-        return (a, a) if isinstance(a, float | int) else (float(a[0]), float(a[1]))
-
-
-class PerturbationsConfig(Strict):
-    """Initial errors, plant mismatch, sensing (noise, encoders, velocity estimate, delay), actuation (delay,
-    motor lag and gain, torque noise) and input limits."""
-
-    initial_error: list[float] | None = Field(None, description="position errors at t = 0 [deg]")
-    initial_velocity_error: list[float] | None = Field(None, description="velocity errors at t = 0 [deg/s]")
-    plant: PlantConfig = PlantConfig()
-    noise: NoiseConfig = NoiseConfig()
-    input_limit: PositiveFloat | None = Field(None, description="the plant's actuators saturate at |u| <= this, every "
-                                              "active joint [input units]; none: robot.input_limit")
-    encoder: EncoderConfig = EncoderConfig()
-    velocity: VelocityConfig = VelocityConfig()
-    delay: DelayConfig = DelayConfig()
-    motor: MotorConfig = MotorConfig()
-    pushes: PushesConfig = PushesConfig()
-    torque_noise: NonNegativeFloat | list[NonNegativeFloat] = Field(
-        0.0, description="standard deviation of the noise on the applied input, one value or one per active joint, "
-                         "drawn per controller sample [input units]")
-    seed: int = Field(0, ge=0, description="seed of the measurement and torque noise")
-
-
+# -- simulation and reference -------------------------------------------------
 class SimulationConfig(Strict):
     """Which controllers ``underact simulate`` runs, and when a run counts as diverged."""
 
@@ -404,8 +275,17 @@ class ExperimentConfig(Strict):
             if low > high:
                 raise ValueError(f"perturbations.pushes.{key}: the range's first value {low:g} exceeds its "
                                  f"second {high:g}")
-        most = max(pushes.count) if isinstance(pushes.count, list) else pushes.count
-        if most and most * pushes.width[1] + (most - 1) * pushes.spacing >= timing.duration:
+        counts = pushes.count if isinstance(pushes.count, list) else [pushes.count] * self.robot.n
+        if pushes.placement == "staggered" and sum(counts):
+            if (sum(counts) + 1) * pushes.spacing > timing.duration:
+                raise ValueError(f"perturbations.pushes.count: {sum(counts)} pushes {pushes.spacing:g} s apart (and "
+                                 f"from the start) do not fit into {self.run_span()}")
+            if pushes.width[1] > 2 * pushes.spacing:
+                raise ValueError(f"perturbations.pushes.width: staggered pushes up to {pushes.width[1]:g} s wide "
+                                 f"need a spacing of at least half that ({pushes.spacing:g} s)")
+        most = max(counts)
+        if pushes.placement == "uniform" and most and \
+                most * pushes.width[1] + (most - 1) * pushes.spacing >= timing.duration:
             raise ValueError(f"perturbations.pushes.count: {most} pushes of up to {pushes.width[1]:g} s, "
                              f"{pushes.spacing:g} s apart, do not fit into {self.run_span()}")
         if pushes.width[1] >= timing.duration:
@@ -434,16 +314,31 @@ class ExperimentConfig(Strict):
         """The perturbed plant's parameters are physical: masses and lengths positive, the rest non-negative."""
         plant = self.perturbations.plant
         scale, offset = plant.scale.model_dump(exclude_none=True), plant.offset.model_dump(exclude_none=True)
+        if plant.inertia_about == "joint" and self.robot.kind == "cart_pole":
+            raise ValueError("perturbations.plant.inertia_about: joint is a planar arm's parameterisation, not a "
+                             "cart_pole's")
         if not scale and not offset:  # the plant is the robot, whose own checks hold
             return
-        robot = perturbed_robot(self.build_robot(), scale, offset)
+        robot = perturbed_robot(self.build_robot(), scale, offset, plant.inertia_about)
+        if plant.inertia_about == "joint":  # its own inertia may be negative (a body no rigid one is): the benchmark's
+            for i, about in enumerate(joint_inertias(robot)):
+                if about <= 0:
+                    raise ValueError(f"perturbations.plant: makes the plant's link {i + 1} inertia about its joint "
+                                     f"{about:g}; it must be positive")
         for parameter, joint, value in robot.mismatch_values():
             positive = parameter in ("mass", "length")
-            if value > 0 or (value == 0 and not positive):
+            signed = plant.negative_friction and parameter in ("viscous", "dry")
+            about_joint = parameter == "inertia" and plant.inertia_about == "joint" and plant.engine == "internal"
+            if value > 0 or (value == 0 and not positive) or signed or about_joint:
                 continue
+            if parameter == "inertia" and plant.inertia_about == "joint":
+                raise ValueError(f"perturbations.plant.engine: mujoco: the plant's {joint} inertia about its centre "
+                                 f"of mass becomes {value:g} (its inertia about the joint below m r^2), which MuJoCo "
+                                 "cannot take")
             key = "scale" if getattr(plant.scale, parameter) is not None else "offset"
+            allow = " (or set perturbations.plant.negative_friction: true)" if parameter in ("viscous", "dry") else ""
             raise ValueError(f"perturbations.plant.{key}.{parameter}: makes the plant's {joint} {parameter} "
-                             f"{value:g}; it must be {'positive' if positive else 'non-negative'}")
+                             f"{value:g}; it must be {'positive' if positive else 'non-negative'}{allow}")
 
     # -- derived objects --------------------------------------------------------
     def build_robot(self) -> Robot:

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from .config import ExperimentConfig
 from .core.controllers import Controller, Sequenced
 from .core.discretization import DiscreteModel
-from .core.lab import DelayCompensated, Pulse, pulse_forces, random_pulses
+from .core.lab import DelayCompensated, Pulse, pulse_forces, random_pulses, staggered_pulses
 from .core.limits import InputLimits
 from .core.motion_plan import MotionPlan
 from .core.mujoco_plant import FileModel
@@ -180,7 +180,8 @@ def build_plant(config: ExperimentConfig) -> Plant:
     Plant
     """
     p = config.perturbations
-    robot = perturbed_robot(config.build_robot(), p.plant.scale.model_dump(), p.plant.offset.model_dump())
+    robot = perturbed_robot(config.build_robot(), p.plant.scale.model_dump(), p.plant.offset.model_dump(),
+                            p.plant.inertia_about)
     timing = config.run_timing()
     std = np.concatenate([config.to_si(p.noise.position), config.to_si(p.noise.velocity)])
     limits = config.build_limits() if p.input_limit is None else InputLimits(np.full(robot.n_u, p.input_limit))
@@ -245,8 +246,9 @@ def _pushes(config: ExperimentConfig) -> Array | None:
     counts = list(np.broadcast_to(np.asarray(p.count), (n,)))
     pulses = [Pulse(q.joint - 1, q.start, q.width, q.amplitude) for q in p.pulses]
     if any(counts):
-        pulses += random_pulses([int(c) for c in counts], p.width, p.magnitudes, p.spacing, timing.duration,
-                                np.random.default_rng(p.seed))
+        place = staggered_pulses if p.placement == "staggered" else random_pulses
+        pulses += place([int(c) for c in counts], p.width, p.magnitudes, p.spacing, timing.duration,
+                        np.random.default_rng(p.seed))
     if not pulses:
         return None
     substeps = config.perturbations.plant.substeps

@@ -213,17 +213,23 @@ SCORE_FORMATS = ("table", "json", "csv")
 def score_file(path: Path, controller: str | None, robot: Path | None, weights: str | None,
                normalize: str | None, fmt: str, csv_out: Path | None) -> str | Table:
     """``underact score``: the rendered scores of a simulation file's runs or of a trajectory CSV, and with
-    ``csv_out`` the scored run written as a trajectory CSV.
+    ``csv_out`` the scored run written as a trajectory CSV; of a sweep file its robustness scores
+    (:mod:`.robustness_report`).
 
     Raises
     ------
     UnderactError
         One line for a bad option, file or robot (naming it).
     """
+    from .robustness_report import score_sweep
+    from .storage.files import result_kind
     from .storage.leaderboard_csv import write_trajectory
 
     if fmt not in SCORE_FORMATS:
         raise UnderactError(f"--format: expected one of {', '.join(SCORE_FORMATS)} (got {fmt!r})")
+    if path.suffix.lower() != ".csv" and result_kind(path) == "sweep":
+        return score_sweep(path, controller, fmt, {"--robot": robot, "--weights": weights, "--normalize": normalize,
+                                                   "--csv": csv_out})
     w = parse_weights(weights, "--weights", lb.SIMULATION_V2_WEIGHTS)
     n = parse_weights(normalize, "--normalize", lb.SIMULATION_V2_NORMALIZE)
     if path.suffix.lower() == ".csv":

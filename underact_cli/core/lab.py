@@ -84,6 +84,46 @@ def random_pulses(counts: list[int], widths: tuple[float, float], amplitudes: tu
     return pulses
 
 
+def staggered_pulses(counts: list[int], widths: tuple[float, float], amplitudes: tuple[float, float],
+                     spacing: float, duration: float, rng: np.random.Generator) -> list[Pulse]:
+    """Random pushes one after another (the double-pendulum benchmark's): the N = sum(counts) centres in
+    sequence, the first ``spacing`` plus a random part of ``w = (duration - (N + 1) spacing) / N`` after the
+    start, each next one ``spacing`` plus a random part of ``w`` after the one before (uniform parts, so that
+    every centre lies within ``duration - spacing``), dealt out to the joints at random; widths and magnitudes
+    uniform in their ranges, signs random.
+
+    Parameters
+    ----------
+    counts : list of int, length n
+        Pushes per joint.
+    widths, amplitudes : (float, float)
+        Ranges of the width [s] and of the magnitude [N m; N].
+    spacing : float
+        Least time between two pushes' centres, and before the first [s].
+    duration : float
+        The run's length [s]; every push ends within it.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    list of Pulse
+    """
+    total = sum(counts)
+    wiggle = (duration - (total + 1) * spacing) / max(total, 1)
+    if wiggle < 0:
+        raise ValueError(f"{total} pushes {spacing:g} s apart do not fit into {duration:g} s")
+    centres = np.cumsum(spacing + rng.uniform(0.0, wiggle, size=total))
+    rng.shuffle(centres)
+    joints = np.repeat(np.arange(len(counts)), counts)
+    width = rng.uniform(*widths, size=total)
+    magnitude = rng.uniform(*amplitudes, size=total) * rng.choice([-1.0, 1.0], size=total)
+    start = centres - width / 2
+    if total and (start.min() < 0.0 or (start + width).max() > duration):
+        raise ValueError(f"pushes up to {widths[1]:g} s wide, {spacing:g} s apart, do not fit into {duration:g} s "
+                         "(a push's width is at most twice the spacing)")
+    return [Pulse(int(j), float(s), float(w), float(a)) for j, s, w, a in zip(joints, start, width, magnitude)]
+
+
 #: Standard deviations of a Gaussian pulse in its width: it lasts from 3 sigma before its peak to 3 after.
 GAUSSIAN_WIDTH = 6.0
 

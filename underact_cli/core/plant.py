@@ -15,12 +15,13 @@ from numpy.typing import NDArray
 
 from .discretization import DiscreteModel
 from .limits import InputLimits
-from .models import MISMATCH_PARAMETERS, Robot
+from .models import MISMATCH_PARAMETERS, PlanarArm, Robot
 
 Array = NDArray[np.float64]
 
 VelocityEstimate = Literal["exact", "difference", "filtered"]
 PlantEngine = Literal["internal", "mujoco"]
+InertiaAbout = Literal["com", "joint"]
 
 
 @dataclass(frozen=True)
@@ -95,7 +96,7 @@ def _per_joint(value: float | list[float] | None, n: int, neutral: float) -> Arr
 
 
 def perturbed_robot(robot: Robot, scale: dict[str, float | list[float] | None],
-                    offset: dict[str, float | list[float] | None]) -> Robot:
+                    offset: dict[str, float | list[float] | None], inertia_about: InertiaAbout = "com") -> Robot:
     """The robot with ``p -> scale * p + offset`` for each named parameter.
 
     An offset on ``dry`` gives the plant dry friction that the model lacks.
@@ -109,6 +110,10 @@ def perturbed_robot(robot: Robot, scale: dict[str, float | list[float] | None],
         joint) or one value per joint; missing or None is 1.
     offset : dict of str to float or list of float
         Additions, as ``scale``; missing or None is 0.
+    inertia_about : {"com", "joint"}
+        Which inertia ``inertia`` changes and a change of mass or centre of mass keeps: the link's own, about
+        its centre of mass, or its inertia about its joint, ``I + m (r^2 + o^2)`` (the double-pendulum
+        benchmark's parameterisation; a planar arm's only).
 
     Returns
     -------
@@ -117,7 +122,21 @@ def perturbed_robot(robot: Robot, scale: dict[str, float | list[float] | None],
     n = robot.n
     factors = {p: _per_joint(scale.get(p), n, 1.0) for p in MISMATCH_PARAMETERS}
     offsets = {p: _per_joint(offset.get(p), n, 0.0) for p in MISMATCH_PARAMETERS}
-    return robot.perturbed(factors, offsets)
+    if inertia_about == "com":
+        return robot.perturbed(factors, offsets)
+    if not isinstance(robot, PlanarArm):
+        raise ValueError("inertia about the joints is a planar arm's parameterisation")
+    about_joints = factors["inertia"] * joint_inertias(robot) + offsets["inertia"]
+    kept = {**factors, "inertia": np.ones(n)}
+    moved = robot.perturbed(kept, {**offsets, "inertia": np.zeros(n)})  # its own inertias as the robot's
+    own = np.array([link.inertia for link in robot.links])
+    target = about_joints - (joint_inertias(moved) - own)  # I' = I_joint' - m' (r'^2 + o'^2)
+    return robot.perturbed(kept, {**offsets, "inertia": target - own})
+
+
+def joint_inertias(arm: PlanarArm) -> Array:
+    """Each link's inertia about its joint, ``I + m (r^2 + o^2)``, (n,) [kg m^2]."""
+    return np.array([link.inertia + link.mass * (link.com**2 + link.com_offset**2) for link in arm.links])
 
 
 @dataclass(frozen=True)

@@ -46,6 +46,12 @@ class Axis(Strict):
     logspace: Range | None = Field(None, description="start and stop are the values (> 0), spaced evenly in log")
     set: list[str] = Field(default_factory=list, description="combine: each only: overrides of this axis's points "
                                                              "alone (e.g. the velocity estimate its cutoff needs)")
+    repeat: PositiveInt = Field(1, description="combine: each only: runs of every value, repeat_key set to 0, 1, "
+                                               "... (noise drawn anew); in a robustness score a value passes where "
+                                               "more than half of its runs succeed")
+    repeat_key: str = Field("perturbations.seed", description="the key a repeated value's runs differ in")
+    group: str | None = Field(None, description="the robustness score's group of this axis: the axes of one group "
+                                                "pool their values (underact score); none: a group of its own")
 
     @model_validator(mode="after")
     def _one_way(self) -> Axis:
@@ -58,7 +64,14 @@ class Axis(Strict):
             raise ValueError("values must not be empty")
         if any("=" not in s for s in self.set):
             raise ValueError("set: each entry is key=value")
+        if self.repeat > 1 and self.repeat_key == self.key:
+            raise ValueError("repeat_key: the axis's own key; its runs must differ in another")
         return self
+
+    @property
+    def group_name(self) -> str:
+        """The robustness score's group of this axis: ``group``, else its key."""
+        return self.group or self.key
 
     def expand(self) -> list[Any]:
         if self.values is not None:
@@ -147,19 +160,26 @@ class SweepConfig(Strict):
             raise ValueError("a key is swept twice")
         if self.combine == "each" and not self.axes:
             raise ValueError("combine: each steps axes; give axes")
-        if self.combine == "grid" and any(a.set for a in self.axes):
-            raise ValueError("an axis's set needs combine: each (a grid point belongs to every axis)")
+        if self.combine == "grid":
+            for a in self.axes:
+                what = "set" if a.set else "repeat" if a.repeat > 1 else "group" if a.group else None
+                if what:
+                    raise ValueError(f"an axis's {what} needs combine: each (a grid point belongs to every axis)")
         return self
 
     @property
     def keys(self) -> list[str]:
-        return [a.key for a in self.axes] + [d.key for d in (self.random.keys if self.random else [])]
+        """The keys the points set: the axes', the random samples', then the repeated axes' ``repeat_key``."""
+        swept = [a.key for a in self.axes] + [d.key for d in (self.random.keys if self.random else [])]
+        return swept + list(dict.fromkeys(a.repeat_key for a in self.axes if a.repeat > 1 and a.repeat_key
+                                          not in swept))
 
     def points(self) -> list[dict[str, Any]]:
         """Every point as ``{key: value}``: the grid product (or each axis's values in turn), times the random
         samples."""
         if self.combine == "each":
-            grid = [{a.key: value, **_assignments(a.set)} for a in self.axes for value in a.expand()] or [{}]
+            grid = [{**_assignments(a.set), a.key: value, **({a.repeat_key: r} if a.repeat > 1 else {})}
+                    for a, value, r in self._each_runs()] or [{}]
         else:
             grid = [dict(zip([a.key for a in self.axes], combo))
                     for combo in itertools.product(*(a.expand() for a in self.axes))] or [{}]
@@ -169,6 +189,25 @@ class SweepConfig(Strict):
             drawn = {d.key: d.sample(rng, self.random.samples) for d in self.random.keys}
             samples = [{k: v[i] for k, v in drawn.items()} for i in range(self.random.samples)]
         return [{**g, **s} for g in grid for s in samples]
+
+    def _each_runs(self) -> list[tuple[Axis, Any, int]]:
+        """combine: each: every run of every axis as (axis, value, repetition)."""
+        return [(a, value, r) for a in self.axes for value in a.expand() for r in range(a.repeat)]
+
+    def tested_values(self) -> dict[str, list[list[int]]]:
+        """combine: each: the robustness score's groups (:attr:`Axis.group_name`), each a list of tested values,
+        each value the indices of its points (its repetitions, times the random samples)."""
+        if self.combine != "each":
+            raise ValueError("a robustness score needs combine: each (every axis stepped alone)")
+        samples = self.random.samples if self.random is not None else 1
+        groups: dict[str, list[list[int]]] = {}
+        runs = self._each_runs()
+        for i, (a, _, r) in enumerate(runs):
+            values = groups.setdefault(a.group_name, [])
+            if r == 0:
+                values.append([])
+            values[-1].extend(range(i * samples, (i + 1) * samples))
+        return groups
 
 
 def _assignments(overrides: list[str]) -> dict[str, Any]:

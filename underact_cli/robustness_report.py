@@ -1,0 +1,81 @@
+"""``underact score SWEEP``: a robustness sweep's score by the double-pendulum benchmark's rules
+(:mod:`~underact_cli.core.robustness`), per controller, as a table, JSON or CSV."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from pathlib import Path
+from typing import Any
+
+from rich.table import Table
+
+from .core import robustness as rb
+from .errors import UnderactError
+from .storage.sweeps import SweepData, read_sweep
+from .sweep.spec import SweepConfig
+
+
+def sweep_scores(data: SweepData, controller: str | None) -> dict[str, tuple[dict[str, float], float]]:
+    """Per controller (``controller`` alone where given), its groups' scores and its robustness score.
+
+    Raises
+    ------
+    UnderactError
+        Where the sweep is not one of axes stepped alone, has points not run, or lacks the controller.
+    """
+    source = data.path
+    config = SweepConfig.model_validate(data.sweep)
+    if config.combine != "each":
+        raise UnderactError(f"{source}: a robustness score needs a sweep of axes stepped alone (combine: each); "
+                            "this one is a grid")
+    missing = int((~data.done).sum())
+    if missing:
+        raise UnderactError(f"{source}: {missing} of its {len(data.done)} points have not run; complete it with "
+                            "underact sweep --resume first")
+    names = list(data.controllers)
+    if controller is not None:
+        if controller not in data.controllers:
+            raise UnderactError(f"--controller: {source} holds no run of {controller!r}; it holds "
+                                f"{', '.join(names)}")
+        names = [controller]
+    tested = config.tested_values()
+    return {name: rb.robustness_scores({group: [[bool(data.controllers[name]["success"][i]) for i in value]
+                                                for value in values] for group, values in tested.items()})
+            for name in names}
+
+
+def render_robustness(scores: dict[str, tuple[dict[str, float], float]], fmt: str, title: str) -> str | Table:
+    """The scores as a rich table (per cent, as the leaderboard shows them), JSON or CSV (fractions)."""
+    groups = list(next(iter(scores.values()))[0])
+    if fmt == "json":
+        return json.dumps({name: {"groups": g, "robustness": overall} for name, (g, overall) in scores.items()},
+                          indent=2) + "\n"
+    if fmt == "csv":
+        out = io.StringIO()
+        writer = csv.writer(out, lineterminator="\n")
+        writer.writerow(["controller", *groups, "robustness"])
+        writer.writerows([name, *(repr(g[k]) for k in groups), repr(overall)] for name, (g, overall) in scores.items())
+        return out.getvalue()
+    table = Table(title=title, title_justify="left", caption_justify="left",
+                  caption="a value passes where more than half of its runs succeed; a group's score is the share "
+                          "of its values passing, the robustness score their mean")
+    table.add_column("controller", justify="left")
+    for group in groups:
+        table.add_column(rb.HEADINGS.get(group, f"{group} [%]"), justify="right")
+    table.add_column("robustness", justify="right")
+    for name, (g, overall) in scores.items():
+        table.add_row(name, *(f"{100 * g[k]:.1f}" for k in groups), f"{overall:.3f}")
+    return table
+
+
+def score_sweep(path: Path, controller: str | None, fmt: str, ignored: dict[str, Any]) -> str | Table:
+    """``underact score SWEEP``: its rendered robustness scores; ``ignored`` the options that are a run's
+    (each given one is an error)."""
+    given = [option for option, value in ignored.items() if value is not None]
+    if given:
+        raise UnderactError(f"{given[0]}: {path} is a sweep file, scored by the robustness rules; "
+                            f"{given[0]} is for a run")
+    data = read_sweep(path)
+    return render_robustness(sweep_scores(data, controller), fmt, f"robustness of {data.attrs.get('name', path.stem)}")
