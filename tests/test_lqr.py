@@ -83,3 +83,21 @@ def test_lqr_on_a_horizontal_arm_is_one_line(tmp_path):
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
     (line,) = proc.stderr.strip().splitlines()[-1:]
     assert "simulation.controllers: lqr: the linearisation at the goal is not stabilisable" in line
+
+
+def test_lqr_takes_each_angle_within_half_a_turn_of_the_goal(tmp_path, rng):
+    """The upright goal repeats every turn: a state whole turns away on either joint gets the same input (an
+    arm knocked over the top is caught there, not unwound), and a deviation past half a turn is pushed the
+    short way round."""
+    from underact_cli import plan
+    from underact_cli.experiment import make_controller
+
+    config = balance_config(tmp_path, "lqr")
+    lqr = make_controller("lqr", config, plan(config))
+    for _ in range(5):
+        y = lqr.x_goal + rng.normal(0.0, 0.3, 4)
+        for turns in ([1, 0], [0, -1], [2, 3]):
+            np.testing.assert_allclose(lqr.step(0, y + np.r_[2 * np.pi * np.array(turns), 0, 0]), lqr.step(0, y),
+                                       rtol=1e-12, atol=1e-12)
+    past = lqr.x_goal + np.r_[0.0, np.pi + 0.1, 0, 0]  # the elbow just past half a turn: the short way is -(pi - 0.1)
+    np.testing.assert_allclose(lqr.step(0, past), lqr.step(0, lqr.x_goal + np.r_[0.0, 0.1 - np.pi, 0, 0]), rtol=1e-12)

@@ -215,3 +215,63 @@ def test_staggered_pushes_that_cannot_fit_are_one_line():
         load_config(BENCHMARK, [*pushes, "perturbations.pushes.count=5", "perturbations.pushes.spacing=1.0"])
     with pytest.raises(ConfigError, match=r"pushes\.width: staggered pushes up to 0\.6 s wide need a spacing"):
         load_config(BENCHMARK, [*pushes, "perturbations.pushes.count=3", "perturbations.pushes.spacing=0.2"])
+
+
+# -- the shipped robustness sweeps are the benchmark's protocol ---------------------------------------------
+#: Our model axes by key: the benchmark's parameter, and how it reads from our plant's links (their
+#: inertias about the joints, their Coulomb coefficient cf of cf arctan(100 v) as our c = cf pi / 2).
+MODEL_AXES = {
+    "perturbations.plant.scale.com.0": ("m1r1", lambda links: links[0].mass * links[0].com),
+    "perturbations.plant.scale.inertia.0": ("I1", lambda links: links[0].inertia + links[0].mass * links[0].com**2),
+    "perturbations.plant.offset.viscous.0": ("b1", lambda links: links[0].viscous),
+    "perturbations.plant.offset.dry.0": ("cf1", lambda links: links[0].dry / (np.pi / 2)),
+    "perturbations.plant.scale.com.1": ("m2r2", lambda links: links[1].mass * links[1].com),
+    "perturbations.plant.scale.mass.1": ("m2", lambda links: links[1].mass),
+    "perturbations.plant.scale.inertia.1": ("I2", lambda links: links[1].inertia + links[1].mass * links[1].com**2),
+    "perturbations.plant.offset.viscous.1": ("b2", lambda links: links[1].viscous),
+    "perturbations.plant.offset.dry.1": ("cf2", lambda links: links[1].dry / (np.pi / 2)),
+}
+
+
+@pytest.mark.parametrize("robot", ["pendubot", "acrobot"])
+def test_the_shipped_robustness_sweep_is_the_benchmarks_protocol(robot):
+    """configs/benchmarks/<robot>_robustness.yaml against the protocol's values as the benchmark published them
+    (robustness_v2.json): every model axis's plant parameter in their parameterisation, the noise levels and
+    their repetitions, the step responses, the delays, the pulses' distribution, the tolerance, the run's
+    length and the plant's step; to 1e-12. (Their motor-inertia axis is the one not here.)"""
+    from underact_cli.core.plant import perturbed_robot
+    from underact_cli.sweep import load_sweep
+
+    protocol = PUBLISHED[robot]["protocol"]
+    sweep = load_sweep(BENCHMARK.with_name(f"{robot}_robustness.yaml"))
+    tested = sweep.config.tested_values()
+    assert {g: len(v) for g, v in tested.items()} == {"model": 9 * 21, "velocity_noise": 21, "torque_noise": 21,
+                                                      "responsiveness": 21, "delay": 21, "perturbations": 50}
+    assert {len(v) for g in ("velocity_noise", "torque_noise") for v in tested[g]} == {protocol["repetitions"]}
+    values = {a.key: a.expand() for a in sweep.config.axes}
+    for key, (theirs, read) in MODEL_AXES.items():
+        ours = []
+        for i, point in enumerate(sweep.points):
+            if key in point:
+                plant = sweep.configs[i].perturbations.plant
+                arm = perturbed_robot(sweep.configs[i].build_robot(), plant.scale.model_dump(),
+                                      plant.offset.model_dump(), plant.inertia_about)
+                ours.append(read(arm.links))
+        np.testing.assert_allclose(ours, protocol["model"][theirs], rtol=1e-12, atol=1e-15, err_msg=theirs)
+    np.testing.assert_allclose(np.radians(values["perturbations.noise.velocity"]), protocol["velocity_noise"],
+                               rtol=1e-12, atol=1e-15)
+    for key, name in (("perturbations.torque_noise", "torque_noise"), ("perturbations.delay.measurement", "delay"),
+                      ("perturbations.motor.responsiveness", "responsiveness")):
+        np.testing.assert_allclose(values[key], protocol[name], rtol=1e-12, atol=1e-15, err_msg=name)
+    cfg = sweep.configs[-1]
+    pushes = cfg.perturbations.pushes
+    assert (pushes.count, pushes.placement, pushes.shape, pushes.spacing) == (3, "staggered", "gaussian",
+                                                                             protocol["perturbation_min_t_dist"])
+    np.testing.assert_allclose(np.array(pushes.width) / 6, protocol["perturbation_sigma_minmax"], rtol=1e-15)
+    np.testing.assert_allclose(pushes.magnitudes, protocol["perturbation_amp_minmax"], rtol=1e-15)
+    sim = cfg.simulation
+    np.testing.assert_allclose(np.radians([sim.success_bound, sim.success_velocity_bound]), protocol["epsilon"][1:3],
+                               rtol=1e-12)
+    timing = cfg.run_timing()
+    assert timing.duration == pytest.approx(protocol["t_final"], rel=1e-12)
+    assert timing.T_S / cfg.perturbations.plant.substeps == pytest.approx(protocol["dt"], rel=1e-12)

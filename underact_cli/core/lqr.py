@@ -5,7 +5,8 @@ At the goal ``x_g = (q_g, 0)`` with the input ``u_g`` that holds it (:func:`equi
 own discrete map at ``T_S`` gives ``A = d f / d x`` and ``B = d f / d u`` exactly (its sensitivities, one
 sample); the gain minimises ``sum x_k^T Q x_k + u_k^T R u_k`` of the deviations, from the discrete algebraic
 Riccati equation (scipy's ``solve_discrete_are``). The input is ``u_k = u_g - K (y_k - x_g)``, saturated at
-the plan's limits.
+the plan's limits, each revolute joint's deviation taken within half a turn (the goal repeats every turn: an
+arm knocked over the top is caught at the nearest upright, not unwound).
 """
 
 from __future__ import annotations
@@ -80,6 +81,9 @@ class LQR(Controller):
         step = model.rollout(self.x_goal, self.u_goal[None, :])
         Q = np.diag(np.r_[np.full(n, q_position), np.full(n, q_velocity)])
         self.K = lqr_gain(step.A, step.S, Q, r * np.eye(model.n_u))
+        self._angles = np.flatnonzero(model.robot.coordinate_is_angle)  # the revolute joints' positions
 
     def step(self, k: int, y: Array) -> Array:
-        return self._within_limits(self.u_goal - self.K @ (y - self.x_goal))
+        e = y - self.x_goal
+        e[self._angles] -= 2 * np.pi * np.round(e[self._angles] / (2 * np.pi))  # within half a turn
+        return self._within_limits(self.u_goal - self.K @ e)

@@ -22,6 +22,7 @@ named by a hash of the sources they come from, and numba caches their compiled c
 from __future__ import annotations
 
 import ast
+import contextlib
 import copy
 import functools
 import hashlib
@@ -30,6 +31,7 @@ import inspect
 import os
 import sys
 import textwrap
+from collections.abc import Iterator
 from pathlib import Path
 from types import ModuleType
 from typing import Any, NamedTuple
@@ -109,10 +111,52 @@ class Structure(NamedTuple):
         return tuple(n_u + passive.index(i) if v < 0 else v for i, v in enumerate(self.inp))
 
 
+class _CompiledOnce:
+    """A compiled kernel whose first call in this process compiles it, or loads its cached code, holding a lock
+    file in the cache folder (``NAME.lock``): a process that needs the same kernel meanwhile (the workers of a
+    sweep or a test run, started together on a machine whose cache is cold) waits and then loads the code the
+    first one cached, instead of compiling it a second time. Later calls go straight to the kernel."""
+
+    __slots__ = ("kernel", "_lock")
+
+    def __init__(self, kernel: Any, name: str) -> None:
+        self.kernel, self._lock = kernel, name
+
+    def __call__(self, *args: Any) -> Any:
+        if self._lock is not None:
+            signature = tuple(self.kernel.typeof_pyval(a) for a in args)
+            with _compile_lock(cache_folder() / f"{self._lock}.lock"):
+                self.kernel.compile(signature)
+            self._lock = None
+        return self.kernel(*args)
+
+
+@contextlib.contextmanager
+def _compile_lock(path: Path) -> Iterator[None]:
+    """An exclusive lock on ``path`` among this machine's processes (released however they end)."""
+    try:
+        import fcntl
+    except ImportError:  # not POSIX: every process compiles for itself
+        yield
+        return
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _compiled_once(module: Any, names: tuple[str, ...], prefix: str) -> list[_CompiledOnce]:
+    return [_CompiledOnce(getattr(module, name), f"{prefix}.{name}") for name in names]
+
+
 #: The general kernels; a closed loop is compiled per model structure only (the general kernels keep the
 #: Python loop: compiling the whole loop for every model of more joints would cost a minute once per machine
 #: for what the kernels already do there).
-GENERAL = KernelSet(kernels.rollout, kernels.lm_solve, shrinking_horizon.no_sample, None)
+GENERAL = KernelSet(*_compiled_once(kernels, ("rollout", "lm_solve"), "general"),
+                    _CompiledOnce(shrinking_horizon.no_sample, "general.no_sample"), None)
 
 
 def kernels_for(kind: int, mode: int, free: Array, known: Array, inp: Array, n: int) -> KernelSet:
@@ -131,9 +175,14 @@ def kernels_for(kind: int, mode: int, free: Array, known: Array, inp: Array, n: 
     """
     if _general_serves(n):
         return GENERAL
-    structure = Structure.of(kind, mode, free, known, inp, n)
-    module = _model_module(structure, cache_folder())
-    return KernelSet(module.rollout, module.lm_solve, module.no_sample, module.closed_loop, structure)
+    return _model_kernels(Structure.of(kind, mode, free, known, inp, n), cache_folder())
+
+
+@functools.cache
+def _model_kernels(structure: Structure, folder: Path) -> KernelSet:
+    module = _model_module(structure, folder)
+    return KernelSet(*_compiled_once(module, ("rollout", "lm_solve", "no_sample", "closed_loop"), structure.name),
+                     structure)
 
 
 def pushed_closed_loop(own: KernelSet) -> Any:
@@ -141,7 +190,12 @@ def pushed_closed_loop(own: KernelSet) -> Any:
     first use (see the module docstring); None for the general kernels."""
     if own.structure is None:
         return None
-    return _pushed_module(own.structure, cache_folder()).closed_loop
+    return _pushed_kernel(own.structure, cache_folder())
+
+
+@functools.cache
+def _pushed_kernel(structure: Structure, folder: Path) -> _CompiledOnce:
+    return _CompiledOnce(_pushed_module(structure, folder).closed_loop, f"{structure.name}_pushed.closed_loop")
 
 
 def _general_serves(n: int) -> bool:
