@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from underact_cli.core import robustness as rb
+from underact_cli.core.plant import joint_inertias
 
 PUBLISHED = json.loads((Path(__file__).parent / "data" / "leaderboard" / "robustness_v2.json").read_text())
 #: The published scores.yml's names of our groups.
@@ -86,6 +87,44 @@ def test_the_model_axes_perturb_the_plant_as_the_benchmark_does(axis, s, rng):
         np.testing.assert_allclose(arm.mass_matrix(q), M, rtol=1e-12, atol=1e-14)
         np.testing.assert_allclose(arm.coriolis(q, qd), coriolis, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(arm.gravity_torque(q), -G, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("robot", ["pendubot", "acrobot"])
+def test_the_motor_inertia_gives_the_benchmarks_equations_in_the_compiled_plant(robot, rng):
+    """Its motor-inertia axis at its end (Ir = 1e-4 kg m^2, gear ratio 6): our plant's M(q) is the benchmark's
+    (its rotors' term Ir [[gr^2 + 1, -gr], [-gr, gr^2]]), and one RK4 step of the compiled plant is one of the
+    benchmark's equations, to 1e-12; the controllers' model keeps none of it."""
+    import yaml
+
+    from underact_cli import load_config
+    from underact_cli.core.discretization import DiscreteModel
+    from underact_cli.experiment import build_plant
+
+    from .test_urdf import DATA, _benchmark_model
+
+    cfg = load_config(BENCHMARK.with_name(f"{robot}_swingup.yaml"),
+                      ["perturbations.plant.motor_inertia=1e-4", "perturbations.plant.gear_ratio=6"])
+    arm = build_plant(cfg).model.robot
+    assert cfg.build_robot().motor_inertia == 0.0
+    p = dict(yaml.safe_load((DATA / "model_parameters.yml").read_text()), Ir=1e-4, gr=6.0)
+    offsets, h, active = np.array([-np.pi / 2, 0.0]), 0.002, arm.active
+
+    def theirs(x: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        return np.r_[x[2:], _benchmark_model(p, x[:2] - offsets, x[2:], tau)[3]]
+
+    step = DiscreteModel(arm, h, 1)
+    for _ in range(5):
+        x = np.r_[rng.uniform(-np.pi, np.pi, 2), rng.normal(0.0, 3.0, 2)]
+        tau = np.zeros(2)
+        tau[active] = rng.normal(0.0, 3.0, len(active))
+        np.testing.assert_allclose(arm.mass_matrix(x[:2]), _benchmark_model(p, x[:2] - offsets, x[2:], tau)[0],
+                                   rtol=1e-12, atol=1e-15)
+        k1 = theirs(x, tau)
+        k2 = theirs(x + h / 2 * k1, tau)
+        k3 = theirs(x + h / 2 * k2, tau)
+        k4 = theirs(x + h * k3, tau)
+        np.testing.assert_allclose(step.step(x, tau[active]), x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4), rtol=1e-12,
+                                   atol=1e-12)
 
 
 def test_negative_friction_is_refused_unless_asked_for():
@@ -218,18 +257,19 @@ def test_staggered_pushes_that_cannot_fit_are_one_line():
 
 
 # -- the shipped robustness sweeps are the benchmark's protocol ---------------------------------------------
-#: Our model axes by key: the benchmark's parameter, and how it reads from our plant's links (their
-#: inertias about the joints, their Coulomb coefficient cf of cf arctan(100 v) as our c = cf pi / 2).
+#: Our model axes by key: the benchmark's parameter, and how it reads from our plant's arm (their inertias
+#: about the joints, their Coulomb coefficient cf of cf arctan(100 v) as our c = cf pi / 2).
 MODEL_AXES = {
-    "perturbations.plant.scale.com.0": ("m1r1", lambda links: links[0].mass * links[0].com),
-    "perturbations.plant.scale.inertia.0": ("I1", lambda links: links[0].inertia + links[0].mass * links[0].com**2),
-    "perturbations.plant.offset.viscous.0": ("b1", lambda links: links[0].viscous),
-    "perturbations.plant.offset.dry.0": ("cf1", lambda links: links[0].dry / (np.pi / 2)),
-    "perturbations.plant.scale.com.1": ("m2r2", lambda links: links[1].mass * links[1].com),
-    "perturbations.plant.scale.mass.1": ("m2", lambda links: links[1].mass),
-    "perturbations.plant.scale.inertia.1": ("I2", lambda links: links[1].inertia + links[1].mass * links[1].com**2),
-    "perturbations.plant.offset.viscous.1": ("b2", lambda links: links[1].viscous),
-    "perturbations.plant.offset.dry.1": ("cf2", lambda links: links[1].dry / (np.pi / 2)),
+    "perturbations.plant.motor_inertia": ("Ir", lambda arm: arm.motor_inertia),
+    "perturbations.plant.scale.com.0": ("m1r1", lambda arm: arm.links[0].mass * arm.links[0].com),
+    "perturbations.plant.scale.inertia.0": ("I1", lambda arm: joint_inertias(arm)[0]),
+    "perturbations.plant.offset.viscous.0": ("b1", lambda arm: arm.links[0].viscous),
+    "perturbations.plant.offset.dry.0": ("cf1", lambda arm: arm.links[0].dry / (np.pi / 2)),
+    "perturbations.plant.scale.com.1": ("m2r2", lambda arm: arm.links[1].mass * arm.links[1].com),
+    "perturbations.plant.scale.mass.1": ("m2", lambda arm: arm.links[1].mass),
+    "perturbations.plant.scale.inertia.1": ("I2", lambda arm: joint_inertias(arm)[1]),
+    "perturbations.plant.offset.viscous.1": ("b2", lambda arm: arm.links[1].viscous),
+    "perturbations.plant.offset.dry.1": ("cf2", lambda arm: arm.links[1].dry / (np.pi / 2)),
 }
 
 
@@ -238,14 +278,14 @@ def test_the_shipped_robustness_sweep_is_the_benchmarks_protocol(robot):
     """configs/benchmarks/<robot>_robustness.yaml against the protocol's values as the benchmark published them
     (robustness_v2.json): every model axis's plant parameter in their parameterisation, the noise levels and
     their repetitions, the step responses, the delays, the pulses' distribution, the tolerance, the run's
-    length and the plant's step; to 1e-12. (Their motor-inertia axis is the one not here.)"""
-    from underact_cli.core.plant import perturbed_robot
+    length and the plant's step; to 1e-12."""
+    from underact_cli.experiment import build_plant
     from underact_cli.sweep import load_sweep
 
     protocol = PUBLISHED[robot]["protocol"]
     sweep = load_sweep(BENCHMARK.with_name(f"{robot}_robustness.yaml"))
     tested = sweep.config.tested_values()
-    assert {g: len(v) for g, v in tested.items()} == {"model": 9 * 21, "velocity_noise": 21, "torque_noise": 21,
+    assert {g: len(v) for g, v in tested.items()} == {"model": 10 * 21, "velocity_noise": 21, "torque_noise": 21,
                                                       "responsiveness": 21, "delay": 21, "perturbations": 50}
     assert {len(v) for g in ("velocity_noise", "torque_noise") for v in tested[g]} == {protocol["repetitions"]}
     values = {a.key: a.expand() for a in sweep.config.axes}
@@ -253,10 +293,7 @@ def test_the_shipped_robustness_sweep_is_the_benchmarks_protocol(robot):
         ours = []
         for i, point in enumerate(sweep.points):
             if key in point:
-                plant = sweep.configs[i].perturbations.plant
-                arm = perturbed_robot(sweep.configs[i].build_robot(), plant.scale.model_dump(),
-                                      plant.offset.model_dump(), plant.inertia_about)
-                ours.append(read(arm.links))
+                ours.append(read(build_plant(sweep.configs[i]).model.robot))
         np.testing.assert_allclose(ours, protocol["model"][theirs], rtol=1e-12, atol=1e-15, err_msg=theirs)
     np.testing.assert_allclose(np.radians(values["perturbations.noise.velocity"]), protocol["velocity_noise"],
                                rtol=1e-12, atol=1e-15)

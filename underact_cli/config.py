@@ -235,7 +235,11 @@ class ExperimentConfig(Strict):
         return self
 
     def _engine(self) -> None:
-        """MuJoCo as the plant: installed, and an arm."""
+        """MuJoCo as the plant: installed, and an arm; motor inertia on our own plant of an arm."""
+        if self.perturbations.plant.motor_inertia and (self.robot.kind == "cart_pole"
+                                                       or self.perturbations.plant.engine == "mujoco"):
+            raise ValueError("perturbations.plant.motor_inertia: the motors' rotors are modelled on an arm's plant "
+                             "of engine internal (not a cart_pole's, not MuJoCo's)")
         if self.perturbations.plant.engine != "mujoco":
             if self.perturbations.plant.model == "file":
                 raise ValueError("perturbations.plant.model: file needs engine: mujoco")

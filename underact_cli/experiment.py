@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -182,6 +182,8 @@ def build_plant(config: ExperimentConfig) -> Plant:
     p = config.perturbations
     robot = perturbed_robot(config.build_robot(), p.plant.scale.model_dump(), p.plant.offset.model_dump(),
                             p.plant.inertia_about)
+    if p.plant.motor_inertia:
+        robot = replace(robot, motor_inertia=p.plant.motor_inertia, gear_ratio=p.plant.gear_ratio)
     timing = config.run_timing()
     std = np.concatenate([config.to_si(p.noise.position), config.to_si(p.noise.velocity)])
     limits = config.build_limits() if p.input_limit is None else InputLimits(np.full(robot.n_u, p.input_limit))

@@ -7,8 +7,8 @@
 #
 # Their parameters in ours: inertias about the joints held while m r or m changes (inertia_about: joint);
 # their Coulomb friction cf arctan(100 v) as c tanh(v / eps) with c = cf pi / 2 and eps = pi / 200 rad/s
-# (the same slope at rest and the same saturation); their velocity noise 0..0.5 rad/s in deg/s. Not here:
-# their motor-inertia axis (Ir 0..1e-4 kg m^2 through a gear ratio of 6), which our arm does not model.
+# (the same slope at rest and the same saturation); their motor inertia Ir through a gear ratio of 6 as the
+# plant's motors' rotors (the model has none); their velocity noise 0..0.5 rad/s in deg/s.
 name: pendubot_robustness
 base: pendubot_swingup.yaml
 controllers: [no+lqr, el+lqr, no]
@@ -27,8 +27,10 @@ set:
   - perturbations.plant.scale.inertia=[1, 1]
   - perturbations.plant.offset.viscous=[0, 0]
   - perturbations.plant.offset.dry=[0, 0]
+  - perturbations.plant.gear_ratio=6
 axes:
-  # model parameters: 9 of their 10 axes, pooled into one score
+  # model parameters: 10 axes, pooled into one score
+  - {key: perturbations.plant.motor_inertia, linspace: {start: 0.0, stop: 1.0e-4, num: 21}, group: model}   # Ir
   - {key: perturbations.plant.scale.com.0, linspace: {start: 0.75, stop: 1.25, num: 21}, group: model}      # m1 r1
   - {key: perturbations.plant.scale.inertia.0, linspace: {start: 0.75, stop: 1.25, num: 21}, group: model}  # I1
   - {key: perturbations.plant.offset.viscous.0, linspace: {start: -0.1, stop: 0.1, num: 21}, group: model}  # b1 [N m s]

@@ -74,12 +74,19 @@ class PlanarArm(RigidBodyModel):
         In-plane gravitational acceleration [m/s^2]; 0 for a horizontal plane.
     input_mode : {"torque", "acceleration"}
         What the input ``u`` is, see the module docstring.
+    motor_inertia : float
+        Rotor inertia of each joint's motor [kg m^2] (see :meth:`rotor_matrix`); 0: the motors' rotors are
+        not modelled.
+    gear_ratio : float
+        Each motor's gear ratio: its rotor turns ``gear_ratio`` times as fast as its joint.
     """
 
     links: tuple[Link, ...]
     friction_smoothing: float = 0.05
     gravity: float = 0.0
     input_mode: InputMode = "torque"
+    motor_inertia: float = 0.0
+    gear_ratio: float = 1.0
     kind: int = field(default=KIND_PLANAR_ARM, init=False)
 
     def __post_init__(self) -> None:
@@ -170,12 +177,24 @@ class PlanarArm(RigidBodyModel):
             lever[i, i] = link.com
         return lever
 
+    def rotor_matrix(self) -> Array:
+        """The motors' rotors' constant share of the mass matrix, (n, n) [kg m^2].
+
+        Joint ``i``'s motor sits on link ``i - 1`` (the base for the first) and its rotor, of inertia
+        ``I_r``, turns at ``theta'_{i-1} - r q'_i`` (``r`` the gear ratio): its kinetic energy
+        ``1/2 I_r (v_i . q')^2``, ``v_i = sum_{j<i} e_j - r e_i``, adds ``I_r sum_i v_i v_i^T`` to ``M``. For
+        two joints: ``I_r [[r^2 + 1, -r], [-r, r^2]]``, the double-pendulum benchmark's motor inertia.
+        """
+        v = np.tril(np.ones((self.n, self.n)), -1) - self.gear_ratio * np.eye(self.n)  # row i: v_i
+        return self.motor_inertia * v.T @ v
+
     def mass_matrix(self, q: Array) -> Array:
         theta = np.cumsum(q)
         delta = theta[:, None] - theta[None, :]
         H = self.coupling_matrix() * np.cos(delta) + self.offset_coupling() * np.sin(delta)
         L = np.tril(np.ones((self.n, self.n)))
-        return L.T @ H @ L
+        M = L.T @ H @ L
+        return M + self.rotor_matrix() if self.motor_inertia else M
 
     def coriolis(self, q: Array, qd: Array) -> Array:
         theta, omega = np.cumsum(q), np.cumsum(qd)
@@ -208,16 +227,20 @@ class PlanarArm(RigidBodyModel):
                 + [f"G_{j} gravity on absolute angle {j} [N m]" for j in n]
                 + [f"S_{j}{k} offset coupling of absolute angles {j}, {k} [kg m^2]" for j in n for k in n]
                 + [f"H_{j} offset gravity on absolute angle {j} [N m]" for j in n]
-                + ["off_line 1 where a centre of mass lies off its link's line, else 0"])
+                + ["off_line 1 where a centre of mass lies off its link's line, else 0",
+                   "rotors 1 where the motors' rotor inertia is modelled, else 0"]
+                + [f"R_{j}{k} rotors' mass matrix, joints {j}, {k} [kg m^2]" for j in n for k in n])
 
     def kernel_params(self) -> Array:
-        # layout: [b (n), c (n), eps, C (n*n, row-major), G (n), S (n*n, row-major), H (n), off_line]
+        # layout: [b (n), c (n), eps, C (n*n, row-major), G (n), S (n*n, row-major), H (n), off_line, rotors,
+        #          R (n*n, row-major)]
         viscous = [link.viscous for link in self.links]
         dry = [link.dry for link in self.links]
         off_line = float(any(link.com_offset != 0.0 for link in self.links))
         return np.concatenate(
             [viscous, dry, [self.friction_smoothing], self.coupling_matrix().ravel(),
-             self.gravity_coefficients(), self.offset_coupling().ravel(), self.offset_gravity(), [off_line]]
+             self.gravity_coefficients(), self.offset_coupling().ravel(), self.offset_gravity(), [off_line],
+             [float(self.motor_inertia != 0.0)], self.rotor_matrix().ravel()]
         ).astype(np.float64)
 
 
@@ -242,10 +265,11 @@ def _suffix_both(mats, a, n):
 def mass_bias(params, n, x, mats, vec):
     """Planar arm in absolute angles theta = L q:
 
-    M = L^T (C o cos(theta_j - theta_k) + S o sin(theta_j - theta_k)) L,
+    M = L^T (C o cos(theta_j - theta_k) + S o sin(theta_j - theta_k)) L + R,
     bias = L^T (C o sin(theta_j - theta_k) - S o cos(theta_j - theta_k)) omega^2
            + L^T (G o cos theta - H o sin theta) + d(q');
-    the S and H terms only where a centre of mass lies off its link's line (the flag after H).
+    the S and H terms only where a centre of mass lies off its link's line (the flag after H), the motors'
+    rotors R only where they are modelled (the flag after that).
     """
     oc = 2 * n + 1  # offset of C (n*n, row-major), then G (n), S (n*n, row-major), H (n), the flag
     og = oc + n * n
@@ -272,6 +296,11 @@ def mass_bias(params, n, x, mats, vec):
             for k in range(n):
                 mats[MASS, j, k] += params[os_ + j * n + k] * mats[SD, j, k]
     _suffix_both(mats, MASS, n)
+    orr = oh + n + 1  # the rotors' flag, then R (n*n, row-major)
+    if params[orr] != 0.0:
+        for j in range(n):
+            for k in range(n):
+                mats[MASS, j, k] += params[orr + 1 + j * n + k]
     acc = 0.0
     for j in range(n - 1, -1, -1):
         s = params[og + j] * vec[COS, j]
