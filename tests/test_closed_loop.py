@@ -311,6 +311,7 @@ def test_time_budget_cuts_the_iterations_and_the_paper_start_is_eq_19():
 
 
 @pytest.mark.slow
+@pytest.mark.long
 def test_four_link_example_with_two_active_joints_tracks():
     import runpy
 
