@@ -229,11 +229,11 @@ def test_underact_score_gives_a_sweeps_robustness_by_the_benchmarks_rules(tmp_pa
 def test_staggered_pushes_are_drawn_as_the_benchmarks_pulses():
     """Six pulses in 10 s, at least 1 s apart: each centre 1 s plus a uniform part of (10 - 7) / 6 s after the
     one before (the first after the start), three per joint dealt at random; widths and magnitudes in range."""
-    from underact_cli.core.lab import staggered_pulses
+    from underact_cli.core.lab import random_pulses
 
     gaps, first_on_joint_1 = [], 0
     for seed in range(300):
-        pulses = staggered_pulses([3, 3], (0.3, 0.6), (0.5, 5.0), 1.0, 10.0, np.random.default_rng(seed))
+        pulses = random_pulses([3, 3], (0.3, 0.6), (0.5, 5.0), 1.0, 10.0, np.random.default_rng(seed), "staggered")
         assert [sum(p.joint == j for p in pulses) for j in (0, 1)] == [3, 3]
         assert all(0.3 <= p.width <= 0.6 and 0.5 <= abs(p.amplitude) <= 5.0 for p in pulses)
         by_time = sorted(pulses, key=lambda p: p.start + p.width / 2)

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from .config import ExperimentConfig
 from .core.controllers import Controller, Sequenced
 from .core.discretization import DiscreteModel
-from .core.lab import DelayCompensated, Pulse, pulse_forces, random_pulses, staggered_pulses
+from .core.lab import DelayCompensated, Pulse, pulse_forces, random_pulses
 from .core.limits import InputLimits
 from .core.motion_plan import MotionPlan
 from .core.mujoco_plant import FileModel
@@ -248,9 +248,8 @@ def _pushes(config: ExperimentConfig) -> Array | None:
     counts = list(np.broadcast_to(np.asarray(p.count), (n,)))
     pulses = [Pulse(q.joint - 1, q.start, q.width, q.amplitude) for q in p.pulses]
     if any(counts):
-        place = staggered_pulses if p.placement == "staggered" else random_pulses
-        pulses += place([int(c) for c in counts], p.width, p.magnitudes, p.spacing, timing.duration,
-                        np.random.default_rng(p.seed))
+        pulses += random_pulses([int(c) for c in counts], p.width, p.magnitudes, p.spacing, timing.duration,
+                                np.random.default_rng(p.seed), p.placement)
     if not pulses:
         return None
     substeps = config.perturbations.plant.substeps

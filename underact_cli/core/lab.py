@@ -46,10 +46,17 @@ class Pulse:
 
 
 def random_pulses(counts: list[int], widths: tuple[float, float], amplitudes: tuple[float, float],
-                  spacing: float, duration: float, rng: np.random.Generator) -> list[Pulse]:
+                  spacing: float, duration: float, rng: np.random.Generator,
+                  placement: str = "uniform") -> list[Pulse]:
     """Random pushes: per joint its count, each of a width and a magnitude drawn uniformly from their ranges,
-    with a random sign, starting uniformly within the run and at least ``spacing`` apart from the joint's
-    others (drawn again until they are).
+    with a random sign, placed
+
+    - ``uniform``: each joint's starting uniformly within the run, at least ``spacing`` apart from the joint's
+      others (drawn again until they are);
+    - ``staggered`` (the double-pendulum benchmark's): the N = sum(counts) centres in sequence, the first
+      ``spacing`` plus a random part of ``w = (duration - (N + 1) spacing) / N`` after the start, each next one
+      ``spacing`` plus a random part of ``w`` after the one before (uniform parts: every centre lies within
+      ``duration - spacing``), dealt out to the joints at random.
 
     Parameters
     ----------
@@ -58,15 +65,19 @@ def random_pulses(counts: list[int], widths: tuple[float, float], amplitudes: tu
     widths, amplitudes : (float, float)
         Ranges of the width [s] and of the magnitude [N m; N].
     spacing : float
-        Least time between the end of one push of a joint and the start of its next [s].
+        Least time [s] between the end of one push of a joint and the start of its next (uniform), between
+        two pushes' centres and before the first (staggered).
     duration : float
         The run's length [s]; every push ends within it.
     rng : numpy.random.Generator
+    placement : {"uniform", "staggered"}
 
     Returns
     -------
     list of Pulse
     """
+    if placement == "staggered":
+        return _staggered(counts, widths, amplitudes, spacing, duration, rng)
     pulses = []
     for joint, count in enumerate(counts):
         for _ in range(1000):
@@ -84,30 +95,9 @@ def random_pulses(counts: list[int], widths: tuple[float, float], amplitudes: tu
     return pulses
 
 
-def staggered_pulses(counts: list[int], widths: tuple[float, float], amplitudes: tuple[float, float],
-                     spacing: float, duration: float, rng: np.random.Generator) -> list[Pulse]:
-    """Random pushes one after another (the double-pendulum benchmark's): the N = sum(counts) centres in
-    sequence, the first ``spacing`` plus a random part of ``w = (duration - (N + 1) spacing) / N`` after the
-    start, each next one ``spacing`` plus a random part of ``w`` after the one before (uniform parts, so that
-    every centre lies within ``duration - spacing``), dealt out to the joints at random; widths and magnitudes
-    uniform in their ranges, signs random.
-
-    Parameters
-    ----------
-    counts : list of int, length n
-        Pushes per joint.
-    widths, amplitudes : (float, float)
-        Ranges of the width [s] and of the magnitude [N m; N].
-    spacing : float
-        Least time between two pushes' centres, and before the first [s].
-    duration : float
-        The run's length [s]; every push ends within it.
-    rng : numpy.random.Generator
-
-    Returns
-    -------
-    list of Pulse
-    """
+def _staggered(counts: list[int], widths: tuple[float, float], amplitudes: tuple[float, float], spacing: float,
+               duration: float, rng: np.random.Generator) -> list[Pulse]:
+    """:func:`random_pulses` placed ``staggered``."""
     total = sum(counts)
     wiggle = (duration - (total + 1) * spacing) / max(total, 1)
     if wiggle < 0:
