@@ -25,22 +25,18 @@ def sweep_scores(data: SweepData, controller: str | None) -> dict[str, tuple[dic
     UnderactError
         Where the sweep is not one of axes stepped alone, has points not run, or lacks the controller.
     """
+    from .scoring import selected_runs
+
     source = data.path
-    config = SweepConfig.model_validate(data.sweep)
-    if config.combine != "each":
-        raise UnderactError(f"{source}: a robustness score needs a sweep of axes stepped alone (combine: each); "
-                            "this one is a grid")
+    try:
+        tested = SweepConfig.model_validate(data.sweep).tested_values()
+    except ValueError as err:
+        raise UnderactError(f"{source}: {err}; this one is a grid") from None
     missing = int((~data.done).sum())
     if missing:
         raise UnderactError(f"{source}: {missing} of its {len(data.done)} points have not run; complete it with "
                             "underact sweep --resume first")
-    names = list(data.controllers)
-    if controller is not None:
-        if controller not in data.controllers:
-            raise UnderactError(f"--controller: {source} holds no run of {controller!r}; it holds "
-                                f"{', '.join(names)}")
-        names = [controller]
-    tested = config.tested_values()
+    names = selected_runs(data.controllers, controller, source)
     return {name: rb.robustness_scores({group: [[bool(data.controllers[name]["success"][i]) for i in value]
                                                 for value in values] for group, values in tested.items()})
             for name in names}
