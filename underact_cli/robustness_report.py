@@ -25,8 +25,6 @@ def sweep_scores(data: SweepData, controller: str | None) -> dict[str, tuple[dic
     UnderactError
         Where the sweep is not one of axes stepped alone, has points not run, or lacks the controller.
     """
-    from .scoring import selected_runs
-
     source = data.path
     try:
         tested = SweepConfig.model_validate(data.sweep).tested_values()
@@ -36,7 +34,12 @@ def sweep_scores(data: SweepData, controller: str | None) -> dict[str, tuple[dic
     if missing:
         raise UnderactError(f"{source}: {missing} of its {len(data.done)} points have not run; complete it with "
                             "underact sweep --resume first")
-    names = selected_runs(data.controllers, controller, source)
+    names = list(data.controllers)
+    if controller is not None:
+        if controller not in data.controllers:
+            raise UnderactError(f"--controller: {source} holds no run of {controller!r}; it holds "
+                                f"{', '.join(names)}")
+        names = [controller]
     return {name: rb.robustness_scores({group: [[bool(data.controllers[name]["success"][i]) for i in value]
                                                 for value in values] for group, values in tested.items()})
             for name in names}

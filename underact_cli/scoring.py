@@ -11,7 +11,7 @@ from __future__ import annotations
 import csv
 import io
 import json
-from collections.abc import Mapping
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -188,9 +188,8 @@ def _json_row(row: dict[str, Any]) -> dict[str, Any]:
     return {k: (None if isinstance(v, float) and not np.isfinite(v) else v) for k, v in row.items()}
 
 
-def selected_runs(runs: Mapping[str, Any], controller: str | None, source: Path) -> list[str]:
-    """The runs to score (a simulation's runs or a sweep's controllers, by name): ``--controller``'s, or every
-    run of the file.
+def selected_runs(runs: dict[str, RunResult], controller: str | None, source: Path) -> Iterable[str]:
+    """The runs to score: ``--controller``'s, or every run of the file.
 
     Raises
     ------
