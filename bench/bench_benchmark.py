@@ -9,33 +9,37 @@ Each on the ideal plant, where the plan is exact and NO's iterations stop at onc
 benchmark's robustness protocol at a tenth of its range (velocity noise 0.05 rad/s, torque noise 0.11 N m),
 where they work.
 
-    python bench/bench_benchmark.py
+    python bench/bench_benchmark.py [--quick] [--json]
+
+``--quick`` plans an easier motion (the torque limit lifted) with the planner's first attempts only, and times
+one round.
 """
 
 from __future__ import annotations
 
-import os
-import platform
 import time
-from datetime import date
 from pathlib import Path
 
 import numpy as np
+from harness import Bench
 
 import underact_cli as ua
 from underact_cli.core.lqr import LQR
-from underact_cli.experiment import controller_model
+from underact_cli.runtime.experiment import controller_model
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "benchmarks"
 ROUNDS = 5
 NOISE = ["perturbations.noise.velocity=2.865", "perturbations.torque_noise=0.11", "perturbations.seed=1"]
+#: ``--quick``: an easier motion (the torque limit lifted) planned by the first attempts, 5 KKT iterations each.
+QUICK_PLANNING = ["planning.search_rounds=0", "planning.random_starts=0", "planning.kkt_iterations=5",
+                  "robot.input_limit=20"]
 
 
-def _lqr_step_times(config: ua.ExperimentConfig, plan: ua.MotionPlan, y: np.ndarray) -> np.ndarray:
-    """Seconds of each of LQR's steps over the measurements ``y`` (the median of ROUNDS passes)."""
+def _lqr_step_times(config: ua.ExperimentConfig, plan: ua.MotionPlan, y: np.ndarray, rounds: int) -> np.ndarray:
+    """Seconds of each of LQR's steps over the measurements ``y`` (the median of ``rounds`` passes)."""
     lqr = LQR(plan, controller_model(config), **config.controllers.lqr.model_dump())
-    passes = np.empty((ROUNDS, len(y)))
-    for r in range(ROUNDS):
+    passes = np.empty((rounds, len(y)))
+    for r in range(rounds):
         for k, measured in enumerate(y):
             t0 = time.perf_counter()
             lqr.step(k, measured)
@@ -43,33 +47,37 @@ def _lqr_step_times(config: ua.ExperimentConfig, plan: ua.MotionPlan, y: np.ndar
     return np.median(passes, axis=0)
 
 
-def _row(label: str, seconds: np.ndarray, T_S: float, steps: np.ndarray | None = None) -> str:
+def _row(out: Bench, label: str, seconds: np.ndarray, T_S: float, steps: np.ndarray | None = None) -> None:
     seconds = seconds[np.isfinite(seconds)]
     us = seconds * 1e6
     text = (f"{label:<34} {np.median(us):>9.1f} {np.percentile(us, 99):>9.1f} {us.max():>9.1f} "
             f"{T_S / seconds.max():>10.0f}")
-    return text + (f" {np.mean(steps):>7.2f}" if steps is not None else "")
+    out.line(text + (f" {np.mean(steps):>7.2f}" if steps is not None else ""))
+    key = label.replace(":", "").replace(" ", "_")
+    out.figure(f"{key}_median_us", float(np.median(us)))
+    out.figure(f"{key}_max_us", float(us.max()))
 
 
 def main() -> None:
-    print(f"{date.today()}, {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"load {os.getloadavg()[0]:.2f}")
-    print(f"{'config / controller / samples':<34} {'median us':>9} {'p99 us':>9} {'max us':>9} {'T_S / max':>10} "
-          f"{'steps':>7}")
+    out = Bench(__doc__)
+    rounds = out.pick(ROUNDS, 1)
+    out.line(f"{'config / controller / samples':<34} {'median us':>9} {'p99 us':>9} {'max us':>9} "
+             f"{'T_S / max':>10} {'steps':>7}")
+    planning = QUICK_PLANNING if out.quick else []
     for robot in ("pendubot", "acrobot"):
-        base = ua.load_config(CONFIGS / f"{robot}_swingup.yaml")
-        plan = ua.plan(base)
+        plan = ua.plan(ua.load_config(CONFIGS / f"{robot}_swingup.yaml", planning))
         for label, overrides in (("ideal", []), ("noisy", NOISE)):
             config = ua.load_config(CONFIGS / f"{robot}_swingup.yaml",
-                                    ["simulation.controllers=[no, no+lqr]", *overrides])
-            runs = [ua.run_experiment(config, plan).runs for _ in range(ROUNDS)]
+                                    ["simulation.controllers=[no, no+lqr]", *planning, *overrides])
+            runs = [ua.run_experiment(config, plan).runs for _ in range(rounds)]
             k, T_S = plan.motion_samples, plan.timing.T_S
             compute = np.median([r["no"].statistics["compute_time"] for r in runs], axis=0)
             steps = runs[0]["no"].statistics["iterations"]
-            print(_row(f"{robot} {label} no: motion", compute[:k], T_S, steps[:k]))
-            print(_row(f"{robot} {label} no: hold", compute[k:], T_S, steps[k:]))
+            _row(out, f"{robot} {label} no: motion", compute[:k], T_S, steps[:k])
+            _row(out, f"{robot} {label} no: hold", compute[k:], T_S, steps[k:])
             held = runs[0]["no+lqr"]
-            print(_row(f"{robot} {label} lqr: hold", _lqr_step_times(config, plan, held.y[k:-1]), T_S))
+            _row(out, f"{robot} {label} lqr: hold", _lqr_step_times(config, plan, held.y[k:-1], rounds), T_S)
+    out.done()
 
 
 if __name__ == "__main__":

@@ -5,25 +5,23 @@ controllers, with 10 and with 100 LM steps per sample, interleaved, three rounds
 is a whole ``step``: the output, the prediction ``f(y_k, u_k)`` and the LM iterations for the next
 input. The C is compiled as the exported README says (``cc -std=c99 -O2``).
 
-    python bench/bench_export.py
+    python bench/bench_export.py [--quick] [--json]
 """
 
 from __future__ import annotations
 
-import os
-import platform
 import shutil
 import subprocess
 import tempfile
 import time
-from datetime import date
 from pathlib import Path
 
 import numpy as np
+from harness import Bench
 
 import underact_cli as ua
-from underact_cli.experiment import make_controller, run_experiment
 from underact_cli.export import export_controller
+from underact_cli.runtime.experiment import make_controller, run_experiment
 from underact_cli.storage import save_simulation
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "paper_vi_a_3link.yaml"
@@ -82,21 +80,11 @@ int main(int argc, char **argv)
 """
 
 
-def machine() -> str:
-    """The CPU's model name and core count (Linux), else the architecture."""
-    try:
-        names = [line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
-                 if line.startswith("model name")]
-    except OSError:
-        names = []
-    return f"{names[0]}, {os.cpu_count()} cores" if names else platform.machine()
-
-
-def numba_no(config_path: Path, motion_plan, y: np.ndarray, iterations: int) -> tuple[float, float]:
-    """Median wall time of one NO step [us] and the mean LM steps per sample."""
+def numba_no(config_path: Path, motion_plan, y: np.ndarray, iterations: int, runs: int = 3) -> tuple[float, float]:
+    """Median wall time of one NO step [us] over ``runs`` runs and the mean LM steps per sample."""
     config = ua.load_config(config_path, [f"controllers.no.iterations={iterations}"])
     times, steps = [], []
-    for _ in range(3):
+    for _ in range(runs):
         controller = make_controller("no", config, motion_plan)
         controller.warm_up()
         for k in range(len(y)):
@@ -107,8 +95,9 @@ def numba_no(config_path: Path, motion_plan, y: np.ndarray, iterations: int) -> 
     return float(np.median(times) * 1e6), float(np.mean(steps))
 
 
-def c_no(harness: Path, lines: str, iterations: int) -> tuple[float, float]:
-    out = subprocess.run([str(harness), str(iterations), "3"], input=lines, capture_output=True, text=True,
+def c_no(harness: Path, lines: str, iterations: int, runs: int = 3) -> tuple[float, float]:
+    """Median time of one C NO step [us] over ``runs`` runs of the harness and the mean LM steps per sample."""
+    out = subprocess.run([str(harness), str(iterations), str(runs)], input=lines, capture_output=True, text=True,
                          check=True).stdout.split()
     return float(out[0]), float(out[1])
 
@@ -133,20 +122,26 @@ def no_harness(config_path: Path, folder: Path):
 
 
 def main() -> None:
+    out = Bench(__doc__)
+    rounds, runs = out.pick(ROUNDS, 1), out.pick(3, 1)
     with tempfile.TemporaryDirectory() as tmp:
         config, motion_plan, y, harness, lines = no_harness(CONFIG, Path(tmp))
         cc = subprocess.run(["cc", "--version"], capture_output=True, text=True).stdout.splitlines()[0]
-        print(f"{date.today()}, {machine()}, {cc}; VI-A, "
-              f"{len(y)} samples of T_S = {config.build_timing().T_S * 1e3:g} ms, median of {ROUNDS} rounds")
-        print(f"{'LM steps':>9} {'numba NO [us]':>14} {'C NO [us]':>10} {'numba / C':>10} {'steps/sample':>13}")
+        out.line(f"{cc}; VI-A, {len(y)} samples of T_S = {config.build_timing().T_S * 1e3:g} ms, "
+                 f"median of {rounds} rounds")
+        out.line(f"{'LM steps':>9} {'numba NO [us]':>14} {'C NO [us]':>10} {'numba / C':>10} {'steps/sample':>13}")
         for iterations in (10, 100):
             numba, c = [], []
-            for _ in range(ROUNDS):  # interleaved
-                numba.append(numba_no(CONFIG, motion_plan, y, iterations))
-                c.append(c_no(harness, lines, iterations))
+            for _ in range(rounds):  # interleaved
+                numba.append(numba_no(CONFIG, motion_plan, y, iterations, runs))
+                c.append(c_no(harness, lines, iterations, runs))
             t_numba, t_c = np.median([t for t, _ in numba]), np.median([t for t, _ in c])
-            print(f"{iterations:>9} {t_numba:>14.0f} {t_c:>10.0f} {t_numba / t_c:>10.1f} "
-                  f"{numba[0][1]:>6.2f} / {c[0][1]:.2f}")
+            out.line(f"{iterations:>9} {t_numba:>14.0f} {t_c:>10.0f} {t_numba / t_c:>10.1f} "
+                     f"{numba[0][1]:>6.2f} / {c[0][1]:.2f}")
+            out.figure(f"numba_no_us_{iterations}_steps", float(t_numba))
+            out.figure(f"c_no_us_{iterations}_steps", float(t_c))
+            out.figure(f"numba_over_c_{iterations}_steps", float(t_numba / t_c))
+    out.done()
 
 
 if __name__ == "__main__":

@@ -4,7 +4,7 @@ Compiled kernel (numba, exact sensitivities) against the plain-numpy
 finite-difference reference, measured in the same run, for the 3-link and the
 2-link arm of the shipped paper configs (m_S = 6, 4 RK4 substeps).
 
-    python bench/bench_kernels.py
+    python bench/bench_kernels.py [--quick] [--json]
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import reference  # bench/reference.py, beside this file
+from harness import Bench
 
 import underact_cli as ua
 
@@ -32,7 +33,7 @@ def median_time(func, min_time: float = 1.0, max_runs: int = 20000) -> float:
     return float(np.median(times))
 
 
-def bench(config_name: str) -> None:
+def bench(config_name: str, out: Bench) -> None:
     config = ua.load_config(CONFIGS / config_name)
     robot, timing = config.build_robot(), config.build_timing()
     model = ua.DiscreteModel(robot, timing.T_S, timing.substeps)
@@ -49,14 +50,19 @@ def bench(config_name: str) -> None:
         ("LM step (eq. 15)", lambda: model.lm_step(x0, r, target, mu),
          lambda: reference.lm_step_fd(robot, x0, r, target, mu, timing.T_S, timing.substeps)),
     ]
-    print(f"\n{config.name}: n = {n}, m_S = {timing.m_S}, substeps = {timing.substeps}, input = {robot.input_mode}")
-    print(f"  {'operation':<18} {'compiled [us]':>14} {'numpy+FD [us]':>14} {'speed-up':>10}")
-    for label, fast, slow in rows:
-        t_fast = median_time(fast)
-        t_slow = median_time(slow, min_time=2.0, max_runs=30)
-        print(f"  {label:<18} {t_fast * 1e6:>14.1f} {t_slow * 1e6:>14.0f} {t_slow / t_fast:>9.0f}x")
+    out.line(f"\n{config.name}: n = {n}, m_S = {timing.m_S}, substeps = {timing.substeps}, "
+             f"input = {robot.input_mode}")
+    out.line(f"  {'operation':<18} {'compiled [us]':>14} {'numpy+FD [us]':>14} {'speed-up':>10}")
+    for (label, fast, slow), key in zip(rows, ("rollout", "lm_step")):
+        t_fast = median_time(fast, min_time=0.05 if out.quick else 1.0)
+        t_slow = median_time(slow, min_time=0.05 if out.quick else 2.0, max_runs=30)
+        out.line(f"  {label:<18} {t_fast * 1e6:>14.1f} {t_slow * 1e6:>14.0f} {t_slow / t_fast:>9.0f}x")
+        out.figure(f"{key}_compiled_us_{config.name}", t_fast * 1e6)
+        out.figure(f"{key}_speed_up_{config.name}", t_slow / t_fast)
 
 
 if __name__ == "__main__":
+    out = Bench(__doc__)
     for name in ("paper_vi_a_3link.yaml", "paper_vi_b_2link.yaml"):
-        bench(name)
+        bench(name, out)
+    out.done()

@@ -8,21 +8,19 @@ torque noise and pushes, interleaved, the median of ROUNDS each. A perturbed run
 inputs do not depend on what it measures, so where both of its runs go the whole way the ratio is the lab's
 own cost; EL and NO do other work under the lab (NO other LM steps: ``steps`` per sample, without / with).
 
-    python bench/bench_lab.py
+    python bench/bench_lab.py [--quick] [--json]
 """
 
 from __future__ import annotations
 
-import os
-import platform
 import time
-from datetime import date
 from pathlib import Path
 
 import numpy as np
+from harness import Bench
 
 import underact_cli as ua
-from underact_cli.experiment import build_plant, initial_state, make_controller
+from underact_cli.runtime.experiment import build_plant, initial_state, make_controller
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 ROUNDS = 15
@@ -44,10 +42,9 @@ def _run(config: ua.ExperimentConfig, plan: ua.MotionPlan, controller: str) -> t
 
 
 def main() -> None:
-    print(f"{date.today()}, {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"load {os.getloadavg()[0]:.2f}")
-    print(f"{'config':<18} {'controller':<10} {'ideal [us]':>10} {'lab [us]':>9} {'ratio':>6} {'stops':>11} "
-          f"{'steps':>11}  per sample")
+    out = Bench(__doc__)
+    out.line(f"{'config':<18} {'controller':<10} {'ideal [us]':>10} {'lab [us]':>9} {'ratio':>6} {'stops':>11} "
+             f"{'steps':>11}  per sample")
     for name in ("paper_vi_a_3link.yaml", "paper_vi_b_2link.yaml"):
         ideal = ua.load_config(CONFIGS / name)
         lab = ua.load_config(CONFIGS / name, LAB)
@@ -55,15 +52,18 @@ def main() -> None:
         for controller in ("ff", "el", "no"):
             times: dict[str, list[float]] = {"ideal": [], "lab": []}
             runs = {}
-            for _ in range(ROUNDS):
+            for _ in range(out.pick(ROUNDS, 1)):
                 for label, config in (("ideal", ideal), ("lab", lab)):
                     seconds, *runs[label] = _run(config, plan, controller)
                     times[label].append(seconds)
             a, b = (float(np.median(times[k])) for k in ("ideal", "lab"))
             stops = "/".join(str(runs[k][0]) for k in ("ideal", "lab"))
             steps = "/".join(f"{runs[k][1]:.1f}" for k in ("ideal", "lab"))
-            print(f"{ideal.name:<18} {controller:<10} {a * 1e6:>10.0f} {b * 1e6:>9.0f} {b / a:>6.3f} {stops:>11} "
-                  f"{steps:>11}")
+            out.line(f"{ideal.name:<18} {controller:<10} {a * 1e6:>10.0f} {b * 1e6:>9.0f} {b / a:>6.3f} "
+                     f"{stops:>11} {steps:>11}")
+            out.figure(f"lab_over_ideal_{controller}_{ideal.name}", b / a)
+            out.figure(f"ideal_us_per_sample_{controller}_{ideal.name}", a * 1e6)
+    out.done()
 
 
 if __name__ == "__main__":

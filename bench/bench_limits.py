@@ -10,25 +10,24 @@
    measurements replayed through both (as bench/bench_export.py).
 3. Closed loops: one run of EL and of NO on VI-A and VI-B, the Python loop over the samples against the
    compiled closed loop (``simulate(..., compiled=False)`` and ``True``, the same numbers); and closed loops
-   per second: the 10,000-point VI-B grid of EL and NO (configs/sweeps/roc_vi_b_fine.yaml) run by
-   ``underact sweep`` on 2 workers.
+   per second: the 10,000-point VI-B grid of EL and NO (configs/sweeps/roc_vi_b_fine.yaml; 9 points of it
+   under ``--quick``) run by ``underact sweep`` on 2 workers.
 
 Every comparison interleaves its methods over several rounds and gives the median; ratios are ours over
 theirs.
 
     python bench/bench_limits.py            # all three, as a table
     python bench/bench_limits.py --json     # the figures as one JSON object
-    python bench/bench_limits.py --no-grid  # without part 3 (a few minutes shorter)
+    python bench/bench_limits.py --no-grid  # without the grid of part 3 (a few minutes shorter)
+    python bench/bench_limits.py --quick    # a minute: one round, few calls, CasADi's C at -O0, a 3 x 3 grid
 """
 
 from __future__ import annotations
 
-import json
 import subprocess
 import sys
 import tempfile
 import time
-from datetime import date
 from pathlib import Path
 
 import casadi as ca
@@ -38,11 +37,12 @@ import numpy as np
 import underact_cli as ua
 from underact_cli.core.simulation import simulate
 from underact_cli.core.sized_kernels import GENERAL
-from underact_cli.experiment import build_plant, initial_state, make_controller
 from underact_cli.peers.casadi_model import SymbolicModel
+from underact_cli.runtime.experiment import build_plant, initial_state, make_controller
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_export import c_no, machine, no_harness, numba_no  # noqa: E402
+from bench_export import c_no, no_harness, numba_no  # noqa: E402
+from harness import Bench  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
@@ -120,9 +120,10 @@ def operations(function: ca.Function) -> int:
     return sum(function.instruction_id(k) not in skip for k in range(function.n_instructions()))
 
 
-def kernel(name: str, folder: Path) -> dict[str, float]:
-    """Microseconds per call of the model's own kernel, the general one, CasADi's C and CasADi's operation
-    count at one per clock cycle, for one config."""
+def kernel(name: str, folder: Path, rounds: int, calls: int, optimisation: str = "-O3") -> dict[str, float]:
+    """Microseconds per call of the model's own kernel, the general one, CasADi's C (compiled with
+    ``optimisation``; ``--quick`` takes ``-O0``, as VI-A's 6 MB of C take minutes at ``-O3``) and CasADi's
+    operation count at one per clock cycle, for one config."""
     config = ua.load_config(PAPER[name])
     robot, timing = config.build_robot(), config.build_timing()
     model = ua.DiscreteModel(robot, timing.T_S, timing.substeps)
@@ -135,20 +136,20 @@ def kernel(name: str, folder: Path) -> dict[str, float]:
     harness = folder / f"bench_{name}.c"
     harness.write_text(f"#define NX {nx}\n#define NU {nu}\n" + CASADI_HARNESS.replace("FUNCTION", f"rollout_{name}"))
     binary = folder / f"bench_{name}"
-    subprocess.run(["cc", "-O3", "-I", str(folder), str(harness), "-lm", "-o", str(binary)], check=True)
+    subprocess.run(["cc", optimisation, "-I", str(folder), str(harness), "-lm", "-o", str(binary)], check=True)
 
     rng = np.random.default_rng(0)
     x0 = np.concatenate([rng.uniform(-1, 1, robot.n), rng.normal(scale=0.5, size=robot.n)])
     u = rng.normal(scale=0.3, size=(timing.m_S, model.n_u))
     X, Z = np.empty((timing.m_S + 1, nx)), np.empty((nx, nx + u.size))
-    arguments = {which: (kernels.rollout, *model.model_arguments, x0, u, timing.substeps, model.h, X, Z)
+    # the numba dispatchers themselves (a KernelSet holds them behind the compile lock, which numba cannot call)
+    arguments = {which: (kernels.rollout.kernel, *model.model_arguments, x0, u, timing.substeps, model.h, X, Z)
                  for which, kernels in (("own", model.kernels), ("general", GENERAL))}
     for args in arguments.values():
         _calls(*args, 1)
     stdin = " ".join(repr(float(v)) for v in [*x0, *u.ravel()])
-    calls = 2000
     ours, general, theirs = [], [], []
-    for _ in range(ROUNDS):  # interleaved
+    for _ in range(rounds):  # interleaved
         out = subprocess.run([str(binary), str(calls), "3"], input=stdin, capture_output=True, text=True,
                              check=True).stdout.split()
         theirs.append(float(out[0]) * 1e-3)
@@ -163,17 +164,17 @@ def kernel(name: str, folder: Path) -> dict[str, float]:
             "casadi_c": float(np.median(theirs)), "per_cycle": per_cycle, "operations": operations(function)}
 
 
-def no_per_sample(name: str, folder: Path) -> dict[str, float]:
+def no_per_sample(name: str, folder: Path, rounds: int) -> dict[str, float]:
     """Microseconds per NO sample (10 LM steps): the numba NO and the exported C NO."""
     _, motion_plan, y, harness, lines = no_harness(PAPER[name], folder)
     numba_us, c_us = [], []
-    for _ in range(3):  # interleaved
-        numba_us.append(numba_no(PAPER[name], motion_plan, y, 10)[0])
-        c_us.append(c_no(harness, lines, 10)[0])
+    for _ in range(rounds):  # interleaved
+        numba_us.append(numba_no(PAPER[name], motion_plan, y, 10, rounds)[0])
+        c_us.append(c_no(harness, lines, 10, rounds)[0])
     return {"numba": float(np.median(numba_us)), "c": float(np.median(c_us))}
 
 
-def closed_loop_ms(name: str) -> dict[str, dict[str, float]]:
+def closed_loop_ms(name: str, rounds: int) -> dict[str, dict[str, float]]:
     """Milliseconds per closed-loop run of EL and NO: the Python loop and the compiled one."""
     config = ua.load_config(PAPER[name])
     motion_plan = ua.plan(config)
@@ -182,7 +183,7 @@ def closed_loop_ms(name: str) -> dict[str, dict[str, float]]:
     times: dict[str, dict[str, list[float]]] = {c: {"python": [], "compiled": []} for c in ("el", "no")}
     for controller in times:
         simulate(motion_plan, make_controller(controller, config, motion_plan), plant, x0, bound)  # loaded
-    for _ in range(ROUNDS):  # interleaved
+    for _ in range(rounds):  # interleaved
         for controller, by in times.items():
             for how, compiled in (("python", False), ("compiled", True)):
                 run = make_controller(controller, config, motion_plan)
@@ -192,57 +193,67 @@ def closed_loop_ms(name: str) -> dict[str, dict[str, float]]:
     return {c: {how: float(np.median(t)) for how, t in by.items()} for c, by in times.items()}
 
 
-def grid_seconds(folder: Path) -> float:
-    """Wall time of ``underact sweep`` on the 10,000-point VI-B grid with 2 workers [s]."""
+def grid_seconds(folder: Path, num: int | None) -> tuple[int, float]:
+    """Points and wall time [s] of ``underact sweep`` on the VI-B grid with 2 workers: the shipped 100 x 100,
+    or ``num`` x ``num`` of it."""
     sweep = CONFIGS / "sweeps" / "roc_vi_b_fine.yaml"
-    subprocess.run([sys.executable, "-m", "underact_cli.cli", "plan", str(PAPER["vi_b"]), "-o", str(folder / "p.h5")],
+    text = sweep.read_text()
+    if num is not None:  # the shipped file's text with fewer points per axis (its base made absolute)
+        text = text.replace("num: 100", f"num: {num}").replace("base: ../", f"base: {CONFIGS}/")
+        sweep = folder / "grid.yaml"
+        sweep.write_text(text)
+    points = (num or 100) ** 2
+    subprocess.run([sys.executable, "-m", "underact_cli", "plan", str(PAPER["vi_b"]), "-o", str(folder / "p.h5")],
                    check=True, capture_output=True)  # the plan cached and the kernels loaded: not the grid's time
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "underact_cli.cli", "sweep", str(sweep), "-j", "2", "-o",
+    subprocess.run([sys.executable, "-m", "underact_cli", "sweep", str(sweep), "-j", "2", "-o",
                     str(folder / "grid.h5")], check=True, capture_output=True)
-    return time.perf_counter() - t0
+    return points, time.perf_counter() - t0
 
 
 def main() -> None:
-    as_json, with_grid = "--json" in sys.argv, "--no-grid" not in sys.argv
-    figures: dict[str, float] = {}
+    out = Bench(__doc__, lambda parser: parser.add_argument("--no-grid", action="store_true",
+                                                            help="without the grid of part 3"))
+    rounds = out.pick(ROUNDS, 1)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        kernels = {name: kernel(name, folder) for name in PAPER}
+        kernels = {name: kernel(name, folder, rounds, out.pick(2000, 200), "-O0" if out.quick else "-O3")
+                   for name in PAPER}
         nos = {}
         for name in PAPER:
             (folder / name).mkdir()
-            nos[name] = no_per_sample(name, folder / name)
-        loops = {name: closed_loop_ms(name) for name in PAPER}
-        grid = grid_seconds(folder) if with_grid else None
+            nos[name] = no_per_sample(name, folder / name, out.pick(3, 1))
+        loops = {name: closed_loop_ms(name, rounds) for name in PAPER}
+        grid = None if out.args.no_grid else grid_seconds(folder, 3 if out.quick else None)
     for name in PAPER:
-        figures[f"kernel_vs_casadi_c_{name}"] = kernels[name]["ours"] / kernels[name]["casadi_c"]
-        figures[f"kernel_vs_operations_per_cycle_{name}"] = kernels[name]["ours"] / kernels[name]["per_cycle"]
-        figures[f"kernel_general_vs_own_{name}"] = kernels[name]["general"] / kernels[name]["ours"]
-        figures[f"no_numba_vs_c_{name}"] = nos[name]["numba"] / nos[name]["c"]
+        out.figure(f"kernel_vs_casadi_c_{name}", kernels[name]["ours"] / kernels[name]["casadi_c"])
+        out.figure(f"kernel_vs_operations_per_cycle_{name}", kernels[name]["ours"] / kernels[name]["per_cycle"])
+        out.figure(f"kernel_general_vs_own_{name}", kernels[name]["general"] / kernels[name]["ours"])
+        out.figure(f"no_numba_vs_c_{name}", nos[name]["numba"] / nos[name]["c"])
         for c, t in loops[name].items():
-            figures[f"closed_loop_python_vs_compiled_{c}_{name}"] = t["python"] / t["compiled"]
+            out.figure(f"closed_loop_python_vs_compiled_{c}_{name}", t["python"] / t["compiled"])
     if grid is not None:
-        figures["grid_10000_seconds"] = grid
-    if as_json:
-        print(json.dumps({k: round(v, 3) for k, v in figures.items()}))
-        return
-    print(f"{date.today()}, {machine()}; median of {ROUNDS} interleaved rounds, ratios ours / theirs")
-    print(f"1. f^[m_S], A, S [us per call]  {'ours':>6} {'general':>8} {'CasADi C':>9} {'ops/cycle':>10} "
-          f"{'ops':>7} {'ours/C':>7} {'general/ours':>12}")
+        out.figure("grid_points", grid[0])
+        out.figure("grid_seconds", grid[1])
+    out.line(f"median of {rounds} interleaved rounds, ratios ours / theirs")
+    out.line(f"1. f^[m_S], A, S [us per call]  {'ours':>6} {'general':>8} {'CasADi C':>9} {'ops/cycle':>10} "
+             f"{'ops':>7} {'ours/C':>7} {'general/ours':>12}")
     for name, k in kernels.items():
-        print(f"   {name:<28} {k['ours']:>6.1f} {k['general']:>8.1f} {k['casadi_c']:>9.1f} {k['per_cycle']:>10.1f} "
-              f"{k['operations']:>7} {k['ours'] / k['casadi_c']:>6.2f}x {k['general'] / k['ours']:>11.2f}x")
-    print(f"2. NO per sample, 10 LM steps [us] {'numba':>7} {'C':>8} {'numba/C':>8}")
+        out.line(f"   {name:<28} {k['ours']:>6.1f} {k['general']:>8.1f} {k['casadi_c']:>9.1f} "
+                 f"{k['per_cycle']:>10.1f} {k['operations']:>7} {k['ours'] / k['casadi_c']:>6.2f}x "
+                 f"{k['general'] / k['ours']:>11.2f}x")
+    out.line(f"2. NO per sample, 10 LM steps [us] {'numba':>7} {'C':>8} {'numba/C':>8}")
     for name, t in nos.items():
-        print(f"   {name:<31} {t['numba']:>7.0f} {t['c']:>8.0f} {t['numba'] / t['c']:>7.2f}x")
-    print(f"3. one closed-loop run [ms]          {'Python':>7} {'compiled':>8} {'Python/compiled':>15}")
+        out.line(f"   {name:<31} {t['numba']:>7.0f} {t['c']:>8.0f} {t['numba'] / t['c']:>7.2f}x")
+    out.line(f"3. one closed-loop run [ms]          {'Python':>7} {'compiled':>8} {'Python/compiled':>15}")
     for name, by in loops.items():
         for c, t in by.items():
-            print(f"   {name} {c:<27} {t['python']:>7.2f} {t['compiled']:>8.2f} {t['python'] / t['compiled']:>14.2f}x")
+            out.line(f"   {name} {c:<27} {t['python']:>7.2f} {t['compiled']:>8.2f} "
+                     f"{t['python'] / t['compiled']:>14.2f}x")
     if grid is not None:
-        print(f"   10,000-point VI-B grid of EL and NO on 2 workers: {grid:.1f} s "
-              f"({2e4 / grid:.0f} closed loops per second)")
+        out.line(f"   {grid[0]:,}-point VI-B grid of EL and NO on 2 workers: {grid[1]:.1f} s "
+                 f"({2 * grid[0] / grid[1]:.0f} closed loops per second)")
+    out.done()
 
 
 if __name__ == "__main__":

@@ -1,22 +1,25 @@
 """Benchmark: what the kernels' strict IEEE arithmetic costs against fast-math.
 
-The kernels' source is compiled a second time with numba's fast-math flags (as a module in a temporary
-folder, not cached), and both are timed in this process, alternated three times: ``f^[m_S]`` with
+The kernels' source is compiled a second time with numba's fast-math flags (a copy of the core package in a
+temporary folder whose ``jit`` and ``inline`` decorators, in ``core/models/scratch.py``, carry the flags; not
+cached), and both are timed in this process, alternated three times: ``f^[m_S]`` with
 ``A`` and ``S`` and an LM solve of 10 steps, from random states, on the 2- and the 3-link arm of the
 shipped configs (m_S = 6, 4 substeps). Medians per call [us].
 
-    python bench/bench_strict_math.py
+    python bench/bench_strict_math.py [--quick] [--json]
 """
 
 from __future__ import annotations
 
-import importlib.util
+import importlib
+import shutil
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
+from harness import Bench
 
 import underact_cli as ua
 from underact_cli.core import kernels as strict
@@ -27,20 +30,22 @@ ROUNDS = 3
 
 
 def fastmath_kernels(folder: Path):
-    """The kernels module compiled with fast-math."""
-    source = (ROOT / "underact_cli" / "core" / "kernels.py").read_text()
+    """The kernels module compiled with fast-math: a copy of the core package (it imports nothing of the shell)
+    whose decorators carry numba's fast-math flags."""
+    package = folder / "fastmath_core"
+    shutil.copytree(ROOT / "underact_cli" / "core", package, ignore=shutil.ignore_patterns("__pycache__"))
+    scratch = package / "models" / "scratch.py"
+    source = scratch.read_text()
     for old in ('jit = njit(cache=True, error_model="numpy")',
                 'inline = njit(cache=True, error_model="numpy", inline="always")'):
         assert old in source, old
         source = source.replace(old, old.replace("cache=True", f"fastmath={FASTMATH}"))
-    source = source.replace("from .models import", "from underact_cli.core.models import")
-    path = folder / "kernels_fastmath.py"
-    path.write_text(source)
-    spec = importlib.util.spec_from_file_location("kernels_fastmath", path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[spec.name] = module
-    spec.loader.exec_module(module)
-    return module
+    scratch.write_text(source)
+    sys.path.insert(0, str(folder))
+    try:
+        return importlib.import_module("fastmath_core.kernels")
+    finally:
+        sys.path.remove(str(folder))
 
 
 def median_us(func, calls: int) -> float:
@@ -53,7 +58,7 @@ def median_us(func, calls: int) -> float:
     return float(np.median(times) * 1e6)
 
 
-def timings(kernels, name: str) -> dict[str, float]:
+def timings(kernels, name: str, calls: int) -> dict[str, float]:
     config = ua.load_config(ROOT / "configs" / f"{name}.yaml")
     t = config.build_timing()
     model = ua.DiscreteModel(config.build_robot(), t.T_S, t.substeps)
@@ -71,22 +76,26 @@ def timings(kernels, name: str) -> dict[str, float]:
         kernels.lm_solve(*args, x0, u.copy(), target, t.substeps, model.h, np.array([0.01]), True, 10.0, 10, 0.0,
                          lower, upper, X, Z, np.empty_like(u), np.zeros(3))
 
-    return {f"{name} f^[m_S], A, S": median_us(rollout, 3000), f"{name} LM solve, 10 steps": median_us(lm_solve, 1000)}
+    return {f"{name} f^[m_S], A, S": median_us(rollout, 3 * calls), f"{name} LM solve, 10 steps": median_us(lm_solve,
+                                                                                                         calls)}
 
 
 def main() -> None:
+    out = Bench(__doc__)
     with tempfile.TemporaryDirectory() as tmp:
         fast = fastmath_kernels(Path(tmp))
         results: dict[str, dict[str, list[float]]] = {"strict": {}, "fast-math": {}}
-        for _ in range(ROUNDS):
+        for _ in range(out.pick(ROUNDS, 1)):
             for label, kernels in (("strict", strict), ("fast-math", fast)):
                 for name in ("paper_vi_b_2link", "paper_vi_a_3link"):
-                    for key, value in timings(kernels, name).items():
+                    for key, value in timings(kernels, name, out.pick(1000, 10)).items():
                         results[label].setdefault(key, []).append(value)
-    print(f"{'':36} {'strict [us]':>12} {'fast-math [us]':>15} {'strict / fast':>14}")
+    out.line(f"{'':36} {'strict [us]':>12} {'fast-math [us]':>15} {'strict / fast':>14}")
     for key in results["strict"]:
         s, f = np.median(results["strict"][key]), np.median(results["fast-math"][key])
-        print(f"{key:36} {s:>12.0f} {f:>15.0f} {s / f:>14.2f}")
+        out.line(f"{key:36} {s:>12.0f} {f:>15.0f} {s / f:>14.2f}")
+        out.figure("strict_over_fast_math_" + key.replace(",", "").replace("^", "").replace(" ", "_"), float(s / f))
+    out.done()
 
 
 if __name__ == "__main__":

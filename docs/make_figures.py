@@ -42,12 +42,12 @@ SOURCES = {
 def figure_code_hash() -> str:
     """The hash of the code that draws the figures: the figures package and the registry's styles."""
     package = ROOT / "underact_cli"
-    sources = [*sorted((package / "figures").glob("*.py")), package / "registry.py"]
+    sources = [*sorted((package / "analysis" / "figures").glob("*.py")), package / "config" / "controllers.py"]
     return hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest()
 
 
 def underact(*args: str, cwd: Path) -> None:
-    proc = subprocess.run([sys.executable, "-m", "underact_cli.cli", *args], cwd=cwd, capture_output=True,
+    proc = subprocess.run([sys.executable, "-m", "underact_cli", *args], cwd=cwd, capture_output=True,
                           text=True, env=os.environ | {"COLUMNS": "120"})
     if proc.returncode:
         sys.exit(f"underact {' '.join(args)}: {proc.stderr.strip()}")

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from underact_cli.core.models import CartPole, Link, PlanarArm
-from underact_cli.plan_cache import ENVIRONMENT
+from underact_cli.runtime.plan_cache import ENVIRONMENT
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
@@ -63,19 +63,19 @@ def paper_plan(name: str):
 # -- the command line ------------------------------------------------------------------
 def run_cli(*args: str, cwd: Path | None = None, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
     """``underact ARGS`` in a fresh process (in the environment ``env``, else this one), its output captured."""
-    return subprocess.run([sys.executable, "-m", "underact_cli.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "underact_cli", *args], capture_output=True, text=True,
                           cwd=cwd, env=env, timeout=300)
 
 
 def invoke(*args: str) -> subprocess.CompletedProcess:
-    """``underact ARGS`` run in this process (:func:`underact_cli.cli.run`): as :func:`run_cli` without an
+    """``underact ARGS`` run in this process (:func:`underact_cli.cli.app.run`): as :func:`run_cli` without an
     interpreter's start, for the many cases that fail before any work. An exception that escapes the
     command line shows as the traceback it would print."""
     import contextlib
     import io
     import traceback
 
-    from underact_cli.cli import run
+    from underact_cli.cli.app import run
 
     out, err = io.StringIO(), io.StringIO()
     with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
@@ -192,7 +192,7 @@ def shape_of(expr: str, sizes: dict[str, int]) -> tuple[int, ...]:
 def pytest_configure(config: pytest.Config) -> None:
     """In the process that starts the run: the compiled kernels loaded (compiled on a fresh checkout, once,
     before the xdist workers start, instead of by each worker and each early command line at once), and one plan
-    cache for the whole run (:mod:`underact_cli.plan_cache`), inherited by the workers and by every command line
+    cache for the whole run (:mod:`underact_cli.runtime.plan_cache`), inherited by the workers and by every command line
     a test starts, so each motion is planned once. A run in an environment that names a cache uses that one."""
     if hasattr(config, "workerinput"):
         return

@@ -106,6 +106,30 @@ def test_the_core_imports_nothing_of_the_shell():
                 assert top in stdlib or top in CORE_THIRD_PARTY, (path.name, name)
 
 
+#: The shell's layers from the bottom up: a module imports from its own layer or the ones below, never above.
+#: The modules directly in the package (errors, version, schema) are the foundation every layer uses; the
+#: package's ``__init__`` (the API) and ``__main__`` are the top.
+LAYERS = [["core"], ["errors", "version", "schema"], ["robots"], ["peers"], ["config"], ["storage"], ["runtime"],
+          ["analysis"], ["export"], ["sweep"], ["cli"], ["", "__main__"]]
+
+
+def _layer(module: str) -> int:
+    part = module.removeprefix("underact_cli").lstrip(".").split(".")[0]
+    return next(i for i, names in enumerate(LAYERS) if part in names)
+
+
+def test_the_shell_is_layered_and_no_import_runs_back_up():
+    upward = [f"{m} -> {d}" for m, deps in _graph().items() for d in deps if _layer(d) > _layer(m)]
+    assert not upward, upward
+
+
+def test_the_top_of_the_package_holds_at_most_eight_modules_besides_init_and_main():
+    top = {p.stem for p in PACKAGE.glob("*.py")} - {"__init__", "__main__"}
+    assert len(top) <= 8, sorted(top)
+    assert {p.name for p in PACKAGE.iterdir() if p.is_dir() and (p / "__init__.py").exists()} <= {
+        name for layer in LAYERS for name in layer}
+
+
 # -- the public API --------------------------------------------------------------------
 def _public_callables():
     for name in ua.__all__:

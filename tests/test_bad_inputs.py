@@ -131,7 +131,7 @@ def test_bad_command_line_input_is_one_line_and_leaves_nothing(case, tmp_path):
 
 
 def test_a_usage_error_in_a_fresh_process_is_one_line_too():
-    """The console script's own entry (``main``), not only :func:`~underact_cli.cli.run`."""
+    """The console script's own entry (``main``), not only :func:`~underact_cli.cli.app.run`."""
     proc = subprocess.run([shutil.which("underact") or "underact", "plan", CONFIG, "-j", "abc"], capture_output=True,
                           text=True, timeout=120)
     assert "Invalid value for '--workers'" in one_line(proc)

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 import underact_cli as ua
+from underact_cli.analysis.scoring import benchmark_trajectory
 from underact_cli.core import leaderboard as lb
-from underact_cli.scoring import benchmark_trajectory
 from underact_cli.storage import read_result
 from underact_cli.storage.leaderboard_csv import read_trajectory
 
@@ -122,8 +122,8 @@ def test_the_final_state_rule_takes_angles_within_a_turn_and_bounds_the_velociti
                                                                                   final_error):
     """The benchmark's robustness rule: every final angle within 20 deg (0.35 rad) of the goal up to whole turns,
     every final velocity below 57.3 deg/s (1 rad/s); the plain rule takes the error as it is."""
+    from underact_cli.analysis.scoring import succeeded
     from underact_cli.core.simulation import RunResult
-    from underact_cli.scoring import succeeded
 
     x = np.array([[np.pi / 2 + error[0], error[1], *velocity]])
     run = RunResult("no", np.zeros(1), x, x, np.zeros((0, 1)), np.array(error), False, -1, "")

@@ -5,9 +5,9 @@ from __future__ import annotations
 import yaml
 
 from underact_cli import __version__
-from underact_cli.config import load_config, validate_config
+from underact_cli.cli.progress import compiling_note, sweep_status
+from underact_cli.config.experiment import load_config, validate_config
 from underact_cli.core import sized_kernels
-from underact_cli.progress import compiling_note, sweep_status
 
 from .conftest import CONFIGS, invoke, one_line, run_cli
 

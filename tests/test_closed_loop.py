@@ -11,7 +11,7 @@ from underact_cli.core.controllers import Controller, ShrinkingHorizonNO
 from underact_cli.core.discretization import DiscreteModel
 from underact_cli.core.plant import make_noise, perturbed_robot
 from underact_cli.core.simulation import solver_statistics
-from underact_cli.experiment import build_plant, initial_state, make_controller
+from underact_cli.runtime.experiment import build_plant, initial_state, make_controller
 
 from .conftest import CONFIGS, paper_plan
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 import underact_cli as ua
-from underact_cli.compare import compare_content, config_differences, labels
+from underact_cli.analysis.compare import compare_content, config_differences, labels
 from underact_cli.storage import read_result, save_plan, save_simulation
 
 from .conftest import CONFIGS, invoke, one_line, paper_plan

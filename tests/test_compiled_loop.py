@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 import underact_cli as ua
+from underact_cli.config.sweep import load_sweep
 from underact_cli.core.simulation import RunResult, _compiled_controller, simulate
-from underact_cli.experiment import build_plant, initial_state, make_controller
+from underact_cli.runtime.experiment import build_plant, initial_state, make_controller
 from underact_cli.sweep.point import _motion_plan
-from underact_cli.sweep.spec import load_sweep
 
 from .conftest import CONFIGS
 

@@ -35,7 +35,7 @@ VI_B = str(CONFIGS / "paper_vi_b_2link.yaml")
 
 
 def _start(*args: str, **popen) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "underact_cli.cli", *args], stdout=subprocess.PIPE,
+    return subprocess.Popen([sys.executable, "-m", "underact_cli", *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, **popen)
 
 
@@ -121,7 +121,7 @@ def test_a_report_while_a_sweep_writes_its_file_reads_a_whole_checkpoint(referen
     out = tmp_path / "sweep.h5"
     sweep = _start("sweep", SWEEP, "-o", str(out), "-j", "2", "--checkpoint", "0.2")
     time.sleep(moment)
-    report = subprocess.run([sys.executable, "-m", "underact_cli.cli", "report", str(out)], capture_output=True,
+    report = subprocess.run([sys.executable, "-m", "underact_cli", "report", str(out)], capture_output=True,
                             text=True, timeout=120)
     _, stderr = sweep.communicate(timeout=300)
     assert sweep.returncode == 0, stderr
@@ -258,7 +258,7 @@ def test_report_plots_on_a_disk_that_fills_names_the_figures_written(small_disk,
 # -- pipes ---------------------------------------------------------------------------------------------
 def test_a_pipe_closed_early_ends_the_sweep_quietly_with_its_file_whole(reference, tmp_path):
     out = tmp_path / "sweep.h5"
-    proc = subprocess.Popen([sys.executable, "-m", "underact_cli.cli", "sweep", SWEEP, "-o", str(out), "-j", "2"],
+    proc = subprocess.Popen([sys.executable, "-m", "underact_cli", "sweep", SWEEP, "-o", str(out), "-j", "2"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     assert proc.stdout is not None and proc.stderr is not None
     first = proc.stdout.readline()
@@ -274,7 +274,7 @@ def test_a_pipe_closed_early_ends_the_sweep_quietly_with_its_file_whole(referenc
 def test_a_full_stdout_is_one_line_and_the_sweep_file_whole(reference, tmp_path):
     out = tmp_path / "sweep.h5"
     with open("/dev/full", "w") as full:
-        proc = subprocess.run([sys.executable, "-m", "underact_cli.cli", "sweep", SWEEP, "-o", str(out), "-j", "2"],
+        proc = subprocess.run([sys.executable, "-m", "underact_cli", "sweep", SWEEP, "-o", str(out), "-j", "2"],
                               stdout=full, stderr=subprocess.PIPE, text=True, timeout=300)
     errors = _errors(proc.stderr)
     assert proc.returncode == 2 and errors == ["error: the standard output could not be written (No space left on "

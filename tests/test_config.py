@@ -8,9 +8,9 @@ import pytest
 import yaml
 
 import underact_cli as ua
-from underact_cli.config import load_config
+from underact_cli.config.experiment import load_config
+from underact_cli.config.yaml_input import apply_override, parse_yaml
 from underact_cli.errors import ConfigError
-from underact_cli.yaml_input import apply_override, parse_yaml
 
 from .conftest import CONFIGS, assert_one_line_error, invoke, leaves_nothing, one_line
 
@@ -204,7 +204,7 @@ def _accepts(schema: dict, defs: dict, value: object) -> bool:
 def test_json_schema_takes_every_key_of_the_shipped_files_and_no_other(kind, pattern):
     import json
 
-    from underact_cli.yaml_input import read_yaml
+    from underact_cli.config.yaml_input import read_yaml
 
     proc = invoke("schema", kind)
     assert proc.returncode == 0, proc.stderr

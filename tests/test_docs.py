@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from underact_cli.config import ExperimentConfig
+from underact_cli.config.experiment import ExperimentConfig
 from underact_cli.schema import key_table
 from underact_cli.sweep import SweepConfig
 

@@ -26,10 +26,10 @@ import underact_cli as ua
 from underact_cli.core.discretization import DiscreteModel
 from underact_cli.core.limits import InputLimits
 from underact_cli.core.motion_plan import MotionPlan
-from underact_cli.experiment import make_controller, run_experiment
 from underact_cli.export.c_code import render_c
 from underact_cli.export.tables import ControllerTables, NOExport
 from underact_cli.robots import kind_of
+from underact_cli.runtime.experiment import make_controller, run_experiment
 from underact_cli.storage import save_simulation
 
 from .conftest import (

@@ -21,8 +21,8 @@ import pytest
 import underact_cli as ua
 from underact_cli.core.planning import plan_feedforward
 from underact_cli.errors import OutputError
+from underact_cli.runtime.workers import pool_map, reraise_lost_interrupts, worker_pool
 from underact_cli.storage import atomic_h5
-from underact_cli.workers import pool_map, reraise_lost_interrupts, worker_pool
 
 from .conftest import (
     CONFIGS,
@@ -44,7 +44,7 @@ INTERRUPTED = ["error: interrupted; no result file was written"]
 
 def _cli(*args: str, **popen) -> subprocess.Popen:
     """``underact ARGS`` started, planning for real (not from the run's plan cache: these tests interrupt it)."""
-    return subprocess.Popen([sys.executable, "-m", "underact_cli.cli", *args], stdout=subprocess.PIPE,
+    return subprocess.Popen([sys.executable, "-m", "underact_cli", *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=without_plan_cache(), **popen)
 
 

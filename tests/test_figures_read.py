@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 import yaml
 
-from underact_cli.experiment import run_experiment
-from underact_cli.figures import (
+from underact_cli.analysis.figures import (
     arm_frames,
     build_figure,
     figure_specs,
     sweep_figure_specs,
 )
-from underact_cli.figures.draw import OUTCOME_COLOURS
+from underact_cli.analysis.figures.draw import OUTCOME_COLOURS
+from underact_cli.runtime.experiment import run_experiment
 from underact_cli.storage import read_result, read_sweep, save_simulation
 from underact_cli.sweep import load_sweep, run_sweep
 

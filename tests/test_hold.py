@@ -10,7 +10,7 @@ import underact_cli as ua
 from underact_cli.core.lqr import LQR
 from underact_cli.core.motion_plan import MotionPlan
 from underact_cli.core.simulation import simulate
-from underact_cli.experiment import build_plant, controller_model, initial_state, make_controller
+from underact_cli.runtime.experiment import build_plant, controller_model, initial_state, make_controller
 
 from .conftest import CONFIGS, paper_plan
 from .test_lqr import balance_config

@@ -12,7 +12,7 @@ import underact_cli as ua
 from underact_cli.core.lab import PlantRun, Pulse, low_pass_factor, pulse_forces, random_pulses
 from underact_cli.core.plant import Actuation, Sensing
 from underact_cli.errors import ConfigError
-from underact_cli.experiment import build_plant, initial_state, make_controller
+from underact_cli.runtime.experiment import build_plant, initial_state, make_controller
 
 from .conftest import CONFIGS, paper_plan
 
@@ -264,8 +264,8 @@ def test_a_simulation_file_keeps_the_lab_as_realised_and_the_report_draws_the_me
     report names the lab's keys that were set, and draws each run's measured state beside the plant's."""
     import h5py
 
-    from underact_cli.figures import figure_specs
-    from underact_cli.report import summarize
+    from underact_cli.analysis.figures import figure_specs
+    from underact_cli.analysis.report import summarize
     from underact_cli.storage import read_result, save_simulation
 
     overrides = ["perturbations.encoder.counts_per_rev=4096", "perturbations.delay.measurement=0.003",

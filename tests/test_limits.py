@@ -13,7 +13,7 @@ import underact_cli as ua
 from underact_cli.core.discretization import DiscreteModel, implied_torque_sensitivities, implied_torques
 from underact_cli.core.limits import InputLimits
 from underact_cli.core.planning import KKT_TOLERANCE, LimitedProblem, MotionProblem, PlanningSettings, stationarity
-from underact_cli.experiment import run_experiment
+from underact_cli.runtime.experiment import run_experiment
 from underact_cli.storage import read_result
 
 from .conftest import CONFIGS, invoke

@@ -51,7 +51,7 @@ def test_the_gain_is_the_limit_of_the_riccati_recursion_and_stabilises():
 def balance_config(tmp_path, controllers: str, m: int = 5, hold: float = 1.0, error: tuple[float, float] = (0, 1)):
     """The benchmark's pendubot balancing upright: a motion from upright to upright of m periods T = 0.2 s, the
     hold, the passive joint's initial error [deg]."""
-    from underact_cli.config import load_config
+    from underact_cli.config.experiment import load_config
 
     links = "".join(f"\n  - {{joint: {j}, length: {k.length!r}, mass: {k.mass!r}, com: {k.com!r}, "
                     f"inertia: {k.inertia!r}}}" for j, k in zip(("active", "passive"), PENDUBOT.links))
@@ -66,7 +66,7 @@ def balance_config(tmp_path, controllers: str, m: int = 5, hold: float = 1.0, er
 
 
 def test_lqr_balances_the_upright_pendubot_where_the_papers_controllers_let_it_fall(tmp_path):
-    from underact_cli.experiment import plan, run_experiment
+    from underact_cli.runtime.experiment import plan, run_experiment
 
     cfg = balance_config(tmp_path, "ff, lqr", m=10, hold=0.0, error=(0, 3))
     runs = run_experiment(cfg, plan(cfg)).runs
@@ -90,7 +90,7 @@ def test_lqr_takes_each_angle_within_half_a_turn_of_the_goal(tmp_path, rng):
     arm knocked over the top is caught there, not unwound), and a deviation past half a turn is pushed the
     short way round."""
     from underact_cli import plan
-    from underact_cli.experiment import make_controller
+    from underact_cli.runtime.experiment import make_controller
 
     config = balance_config(tmp_path, "lqr")
     lqr = make_controller("lqr", config, plan(config))

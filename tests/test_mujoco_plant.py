@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from underact_cli.config import load_config
+from underact_cli.config.experiment import load_config
 from underact_cli.core.models import PlanarArm, forward_dynamics
 
 from .conftest import CONFIGS, random_arm
@@ -65,7 +65,7 @@ def _dry_off(config: str) -> list[str]:
 
 @pytest.fixture(scope="module")
 def plans():
-    from underact_cli.experiment import plan
+    from underact_cli.runtime.experiment import plan
 
     return {name: plan(load_config(CONFIGS / f"{name}.yaml", _dry_off(name)))
             for name in ("paper_vi_a_3link", "paper_vi_b_2link")}
@@ -90,7 +90,7 @@ def test_the_feedforward_replayed_on_both_plants_gives_one_trajectory(config, pl
 @pytest.mark.parametrize("config", ["paper_vi_a_3link", "paper_vi_b_2link"])
 def test_the_papers_closed_loops_on_mujoco_end_where_they_end_on_our_plant(config, plans):
     """FF, EL and NO with dry friction off: the same final errors to 0.01 deg, or the same divergence."""
-    from underact_cli.experiment import run_experiment
+    from underact_cli.runtime.experiment import run_experiment
 
     runs = {}
     for engine in ("internal", "mujoco"):
@@ -111,7 +111,7 @@ def test_engine_mujoco_where_it_is_not_installed_is_one_line(tmp_path):
 
     config = str(CONFIGS / "paper_vi_b_2link.yaml")
     code = ("import sys; sys.modules['mujoco'] = None  # import mujoco: ImportError\n"
-            "from underact_cli.cli import main\n"
+            "from underact_cli.cli.app import main\n"
             f"sys.argv = ['underact', 'validate', {config!r}, '--set', 'perturbations.plant.engine=mujoco']\n"
             "main()")
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
@@ -204,7 +204,7 @@ def test_the_robots_own_urdf_as_mujocos_plant_moves_as_our_plant(tmp_path):
     """perturbations.plant.model: file: MuJoCo compiles the URDF itself (in the file's angles, its fixed links
     fused); with dry friction off, FF and EL follow the same trajectory on it, on MuJoCo's model of the
     extracted parameters and on our plant, to 1e-9 rad."""
-    from underact_cli.experiment import plan, run_experiment
+    from underact_cli.runtime.experiment import plan, run_experiment
 
     from .conftest import ROOT
 

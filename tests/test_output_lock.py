@@ -96,7 +96,7 @@ def test_a_worker_stopped_by_sigterm_names_every_point_that_may_have_stopped_it(
 def test_an_interrupt_names_only_the_outputs_its_own_command_wrote(tmp_path):
     """``interrupted()`` compares each output the command holds with what was at its path when it began: a file
     it wrote is named; one an earlier command of the same process wrote is not."""
-    from underact_cli import outputs
+    from underact_cli.cli import outputs
 
     first, second = tmp_path / "first.h5", tmp_path / "second.h5"
     outputs.begin()

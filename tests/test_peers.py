@@ -79,7 +79,7 @@ def test_ipopt_and_the_lm_planner_reach_the_same_local_solution_from_the_same_st
 
 
 def test_planning_with_ipopt_finds_the_lm_planners_least_norm_plan_on_vi_b(monkeypatch):
-    from underact_cli.plan_cache import ENVIRONMENT
+    from underact_cli.runtime.plan_cache import ENVIRONMENT
 
     _, plan = paper_plan("paper_vi_b_2link.yaml")
     monkeypatch.delenv(ENVIRONMENT)  # planned here, with its progress reports
@@ -144,8 +144,8 @@ def test_simulate_runs_no_and_nmpc_side_by_side_and_the_report_shows_both(tmp_pa
     plots = invoke("report", str(out), "--plots", str(tmp_path / "figs"))
     assert plots.returncode == 0, plots.stderr
     assert {"no_statistics.png", "nmpc_statistics.png"} <= {p.name for p in (tmp_path / "figs").iterdir()}
-    from underact_cli.figures import figure_specs
-    from underact_cli.registry import CONTROLLERS
+    from underact_cli.analysis.figures import figure_specs
+    from underact_cli.config.controllers import CONTROLLERS
     from underact_cli.storage import read_result
 
     data = read_result(out)

@@ -15,7 +15,7 @@ from underact_cli.core.gains import linearization_gain
 from underact_cli.core.planning import PlanningProgress, PlanningSettings, plan_feedforward
 from underact_cli.core.pseudoinverse import regularized_solve
 from underact_cli.core.timing import Timing
-from underact_cli.workers import pool_map, worker_pool
+from underact_cli.runtime.workers import pool_map, worker_pool
 
 from .conftest import CONFIGS, ROOT, paper_plan
 

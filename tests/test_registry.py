@@ -5,9 +5,9 @@ from __future__ import annotations
 import pytest
 
 import underact_cli as ua
-from underact_cli.experiment import make_controller
-from underact_cli.figures import style
-from underact_cli.registry import CONTROLLER_NAMES, CONTROLLERS, paper_order
+from underact_cli.analysis.figures import style
+from underact_cli.config.controllers import CONTROLLER_NAMES, CONTROLLERS, paper_order
+from underact_cli.runtime.experiment import make_controller
 
 from .conftest import CONFIGS, paper_plan
 

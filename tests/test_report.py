@@ -13,8 +13,7 @@ import pytest
 from PIL import Image
 
 import underact_cli as ua
-from underact_cli.errors import ResultFileError
-from underact_cli.figures import (
+from underact_cli.analysis.figures import (
     DPI,
     arm_frames,
     build_figure,
@@ -22,8 +21,9 @@ from underact_cli.figures import (
     style,
     write_figures,
 )
-from underact_cli.registry import CONTROLLER_NAMES
-from underact_cli.report import render, summarize
+from underact_cli.analysis.report import render, summarize
+from underact_cli.config.controllers import CONTROLLER_NAMES
+from underact_cli.errors import ResultFileError
 from underact_cli.storage import read_result, save_plan, save_simulation
 
 from .conftest import (
@@ -254,7 +254,7 @@ def test_bad_result_files_give_one_line(simulated, tmp_path):
 
 
 def test_animated_gif_frames_follow_the_stored_states(tmp_path):
-    from underact_cli.figures import animation_frames, write_animation
+    from underact_cli.analysis.figures import animation_frames, write_animation
 
     config, plan = paper_plan("paper_vi_b_2link.yaml")
     result = ua.run_experiment(config, plan, ["ff", "no"])
@@ -278,8 +278,8 @@ def test_animated_gif_frames_follow_the_stored_states(tmp_path):
 def test_a_figure_write_that_fails_leaves_no_temporary_file(tmp_path):
     import errno
 
+    from underact_cli.analysis.figures import _write_atomically
     from underact_cli.errors import OutputError
-    from underact_cli.figures import _write_atomically
 
     def full_disk(tmp):
         tmp.write_bytes(b"partial")

@@ -12,15 +12,15 @@ import numpy as np
 import pytest
 import yaml
 
-from underact_cli.config import load_config
-from underact_cli.experiment import run_experiment
-from underact_cli.report import (
+from underact_cli.analysis.report import (
     render,
     render_points,
     run_content,
     summarize,
     sweep_summary,
 )
+from underact_cli.config.experiment import load_config
+from underact_cli.runtime.experiment import run_experiment
 from underact_cli.storage import read_result, read_sweep, save_simulation
 from underact_cli.sweep import load_sweep, run_sweep
 

@@ -7,7 +7,7 @@ from importlib.resources import files
 import numpy as np
 import pytest
 
-from underact_cli.config import load_config
+from underact_cli.config.experiment import load_config
 from underact_cli.core.models import KIND_CART_POLE, KIND_PLANAR_ARM
 from underact_cli.core.plant import perturbed_robot
 from underact_cli.robots import KINDS, kind_of

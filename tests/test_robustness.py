@@ -70,7 +70,7 @@ def test_the_model_axes_perturb_the_plant_as_the_benchmark_does(axis, s, rng):
     import yaml
 
     from underact_cli import load_config
-    from underact_cli.experiment import build_plant
+    from underact_cli.runtime.experiment import build_plant
 
     from .test_urdf import DATA, _benchmark_model
 
@@ -98,7 +98,7 @@ def test_the_motor_inertia_gives_the_benchmarks_equations_in_the_compiled_plant(
 
     from underact_cli import load_config
     from underact_cli.core.discretization import DiscreteModel
-    from underact_cli.experiment import build_plant
+    from underact_cli.runtime.experiment import build_plant
 
     from .test_urdf import DATA, _benchmark_model
 
@@ -132,7 +132,7 @@ def test_negative_friction_is_refused_unless_asked_for():
     which a config must ask for; the friction law keeps its sign."""
     from underact_cli import load_config
     from underact_cli.errors import ConfigError
-    from underact_cli.experiment import build_plant
+    from underact_cli.runtime.experiment import build_plant
 
     with pytest.raises(ConfigError, match=r"offset\.viscous: makes the plant's link 1 viscous -0\.1; it must be "
                                           r"non-negative \(or set perturbations\.plant\.negative_friction: true\)"):
@@ -279,7 +279,7 @@ def test_the_shipped_robustness_sweep_is_the_benchmarks_protocol(robot):
     (robustness_v2.json): every model axis's plant parameter in their parameterisation, the noise levels and
     their repetitions, the step responses, the delays, the pulses' distribution, the tolerance, the run's
     length and the plant's step; to 1e-12."""
-    from underact_cli.experiment import build_plant
+    from underact_cli.runtime.experiment import build_plant
     from underact_cli.sweep import load_sweep
 
     protocol = PUBLISHED[robot]["protocol"]

@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 import underact_cli as ua
-from underact_cli.shipped import SHIPPED, find_shipped, shipped_configs
+from underact_cli.cli.shipped import SHIPPED, find_shipped, shipped_configs
 
 from .conftest import CONFIGS, ROOT, invoke, one_line
 
@@ -86,7 +86,7 @@ def test_init_and_a_shipped_config_by_name_work_from_an_installed_wheel(tmp_path
     env = os.environ | {"PYTHONPATH": str(site)}
 
     def underact(*args: str) -> subprocess.CompletedProcess:
-        return subprocess.run([sys.executable, "-m", "underact_cli.cli", *args], capture_output=True, text=True,
+        return subprocess.run([sys.executable, "-m", "underact_cli", *args], capture_output=True, text=True,
                               cwd=work, env=env, timeout=300)
 
     located = subprocess.run([sys.executable, "-c", "import underact_cli; print(underact_cli.__file__)"],

@@ -16,7 +16,7 @@ from underact_cli.core import sized_kernels
 from underact_cli.core.discretization import DiscreteModel
 from underact_cli.core.errors import RolloutError
 from underact_cli.core.limits import InputLimits
-from underact_cli.experiment import make_controller, run_experiment
+from underact_cli.runtime.experiment import make_controller, run_experiment
 
 from .conftest import CONFIGS, cart_pole, paper_plan, random_arm
 

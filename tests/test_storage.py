@@ -28,7 +28,7 @@ def test_the_plan_cache_plans_a_motion_once_for_every_process_that_needs_it(tmp_
     it, the others wait for it and read it; another motion is planned apart; no temporary file stays."""
     from concurrent.futures import ThreadPoolExecutor
 
-    from underact_cli.plan_cache import ENVIRONMENT, cached_feedforward
+    from underact_cli.runtime.plan_cache import ENVIRONMENT, cached_feedforward
 
     _, plan = paper_plan("paper_vi_b_2link.yaml")
     folder = tmp_path / "cache"
@@ -103,7 +103,7 @@ def test_every_dataset_carries_the_unit_its_documented_row_gives(tmp_path):
 
 
 def test_a_cart_poles_units_name_metres_for_its_cart():
-    from underact_cli.config import load_config
+    from underact_cli.config.experiment import load_config
     from underact_cli.storage.units import resolve
 
     from .conftest import CONFIGS

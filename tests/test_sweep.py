@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 import yaml
 
+from underact_cli.analysis.figures import sweep_figure_specs
+from underact_cli.analysis.report import sweep_summary
 from underact_cli.errors import ConfigError, ResultFileError
-from underact_cli.figures import sweep_figure_specs
-from underact_cli.report import sweep_summary
 from underact_cli.storage import PointRecord, read_sweep
 from underact_cli.sweep import executors, load_sweep, run_sweep
 from underact_cli.sweep.journal import Journal
@@ -167,7 +167,7 @@ def test_resume_after_a_kill_runs_only_the_missing_points(resume_reference, tmp_
     sweep_path, ref = resume_reference
     out = tmp_path / "killed.h5"
     parts = out.with_name(out.name + ".parts")
-    proc = subprocess.Popen([sys.executable, "-m", "underact_cli.cli", "sweep", str(sweep_path), "-o", str(out),
+    proc = subprocess.Popen([sys.executable, "-m", "underact_cli", "sweep", str(sweep_path), "-o", str(out),
                              "-j", "2", "--executor", executor], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                             text=True, start_new_session=True)  # Ctrl-C: SIGINT to the process group
     deadline = time.monotonic() + 120

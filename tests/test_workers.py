@@ -7,7 +7,7 @@ import time
 
 import pytest
 
-from underact_cli.workers import ignoring_sigint, worker_pool
+from underact_cli.runtime.workers import ignoring_sigint, worker_pool
 
 
 def _sigint_disposition(_: int) -> object:
@@ -60,7 +60,7 @@ def test_ignoring_sigint_restores_the_handler():
 
 _IDLE_WORKER_KILLED = """
 import os, signal, sys, time
-from underact_cli.workers import worker_pool
+from underact_cli.runtime.workers import worker_pool
 signal.signal(signal.SIGTERM, lambda *_: sys.exit(3))  # as the CLI's: the workers must not inherit it
 with worker_pool(2) as pool:
     list(pool.map(abs, range(8)))

@@ -33,7 +33,7 @@ error a user can cause is an :class:`UnderactError`.
 
 from __future__ import annotations
 
-from .config import ExperimentConfig, load_config
+from .config.experiment import ExperimentConfig, load_config
 from .core.controllers import Controller, ExtendedLinearization, Feedforward, InitialErrorEL, ShrinkingHorizonNO
 from .core.discretization import DiscreteModel, LMResult
 from .core.lab import DelayCompensated, Pulse, pulse_forces
@@ -45,7 +45,7 @@ from .core.pseudoinverse import regularized_solve
 from .core.simulation import RunResult, SolverSummary, simulate, solver_statistics
 from .core.timing import Timing
 from .errors import ConfigError, Interrupted, PlanningError, ResultFileError, RolloutError, UnderactError
-from .experiment import ExperimentResult, plan, run_experiment
+from .runtime.experiment import ExperimentResult, plan, run_experiment
 from .storage import ResultData, StoredPlant, SweepData, load_result
 from .version import __version__
 

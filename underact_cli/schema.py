@@ -63,7 +63,7 @@ def key_rows(model: type[BaseModel], prefix: str = "", note: str = "") -> list[t
     Parameters
     ----------
     model : type of BaseModel
-        A config section, e.g. :class:`~underact_cli.config.ExperimentConfig`.
+        A config section, e.g. :class:`~underact_cli.config.experiment.ExperimentConfig`.
     prefix : str
         Dotted path of the section.
     note : str

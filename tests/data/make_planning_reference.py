@@ -21,7 +21,7 @@ from pathlib import Path
 
 import underact_cli as ua
 from underact_cli.core.planning import MotionProblem, local_solutions, start_scale
-from underact_cli.workers import worker_pool
+from underact_cli.runtime.workers import worker_pool
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = sorted((ROOT / "configs").glob("*.yaml")) + sorted((ROOT / "tests" / "data" / "arms").glob("*.yaml"))

@@ -39,7 +39,7 @@ CONTROLLERS = "ff,el,el_initial,no"
 
 
 def underact(*args: str, env: dict[str, str] | None = None) -> None:
-    subprocess.run([sys.executable, "-m", "underact_cli.cli", *args], check=True, capture_output=True, env=env)
+    subprocess.run([sys.executable, "-m", "underact_cli", *args], check=True, capture_output=True, env=env)
 
 
 def degrees(is_angle: list[bool], values: np.ndarray) -> list[float]:
@@ -96,7 +96,7 @@ def _point_spread(config: object, controller: str) -> float:
     from dataclasses import replace
 
     import underact_cli as ua
-    from underact_cli.experiment import motion_key
+    from underact_cli.runtime.experiment import motion_key
 
     plan = ua.plan(config, _FEEDFORWARDS.get(motion_key(config)))
     _FEEDFORWARDS[motion_key(config)] = plan.feedforward
@@ -125,7 +125,7 @@ def sensitivity(only: list[str], sweeps: list[Path], tmp: Path) -> dict:
     from concurrent.futures import ProcessPoolExecutor
     from functools import partial
 
-    from underact_cli.registry import CONTROLLERS
+    from underact_cli.config.controllers import CONTROLLERS
     from underact_cli.sweep import load_sweep
 
     out: dict = {}

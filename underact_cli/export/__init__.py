@@ -14,13 +14,7 @@ from contextlib import ExitStack
 from pathlib import Path
 
 from ..errors import OutputError, UnderactError
-from ..storage import (
-    atomic_path,
-    check_output,
-    read_result,
-    result_kind,
-    write_durably,
-)
+from ..storage import atomic_path, check_output, read_result, result_kind, write_durably
 from ..version import __version__
 from .c_code import render_c
 from .json_tables import render_json

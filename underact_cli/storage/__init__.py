@@ -16,23 +16,23 @@ from .files import FORMAT, KINDS, LAYOUT_VERSION, open_result, result_kind, stor
 from .load import load_result
 from .lock import holder, output_lock, remove_leftovers
 from .results import (
-    ResultData,
-    StoredPlant,
-    read_result,
-    save_plan,
-    save_simulation,
-    write_plan,
-    write_plant,
-    write_run,
+           ResultData,
+           StoredPlant,
+           read_result,
+           save_plan,
+           save_simulation,
+           write_plan,
+           write_plant,
+           write_run,
 )
 from .sweeps import (
-    SWEEP_SOLVER_STATISTICS,
-    ControllerOutcome,
-    PointRecord,
-    SweepData,
-    SweepHeader,
-    read_sweep,
-    save_sweep,
+           SWEEP_SOLVER_STATISTICS,
+           ControllerOutcome,
+           PointRecord,
+           SweepData,
+           SweepHeader,
+           read_sweep,
+           save_sweep,
 )
 
 __all__ = ["FORMAT", "KINDS", "LAYOUT_VERSION", "SWEEP_SOLVER_STATISTICS", "ControllerOutcome", "PointRecord",

@@ -15,10 +15,10 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
-from ..config import ExperimentConfig, config_to_yaml, validate_config
+from ..config.experiment import ExperimentConfig, config_to_yaml, validate_config
+from ..config.yaml_input import parse_yaml
 from ..errors import ResultFileError
 from ..version import __version__
-from ..yaml_input import parse_yaml
 
 Array = NDArray[np.float64]
 

@@ -12,7 +12,8 @@ import h5py
 import numpy as np
 from numpy.typing import NDArray
 
-from ..config import ExperimentConfig
+from ..config.controllers import paper_order
+from ..config.experiment import ExperimentConfig
 from ..core.gains import Gain
 from ..core.lab import grid_cells
 from ..core.limits import InputLimits
@@ -20,17 +21,8 @@ from ..core.motion_plan import MotionPlan
 from ..core.planning import Attempt, FeedforwardPlan, LocalSolution
 from ..core.plant import Plant
 from ..core.simulation import RunResult
-from ..registry import paper_order
 from .atomic import atomic_h5
-from .files import (
-    _attrs,
-    _check_shapes,
-    _reading,
-    _stored_config,
-    _strings,
-    _table_shapes,
-    write_provenance,
-)
+from .files import _attrs, _check_shapes, _reading, _stored_config, _strings, _table_shapes, write_provenance
 from .units import label_units
 
 Array = NDArray[np.float64]

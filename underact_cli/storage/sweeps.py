@@ -13,19 +13,10 @@ import h5py
 import numpy as np
 from numpy.typing import NDArray
 
-from ..config import ExperimentConfig
-from ..registry import CONTROLLERS, paper_order
+from ..config.controllers import CONTROLLERS, paper_order
+from ..config.experiment import ExperimentConfig
 from .atomic import atomic_h5
-from .files import (
-    _attrs,
-    _check_shapes,
-    _count,
-    _reading,
-    _stored_config,
-    _strings,
-    stored_yaml,
-    write_provenance,
-)
+from .files import _attrs, _check_shapes, _count, _reading, _stored_config, _strings, stored_yaml, write_provenance
 from .units import label_units
 
 Array = NDArray[np.float64]

@@ -13,7 +13,7 @@ import re
 
 import h5py
 
-from ..config import ExperimentConfig
+from ..config.experiment import ExperimentConfig
 
 #: Each dataset's kind of unit, by the first pattern its path matches (resolved per robot by :func:`resolve`).
 UNIT_KINDS: tuple[tuple[str, str], ...] = (

@@ -9,7 +9,7 @@
 
 from __future__ import annotations
 
+from ..config.sweep import Sweep, SweepConfig, load_sweep, point_overrides
 from .runner import SweepProgress, run_sweep
-from .spec import Sweep, SweepConfig, load_sweep, point_overrides
 
 __all__ = ["Sweep", "SweepConfig", "SweepProgress", "load_sweep", "point_overrides", "run_sweep"]

@@ -20,11 +20,11 @@ from collections.abc import Callable, Iterator
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
+from ..config.sweep import Sweep
 from ..errors import UnderactError, WorkerDied
+from ..runtime.workers import ignoring_sigint, pool_map, worker_pool
 from ..storage import PointRecord
-from ..workers import ignoring_sigint, pool_map, worker_pool
 from .point import BaseMotion, PointJob, plan_base, run_point
-from .spec import Sweep
 
 #: Seconds a sweep tries to reach a Dask scheduler before giving up (`--connect-timeout`).
 CONNECT_TIMEOUT = 10.0

@@ -16,14 +16,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..config import ExperimentConfig
+from ..analysis.scoring import succeeded
+from ..config.controllers import CONTROLLERS
+from ..config.experiment import ExperimentConfig
 from ..core.motion_plan import MotionPlan
 from ..core.planning import FeedforwardPlan
 from ..core.simulation import solver_statistics
 from ..errors import PlanningError, UnderactError
-from ..experiment import motion_key, plan, run_experiment
-from ..registry import CONTROLLERS
-from ..scoring import succeeded
+from ..runtime.experiment import motion_key, plan, run_experiment
 from ..storage import SWEEP_SOLVER_STATISTICS, ControllerOutcome, PointRecord
 
 #: The base motion's ``(motion key, feedforward)``, planned once per sweep and sent with every task.

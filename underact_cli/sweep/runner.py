@@ -17,12 +17,12 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..config.sweep import Sweep, sweep_to_yaml
 from ..errors import Interrupted, OutputError, ResultFileError, UnderactError
 from ..storage import PointRecord, SweepHeader, read_sweep, save_sweep
 from . import executors
 from .journal import Journal
 from .point import PointJob
-from .spec import Sweep, sweep_to_yaml
 
 
 @dataclass

@@ -19,13 +19,13 @@ from .local import AttemptSpec, continuation, kkt_point, min_norm_solve
 from .problem import KKT_TOLERANCE, Iterate, MotionProblem, stationarity
 from .results import ATTEMPT_KINDS, Attempt, FeedforwardPlan, LocalSolution, PlanningProgress
 from .search import (
-                     SAME_SOLUTION,
-                     first_starts,
-                     least_norm_plan,
-                     local_solutions,
-                     passive_base_reach,
-                     plan_feedforward,
-                     start_scale,
+           SAME_SOLUTION,
+           first_starts,
+           least_norm_plan,
+           local_solutions,
+           passive_base_reach,
+           plan_feedforward,
+           start_scale,
 )
 from .settings import MAX_ITERATION_STEPS, PlanningSettings, iteration_steps
 from .stages import PlanningStages

@@ -60,7 +60,7 @@ def iteration_steps(timing: Timing, n_u: int) -> int:
 
 def _setting(default: Any, description: str, **bounds: float) -> Any:
     """A field of :class:`PlanningSettings`: its default, its description and its bounds (``gt``, ``ge``, ``lt``),
-    from which the config's ``planning`` section is made (:class:`underact_cli.config.PlanningConfig`)."""
+    from which the config's ``planning`` section is made (:class:`underact_cli.config.experiment.PlanningConfig`)."""
     return field(default=default, metadata={"description": description, "bounds": bounds})
 
 

@@ -25,13 +25,13 @@ from rich.markup import escape
 from rich.table import Table
 from rich.text import Text
 
-from .config import ExperimentConfig
-from .core.motion_plan import FINER, MotionPlan
-from .core.simulation import RunResult, solver_statistics
-from .registry import CONTROLLERS, paper_order
-from .robots import InputQuantity
-from .storage import ResultData, SweepData
-from .sweep.spec import Sweep, point_overrides
+from ..config.controllers import CONTROLLERS, paper_order
+from ..config.experiment import ExperimentConfig
+from ..config.sweep import Sweep, point_overrides
+from ..core.motion_plan import FINER, MotionPlan
+from ..core.simulation import RunResult, solver_statistics
+from ..robots import InputQuantity
+from ..storage import ResultData, SweepData
 
 Array = NDArray[np.float64]
 
@@ -150,8 +150,8 @@ def run_content(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> dict[str, 
 
 
 def outcome(cfg: ExperimentConfig, run: RunResult) -> str:
-    """``reached`` (by ``simulation.success``, :func:`~underact_cli.scoring.succeeded`: the final errors, the final
-    state or the benchmark's swing-up rule), ``missed`` or ``diverged``."""
+    """``reached`` (by ``simulation.success``, :func:`~underact_cli.analysis.scoring.succeeded`: the final errors,
+    the final state or the benchmark's swing-up rule), ``missed`` or ``diverged``."""
     from .scoring import succeeded
 
     if run.diverged:

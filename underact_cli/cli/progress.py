@@ -12,8 +12,8 @@ def compiling_note(cfg: Any) -> str:
     (the general ones in numba's cache, the robot's own in underact's: a first run)."""
     import os
 
-    from .core import kernels, sized_kernels
-    from .core.discretization import DiscreteModel
+    from ..core import kernels, sized_kernels
+    from ..core.discretization import DiscreteModel
 
     folder = Path(os.environ.get("NUMBA_CACHE_DIR") or Path(kernels.__file__).parent / "__pycache__")
     general = folder.is_dir() and any(folder.rglob("kernels.rollout-*.nbi"))

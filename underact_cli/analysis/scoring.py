@@ -19,14 +19,14 @@ import numpy as np
 from numpy.typing import NDArray
 from rich.table import Table
 
-from .config import ExperimentConfig
-from .core import leaderboard as lb
-from .core.discretization import DiscreteModel
-from .core.models import PlanarArm
-from .core.simulation import RunResult, reached
-from .errors import UnderactError
-from .experiment import build_plant
-from .storage.leaderboard_csv import BenchmarkTrajectory
+from ..config.experiment import ExperimentConfig
+from ..core import leaderboard as lb
+from ..core.discretization import DiscreteModel
+from ..core.models import PlanarArm
+from ..core.simulation import RunResult, reached
+from ..errors import UnderactError
+from ..runtime.experiment import build_plant
+from ..storage.leaderboard_csv import BenchmarkTrajectory
 
 Array = NDArray[np.float64]
 
@@ -221,9 +221,9 @@ def score_file(path: Path, controller: str | None, robot: Path | None, weights: 
     UnderactError
         One line for a bad option, file or robot (naming it).
     """
-    from .robustness_report import score_sweep
-    from .storage.files import result_kind
-    from .storage.leaderboard_csv import write_trajectory
+    from ..storage.files import result_kind
+    from ..storage.leaderboard_csv import write_trajectory
+    from .robustness import score_sweep
 
     if fmt not in SCORE_FORMATS:
         raise UnderactError(f"--format: expected one of {', '.join(SCORE_FORMATS)} (got {fmt!r})")
@@ -248,8 +248,8 @@ def score_file(path: Path, controller: str | None, robot: Path | None, weights: 
 def _csv_run(path: Path, controller: str | None,
              robot: Path | None) -> tuple[dict[str, BenchmarkTrajectory], Array, list[str]]:
     """A trajectory CSV's run, its arm's lengths (from ``--robot``) and its name."""
-    from .config import load_config
-    from .storage.leaderboard_csv import read_trajectory
+    from ..config.experiment import load_config
+    from ..storage.leaderboard_csv import read_trajectory
 
     if robot is None:
         raise UnderactError(f"--robot: {path} is a trajectory CSV; give the config of its arm (--robot CONFIG)")
@@ -264,7 +264,7 @@ def _simulated_runs(path: Path, controller: str | None,
     """A simulation file's runs on the benchmark's grid (:func:`benchmark_trajectory`), its arm's lengths and the
     runs' names; among several runs a diverged one has no trajectory (it scores as failed, as the leaderboard
     counts a failed swing-up), asked for alone it is an error."""
-    from .storage import read_result
+    from ..storage import read_result
 
     if robot is not None:
         raise UnderactError(f"--robot: {path} is a simulation file; it holds its config")

@@ -37,7 +37,7 @@ def begin() -> None:
 def writing(path: Path, directory: bool = False, replace: bool = True) -> Iterator[None]:
     """Check the output ``path`` can be written and hold it (refused at once where another command writes
     it; :mod:`.storage.lock`), before any work; checked again once held (it may have appeared meanwhile)."""
-    from .storage import check_output, output_lock
+    from ..storage import check_output, output_lock
 
     check_output(path, directory=directory, replace=replace)
     with output_lock(path):

@@ -10,9 +10,9 @@ import yaml
 from rich.table import Table
 from rich.text import Text
 
-from .errors import UnderactError
-from .robots.chain import PlanarChain, RobotFileError
-from .robots.urdf_chain import read_chain
+from ..errors import UnderactError
+from ..robots.chain import PlanarChain, RobotFileError
+from ..robots.urdf_chain import read_chain
 
 
 def read_description(file: Path, passive: list[str] | None, tip: str | None, inertia_about: str,
@@ -30,7 +30,7 @@ def read_description(file: Path, passive: list[str] | None, tip: str | None, ine
         raise UnderactError(f"{file}: no such file")
     try:
         if _root_tag(file) == "mujoco":
-            from .robots.mjcf import read_mjcf
+            from ..robots.mjcf import read_mjcf
 
             return read_mjcf(file, tip=tip, passive=passive)
         return read_chain(file, tip=tip, passive=passive, inertia_about=inertia_about, gravity=world_gravity)

@@ -3,8 +3,8 @@
 An entry names the controller (in configs, result files and tables), gives
 its config section ``controllers.<name>`` (if it has settings), builds it, and
 says how its trajectories are drawn. The config schema
-(:mod:`underact_cli.config`), the factory
-(:func:`underact_cli.experiment.make_controller`), the figure styles and the
+(:mod:`underact_cli.config.experiment`), the factory
+(:func:`underact_cli.runtime.experiment.make_controller`), the figure styles and the
 order of the report's tables all derive from :data:`CONTROLLERS`, so adding a
 controller is one entry here.
 """
@@ -17,10 +17,10 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BeforeValidator, Field, PositiveFloat, PositiveInt, ValidationError, WithJsonSchema
 
-from .core.controllers import Controller, ExtendedLinearization, Feedforward, InitialErrorEL, ShrinkingHorizonNO
-from .core.discretization import DiscreteModel
-from .core.motion_plan import MotionPlan
-from .schema import Strict, TypeWords
+from ..core.controllers import Controller, ExtendedLinearization, Feedforward, InitialErrorEL, ShrinkingHorizonNO
+from ..core.discretization import DiscreteModel
+from ..core.motion_plan import MotionPlan
+from ..schema import Strict, TypeWords
 from .yaml_input import did_you_mean
 
 
@@ -180,8 +180,8 @@ def _no(plan: MotionPlan, model: DiscreteModel, s: NOSettings) -> Controller:
 
 
 def _lqr(plan: MotionPlan, model: DiscreteModel, s: LQRSettings) -> Controller:
-    from .core.lqr import LQR
-    from .errors import ConfigError
+    from ..core.lqr import LQR
+    from ..errors import ConfigError
 
     try:
         return LQR(plan, model, s.q_position, s.q_velocity, s.r)
@@ -190,7 +190,7 @@ def _lqr(plan: MotionPlan, model: DiscreteModel, s: LQRSettings) -> Controller:
 
 
 def _nmpc(plan: MotionPlan, model: DiscreteModel, s: NMPCSettings) -> Controller:
-    from .peers.nmpc import TrackingNMPC
+    from ..peers.nmpc import TrackingNMPC
 
     return TrackingNMPC(plan, model, s.horizon, s.scheme, s.iterations, s.q_position, s.q_velocity, s.r,
                         s.terminal)

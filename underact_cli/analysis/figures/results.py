@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.simulation import RunResult
-from ..registry import CONTROLLERS
+from ...config.controllers import CONTROLLERS
+from ...core.simulation import RunResult
+from ...storage import ResultData
 from ..report import joint_units
-from ..storage import ResultData
 from .spec import Array, AxesSpec, FigureSpec, Series, experiment_title
 
 

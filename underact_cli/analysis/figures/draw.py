@@ -8,9 +8,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import OutputError
-from ..registry import OKABE_ITO
-from ..storage import ResultData, SweepData, atomic_path
+from ...config.controllers import OKABE_ITO
+from ...errors import OutputError
+from ...storage import ResultData, SweepData, atomic_path
 from .results import animation_frames, figure_specs
 from .spec import Array, AxesSpec, FigureSpec, experiment_title, legend_label, style
 from .sweeps import sweep_figure_specs

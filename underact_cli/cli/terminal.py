@@ -14,7 +14,7 @@ from typing import IO, Any
 
 from rich.console import Console
 
-from .errors import UnderactError
+from ..errors import UnderactError
 
 #: The exit status of a command whose reader went away (128 + SIGPIPE).
 BROKEN_PIPE = 141

@@ -11,10 +11,10 @@ from typing import Any
 
 from rich.table import Table
 
-from .core import robustness as rb
-from .errors import UnderactError
-from .storage.sweeps import SweepData, read_sweep
-from .sweep.spec import SweepConfig
+from ..config.sweep import SweepConfig
+from ..core import robustness as rb
+from ..errors import UnderactError
+from ..storage.sweeps import SweepData, read_sweep
 
 
 def sweep_scores(data: SweepData, controller: str | None) -> dict[str, tuple[dict[str, float], float]]:

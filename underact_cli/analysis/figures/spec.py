@@ -8,8 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ..registry import CONTROLLERS, DESIRED_STYLE, Style
-from ..storage import ResultData
+from ...config.controllers import CONTROLLERS, DESIRED_STYLE, Style
+from ...storage import ResultData
 
 Array = NDArray[np.float64]
 

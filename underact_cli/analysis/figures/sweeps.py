@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..registry import CONTROLLERS
+from ...config.controllers import CONTROLLERS
+from ...storage import SweepData
 from ..report import joint_units, max_abs_error
-from ..storage import SweepData
 from .spec import AxesSpec, FigureSpec, Series, legend_label
 
 

@@ -15,19 +15,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .config import ExperimentConfig
-from .core.controllers import Controller, Sequenced
-from .core.discretization import DiscreteModel
-from .core.lab import DelayCompensated, Pulse, pulse_forces, random_pulses
-from .core.limits import InputLimits
-from .core.motion_plan import MotionPlan
-from .core.mujoco_plant import FileModel
-from .core.planning import FeedforwardPlan, PlanningProgress, plan_feedforward
-from .core.plant import Actuation, Plant, Sensing, make_noise, perturbed_robot
-from .core.simulation import RunResult, simulate
-from .errors import ConfigError, PlanningError, UnderactError
+from ..config.controllers import CONTROLLERS, parts
+from ..config.experiment import ExperimentConfig
+from ..core.controllers import Controller, Sequenced
+from ..core.discretization import DiscreteModel
+from ..core.lab import DelayCompensated, Pulse, pulse_forces, random_pulses
+from ..core.limits import InputLimits
+from ..core.motion_plan import MotionPlan
+from ..core.mujoco_plant import FileModel
+from ..core.planning import FeedforwardPlan, PlanningProgress, plan_feedforward
+from ..core.plant import Actuation, Plant, Sensing, make_noise, perturbed_robot
+from ..core.simulation import RunResult, simulate
+from ..errors import ConfigError, PlanningError, UnderactError
 from .plan_cache import cached_feedforward
-from .registry import CONTROLLERS, parts
 
 Array = NDArray[np.float64]
 
@@ -88,8 +88,8 @@ def _planner(config: ExperimentConfig) -> Callable[..., FeedforwardPlan]:
     """``plan_feedforward``-like, by ``planning.solver``: the LM planner, or IPOPT."""
     if config.planning.solver == "lm":
         return plan_feedforward
-    from .peers import require_casadi
-    from .peers.ipopt_planner import plan_feedforward_ipopt
+    from ..peers import require_casadi
+    from ..peers.ipopt_planner import plan_feedforward_ipopt
 
     require_casadi()  # before any work: says how to install it
     return plan_feedforward_ipopt
@@ -285,7 +285,7 @@ def controller_model(config: ExperimentConfig) -> DiscreteModel:
 
 def make_controller(name: str, config: ExperimentConfig, motion_plan: MotionPlan,
                     model: DiscreteModel | None = None) -> Controller:
-    """A fresh controller of the registry (:data:`~underact_cli.registry.CONTROLLERS`) for one run.
+    """A fresh controller of the registry (:data:`~underact_cli.config.controllers.CONTROLLERS`) for one run.
 
     Parameters
     ----------

@@ -13,11 +13,11 @@ from pathlib import Path
 
 import yaml
 
-from .errors import ConfigError, OutputError
-from .storage.atomic import atomic_path
+from ..errors import ConfigError, OutputError
+from ..storage.atomic import atomic_path
 
 #: Where the shipped configs are.
-SHIPPED = (Path(__file__).resolve().parent / "configs").resolve()
+SHIPPED = (Path(__file__).resolve().parents[1] / "configs").resolve()
 
 
 def shipped_configs() -> dict[str, Path]:

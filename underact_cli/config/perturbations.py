@@ -1,7 +1,7 @@
 """The ``perturbations`` section of an experiment config: how the plant differs from the controllers' model
 (its parameters, its integration), what the controllers see of it (noise, encoders, velocity estimate, delay),
 how its actuators act (delay, motor lag, gain and responsiveness, torque noise, limits) and what pushes it.
-Units as in :mod:`underact_cli.config`."""
+Units as in :mod:`underact_cli.config.experiment`."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from typing import Literal
 
 from pydantic import Field, NonNegativeFloat, NonNegativeInt, PositiveFloat, PositiveInt
 
-from .schema import Strict
+from ..schema import Strict
 
 PerLink = float | list[float]
 

@@ -15,14 +15,14 @@ from rich.console import Console
 from rich.markup import escape
 from rich.text import Text
 
+from ..config.controllers import CONTROLLER_NAMES, CONTROLLERS, HOLDERS, check_names_option
+from ..config.experiment import ExperimentConfig, load_config
+from ..errors import UnderactError
+from ..runtime.workers import interrupt, reraise_lost_interrupts
 from .command_line import built_command
-from .config import ExperimentConfig, load_config
-from .errors import UnderactError
 from .outputs import begin, interrupted, writing
 from .progress import SweepBar, compiling_note, progress_line
-from .registry import CONTROLLER_NAMES, CONTROLLERS, HOLDERS, check_names_option
 from .terminal import stdout_console, write_stdout
-from .workers import interrupt, reraise_lost_interrupts
 
 app = typer.Typer(add_completion=True, no_args_is_help=True, pretty_exceptions_enable=False,
                   context_settings={"help_option_names": ["-h", "--help"]},
@@ -54,7 +54,7 @@ def _out_option(default: str) -> Any:
 
 def _show_version(value: bool) -> None:
     if value:
-        from . import __version__
+        from ..version import __version__
 
         console.print(f"underact {__version__}", highlight=False)
         raise typer.Exit()
@@ -102,7 +102,7 @@ def _workers(workers: int | None) -> int:
 @contextmanager
 def _planning_map(workers: int) -> Iterator[Callable[..., Any]]:
     """A process pool's ``map`` for the planner's independent attempts (plain ``map`` for one worker)."""
-    from .workers import pool_map, worker_pool
+    from ..runtime.workers import pool_map, worker_pool
 
     if workers == 1:
         yield map
@@ -113,7 +113,7 @@ def _planning_map(workers: int) -> Iterator[Callable[..., Any]]:
 
 def _plan(cfg: ExperimentConfig, workers: int) -> Any:
     """Plan the config's motion, its attempts over ``workers`` processes, with a status line of its progress."""
-    from .experiment import plan
+    from ..runtime.experiment import plan
 
     def show(progress: Any) -> None:
         status.update(Text(f"planning {cfg.name}: {progress_line(progress)}", no_wrap=True, overflow="ellipsis"))
@@ -135,14 +135,14 @@ def plan(config: ConfigArgument, output: _out_option("results/NAME_plan.h5") = N
 
     Example: underact plan configs/paper_vi_b_2link.yaml --set timing.m=8
     """
-    from .storage import save_plan
+    from ..storage import save_plan
 
     cfg = load_config(config, set_ or [])
     out = output or _default_output(cfg, "plan")
     with writing(out, replace=overwrite):
         result = _plan(cfg, _workers(workers))
         save_plan(out, cfg, str(config), result, replace=overwrite)
-    from .report import plan_summary
+    from ..analysis.report import plan_summary
 
     console.print(plan_summary(cfg, result, out))
 
@@ -164,8 +164,8 @@ def simulate(config: ConfigArgument, controllers: ControllersOption = None,
 
     Example: underact simulate configs/paper_vi_b_2link.yaml --controllers el,no
     """
-    from .experiment import run_experiment
-    from .storage import save_simulation
+    from ..runtime.experiment import run_experiment
+    from ..storage import save_simulation
 
     overrides = list(set_ or [])
     if controllers is not None:
@@ -185,7 +185,7 @@ def simulate(config: ConfigArgument, controllers: ControllersOption = None,
             result = run_experiment(cfg, motion_plan)
         save_simulation(out, cfg, str(config), result.plan, result.plant, result.x0, list(result.runs.values()),
                         replace=overwrite)
-    from .report import error_table, online_sections, run_content
+    from ..analysis.report import error_table, online_sections, run_content
 
     content = run_content(cfg, result.runs)
     console.print(error_table(content, cfg.name))
@@ -206,8 +206,8 @@ def simulate(config: ConfigArgument, controllers: ControllersOption = None,
 
 def _reuse_plan(cfg: ExperimentConfig, path: Path) -> Any:
     """The plan of ``cfg`` from the feedforward stored in ``path``, after checking it is this motion's."""
-    from .experiment import check_same_motion, plan
-    from .storage import read_result
+    from ..runtime.experiment import check_same_motion, plan
+    from ..storage import read_result
 
     stored = read_result(path)
     check_same_motion(cfg, stored.config, str(path))
@@ -226,7 +226,7 @@ DpiOption = Annotated[int, typer.Option("--dpi", metavar="N", min=30, max=1200,
 
 def _figure_settings(plots: Path | None, figure_format: str, dpi: int) -> None:
     """Check ``--figure-format`` and ``--dpi`` (they need ``--plots``)."""
-    from .figures import DPI, FIGURE_FORMATS
+    from ..analysis.figures import DPI, FIGURE_FORMATS
 
     if figure_format not in FIGURE_FORMATS:
         raise UnderactError(f"--figure-format: expected one of {', '.join(FIGURE_FORMATS)} (got {figure_format!r})")
@@ -250,8 +250,8 @@ def report(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default
 
     Example: underact report results/paper_vi_b_2link_simulation.h5 --plots figures/
     """
-    from .report import FORMATS, emit, render, render_points, render_sweep, summarize, sweep_summary
-    from .storage import holder, read_result, read_sweep, result_kind
+    from ..analysis.report import FORMATS, emit, render, render_points, render_sweep, summarize, sweep_summary
+    from ..storage import holder, read_result, read_sweep, result_kind
 
     if format_ not in FORMATS:
         raise UnderactError(f"--format: expected one of {', '.join(FORMATS)} (got {format_!r})")
@@ -281,8 +281,8 @@ def report(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default
 
 def _write_figures(data: Any, plots: Path, gif: bool, figure_format: str, dpi: int) -> None:
     """The figures of ``data`` (and its animation, with ``gif``) into ``plots``, each named as written."""
-    from .figures import write_animation, write_figures
-    from .storage import SweepData
+    from ..analysis.figures import write_animation, write_figures
+    from ..storage import SweepData
 
     paths = write_figures(data, plots, figure_format, dpi)
     if gif and not isinstance(data, SweepData):
@@ -305,9 +305,9 @@ def compare(results: Annotated[list[Path], typer.Argument(metavar="RESULT...", s
 
     Example: underact compare results/a_simulation.h5 results/b_simulation.h5 --plots figs/
     """
-    from .compare import compare_content, compare_figures, render_compare
-    from .report import emit
-    from .storage import read_result, result_kind
+    from ..analysis.compare import compare_content, compare_figures, render_compare
+    from ..analysis.report import emit
+    from ..storage import read_result, result_kind
 
     if len(results) < 2:
         raise UnderactError("compare: needs two or more result files")
@@ -357,7 +357,7 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
 
     Example: underact sweep configs/sweeps/roc_vi_b.yaml -j 2
     """
-    from .sweep import load_sweep, run_sweep
+    from ..sweep import load_sweep, run_sweep
 
     if executor not in ("local", "dask"):
         raise UnderactError(f"--executor: expected local or dask (got {executor!r})")
@@ -368,8 +368,8 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
     sw = load_sweep(sweep_file, set_ or [])
     out = output or Path("results") / f"{sw.config.name}_sweep.h5"
     if dry_run:
-        from .report import dry_run_points
-        from .storage import check_output
+        from ..analysis.report import dry_run_points
+        from ..storage import check_output
 
         check_output(out)
         console.print(dry_run_points(sw, out))
@@ -382,8 +382,8 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
         records = run_sweep(sw, out, n_workers, executor, scheduler, resume, keep_signals, checkpoint,
                             on_progress=bar.update, overwrite=overwrite, connect_timeout=connect_timeout)
         failed = sum(not r.ok for r in records.values())
-        from .report import render_sweep, sweep_summary
-        from .storage import read_sweep
+        from ..analysis.report import render_sweep, sweep_summary
+        from ..storage import read_sweep
 
         summary = sweep_summary(read_sweep(out))
     console.print(f"{len(records)} points, {failed} failed; written {escape(str(out))}", highlight=False)
@@ -414,7 +414,7 @@ def score(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=Fals
 
     Example: underact score results/pendubot_swingup_simulation.h5 --controller no --csv no.csv
     """
-    from .scoring import score_file
+    from ..analysis.scoring import score_file
 
     with writing(csv_out) if csv_out is not None else nullcontext():  # checked and held before any work
         rendered = score_file(file, controller, robot, weights, normalize, format_, csv_out)
@@ -441,7 +441,7 @@ def export(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default
 
     Example: underact export results/paper_vi_b_2link_simulation.h5 -o controller/
     """
-    from .export import export_controller
+    from ..export import export_controller
 
     for path in export_controller(result, format_, output, overwrite):
         err_console.print(f"wrote {escape(str(path))}", highlight=False)
@@ -461,7 +461,7 @@ def robot(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=Fals
 
     Example: underact robot arm.urdf --passive elbow
     """
-    from .robot_info import parameter_table, planar_arm_block, read_description
+    from ..analysis.robot_info import parameter_table, planar_arm_block, read_description
 
     if inertia_about not in ("com", "joint"):
         raise UnderactError(f"--inertia-about: expected com or joint (got {inertia_about!r})")
@@ -485,8 +485,8 @@ def schema(kind: Annotated[str, typer.Argument(metavar="[config|sweep]",
     """
     import json
 
-    from .schema import key_table
-    from .sweep import SweepConfig
+    from ..schema import key_table
+    from ..sweep import SweepConfig
 
     models = {"config": ExperimentConfig, "sweep": SweepConfig}
     if kind not in models:
@@ -533,13 +533,13 @@ def validate(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=F
 
     Example: underact validate configs/paper_vi_b_2link.yaml --set timing.m=8
     """
-    from .config import config_to_yaml
-    from .yaml_input import read_yaml
+    from ..config.experiment import config_to_yaml
+    from ..config.yaml_input import read_yaml
 
     data = read_yaml(file)
     if "base" in data and "robot" not in data:
-        from .sweep import load_sweep
-        from .sweep.spec import sweep_to_yaml
+        from ..config.sweep import sweep_to_yaml
+        from ..sweep import load_sweep
 
         sw = load_sweep(file, set_ or [])
         write_stdout(f"# {file}: a sweep of {len(sw.points)} points, every one valid\n{sweep_to_yaml(sw)}"

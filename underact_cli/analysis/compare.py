@@ -11,11 +11,11 @@ from rich.console import Group
 from rich.markup import escape
 from rich.table import Table
 
-from .errors import UnderactError
+from ..config.controllers import CONTROLLERS, paper_order
+from ..errors import UnderactError
+from ..storage import ResultData
 from .figures import DPI, AxesSpec, FigureSpec, Series, coordinate_names, draw, legend_label
-from .registry import CONTROLLERS, paper_order
 from .report import fixed, joint_units, md_table, outcome
-from .storage import ResultData
 
 #: How ``underact compare`` prints.
 COMPARE_FORMATS = ("table", "markdown", "json")
@@ -42,7 +42,7 @@ def compare_content(files: list[ResultData]) -> dict[str, Any]:
         config's units, the largest, solver statistics of an online controller) and ``config_differences``
         (per dotted key whose value differs, its value in each file).
     """
-    from .core.simulation import solver_statistics
+    from ..core.simulation import solver_statistics
 
     names = labels([f.path for f in files])
     runs = []

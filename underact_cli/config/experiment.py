@@ -31,16 +31,16 @@ from pydantic import (
     model_validator,
 )
 
-from .core.limits import InputLimits
-from .core.models import Robot
-from .core.planning import MAX_ITERATION_STEPS, PlanningSettings, iteration_steps
-from .core.plant import joint_inertias, perturbed_robot
-from .core.timing import Timing
-from .errors import ConfigError
-from .perturbations_config import PerturbationsConfig
-from .registry import CONTROLLERS, ControllerName
-from .robots import KINDS, RobotConfig, RobotKind
-from .schema import Strict, dotted_keys
+from ..core.limits import InputLimits
+from ..core.models import Robot
+from ..core.planning import MAX_ITERATION_STEPS, PlanningSettings, iteration_steps
+from ..core.plant import joint_inertias, perturbed_robot
+from ..core.timing import Timing
+from ..errors import ConfigError
+from ..robots import KINDS, RobotConfig, RobotKind
+from ..schema import Strict, dotted_keys
+from .controllers import CONTROLLERS, ControllerName
+from .perturbations import PerturbationsConfig
 from .yaml_input import apply_override, read_yaml, validation_message
 
 
@@ -68,7 +68,7 @@ class TimingConfig(Strict):
 #: (``controllers.el``, ``controllers.no``); which controllers run is ``simulation.controllers``.
 ControllersConfig = create_model(
     "ControllersConfig", __base__=Strict,
-    __doc__="The settings of each controller, one section per controller (see underact_cli.registry).",
+    __doc__="The settings of each controller, one section per controller (see underact_cli.config.controllers).",
     **{e.name: (e.settings, Field(... if e.settings_required else e.settings(), description=e.title))
        for e in CONTROLLERS.values() if e.settings is not None})
 

@@ -2,7 +2,7 @@
 
 Where the environment variable ``UNDERACT_PLAN_CACHE`` names a folder, :func:`cached_feedforward` takes a
 motion's feedforward from it, or plans it and leaves it there: every process that plans a motion of the
-same robot, timing, goal and planning settings (:func:`~underact_cli.experiment.motion_key`) and the same
+same robot, timing, goal and planning settings (:func:`~underact_cli.runtime.experiment.motion_key`) and the same
 underact version plans it once. Processes that need the same plan at the same time wait for the first
 (a lock per motion), and a plan is written to a temporary name and renamed, so no reader sees half of it.
 The test suite sets it for its run; a user may set it for a series of runs of one installation.
@@ -18,8 +18,8 @@ import pickle
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from .core.planning import FeedforwardPlan
-from .version import __version__
+from ..core.planning import FeedforwardPlan
+from ..version import __version__
 
 #: The environment variable that names the cache's folder (unset or empty: no cache).
 ENVIRONMENT = "UNDERACT_PLAN_CACHE"
@@ -37,7 +37,7 @@ def cached_feedforward(key: str, make: Callable[[], FeedforwardPlan]) -> Feedfor
     Parameters
     ----------
     key : str
-        The motion's identity (:func:`~underact_cli.experiment.motion_key`).
+        The motion's identity (:func:`~underact_cli.runtime.experiment.motion_key`).
     make : callable
         Plans the motion.
 

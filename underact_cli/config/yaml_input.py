@@ -16,8 +16,8 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
-from .errors import ConfigError
-from .robots import KINDS
+from ..errors import ConfigError
+from ..robots import KINDS
 
 #: Keys of an older config layout and where they are now.
 MOVED_KEYS = {"controllers.mu_EL": "controllers.el.mu", "controllers.G": "controllers.el.G",

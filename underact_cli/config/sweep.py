@@ -21,11 +21,11 @@ import numpy as np
 import yaml
 from pydantic import Field, PositiveFloat, PositiveInt, ValidationError, field_validator, model_validator
 
-from ..config import ExperimentConfig, checked_name, once_each, validate_config
 from ..errors import ConfigError
-from ..registry import ControllerName
 from ..schema import Strict, dotted_keys
-from ..yaml_input import apply_override, read_yaml, resolve_key, split_override, validation_message
+from .controllers import ControllerName
+from .experiment import ExperimentConfig, checked_name, once_each, validate_config
+from .yaml_input import apply_override, read_yaml, resolve_key, split_override, validation_message
 
 
 # -- sweep files -----------------------------------------------------------------
