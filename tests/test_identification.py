@@ -1,0 +1,127 @@
+"""The identification's regressor against the model's own inverse dynamics, its base parameters against the
+directions of parameter space the torques cannot see, and a simulated arm identified back."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from underact_cli.core import identification as ident
+
+from .conftest import random_arm
+
+
+def _states(rng: np.random.Generator, N: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    return rng.uniform(-np.pi, np.pi, (N, n)), rng.normal(0, 3, (N, n)), rng.normal(0, 10, (N, n))
+
+
+def _inverse_dynamics(arm, q, qd, qdd) -> np.ndarray:
+    """All joints' torques of the model's closed-form numpy statement, M q'' + c + g + friction."""
+    return np.array([arm.mass_matrix(a) @ c + arm.bias(a, b) for a, b, c in zip(q, qd, qdd)])
+
+
+@pytest.mark.parametrize(("n", "gravity", "rotor"), [(2, 9.81, 0.0), (2, 9.81, 8e-5), (3, 0.0, 0.0), (3, 9.81, 2e-4),
+                                                     (4, 9.81, 1e-4)])
+def test_the_regressor_times_the_parameters_is_the_models_inverse_dynamics(n, gravity, rotor):
+    rng = np.random.default_rng(n)
+    arm = replace(random_arm(n, rng, gravity=gravity), motor_inertia=rotor, gear_ratio=6.0 if rotor else 1.0)
+    q, qd, qdd = _states(rng, 50, n)
+    tau = _inverse_dynamics(arm, q, qd, qdd)
+    Y = ident.regressor(arm, q, qd, qdd)
+    assert Y.shape == (50, n, 6 * n + 1)
+    assert np.abs(Y @ ident.physical_parameters(arm) - tau).max() <= 1e-10 * np.abs(tau).max()
+
+
+def test_an_arm_rebuilt_from_its_parameters_is_the_arm():
+    arm = random_arm(3, np.random.default_rng(1), gravity=9.81)
+    rebuilt = ident.arm_with_parameters(arm, ident.physical_parameters(arm))
+    for a, b in zip(arm.links, rebuilt.links):
+        for key in ("mass", "com", "com_offset", "inertia", "viscous", "dry"):
+            assert getattr(b, key) == pytest.approx(getattr(a, key), rel=1e-12, abs=1e-15)
+    with pytest.raises(ValueError, match="mass_2"):
+        ident.arm_with_parameters(arm, np.where(np.arange(19) == 4, -1.0, ident.physical_parameters(arm)))
+
+
+def _base(arm, rng):
+    q, qd, qdd = _states(rng, 200, arm.n)
+    return ident.base_parameters(ident.stacked(ident.regressor(arm, q, qd, qdd)), ident.parameter_names(arm))
+
+
+def test_the_base_parameters_of_a_two_link_arm_under_gravity_are_the_known_combinations():
+    """The first link's mass is unseen; the first link's inertia about its joint, its first moment and the
+    second link's mass are seen only as J_1 + l_1^2 m_2 and m_1 r_1 + l_1 m_2: one direction of the three is
+    invisible. Every other parameter is seen on its own: 13 - 2 = 11 base parameters."""
+    rng = np.random.default_rng(2)
+    arm = replace(random_arm(2, rng, gravity=9.81), motor_inertia=1e-4, gear_ratio=6.0)
+    base = _base(arm, rng)
+    names = ident.parameter_names(arm)
+    assert [names[i] for i in base.unseen] == ["mass_1"]
+    assert len(base.independent) == 11
+    l1 = arm.links[0].length
+    p = ident.physical_parameters(arm)
+    invisible = np.zeros_like(p)  # Delta m_2 = 1, Delta J_1 = -l_1^2, Delta m_1 r_1 = -l_1, Delta m_1 anything
+    invisible[[names.index("mass_2"), names.index("joint_inertia_1"), names.index("first_moment_1"),
+               names.index("mass_1")]] = [1.0, -l1**2, -l1, 0.7]
+    assert np.allclose(base.combination @ (p + invisible), base.combination @ p, rtol=0, atol=1e-12)
+    seen = np.zeros_like(p)
+    seen[names.index("joint_inertia_1")] = 1.0
+    assert np.abs(base.combination @ (p + seen) - base.combination @ p).max() > 0.5
+
+
+def test_in_the_horizontal_plane_the_moments_of_the_first_link_are_unseen_too():
+    """Without gravity the first link's first moments move nothing (its centre of mass turns about a fixed
+    joint); the rotors' inertia still shows in the accelerations."""
+    rng = np.random.default_rng(3)
+    arm = random_arm(2, rng, gravity=0.0)
+    base = _base(arm, rng)
+    names = ident.parameter_names(arm)
+    assert {names[i] for i in base.unseen} == {"mass_1", "first_moment_1", "offset_moment_1"}
+    assert len(base.independent) == 13 - 3 - 1  # and J_1 + l_1^2 m_2 one combination
+
+
+def _excitation(rng: np.random.Generator, n: int, t: np.ndarray) -> tuple[np.ndarray, ...]:
+    """A sum of sines per joint: its angles, velocities and accelerations, exact."""
+    w = rng.uniform(1.0, 6.0, (n, 4))
+    a = rng.uniform(0.2, 0.8, (n, 4)) / np.arange(1, 5)
+    phase = rng.uniform(0, 2 * np.pi, (n, 4))
+    arg = w[None] * t[:, None, None] + phase[None]
+    q = np.sum(a * np.sin(arg), -1)
+    qd = np.sum(a * w * np.cos(arg), -1)
+    qdd = -np.sum(a * w**2 * np.sin(arg), -1)
+    return q, qd, qdd
+
+
+def test_a_simulated_arm_with_noise_is_identified_back_within_its_standard_errors():
+    rng = np.random.default_rng(4)
+    truth = replace(random_arm(2, rng, gravity=9.81), motor_inertia=8e-5, gear_ratio=6.0)
+    q, qd, qdd = _excitation(rng, 2, np.arange(0, 20, 0.002))
+    noise = 0.02
+    tau = _inverse_dynamics(truth, q, qd, qdd) + rng.normal(0, noise, q.shape)
+    prior = truth.perturbed({"mass": np.array([1.2, 0.8]), "inertia": np.array([1.3, 0.7]),
+                             "length": np.ones(2), "com": np.array([0.9, 1.1]), "viscous": np.array([2.0, 0.5]),
+                             "dry": np.array([0.5, 2.0])},
+                            {k: np.zeros(2) for k in ("mass", "inertia", "length", "com", "viscous", "dry")})
+    Y = ident.stacked(ident.regressor(prior, q, qd, qdd))
+    result = ident.fit(prior, Y, tau.ravel())
+    true_base = result.base.combination @ ident.physical_parameters(truth)
+    z = (result.base_values - true_base) / result.standard_errors
+    assert np.all(np.abs(z) < 4.5), dict(zip(result.base.names, z))
+    assert result.residual_rms == pytest.approx(noise, rel=0.05)
+    assert np.isfinite(result.condition) and result.condition > 1
+    unseen = ident.parameter_names(prior).index("mass_1")
+    assert result.parameters[unseen] == pytest.approx(ident.physical_parameters(prior)[unseen], rel=1e-9)  # held
+
+
+def test_fixed_parameters_keep_the_priors_values_and_an_unknown_name_is_refused():
+    rng = np.random.default_rng(5)
+    truth = random_arm(2, rng, gravity=9.81)
+    q, qd, qdd = _excitation(rng, 2, np.arange(0, 5, 0.01))
+    tau = _inverse_dynamics(truth, q, qd, qdd)
+    prior = replace(truth, links=(replace(truth.links[0], viscous=0.3), truth.links[1]))
+    Y = ident.stacked(ident.regressor(prior, q, qd, qdd))
+    result = ident.fit(prior, Y, tau.ravel(), fixed={"viscous_1"})
+    assert result.parameters[ident.parameter_names(prior).index("viscous_1")] == 0.3
+    with pytest.raises(ValueError, match="fixed: no parameter 'viscosity_1'"):
+        ident.fit(prior, Y, tau.ravel(), fixed={"viscosity_1"})

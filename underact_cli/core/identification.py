@@ -1,0 +1,283 @@
+"""Identifying a planar arm's parameters from recordings: the inverse dynamics linear in its parameters.
+
+A rigid arm's inverse dynamics is linear in each link's mass ``m_i``, first moments ``m_i r_i`` (along the
+link) and ``m_i o_i`` (off its line), and inertia about its joint ``J_i = I_i + m_i (r_i^2 + o_i^2)``, and in
+the joints' friction and the motors' rotor inertia, the lengths ``l_i`` known:
+
+    tau = Y(q, q', q'') p                                           (n,) = (n, n_p) (n_p,)
+
+:func:`regressor` gives ``Y`` from :class:`~.models.PlanarArm`'s own model (its coupling matrices in absolute
+angles, ``theta = cumsum(q)``): with ``D_jk = theta_j - theta_k``, ``omega = cumsum(q')``,
+``alpha = cumsum(q'')``, the generalised force on absolute angle ``j`` is
+
+    f_j = sum_k C_jk (cos D_jk alpha_k + sin D_jk omega_k^2) + S_jk (sin D_jk alpha_k - cos D_jk omega_k^2)
+          + G_j cos theta_j - H_j sin theta_j
+
+with ``C_jj = J_j + l_j^2 sum_{i>j} m_i``, ``C_jk = l_a m_b r_b + l_a l_b sum_{i>b} m_i`` (``a < b`` the two
+of ``j, k``), ``S_ab = -S_ba = l_a m_b o_b``, ``G_j = g (m_j r_j + l_j sum_{i>j} m_i)``, ``H_j = g m_j o_j``;
+then ``tau = L^T f + I_r V^T V q'' + b q' + c tanh(q'/eps)`` (``L^T``: suffix sums over the joints, ``V`` the
+rotors' kinematics of :meth:`~.models.PlanarArm.rotor_matrix`, the gear ratio and ``eps`` known).
+
+Not every parameter is seen: the first link's mass moves nothing (its joint is fixed to the base), and
+without gravity the first moments enter only in combinations. :func:`base_parameters` finds the
+identifiable combinations (the base parameters) from the regressor itself, by a QR decomposition with column
+pivoting of ``Y`` stacked over random states (Gautier's numerical method); :func:`fit` solves the least
+squares with physical bounds for the parameters, the unseen ones held at a prior, and reports the base
+parameters with their standard errors and the condition number.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.linalg import qr
+from scipy.optimize import lsq_linear
+
+from .models import PlanarArm
+
+Array = NDArray[np.float64]
+
+#: Each link's inertial parameters, in the order of :func:`parameter_names`.
+LINK_PARAMETERS = ("mass", "first_moment", "offset_moment", "joint_inertia")
+#: Each joint's friction parameters.
+JOINT_PARAMETERS = ("viscous", "dry")
+#: Columns of a regressor whose norm relative to the largest is below this are unseen by the data.
+UNSEEN = 1e-9
+
+
+def parameter_names(arm: PlanarArm) -> list[str]:
+    """The names of the parameters ``p``, (n_p,): per link ``mass_i`` [kg], ``first_moment_i`` (``m r``,
+    [kg m]), ``offset_moment_i`` (``m o``, [kg m]), ``joint_inertia_i`` (``I + m (r^2 + o^2)``, [kg m^2]);
+    per joint ``viscous_i`` [N m s/rad], ``dry_i`` [N m]; then ``motor_inertia`` [kg m^2]."""
+    n = range(1, arm.n + 1)
+    return ([f"{p}_{i}" for i in n for p in LINK_PARAMETERS] + [f"{p}_{i}" for i in n for p in JOINT_PARAMETERS]
+            + ["motor_inertia"])
+
+
+def physical_parameters(arm: PlanarArm) -> Array:
+    """The arm's parameters ``p`` in the order of :func:`parameter_names`, (n_p,)."""
+    inertial = [[link.mass, link.mass * link.com, link.mass * link.com_offset,
+                 link.inertia + link.mass * (link.com**2 + link.com_offset**2)] for link in arm.links]
+    friction = [[link.viscous, link.dry] for link in arm.links]
+    return np.array([*np.ravel(inertial), *np.ravel(friction), arm.motor_inertia])
+
+
+def arm_with_parameters(arm: PlanarArm, p: Array) -> PlanarArm:
+    """``arm`` with the parameters ``p`` (:func:`parameter_names`): each link's mass, centre of mass
+    ``r = (m r) / m``, offset ``o = (m o) / m`` and inertia about it ``I = J - m (r^2 + o^2)``.
+
+    Raises
+    ------
+    ValueError
+        Naming the first link whose mass is not positive.
+    """
+    p = np.asarray(p, dtype=float)
+    links = []
+    for i, link in enumerate(arm.links):
+        m, mr, mo, J = p[4 * i:4 * i + 4]
+        b, c = p[4 * arm.n + 2 * i:4 * arm.n + 2 * i + 2]
+        if not m > 0:
+            raise ValueError(f"mass_{i + 1}: a link's mass must be positive (got {m:g})")
+        r, o = mr / m, mo / m
+        links.append(replace(link, mass=m, com=r, com_offset=o, inertia=J - m * (r**2 + o**2), viscous=b, dry=c))
+    return replace(arm, links=tuple(links), motor_inertia=float(p[-1]))
+
+
+def regressor(arm: PlanarArm, q: Array, qd: Array, qdd: Array) -> Array:
+    """``Y`` of ``tau = Y p`` at each sample (see the module docstring).
+
+    Parameters
+    ----------
+    arm : PlanarArm
+        Its lengths, gravity, friction smoothing and gear ratio are used; its other parameters are not.
+    q, qd, qdd : ndarray, shape (N, n)
+        Joint angles [rad], velocities [rad/s] and accelerations [rad/s^2].
+
+    Returns
+    -------
+    ndarray, shape (N, n, n_p)
+        Every joint's torque per unit of each parameter [N m per unit].
+    """
+    q, qd, qdd = (np.atleast_2d(np.asarray(a, dtype=float)) for a in (q, qd, qdd))
+    N, n = q.shape
+    lengths = np.array([link.length for link in arm.links])
+    theta, omega, alpha = np.cumsum(q, 1), np.cumsum(qd, 1), np.cumsum(qdd, 1)
+    delta = theta[:, :, None] - theta[:, None, :]  # (N, j, k)
+    w2 = omega[:, None, :] ** 2
+    c_term = np.cos(delta) * alpha[:, None, :] + np.sin(delta) * w2  # coefficient of C_jk in f_j
+    s_term = np.sin(delta) * alpha[:, None, :] - np.cos(delta) * w2  # coefficient of S_jk in f_j
+    g = arm.gravity
+    f = np.zeros((N, n, 4 * n))  # the generalised forces on the absolute angles per inertial parameter
+    for i in range(n):
+        column = 4 * i
+        for j in range(i):  # mass_i: C_jk for j, k < i and G_j for j < i
+            f[:, j, column] = lengths[j] * (c_term[:, j, :i] @ lengths[:i]) + g * lengths[j] * np.cos(theta[:, j])
+        for a in range(i):  # first_moment_i: C_ai, C_ia; offset_moment_i: S_ai, S_ia
+            f[:, a, column + 1] += lengths[a] * c_term[:, a, i]
+            f[:, i, column + 1] += lengths[a] * c_term[:, i, a]
+            f[:, a, column + 2] += lengths[a] * s_term[:, a, i]
+            f[:, i, column + 2] -= lengths[a] * s_term[:, i, a]
+        f[:, i, column + 1] += g * np.cos(theta[:, i])  # G_i
+        f[:, i, column + 2] -= g * np.sin(theta[:, i])  # H_i
+        f[:, i, column + 3] = alpha[:, i]  # joint_inertia_i: C_ii
+    Y = np.zeros((N, n, 6 * n + 1))
+    Y[:, :, :4 * n] = np.cumsum(f[:, ::-1], axis=1)[:, ::-1]  # L^T f: suffix sums over the joints
+    for i in range(n):
+        Y[:, i, 4 * n + 2 * i] = qd[:, i]
+        Y[:, i, 4 * n + 2 * i + 1] = np.tanh(qd[:, i] / arm.friction_smoothing)
+    rotors = replace(arm, motor_inertia=1.0).rotor_matrix()
+    Y[:, :, -1] = qdd @ rotors.T
+    return Y
+
+
+@dataclass(frozen=True)
+class BaseParameters:
+    """The identifiable combinations of the parameters (see :func:`base_parameters`).
+
+    Attributes
+    ----------
+    independent : ndarray of int, shape (n_b,)
+        The parameters that stand for the base parameters.
+    combination : ndarray, shape (n_b, n_p)
+        ``p_base = combination @ p``: each base parameter is its own parameter plus the multiples of the
+        dependent ones that the data cannot tell from it.
+    unseen : ndarray of int
+        Parameters whose column of the regressor is zero: nothing moves them.
+    names : list of str
+        Each base parameter as its combination, ``joint_inertia_1 + 0.04 mass_2``.
+    """
+
+    independent: NDArray[np.int64]
+    combination: Array
+    unseen: NDArray[np.int64]
+    names: list[str]
+
+
+def base_parameters(Y: Array, names: list[str], tolerance: float = 1e-8) -> BaseParameters:
+    """The base parameters of a stacked regressor (QR with column pivoting, Gautier's numerical method).
+
+    Parameters
+    ----------
+    Y : ndarray, shape (rows, n_p)
+        A regressor stacked over samples and joints, rich enough to show every combination (random states).
+    names : list of str
+        The parameters' names (:func:`parameter_names`).
+    tolerance : float
+        Relative size of ``R``'s diagonal below which a column depends on those before it.
+
+    Returns
+    -------
+    BaseParameters
+    """
+    scale = np.linalg.norm(Y, axis=0)
+    unseen = np.flatnonzero(scale <= UNSEEN * scale.max())
+    _, R, order = qr(Y / np.where(scale > 0, scale, 1.0), mode="economic", pivoting=True)
+    rank = int(np.sum(np.abs(np.diag(R)) > tolerance * abs(R[0, 0])))
+    independent, dependent = order[:rank], order[rank:]
+    beta = np.linalg.solve(R[:rank, :rank], R[:rank, rank:])  # Y_dep = Y_ind beta (in scaled columns)
+    beta = beta * scale[dependent][None, :] / scale[independent][:, None]
+    combination = np.zeros((rank, Y.shape[1]))
+    combination[np.arange(rank), independent] = 1.0
+    combination[:, dependent] = np.where(np.abs(beta) > tolerance, beta, 0.0)
+    keep = np.argsort(independent)
+    combination, independent = combination[keep], independent[keep]
+    labels = [" + ".join([names[i]] + [f"{combination[b, j]:.6g} {names[j]}" for j in dependent
+                                       if combination[b, j] != 0.0 and j not in unseen])
+              for b, i in enumerate(independent)]
+    return BaseParameters(independent, combination, np.sort(unseen), labels)
+
+
+@dataclass(frozen=True)
+class IdentificationResult:
+    """What :func:`fit` found.
+
+    Attributes
+    ----------
+    parameters : ndarray, shape (n_p,)
+        The fitted parameters (the unseen ones and those fixed at the prior's values).
+    base : BaseParameters
+        The identifiable combinations.
+    base_values, standard_errors : ndarray, shape (n_b,)
+        The base parameters and their standard errors (``sigma^2 (Y_b^T Y_b)^-1``, ``sigma`` the residual's
+        RMS), of the base parameters the fit was free to move.
+    condition : float
+        Condition number of the base regressor (its columns scaled to unit norm).
+    residual_rms : float
+        RMS of ``tau - Y p`` over every sample and joint [N m].
+    """
+
+    parameters: Array
+    base: BaseParameters
+    base_values: Array
+    standard_errors: Array
+    condition: float
+    residual_rms: float
+
+
+#: Lower bounds of the parameters by kind (the first moments take either sign).
+_LOWER = {"mass": 0.0, "first_moment": -np.inf, "offset_moment": -np.inf, "joint_inertia": 0.0, "viscous": 0.0,
+          "dry": 0.0, "motor_inertia": 0.0}
+
+
+def fit(arm: PlanarArm, Y: Array, tau: Array, fixed: set[str] = frozenset(), prior_weight: float = 1e-9,
+        ) -> IdentificationResult:
+    """The least-squares parameters of ``tau = Y p`` within physical bounds.
+
+    Masses, inertias about the joints, friction and the rotor inertia are kept non-negative; the parameters
+    named in ``fixed`` keep ``arm``'s values; the combinations the data cannot see stay at ``arm``'s values
+    (a weight ``prior_weight`` relative to the data on the distance to them, which moves nothing the data
+    determine).
+
+    Parameters
+    ----------
+    arm : PlanarArm
+        The prior: its lengths and smoothing define ``Y``, its parameters the values held.
+    Y : ndarray, shape (rows, n_p)
+        The regressor stacked over samples and joints (:func:`regressor`, reshaped).
+    tau : ndarray, shape (rows,)
+        The measured torques in the same order [N m].
+    fixed : set of str
+        Parameter names (:func:`parameter_names`) held at the prior's values.
+    prior_weight : float
+        See above.
+
+    Returns
+    -------
+    IdentificationResult
+    """
+    names = parameter_names(arm)
+    unknown = set(fixed) - set(names)
+    if unknown:
+        raise ValueError(f"fixed: no parameter {sorted(unknown)[0]!r}; the parameters: {', '.join(names)}")
+    prior = physical_parameters(arm)
+    free = np.array([name not in fixed for name in names])
+    rhs = tau - Y[:, ~free] @ prior[~free]
+    Yf = Y[:, free]
+    scale = np.linalg.norm(Yf, axis=0)
+    scale = np.where(scale > UNSEEN * scale.max(), scale, scale.max())
+    lam = prior_weight * scale.max()
+    A = np.vstack([Yf / scale, lam * np.eye(free.sum()) / scale])  # the unknowns are p * scale
+    b = np.concatenate([rhs, lam * prior[free]])
+    lower = np.array([_LOWER[name.rsplit("_", 1)[0] if name != "motor_inertia" else name] for name in names])
+    solution = lsq_linear(A, b, bounds=(lower[free] * scale, np.full(free.sum(), np.inf)), method="bvls")
+    p = prior.copy()
+    p[free] = solution.x / scale
+    residual = tau - Y @ p
+    base = base_parameters(Yf, [n for n, f in zip(names, free) if f])
+    Yb = Yf[:, base.independent]  # Y_f p = Y_ind (p_ind + beta p_dep): the base parameters' regressor
+    unit = Yb / np.linalg.norm(Yb, axis=0)
+    sigma2 = float(residual @ residual) / max(len(tau) - len(base.independent), 1)
+    covariance = sigma2 * np.linalg.inv(Yb.T @ Yb)
+    return IdentificationResult(p, base, base.combination @ p[free], np.sqrt(np.diag(covariance)),
+                                float(np.linalg.cond(unit)), float(np.sqrt(np.mean(residual**2))))
+
+
+def stacked(Y: Array) -> Array:
+    """A regressor of shape (N, n, n_p) as (N n, n_p), joint by joint within each sample."""
+    return Y.reshape(-1, Y.shape[-1])
+
+
+__all__ = ["BaseParameters", "IdentificationResult", "arm_with_parameters", "base_parameters", "fit",
+           "parameter_names", "physical_parameters", "regressor", "stacked"]
