@@ -8,7 +8,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+import underact_cli as ua
 from underact_cli.core import identification as ident
+from underact_cli.core import signals
+from underact_cli.storage import recordings
 
 from .conftest import random_arm
 
@@ -125,3 +128,79 @@ def test_fixed_parameters_keep_the_priors_values_and_an_unknown_name_is_refused(
     assert result.parameters[ident.parameter_names(prior).index("viscous_1")] == 0.3
     with pytest.raises(ValueError, match="fixed: no parameter 'viscosity_1'"):
         ident.fit(prior, Y, tau.ravel(), fixed={"viscosity_1"})
+
+
+# -- the signals ----------------------------------------------------------------------
+def test_filtered_derivatives_of_smooth_noisy_positions_match_the_exact_ones():
+    """Sines below the cutoff sampled at the benchmark's 500 Hz with encoder-like noise: the derivatives of the
+    filtered positions are the analytic ones, to a small fraction of their size."""
+    rng = np.random.default_rng(6)
+    t = np.arange(0, 10, 0.002)
+    q, qd, qdd = _excitation(rng, 2, t)
+    tau = 0.5 * qdd
+    d = signals.derivatives(t, q + rng.normal(0, 2e-4, q.shape), tau, signals.FilterSettings(3, 10.0, 0.1))
+    keep = (t >= 0.1) & (t <= t[-1] - 0.1)
+    assert np.allclose(d.t, t[keep])
+    for got, exact in ((d.q, q[keep]), (d.qd, qd[keep]), (d.qdd, qdd[keep]), (d.tau, tau[keep])):
+        assert np.sqrt(np.mean((got - exact) ** 2)) < 0.02 * np.sqrt(np.mean(exact**2))
+
+
+def test_a_late_sample_is_put_back_on_the_grid():
+    """A real-time loop's late sample (3.5 ms for 2 ms, as in the benchmark's recordings) is interpolated onto the
+    grid of the median interval: the derivatives are those of the uniform record."""
+    t = np.arange(0, 4, 0.002)
+    late = t.copy()
+    late[1000] += 0.0015
+    q, _, qdd = _excitation(np.random.default_rng(7), 2, t)
+    q_late = _excitation(np.random.default_rng(7), 2, late)[0]
+    settings = signals.FilterSettings(3, 10.0, 0.1)
+    d, d_late = (signals.derivatives(a, b, b, settings) for a, b in ((t, q), (late, q_late)))
+    assert np.allclose(d_late.t, d.t)
+    assert np.abs(d_late.qdd - d.qdd).max() < 1e-3 * np.abs(qdd).max()
+
+
+@pytest.mark.parametrize(("t", "settings", "message"), [
+    (np.array([0.0, 0.002, 0.001, 0.003]), signals.FilterSettings(), "time: runs back or stands still at sample 2"),
+    (np.arange(0, 1, 0.002), signals.FilterSettings(cutoff=300.0), "cutoff: 300 Hz is not between 0 and the Nyquist"),
+    (np.arange(0, 0.03, 0.002), signals.FilterSettings(), "time: 15 samples are too few"),
+    (np.arange(0, 0.2, 0.002), signals.FilterSettings(trim=0.1), "leave nothing after trimming"),
+])
+def test_a_recording_the_filter_cannot_take_is_one_line_naming_why(t, settings, message):
+    q = np.zeros((len(t), 2))
+    with pytest.raises(ValueError, match=message):
+        signals.derivatives(t, q, q, settings)
+
+
+# -- reading recordings ---------------------------------------------------------------
+def _write(path, header, rows):
+    path.write_text(",".join(header) + "\n" + "".join(",".join(repr(float(v)) for v in r) + "\n" for r in rows))
+    return path
+
+
+def test_the_benchmarks_layout_is_read_onto_our_angles_and_the_generic_as_it_is(tmp_path):
+    t = np.arange(200) * 0.002
+    header = ["time", "pos_meas1", "pos_meas2", "vel_meas1", "vel_meas2", "tau_meas1", "tau_meas2"]
+    rows = np.column_stack([t, 0.1 + t, -t, np.ones_like(t), -np.ones_like(t), 2 * t, 3 * t])
+    rec = recordings.read_recording(_write(tmp_path / "b.csv", header, rows), 2)
+    assert rec.layout == "benchmark"
+    assert np.allclose(rec.q[:, 0], 0.1 + t - np.pi / 2) and np.allclose(rec.q[:, 1], -t)
+    assert np.allclose(rec.tau, np.column_stack([2 * t, 3 * t]))
+    generic = recordings.read_recording(_write(tmp_path / "g.csv", ["time", "q1", "q2", "tau1", "tau2"],
+                                               np.column_stack([t, t, -t, 2 * t, 3 * t])), 2)
+    assert generic.layout == "generic" and np.allclose(generic.q[:, 0], t)
+
+
+@pytest.mark.parametrize(("edit", "message"), [
+    (lambda h, r: (h[:-1], r[:, :-1]), r"no column 'tau2' \(a generic recording of 2 joints needs time, q1, q2"),
+    (lambda h, r: (h, np.where(np.arange(len(r))[:, None] == 7, np.nan, r)), "row 9 holds a value that is not"),
+    (lambda h, r: (h, r[::-1]), "time runs back or stands still at row 3"),
+    (lambda h, r: (h, r[:50]), "50 samples; identification needs at least 100"),
+])
+def test_a_recording_identification_cannot_use_is_one_line_naming_the_file(tmp_path, edit, message):
+    t = np.arange(200) * 0.002
+    header, rows = edit(["time", "q1", "q2", "tau1", "tau2"], np.column_stack([t, t, -t, 2 * t, 3 * t]))
+    path = _write(tmp_path / "r.csv", header, rows)
+    with pytest.raises(ua.UnderactError, match=f"{path}: {message}"):
+        recordings.read_recording(path, 2)
+    with pytest.raises(ua.UnderactError, match="cannot be read"):
+        recordings.read_recording(tmp_path / "absent.csv", 2)

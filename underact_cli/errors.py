@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from .core.errors import PlanningError, RolloutError, UnderactError
 
-__all__ = ["ConfigError", "Interrupted", "PlanningError", "ResultFileError", "RolloutError", "UnderactError",
-           "WorkerDied"]
+__all__ = ["ConfigError", "Interrupted", "PlanningError", "RecordingError", "ResultFileError", "RolloutError",
+           "UnderactError", "WorkerDied"]
 
 
 class ConfigError(UnderactError):
@@ -18,6 +18,11 @@ class ConfigError(UnderactError):
 
 class ResultFileError(UnderactError):
     """A result file is missing, not underact's, of another layout, or lacks a dataset."""
+
+
+class RecordingError(UnderactError):
+    """A robot's recording is missing, unreadable, or lacks what identification needs (a column, finite values,
+    time running forwards, enough samples)."""
 
 
 class OutputError(UnderactError):
