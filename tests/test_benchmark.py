@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import underact_cli as ua
+from underact_cli.analysis.report import outcome
 from underact_cli.analysis.scoring import benchmark_trajectory
 from underact_cli.core import leaderboard as lb
 from underact_cli.storage import read_result
@@ -38,7 +39,7 @@ def test_the_shipped_pendubot_swings_up_balances_and_is_scored(tmp_path):
     proc = invoke("simulate", str(PENDUBOT), "-o", str(out), "--set", "planning.search_rounds=0")
     assert proc.returncode == 0, proc.stderr
     data = read_result(out)
-    reached = {r for r in data.runs if ua.report.outcome(data.config, data.runs[r]) == "reached"}
+    reached = {r for r in data.runs if outcome(data.config, data.runs[r]) == "reached"}
     assert {"no", "no+lqr", "el+lqr"} <= reached and data.runs["ff"].diverged
     assert "the end effector above 0.9 (l1 + l2)" in proc.stdout
     tr = benchmark_trajectory(data.config, data.runs["no+lqr"], str(out))
