@@ -204,3 +204,18 @@ def test_a_recording_identification_cannot_use_is_one_line_naming_the_file(tmp_p
         recordings.read_recording(path, 2)
     with pytest.raises(ua.UnderactError, match="cannot be read"):
         recordings.read_recording(tmp_path / "absent.csv", 2)
+
+
+def test_a_model_replayed_under_its_own_torques_does_not_drift_and_a_wrong_one_does():
+    rng = np.random.default_rng(8)
+    truth = random_arm(2, rng, gravity=9.81)
+    both = replace(truth, links=tuple(replace(link, active=True) for link in truth.links))
+    dt = 0.002
+    tau = 0.3 * np.sin(np.arange(1500)[:, None] * dt * np.array([[3.0, 5.0]]))
+    X = ua.DiscreteModel(both, dt, 1).trajectory(np.array([-1.5, 0.2, 0.0, 0.0]), tau)
+    t = np.arange(1501) * dt
+    own = ident.replay_error(truth, t, X[:, :2], X[:, 2:], np.vstack([tau, tau[-1]]))
+    assert set(own) == {0.1, 0.5, 1.0} and max(own.values()) < 1e-10
+    heavier = replace(truth, links=(truth.links[0], replace(truth.links[1], mass=1.2 * truth.links[1].mass)))
+    drift = ident.replay_error(heavier, t, X[:, :2], X[:, 2:], np.vstack([tau, tau[-1]]))
+    assert 1e-4 < drift[0.1] < drift[0.5] < drift[1.0]

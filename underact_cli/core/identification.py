@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 from scipy.linalg import qr
 from scipy.optimize import lsq_linear
 
+from .discretization import DiscreteModel
 from .models import PlanarArm
 
 Array = NDArray[np.float64]
@@ -274,10 +275,48 @@ def fit(arm: PlanarArm, Y: Array, tau: Array, fixed: set[str] = frozenset(), pri
                                 float(np.linalg.cond(unit)), float(np.sqrt(np.mean(residual**2))))
 
 
+def replay_error(arm: PlanarArm, t: Array, q: Array, qd: Array, tau: Array,
+                 horizons: tuple[float, ...] = (0.1, 0.5, 1.0),
+                 every: float = 0.5) -> dict[float, float]:
+    """How far the model drifts replayed open loop: from the measured state at the start of each window (one every
+    ``every`` seconds), the arm integrated under the measured torques (each held over its sample, one RK4 step
+    per sample), its angles against the measured ones after each horizon.
+
+    Parameters
+    ----------
+    arm : PlanarArm
+        The model; every joint is driven by its measured torque (its active/passive pattern is not used).
+    t : ndarray, shape (N,)
+        Uniformly sampled times [s].
+    q, qd, tau : ndarray, shape (N, n)
+        Measured (filtered) angles [rad], velocities [rad/s] and torques [N m].
+    horizons : tuple of float
+        [s].
+    every : float
+        Time between two windows' starts [s].
+
+    Returns
+    -------
+    dict
+        Horizon [s] -> the median over the windows of the largest joint's angle error [rad] (NaN where the
+        record is shorter than the horizon).
+    """
+    driven = replace(arm, links=tuple(replace(link, active=True) for link in arm.links), input_mode="torque")
+    dt = float(np.median(np.diff(t)))
+    steps = [int(round(h / dt)) for h in horizons]
+    model = DiscreteModel(driven, dt, 1)
+    errors: dict[float, list[float]] = {h: [] for h in horizons}
+    for start in range(0, len(t) - max(steps), max(1, int(round(every / dt)))):
+        X = model.trajectory(np.concatenate([q[start], qd[start]]), tau[start:start + max(steps)])
+        for h, k in zip(horizons, steps):
+            errors[h].append(float(np.max(np.abs(X[k, :arm.n] - q[start + k]))))
+    return {h: float(np.median(e)) if e else float("nan") for h, e in errors.items()}
+
+
 def stacked(Y: Array) -> Array:
     """A regressor of shape (N, n, n_p) as (N n, n_p), joint by joint within each sample."""
     return Y.reshape(-1, Y.shape[-1])
 
 
 __all__ = ["BaseParameters", "IdentificationResult", "arm_with_parameters", "base_parameters", "fit",
-           "parameter_names", "physical_parameters", "regressor", "stacked"]
+           "parameter_names", "physical_parameters", "regressor", "replay_error", "stacked"]
