@@ -71,6 +71,8 @@ def test_the_base_parameters_of_a_two_link_arm_under_gravity_are_the_known_combi
     seen = np.zeros_like(p)
     seen[names.index("joint_inertia_1")] = 1.0
     assert np.abs(base.combination @ (p + seen) - base.combination @ p).max() > 0.5
+    combined = [name for name in base.names if " " in name]  # the two combinations, named with their factors
+    assert len(combined) == 2 and all(name.count(" ") == 3 for name in combined), base.names
 
 
 def test_in_the_horizontal_plane_the_moments_of_the_first_link_are_unseen_too():

@@ -147,7 +147,7 @@ class BaseParameters:
     unseen : ndarray of int
         Parameters whose column of the regressor is zero: nothing moves them.
     names : list of str
-        Each base parameter as its combination, ``joint_inertia_1 + 0.04 mass_2``.
+        Each base parameter as its combination, ``joint_inertia_1 - 0.2 first_moment_1``.
     """
 
     independent: NDArray[np.int64]
@@ -184,8 +184,8 @@ def base_parameters(Y: Array, names: list[str], tolerance: float = 1e-8) -> Base
     combination[:, dependent] = np.where(np.abs(beta) > tolerance, beta, 0.0)
     keep = np.argsort(independent)
     combination, independent = combination[keep], independent[keep]
-    labels = [" + ".join([names[i]] + [f"{combination[b, j]:.6g} {names[j]}" for j in dependent
-                                       if combination[b, j] != 0.0 and j not in unseen])
+    labels = [names[i] + "".join(f" {'-' if combination[b, j] < 0 else '+'} {abs(combination[b, j]):.6g} {names[j]}"
+                                 for j in dependent if combination[b, j] != 0.0 and j not in unseen)
               for b, i in enumerate(independent)]
     return BaseParameters(independent, combination, np.sort(unseen), labels)
 
