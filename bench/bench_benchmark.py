@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from harness import Bench
+from harness import FIRST_ATTEMPTS, Bench
 
 import underact_cli as ua
 from underact_cli.core.lqr import LQR
@@ -31,8 +31,7 @@ CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "benchmarks"
 ROUNDS = 5
 NOISE = ["perturbations.noise.velocity=2.865", "perturbations.torque_noise=0.11", "perturbations.seed=1"]
 #: ``--quick``: an easier motion (the torque limit lifted) planned by the first attempts, 5 KKT iterations each.
-QUICK_PLANNING = ["planning.search_rounds=0", "planning.random_starts=0", "planning.kkt_iterations=5",
-                  "robot.input_limit=20"]
+QUICK_PLANNING = [*FIRST_ATTEMPTS, "planning.kkt_iterations=5", "robot.input_limit=20"]
 
 
 def _lqr_step_times(config: ua.ExperimentConfig, plan: ua.MotionPlan, y: np.ndarray, rounds: int) -> np.ndarray:

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-from harness import Bench
+from harness import FIRST_ATTEMPTS, Bench
 
 import underact_cli as ua
 from underact_cli.peers.casadi_model import SymbolicModel
@@ -34,7 +34,7 @@ CONFIGS = Path(__file__).resolve().parents[1] / "configs"
 PAPER = ("paper_vi_b_2link.yaml", "paper_vi_a_3link.yaml")
 #: ``--quick``: the first attempts only, IPOPT's first start of 30 iterations (a plan it may not find: its row
 #: then says so).
-QUICK_PLANNING = ["planning.search_rounds=0", "planning.random_starts=0", "planning.max_iterations=30"]
+QUICK_PLANNING = [*FIRST_ATTEMPTS, "planning.max_iterations=30"]
 
 
 def interleaved(methods: dict, rounds: int = 15, chunk: float = 0.1) -> dict[str, float]:

@@ -22,13 +22,13 @@ from pathlib import Path
 
 import h5py
 import numpy as np
-from harness import Bench
+from harness import FIRST_ATTEMPTS, Bench
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = sorted((ROOT / "configs").glob("*.yaml")) + sorted((ROOT / "tests" / "data" / "arms").glob("*.yaml"))
 #: ``--quick``: the paper's configs, their first attempts only.
 QUICK_CONFIGS = [ROOT / "configs" / "paper_vi_b_2link.yaml", ROOT / "configs" / "paper_vi_a_3link.yaml"]
-QUICK_PLANNING = ["--set", "planning.search_rounds=0", "--set", "planning.random_starts=0"]
+QUICK_PLANNING = [word for override in FIRST_ATTEMPTS for word in ("--set", override)]
 
 
 def plan_once(config: Path, out: Path, overrides: list[str]) -> float:

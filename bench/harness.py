@@ -17,6 +17,9 @@ from collections.abc import Callable
 from datetime import date
 from pathlib import Path
 
+#: ``--quick`` planning: the planner's first attempts only (no random starts, no search for a lower norm).
+FIRST_ATTEMPTS = ["planning.search_rounds=0", "planning.random_starts=0"]
+
 
 def cpu() -> str:
     """The processor's model name and core count (Linux), else the architecture."""

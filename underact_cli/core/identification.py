@@ -37,6 +37,7 @@ from scipy.optimize import lsq_linear
 
 from .discretization import DiscreteModel
 from .models import PlanarArm
+from .models.base import smoothed_friction
 
 Array = NDArray[np.float64]
 
@@ -125,9 +126,9 @@ def regressor(arm: PlanarArm, q: Array, qd: Array, qdd: Array) -> Array:
         f[:, i, column + 3] = alpha[:, i]  # joint_inertia_i: C_ii
     Y = np.zeros((N, n, 6 * n + 1))
     Y[:, :, :4 * n] = np.cumsum(f[:, ::-1], axis=1)[:, ::-1]  # L^T f: suffix sums over the joints
-    for i in range(n):
-        Y[:, i, 4 * n + 2 * i] = qd[:, i]
-        Y[:, i, 4 * n + 2 * i + 1] = np.tanh(qd[:, i] / arm.friction_smoothing)
+    for i in range(n):  # the model's own friction law per unit of each coefficient
+        Y[:, i, 4 * n + 2 * i] = smoothed_friction(qd[:, i], 1.0, 0.0, arm.friction_smoothing)
+        Y[:, i, 4 * n + 2 * i + 1] = smoothed_friction(qd[:, i], 0.0, 1.0, arm.friction_smoothing)
     rotors = replace(arm, motor_inertia=1.0).rotor_matrix()
     Y[:, :, -1] = qdd @ rotors.T
     return Y
