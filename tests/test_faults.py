@@ -12,6 +12,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import h5py
@@ -275,3 +276,30 @@ def test_the_pools_exit_handler_on_a_closed_pipe_prints_nothing(monkeypatch):
     elsewhere = unraisable_from("somewhere.else")
     reraise_lost_interrupts(elsewhere)
     assert reported == [elsewhere]
+
+
+def test_an_llvm_object_cut_by_an_interrupt_prints_nothing_when_collected(monkeypatch):
+    """An interrupt during numba's compile can leave an llvmlite object whose pointer was never set: its
+    finalizer then fails (``AttributeError: _as_parameter_``, printed as "Exception ignored in ...
+    ObjectRef.__del__") after the interrupt was reported. Dropped; another AttributeError is still reported."""
+    import types
+
+    from llvmlite.binding import ffi
+
+    def unraisable(call: Callable[[], object]) -> types.SimpleNamespace:
+        try:
+            call()
+        except AttributeError as exc:
+            return types.SimpleNamespace(exc_type=AttributeError, exc_value=exc, exc_traceback=exc.__traceback__,
+                                         err_msg=None, object=None)
+        raise AssertionError("did not raise")
+
+    half_built = ffi.ObjectRef.__new__(ffi.ObjectRef)  # as if interrupted before __init__ set its pointer
+    reported: list[types.SimpleNamespace] = []
+    monkeypatch.setattr(sys, "__unraisablehook__", reported.append)
+    reraise_lost_interrupts(unraisable(half_built.detach))
+    half_built._closed = True  # its own finalizer, in this test's process, has nothing to release
+    assert reported == []
+    other = unraisable(lambda: types.SimpleNamespace().missing)
+    reraise_lost_interrupts(other)
+    assert reported == [other]

@@ -151,25 +151,34 @@ def reraise_lost_interrupts(unraisable: Any) -> None:
     here, it would land in this hook), to land in the code that runs next. The process pools' exit handler
     waking a pool thread whose pipe an interrupt has already closed (an ``OSError`` at interpreter shutdown,
     a race in Python 3.11's ``concurrent.futures`` that 3.12 guards) is dropped: the interrupt was reported.
+    So is llvmlite's finalizer failing on an object that an interrupt cut half-way through its construction or
+    its release (an ``AttributeError`` on ``_as_parameter_``, the pointer it never set or already deleted).
     Anything else is reported as Python does."""
     if unraisable.exc_type is not None and issubclass(unraisable.exc_type, KeyboardInterrupt):
         timer = threading.Timer(_REINTERRUPT_DELAY, os.kill, (os.getpid(), signal.SIGINT))
         timer.daemon = True  # never holds up the exit
         timer.start()
         return
-    if _in_pool_exit_handler(unraisable):
+    if any(_raised_in(unraisable, *race) for race in _FINALIZER_RACES):
         return
     sys.__unraisablehook__(unraisable)
 
 
-def _in_pool_exit_handler(unraisable: Any) -> bool:
-    """Whether an unraisable ``OSError`` came from ``concurrent.futures.process._python_exit``."""
-    if unraisable.exc_type is None or not issubclass(unraisable.exc_type, OSError):
+#: Finalizers known to fail after an interrupt: (exception type, module, function).
+_FINALIZER_RACES: tuple[tuple[type[BaseException], str, str], ...] = (
+    (OSError, "concurrent.futures.process", "_python_exit"),
+    (AttributeError, "llvmlite.binding.ffi", "detach"),
+)
+
+
+def _raised_in(unraisable: Any, exc_type: type[BaseException], module: str, function: str) -> bool:
+    """Whether an unraisable exception of ``exc_type`` passed through ``function`` of ``module``."""
+    if unraisable.exc_type is None or not issubclass(unraisable.exc_type, exc_type):
         return False
     tb = unraisable.exc_traceback
     while tb is not None:
         frame = tb.tb_frame
-        if frame.f_code.co_name == "_python_exit" and frame.f_globals.get("__name__") == "concurrent.futures.process":
+        if frame.f_code.co_name == function and frame.f_globals.get("__name__") == module:
             return True
         tb = tb.tb_next
     return False
