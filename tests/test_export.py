@@ -172,6 +172,8 @@ def _tables(robot, m_S: int = 3, n_sub: int = 2, limits: InputLimits | None = No
 
 ROBOTS = {
     "2-link torque": lambda rng: random_arm(2, rng),
+    "2-link torque, gravity, motors' rotors": lambda rng: replace(random_arm(2, rng, gravity=9.81),
+                                                                  motor_inertia=6e-5, gear_ratio=6.0),
     "3-link acceleration, gravity": lambda rng: random_arm(3, rng, "acceleration", gravity=9.81),
     "4-link two active, torque": lambda rng: random_arm(4, rng),
     "4-link two active, acceleration": lambda rng: random_arm(4, rng, "acceleration"),

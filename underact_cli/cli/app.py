@@ -2,134 +2,51 @@
 
 from __future__ import annotations
 
-import functools
 import sys
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager, nullcontext
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Annotated, Any
 
 import numpy as np
 import typer
-from rich.console import Console
 from rich.markup import escape
-from rich.text import Text
 
 from ..config.controllers import CONTROLLER_NAMES, CONTROLLERS, HOLDERS, check_names_option
 from ..config.experiment import ExperimentConfig, load_config
 from ..errors import UnderactError
 from ..runtime.workers import interrupt, reraise_lost_interrupts
+from . import identify as _identify  # noqa: F401  (registers ``underact identify``)
 from .command_line import built_command
-from .outputs import begin, interrupted, writing
-from .progress import SweepBar, compiling_note, progress_line
+from .common import (
+    ConfigArgument,
+    DpiOption,
+    FigureFormatOption,
+    FormatOption,
+    OverwriteOption,
+    PlotsOption,
+    SetOption,
+    WorkersOption,
+    app,
+    console,
+    default_output,
+    err_console,
+    figure_settings,
+    one_line_errors,
+    out_option,
+    plan_with_status,
+    shipped_or_file,
+    worker_count,
+)
+from .outputs import writing
+from .progress import SweepBar, compiling_note
 from .terminal import stdout_console, write_stdout
 
-app = typer.Typer(add_completion=True, no_args_is_help=True, pretty_exceptions_enable=False,
-                  context_settings={"help_option_names": ["-h", "--help"]},
-                  help="Discrete-time control of underactuated manipulators (FF, EL, NO).")
-# tables piped to a file or a test keep all their columns (rich would squeeze them to 80)
-console = stdout_console(width=None if sys.stdout.isatty() else 160)
-err_console = Console(stderr=True)
-
-SetOption = Annotated[list[str] | None, typer.Option(
-    "--set", metavar="KEY=VALUE", help="Override a config key, e.g. --set robot.links.1.mass=1.2 (repeatable).")]
-OverwriteOption = Annotated[bool, typer.Option("--overwrite", help="Replace an existing output file.")]
-
-def _shipped_or_file(path: Path) -> Path:
-    """A config argument: the file, or where no such file exists the shipped config of that name."""
-    from .shipped import resolve
-
-    return resolve(path)
-
-
-ConfigArgument = Annotated[Path, typer.Argument(
-    metavar="CONFIG", help="Experiment config (YAML), or the name of a shipped one (underact init lists them).",
-    show_default=False, callback=_shipped_or_file)]
-
-
-def _out_option(default: str) -> Any:
-    return Annotated[Path | None, typer.Option("-o", "--output", metavar="PATH",
-                                                  help=f"Output HDF5 file (default: {default}).")]
-
-
-def _show_version(value: bool) -> None:
-    if value:
-        from ..version import __version__
-
-        console.print(f"underact {__version__}", highlight=False)
-        raise typer.Exit()
-
-
-@app.callback()
-def _root(version: Annotated[bool, typer.Option("--version", help="Print the version and exit.", is_eager=True,
-                                                callback=_show_version)] = False) -> None:
-    """Discrete-time control of underactuated manipulators (FF, EL, NO)."""
-
-
-def _one_line_errors(func: Callable[..., Any]) -> Callable[..., Any]:
-    """Report user-facing errors as one line on stderr with a non-zero exit."""
-
-    @functools.wraps(func)
-    def wrapper(*args: Any, **kwargs: Any) -> Any:
-        begin()
-        try:
-            return func(*args, **kwargs)
-        except UnderactError as exc:
-            source = kwargs.get("config")  # the core's errors know no file: name the config's
-            prefix = f"{source}: " if source is not None and not exc.names_file else ""
-            err_console.print(f"[bold red]error:[/] {escape(f'{prefix}{exc}')}", highlight=False, soft_wrap=True)
-            raise typer.Exit(exc.exit_code) from None
-        except KeyboardInterrupt:
-            err_console.print(f"[bold red]error:[/] {escape(interrupted())}", highlight=False, soft_wrap=True)
-            raise typer.Exit(130) from None
-
-    return wrapper
-
-
-WorkersOption = Annotated[int | None, typer.Option("--workers", "-j", metavar="N",
-                                                      help="Parallel worker processes (default: the cores).")]
-
-
-def _workers(workers: int | None) -> int:
-    """The number of worker processes: ``-j`` (at least 1), or the cores."""
-    import os
-
-    if workers is not None and workers < 1:
-        raise UnderactError(f"-j/--workers: at least 1 worker process, got {workers}")
-    return workers or os.cpu_count() or 1
-
-
-@contextmanager
-def _planning_map(workers: int) -> Iterator[Callable[..., Any]]:
-    """A process pool's ``map`` for the planner's independent attempts (plain ``map`` for one worker)."""
-    from ..runtime.workers import pool_map, worker_pool
-
-    if workers == 1:
-        yield map
-        return
-    with worker_pool(workers) as pool:
-        yield pool_map(pool)
-
-
-def _plan(cfg: ExperimentConfig, workers: int) -> Any:
-    """Plan the config's motion, its attempts over ``workers`` processes, with a status line of its progress."""
-    from ..runtime.experiment import plan
-
-    def show(progress: Any) -> None:
-        status.update(Text(f"planning {cfg.name}: {progress_line(progress)}", no_wrap=True, overflow="ellipsis"))
-
-    with console.status(Text(f"planning {cfg.name}{compiling_note(cfg)} ...")) as status, \
-            _planning_map(workers) as parallel_map:
-        return plan(cfg, parallel_map=parallel_map, progress=show)
-
-
-def _default_output(config: ExperimentConfig, suffix: str) -> Path:
-    return Path("results") / f"{config.name}_{suffix}.h5"
+__all__ = ["app", "main", "run"]
 
 
 @app.command()
-@_one_line_errors
-def plan(config: ConfigArgument, output: _out_option("results/NAME_plan.h5") = None,
+@one_line_errors
+def plan(config: ConfigArgument, output: out_option("results/NAME_plan.h5") = None,
          overwrite: OverwriteOption = False, set_: SetOption = None, workers: WorkersOption = None) -> None:
     """Plan the feedforward, the ideal trajectory and the EL gains; write them to HDF5.
 
@@ -138,9 +55,9 @@ def plan(config: ConfigArgument, output: _out_option("results/NAME_plan.h5") = N
     from ..storage import save_plan
 
     cfg = load_config(config, set_ or [])
-    out = output or _default_output(cfg, "plan")
+    out = output or default_output(cfg, "plan")
     with writing(out, replace=overwrite):
-        result = _plan(cfg, _workers(workers))
+        result = plan_with_status(cfg, worker_count(workers))
         save_plan(out, cfg, str(config), result, replace=overwrite)
     from ..analysis.report import plan_summary
 
@@ -156,9 +73,9 @@ PlanOption = Annotated[Path | None, typer.Option(
 
 
 @app.command()
-@_one_line_errors
+@one_line_errors
 def simulate(config: ConfigArgument, controllers: ControllersOption = None,
-             output: _out_option("results/NAME_simulation.h5") = None, overwrite: OverwriteOption = False,
+             output: out_option("results/NAME_simulation.h5") = None, overwrite: OverwriteOption = False,
              plan_file: PlanOption = None, set_: SetOption = None, workers: WorkersOption = None) -> None:
     """Run FF, EL and NO on the perturbed plant; write every run to HDF5 and print the final errors.
 
@@ -175,12 +92,12 @@ def simulate(config: ConfigArgument, controllers: ControllersOption = None,
             raise UnderactError(f"--controllers: {exc}") from None
         overrides.append(f"simulation.controllers=[{', '.join(names)}]")
     cfg = load_config(config, overrides)
-    out = output or _default_output(cfg, "simulation")
+    out = output or default_output(cfg, "simulation")
     with writing(out, replace=overwrite):
         if plan_file is not None:
             motion_plan = _reuse_plan(cfg, plan_file)
         else:
-            motion_plan = _plan(cfg, _workers(workers))
+            motion_plan = plan_with_status(cfg, worker_count(workers))
         with console.status(f"simulating {', '.join(cfg.simulation.controllers)} ..."):
             result = run_experiment(cfg, motion_plan)
         save_simulation(out, cfg, str(config), result.plan, result.plant, result.x0, list(result.runs.values()),
@@ -214,28 +131,8 @@ def _reuse_plan(cfg: ExperimentConfig, path: Path) -> Any:
     return plan(cfg, stored.feedforward)
 
 
-FormatOption = Annotated[str, typer.Option("--format", "-f", metavar="table|markdown|json|csv",
-                                           help="How to print the tables.")]
-PlotsOption = Annotated[Path | None, typer.Option("--plots", metavar="DIR",
-                                                     help="Write the figures into this folder.")]
-FigureFormatOption = Annotated[str, typer.Option("--figure-format", metavar="png|pdf|svg",
-                                                 help="With --plots: the figures' format (pdf, svg: for a paper).")]
-DpiOption = Annotated[int, typer.Option("--dpi", metavar="N", min=30, max=1200,
-                                        help="With --plots: the resolution of PNG figures [dots per inch].")]
-
-
-def _figure_settings(plots: Path | None, figure_format: str, dpi: int) -> None:
-    """Check ``--figure-format`` and ``--dpi`` (they need ``--plots``)."""
-    from ..analysis.figures import DPI, FIGURE_FORMATS
-
-    if figure_format not in FIGURE_FORMATS:
-        raise UnderactError(f"--figure-format: expected one of {', '.join(FIGURE_FORMATS)} (got {figure_format!r})")
-    if plots is None and (figure_format != "png" or dpi != DPI):
-        raise UnderactError("--figure-format and --dpi: need --plots DIR")
-
-
 @app.command()
-@_one_line_errors
+@one_line_errors
 def report(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default=False,
                                                   help="Result file (HDF5) of underact plan, simulate or sweep.")],
            plots: PlotsOption = None, format_: FormatOption = "table",
@@ -259,7 +156,7 @@ def report(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default
         raise UnderactError("--gif: needs --plots DIR")
     if points and format_ not in ("csv", "json"):
         raise UnderactError("--points: needs --format csv or --format json")
-    _figure_settings(plots, figure_format, dpi)
+    figure_settings(plots, figure_format, dpi)
     with writing(plots, directory=True) if plots is not None else nullcontext():
         kind = result_kind(result)
         if points and kind != "sweep":
@@ -292,7 +189,7 @@ def _write_figures(data: Any, plots: Path, gif: bool, figure_format: str, dpi: i
 
 
 @app.command()
-@_one_line_errors
+@one_line_errors
 def compare(results: Annotated[list[Path], typer.Argument(metavar="RESULT...", show_default=False,
                                                         help="Two or more plan or simulation files (HDF5).")],
             plots: PlotsOption = None,
@@ -311,7 +208,7 @@ def compare(results: Annotated[list[Path], typer.Argument(metavar="RESULT...", s
 
     if len(results) < 2:
         raise UnderactError("compare: needs two or more result files")
-    _figure_settings(plots, figure_format, dpi)
+    figure_settings(plots, figure_format, dpi)
     for path in results:
         if result_kind(path) == "sweep":
             raise UnderactError(f"{path}: a sweep file; compare takes plan and simulation files (report a sweep)")
@@ -324,11 +221,11 @@ def compare(results: Annotated[list[Path], typer.Argument(metavar="RESULT...", s
 
 
 @app.command()
-@_one_line_errors
+@one_line_errors
 def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_default=False,
                                                      help="Sweep file (YAML), or the name of a shipped one.",
-                                                     callback=_shipped_or_file)],
-          output: _out_option("results/NAME_sweep.h5") = None,
+                                                     callback=shipped_or_file)],
+          output: out_option("results/NAME_sweep.h5") = None,
           workers: WorkersOption = None,
           executor: Annotated[str, typer.Option("--executor", metavar="local|dask",
                                                 help="Run the points on local processes or a Dask cluster.")]
@@ -374,7 +271,7 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
         check_output(out)
         console.print(dry_run_points(sw, out))
         return
-    n_workers = _workers(workers)
+    n_workers = worker_count(workers)
     plural = "s" * (n_workers != 1)
     bar = SweepBar(f"{escape(sw.config.name)} ({executor}, {n_workers} worker{plural})", len(sw.points),
                    compiling_note(sw.base), err_console)
@@ -391,7 +288,7 @@ def sweep(sweep_file: Annotated[Path, typer.Argument(metavar="SWEEP", show_defau
 
 
 @app.command()
-@_one_line_errors
+@one_line_errors
 def score(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=False,
                                                help="A simulation file (HDF5), a trajectory CSV of the "
                                                     "double-pendulum leaderboard's layout, or a robustness "
@@ -400,7 +297,7 @@ def score(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=Fals
                                                          help="The run to score (default: every run).")] = None,
           robot: Annotated[Path | None, typer.Option("--robot", metavar="CONFIG", show_default=False,
                                                      help="For a CSV: the config of its two-link arm.",
-                                                     callback=lambda p: p and _shipped_or_file(p))] = None,
+                                                     callback=lambda p: p and shipped_or_file(p))] = None,
           weights: Annotated[str | None, typer.Option("--weights", metavar="KEY=VALUE,...", show_default=False,
                                                       help="Weights over the simulation leaderboard v2's.")] = None,
           normalize: Annotated[str | None, typer.Option("--normalize", metavar="KEY=VALUE,...",
@@ -427,7 +324,7 @@ def score(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=Fals
 
 
 @app.command()
-@_one_line_errors
+@one_line_errors
 def export(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default=False,
                                                   help="Result file (HDF5) of underact plan or simulate.")],
            output: Annotated[Path, typer.Option("-o", "--output", metavar="DIR", show_default=False,
@@ -448,7 +345,7 @@ def export(result: Annotated[Path, typer.Argument(metavar="RESULT", show_default
 
 
 @app.command()
-@_one_line_errors
+@one_line_errors
 def robot(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=False, help="A URDF or MJCF file.")],
           passive: Annotated[str | None, typer.Option(metavar="JOINTS", help="Comma-separated passive joints "
                                                       "(default: those without a <transmission>).")] = None,
@@ -472,7 +369,7 @@ def robot(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=Fals
 
 
 @app.command()
-@_one_line_errors
+@one_line_errors
 def schema(kind: Annotated[str, typer.Argument(metavar="[config|sweep]",
                                                help="config (experiment configs) or sweep (sweep files).")]
            = "config",
@@ -496,7 +393,7 @@ def schema(kind: Annotated[str, typer.Argument(metavar="[config|sweep]",
 
 
 @app.command()
-@_one_line_errors
+@one_line_errors
 def init(name: Annotated[str | None, typer.Argument(metavar="[NAME]", show_default=False,
                                                    help="A shipped config or sweep (none: list them).")] = None,
          folder: Annotated[Path, typer.Argument(metavar="[DIR]", help="Where to copy it.")] = Path("."),
@@ -521,10 +418,10 @@ def init(name: Annotated[str | None, typer.Argument(metavar="[NAME]", show_defau
 
 
 @app.command()
-@_one_line_errors
+@one_line_errors
 def validate(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=False,
                                                 help="Experiment config or sweep file (YAML), or a shipped one's "
-                                                     "name.", callback=_shipped_or_file)],
+                                                     "name.", callback=shipped_or_file)],
              set_: SetOption = None) -> None:
     """Check a config or sweep file and print it resolved: every key, with the defaults that apply.
 

@@ -240,6 +240,9 @@ class ExperimentConfig(Strict):
                                                        or self.perturbations.plant.engine == "mujoco"):
             raise ValueError("perturbations.plant.motor_inertia: the motors' rotors are modelled on an arm's plant "
                              "of engine internal (not a cart_pole's, not MuJoCo's)")
+        if getattr(self.robot, "motor_inertia", 0.0) and self.perturbations.plant.engine == "mujoco":
+            raise ValueError("robot.motor_inertia: the motors' rotors are modelled on the plant of engine internal, "
+                             "not MuJoCo's")
         if self.perturbations.plant.engine != "mujoco":
             if self.perturbations.plant.model == "file":
                 raise ValueError("perturbations.plant.model: file needs engine: mujoco")

@@ -58,6 +58,10 @@ class PlanarArmConfig(RobotConfigBase):
     input: InputModeName = Field("torque", description=INPUT_MODE_FIELD)
     input_limit: PerActive | None = INPUT_LIMIT
     torque_limit: PerActive | None = TORQUE_LIMIT
+    motor_inertia: NonNegativeFloat = Field(0.0, description="each joint's motor's rotor inertia, on the link "
+                                                             "before it (the base for the first) [kg m^2]")
+    gear_ratio: PositiveFloat = Field(1.0, description="the motors' gear ratio (rotor turns per joint turn), with "
+                                                       "motor_inertia")
 
     @model_validator(mode="after")
     def _one_active(self) -> PlanarArmConfig:
@@ -76,7 +80,8 @@ class PlanarArmConfig(RobotConfigBase):
     def build(self) -> PlanarArm:
         links = tuple(Link(k.length, k.mass, k.com, k.inertia, k.joint == "active", k.viscous, k.dry, k.com_offset)
                       for k in self.links)
-        return PlanarArm(links, self.friction_smoothing, self.gravity, self.input)
+        return PlanarArm(links, self.friction_smoothing, self.gravity, self.input, motor_inertia=self.motor_inertia,
+                         gear_ratio=self.gear_ratio)
 
 
 def coordinates(arm: PlanarArm) -> list[Coordinate]:
@@ -102,7 +107,7 @@ def symbolic_terms(ca: Any, arm: PlanarArm, q: Any, qd: Any) -> tuple[Any, Any]:
             M_theta[j, k] = C[j, k] * ca.cos(delta) + S[j, k] * ca.sin(delta)
             s[j] += (C[j, k] * ca.sin(delta) - S[j, k] * ca.cos(delta)) * omega[k] ** 2
     L = ca.DM(np.tril(np.ones((n, n))))
-    M = L.T @ M_theta @ L
+    M = L.T @ M_theta @ L + ca.DM(arm.rotor_matrix())
     coriolis = L.T @ s
     gravity = L.T @ (ca.DM(G) * ca.cos(theta) - ca.DM(H) * ca.sin(theta))
     viscous = ca.DM([link.viscous for link in arm.links])

@@ -25,11 +25,13 @@ static void suffix_both(double a[UA_N][UA_N])
  * M = L^T (C o cos(theta_j - theta_k) + S o sin(theta_j - theta_k)) L,
  * bias = L^T (C o sin(theta_j - theta_k) - S o cos(theta_j - theta_k)) omega^2
  *        + L^T (G o cos theta - H o sin theta) + d(q');
- * the S and H terms only where a centre of mass lies off its link's line (the flag after H). */
+ * the S and H terms only where a centre of mass lies off its link's line (the flag after H); the motors' rotors'
+ * constant R added to M where modelled (the flag after that, then R). */
 static void mass_bias(const double *x, ua_workspace *w)
 {
     const double *C = ua_params + 2 * UA_N + 1, *G = C + UA_N * UA_N, *S = G + UA_N, *H = S + UA_N * UA_N;
-    const int off_line = H[UA_N] != 0.0;
+    const double *R = H + UA_N + 2;
+    const int off_line = H[UA_N] != 0.0, rotors = H[UA_N + 1] != 0.0;
     double theta = 0.0, omega = 0.0, acc = 0.0;
     int j, k;
     for (j = 0; j < UA_N; ++j) {
@@ -53,6 +55,10 @@ static void mass_bias(const double *x, ua_workspace *w)
             for (k = 0; k < UA_N; ++k)
                 w->mats[L_M][j][k] += S[j * UA_N + k] * w->mats[L_SD][j][k];
     suffix_both(w->mats[L_M]);
+    if (rotors)
+        for (j = 0; j < UA_N; ++j)
+            for (k = 0; k < UA_N; ++k)
+                w->mats[L_M][j][k] += R[j * UA_N + k];
     for (j = UA_N - 1; j >= 0; --j) {
         double s = G[j] * w->vec[V_COS][j];
         for (k = 0; k < UA_N; ++k)

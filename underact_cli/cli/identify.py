@@ -1,0 +1,1 @@
+"""``underact identify``: a robot's parameters from its recordings."""
