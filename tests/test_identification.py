@@ -13,7 +13,7 @@ from underact_cli.core import identification as ident
 from underact_cli.core import signals
 from underact_cli.storage import recordings
 
-from .conftest import random_arm
+from .conftest import ROOT, random_arm
 
 
 def _states(rng: np.random.Generator, N: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -217,7 +217,25 @@ def test_a_model_replayed_under_its_own_torques_does_not_drift_and_a_wrong_one_d
     X = ua.DiscreteModel(both, dt, 1).trajectory(np.array([-1.5, 0.2, 0.0, 0.0]), tau)
     t = np.arange(1501) * dt
     own = ident.replay_error(truth, t, X[:, :2], X[:, 2:], np.vstack([tau, tau[-1]]))
-    assert set(own) == {0.1, 0.5, 1.0} and max(own.values()) < 1e-10
+    assert set(own) == {0.1, 0.5, 1.0} and all(len(e) == 5 for e in own.values())  # from 0, 0.5, ..., 2 s
+    assert max(e.max() for e in own.values()) < 1e-10
     heavier = replace(truth, links=(truth.links[0], replace(truth.links[1], mass=1.2 * truth.links[1].mass)))
     drift = ident.replay_error(heavier, t, X[:, :2], X[:, 2:], np.vstack([tau, tau[-1]]))
-    assert 1e-4 < drift[0.1] < drift[0.5] < drift[1.0]
+    median = {h: np.median(e) for h, e in drift.items()}
+    assert 1e-4 < median[0.1] < median[0.5] < median[1.0]
+
+
+def test_velocities_derived_from_a_real_recordings_positions_match_its_motors_own_velocity_readings():
+    """An excerpt of a system-identification run of the benchmark's real robot (tests/data/double_pendulum/
+    SOURCE.md): the velocities the regression differentiates from the encoders' positions (low-passed at
+    ``signal_cutoff``) against the motors' own velocity readings, an independent measurement, through a fast
+    swing (6 rad/s RMS): within a few per cent."""
+    path = ROOT / "tests" / "data" / "double_pendulum" / "sysid_20230629-154220_excerpt.csv"
+    recording = recordings.read_recording(path, 2)
+    assert recording.layout == "benchmark" and recording.q[0, 0] == pytest.approx(0.2531090257 - np.pi / 2)
+    arm = ua.load_config(ROOT / "configs" / "benchmarks" / "hardware_c1.yaml").build_robot()
+    r = ident.regression(arm, recording.t, recording.q, recording.tau, signals.FilterSettings())
+    raw = np.loadtxt(path, delimiter=",", skiprows=1)
+    measured = np.column_stack([np.interp(r.signals.t, raw[:, 0], raw[:, k]) for k in (3, 4)])
+    error = np.sqrt(np.mean((r.signals.qd - measured) ** 2, axis=0))
+    assert np.all(error < 0.06 * np.sqrt(np.mean(measured**2, axis=0))), error

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from .core.errors import PlanningError, RolloutError, UnderactError
 
-__all__ = ["ConfigError", "Interrupted", "PlanningError", "RecordingError", "ResultFileError", "RolloutError",
-           "UnderactError", "WorkerDied"]
+__all__ = ["ConfigError", "IdentificationError", "Interrupted", "PlanningError", "RecordingError", "ResultFileError",
+           "RolloutError", "UnderactError", "WorkerDied"]
 
 
 class ConfigError(UnderactError):
@@ -23,6 +23,11 @@ class ResultFileError(UnderactError):
 class RecordingError(UnderactError):
     """A robot's recording is missing, unreadable, or lacks what identification needs (a column, finite values,
     time running forwards, enough samples)."""
+
+
+class IdentificationError(UnderactError):
+    """Recordings cannot give the parameters asked for: an unknown parameter to hold, a base parameter they do
+    not excite, a fit that is not a physical arm."""
 
 
 class OutputError(UnderactError):

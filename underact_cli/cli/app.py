@@ -15,7 +15,6 @@ from ..config.controllers import CONTROLLER_NAMES, CONTROLLERS, HOLDERS, check_n
 from ..config.experiment import ExperimentConfig, load_config
 from ..errors import UnderactError
 from ..runtime.workers import interrupt, reraise_lost_interrupts
-from . import identify as _identify  # noqa: F401  (registers ``underact identify``)
 from .command_line import built_command
 from .common import (
     ConfigArgument,
@@ -37,6 +36,7 @@ from .common import (
     shipped_or_file,
     worker_count,
 )
+from .identify import identify
 from .outputs import writing
 from .progress import SweepBar, compiling_note
 from .terminal import stdout_console, write_stdout
@@ -321,6 +321,9 @@ def score(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=Fals
         console.print(rendered)
     if csv_out is not None:
         err_console.print(f"written {escape(str(csv_out))}", highlight=False)
+
+
+app.command(name="identify")(one_line_errors(identify))
 
 
 @app.command()

@@ -39,9 +39,10 @@ class PlantConfig(Strict):
                                                        "negative, feeding energy in (the double-pendulum benchmark's "
                                                        "model-robustness axes)")
     motor_inertia: NonNegativeFloat = Field(
-        0.0, description="rotor inertia of each joint's motor, which the model lacks: on the link before its joint "
-                         "(the base for the first), turning gear_ratio times as fast as the joint [kg m^2] (the "
-                         "double-pendulum benchmark's Ir); planar arms, engine internal")
+        0.0, description="the plant's rotor inertia of each joint's motor, in place of robot.motor_inertia (0: the "
+                         "robot's): on the link before its joint (the base for the first), turning gear_ratio times as "
+                         "fast as the joint [kg m^2] (the double-pendulum benchmark's Ir); planar arms, engine "
+                         "internal")
     gear_ratio: PositiveFloat = Field(1.0, description="the motors' gear ratio, with motor_inertia")
     substeps: PositiveInt = Field(16, description="RK4 steps of the plant per T_S")
     engine: Literal["internal", "mujoco"] = Field(

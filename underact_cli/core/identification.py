@@ -38,6 +38,7 @@ from scipy.optimize import lsq_linear
 from .discretization import DiscreteModel
 from .models import PlanarArm
 from .models.base import smoothed_friction
+from .signals import Derivatives, FilterSettings, derivatives, lowpass, shortest
 
 Array = NDArray[np.float64]
 
@@ -47,6 +48,9 @@ LINK_PARAMETERS = ("mass", "first_moment", "offset_moment", "joint_inertia")
 JOINT_PARAMETERS = ("viscous", "dry")
 #: Columns of a regressor whose norm relative to the largest is below this are unseen by the data.
 UNSEEN = 1e-9
+#: A base parameter is not excited by data where its share of the base regressor's column, independent of
+#: the others, is below this (:func:`unexcited`).
+EXCITATION = 1e-3
 
 
 def parameter_names(arm: PlanarArm) -> list[str]:
@@ -135,6 +139,49 @@ def regressor(arm: PlanarArm, q: Array, qd: Array, qdd: Array) -> Array:
 
 
 @dataclass(frozen=True)
+class Regression:
+    """One recording made ready to fit: ``tau = Y p`` sample by sample (:func:`regression`).
+
+    Attributes
+    ----------
+    signals : Derivatives
+        The filtered motion and torques (of ``signal_cutoff`` with parallel filtering), for a replay.
+    Y : ndarray, shape (N, n, n_p)
+        The regressor, its columns filtered as the torques are.
+    tau : ndarray, shape (N, n)
+        The torques, filtered as the regressor is [N m].
+    """
+
+    signals: Derivatives
+    Y: Array
+    tau: Array
+
+
+def regression(arm: PlanarArm, t: Array, q: Array, tau: Array, settings: FilterSettings) -> Regression:
+    """The regression of one recording, filtered as ``settings`` say (:class:`~.signals.FilterSettings`: with
+    ``parallel``, the regressor of the positions low-passed at ``signal_cutoff`` and then its columns and the
+    torques low-passed at ``cutoff``, else the regressor of the signals low-passed at ``cutoff``).
+
+    Raises
+    ------
+    ValueError
+        As :func:`~.signals.derivatives`.
+    """
+    if not settings.parallel:
+        d = derivatives(t, q, tau, settings)
+        return Regression(d, regressor(arm, d.q, d.qd, d.qdd), d.tau)
+    d = derivatives(t, q, tau, replace(settings, cutoff=settings.signal_cutoff))  # the ends cut off here: the
+    if len(d.t) < shortest(settings):
+        raise ValueError(f"time: {t[-1] - t[0]:.3g} s of recording leave {len(d.t)} samples after trimming "
+                         f"{settings.trim:g} s at each end, too few for the order-{settings.order} filter (at least "
+                         f"{shortest(settings)})")
+    Y = regressor(arm, d.q, d.qd, d.qdd)  # signals' filter starts from rest there, and the regressor is not linear
+    dt = float(np.median(np.diff(d.t)))  # in them; the regression's low-pass is linear and alike on both sides
+    Y_f = lowpass(Y.reshape(len(Y), -1), dt, settings).reshape(Y.shape)
+    return Regression(d, Y_f, lowpass(d.tau, dt, settings))
+
+
+@dataclass(frozen=True)
 class BaseParameters:
     """The identifiable combinations of the parameters (see :func:`base_parameters`).
 
@@ -191,6 +238,48 @@ def base_parameters(Y: Array, names: list[str], tolerance: float = 1e-8) -> Base
     return BaseParameters(independent, combination, np.sort(unseen), labels)
 
 
+def structural_base(arm: PlanarArm, names: list[str] | None = None, free: NDArray[np.bool_] | None = None,
+                    samples: int = 200, seed: int = 0) -> BaseParameters:
+    """The base parameters the arm's structure allows: those of its regressor at random states (angles over
+    the whole circle, velocities and accelerations of a few rad/s and rad/s^2), of the ``free`` parameters
+    (default: all)."""
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-np.pi, np.pi, (samples, arm.n))
+    qd, qdd = rng.normal(0.0, 3.0, (samples, arm.n)), rng.normal(0.0, 10.0, (samples, arm.n))
+    Y = stacked(regressor(arm, q, qd, qdd))
+    free = np.ones(Y.shape[1], bool) if free is None else free
+    names = parameter_names(arm) if names is None else names
+    return base_parameters(Y[:, free], [n for n, f in zip(names, free) if f])
+
+
+def unexcited(Y: Array, structural: BaseParameters, tolerance: float = EXCITATION) -> list[str]:
+    """The base parameters that the arm's structure lets data identify but the data ``Y`` do not move.
+
+    Parameters
+    ----------
+    Y : ndarray, shape (rows, n_free)
+        The stacked regressor of the recordings, the free parameters' columns.
+    structural : BaseParameters
+        :func:`structural_base` of the same free parameters.
+    tolerance : float
+        A base parameter whose column, once those it pivots after are taken out, keeps less than this share
+        of its own norm is not excited.
+
+    Returns
+    -------
+    list of str
+        The names (:attr:`BaseParameters.names`) of the parameters the data leave undetermined, in the order
+        of the structure's base parameters.
+    """
+    Yb = Y[:, structural.independent]
+    scale = np.linalg.norm(Yb, axis=0)
+    dead = scale <= UNSEEN * max(scale.max(), 1e-300)
+    _, R, order = qr(Yb / np.where(dead, 1.0, scale), mode="economic", pivoting=True)
+    weak = np.abs(np.diag(R)) < tolerance
+    lost = set(order[weak].tolist()) | set(np.flatnonzero(dead).tolist())
+    return [structural.names[i] for i in sorted(lost)]
+
+
 @dataclass(frozen=True)
 class IdentificationResult:
     """What :func:`fit` found.
@@ -218,13 +307,14 @@ class IdentificationResult:
     residual_rms: float
 
 
-#: Lower bounds of the parameters by kind (the first moments take either sign).
-_LOWER = {"mass": 0.0, "first_moment": -np.inf, "offset_moment": -np.inf, "joint_inertia": 0.0, "viscous": 0.0,
+#: Lower bounds of the parameters by kind: a centre of mass on its link's forward side (as a robot config
+#: declares it), either side of its line.
+_LOWER = {"mass": 0.0, "first_moment": 0.0, "offset_moment": -np.inf, "joint_inertia": 0.0, "viscous": 0.0,
           "dry": 0.0, "motor_inertia": 0.0}
 
 
 def fit(arm: PlanarArm, Y: Array, tau: Array, fixed: set[str] = frozenset(), prior_weight: float = 1e-9,
-        ) -> IdentificationResult:
+        base: BaseParameters | None = None) -> IdentificationResult:
     """The least-squares parameters of ``tau = Y p`` within physical bounds.
 
     Masses, inertias about the joints, friction and the rotor inertia are kept non-negative; the parameters
@@ -244,6 +334,9 @@ def fit(arm: PlanarArm, Y: Array, tau: Array, fixed: set[str] = frozenset(), pri
         Parameter names (:func:`parameter_names`) held at the prior's values.
     prior_weight : float
         See above.
+    base : BaseParameters, optional
+        The base parameters of the free parameters to report (:func:`structural_base`: named as the arm's
+        structure allows); default: those of ``Y`` itself.
 
     Returns
     -------
@@ -258,16 +351,17 @@ def fit(arm: PlanarArm, Y: Array, tau: Array, fixed: set[str] = frozenset(), pri
     rhs = tau - Y[:, ~free] @ prior[~free]
     Yf = Y[:, free]
     scale = np.linalg.norm(Yf, axis=0)
-    scale = np.where(scale > UNSEEN * scale.max(), scale, scale.max())
+    seen = scale > UNSEEN * scale.max()
+    scale = np.where(seen, scale, scale.max())
     lam = prior_weight * scale.max()
     A = np.vstack([Yf / scale, lam * np.eye(free.sum()) / scale])  # the unknowns are p * scale
     b = np.concatenate([rhs, lam * prior[free]])
     lower = np.array([_LOWER[name.rsplit("_", 1)[0] if name != "motor_inertia" else name] for name in names])
     solution = lsq_linear(A, b, bounds=(lower[free] * scale, np.full(free.sum(), np.inf)), method="bvls")
     p = prior.copy()
-    p[free] = solution.x / scale
+    p[free] = np.where(seen, solution.x / scale, prior[free])  # what nothing moves stays at the prior exactly
     residual = tau - Y @ p
-    base = base_parameters(Yf, [n for n, f in zip(names, free) if f])
+    base = base if base is not None else base_parameters(Yf, [n for n, f in zip(names, free) if f])
     Yb = Yf[:, base.independent]  # Y_f p = Y_ind (p_ind + beta p_dep): the base parameters' regressor
     unit = Yb / np.linalg.norm(Yb, axis=0)
     sigma2 = float(residual @ residual) / max(len(tau) - len(base.independent), 1)
@@ -277,8 +371,7 @@ def fit(arm: PlanarArm, Y: Array, tau: Array, fixed: set[str] = frozenset(), pri
 
 
 def replay_error(arm: PlanarArm, t: Array, q: Array, qd: Array, tau: Array,
-                 horizons: tuple[float, ...] = (0.1, 0.5, 1.0),
-                 every: float = 0.5) -> dict[float, float]:
+                 horizons: tuple[float, ...] = (0.1, 0.5, 1.0), every: float = 0.5) -> dict[float, Array]:
     """How far the model drifts replayed open loop: from the measured state at the start of each window (one every
     ``every`` seconds), the arm integrated under the measured torques (each held over its sample, one RK4 step
     per sample), its angles against the measured ones after each horizon.
@@ -299,8 +392,8 @@ def replay_error(arm: PlanarArm, t: Array, q: Array, qd: Array, tau: Array,
     Returns
     -------
     dict
-        Horizon [s] -> the median over the windows of the largest joint's angle error [rad] (NaN where the
-        record is shorter than the horizon).
+        Horizon [s] -> the largest joint's angle error [rad] at that horizon of each window that the record
+        holds, (n_windows,) (empty where the record is shorter than the longest horizon).
     """
     driven = replace(arm, links=tuple(replace(link, active=True) for link in arm.links), input_mode="torque")
     dt = float(np.median(np.diff(t)))
@@ -311,7 +404,7 @@ def replay_error(arm: PlanarArm, t: Array, q: Array, qd: Array, tau: Array,
         X = model.trajectory(np.concatenate([q[start], qd[start]]), tau[start:start + max(steps)])
         for h, k in zip(horizons, steps):
             errors[h].append(float(np.max(np.abs(X[k, :arm.n] - q[start + k]))))
-    return {h: float(np.median(e)) if e else float("nan") for h, e in errors.items()}
+    return {h: np.array(e) for h, e in errors.items()}
 
 
 def stacked(Y: Array) -> Array:
@@ -319,5 +412,6 @@ def stacked(Y: Array) -> Array:
     return Y.reshape(-1, Y.shape[-1])
 
 
-__all__ = ["BaseParameters", "IdentificationResult", "arm_with_parameters", "base_parameters", "fit",
-           "parameter_names", "physical_parameters", "regressor", "replay_error", "stacked"]
+__all__ = ["BaseParameters", "IdentificationResult", "Regression", "arm_with_parameters", "base_parameters", "fit",
+           "parameter_names", "physical_parameters", "regression", "regressor", "replay_error", "stacked",
+           "structural_base", "unexcited"]

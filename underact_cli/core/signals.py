@@ -26,14 +26,26 @@ class FilterSettings:
     order : int
         Order of the Butterworth low-pass (applied forwards and backwards).
     cutoff : float
-        Its cutoff frequency [Hz].
+        Its cutoff frequency [Hz]: of the regression (the regressor's columns and the torques, see
+        :attr:`parallel`), or of the signals.
     trim : float
         Time cut off at either end of a recording after filtering [s].
+    parallel : bool
+        Filter the regression, not only the signals: positions and torques are low-passed at
+        :attr:`signal_cutoff` and differentiated, the regressor computed from them, and then its columns and the
+        torques low-passed at :attr:`cutoff` alike (parallel filtering). The inverse dynamics is nonlinear in
+        the velocities (dry friction turns its sign at each reversal), and a low-pass of its torque is not the
+        torque of low-passed motion: filtering both sides of the linear regression keeps them equal. Without
+        it, positions and torques are low-passed at :attr:`cutoff` and the regressor is of those.
+    signal_cutoff : float
+        With :attr:`parallel`, the low-pass of positions and torques before differentiation [Hz].
     """
 
     order: int = 3
     cutoff: float = 5.0
     trim: float = 0.1
+    parallel: bool = True
+    signal_cutoff: float = 20.0
 
 
 @dataclass(frozen=True)
@@ -97,15 +109,22 @@ def lowpass(x: Array, dt: float, settings: FilterSettings) -> Array:
         raise ValueError(f"cutoff: {settings.cutoff:g} Hz is not between 0 and the Nyquist frequency "
                          f"{nyquist:g} Hz of the recording")
     sos = butter(settings.order, settings.cutoff / nyquist, output="sos")
-    pad = 3 * (2 * len(sos) + 1)  # sosfiltfilt's default padding
-    if len(x) <= pad:
+    if len(x) < shortest(settings):
         raise ValueError(f"time: {len(x)} samples are too few for an order-{settings.order} filter "
-                         f"(more than {pad} needed)")
+                         f"(at least {shortest(settings)} needed)")
     return sosfiltfilt(sos, x, axis=0)
 
 
+def shortest(settings: FilterSettings) -> int:
+    """The fewest samples the low-pass of ``settings`` takes (more than ``sosfiltfilt``'s default padding)."""
+    sections = (settings.order + 1) // 2
+    return 3 * (2 * sections + 1) + 1
+
+
 def derivatives(t: Array, q: Array, tau: Array, settings: FilterSettings = FilterSettings()) -> Derivatives:
-    """Filtered positions, their first and second derivatives and the filtered torques of one recording.
+    """Filtered positions, their first and second derivatives and the filtered torques of one recording, all
+    low-passed at ``settings.cutoff`` (the signals' own filter: :class:`FilterSettings`'s ``parallel`` is not
+    applied here).
 
     Parameters
     ----------
@@ -133,8 +152,20 @@ def derivatives(t: Array, q: Array, tau: Array, settings: FilterSettings = Filte
     t, q_f, tau_f = grid, lowpass(q_u, dt, settings), lowpass(tau_u, dt, settings)
     qd = np.gradient(q_f, dt, axis=0)
     qdd = np.gradient(qd, dt, axis=0)
-    keep = (t >= t[0] + settings.trim) & (t <= t[-1] - settings.trim)
-    if keep.sum() < 2:
-        raise ValueError(f"time: {t[-1] - t[0]:.3g} s of recording leave nothing after trimming {settings.trim:g} s "
-                         "at each end")
+    keep = trimmed(t, settings.trim)
     return Derivatives(t[keep], q_f[keep], qd[keep], qdd[keep], tau_f[keep])
+
+
+def trimmed(t: Array, trim: float) -> NDArray[np.bool_]:
+    """The samples of the times ``t`` (N,) at least ``trim`` seconds from either end.
+
+    Raises
+    ------
+    ValueError
+        Where fewer than two are.
+    """
+    keep = (t >= t[0] + trim) & (t <= t[-1] - trim)
+    if keep.sum() < 2:
+        raise ValueError(f"time: {t[-1] - t[0]:.3g} s of recording leave nothing after trimming {trim:g} s at each "
+                         "end")
+    return keep

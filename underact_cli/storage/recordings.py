@@ -8,6 +8,10 @@ Two CSV layouts, told apart by their header:
 - the generic one: ``time`` [s], then per joint ``q<i>`` [rad, our convention] and ``tau<i>`` [N m]
   (``qd<i>`` may be there too; it is not read, velocities come from the filtered positions), ``i`` from 1.
 
+A result file of ``underact simulate`` (``.h5``) is read as one recording per run (``FILE.h5:RUN`` for one of
+them): the measured angles at the controller's samples and every joint's torque, the applied input on the
+active joints and zero on the passive ones.
+
 Each reader names the file and what is wrong with it, in one line.
 """
 
@@ -20,7 +24,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from ..errors import RecordingError
+from ..errors import RecordingError, UnderactError
 
 Array = NDArray[np.float64]
 
@@ -41,7 +45,7 @@ class Recording:
     source : str
         The file it was read from.
     layout : str
-        ``benchmark`` or ``generic``.
+        ``benchmark``, ``generic`` or ``result``.
     t : ndarray, shape (N,)
         [s].
     q, tau : ndarray, shape (N, n)
@@ -53,6 +57,56 @@ class Recording:
     t: Array
     q: Array
     tau: Array
+
+
+def read_recordings(source: str | Path, n: int) -> list[Recording]:
+    """The recordings of ``source``: a CSV file (:func:`read_recording`), or a simulation result's runs
+    (``FILE.h5``, every run; ``FILE.h5:RUN``, one).
+
+    Raises
+    ------
+    RecordingError
+        As :func:`read_recording`; for a result file: not a simulation, no such run, a diverged run, inputs that
+        are not torques, another number of joints.
+    """
+    text = str(source)
+    stem, _, run = text.partition(".h5:")
+    if run or text.endswith((".h5", ".hdf5")):
+        return _runs(Path(stem + ".h5") if run else Path(text), run or None, n)
+    return [read_recording(source, n)]
+
+
+def _runs(path: Path, run: str | None, n: int) -> list[Recording]:
+    """The runs of a simulation file as recordings (see the module docstring)."""
+    from .results import read_result  # noqa: PLC0415  (h5py only where a result file is read)
+
+    try:
+        data = read_result(path)
+    except UnderactError as exc:
+        raise RecordingError(str(exc)) from None
+    if data.kind != "simulation" or not data.runs:
+        raise RecordingError(f"{path}: a {data.kind} file holds no runs; identification reads a simulation's")
+    robot = data.config.build_robot()
+    links = getattr(robot, "links", None)
+    if links is None or robot.input_mode != "torque":
+        raise RecordingError(f"{path}: its runs' inputs are not an arm's joint torques (robot.kind "
+                             f"{data.config.robot.kind}, input {robot.input_mode})")
+    if robot.n != n:
+        raise RecordingError(f"{path}: its robot has {robot.n} joints, the --robot config {n}")
+    if run is not None and run not in data.runs:
+        raise RecordingError(f"{path}: no run {run!r} (it holds {', '.join(data.runs)})")
+    active = np.flatnonzero([link.active for link in links])
+    out = []
+    for name in [run] if run is not None else list(data.runs):
+        r = data.runs[name]
+        if r.diverged:
+            raise RecordingError(f"{path}:{name}: the run diverged at sample {r.diverged_at}")
+        tau = np.zeros((len(r.u), n))
+        tau[:, active] = r.u
+        if len(tau) < MIN_SAMPLES:
+            raise RecordingError(f"{path}:{name}: {len(tau)} samples; identification needs at least {MIN_SAMPLES}")
+        out.append(Recording(f"{path}:{name}", "result", r.t[:-1], r.y[:-1, :n], tau))
+    return out
 
 
 def read_recording(path: str | Path, n: int) -> Recording:

@@ -30,7 +30,16 @@ Figures of a sweep file (:func:`sweep_figure_specs`):
 Sweep axes are named by the paper's symbol and unit (``e1(0) [deg]``, ``mu_EL``), see :func:`axis_label`.
 """
 
-from .draw import DPI, FIGURE_FORMATS, _write_atomically, build_figure, draw, write_animation, write_figures
+from .draw import (
+    DPI,
+    FIGURE_FORMATS,
+    _write_atomically,
+    build_figure,
+    draw,
+    write_animation,
+    write_figures,
+    write_specs,
+)
 from .results import animation_frames, arm_frames, coordinate_names, figure_specs
 from .spec import AxesSpec, FigureSpec, Series, experiment_title, legend_label, style
 from .sweeps import SYMBOLS, axis_label, sweep_figure_specs
@@ -38,4 +47,4 @@ from .sweeps import SYMBOLS, axis_label, sweep_figure_specs
 __all__ = ["DPI", "FIGURE_FORMATS", "SYMBOLS", "AxesSpec", "FigureSpec", "Series", "_write_atomically",
            "animation_frames", "arm_frames", "axis_label", "build_figure", "coordinate_names", "draw",
            "experiment_title", "figure_specs", "legend_label", "style", "sweep_figure_specs", "write_animation",
-           "write_figures"]
+           "write_figures", "write_specs"]

@@ -172,7 +172,13 @@ def _stopped_at(y: Array) -> int | None:
 def write_figures(data: ResultData | SweepData, directory: str | Path, fmt: str = "png",
                   dpi: int = DPI) -> list[Path]:
     """Every figure of :func:`figure_specs` (or :func:`sweep_figure_specs`) as ``DIRECTORY/<name>.<fmt>``
-    (:func:`draw`).
+    (:func:`write_specs`)."""
+    return write_specs(sweep_figure_specs(data) if isinstance(data, SweepData) else figure_specs(data), directory,
+                       fmt, dpi)
+
+
+def write_specs(specs: list[FigureSpec], directory: str | Path, fmt: str = "png", dpi: int = DPI) -> list[Path]:
+    """Each figure as ``DIRECTORY/<name>.<fmt>`` (:func:`draw`), in order.
 
     Raises
     ------
@@ -180,7 +186,6 @@ def write_figures(data: ResultData | SweepData, directory: str | Path, fmt: str 
         Where a figure cannot be written (a full disk), naming the figures written before it.
     """
     directory = Path(directory)
-    specs = sweep_figure_specs(data) if isinstance(data, SweepData) else figure_specs(data)
     written: list[Path] = []
     for spec in specs:
         try:

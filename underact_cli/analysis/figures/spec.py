@@ -8,14 +8,22 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ...config.controllers import CONTROLLERS, DESIRED_STYLE, Style
+from ...config.controllers import CONTROLLERS, DESIRED_STYLE, OKABE_ITO, Style
 from ...storage import ResultData
 
 Array = NDArray[np.float64]
 
 
+#: Lines of recorded data and of the models fitted to it (``underact identify``).
+DATA_STYLES = {"measured": Style("-", "", "black"), "identified": Style("-", "", OKABE_ITO["blue"]),
+               "prior": Style("--", "", OKABE_ITO["vermillion"])}
+
+
 def style(key: str) -> Style:
-    """The line of a trajectory: the desired one, or a controller's from the registry."""
+    """The line of a trajectory: the desired one, a controller's from the registry, or recorded data and a
+    model's prediction of it (:data:`DATA_STYLES`)."""
+    if key in DATA_STYLES:
+        return DATA_STYLES[key]
     return DESIRED_STYLE if key == "desired" else CONTROLLERS[key].style
 
 
