@@ -133,7 +133,7 @@ def test_a_model_on_the_general_kernels_keeps_the_python_loop(monkeypatch):
 
 
 @pytest.mark.parametrize("overrides, name", [
-    (["perturbations.delay.measurement=0.004", "controllers.no.compensate_delay=true"], "no"),
+    (["perturbations.delay.measurement=0.004", "controllers.no.assumed_delay=0.004"], "no"),
     (["controllers.no.time_budget=0.01"], "no"),
     ([], "nmpc")])
 def test_what_has_no_compiled_form_keeps_the_python_loop(overrides, name):

@@ -73,6 +73,13 @@ BAD_FILES = {
                                        "robot.links.0.com: 0.5 m lies beyond the link's length 0.4 m"),
     "boolean for a number": (set_(["robot", "links", 0, "mass"], True),
                              "robot.links.0.mass: expected a number, not the boolean true"),
+    "assumed delay as long as the run": (set_(["controllers", "no"], {"assumed_delay": 100.0}),
+                                         "controllers.no.assumed_delay: 100 s is not shorter than"),
+    "negative assumed delay": (set_(["controllers", "el", "assumed_delay"], -0.01),
+                               "controllers.el.assumed_delay: Input should be greater than or equal to 0"),
+    "the delay a controller was told by the plant": (set_(["controllers", "no"], {"compensate_delay": True}),
+                                                     "controllers.no.compensate_delay: unknown key; it is now "
+                                                     "controllers.no.assumed_delay"),
     "zero planning time budget": (set_(["planning"], {"time_budget": 0}),
                                   "planning.time_budget: Input should be greater than 0"),
     "planning beyond the size bound": (set_(["timing", "m"], 10000),

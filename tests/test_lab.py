@@ -241,8 +241,10 @@ def test_random_pushes_are_reproducible_and_kept_apart():
 @pytest.mark.parametrize("controller", ["el", "no"])
 def test_a_known_delay_predicted_forward_gives_the_undelayed_inputs(controller):
     """On a plant that is the controllers' own model (same RK4 step, no noise), a measurement delay of one
-    sample and a quarter changes EL's and NO's inputs; predicted forward over it with their model and the inputs
-    they sent (controllers.<c>.compensate_delay), the inputs are those of no delay, to rounding."""
+    sample and a quarter changes EL's and NO's inputs; a controller that assumes that delay (its own setting,
+    controllers.<c>.assumed_delay; the config's plant has no delay, the plant of the run has it: nothing tells
+    the controller) predicts forward over it with its model and the inputs it sent, and its inputs are those of
+    no delay, to rounding. A wrong assumption is not the remedy: half the delay leaves an error."""
     config, plan = paper_plan("paper_vi_b_2link.yaml")
     timing = config.build_timing()
     model = ua.DiscreteModel(config.build_robot(), timing.T_S, timing.substeps)
@@ -252,11 +254,14 @@ def test_a_known_delay_predicted_forward_gives_the_undelayed_inputs(controller):
     x0 = initial_state(config, plan)
     reference = ua.simulate(plan, make_controller(controller, config, plan), ideal, x0).u
     blind = ua.simulate(plan, make_controller(controller, config, plan), delayed, x0).u
-    known = ua.load_config(VI_B, [f"controllers.{controller}.compensate_delay=true",
-                                  f"perturbations.delay.measurement={delay}"])
+    known = ua.load_config(VI_B, [f"controllers.{controller}.assumed_delay={delay}"])
+    assert known.perturbations.delay.measurement == 0.0
     compensated = ua.simulate(plan, make_controller(controller, known, plan), delayed, x0).u
     assert np.nanmax(np.abs(blind - reference)) > 1e-2
     np.testing.assert_allclose(compensated, reference, rtol=0, atol=1e-8 * np.abs(reference).max())
+    guessed = ua.load_config(VI_B, [f"controllers.{controller}.assumed_delay={delay / 2}"])
+    half = ua.simulate(plan, make_controller(controller, guessed, plan), delayed, x0).u
+    assert np.nanmax(np.abs(half - reference)) > 1e-3 * np.abs(reference).max()
 
 
 def test_a_simulation_file_keeps_the_lab_as_realised_and_the_report_draws_the_measured_state(tmp_path):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import replace
 
 import numpy as np
@@ -252,9 +253,9 @@ def test_a_failed_plan_names_the_keys_worth_trying_in_order_and_each_strategys_b
         ua.plan(config)
     message = str(exc.value)
     assert not exc.value.unreachable and "\n" not in message
-    keys = ["planning.wide_rounds (now 1)", "planning.wide_iterations (now 2)", "planning.time_budget (now 300 s)",
-            "planning.random_starts (now 2)", "timing.m (now 4)"]
-    assert all(k in message for k in keys)
+    keys = ["planning.wide_rounds (now 1)", "planning.wide_iterations (now 2)", "planning.random_starts (now 2)",
+            "timing.m (now 4)"]
+    assert all(k in message for k in keys) and "time_budget" not in message  # none is set: none to lengthen
     assert [message.index(k) for k in keys] == sorted(message.index(k) for k in keys)
     attempts = message.split("best of each: ", 1)[1]
     for kind in ("direct from zero", "random starts", "goal continuation", "wide search"):
@@ -313,7 +314,7 @@ def test_progress_reports_each_stage_and_run_as_the_attempts_list_them():
     the least of the converged attempts so far."""
     config = ua.load_config(CONFIGS / "paper_vi_b_2link.yaml")
     settings = PlanningSettings(max_iterations=3, random_starts=2, continuation_stages=2, wide_iterations=200,
-                                search_rounds=1, round_starts=4)
+                                search_rounds=1, round_starts=4, time_budget=300.0)
     reports: list[PlanningProgress] = []
     plan = plan_feedforward(config.build_robot(), config.build_timing(), config.q_start, config.q_goal, settings,
                             progress=reports.append)
@@ -334,6 +335,26 @@ def test_progress_reports_each_stage_and_run_as_the_attempts_list_them():
     assert all(0 <= r.budget_left <= settings.time_budget for r in reports if r.stage in stages[2:])
     assert np.all(np.diff([r.elapsed for r in reports]) >= 0) and reports[0].iteration_time > 0
     assert runs[-1].stage_left == 0.0 and reports[0].stage_left is None
+
+
+def test_a_plan_is_the_same_on_a_machine_of_any_speed_and_a_time_budget_that_cut_it_says_so(monkeypatch):
+    """The search ends on its counts: with the clock running a million times faster (a machine as loaded as one
+    can be) the plan is the same to the bit and the same attempts were run. Only a time budget, set, reads the
+    clock, and a plan it cut short says so."""
+    from underact_cli.core.planning import stages as stages_module
+
+    config = ua.load_config(CONFIGS / "paper_vi_b_2link.yaml")
+    robot, timing = config.build_robot(), config.build_timing()
+    settings = PlanningSettings(random_starts=2, search_rounds=2, round_starts=4)
+    idle = plan_feedforward(robot, timing, config.q_start, config.q_goal, settings)
+    real = time.monotonic
+    monkeypatch.setattr(stages_module.time, "monotonic", lambda: 1e6 * real())
+    loaded = plan_feedforward(robot, timing, config.q_start, config.q_goal, settings)
+    np.testing.assert_array_equal(loaded.u_hat, idle.u_hat)
+    assert [a.strategy for a in loaded.attempts] == [a.strategy for a in idle.attempts] and len(idle.attempts) > 8
+    assert not idle.budget_reached and not loaded.budget_reached
+    cut = plan_feedforward(robot, timing, config.q_start, config.q_goal, replace(settings, time_budget=60.0))
+    assert cut.budget_reached and len(cut.attempts) < len(idle.attempts)
 
 
 def test_every_listed_local_solution_is_a_kkt_point(planned):

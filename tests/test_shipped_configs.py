@@ -97,3 +97,14 @@ def test_init_and_a_shipped_config_by_name_work_from_an_installed_wheel(tmp_path
     checked = underact("validate", "mu_vi_b")
     assert checked.returncode == 0 and "a sweep of 11 points, every one valid" in checked.stdout, checked.stderr
     assert str(site) in checked.stdout
+
+
+def test_no_shipped_config_plans_against_the_clock():
+    """Every shipped experiment config (and every sweep's base) leaves planning.time_budget unset: its searches
+    end on counts, so its plan is the machine's speed's no more than its load's
+    (test_planning.py::test_a_plan_is_the_same_on_a_machine_of_any_speed_and_a_time_budget_that_cut_it_says_so)."""
+    for name in shipped_configs():
+        path = find_shipped(name)
+        if "base" in yaml.safe_load(path.read_text()):
+            continue  # a sweep: its base is a shipped config, checked as one
+        assert ua.load_config(path).planning.time_budget is None, name

@@ -512,6 +512,9 @@ def plan_summary(cfg: ExperimentConfig, result: MotionPlan, out: Path) -> Group:
     table.add_row("sampling", f"a = {t.a}, m_S = {t.m_S}, T_S = {t.T_S:g} s, {t.n_sub_intervals} sub-intervals")
     table.add_row("terminal residual", f"{ff.residual:.3e}")
     table.add_row("found by", f"{ff.strategy} ({len(ff.attempts)} attempts, {ff.iterations} iterations)")
+    if ff.budget_reached:
+        table.add_row("time budget", f"the search stopped at planning.time_budget ({cfg.planning.time_budget:g} s), "
+                                     "not on its counts: another machine, or this one less loaded, may plan otherwise")
     table.add_row("u_hat range", f"{_fmt_range(ff.u_hat)} {unit}")
     table.add_row("|u_hat|", f"{np.linalg.norm(ff.u_hat):.4g} (min-norm stationarity {ff.stationarity:.1e})")
     if cfg.robot.input == "acceleration":

@@ -109,7 +109,8 @@ def _planning_map(workers: int) -> Iterator[Callable[..., Any]]:
 
 
 def plan_with_status(cfg: ExperimentConfig, workers: int) -> Any:
-    """Plan the config's motion, its attempts over ``workers`` processes, with a status line of its progress."""
+    """Plan the config's motion, its attempts over ``workers`` processes, with a status line of its progress; a
+    search that stopped at ``planning.time_budget`` is noted on stderr (its plan depends on the machine)."""
     from ..runtime.experiment import plan
 
     def show(progress: Any) -> None:
@@ -117,7 +118,12 @@ def plan_with_status(cfg: ExperimentConfig, workers: int) -> Any:
 
     with console.status(Text(f"planning {cfg.name}{compiling_note(cfg)} ...")) as status, \
             _planning_map(workers) as parallel_map:
-        return plan(cfg, parallel_map=parallel_map, progress=show)
+        result = plan(cfg, parallel_map=parallel_map, progress=show)
+    if result.feedforward.budget_reached:
+        err_console.print(f"note: planning {escape(cfg.name)} stopped at planning.time_budget "
+                          f"({cfg.planning.time_budget:g} s), not on its counts: another machine, or this one less "
+                          "loaded, may plan otherwise", highlight=False)
+    return result
 
 
 def default_output(config: ExperimentConfig, suffix: str) -> Path:

@@ -15,7 +15,15 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Annotated, Any, Literal
 
-from pydantic import BeforeValidator, Field, PositiveFloat, PositiveInt, ValidationError, WithJsonSchema
+from pydantic import (
+    BeforeValidator,
+    Field,
+    NonNegativeFloat,
+    PositiveFloat,
+    PositiveInt,
+    ValidationError,
+    WithJsonSchema,
+)
 
 from ..core.controllers import Controller, ExtendedLinearization, Feedforward, InitialErrorEL, ShrinkingHorizonNO
 from ..core.discretization import DiscreteModel
@@ -30,8 +38,9 @@ class ELSettings(Strict):
 
     mu: PositiveFloat = Field(description="mu_EL, the Tikhonov parameter of the gains (eq. 10)")
     G: float | list[float] = Field(0.0, description="error dynamics (eq. 6): g (G = g I) or diag(G); 0 = dead-beat")
-    compensate_delay: bool = Field(False, description="predict each measurement forward over "
-                                   "perturbations.delay.measurement with the model and the inputs sent")
+    assumed_delay: NonNegativeFloat = Field(0.0, description="the measurement delay the controller assumes [s], "
+                                            "its own setting (never the plant's): each measurement predicted "
+                                            "forward over it with the model and the inputs sent; 0: none")
 
 
 class NOSettings(Strict):
@@ -45,8 +54,9 @@ class NOSettings(Strict):
     start: Literal["guarded", "el"] = Field(
         "guarded", description="initial value at a sub-interval start: eq. (19) or u_hat, whichever has the "
                                "smaller predicted residual, or eq. (19) always (the paper)")
-    compensate_delay: bool = Field(False, description="predict each measurement forward over "
-                                   "perturbations.delay.measurement with the model and the inputs sent")
+    assumed_delay: NonNegativeFloat = Field(0.0, description="the measurement delay the controller assumes [s], "
+                                            "its own setting (never the plant's): each measurement predicted "
+                                            "forward over it with the model and the inputs sent; 0: none")
 
 
 class NMPCSettings(Strict):

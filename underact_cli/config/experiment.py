@@ -316,6 +316,11 @@ class ExperimentConfig(Strict):
             if delay >= timing.duration:
                 raise ValueError(f"perturbations.delay.{key}: {delay:g} s is not shorter than the motion "
                                  f"(m T = {timing.duration:g} s)")
+        for name in ("el", "no"):
+            assumed = getattr(self.controllers, name).assumed_delay
+            if assumed >= timing.duration:
+                raise ValueError(f"controllers.{name}.assumed_delay: {assumed:g} s is not shorter than "
+                                 f"{self.run_span()}")
 
     def _physical_plant(self) -> None:
         """The perturbed plant's parameters are physical: masses and lengths positive, the rest non-negative."""

@@ -23,7 +23,11 @@ from ..robots import KINDS
 MOVED_KEYS = {"controllers.mu_EL": "controllers.el.mu", "controllers.G": "controllers.el.G",
               "controllers.mu_NO": "controllers.no.mu", "controllers.iterations": "controllers.no.iterations",
               "controllers.time_budget": "controllers.no.time_budget",
-              "controllers.damping": "controllers.no.damping", "controllers.no_start": "controllers.no.start"}
+              "controllers.damping": "controllers.no.damping", "controllers.no_start": "controllers.no.start",
+              "controllers.el.compensate_delay": "controllers.el.assumed_delay (the delay in s the controller "
+                                                 "assumes, its own setting)",
+              "controllers.no.compensate_delay": "controllers.no.assumed_delay (the delay in s the controller "
+                                                 "assumes, its own setting)"}
 
 
 # -- loading ---------------------------------------------------------------------

@@ -104,8 +104,8 @@ def _advice(config: ExperimentConfig, exc: PlanningError) -> str:
               if getattr(r, key) is not None]
     keys = ([f"a longer motion timing.m (now {t.m})"] + limits if exc.limited else
             [f"planning.wide_rounds (now {p.wide_rounds})", f"planning.wide_iterations (now {p.wide_iterations})",
-             f"planning.time_budget (now {p.time_budget:g} s)", f"planning.random_starts (now {p.random_starts})",
-             f"a longer motion timing.m (now {t.m})"])
+             *([] if p.time_budget is None else [f"a longer planning.time_budget (now {p.time_budget:g} s)"]),
+             f"planning.random_starts (now {p.random_starts})", f"a longer motion timing.m (now {t.m})"])
     return "; worth trying, in this order: " + ", ".join(keys)
 
 
@@ -305,16 +305,20 @@ def make_controller(name: str, config: ExperimentConfig, motion_plan: MotionPlan
     """
     model = model or controller_model(config)
     first, holder = parts(name)
+    controller = _bare(first, config, motion_plan, model)
     if holder is not None:
-        return Sequenced(make_controller(first, config, motion_plan, model),
-                         make_controller(holder, config, motion_plan, model), motion_plan.motion_samples, name)
+        controller = Sequenced(controller, _bare(holder, config, motion_plan, model), motion_plan.motion_samples, name)
+    # the tracker's own assumed measurement delay, over the whole run (its holder's too: one prediction, fed by
+    # every input sent); never the plant's perturbation
+    settings = getattr(config.controllers, first, None)
+    assumed = getattr(settings, "assumed_delay", 0.0)
+    return DelayCompensated(controller, model, assumed) if assumed > 0 else controller
+
+
+def _bare(name: str, config: ExperimentConfig, motion_plan: MotionPlan, model: DiscreteModel) -> Controller:
+    """One controller of the registry as its entry builds it, from its section ``controllers.<name>``."""
     entry = CONTROLLERS[name]
-    settings = getattr(config.controllers, name) if entry.settings is not None else None
-    controller = entry.build(motion_plan, model, settings)
-    delay = config.perturbations.delay.measurement
-    if getattr(settings, "compensate_delay", False) and delay > 0:
-        return DelayCompensated(controller, model, delay)
-    return controller
+    return entry.build(motion_plan, model, getattr(config.controllers, name) if entry.settings is not None else None)
 
 
 @dataclass

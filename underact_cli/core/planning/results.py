@@ -101,6 +101,9 @@ class FeedforwardPlan:
         first (without limits ``u_hat`` is the first).
     limits : InputLimits
         The actuator limits ``u_hat`` respects (none by default).
+    budget_reached : bool
+        Whether the search stopped at :attr:`~.settings.PlanningSettings.time_budget` rather than on its counts:
+        then a faster or idler machine may find another plan.
     """
 
     u_hat: Array
@@ -112,6 +115,7 @@ class FeedforwardPlan:
     attempts: list[Attempt] = field(default_factory=list)
     solutions: list[LocalSolution] = field(default_factory=list)
     limits: InputLimits = field(default_factory=InputLimits)
+    budget_reached: bool = False
 
     @property
     def iterations(self) -> int:

@@ -151,10 +151,10 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
     if not any(a.converged for a in attempts):
         raise _failure(robot, attempts, x0[:n], xg[:n], settings.tolerance,
                        at_zero.residual if at_zero is not None else np.inf)
-    plan = least_norm_plan(problem, attempts)
+    plan = replace(least_norm_plan(problem, attempts), budget_reached=stages.budget_reached)
     if limits is None or not limits.any:
         return plan
-    return within_limits(problem, plan, limits, settings, stages)
+    return replace(within_limits(problem, plan, limits, settings, stages), budget_reached=stages.budget_reached)
 
 
 def least_norm_plan(problem: MotionProblem, attempts: list[Attempt],

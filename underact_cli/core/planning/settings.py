@@ -74,8 +74,9 @@ class PlanningSettings:
     ``round_starts`` multiple-shooting attempts in ``shooting_segments`` segments; where none of those did the
     wider search (``wide_rounds`` rounds of ``round_starts`` starts, ``wide_iterations`` each); then at most
     ``search_rounds`` rounds of ``round_starts`` attempts for a lower norm, ending after ``patience`` rounds
-    without one or at ``time_budget``. An attempt stops as stalled where ``stall_window`` iterations lowered its
-    residual by less than the fraction ``stall_decrease``.
+    without one (or at ``time_budget``, where one is set: the plan then depends on the machine's speed, and says
+    so, :attr:`~.results.FeedforwardPlan.budget_reached`). An attempt stops as stalled where ``stall_window``
+    iterations lowered its residual by less than the fraction ``stall_decrease``.
     """
 
     tolerance: float = _setting(1e-10, "terminal residual ||x(mT) - x_goal|| that counts as reached", gt=0)
@@ -101,8 +102,9 @@ class PlanningSettings:
     wide_iterations: int = _setting(1000, "iterations per attempt of those rounds", gt=0)
     shooting_segments: int = _setting(0, "segments of the multiple-shooting attempts where no first attempt "
                                          "converged; 0: one per 3 feedforward values", ge=0)
-    time_budget: float = _setting(300.0, "seconds after which no further search round starts (the first "
-                                         "attempts always run)", gt=0)
+    time_budget: float | None = _setting(None, "seconds after which no further search round starts (the first "
+                                                "attempts always run); none: the search ends on its counts alone, "
+                                                "and the plan does not depend on the machine's speed", gt=0)
 
 
 def _attributes_section(cls: type) -> str:

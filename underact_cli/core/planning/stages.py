@@ -30,14 +30,18 @@ class PlanningStages:
         self._start = time.monotonic()
         self._deadline: float | None = None
         self._best_norm = np.nan
+        self.budget_reached = False  # a stage was left out because the time budget had run out
 
-    def start_budget(self, seconds: float) -> None:
-        """No further round starts ``seconds`` from now."""
-        self._deadline = time.monotonic() + seconds
+    def start_budget(self, seconds: float | None) -> None:
+        """No further round starts ``seconds`` from now (None: no time budget)."""
+        self._deadline = None if seconds is None else time.monotonic() + seconds
 
     def over_budget(self) -> bool:
-        """Whether the time budget (:meth:`start_budget`) has run out."""
-        return self._deadline is not None and time.monotonic() > self._deadline
+        """Whether the time budget (:meth:`start_budget`) has run out; a caller that is told so leaves its next
+        round out (:attr:`budget_reached`)."""
+        if self._deadline is not None and time.monotonic() > self._deadline:
+            self.budget_reached = True
+        return self.budget_reached
 
     def run(self, stage: str, fn: Callable[[Any], Any], items: list[Any], parallel: bool = False) -> list[Any]:
         """``fn`` over ``items`` (over ``parallel_map`` if ``parallel``), reporting each result.
