@@ -57,12 +57,19 @@ def _sample(sweep_path) -> list[int]:
 
 @pytest.mark.parametrize("sweep_path", SWEEPS, ids=[p.stem for p in SWEEPS])
 def test_points_of_every_shipped_sweep_run_compiled_as_in_the_python_loop(sweep_path):
+    """Every controller but NMPC, where no estimator stands between it and the sensors (an estimated run keeps
+    the Python loop)."""
     sweep = load_sweep(sweep_path)
     for index in _sample(sweep_path):
         config = sweep.configs[index]
         for name in config.simulation.controllers:
-            if name != "nmpc":  # NMPC has no compiled form
-                _assert_same(*_both(config, name))
+            if name == "nmpc":  # NMPC has no compiled form
+                continue
+            if config.estimator_kind == "ekf":
+                plan = _motion_plan(config, None)
+                assert _compiled_controller(make_controller(name, config, plan), build_plant(config)) is None
+                continue
+            _assert_same(*_both(config, name))
 
 
 LAB = ["perturbations.encoder.counts_per_rev=4096", "perturbations.velocity.estimate=difference",
@@ -70,7 +77,8 @@ LAB = ["perturbations.encoder.counts_per_rev=4096", "perturbations.velocity.esti
        "perturbations.motor.time_constant=0.002", "perturbations.motor.gain=0.95",
        "perturbations.motor.responsiveness=0.9", "perturbations.torque_noise=0.5",
        "perturbations.noise.position=0.01", "perturbations.noise.velocity=0.05", "perturbations.pushes.count=[1, 2]",
-       "perturbations.pushes.amplitude=[0.05, 0.2]", "perturbations.pushes.shape=gaussian", "perturbations.seed=7"]
+       "perturbations.pushes.amplitude=[0.05, 0.2]", "perturbations.pushes.shape=gaussian", "perturbations.seed=7",
+       "estimator.kind=none"]  # the raw measurements: the compiled loop has no estimator
 
 
 @pytest.mark.parametrize("name", ["ff", "el", "el_initial", "no"])
@@ -133,7 +141,8 @@ def test_a_model_on_the_general_kernels_keeps_the_python_loop(monkeypatch):
 
 
 @pytest.mark.parametrize("overrides, name", [
-    (["perturbations.delay.measurement=0.004", "controllers.no.assumed_delay=0.004"], "no"),
+    (["perturbations.delay.measurement=0.004", "controllers.no.assumed_delay=0.004", "estimator.kind=none"], "no"),
+    (["perturbations.encoder.counts_per_rev=4096"], "no"),  # on the estimate
     (["controllers.no.time_budget=0.01"], "no"),
     ([], "nmpc")])
 def test_what_has_no_compiled_form_keeps_the_python_loop(overrides, name):

@@ -36,6 +36,7 @@ from __future__ import annotations
 from .config.experiment import ExperimentConfig, load_config
 from .core.controllers import Controller, ExtendedLinearization, Feedforward, InitialErrorEL, ShrinkingHorizonNO
 from .core.discretization import DiscreteModel, LMResult
+from .core.estimation import Estimated, EstimatorSettings, KalmanFilter
 from .core.lab import DelayCompensated, Pulse, pulse_forces
 from .core.models import CartPole, Link, PlanarArm
 from .core.motion_plan import MotionPlan
@@ -63,6 +64,8 @@ __all__ = [
     "Plant", "RunResult", "SolverSummary", "make_noise", "perturbed_robot", "simulate", "solver_statistics",
     # the lab between plant and controllers
     "Actuation", "DelayCompensated", "Pulse", "Sensing", "pulse_forces",
+    # the state estimator
+    "Estimated", "EstimatorSettings", "KalmanFilter",
     # errors
     "ConfigError", "Interrupted", "PlanningError", "ResultFileError", "RolloutError", "UnderactError",
     "__version__",

@@ -31,6 +31,7 @@ from pydantic import (
     model_validator,
 )
 
+from ..core.estimation import EstimatorSettings
 from ..core.limits import InputLimits
 from ..core.models import Robot
 from ..core.planning import MAX_ITERATION_STEPS, PlanningSettings, iteration_steps
@@ -40,6 +41,7 @@ from ..errors import ConfigError
 from ..robots import KINDS, RobotConfig, RobotKind
 from ..schema import Strict, dotted_keys
 from .controllers import CONTROLLERS, ControllerName
+from .estimator import EstimatorConfig
 from .perturbations import PerturbationsConfig
 from .yaml_input import apply_override, read_yaml, validation_message
 
@@ -172,6 +174,7 @@ class ExperimentConfig(Strict):
     controllers: ControllersConfig  # type: ignore[valid-type]
     planning: PlanningConfig = PlanningConfig()
     perturbations: PerturbationsConfig = PerturbationsConfig()
+    estimator: EstimatorConfig = EstimatorConfig()
     simulation: SimulationConfig = SimulationConfig()
     reference: ReferenceConfig | None = None
 
@@ -321,6 +324,9 @@ class ExperimentConfig(Strict):
             if assumed >= timing.duration:
                 raise ValueError(f"controllers.{name}.assumed_delay: {assumed:g} s is not shorter than "
                                  f"{self.run_span()}")
+            if assumed and self.estimator_kind == "ekf":
+                raise ValueError(f"controllers.{name}.assumed_delay: not with an estimator (estimator.kind "
+                                 f"{self.estimator.kind}): set estimator.kind: none, or the delay to 0")
 
     def _physical_plant(self) -> None:
         """The perturbed plant's parameters are physical: masses and lengths positive, the rest non-negative."""
@@ -379,6 +385,24 @@ class ExperimentConfig(Strict):
     def run_timing(self) -> Timing:
         """The run's time grid: the motion's and the hold's periods (:meth:`Timing.with_hold`)."""
         return self.build_timing().with_hold(self.hold_periods)
+
+    @property
+    def estimator_kind(self) -> str:
+        """``ekf`` or ``none``: ``estimator.kind``, ``auto`` resolved (ekf where what the controllers measure is
+        not the state: encoders, a velocity estimate, measurement noise or delay)."""
+        if self.estimator.kind != "auto":
+            return self.estimator.kind
+        p = self.perturbations
+        lab = (p.encoder.counts_per_rev is not None or p.velocity.estimate != "exact" or p.noise.position > 0
+               or p.noise.velocity > 0 or p.delay.measurement > 0)
+        return "ekf" if lab else "none"
+
+    def estimator_settings(self) -> EstimatorSettings:
+        """The ``estimator`` section in SI units, per coordinate (:meth:`to_si`)."""
+        e = self.estimator
+        return EstimatorSettings(self.to_si(e.process_position), self.to_si(e.process_velocity),
+                                 self.to_si(e.measurement_position), None, self.to_si(e.initial_position),
+                                 self.to_si(e.initial_velocity), e.divergence)
 
     def run_span(self) -> str:
         """The run's length in words, for messages: ``the motion (m T = 3 s)`` or with a hold ``the run (m T +

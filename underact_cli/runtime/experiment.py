@@ -19,6 +19,7 @@ from ..config.controllers import CONTROLLERS, parts
 from ..config.experiment import ExperimentConfig
 from ..core.controllers import Controller, Sequenced
 from ..core.discretization import DiscreteModel
+from ..core.estimation import Estimated
 from ..core.lab import DelayCompensated, Pulse, pulse_forces, random_pulses
 from ..core.limits import InputLimits
 from ..core.motion_plan import MotionPlan
@@ -312,7 +313,11 @@ def make_controller(name: str, config: ExperimentConfig, motion_plan: MotionPlan
     # every input sent); never the plant's perturbation
     settings = getattr(config.controllers, first, None)
     assumed = getattr(settings, "assumed_delay", 0.0)
-    return DelayCompensated(controller, model, assumed) if assumed > 0 else controller
+    if assumed > 0:
+        return DelayCompensated(controller, model, assumed)
+    if config.estimator_kind == "ekf" and first != "ff":  # the feedforward measures nothing
+        return Estimated(controller, model, config.estimator_settings(), motion_plan.x_hat[0])
+    return controller
 
 
 def _bare(name: str, config: ExperimentConfig, motion_plan: MotionPlan, model: DiscreteModel) -> Controller:

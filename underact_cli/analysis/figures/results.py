@@ -74,7 +74,10 @@ def _joints_over_time(data: ResultData) -> FigureSpec:
 
 
 def _measured_differs(run: RunResult) -> bool:
-    """Whether what the controller measured (noise, encoders, velocity estimate, delay) is not the state."""
+    """Whether what the controller measured (noise, encoders, velocity estimate, delay) or estimated is not the
+    state."""
+    if "estimate_1" in run.statistics:
+        return True
     ran = np.all(np.isfinite(run.y), axis=1) & np.all(np.isfinite(run.x), axis=1)
     return bool(np.any(run.y[ran] != run.x[ran]))
 
@@ -86,14 +89,28 @@ def _measured(data: ResultData, c: str) -> FigureSpec:
     units = joint_units(data.config)
     true, seen = _to_units(data, run.x[:, :n]), _to_units(data, run.y[:, :n])
     true_v, seen_v = _to_units(data, run.x[:, n:]), _to_units(data, run.y[:, n:])
+    estimate = _estimate(run, 2 * n)
     axes = []
     for i, (name, symbol) in enumerate(coordinate_names(data)):
-        for label, a, b, unit in ((symbol, true, seen, units[i]), (f"{symbol}'", true_v, seen_v, f"{units[i]}/s")):
-            axes.append(AxesSpec(f"{name}: {label}", "t [s]", f"{label} [{unit}]",
-                                 [Series(data.t, a[:, i], "plant", c),
-                                  Series(data.t, b[:, i], "measured", "desired", dashed=True, width=1.0)]))
-    return FigureSpec(f"measured_{c}", f"{experiment_title(data)}: what {c.upper()} measured (black) and the plant's "
+        for j, (label, a, b, unit) in enumerate(((symbol, true, seen, units[i]),
+                                                 (f"{symbol}'", true_v, seen_v, f"{units[i]}/s"))):
+            series = [Series(data.t, a[:, i], "plant", c),
+                      Series(data.t, b[:, i], "measured", "desired", dashed=True, width=1.0)]
+            if estimate is not None:  # the estimator's view, which the controller acted on
+                k = len(estimate)
+                series.append(Series(data.t[:k], _to_units(data, estimate[:, j * n:(j + 1) * n])[:, i], "estimated",
+                                     "identified", width=1.0))
+            axes.append(AxesSpec(f"{name}: {label}", "t [s]", f"{label} [{unit}]", series))
+    seen_by = "measured (black) and estimated (blue)" if estimate is not None else "measured (black)"
+    return FigureSpec(f"measured_{c}", f"{experiment_title(data)}: what {c.upper()} {seen_by} and the plant's "
                       f"state", axes, ncols=2)
+
+
+def _estimate(run: RunResult, nx: int) -> Array | None:
+    """The estimator's estimate of each sample, (N, nx), from the run's statistics (None without one)."""
+    if "estimate_1" not in run.statistics:
+        return None
+    return np.column_stack([run.statistics[f"estimate_{i + 1}"] for i in range(nx)])
 
 
 def _input_label(data: ResultData) -> str:

@@ -1,0 +1,176 @@
+"""The Kalman filter against independent truths: on a linear system, where it is the minimum-variance
+estimator, its covariance is the Riccati equation's and the error's covariance over Monte Carlo trials; on a
+nonlinear arm its errors are as large as it says (normalised errors of mean nx); bad covariances refused."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+import pytest
+from scipy.linalg import solve_discrete_are
+
+import underact_cli as ua
+from underact_cli.core.estimation import (
+    Estimated,
+    EstimatorSettings,
+    KalmanFilter,
+    kalman_filter,
+    measurement_matrix,
+)
+
+from .conftest import CONFIGS, paper_plan, random_arm
+
+DT = 0.01  # s
+
+
+class _Step(NamedTuple):
+    x: np.ndarray
+    A: np.ndarray
+
+
+class DoubleIntegrator:
+    """A linear model with the filter's interface: ``x = [p, v]``, ``u`` an acceleration held over ``DT``."""
+
+    A = np.array([[1.0, DT], [0.0, 1.0]])
+    B = np.array([0.5 * DT**2, DT])
+
+    def rollout(self, x: np.ndarray, u: np.ndarray) -> _Step:
+        return _Step(self.A @ x + self.B * u[0, 0], self.A)
+
+
+def _linear_filter(x0: np.ndarray) -> KalmanFilter:
+    Q = np.diag([1e-6, 1e-4])
+    R = np.array([[1e-4]])
+    return KalmanFilter(DoubleIntegrator(), Q, R, measurement_matrix(2, False), x0, np.diag([1e-2, 1.0]))
+
+
+def test_on_a_linear_system_the_covariance_converges_to_the_riccati_equations():
+    kf = _linear_filter(np.zeros(2))
+    for _ in range(2000):
+        kf.predict(np.zeros(1))
+        kf.update(np.zeros(1))  # the covariance does not depend on the data
+    A, H, Q, R = DoubleIntegrator.A, kf.H, kf.Q, kf.R
+    predicted = solve_discrete_are(A.T, H.T, Q, R)  # the a-priori steady state
+    filtered = predicted - predicted @ H.T @ np.linalg.solve(H @ predicted @ H.T + R, H @ predicted)
+    np.testing.assert_allclose(kf.P, filtered, rtol=1e-8)
+
+
+def test_on_a_linear_system_the_errors_over_monte_carlo_trials_have_the_filters_covariance():
+    """500 trials of the noisy double integrator under a known input: the estimation error's covariance after
+    80 samples against the filter's P (the same in every trial), its normalised innovations of mean 1."""
+    rng = np.random.default_rng(1)
+    trials, steps = 500, 80
+    Q, R = np.diag([1e-6, 1e-4]), 1e-4
+    errors, nis = [], []
+    for _ in range(trials):
+        P0 = np.diag([1e-2, 1.0])
+        x = rng.multivariate_normal(np.zeros(2), P0)
+        kf = _linear_filter(np.zeros(2))
+        for k in range(steps):
+            kf.update(np.array([x[0] + rng.normal(0, np.sqrt(R))]))
+            nis.append(kf.nis)
+            u = np.array([np.sin(0.1 * k)])
+            kf.predict(u)
+            x = DoubleIntegrator.A @ x + DoubleIntegrator.B * u[0] + rng.multivariate_normal(np.zeros(2), Q)
+        errors.append(x - kf.x)
+    empirical = np.cov(np.array(errors).T)
+    np.testing.assert_allclose(np.diag(empirical), np.diag(kf.P), rtol=0.2)  # 500 samples: 6 % standard error
+    assert np.mean(nis) == pytest.approx(1.0, abs=0.05)
+
+
+def test_on_a_nonlinear_arm_the_filter_knows_its_errors_and_beats_the_backward_difference():
+    """A 2-link arm under gravity swinging from rest, its encoders noisy, the filter on the model itself: over
+    60 trials the normalised estimation errors have mean close to nx = 4 (a consistent filter), and its velocity
+    error is a fraction of the backward difference's."""
+    rng = np.random.default_rng(2)
+    arm = random_arm(2, rng, gravity=9.81, friction=False)
+    model = ua.DiscreteModel(arm, DT, 2)
+    settings = EstimatorSettings(process_position=1e-6, process_velocity=1e-5, measurement_position=1e-3,
+                                 initial_position=1e-2, initial_velocity=1e-2)
+    nees, filtered, differenced = [], [], []
+    for _ in range(60):
+        start = np.array([-1.2, 0.4, 0.0, 0.0])
+        x = start + np.r_[rng.normal(0, 1e-2, 2), rng.normal(0, 1e-2, 2)]
+        kf = kalman_filter(model, settings, start)
+        previous = None
+        for k in range(100):
+            y = x[:2] + rng.normal(0, 1e-3, 2)
+            kf.update(y)
+            if k >= 50:
+                e = x - kf.x
+                nees.append(e @ np.linalg.solve(kf.P, e))
+                filtered.append(e[2:])
+                differenced.append(x[2:] - (y - previous) / DT)
+            previous = y
+            u = 0.2 * np.sin(0.3 * k) * np.ones(model.n_u)
+            kf.predict(u)
+            x = model.step(x, u)
+    assert 3.2 < np.mean(nees) < 4.8
+    assert np.sqrt(np.mean(np.square(filtered))) < 0.05 * np.sqrt(np.mean(np.square(differenced)))
+
+
+@pytest.mark.parametrize(("Q", "message"), [
+    (np.diag([1e-6, -1e-4]), "Q: not positive definite"),
+    (np.array([[1e-6, 1e-7], [0.0, 1e-4]]), "Q: not a finite symmetric matrix"),
+    (np.eye(3), r"Q: shape \(3, 3\), expected \(2, 2\)"),
+])
+def test_a_covariance_that_is_not_symmetric_positive_definite_is_refused_by_name(Q, message):
+    with pytest.raises(ValueError, match=message):
+        KalmanFilter(DoubleIntegrator(), Q, np.array([[1e-4]]), measurement_matrix(2, False), np.zeros(2),
+                     np.eye(2))
+
+
+# -- the estimator in an experiment --------------------------------------------------------
+VI_B_LAB = ["simulation.controllers=[no]", "perturbations.encoder.counts_per_rev=4096",
+            "perturbations.velocity.estimate=difference"]
+
+
+def test_the_papers_vi_b_under_a_real_encoder_runs_no_on_an_estimate_by_default_and_reaches():
+    """Only perturbation keys changed (a 4096-count encoder, velocities differenced over T_S): the config gets
+    the estimator by default, NO on its estimate reaches the goal to a tenth of a degree; on the raw measurement,
+    as before, it diverges."""
+    from underact_cli.runtime.experiment import make_controller
+
+    config, plan = paper_plan("paper_vi_b_2link.yaml")
+    lab = ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", VI_B_LAB)
+    assert config.estimator_kind == "none" and lab.estimator_kind == "ekf"
+    assert not isinstance(make_controller("no", config, plan), Estimated)  # the paper's tables do not move
+    estimated = ua.run_experiment(lab, plan).runs["no"]
+    assert not estimated.diverged and np.abs(np.degrees(estimated.final_error)).max() < 0.2
+    assert np.isfinite(estimated.statistics["estimate_4"]).all() and estimated.statistics["estimator_nis"][1] > 0
+    raw = ua.run_experiment(ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", [*VI_B_LAB, "estimator.kind=none"]),
+                            plan).runs["no"]
+    assert raw.diverged and "estimate_1" not in raw.statistics
+
+
+def test_a_filter_that_loses_the_plant_says_so_and_hands_the_raw_measurement_on():
+    """A plant far heavier than the model, a filter that trusts its model (tiny process noise) and a tight
+    divergence bound: the normalised innovation crosses it, the sample is recorded, and from there the
+    controller sees the measurement itself."""
+    from underact_cli.core.plant import Plant
+    from underact_cli.runtime.experiment import controller_model, make_controller
+
+    config, plan = paper_plan("paper_vi_b_2link.yaml")
+    model = controller_model(config)
+    settings = EstimatorSettings(process_position=1e-8, process_velocity=1e-8, measurement_position=1e-5,
+                                 divergence=50.0)
+    controller = Estimated(make_controller("el", config, plan, model), model, settings, plan.x_hat[0])
+    heavy = ua.DiscreteModel(config.build_robot().perturbed(
+        {"mass": np.array([3.0, 3.0]), "inertia": np.array([3.0, 3.0]), "length": np.ones(2), "com": np.ones(2),
+         "viscous": np.ones(2), "dry": np.ones(2)}, {k: np.zeros(2) for k in ("mass", "inertia", "length", "com",
+                                                                          "viscous", "dry")}), model.dt, 4)
+    run = ua.simulate(plan, controller, Plant(heavy, np.zeros((len(plan.u_samples) + 1, 4))), plan.x_hat[0])
+    k = controller.diverged_at
+    assert k > 0 and run.statistics["estimator_nis"][k] > 50.0 >= np.nanmax(run.statistics["estimator_nis"][:k])
+    np.testing.assert_array_equal(controller.estimates[k + 1], run.y[k + 1])
+
+
+@pytest.mark.parametrize(("override", "message"), [
+    ("estimator.kind=ukf", "estimator.kind: Input should be 'auto', 'ekf' or 'none'"),
+    ("estimator.measurement_position=0", "estimator.measurement_position: Input should be greater than 0"),
+    ("controllers.no.assumed_delay=0.01", "controllers.no.assumed_delay: not with an estimator"),
+])
+def test_an_estimator_the_config_cannot_have_is_one_line_naming_the_key(override, message):
+    with pytest.raises(ua.UnderactError, match=message):
+        ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", [*VI_B_LAB, override])
