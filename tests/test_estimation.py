@@ -174,3 +174,29 @@ def test_a_filter_that_loses_the_plant_says_so_and_hands_the_raw_measurement_on(
 def test_an_estimator_the_config_cannot_have_is_one_line_naming_the_key(override, message):
     with pytest.raises(ua.UnderactError, match=message):
         ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", [*VI_B_LAB, override])
+
+
+def test_a_large_initial_error_is_taken_from_the_first_measurement_not_counted_against_the_filter():
+    """The plant starts 20 deg off the plan's start: the first measurement places the filter there, its first
+    normalised innovation is that of the encoder's rounding, and it does not count the start as lost."""
+    from underact_cli.runtime.experiment import build_plant, initial_state, make_controller
+
+    _, plan = paper_plan("paper_vi_b_2link.yaml")
+    lab = ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", [*VI_B_LAB, "perturbations.initial_error=[20, -20]"])
+    controller = make_controller("no", lab, plan)
+    ua.simulate(plan, controller, build_plant(lab), initial_state(lab, plan))
+    assert controller.diverged_at == -1 and controller.nis[0] < 1.0
+
+
+def test_a_run_whose_estimator_lost_the_plant_says_so_in_its_outcome(tmp_path):
+    """An encoder far coarser (256 counts, steps of 1.4 deg) than the filter's noise model (0.05 deg) and a tight
+    divergence bound (3, for two positions): the innovations cross it, and the run's outcome names the time from
+    which the controller had the raw measurement."""
+    from .conftest import invoke
+
+    proc = invoke("simulate", str(CONFIGS / "paper_vi_b_2link.yaml"), "--controllers", "no",
+                  "--set", "perturbations.encoder.counts_per_rev=256",
+                  "--set", "perturbations.velocity.estimate=difference", "--set", "estimator.divergence=3",
+                  "-o", str(tmp_path / "lost.h5"))
+    assert proc.returncode == 0, proc.stderr
+    assert "the estimator lost the plant at t = " in " ".join(proc.stdout.split())

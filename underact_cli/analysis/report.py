@@ -142,7 +142,8 @@ def run_content(cfg: ExperimentConfig, runs: dict[str, RunResult]) -> dict[str, 
                   "rule": cfg.simulation.success,
                   "max_error": None if r.diverged else float(np.max(np.abs(cfg.from_si(r.final_error)))),
                   "diverged": r.diverged, "diverged_at_s": _number(r.t[r.diverged_at]) if r.diverged else None,
-                  "reason": r.reason, "wall_time_s": r.wall_time, "clipped": r.clipped} for r in runs.values()]}
+                  "reason": r.reason, "wall_time_s": r.wall_time, "clipped": r.clipped,
+                  "estimator_lost_s": _estimator_lost(cfg, r)} for r in runs.values()]}
     for name, run in runs.items():
         if CONTROLLERS[name].online:
             out[name] = dataclasses.asdict(solver_statistics(run.statistics, cfg.build_timing().T_S))
@@ -166,6 +167,20 @@ def joint_units(cfg: ExperimentConfig) -> list[str]:
 
 def _clipped(samples: int) -> str:
     return f" ({samples} samples clipped to robot.input_limit)" if samples else ""
+
+
+def _estimator_lost(cfg: ExperimentConfig, run: RunResult) -> float | None:
+    """When the run's estimator lost the plant (its normalised innovation beyond ``estimator.divergence``) [s],
+    or None."""
+    nis = run.statistics.get("estimator_nis")
+    if nis is None:
+        return None
+    lost = np.flatnonzero(np.nan_to_num(nis) > cfg.estimator.divergence)
+    return _number(run.t[lost[0]]) if lost.size else None
+
+
+def _lost(at: float | None) -> str:
+    return f"; the estimator lost the plant at t = {at:.3f} s (raw measurements from there)" if at is not None else ""
 
 
 def online_sections(content: dict[str, Any]) -> list[str]:
@@ -242,7 +257,7 @@ def status_text(run: dict[str, Any]) -> str:
         text = f"missed (max |e| {run['max_error']:.3g} >= {run['success_bound']:g})"
     else:
         text = run["outcome"]
-    return text + _clipped(run.get("clipped", 0))
+    return text + _clipped(run.get("clipped", 0)) + _lost(run.get("estimator_lost_s"))
 
 
 def _error_rows(content: dict[str, Any], precision: int) -> tuple[list[str], list[list[str]]]:

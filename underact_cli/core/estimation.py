@@ -174,7 +174,8 @@ class Estimated(Controller):
     settings : EstimatorSettings
         The filter's noise model.
     x0 : ndarray, shape (2n,)
-        The state the filter starts from (the plan's start).
+        The state the filter starts from (the plan's start); its positions are replaced by the first
+        measurement's.
     """
 
     def __init__(self, inner: Controller, model: DiscreteModel, settings: EstimatorSettings, x0: Array) -> None:
@@ -206,6 +207,8 @@ class Estimated(Controller):
 
     def step(self, k: int, y: Array) -> Array:
         y = np.asarray(y, float)
+        if k == 0:  # the first measurement places the arm; its velocities are the start's (at rest)
+            self.filter.x[:self.n] = y[:self.n]
         if self.diverged_at < 0:
             self.filter.update(y[:self.filter.H.shape[0]] if self.filter.H.shape[0] == self.n else y)
             self.nis[k] = self.filter.nis
