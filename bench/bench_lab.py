@@ -6,7 +6,8 @@ and once with encoders, the filtered velocity estimate, measurement and input de
 torque noise and pushes, interleaved, the median of ROUNDS each. A perturbed run may diverge and stop early
 (the column ``stops`` gives the sample): the time is per sample run. The ratio is with over without. FF's
 inputs do not depend on what it measures, so where both of its runs go the whole way the ratio is the lab's
-own cost; EL and NO do other work under the lab (NO other LM steps: ``steps`` per sample, without / with).
+own cost; EL and NO do other work under the lab (NO other LM steps: ``steps`` per sample, without / with), on
+the estimate of the state estimator that such sensing turns on (``estimator.kind: auto``), in the Python loop.
 
     python bench/bench_lab.py [--quick] [--json]
 """
@@ -37,7 +38,8 @@ def _run(config: ua.ExperimentConfig, plan: ua.MotionPlan, controller: str) -> t
     start = time.perf_counter()
     run = ua.simulate(plan, make_controller(controller, config, plan), plant, x0)
     seconds = time.perf_counter() - start
-    steps = float(np.nanmean(run.statistics["iterations"][:run.diverged_at])) if run.statistics else 0.0
+    iterations = run.statistics.get("iterations")  # NO's; an estimated run also keeps its estimates there
+    steps = float(np.nanmean(iterations[:run.diverged_at])) if iterations is not None else 0.0
     return seconds / (run.diverged_at if run.diverged else plan.timing.n_samples), run.diverged_at, steps
 
 
