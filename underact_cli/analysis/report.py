@@ -508,6 +508,12 @@ SOLUTIONS_LISTED = 5
 DRY_RUN_ROWS = 20
 
 
+def budget_note(cfg: ExperimentConfig) -> str:
+    """What a plan that ``planning.time_budget`` cut short says of itself."""
+    return (f"the search stopped at planning.time_budget ({cfg.planning.time_budget:g} s), not on its counts: "
+            "another machine, or this one less loaded, may plan otherwise")
+
+
 def plan_summary(cfg: ExperimentConfig, result: MotionPlan, out: Path) -> Group:
     """What ``underact plan`` prints of a plan written to ``out``: the motion, the feedforward and how it was
     found, the gains, the integration error; then the distinct local solutions."""
@@ -528,8 +534,7 @@ def plan_summary(cfg: ExperimentConfig, result: MotionPlan, out: Path) -> Group:
     table.add_row("terminal residual", f"{ff.residual:.3e}")
     table.add_row("found by", f"{ff.strategy} ({len(ff.attempts)} attempts, {ff.iterations} iterations)")
     if ff.budget_reached:
-        table.add_row("time budget", f"the search stopped at planning.time_budget ({cfg.planning.time_budget:g} s), "
-                                     "not on its counts: another machine, or this one less loaded, may plan otherwise")
+        table.add_row("time budget", budget_note(cfg))
     table.add_row("u_hat range", f"{_fmt_range(ff.u_hat)} {unit}")
     table.add_row("|u_hat|", f"{np.linalg.norm(ff.u_hat):.4g} (min-norm stationarity {ff.stationarity:.1e})")
     if cfg.robot.input == "acceleration":

@@ -120,9 +120,9 @@ def plan_with_status(cfg: ExperimentConfig, workers: int) -> Any:
             _planning_map(workers) as parallel_map:
         result = plan(cfg, parallel_map=parallel_map, progress=show)
     if result.feedforward.budget_reached:
-        err_console.print(f"note: planning {escape(cfg.name)} stopped at planning.time_budget "
-                          f"({cfg.planning.time_budget:g} s), not on its counts: another machine, or this one less "
-                          "loaded, may plan otherwise", highlight=False)
+        from ..analysis.report import budget_note
+
+        err_console.print(f"note: planning {escape(cfg.name)}: {escape(budget_note(cfg))}", highlight=False)
     return result
 
 

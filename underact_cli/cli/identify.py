@@ -89,8 +89,8 @@ def identify(
         settings = IdentifySettings(FilterSettings(order, cutoff, trim, filtering == "parallel", signal_cutoff),
                                     frozenset(fix or []))
         report = fit_recordings(train, held_out, arm, settings)
-        text = identified_config(report, cfg, robot, output) if output is not None else None
-        if text is not None and output is not None:
+        if output is not None:
+            text = identified_config(report, cfg, robot, output)
             with atomic_path(output, replace=overwrite) as tmp:
                 tmp.write_text(text)
         if plots is not None:

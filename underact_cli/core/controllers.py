@@ -154,6 +154,35 @@ class InitialErrorEL(Controller):
         return self._within_limits(self._u[k])
 
 
+class Wrapped(Controller):
+    """A controller around another (``inner``) that changes what it sees: it keeps the inner one's name, and its
+    clipped samples, warm-up and statistics are the inner one's.
+
+    Parameters
+    ----------
+    inner : Controller
+        The controller wrapped.
+    """
+
+    def __init__(self, inner: Controller) -> None:
+        super().__init__(inner.plan)
+        self.inner, self.name = inner, inner.name
+
+    @property
+    def clipped(self) -> int:  # type: ignore[override]
+        return self.inner.clipped
+
+    @clipped.setter
+    def clipped(self, value: int) -> None:
+        pass  # the inner controller counts its own
+
+    def warm_up(self) -> None:
+        self.inner.warm_up()
+
+    def statistics(self) -> dict[str, Array]:
+        return self.inner.statistics()
+
+
 class Sequenced(Controller):
     """One controller tracks the motion, another holds the goal after it (``no+lqr``): ``first`` gives the
     inputs of the samples before ``switch`` (the motion's, :attr:`MotionPlan.motion_samples`), ``holder`` those

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .controllers import Controller
+from .controllers import Controller, Wrapped
 from .discretization import DiscreteModel
 
 Array = NDArray[np.float64]
@@ -159,7 +159,7 @@ def kalman_filter(model: DiscreteModel, settings: EstimatorSettings, x0: Array) 
                         variances(settings.initial_position, settings.initial_velocity))
 
 
-class Estimated(Controller):
+class Estimated(Wrapped):
     """A controller fed the filter's estimate instead of the raw measurement: at each sample the measurement
     corrects the prediction, ``inner`` acts on the estimate, and the filter predicts the next sample under the
     input sent. Where the normalised innovation exceeds ``settings.divergence`` the filter is marked diverged
@@ -179,8 +179,7 @@ class Estimated(Controller):
     """
 
     def __init__(self, inner: Controller, model: DiscreteModel, settings: EstimatorSettings, x0: Array) -> None:
-        super().__init__(inner.plan)
-        self.inner, self.name = inner, inner.name
+        super().__init__(inner)
         self.filter = kalman_filter(model, settings, x0)
         self.divergence = settings.divergence
         self.n = model.nx // 2
@@ -189,18 +188,10 @@ class Estimated(Controller):
         self.nis = np.full(samples, np.nan)
         self.diverged_at = -1
 
-    @property
-    def clipped(self) -> int:  # type: ignore[override]
-        return self.inner.clipped
-
-    @clipped.setter
-    def clipped(self, value: int) -> None:
-        pass  # the inner controller counts its own
-
     def statistics(self) -> dict[str, Array]:
         """The inner controller's, with the estimate (``estimate_1`` ... ``estimate_2n``, the state's order) and
         the normalised innovation (``estimator_nis``) per sample."""
-        out = dict(self.inner.statistics())
+        out = dict(super().statistics())
         out.update({f"estimate_{i + 1}": self.estimates[:, i] for i in range(self.estimates.shape[1])})
         out["estimator_nis"] = self.nis
         return out
@@ -210,7 +201,7 @@ class Estimated(Controller):
         if k == 0:  # the first measurement places the arm; its velocities are the start's (at rest)
             self.filter.x[:self.n] = y[:self.n]
         if self.diverged_at < 0:
-            self.filter.update(y[:self.filter.H.shape[0]] if self.filter.H.shape[0] == self.n else y)
+            self.filter.update(y[:len(self.filter.H)])  # what the filter measures: the positions first
             self.nis[k] = self.filter.nis
             if not self.filter.nis <= self.divergence:
                 self.diverged_at = k

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from .controllers import Controller
+from .controllers import Controller, Wrapped
 from .discretization import DiscreteModel
 from .plant import Plant
 
@@ -338,7 +338,7 @@ class PlantRun:
         return out
 
 
-class DelayCompensated(Controller):
+class DelayCompensated(Wrapped):
     """A controller that knows its measurements are ``delay`` old: each is predicted forward to its sample's
     time with the controller's model and the inputs it sent (the paper's one-step prediction, over the delay),
     and the prediction is what ``inner`` sees.
@@ -354,22 +354,14 @@ class DelayCompensated(Controller):
     """
 
     def __init__(self, inner: Controller, model: DiscreteModel, delay: float) -> None:
-        super().__init__(inner.plan)
-        self.inner, self.model, self.name = inner, model, inner.name
+        super().__init__(inner)
+        self.model = model
         self.whole = int(delay // model.dt)  # whole samples of the delay
         rest = delay - self.whole * model.dt
         steps = grid_cells(rest, model.h)
         #: the part of the delay within a sample, integrated with the model's own step
         self.part = DiscreteModel(model.robot, steps * model.h, steps) if steps else None
         self.sent = np.zeros((len(inner.plan.u_samples), model.n_u))
-
-    @property
-    def clipped(self) -> int:  # type: ignore[override]
-        return self.inner.clipped
-
-    @clipped.setter
-    def clipped(self, value: int) -> None:
-        pass  # the inner controller counts its own
 
     def predict(self, k: int, y: Array) -> Array:
         """The state at ``t_k`` from the measurement of ``t_k - delay`` and the inputs sent since.
@@ -397,9 +389,3 @@ class DelayCompensated(Controller):
         u = np.asarray(self.inner.step(k, self.predict(k, y)), dtype=float)
         self.sent[k] = u
         return u
-
-    def warm_up(self) -> None:
-        self.inner.warm_up()
-
-    def statistics(self) -> dict[str, Array]:
-        return self.inner.statistics()
