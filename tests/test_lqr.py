@@ -6,10 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from underact_cli.core.discretization import DiscreteModel
+from underact_cli.core.discretization import DiscreteModel, equilibrium_input
 from underact_cli.core.lqr import lqr_gain
 from underact_cli.core.models import Link, PlanarArm
-from underact_cli.core.motion_plan import equilibrium_input
 
 #: The benchmark's double pendulum (design C.1, model 1.0), friction off, as a pendubot.
 PENDUBOT = PlanarArm((Link(0.2, 0.5234602302310271, 0.2, 0.010948790382272026, True),

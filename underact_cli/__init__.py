@@ -46,6 +46,7 @@ from .core.pseudoinverse import regularized_solve
 from .core.simulation import RunResult, SolverSummary, simulate, solver_statistics
 from .core.timing import Timing
 from .errors import ConfigError, Interrupted, PlanningError, ResultFileError, RolloutError, UnderactError
+from .runtime.benchmark_controller import BenchmarkController, benchmark_controller
 from .runtime.experiment import ExperimentResult, plan, run_experiment
 from .storage import ResultData, StoredPlant, SweepData, load_result
 from .version import __version__
@@ -53,6 +54,8 @@ from .version import __version__
 __all__ = [
     # config level
     "ExperimentConfig", "ExperimentResult", "load_config", "plan", "run_experiment",
+    # the double-pendulum benchmark's controller interface
+    "BenchmarkController", "benchmark_controller",
     # result files read back
     "ResultData", "StoredPlant", "SweepData", "load_result",
     # robots and their discrete map

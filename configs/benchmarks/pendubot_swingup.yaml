@@ -7,9 +7,9 @@
 # Score a run with `underact score`; docs/benchmark.md compares ours with the published entries.
 name: pendubot_swingup
 description: >
-  Benchmark pendubot: swing-up in 1.5 s, held upright 8.5 s; the paper's minimum-norm feedforward at T = 50 ms
-  (the swing-up's length m T chosen for the best score), NO tracking it, LQR (no+lqr) or NO
-  itself holding the goal.
+  Benchmark pendubot: swing-up in 2 s, held upright 8 s; a smooth feedforward (first-order hold at T = 50 ms,
+  weighted objective on the input, its rate and the joint velocities; the swing-up's length m T and the weights
+  chosen for the best score), NO or EL tracking it at the plant's 2 ms, LQR (no+lqr) or NO itself holding the goal.
 
 robot:
   kind: planar_arm
@@ -25,14 +25,20 @@ robot:
 motion:                          # degrees, rest to rest
   start: [-90, 0]                # hanging down
   goal: [90, 0]                  # upright
-  hold: 8.5                      # s after the motion: the run lasts the benchmark's 10 s
+  hold: 8.0                      # s after the motion: the run lasts the benchmark's 10 s
 
 timing:
-  T: 0.05                        # s: the feedforward's sample time
-  m: 30                          # the swing-up lasts m T = 1.5 s
+  T: 0.05                        # s: the feedforward's knots
+  m: 40                          # the swing-up lasts m T = 2 s
   a: 1
-  m_S: 5                         # T_S = 10 ms: the controllers' sample time
-  substeps: 5                    # RK4 steps of 2 ms in the controllers' model
+  m_S: 25                        # T_S = 2 ms: the controllers' sample time, the plant's step
+  substeps: 1                    # one RK4 step of 2 ms in the controllers' model
+  input_hold: first              # the input linear from knot to knot, the last to the upright's (zero) torque
+
+planning:                        # the objective sum (u'R u + du'R_d du + qdot'Q qdot) T_S; docs/benchmark.md
+  weight_input: 30.0             # R [1/(N^2 m^2 s)]: the benchmark's torque cost
+  weight_rate: 0.01              # R_d [s/(N^2 m^2)]: its torque smoothness
+  weight_velocity: 1.0           # Q [s/rad^2]: its velocity cost
 
 controllers:
   el:
@@ -51,4 +57,4 @@ simulation:
 
 perturbations:
   plant:
-    substeps: 5                  # RK4 steps of dt = 2 ms in the plant, as the benchmark's
+    substeps: 1                  # one RK4 step of dt = 2 ms per sample in the plant, as the benchmark's

@@ -64,6 +64,9 @@ class TimingConfig(Strict):
     a: PositiveInt = Field(1, description="controller sub-intervals per T, each T / a")
     m_S: PositiveInt = Field(description="controller samples per sub-interval: T_S = T / (a m_S)")
     substeps: PositiveInt = Field(4, description="RK4 steps per T_S in the controller's model")
+    input_hold: Literal["zero", "first"] = Field("zero", description="the feedforward between its values: zero: "
+                                                 "held over T (the paper); first: linear from one value to the "
+                                                 "next, the last to the goal's equilibrium input")
 
 
 #: The controllers' settings, one section per controller of the registry that has settings
@@ -235,7 +238,27 @@ class ExperimentConfig(Strict):
         self._physical_plant()
         self._lab()
         self._engine()
+        self._objective()
         return self
+
+    def _objective(self) -> None:
+        """The weighted objective and the first-order hold: some weight positive, the ipopt planner not asked for
+        them, no torque limit of an acceleration input (they keep input limits)."""
+        p = self.planning
+        weights = {f"planning.{k}": getattr(p, k) for k in ("weight_input", "weight_rate", "weight_velocity")}
+        given = {k: v for k, v in weights.items() if v is not None}
+        if given and not any(v > 0 for v in given.values()):
+            raise ValueError(f"{', '.join(given)}: an objective of all-zero weights; set one of them > 0, or none "
+                             "for the paper's minimum norm")
+        smooth = [k for k in given] + (["timing.input_hold"] if self.timing.input_hold == "first" else [])
+        if not smooth:
+            return
+        if p.solver == "ipopt":
+            raise ValueError(f"{smooth[0]}: the weighted objective and the first-order hold are planned by solver "
+                             "lm, not ipopt")
+        if getattr(self.robot, "torque_limit", None) is not None:
+            raise ValueError(f"{smooth[0]}: the weighted objective and the first-order hold keep robot.input_limit, "
+                             "not the torque limit of an acceleration input (robot.torque_limit)")
 
     def _engine(self) -> None:
         """MuJoCo as the plant: installed, and an arm; motor inertia on our own plant of an arm."""
@@ -375,7 +398,7 @@ class ExperimentConfig(Strict):
     def build_timing(self) -> Timing:
         """The motion's time grid (``T``, ``m``, ``a``, ``m_S``, substeps)."""
         t = self.timing
-        return Timing(t.T, t.m, t.a, t.m_S, t.substeps)
+        return Timing(t.T, t.m, t.a, t.m_S, t.substeps, t.input_hold)
 
     @property
     def hold_periods(self) -> int:

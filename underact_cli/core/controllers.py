@@ -150,7 +150,7 @@ class InitialErrorEL(Controller):
             plan = self.plan
             delta = plan.initial_gain.correction(y, plan.x_hat[0]).reshape(plan.u_hat.shape)
             self._u = plan.u_samples.copy()
-            self._u[:plan.motion_samples] += np.repeat(delta, plan.timing.samples_per_T, axis=0)
+            self._u[:plan.motion_samples] += plan.motion_timing.hold(delta, np.zeros(delta.shape[1]))
         return self._within_limits(self._u[k])
 
 

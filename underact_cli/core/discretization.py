@@ -27,6 +27,7 @@ from .errors import ROLLOUT_FAILURE, RolloutError
 from .limits import InputLimits
 from .models import Robot
 from .sized_kernels import KernelSet, kernels_for
+from .timing import Timing
 
 Array = NDArray[np.float64]
 
@@ -486,3 +487,84 @@ def implied_torque_sensitivities(robot: Robot, model: DiscreteModel, x0: Array, 
             Z[:, b * n_u:(b + 1) * n_u] += B
             x = x_next
     return tau, dtau
+
+
+def equilibrium_input(robot: Robot, q: Array) -> Array:
+    """The input that holds the robot at rest at ``q``: the active joints' share of gravity under torque input,
+    zero under acceleration input.
+
+    Parameters
+    ----------
+    robot : PlanarArm or CartPole
+        The model.
+    q : ndarray, shape (n,)
+        The positions [rad; m for a cart].
+
+    Returns
+    -------
+    ndarray, shape (n_u,)
+
+    Raises
+    ------
+    ValueError
+        Where gravity turns a passive joint at ``q``: no input holds the robot there.
+    """
+    bias = robot.bias(np.asarray(q, dtype=float), np.zeros(robot.n))  # gravity at rest (friction is 0 there)
+    passive = np.setdiff1d(np.arange(robot.n), robot.active)
+    if passive.size and np.abs(bias[passive]).max() > 1e-9 * max(1.0, float(np.abs(bias).max())):
+        raise ValueError(f"the goal is no equilibrium: gravity turns the passive joint{'s' * (passive.size > 1)} "
+                         f"there ({', '.join(f'{t:.3g} N m' for t in bias[passive])}); no input holds it")
+    if robot.input_mode == "acceleration":
+        return np.zeros(robot.n_u)
+    return bias[robot.active]
+
+
+def end_input(robot: Robot, timing: Timing, x_goal: Array) -> Array | None:
+    """The input a first-order hold's last interval runs to: the goal's :func:`equilibrium_input` (None under a
+    zero-order hold, which has no such value).
+
+    Raises
+    ------
+    ValueError
+        Under a first-order hold, where the goal is no equilibrium.
+    """
+    return equilibrium_input(robot, x_goal[:robot.n]) if timing.input_hold == "first" else None
+
+
+def feedforward_rollout(model: DiscreteModel, timing: Timing, x0: Array, u_hat: Array,
+                        u_end: Array | None = None, jacobians: bool = True) -> Rollout:
+    """The motion's map ``f^[m](x0, u_hat)`` and its Jacobians by the state and by the ``m`` feedforward values.
+
+    Under a zero-order hold this is :meth:`DiscreteModel.rollout` with each value held for ``a m_S`` samples;
+    under a first-order hold the samples' inputs (:meth:`~.timing.Timing.hold`) are rolled out and ``S`` by
+    them is taken to the values by the hold's weights, ``S_u = S_samples (L kron I)``.
+
+    Parameters
+    ----------
+    model : DiscreteModel
+        The model at ``T_S``.
+    timing : Timing
+        The motion's grid and hold.
+    x0 : ndarray, shape (2n,)
+        Start state.
+    u_hat : ndarray, shape (m, n_u)
+        The feedforward values.
+    u_end : ndarray, shape (n_u,), optional
+        The first-order hold's last input (:func:`end_input`).
+    jacobians : bool
+        Compute ``A`` and ``S``.
+
+    Returns
+    -------
+    Rollout
+        ``S`` of shape (2n, m n_u).
+    """
+    if timing.input_hold == "zero":
+        return model.rollout(x0, u_hat, timing.samples_per_T, jacobians)
+    x, A, S = model.rollout(x0, timing.hold(u_hat, u_end), 1, jacobians)
+    if not jacobians:
+        return Rollout(x, None, None)
+    L, _ = timing.hold_weights()
+    n_u = model.n_u
+    S_u = np.einsum("xin,ik->xkn", S.reshape(len(x), -1, n_u), L).reshape(len(x), -1)
+    return Rollout(x, A, S_u)

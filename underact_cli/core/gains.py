@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import kernels
-from .discretization import DiscreteModel
+from .discretization import DiscreteModel, feedforward_rollout
 from .pseudoinverse import regularized_solve
 from .timing import Timing
 
@@ -150,12 +150,12 @@ def tracking_gains(model: DiscreteModel, timing: Timing, x_hat: Array, u_samples
 
 
 def initial_error_gain(model: DiscreteModel, timing: Timing, x_start: Array, u_hat: Array,
-                       mu: float, G: float | Array = 0.0) -> Gain:
+                       mu: float, G: float | Array = 0.0, u_end: Array | None = None) -> Gain:
     """The one-shot initial-error controller over the whole motion (eq. 4-9).
 
-    ``S`` is taken with respect to the ``m`` feedforward values, each held for
-    ``T``, so ``R`` is (m n_u, 2n) and corrects ``u_hat`` from one measurement
-    at ``t = 0``.
+    ``S`` is taken with respect to the ``m`` feedforward values (each held for
+    ``T``, or under a first-order hold the knots), so ``R`` is (m n_u, 2n) and corrects ``u_hat`` from one
+    measurement at ``t = 0``.
 
     Parameters
     ----------
@@ -171,10 +171,12 @@ def initial_error_gain(model: DiscreteModel, timing: Timing, x_start: Array, u_h
         ``mu_EL``.
     G : float or ndarray
         Error dynamics, see :func:`error_dynamics`.
+    u_end : ndarray, shape (n_u,), optional
+        A first-order hold's last input (:func:`~.discretization.end_input`).
 
     Returns
     -------
     Gain
     """
-    _, A, S = model.rollout(x_start, u_hat, timing.samples_per_T)
+    _, A, S = feedforward_rollout(model, timing, x_start, u_hat, u_end)
     return linearization_gain(A, S, mu, G)

@@ -16,8 +16,8 @@ from numpy.typing import NDArray
 from scipy.linalg import solve_discrete_are
 
 from .controllers import Controller
-from .discretization import DiscreteModel
-from .motion_plan import MotionPlan, equilibrium_input
+from .discretization import DiscreteModel, equilibrium_input
+from .motion_plan import MotionPlan
 
 Array = NDArray[np.float64]
 

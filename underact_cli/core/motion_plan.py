@@ -13,12 +13,12 @@ NO keep correcting about the goal and NO's shrinking horizons renew each sub-int
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
 
-from .discretization import DiscreteModel, implied_torques
+from .discretization import DiscreteModel, end_input, equilibrium_input, implied_torques
 from .gains import Gain, initial_error_gain, tracking_gains
 from .limits import InputLimits
 from .models import Robot
@@ -83,6 +83,11 @@ class MotionPlan:
         return (self.timing.m - self.hold_periods) * self.timing.samples_per_T
 
     @property
+    def motion_timing(self) -> Timing:
+        """The grid of the motion itself, without the hold after it."""
+        return replace(self.timing, m=self.timing.m - self.hold_periods)
+
+    @property
     def u_hat(self) -> Array:
         """The feedforward ``u_hat``, shape (m, n_u)."""
         return self.feedforward.u_hat
@@ -125,12 +130,13 @@ class MotionPlan:
             With a hold, where the goal is no equilibrium (:func:`equilibrium_input`).
         """
         model = DiscreteModel(robot, timing.T_S, timing.substeps)
-        u_samples = timing.hold(feedforward.u_hat)
+        u_end = end_input(robot, timing, feedforward.x_goal)
+        u_samples = timing.hold(feedforward.u_hat, u_end)
         x_hat = model.trajectory(feedforward.x_start, u_samples)
         finer = DiscreteModel(robot, timing.T_S, FINER * timing.substeps)
         x_end = finer.rollout(feedforward.x_start, u_samples, jacobians=False)[0]
         integration_error = x_end - x_hat[-1]
-        initial = initial_error_gain(model, timing, feedforward.x_start, feedforward.u_hat, mu_EL, G)
+        initial = initial_error_gain(model, timing, feedforward.x_start, feedforward.u_hat, mu_EL, G, u_end)
         run = timing.with_hold(hold_periods)
         if hold_periods:
             held = hold_periods * timing.samples_per_T
@@ -140,36 +146,6 @@ class MotionPlan:
         gains = tracking_gains(model, run, x_hat, u_samples, mu_EL, G)
         return cls(run, feedforward, run.sample_times(), x_hat, u_samples, implied_torques(robot, x_hat, u_samples),
                    gains, initial, mu_EL, G, integration_error, hold_periods)
-
-
-def equilibrium_input(robot: Robot, q: Array) -> Array:
-    """The input that holds the robot at rest at ``q``: the active joints' share of gravity under torque input,
-    zero under acceleration input.
-
-    Parameters
-    ----------
-    robot : PlanarArm or CartPole
-        The model.
-    q : ndarray, shape (n,)
-        The positions [rad; m for a cart].
-
-    Returns
-    -------
-    ndarray, shape (n_u,)
-
-    Raises
-    ------
-    ValueError
-        Where gravity turns a passive joint at ``q``: no input holds the robot there.
-    """
-    bias = robot.bias(np.asarray(q, dtype=float), np.zeros(robot.n))  # gravity at rest (friction is 0 there)
-    passive = np.setdiff1d(np.arange(robot.n), robot.active)
-    if passive.size and np.abs(bias[passive]).max() > 1e-9 * max(1.0, float(np.abs(bias).max())):
-        raise ValueError(f"the goal is no equilibrium: gravity turns the passive joint{'s' * (passive.size > 1)} "
-                         f"there ({', '.join(f'{t:.3g} N m' for t in bias[passive])}); no input holds it")
-    if robot.input_mode == "acceleration":
-        return np.zeros(robot.n_u)
-    return bias[robot.active]
 
 
 #: How many times the substeps the integrator's share of the model error is measured against.

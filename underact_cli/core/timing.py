@@ -6,13 +6,22 @@
 
 There are ``a m`` sub-intervals starting at the controller samples
 ``k in {0, m_S, 2 m_S, ..., (a m - 1) m_S}``, and ``a m m_S`` controller
-samples in all. Within a ``T`` interval the feedforward value is held for
-``a m_S`` controller samples.
+samples in all. Under the paper's zero-order hold the feedforward value is held for the ``a m_S``
+controller samples of its ``T`` interval; under a first-order hold (``input_hold="first"``) the input runs
+linearly from one value to the next over the interval, the last value to the goal's equilibrium input
+(``u_end``), and each controller sample holds it at the sample's midpoint:
+
+    u_i = (1 - w_i) u_hat_k + w_i u_hat_{k+1},   w_i = (j + 1/2) / (a m_S),
+
+for sample ``i = k a m_S + j`` (``u_hat_m = u_end``). Either way the controllers' samples see a sequence
+linear in ``u_hat`` (:meth:`Timing.hold_weights`), so the m-step map's Jacobian by ``u_hat`` is the
+samples' one times those weights.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
@@ -34,6 +43,8 @@ class Timing:
         Controller samples per sub-interval.
     substeps : int
         RK4 steps per controller sample in the controller's model.
+    input_hold : {"zero", "first"}
+        How the feedforward goes from one value to the next (module docstring).
     """
 
     T: float
@@ -41,10 +52,13 @@ class Timing:
     a: int
     m_S: int
     substeps: int = 4
+    input_hold: Literal["zero", "first"] = "zero"
 
     def __post_init__(self) -> None:
         if self.T <= 0 or min(self.m, self.a, self.m_S, self.substeps) < 1:
             raise ValueError("T must be > 0 and m, a, m_S, substeps >= 1")
+        if self.input_hold not in ("zero", "first"):
+            raise ValueError(f"input_hold must be 'zero' or 'first', got {self.input_hold!r}")
 
     @property
     def T_S(self) -> float:
@@ -99,16 +113,48 @@ class Timing:
         """Controller-sample index ``k`` at which each sub-interval starts, (a m,)."""
         return np.arange(self.n_sub_intervals, dtype=np.int64) * self.m_S
 
-    def hold(self, u_hat: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Feedforward values held at every controller sample.
+    def hold_weights(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The controller samples' inputs as weights of the feedforward values (module docstring).
+
+        Returns
+        -------
+        L : ndarray, shape (a m m_S, m)
+            ``u_i = sum_k L[i, k] u_hat_k + end[i] u_end``.
+        end : ndarray, shape (a m m_S,)
+            The weight of the goal's input ``u_end`` (zero under a zero-order hold).
+        """
+        spt, N = self.samples_per_T, self.n_samples
+        interval = np.arange(N) // spt
+        L, end = np.zeros((N, self.m)), np.zeros(N)
+        if self.input_hold == "zero":
+            L[np.arange(N), interval] = 1.0
+            return L, end
+        w = (np.arange(N) % spt + 0.5) / spt
+        L[np.arange(N), interval] = 1.0 - w
+        inner = interval + 1 < self.m
+        L[np.arange(N)[inner], interval[inner] + 1] = w[inner]
+        end[~inner] = w[~inner]
+        return L, end
+
+    def hold(self, u_hat: NDArray[np.float64], u_end: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        """The feedforward at every controller sample.
 
         Parameters
         ----------
         u_hat : ndarray, shape (m, n_u) or (m,)
-            One value per feedforward interval ``T``.
+            The feedforward values, one per interval ``T``.
+        u_end : ndarray, shape (n_u,), optional
+            The input the first-order hold's last interval runs to (the goal's equilibrium input); needed
+            under ``input_hold="first"`` only.
 
         Returns
         -------
         ndarray, shape (a m m_S, n_u)
         """
-        return np.repeat(np.asarray(u_hat, dtype=float).reshape(self.m, -1), self.samples_per_T, axis=0)
+        u_hat = np.asarray(u_hat, dtype=float).reshape(self.m, -1)
+        if self.input_hold == "zero":
+            return np.repeat(u_hat, self.samples_per_T, axis=0)
+        if u_end is None:
+            raise ValueError("a first-order hold needs the input at the motion's end (u_end)")
+        L, end = self.hold_weights()
+        return L @ u_hat + end[:, None] * np.asarray(u_end, dtype=float).reshape(1, -1)

@@ -47,8 +47,9 @@ def write_plan(f: h5py.File, plan: MotionPlan) -> None:
     g["x_goal"] = ff.x_goal
     g["integration_error"] = plan.integration_error
     g.attrs.update(residual=ff.residual, strategy=ff.strategy, iterations=ff.iterations,
-                   stationarity=ff.stationarity, budget_reached=ff.budget_reached,
-                   input_limit=_limit_attr(ff.limits.input), torque_limit=_limit_attr(ff.limits.torque),
+                   stationarity=ff.stationarity, budget_reached=ff.budget_reached, objective=ff.objective,
+                   input_hold=plan.timing.input_hold, input_limit=_limit_attr(ff.limits.input),
+                   torque_limit=_limit_attr(ff.limits.torque),
                    T=plan.timing.T, T_S=plan.timing.T_S, m=plan.timing.m - plan.hold_periods, a=plan.timing.a,
                    m_S=plan.timing.m_S, substeps=plan.timing.substeps,
                    duration=(plan.timing.m - plan.hold_periods) * plan.timing.T, hold_periods=plan.hold_periods)
@@ -89,7 +90,7 @@ def _read_feedforward(f: h5py.File) -> FeedforwardPlan:
     limits = InputLimits(*(_limit_from_attr(g.attrs.get(key, np.nan)) for key in ("input_limit", "torque_limit")))
     return FeedforwardPlan(g["u_hat"][()], g["x_start"][()], g["x_goal"][()], float(g.attrs["residual"]),
                            str(g.attrs["strategy"]), float(g.attrs["stationarity"]), attempts, solutions, limits,
-                           bool(g.attrs.get("budget_reached", False)))
+                           bool(g.attrs.get("budget_reached", False)), float(g.attrs.get("objective", np.nan)))
 
 
 def _limit_attr(limit: Array | None) -> Array | float:

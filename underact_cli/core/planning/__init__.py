@@ -11,6 +11,7 @@ with ``x_hat_0 = [q_start, 0]`` and ``x_hat_m = [q_goal, 0]``. The modules:
 - :mod:`.local`: the local solver (Levenberg-Marquardt to the goal, Newton-KKT to a minimum-norm point);
 - :mod:`.search`: :func:`plan_feedforward`, the global search over starts and continuations;
 - :mod:`.limited`: the problem within actuator limits (SLSQP, then Newton-KKT on its active set);
+- :mod:`.weighted`: the first-order hold and the weighted objective (a Gauss-Newton SQP from the search's plan);
 - :mod:`.results`, :mod:`.stages`, :mod:`.settings`: what planning returns and reports, and its settings.
 """
 
@@ -29,9 +30,11 @@ from .search import (
 )
 from .settings import MAX_ITERATION_STEPS, PlanningSettings, iteration_steps
 from .stages import PlanningStages
+from .weighted import WeightedProblem, Weights, weighted_plan, weighted_stationarity
 
 __all__ = ["ATTEMPT_KINDS", "KKT_TOLERANCE", "MAX_ITERATION_STEPS", "SAME_SOLUTION", "Attempt", "AttemptSpec",
            "FeedforwardPlan", "Iterate", "LimitedProblem", "LocalSolution", "MotionProblem", "PlanningProgress",
            "PlanningSettings", "PlanningStages", "continuation", "first_starts", "iteration_steps", "kkt_point",
            "least_norm_plan", "local_solutions", "min_norm_solve", "passive_base_reach", "plan_feedforward",
-           "start_scale", "stationarity", "within_limits"]
+           "start_scale", "stationarity", "weighted_plan", "weighted_stationarity", "WeightedProblem", "Weights",
+           "within_limits"]

@@ -14,7 +14,7 @@ Array = NDArray[np.float64]
 #: The kinds of attempt: the first attempts (from zero, from random starts, the goal continuation), the
 #: continuation in the dry friction, the wider search, the search rounds, and IPOPT's starts.
 ATTEMPT_KINDS = ("direct from zero", "random starts", "goal continuation", "dry-friction continuation",
-                 "multiple shooting", "wide search", "search", "ipopt")
+                 "multiple shooting", "wide search", "search", "ipopt", "weighted objective")
 
 
 @dataclass
@@ -104,6 +104,9 @@ class FeedforwardPlan:
     budget_reached : bool
         Whether the search stopped at :attr:`~.settings.PlanningSettings.time_budget` rather than on its counts:
         then a faster or idler machine may find another plan.
+    objective : float
+        The weighted objective ``J(u_hat)`` (:mod:`.weighted`; NaN for the paper's minimum-norm plan, whose
+        objective is ``||u_hat||^2``).
     """
 
     u_hat: Array
@@ -116,6 +119,7 @@ class FeedforwardPlan:
     solutions: list[LocalSolution] = field(default_factory=list)
     limits: InputLimits = field(default_factory=InputLimits)
     budget_reached: bool = False
+    objective: float = float("nan")
 
     @property
     def iterations(self) -> int:

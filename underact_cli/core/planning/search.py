@@ -35,6 +35,7 @@ from .results import Attempt, FeedforwardPlan, LocalSolution, PlanningProgress
 from .settings import PlanningSettings
 from .shooting import segment_count
 from .stages import PlanningStages
+from .weighted import WeightedProblem, Weights, weighted_plan
 
 Array = NDArray[np.float64]
 
@@ -83,7 +84,9 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
     """Minimum-norm rest-to-rest feedforward ``u_hat`` (m values).
 
     With actuator limits, the least-norm local solutions found without them are
-    the starts of the limited problem (:func:`~.limited.within_limits`).
+    the starts of the limited problem (:func:`~.limited.within_limits`). Under a first-order hold
+    (``timing.input_hold``) or with the weights of :class:`PlanningSettings` set, the search's plan (zero-order
+    hold, minimum norm) is the start of the weighted problem (:func:`~.weighted.weighted_plan`).
 
     Parameters
     ----------
@@ -116,6 +119,19 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
         no plan within the limits does.
     """
     settings = settings or PlanningSettings()
+    weighted = None
+    if timing.input_hold == "first" or Weights.of(settings).any:  # checked before the search
+        weighted = WeightedProblem(MotionProblem.rest_to_rest(robot, timing, q_start, q_goal), Weights.of(settings),
+                                   limits or InputLimits())
+    plan = _search_plan(robot, replace(timing, input_hold="zero"), q_start, q_goal, settings, parallel_map, limits,
+                        progress)
+    return plan if weighted is None else weighted_plan(weighted, plan, settings)
+
+
+def _search_plan(robot: Robot, timing: Timing, q_start: Array, q_goal: Array, settings: PlanningSettings,
+                 parallel_map: Callable[..., Any], limits: InputLimits | None,
+                 progress: Callable[[PlanningProgress], None] | None) -> FeedforwardPlan:
+    """The least-norm plan of the search under the zero-order hold (:func:`plan_feedforward`)."""
     problem = MotionProblem.rest_to_rest(robot, timing, q_start, q_goal)
     x0, xg, shape, n = problem.x_start, problem.x_goal, problem.shape, robot.n
     rng = np.random.default_rng(settings.seed)

@@ -102,6 +102,12 @@ class PlanningSettings:
     wide_iterations: int = _setting(1000, "iterations per attempt of those rounds", gt=0)
     shooting_segments: int = _setting(0, "segments of the multiple-shooting attempts where no first attempt "
                                          "converged; 0: one per 3 feedforward values", ge=0)
+    weight_input: float | None = _setting(None, "weight R of the input in the weighted objective sum (u'R u + "
+                                                 "du'R_d du + qdot'Q qdot) T_S [1/(unit^2 s)]; none of the three "
+                                                 "set: the paper's minimum norm", ge=0)
+    weight_rate: float | None = _setting(None, "weight R_d of the input's rate du = (u_(i+1) - u_i) / T_S "
+                                               "[s/unit^2]", ge=0)
+    weight_velocity: float | None = _setting(None, "weight Q of every joint's velocity [s/rad^2]", ge=0)
     time_budget: float | None = _setting(None, "seconds after which no further search round starts (the first "
                                                 "attempts always run); none: the search ends on its counts alone, "
                                                 "and the plan does not depend on the machine's speed", gt=0)
