@@ -170,3 +170,17 @@ def test_bad_objective_settings_are_one_line(tmp_path, overrides, fragments):
     proc = invoke("plan", str(VI_B), *[a for o in overrides for a in ("--set", o)], "-o", str(tmp_path / "p.h5"))
     assert_one_line_error(proc, *fragments)
     assert not (tmp_path / "p.h5").exists()
+
+
+def test_configs_that_differ_in_weights_share_the_search(tmp_path, monkeypatch):
+    """With a plan cache, the zero-order-hold search runs once for configs that differ only in the hold and the
+    weights: its plan is cached under its own key, beside each config's weighted plan."""
+    monkeypatch.setenv("UNDERACT_PLAN_CACHE", str(tmp_path))
+    plans = [ua.plan(ua.load_config(VI_B, [*WEIGHTED[:2], f"planning.weight_velocity={w}"])) for w in (2, 5)]
+    assert len(list(tmp_path.glob("*.pickle"))) == 3
+    searched = [p.feedforward.attempts[:-1] for p in plans]
+    assert all(np.array_equal(a.u, b.u) for a, b in zip(*searched, strict=True))
+    assert not np.array_equal(plans[0].u_hat, plans[1].u_hat)
+    paper = ua.plan(ua.load_config(VI_B))  # the paper's config is the search's: its plan is the one cached
+    assert len(list(tmp_path.glob("*.pickle"))) == 3
+    assert [a.u.tobytes() for a in paper.feedforward.attempts] == [a.u.tobytes() for a in searched[0]]

@@ -34,7 +34,7 @@ from pydantic import (
 from ..core.estimation import EstimatorSettings
 from ..core.limits import InputLimits
 from ..core.models import Robot
-from ..core.planning import MAX_ITERATION_STEPS, PlanningSettings, iteration_steps
+from ..core.planning import MAX_ITERATION_STEPS, WEIGHT_SETTINGS, PlanningSettings, iteration_steps
 from ..core.plant import joint_inertias, perturbed_robot
 from ..core.timing import Timing
 from ..errors import ConfigError
@@ -245,7 +245,7 @@ class ExperimentConfig(Strict):
         """The weighted objective and the first-order hold: some weight positive, the ipopt planner not asked for
         them, no torque limit of an acceleration input (they keep input limits)."""
         p = self.planning
-        weights = {f"planning.{k}": getattr(p, k) for k in ("weight_input", "weight_rate", "weight_velocity")}
+        weights = {f"planning.{k}": getattr(p, k) for k in WEIGHT_SETTINGS}
         given = {k: v for k, v in weights.items() if v is not None}
         if given and not any(v > 0 for v in given.values()):
             raise ValueError(f"{', '.join(given)}: an objective of all-zero weights; set one of them > 0, or none "

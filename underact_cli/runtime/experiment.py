@@ -24,7 +24,15 @@ from ..core.lab import DelayCompensated, Pulse, pulse_forces, random_pulses
 from ..core.limits import InputLimits
 from ..core.motion_plan import MotionPlan
 from ..core.mujoco_plant import FileModel
-from ..core.planning import FeedforwardPlan, PlanningProgress, plan_feedforward
+from ..core.planning import (
+    WEIGHT_SETTINGS,
+    FeedforwardPlan,
+    PlanningProgress,
+    plan_feedforward,
+    search_plan,
+    smoothing_problem,
+    weighted_plan,
+)
 from ..core.plant import Actuation, Plant, Sensing, make_noise, perturbed_robot
 from ..core.simulation import RunResult, simulate
 from ..errors import ConfigError, PlanningError, UnderactError
@@ -68,9 +76,8 @@ def plan(config: ExperimentConfig, feedforward: FeedforwardPlan | None = None,
     if feedforward is None:
         planner = _planner(config)  # before any work, the cache's too: a missing extra is an error either way
         try:
-            feedforward = cached_feedforward(motion_key(config), lambda: planner(
-                robot, timing, config.q_start, config.q_goal, config.planning.settings(), parallel_map,
-                config.build_limits(), progress))
+            feedforward = cached_feedforward(motion_key(config), lambda: _feedforward(config, planner, parallel_map,
+                                                                                      progress))
         except PlanningError as exc:
             raise PlanningError(f"motion.goal {config.motion.goal} not reached in m T = {timing.duration:g} s "
                                 f"({exc}){_advice(config, exc)}", exc.unreachable, exc.limited) from None
@@ -83,6 +90,25 @@ def plan(config: ExperimentConfig, feedforward: FeedforwardPlan | None = None,
         return MotionPlan.from_feedforward(robot, timing, feedforward, el.mu, el.G, config.hold_periods)
     except ValueError as exc:  # a hold at a goal that is no equilibrium
         raise ConfigError(f"motion.hold: {exc}") from None
+
+
+def _feedforward(config: ExperimentConfig, planner: Callable[..., FeedforwardPlan], parallel_map: Callable[..., Any],
+                 progress: Callable[[PlanningProgress], None] | None) -> FeedforwardPlan:
+    """The config's feedforward: the search's plan, and where the config asks for a first-order hold or weights,
+    the weighted plan from it (:func:`~underact_cli.core.planning.smoothing_problem`); the search's plan is cached
+    by its own key (the config without the hold and the weights), so that configs differing in them share it."""
+    timing, robot, settings, limits = config.build_timing(), config.build_robot(), config.planning.settings(), \
+        config.build_limits()
+    weighted = smoothing_problem(robot, timing, config.q_start, config.q_goal, settings, limits)
+    if weighted is None:
+        return planner(robot, timing, config.q_start, config.q_goal, settings, parallel_map, limits, progress)
+    search = config.model_dump(mode="json")
+    search["timing"]["input_hold"] = "zero"
+    search["planning"].update({name: None for name in WEIGHT_SETTINGS})
+    searched = cached_feedforward(motion_key(search), lambda: search_plan(
+        robot, replace(timing, input_hold="zero"), config.q_start, config.q_goal, settings, parallel_map, limits,
+        progress))
+    return weighted_plan(weighted, searched, settings)
 
 
 def _planner(config: ExperimentConfig) -> Callable[..., FeedforwardPlan]:

@@ -26,15 +26,23 @@ from .search import (
            local_solutions,
            passive_base_reach,
            plan_feedforward,
+           search_plan,
            start_scale,
 )
 from .settings import MAX_ITERATION_STEPS, PlanningSettings, iteration_steps
 from .stages import PlanningStages
-from .weighted import WeightedProblem, Weights, weighted_plan, weighted_stationarity
+from .weighted import (
+    WEIGHT_SETTINGS,
+    WeightedProblem,
+    Weights,
+    smoothing_problem,
+    weighted_plan,
+    weighted_stationarity,
+)
 
-__all__ = ["ATTEMPT_KINDS", "KKT_TOLERANCE", "MAX_ITERATION_STEPS", "SAME_SOLUTION", "Attempt", "AttemptSpec",
-           "FeedforwardPlan", "Iterate", "LimitedProblem", "LocalSolution", "MotionProblem", "PlanningProgress",
-           "PlanningSettings", "PlanningStages", "continuation", "first_starts", "iteration_steps", "kkt_point",
-           "least_norm_plan", "local_solutions", "min_norm_solve", "passive_base_reach", "plan_feedforward",
-           "start_scale", "stationarity", "weighted_plan", "weighted_stationarity", "WeightedProblem", "Weights",
-           "within_limits"]
+__all__ = ["ATTEMPT_KINDS", "Attempt", "AttemptSpec", "FeedforwardPlan", "Iterate", "KKT_TOLERANCE",
+           "LimitedProblem", "LocalSolution", "MAX_ITERATION_STEPS", "MotionProblem", "PlanningProgress",
+           "PlanningSettings", "PlanningStages", "SAME_SOLUTION", "WEIGHT_SETTINGS", "WeightedProblem", "Weights",
+           "continuation", "first_starts", "iteration_steps", "kkt_point", "least_norm_plan", "local_solutions",
+           "min_norm_solve", "passive_base_reach", "plan_feedforward", "search_plan", "smoothing_problem",
+           "start_scale", "stationarity", "weighted_plan", "weighted_stationarity", "within_limits"]

@@ -35,7 +35,7 @@ from .results import Attempt, FeedforwardPlan, LocalSolution, PlanningProgress
 from .settings import PlanningSettings
 from .shooting import segment_count
 from .stages import PlanningStages
-from .weighted import WeightedProblem, Weights, weighted_plan
+from .weighted import smoothing_problem, weighted_plan
 
 Array = NDArray[np.float64]
 
@@ -119,19 +119,17 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
         no plan within the limits does.
     """
     settings = settings or PlanningSettings()
-    weighted = None
-    if timing.input_hold == "first" or Weights.of(settings).any:  # checked before the search
-        weighted = WeightedProblem(MotionProblem.rest_to_rest(robot, timing, q_start, q_goal), Weights.of(settings),
-                                   limits or InputLimits())
-    plan = _search_plan(robot, replace(timing, input_hold="zero"), q_start, q_goal, settings, parallel_map, limits,
-                        progress)
+    weighted = smoothing_problem(robot, timing, q_start, q_goal, settings, limits)  # checked before the search
+    plan = search_plan(robot, replace(timing, input_hold="zero"), q_start, q_goal, settings, parallel_map, limits,
+                       progress)
     return plan if weighted is None else weighted_plan(weighted, plan, settings)
 
 
-def _search_plan(robot: Robot, timing: Timing, q_start: Array, q_goal: Array, settings: PlanningSettings,
+def search_plan(robot: Robot, timing: Timing, q_start: Array, q_goal: Array, settings: PlanningSettings,
                  parallel_map: Callable[..., Any], limits: InputLimits | None,
                  progress: Callable[[PlanningProgress], None] | None) -> FeedforwardPlan:
-    """The least-norm plan of the search under the zero-order hold (:func:`plan_feedforward`)."""
+    """The least-norm plan of the search under the zero-order hold (:func:`plan_feedforward` without its
+    weighted problem; the arguments as there)."""
     problem = MotionProblem.rest_to_rest(robot, timing, q_start, q_goal)
     x0, xg, shape, n = problem.x_start, problem.x_goal, problem.shape, robot.n
     rng = np.random.default_rng(settings.seed)

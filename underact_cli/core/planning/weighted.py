@@ -33,6 +33,8 @@ from numpy.typing import NDArray
 from ..discretization import equilibrium_input, feedforward_rollout
 from ..errors import PlanningError, RolloutError
 from ..limits import InputLimits
+from ..models import Robot
+from ..timing import Timing
 from .local import feasibility
 from .problem import Iterate, MotionProblem
 from .results import Attempt, FeedforwardPlan
@@ -54,6 +56,10 @@ _NEWTON_FROM = 1e-3
 _HESSIAN_STEP = 1e-7
 #: Smallest curvature kept in the reduced Hessian, relative to its largest.
 _MIN_CURVATURE = 1e-8
+
+
+#: The settings of :class:`PlanningSettings` that weigh the objective.
+WEIGHT_SETTINGS = ("weight_input", "weight_rate", "weight_velocity")
 
 
 @dataclass(frozen=True)
@@ -382,6 +388,22 @@ def _newton_step(wp: WeightedProblem, ev: Evaluation, sides: Array) -> Array | N
     w, V = np.linalg.eigh(0.5 * (M + M.T))
     w = np.maximum(np.abs(w), _MIN_CURVATURE * max(float(np.max(np.abs(w))), 1e-300))
     return -Z @ (V @ ((V.T @ (Z.T @ g)) / w))
+
+
+def smoothing_problem(robot: Robot, timing: Timing, q_start: Array, q_goal: Array, settings: PlanningSettings,
+                      limits: InputLimits | None = None) -> WeightedProblem | None:
+    """The weighted problem of a motion under ``timing``'s hold and ``settings``' weights; None for the paper's
+    plan (zero-order hold, no weights), which the search alone makes.
+
+    Raises
+    ------
+    PlanningError
+        As :class:`WeightedProblem` does (checked before any search).
+    """
+    if timing.input_hold == "zero" and not Weights.of(settings).any:
+        return None
+    return WeightedProblem(MotionProblem.rest_to_rest(robot, timing, q_start, q_goal), Weights.of(settings),
+                           limits or InputLimits())
 
 
 def weighted_plan(wp: WeightedProblem, plan: FeedforwardPlan, settings: PlanningSettings) -> FeedforwardPlan:
