@@ -229,8 +229,9 @@ def test_the_api_pages_lab_example_runs_and_nos_known_delay_keeps_it_on_track(mo
     blocks = re.findall(r"```python\n(.*?)```", (ROOT / "docs" / "api.md").read_text(), flags=re.S)
     namespace: dict = {}
     for block in blocks[1:]:
-        if "ua.load_result(" in block:  # reads the command line's results (tests/test_load_result.py runs it)
-            continue
+        if "ua.load_result(" in block or "ua.benchmark_controller(" in block:
+            continue  # reads the command line's results, plans a swing-up (tests/test_load_result.py and
+            # tests/test_benchmark_controller.py run them)
         exec(compile(block, "docs/api.md", "exec"), namespace)  # noqa: S102 (our own page)
     run = namespace["run"]
     assert "Sensing" in blocks[-1] and not run.diverged and np.all(np.abs(np.degrees(run.final_error)) < 5)

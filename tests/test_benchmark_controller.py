@@ -91,3 +91,12 @@ def benchmark_loop(ctrl: ua.BenchmarkController, duration: float = 10.0, dt: flo
         x[i + 1] = nxt
     tau[-1] = tau[-2]
     return np.arange(n + 1) * dt, x, tau
+
+
+def test_its_reference_is_the_plan_in_the_benchmarks_angles():
+    ctrl = short()
+    t, x, tau = ctrl.get_init_trajectory()
+    np.testing.assert_allclose(x[0], np.zeros(4), atol=1e-12)  # hanging at rest, q = 0 theirs
+    np.testing.assert_array_equal(t, ctrl.motion_plan.t)
+    assert tau.shape == (len(t), 2) and not tau[:, 1].any()
+    assert ctrl.get_forecast() == ([], [], [])

@@ -184,3 +184,26 @@ def test_configs_that_differ_in_weights_share_the_search(tmp_path, monkeypatch):
     paper = ua.plan(ua.load_config(VI_B))  # the paper's config is the search's: its plan is the one cached
     assert len(list(tmp_path.glob("*.pickle"))) == 3
     assert [a.u.tobytes() for a in paper.feedforward.attempts] == [a.u.tobytes() for a in searched[0]]
+
+
+def test_a_fine_grid_planned_from_a_coarse_search_is_stored_and_read_back(tmp_path):
+    """``planning.search_values``: the search plans 6 values, the weighted problem goes on to the motion's 12 (each
+    half as long); the plan file keeps every attempt in the motion's values and reads back as it was written."""
+    out = tmp_path / "fine.h5"
+    fine = ["timing.T=0.192", "timing.m=12", "timing.a=1", "planning.search_values=6", *WEIGHTED]
+    proc = invoke("plan", str(VI_B), *[a for o in fine for a in ("--set", o)], "-o", str(out))
+    assert proc.returncode == 0, proc.stderr
+    data = ua.load_result(out)
+    ff = data.feedforward
+    assert ff.u_hat.shape == (12, 1) and all(a.u.shape == (12, 1) for a in ff.attempts)
+    config = ua.load_config(VI_B, fine)
+    timing = config.build_timing()
+    X = DiscreteModel(config.build_robot(), timing.T_S, timing.substeps).trajectory(ff.x_start, timing.hold(ff.u_hat))
+    assert np.linalg.norm(X[-1] - ff.x_goal) < 1e-9 and ff.stationarity < 1e-6
+    searched = [a for a in ff.attempts if a.kind != "weighted objective" and a.converged]
+    # a converged search attempt, its 6 values each held twice, reaches the goal on the fine grid too
+    X = DiscreteModel(config.build_robot(), timing.T_S, timing.substeps).trajectory(ff.x_start,
+                                                                                   timing.hold(searched[0].u))
+    assert np.linalg.norm(X[-1] - ff.x_goal) < 1e-8
+    assert_one_line_error(invoke("plan", str(VI_B), "--set", "planning.search_values=4", "-o",
+                                 str(tmp_path / "bad.h5")), "planning.search_values", "does not divide")

@@ -250,7 +250,11 @@ class ExperimentConfig(Strict):
         if given and not any(v > 0 for v in given.values()):
             raise ValueError(f"{', '.join(given)}: an objective of all-zero weights; set one of them > 0, or none "
                              "for the paper's minimum norm")
-        smooth = [k for k in given] + (["timing.input_hold"] if self.timing.input_hold == "first" else [])
+        values = p.search_values
+        if values is not None and (values > self.timing.m or self.timing.m % values):
+            raise ValueError(f"planning.search_values: {values} does not divide timing.m = {self.timing.m}")
+        smooth = [*given, *(["timing.input_hold"] if self.timing.input_hold == "first" else []),
+                  *(["planning.search_values"] if values not in (None, self.timing.m) else [])]
         if not smooth:
             return
         if p.solver == "ipopt":

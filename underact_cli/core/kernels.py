@@ -452,3 +452,38 @@ def lm_solve(kind, mode, params, free, known, inp, n, x0, r, target, substeps, h
     out[1] = res
     out[2] = tried
     return True
+
+
+@jit
+def trajectory_sensitivities(A, B, cols, weights, n, scale, J_v, P):
+    """The states' sensitivities to the inputs' values along a trajectory, ``P_{i+1} = A_i P_i + B_i (L_i kron I)``.
+
+    Parameters
+    ----------
+    A : (N, 2n, 2n), B : (N, 2n, n_u) the samples' step Jacobians.
+    cols, weights : (N, 2) the values each sample's input is made of and their weights (a weight of 0: none).
+    n : joints. scale : factor of the velocity rows.
+    J_v : (N n, m n_u) output, ``scale`` times the velocities' rows of ``P_{i+1}`` for every sample i.
+    P : (2n, m n_u) output, ``P_N`` (zero on entry).
+    """
+    N, nx, n_u = A.shape[0], A.shape[1], B.shape[2]
+    size = P.shape[1]
+    tmp = np.zeros((nx, size))
+    for i in range(N):
+        for r in range(nx):
+            for c in range(size):
+                acc = 0.0
+                for j in range(nx):
+                    acc += A[i, r, j] * P[j, c]
+                tmp[r, c] = acc
+        for r in range(nx):
+            for c in range(size):
+                P[r, c] = tmp[r, c]
+            for q in range(2):
+                w = weights[i, q]
+                if w != 0.0:
+                    for e in range(n_u):
+                        P[r, cols[i, q] * n_u + e] += w * B[i, r, e]
+        for r in range(n):
+            for c in range(size):
+                J_v[i * n + r, c] = scale * P[n + r, c]

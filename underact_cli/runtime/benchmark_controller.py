@@ -104,6 +104,20 @@ class BenchmarkController:
         return self._torque.copy()
 
 
+    def get_init_trajectory(self) -> tuple[Array, Array, Array]:
+        """The planned motion in the benchmark's convention, for its animation: times (N + 1,) [s], states
+        (N + 1, 4) and both joints' torques (N + 1, 2) [N m] at the controller's samples."""
+        x = self.motion_plan.x_hat.copy()
+        x[:, 0] += Q1_OFFSET
+        tau = np.zeros((len(x), 2))
+        tau[:, self._active] = self.motion_plan.torque_hat
+        return self.motion_plan.t.copy(), x, tau
+
+    def get_forecast(self) -> tuple[list[float], list[float], list[float]]:
+        """No forecast (the benchmark's animation draws none): three empty lists, as its default."""
+        return [], [], []
+
+
 def benchmark_controller(config_path: str | Path, controller: str = "no+lqr", overrides: tuple[str, ...] = (),
                          plan_file: str | Path | None = None) -> BenchmarkController:
     """A config's controller as an entry of the double-pendulum benchmark (:class:`BenchmarkController`).

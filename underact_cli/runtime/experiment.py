@@ -30,6 +30,7 @@ from ..core.planning import (
     PlanningProgress,
     plan_feedforward,
     search_plan,
+    search_timing,
     smoothing_problem,
     weighted_plan,
 )
@@ -102,13 +103,13 @@ def _feedforward(config: ExperimentConfig, planner: Callable[..., FeedforwardPla
     weighted = smoothing_problem(robot, timing, config.q_start, config.q_goal, settings, limits)
     if weighted is None:
         return planner(robot, timing, config.q_start, config.q_goal, settings, parallel_map, limits, progress)
+    grid = search_timing(timing, settings)
     search = config.model_dump(mode="json")
-    search["timing"]["input_hold"] = "zero"
-    search["planning"].update({name: None for name in WEIGHT_SETTINGS})
+    search["timing"].update(T=grid.T, m=grid.m, a=grid.a, m_S=grid.m_S, input_hold="zero")
+    search["planning"].update({name: None for name in (*WEIGHT_SETTINGS, "search_values")})
     searched = cached_feedforward(motion_key(search), lambda: search_plan(
-        robot, replace(timing, input_hold="zero"), config.q_start, config.q_goal, settings, parallel_map, limits,
-        progress))
-    return weighted_plan(weighted, searched, settings)
+        robot, grid, config.q_start, config.q_goal, settings, parallel_map, limits, progress))
+    return weighted_plan(weighted, searched, settings, grid)
 
 
 def _planner(config: ExperimentConfig) -> Callable[..., FeedforwardPlan]:

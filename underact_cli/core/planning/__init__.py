@@ -35,6 +35,7 @@ from .weighted import (
     WEIGHT_SETTINGS,
     WeightedProblem,
     Weights,
+    search_timing,
     smoothing_problem,
     weighted_plan,
     weighted_stationarity,
@@ -44,5 +45,6 @@ __all__ = ["ATTEMPT_KINDS", "Attempt", "AttemptSpec", "FeedforwardPlan", "Iterat
            "LimitedProblem", "LocalSolution", "MAX_ITERATION_STEPS", "MotionProblem", "PlanningProgress",
            "PlanningSettings", "PlanningStages", "SAME_SOLUTION", "WEIGHT_SETTINGS", "WeightedProblem", "Weights",
            "continuation", "first_starts", "iteration_steps", "kkt_point", "least_norm_plan", "local_solutions",
-           "min_norm_solve", "passive_base_reach", "plan_feedforward", "search_plan", "smoothing_problem",
+           "min_norm_solve", "passive_base_reach", "plan_feedforward", "search_plan", "search_timing",
+           "smoothing_problem",
            "start_scale", "stationarity", "weighted_plan", "weighted_stationarity", "within_limits"]

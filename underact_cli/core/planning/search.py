@@ -35,7 +35,7 @@ from .results import Attempt, FeedforwardPlan, LocalSolution, PlanningProgress
 from .settings import PlanningSettings
 from .shooting import segment_count
 from .stages import PlanningStages
-from .weighted import smoothing_problem, weighted_plan
+from .weighted import search_timing, smoothing_problem, weighted_plan
 
 Array = NDArray[np.float64]
 
@@ -120,14 +120,14 @@ def plan_feedforward(robot: Robot, timing: Timing, q_start: Array, q_goal: Array
     """
     settings = settings or PlanningSettings()
     weighted = smoothing_problem(robot, timing, q_start, q_goal, settings, limits)  # checked before the search
-    plan = search_plan(robot, replace(timing, input_hold="zero"), q_start, q_goal, settings, parallel_map, limits,
-                       progress)
-    return plan if weighted is None else weighted_plan(weighted, plan, settings)
+    searched = search_timing(timing, settings)
+    plan = search_plan(robot, searched, q_start, q_goal, settings, parallel_map, limits, progress)
+    return plan if weighted is None else weighted_plan(weighted, plan, settings, searched)
 
 
 def search_plan(robot: Robot, timing: Timing, q_start: Array, q_goal: Array, settings: PlanningSettings,
-                 parallel_map: Callable[..., Any], limits: InputLimits | None,
-                 progress: Callable[[PlanningProgress], None] | None) -> FeedforwardPlan:
+                parallel_map: Callable[..., Any] = map, limits: InputLimits | None = None,
+                progress: Callable[[PlanningProgress], None] | None = None) -> FeedforwardPlan:
     """The least-norm plan of the search under the zero-order hold (:func:`plan_feedforward` without its
     weighted problem; the arguments as there)."""
     problem = MotionProblem.rest_to_rest(robot, timing, q_start, q_goal)

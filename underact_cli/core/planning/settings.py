@@ -108,6 +108,10 @@ class PlanningSettings:
     weight_rate: float | None = _setting(None, "weight R_d of the input's rate du = (u_(i+1) - u_i) / T_S "
                                                "[s/unit^2]", ge=0)
     weight_velocity: float | None = _setting(None, "weight Q of every joint's velocity [s/rad^2]", ge=0)
+    search_values: int | None = _setting(None, "values of the search's zero-order hold over the motion, a divisor "
+                                               "of timing.m; the weighted problem goes on from its plan to the "
+                                               "motion's m values (planning at a fine T from a coarse search); "
+                                               "none: timing.m", gt=0)
     time_budget: float | None = _setting(None, "seconds after which no further search round starts (the first "
                                                 "attempts always run); none: the search ends on its counts alone, "
                                                 "and the plan does not depend on the machine's speed", gt=0)

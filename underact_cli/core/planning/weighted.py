@@ -30,6 +30,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from .. import kernels
 from ..discretization import equilibrium_input, feedforward_rollout
 from ..errors import PlanningError, RolloutError
 from ..limits import InputLimits
@@ -50,8 +51,9 @@ _STEP_HALVINGS = 30
 _ROUNDING = 1e-14
 #: Regularisation of the QP's Hessian, relative to its mean diagonal.
 _REGULARIZATION = 1e-12
-#: Stationarity below which Newton's steps (the Lagrangian's reduced Hessian) are tried before Gauss-Newton's.
-_NEWTON_FROM = 1e-3
+#: Stationarity below which Newton's steps (the Lagrangian's reduced Hessian) are tried before Gauss-Newton's,
+#: and the most free directions on the solution set for which they are (each costs one evaluation a direction).
+_NEWTON_FROM, _NEWTON_DIRECTIONS = 1e-3, 64
 #: Relative step of the forward differences of the Lagrangian's gradient.
 _HESSIAN_STEP = 1e-7
 #: Smallest curvature kept in the reduced Hessian, relative to its largest.
@@ -146,6 +148,10 @@ class WeightedProblem:
                                 "equilibrium (gravity turns a passive joint there)")
         self.L, self.end = timing.hold_weights()
         self.n_u = robot.n_u
+        # each sample's (at most two) values and their weights, for the compiled sensitivities
+        order = np.argsort(-(self.L > 0).astype(np.int64), axis=1, kind="stable")[:, :2]
+        self._columns = np.ascontiguousarray(order, dtype=np.int64)
+        self._column_weights = np.ascontiguousarray(np.take_along_axis(self.L, order, axis=1))
         self._linear = self._linear_part()
 
     @property
@@ -156,14 +162,11 @@ class WeightedProblem:
         """The controller samples' inputs, (a m m_S, n_u)."""
         return self.problem.timing.hold(v, self.u_after)
 
-    def fitted(self, u_zero: Array) -> Array:
-        """The values whose samples under this hold are nearest (least squares) to those of the zero-order-hold
-        values ``u_zero`` (m, n_u): the start from the search's plan."""
-        if self.problem.timing.input_hold == "zero":
-            return np.asarray(u_zero, float).reshape(self.shape)
-        target = np.repeat(np.asarray(u_zero, float).reshape(self.shape), self.problem.timing.samples_per_T, axis=0)
+    def fitted(self, samples: Array) -> Array:
+        """The values whose samples under this hold are nearest (least squares) to ``samples`` (a m m_S, n_u):
+        the start from the search's plan."""
         rest = self.end[:, None] * (self.u_after if self.u_after is not None else 0.0)
-        return np.linalg.lstsq(self.L, target - rest, rcond=None)[0]
+        return np.linalg.lstsq(self.L, np.asarray(samples, float) - rest, rcond=None)[0]
 
     def _linear_part(self) -> tuple[Array, Array]:
         """``r_lin = C v + c``: the input and rate rows of the residual (or ``v`` itself without weights)."""
@@ -213,27 +216,22 @@ class WeightedProblem:
         return self._with_velocities(v, r_lin, C)
 
     def _with_velocities(self, v: Array, r_lin: Array, C: Array) -> Evaluation | None:
-        p, n, n_u = self.problem, self.problem.robot.n, self.n_u
-        u = self.samples(v)
-        N, size = len(u), v.size
+        p, n = self.problem, self.problem.robot.n
+        model, u = p.model, self.samples(v)
+        N, nx, n_u = len(u), model.nx, self.n_u
+        A, B, states = np.empty((N, nx, nx)), np.empty((N, nx, n_u)), np.empty((N + 1, nx))
+        X, Z = np.empty((2, nx)), np.empty((nx, nx + n_u))
+        states[0] = p.x_start
+        step, args = model.kernels.rollout, model.model_arguments
+        for i in range(N):  # each sample's exact step Jacobians (the compiled rollout of one sample)
+            if not step(*args, states[i], u[i:i + 1], 1, model.substeps, model.h, True, X, Z):
+                return None
+            states[i + 1], A[i], B[i] = X[1], Z[:, :nx], Z[:, nx:]
         scale = np.sqrt(self.weights.velocity * p.timing.T_S)
-        x, P = p.x_start.copy(), np.zeros((2 * n, size))
-        r_v, J_v = np.empty(N * n), np.empty((N * n, size))
-        try:
-            for i in range(N):
-                x_next, A, B = p.model.rollout(x, u[i][None, :])
-                P = A @ P
-                for k in np.flatnonzero(self.L[i]):
-                    P[:, k * n_u:(k + 1) * n_u] += self.L[i, k] * B
-                x = x_next
-                r_v[i * n:(i + 1) * n] = scale * x[n:]
-                J_v[i * n:(i + 1) * n] = scale * P[n:]
-        except RolloutError:
-            return None
-        if not np.all(np.isfinite(x)):
-            return None
-        it = Iterate(v, x - p.x_goal, P)
-        return Evaluation(it, np.concatenate([r_lin, r_v]), np.vstack([C, J_v]))
+        J_v, P = np.empty((N * n, v.size)), np.zeros((nx, v.size))
+        kernels.trajectory_sensitivities(A, B, self._columns, self._column_weights, n, scale, J_v, P)
+        it = Iterate(v, states[-1] - p.x_goal, P)
+        return Evaluation(it, np.concatenate([r_lin, scale * states[1:, n:].ravel()]), np.vstack([C, J_v]))
 
 
 def weighted_stationarity(ev: Evaluation, free: Array) -> float:
@@ -277,7 +275,10 @@ def _qp_step(ev: Evaluation, sides: Array, bounds: _Bounds) -> tuple[Array, Arra
         p = Sf.shape[0]
         K = np.block([[Hf, Sf.T], [Sf, np.zeros((p, p))]])
         rhs = np.concatenate([-g[free] - H[np.ix_(free, ~free)] @ d[~free], -S[:, ~free] @ d[~free]])
-        sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
+        try:
+            sol = np.linalg.solve(K, rhs)
+        except np.linalg.LinAlgError:  # S loses rank on the free inputs: the least-squares step
+            sol = np.linalg.lstsq(K, rhs, rcond=None)[0]
         d[free] = sol[:free.sum()]
         trial = v + d
         over = free & ((trial > bounds.upper) | (trial < bounds.lower))
@@ -313,9 +314,9 @@ def _project(wp: WeightedProblem, v: Array, fixed: Array, bounds: _Bounds, toler
     return ev if ev is not None and ev.it.residual < tolerance else None
 
 
-def weighted_solve(wp: WeightedProblem, u0: Array, settings: PlanningSettings) -> tuple[Evaluation, int]:
-    """A KKT point of the weighted problem from ``u0`` (zero-order-hold values, :meth:`WeightedProblem.fitted` to
-    the hold): Levenberg-Marquardt to the goal under the hold, then the
+def weighted_solve(wp: WeightedProblem, samples: Array, settings: PlanningSettings) -> tuple[Evaluation, int]:
+    """A KKT point of the weighted problem from the controller samples' inputs ``samples`` (the search's plan,
+    :meth:`WeightedProblem.fitted` to the hold): Levenberg-Marquardt to the goal under the hold, then the
     SQP iterations of the module docstring, at most :attr:`PlanningSettings.max_iterations` of them, until the
     stationarity is below :attr:`PlanningSettings.stationarity_tolerance`; the end point and the iterations.
 
@@ -325,7 +326,7 @@ def weighted_solve(wp: WeightedProblem, u0: Array, settings: PlanningSettings) -
         Where the goal is not reached under the hold within the bounds.
     """
     bounds = _Bounds(wp.limits, wp.shape)
-    start = wp.terminal(bounds.clip(wp.fitted(u0).ravel()).reshape(wp.shape))
+    start = wp.terminal(bounds.clip(wp.fitted(samples).ravel()).reshape(wp.shape))
     if start is None:
         raise PlanningError("the plan's rollout fails under the input's hold")
     reached, iterations = feasibility(wp, start, settings)  # type: ignore[arg-type]
@@ -341,7 +342,8 @@ def weighted_solve(wp: WeightedProblem, u0: Array, settings: PlanningSettings) -
             break
         iterations += 1
         steps = [_qp_step(ev, sides, bounds)]
-        if stat < _NEWTON_FROM:  # near the point: Newton's step on the active set first, Gauss-Newton's after
+        if stat < _NEWTON_FROM and np.sum(sides == 0) - ev.it.e.size <= _NEWTON_DIRECTIONS:
+            # near the point: Newton's step on the active set first, Gauss-Newton's after
             newton = _newton_step(wp, ev, sides)
             steps = ([] if newton is None else [(newton, sides)]) + steps
         accepted = next((trial for d, ends in steps
@@ -390,6 +392,25 @@ def _newton_step(wp: WeightedProblem, ev: Evaluation, sides: Array) -> Array | N
     return -Z @ (V @ ((V.T @ (Z.T @ g)) / w))
 
 
+def search_timing(timing: Timing, settings: PlanningSettings) -> Timing:
+    """The grid the search plans on: the motion's under a zero-order hold, or with
+    :attr:`PlanningSettings.search_values` that many values over the same motion, each held for the samples of
+    ``m / search_values`` of the motion's (the controllers' ``T_S`` and substeps the same).
+
+    Raises
+    ------
+    ValueError
+        Where ``search_values`` does not divide ``timing.m``.
+    """
+    values = settings.search_values
+    if values is None or values == timing.m:
+        return replace(timing, input_hold="zero")
+    if timing.m % values:
+        raise ValueError(f"planning.search_values: {values} does not divide timing.m = {timing.m}")
+    per = timing.m // values
+    return Timing(timing.T * per, values, 1, timing.samples_per_T * per, timing.substeps, "zero")
+
+
 def smoothing_problem(robot: Robot, timing: Timing, q_start: Array, q_goal: Array, settings: PlanningSettings,
                       limits: InputLimits | None = None) -> WeightedProblem | None:
     """The weighted problem of a motion under ``timing``'s hold and ``settings``' weights; None for the paper's
@@ -400,13 +421,14 @@ def smoothing_problem(robot: Robot, timing: Timing, q_start: Array, q_goal: Arra
     PlanningError
         As :class:`WeightedProblem` does (checked before any search).
     """
-    if timing.input_hold == "zero" and not Weights.of(settings).any:
+    if timing.input_hold == "zero" and not Weights.of(settings).any and search_timing(timing, settings) == timing:
         return None
     return WeightedProblem(MotionProblem.rest_to_rest(robot, timing, q_start, q_goal), Weights.of(settings),
                            limits or InputLimits())
 
 
-def weighted_plan(wp: WeightedProblem, plan: FeedforwardPlan, settings: PlanningSettings) -> FeedforwardPlan:
+def weighted_plan(wp: WeightedProblem, plan: FeedforwardPlan, settings: PlanningSettings,
+                  searched: Timing | None = None) -> FeedforwardPlan:
     """The search's plan solved again under the timing's hold and the weighted objective (module docstring),
     from its ``u_hat``; the plan with that ``u_hat``, its stationarity (:func:`weighted_stationarity`) and
     one more attempt, of kind ``"weighted objective"``.
@@ -419,16 +441,22 @@ def weighted_plan(wp: WeightedProblem, plan: FeedforwardPlan, settings: Planning
         The search's plan (zero-order hold, minimum norm, within the limits).
     settings : PlanningSettings
         The solver's tolerances.
+    searched : Timing, optional
+        The search's grid (:func:`search_timing`; by default the motion's under a zero-order hold).
 
     Returns
     -------
     FeedforwardPlan
     """
-    ev, iterations = weighted_solve(wp, plan.u_hat, settings)
+    searched = searched or replace(wp.problem.timing, input_hold="zero")
+    ev, iterations = weighted_solve(wp, searched.hold(plan.u_hat), settings)
     free = _Bounds(wp.limits, wp.shape).at(ev.it.u.ravel()) == 0
     stat = weighted_stationarity(ev, free)
     what = "weighted objective" if wp.weights.any else "minimum norm"
     strategy = f"{what} under a {wp.problem.timing.input_hold}-order hold, from the {plan.strategy}"
     attempt = Attempt("weighted objective", strategy, ev.it.u, ev.it.residual, iterations, True, stat)
+    if searched.m != wp.shape[0]:  # the search's inputs in the motion's values (its samples fitted to them)
+        plan = replace(plan, attempts=[replace(a, u=wp.fitted(searched.hold(a.u))) for a in plan.attempts],
+                       solutions=[replace(sol, u=wp.fitted(searched.hold(sol.u))) for sol in plan.solutions])
     return replace(plan, u_hat=ev.it.u, residual=ev.it.residual, strategy=strategy, stationarity=stat,
                    attempts=[*plan.attempts, attempt], objective=ev.cost)
