@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ..pseudoinverse import regularized_solve
-from .problem import Constraints, Iterate, MotionProblem, stationarity
+from .problem import Constrained, Constraints, Iterate, MotionProblem, stationarity
 from .results import Attempt
 from .settings import Damping, PlanningSettings
 from .shooting import shooting_start
@@ -40,7 +40,7 @@ _ROUNDING = 1e-13
 _STEP_HALVINGS = 20
 
 
-def feasibility(problem: MotionProblem, it0: Iterate, settings: PlanningSettings) -> tuple[Iterate, int]:
+def feasibility(problem: Constrained, it0: Iterate, settings: PlanningSettings) -> tuple[Iterate, int]:
     """Levenberg-Marquardt on the terminal error from ``it0``, steps ``-S_mu^+ e`` (eq. 15), at most
     :attr:`PlanningSettings.max_iterations`; the end and the iterations taken."""
     cur = it0

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -45,6 +46,13 @@ class Iterate:
 
 #: The constraints of a minimum-norm problem at an input sequence (None where they cannot be evaluated).
 Constraints = Callable[[Array], "Iterate | None"]
+
+
+class Constrained(Protocol):
+    """A problem with a terminal constraint (:class:`MotionProblem`, or the weighted problem under its hold)."""
+
+    def terminal(self, u: Array) -> Iterate | None:
+        """The terminal constraint and its Jacobian at ``u``; None where the rollout fails."""
 
 
 @dataclass(frozen=True)

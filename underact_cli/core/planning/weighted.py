@@ -109,7 +109,7 @@ class Evaluation:
         return 2.0 * self.J.T @ self.r
 
 
-def _rest_input(robot, q: Array) -> Array | None:  # type: ignore[no-untyped-def]
+def _rest_input(robot: Robot, q: Array) -> Array | None:
     """The input that holds ``q`` at rest, None where none does."""
     try:
         return equilibrium_input(robot, q)
@@ -329,7 +329,7 @@ def weighted_solve(wp: WeightedProblem, samples: Array, settings: PlanningSettin
     start = wp.terminal(bounds.clip(wp.fitted(samples).ravel()).reshape(wp.shape))
     if start is None:
         raise PlanningError("the plan's rollout fails under the input's hold")
-    reached, iterations = feasibility(wp, start, settings)  # type: ignore[arg-type]
+    reached, iterations = feasibility(wp, start, settings)
     v = bounds.clip(reached.u.ravel())
     ev = _project(wp, v, bounds.at(v) != 0, bounds, settings.tolerance)
     if ev is None:
