@@ -207,3 +207,14 @@ def test_a_fine_grid_planned_from_a_coarse_search_is_stored_and_read_back(tmp_pa
     assert np.linalg.norm(X[-1] - ff.x_goal) < 1e-8
     assert_one_line_error(invoke("plan", str(VI_B), "--set", "planning.search_values=4", "-o",
                                  str(tmp_path / "bad.h5")), "planning.search_values", "does not divide")
+
+
+def test_the_plan_report_names_the_objective_and_the_hold(tmp_path):
+    out = tmp_path / "p.h5"
+    proc = invoke("plan", str(VI_B), *[a for o in (*WEIGHTED, "timing.input_hold=first") for a in ("--set", o)],
+                  "-o", str(out))
+    assert proc.returncode == 0, proc.stderr
+    objective = ua.load_result(out).feedforward.objective
+    assert f"J = {objective:.6g} (KKT stationarity" in proc.stdout and "first order" in proc.stdout
+    paper = invoke("plan", str(VI_B), "-o", str(tmp_path / "paper.h5"))
+    assert "min-norm stationarity" in paper.stdout and "J = " not in paper.stdout

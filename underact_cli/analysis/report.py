@@ -536,7 +536,12 @@ def plan_summary(cfg: ExperimentConfig, result: MotionPlan, out: Path) -> Group:
     if ff.budget_reached:
         table.add_row("time budget", budget_note(cfg))
     table.add_row("u_hat range", f"{_fmt_range(ff.u_hat)} {unit}")
-    table.add_row("|u_hat|", f"{np.linalg.norm(ff.u_hat):.4g} (min-norm stationarity {ff.stationarity:.1e})")
+    if np.isnan(ff.objective):
+        table.add_row("|u_hat|", f"{np.linalg.norm(ff.u_hat):.4g} (min-norm stationarity {ff.stationarity:.1e})")
+    else:
+        table.add_row("objective", f"J = {ff.objective:.6g} (KKT stationarity {ff.stationarity:.1e})")
+    if t.input_hold == "first":
+        table.add_row("input hold", "first order: linear from value to value, the last to the goal's input")
     if cfg.robot.input == "acceleration":
         table.add_row(f"implied {torque.quantity}", f"{_fmt_range(result.torque_hat)} {torque.unit}")
     if ff.limits.input is not None:
