@@ -34,7 +34,7 @@ from pydantic import (
 from ..core.estimation import EstimatorSettings
 from ..core.limits import InputLimits
 from ..core.models import Robot
-from ..core.planning import MAX_ITERATION_STEPS, WEIGHT_SETTINGS, PlanningSettings, iteration_steps
+from ..core.planning import MAX_ITERATION_STEPS, WEIGHT_SETTINGS, PlanningSettings, iteration_steps, search_timing
 from ..core.plant import joint_inertias, perturbed_robot
 from ..core.timing import Timing
 from ..errors import ConfigError
@@ -217,9 +217,7 @@ class ExperimentConfig(Strict):
         if abs(periods - round(periods)) > 1e-9 * max(1.0, periods):
             raise ValueError(f"motion.hold: {self.motion.hold:g} s is not a whole number of periods timing.T = "
                              f"{self.timing.T:g} s")
-        if self.simulation.success == "swingup" and not (n == 2 and self.robot.kind != "cart_pole" and
-                                                         self.robot.input == "torque" and
-                                                         getattr(self.robot, "gravity", 1.0) > 0):
+        if self.simulation.success == "swingup" and not self.is_benchmark_arm:
             raise ValueError("simulation.success: swingup is the double-pendulum benchmark's rule, for a two-link "
                              "arm under gravity with torque input")
         held = [name for name in self.simulation.controllers if "+" in name]
@@ -251,8 +249,7 @@ class ExperimentConfig(Strict):
             raise ValueError(f"{', '.join(given)}: an objective of all-zero weights; set one of them > 0, or none "
                              "for the paper's minimum norm")
         values = p.search_values
-        if values is not None and (values > self.timing.m or self.timing.m % values):
-            raise ValueError(f"planning.search_values: {values} does not divide timing.m = {self.timing.m}")
+        search_timing(self.build_timing(), p.settings())  # the search's grid: search_values divides timing.m
         smooth = [*given, *(["timing.input_hold"] if self.timing.input_hold == "first" else []),
                   *(["planning.search_values"] if values not in (None, self.timing.m) else [])]
         if not smooth:
@@ -412,6 +409,12 @@ class ExperimentConfig(Strict):
     def run_timing(self) -> Timing:
         """The run's time grid: the motion's and the hold's periods (:meth:`Timing.with_hold`)."""
         return self.build_timing().with_hold(self.hold_periods)
+
+    @property
+    def is_benchmark_arm(self) -> bool:
+        """Whether the robot is the double-pendulum benchmark's: a two-link arm under gravity with torque input."""
+        r = self.robot
+        return r.n == 2 and r.kind != "cart_pole" and r.input == "torque" and getattr(r, "gravity", 1.0) > 0
 
     @property
     def estimator_kind(self) -> str:

@@ -20,6 +20,7 @@ samples' one times those weights.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass, replace
 from typing import Literal
 
@@ -114,7 +115,8 @@ class Timing:
         return np.arange(self.n_sub_intervals, dtype=np.int64) * self.m_S
 
     def hold_weights(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """The controller samples' inputs as weights of the feedforward values (module docstring).
+        """The controller samples' inputs as weights of the feedforward values (module docstring); computed once
+        per grid, read-only.
 
         Returns
         -------
@@ -123,18 +125,7 @@ class Timing:
         end : ndarray, shape (a m m_S,)
             The weight of the goal's input ``u_end`` (zero under a zero-order hold).
         """
-        spt, N = self.samples_per_T, self.n_samples
-        interval = np.arange(N) // spt
-        L, end = np.zeros((N, self.m)), np.zeros(N)
-        if self.input_hold == "zero":
-            L[np.arange(N), interval] = 1.0
-            return L, end
-        w = (np.arange(N) % spt + 0.5) / spt
-        L[np.arange(N), interval] = 1.0 - w
-        inner = interval + 1 < self.m
-        L[np.arange(N)[inner], interval[inner] + 1] = w[inner]
-        end[~inner] = w[~inner]
-        return L, end
+        return _hold_weights(self)
 
     def hold(self, u_hat: NDArray[np.float64], u_end: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
         """The feedforward at every controller sample.
@@ -158,3 +149,21 @@ class Timing:
             raise ValueError("a first-order hold needs the input at the motion's end (u_end)")
         L, end = self.hold_weights()
         return L @ u_hat + end[:, None] * np.asarray(u_end, dtype=float).reshape(1, -1)
+
+
+@functools.lru_cache(maxsize=32)
+def _hold_weights(timing: Timing) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """:meth:`Timing.hold_weights`, once per grid (a planner evaluates it at every iterate)."""
+    spt, N = timing.samples_per_T, timing.n_samples
+    interval = np.arange(N) // spt
+    L, end = np.zeros((N, timing.m)), np.zeros(N)
+    if timing.input_hold == "zero":
+        L[np.arange(N), interval] = 1.0
+    else:
+        w = (np.arange(N) % spt + 0.5) / spt
+        L[np.arange(N), interval] = 1.0 - w
+        inner = interval + 1 < timing.m
+        L[np.arange(N)[inner], interval[inner] + 1] = w[inner]
+        end[~inner] = w[~inner]
+    L.flags.writeable = end.flags.writeable = False
+    return L, end

@@ -146,9 +146,7 @@ def benchmark_controller(config_path: str | Path, controller: str = "no+lqr", ov
     from ..storage import read_result
 
     config = load_config(config_path, list(overrides))
-    robot = config.build_robot()
-    if not (robot.n == 2 and config.robot.kind != "cart_pole" and config.robot.input == "torque"
-            and getattr(robot, "gravity", 0.0) > 0):
+    if not config.is_benchmark_arm:
         raise ConfigError(f"{config_path}: the benchmark's controllers drive a two-link arm under gravity with "
                           "torque input (robot.kind, robot.input, robot.gravity)")
     try:

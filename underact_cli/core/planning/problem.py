@@ -18,7 +18,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from ..discretization import DiscreteModel
+from ..discretization import DiscreteModel, feedforward_rollout
 from ..errors import RolloutError
 from ..models import Robot
 from ..timing import Timing
@@ -105,11 +105,12 @@ class MotionProblem:
         """The same motion of another model (a stage of a continuation in the dry friction)."""
         return replace(self, robot=robot)
 
-    def terminal(self, u: Array) -> Iterate | None:
-        """The terminal constraint ``f^[m](x_start, u) - x_goal`` and its Jacobian ``S`` at ``u``, shape (m, n_u);
-        None where the rollout fails."""
+    def terminal(self, u: Array, u_end: Array | None = None) -> Iterate | None:
+        """The terminal constraint ``f^[m](x_start, u) - x_goal`` and its Jacobian ``S`` at ``u``, shape (m, n_u),
+        under the timing's hold (a first-order hold runs to ``u_end``, :func:`~.discretization.end_input`); None
+        where the rollout fails."""
         try:
-            xm, _, S = self.model.rollout(self.x_start, u, self.block_len)
+            xm, _, S = feedforward_rollout(self.model, self.timing, self.x_start, u, u_end)
         except RolloutError:
             return None
         if not np.all(np.isfinite(xm)):

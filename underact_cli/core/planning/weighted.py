@@ -31,8 +31,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from .. import kernels
-from ..discretization import equilibrium_input, feedforward_rollout
-from ..errors import PlanningError, RolloutError
+from ..discretization import equilibrium_input
+from ..errors import PlanningError
 from ..limits import InputLimits
 from ..models import Robot
 from ..timing import Timing
@@ -195,15 +195,8 @@ class WeightedProblem:
         return np.vstack(blocks), np.concatenate(offsets)
 
     def terminal(self, v: Array) -> Iterate | None:
-        """The terminal constraint and ``S`` by the values, None where the rollout fails."""
-        p = self.problem
-        try:
-            xm, _, S = feedforward_rollout(p.model, p.timing, p.x_start, v, self.u_after)
-        except RolloutError:
-            return None
-        if not np.all(np.isfinite(xm)):
-            return None
-        return Iterate(np.asarray(v, float).reshape(self.shape), xm - p.x_goal, S)
+        """The terminal constraint and ``S`` by the values under the hold, None where the rollout fails."""
+        return self.problem.terminal(np.asarray(v, float).reshape(self.shape), self.u_after)
 
     def evaluate(self, v: Array) -> Evaluation | None:
         """Everything at ``v`` (shape (m, n_u)); None where the rollout fails."""
@@ -266,7 +259,6 @@ def _qp_step(ev: Evaluation, sides: Array, bounds: _Bounds) -> tuple[Array, Arra
     H += _REGULARIZATION * max(float(np.mean(np.diag(H))), 1e-300) * np.eye(len(H))
     g, S, v = ev.gradient, ev.it.S, ev.it.u.ravel()
     active = sides.copy()
-    d = np.zeros_like(v)
     for _ in range(4 * len(v) + 4):
         free = active == 0
         d = np.zeros_like(v)
@@ -314,11 +306,13 @@ def _project(wp: WeightedProblem, v: Array, fixed: Array, bounds: _Bounds, toler
     return ev if ev is not None and ev.it.residual < tolerance else None
 
 
-def weighted_solve(wp: WeightedProblem, samples: Array, settings: PlanningSettings) -> tuple[Evaluation, int]:
+def weighted_solve(wp: WeightedProblem, samples: Array,
+                   settings: PlanningSettings) -> tuple[Evaluation, int, float]:
     """A KKT point of the weighted problem from the controller samples' inputs ``samples`` (the search's plan,
     :meth:`WeightedProblem.fitted` to the hold): Levenberg-Marquardt to the goal under the hold, then the
     SQP iterations of the module docstring, at most :attr:`PlanningSettings.max_iterations` of them, until the
-    stationarity is below :attr:`PlanningSettings.stationarity_tolerance`; the end point and the iterations.
+    stationarity is below :attr:`PlanningSettings.stationarity_tolerance`; the end point, the iterations and its
+    stationarity (:func:`weighted_stationarity`).
 
     Raises
     ------
@@ -335,9 +329,13 @@ def weighted_solve(wp: WeightedProblem, samples: Array, settings: PlanningSettin
     if ev is None:
         raise PlanningError(f"under the input's hold the plan reaches the goal only to "
                             f"{reached.residual:.3g} (tolerance {settings.tolerance:.3g})")
-    for _ in range(settings.max_iterations):
+
+    def measured(ev: Evaluation) -> tuple[Array, float]:  # the bounds the point is at, and its stationarity
         sides = bounds.at(ev.it.u.ravel())
-        stat = weighted_stationarity(ev, sides == 0)
+        return sides, weighted_stationarity(ev, sides == 0)
+
+    sides, stat = measured(ev)
+    for _ in range(settings.max_iterations):
         if stat <= settings.stationarity_tolerance:
             break
         iterations += 1
@@ -351,7 +349,8 @@ def weighted_solve(wp: WeightedProblem, samples: Array, settings: PlanningSettin
         if accepted is None:
             break
         ev = accepted
-    return ev, iterations
+        sides, stat = measured(ev)
+    return ev, iterations, stat
 
 
 def _line_search(wp: WeightedProblem, ev: Evaluation, d: Array, ends: Array, bounds: _Bounds,
@@ -421,9 +420,10 @@ def smoothing_problem(robot: Robot, timing: Timing, q_start: Array, q_goal: Arra
     PlanningError
         As :class:`WeightedProblem` does (checked before any search).
     """
-    if timing.input_hold == "zero" and not Weights.of(settings).any and search_timing(timing, settings) == timing:
+    weights = Weights.of(settings)
+    if timing.input_hold == "zero" and not weights.any and search_timing(timing, settings) == timing:
         return None
-    return WeightedProblem(MotionProblem.rest_to_rest(robot, timing, q_start, q_goal), Weights.of(settings),
+    return WeightedProblem(MotionProblem.rest_to_rest(robot, timing, q_start, q_goal), weights,
                            limits or InputLimits())
 
 
@@ -449,9 +449,7 @@ def weighted_plan(wp: WeightedProblem, plan: FeedforwardPlan, settings: Planning
     FeedforwardPlan
     """
     searched = searched or replace(wp.problem.timing, input_hold="zero")
-    ev, iterations = weighted_solve(wp, searched.hold(plan.u_hat), settings)
-    free = _Bounds(wp.limits, wp.shape).at(ev.it.u.ravel()) == 0
-    stat = weighted_stationarity(ev, free)
+    ev, iterations, stat = weighted_solve(wp, searched.hold(plan.u_hat), settings)
     what = "weighted objective" if wp.weights.any else "minimum norm"
     strategy = f"{what} under a {wp.problem.timing.input_hold}-order hold, from the {plan.strategy}"
     attempt = Attempt("weighted objective", strategy, ev.it.u, ev.it.residual, iterations, True, stat)
