@@ -8,7 +8,7 @@ every one; this runs it with the code paths of another processor on this one:
   FMA; a compile cache of its own);
 - OpenBLAS takes its kernels of an older processor (``OPENBLAS_CORETYPE``, x86-64) on one thread;
 - glibc's libm takes its variants without AVX and FMA (``GLIBC_TUNABLES``, x86-64): ``sin``, ``cos`` and
-  ``tanh`` round some arguments differently.
+  ``exp`` round some arguments differently.
 """
 
 from __future__ import annotations

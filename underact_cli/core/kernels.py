@@ -43,57 +43,58 @@ ACCELERATION = 1
 # (each model's module holds its own: adding a model is one branch in each of these two)
 # ---------------------------------------------------------------------------
 @inline
-def _mass_bias(kind, params, n, x, mats, vec):
+def _mass_bias(kind, params, n, x, mats, vec, first):
     if kind == PLANAR_ARM:
-        planar_arm.mass_bias(params, n, x, mats, vec)
+        planar_arm.mass_bias(params, n, x, mats, vec, first)
     else:
-        cart_pole.mass_bias(params, n, x, mats, vec)
+        cart_pole.mass_bias(params, n, x, mats, vec, first)
 
 
 @inline
-def _id_jacobians(kind, params, n, x, mats, vec, D):
+def _id_jacobians(kind, params, n, x, mats, vec, D, first):
     if kind == PLANAR_ARM:
-        planar_arm.id_jacobians(params, n, x, mats, vec, D)
+        planar_arm.id_jacobians(params, n, x, mats, vec, D, first)
     else:
-        cart_pole.id_jacobians(params, n, x, mats, vec, D)
+        cart_pole.id_jacobians(params, n, x, mats, vec, D, first)
 
 
 # ---------------------------------------------------------------------------
-# small dense linear algebra (Cholesky), kept inside compiled code
+# small dense linear algebra (LDL^T), kept inside compiled code
 # ---------------------------------------------------------------------------
 @inline
-def cholesky_inplace(A, a, n):
-    """Lower Cholesky factor of the SPD matrix A[a, :n, :n], in place; False if not SPD."""
+def ldl_inplace(A, a, n):
+    """``A[a, :n, :n] = L D L^T`` in place for a symmetric positive definite A: the unit lower triangle of
+    L below the diagonal, ``D^-1`` on it (no square roots; a solve multiplies by it); False if A is not
+    positive definite."""
     for j in range(n):
         d = A[a, j, j]
         for k in range(j):
-            d -= A[a, j, k] * A[a, j, k]
+            d -= A[a, j, k] * A[a, j, k] / A[a, k, k]
         if not d > 0.0:
             return False
-        d = np.sqrt(d)
-        A[a, j, j] = d
+        A[a, j, j] = 1.0 / d
         for i in range(j + 1, n):
             s = A[a, i, j]
             for k in range(j):
-                s -= A[a, i, k] * A[a, j, k]
+                s -= A[a, i, k] * A[a, j, k] / A[a, k, k]
             A[a, i, j] = s / d
     return True
 
 
 @inline
-def cholesky_solve_inplace(Lf, a, n, B, c0, c1):
-    """Solve (L L^T) X = B[:n, c0:c1] in place, with L = Lf[a] from cholesky_inplace."""
+def ldl_solve_inplace(F, a, n, B, c0, c1):
+    """Solve ``L D L^T X = B[:n, c0:c1]`` in place, with ``F[a]`` from :func:`ldl_inplace` (no division)."""
     for c in range(c0, c1):
         for i in range(n):
             s = B[i, c]
             for k in range(i):
-                s -= Lf[a, i, k] * B[k, c]
-            B[i, c] = s / Lf[a, i, i]
+                s -= F[a, i, k] * B[k, c]
+            B[i, c] = s
         for i in range(n - 1, -1, -1):
-            s = B[i, c]
+            s = B[i, c] * F[a, i, i]
             for k in range(i + 1, n):
-                s -= Lf[a, k, i] * B[k, c]
-            B[i, c] = s / Lf[a, i, i]
+                s -= F[a, k, i] * B[k, c]
+            B[i, c] = s
 
 
 # ---------------------------------------------------------------------------
@@ -123,7 +124,12 @@ def forward_dynamics(kind, mode, params, free, known, inp, n, x, u, with_jac, ma
     nf = free.shape[0]
     nk = known.shape[0]
     nc = 1 + 2 * n + n_u
-    _mass_bias(kind, params, n, x, mats, vec)
+    # the free rows alone enter below: the model's terms from the first free joint on (a known joint's own
+    # bias and friction, before it, are not needed)
+    first = n
+    for r in range(nf):
+        first = min(first, free[r])
+    _mass_bias(kind, params, n, x, mats, vec, first)
     # known rows: q''_K = u, so dq''_K/d(q, q') = 0 and dq''_K/du = I
     for r in range(nk):
         i = known[r]
@@ -142,16 +148,16 @@ def forward_dynamics(kind, mode, params, free, known, inp, n, x, u, with_jac, ma
         rhs[r, 0] = s
         for c in range(nf):
             mats[LF, r, c] = mats[MASS, i, free[c]]
-    if not cholesky_inplace(mats, LF, nf):
+    if not ldl_inplace(mats, LF, nf):
         return False
-    cholesky_solve_inplace(mats, LF, nf, rhs, 0, 1)
+    ldl_solve_inplace(mats, LF, nf, rhs, 0, 1)
     for r in range(nf):
         D[free[r], 0] = rhs[r, 0]
     if not with_jac:
         return True
     # implicit differentiation of ID_F(q, q', q'') = B_F u:
     #   M_FF dq''_F = -dID_F/dq dq - dID_F/dq' dq' + (B_F - M_FK) du
-    _id_jacobians(kind, params, n, x, mats, vec, D)
+    _id_jacobians(kind, params, n, x, mats, vec, D, first)
     for r in range(nf):
         i = free[r]
         for c in range(n):
@@ -162,7 +168,7 @@ def forward_dynamics(kind, mode, params, free, known, inp, n, x, u, with_jac, ma
                 rhs[r, 1 + 2 * n + c] = 1.0 if inp[i] == c else 0.0
             else:
                 rhs[r, 1 + 2 * n + c] = -mats[MASS, i, known[c]]
-    cholesky_solve_inplace(mats, LF, nf, rhs, 1, nc)
+    ldl_solve_inplace(mats, LF, nf, rhs, 1, nc)
     for r in range(nf):
         for c in range(1, nc):
             D[free[r], c] = rhs[r, c]
@@ -194,6 +200,7 @@ def rollout(kind, mode, params, free, known, inp, n, x0, u, block_len, substeps,
     nx = 2 * n
     n_blocks, n_u = u.shape
     nz = nx + n_u
+    nf, nk = free.shape[0], known.shape[0]
     mats, vec, rhs, D = make_scratch(n, n_u)
     ks = np.zeros((5, nx))
     dks = np.zeros((5, nx, nx + n_u))
@@ -208,6 +215,9 @@ def rollout(kind, mode, params, free, known, inp, n, x0, u, block_len, substeps,
         for i in range(nx):
             for c in range(Z.shape[1]):
                 Z[i, c] = 1.0 if i == c else 0.0
+        for r in range(nk):  # dk_s's velocity row of a known joint: K_s's row [0 | e_r] (its q'' is u_r)
+            for stage in range(4):
+                dks[stage, n + known[r], nx + r] = 1.0
     sample = 0
     for b in range(n_blocks):
         for c in range(n_u):
@@ -221,7 +231,8 @@ def rollout(kind, mode, params, free, known, inp, n, x0, u, block_len, substeps,
                 # ks (5, 2n) holds the stage slopes in rows 0-3 and the new state in row 4; xs (2n,) each
                 # stage's state. With with_jac, dks (5, 2n, 2n + n_u) holds the stage derivatives
                 # dk_s = K_s (W + c_s h dk_{s-1}) + [0 | U_s] in layers 0-3 (K_s the Jacobian of the
-                # continuous dynamics at stage s, W = [I | 0]) and [d x_next/d x, d x_next/d u] in layer 4.
+                # continuous dynamics at stage s, W = [I | 0]) and Phi = [d x_next/d x, d x_next/d u] in
+                # layer 4.
                 ok = True
                 for stage in range(4):
                     coef = 0.0 if stage == 0 else (1.0 if stage == 3 else 0.5)
@@ -240,10 +251,14 @@ def rollout(kind, mode, params, free, known, inp, n, x0, u, block_len, substeps,
                         for col in range(nz):
                             dks[4, i, col] = ch * dks[stage - 1, i, col] if stage > 0 else 0.0
                         dks[4, i, i] += 1.0
-                    # dk_s = K_s Y + [0 | U_s],  K_s Y = [Y_bottom; Jq Y_top + Jv Y_bottom]
+                    # dk_s = K_s Y + [0 | U_s],  K_s Y = [Y_bottom; Jq Y_top + Jv Y_bottom]; a known joint's
+                    # rows of Jq and Jv are zero (its q'' is its input)
                     for i in range(n):
                         for col in range(nz):
                             dks[stage, i, col] = dks[4, n + i, col]
+                    for r in range(nf):  # (a known joint's velocity rows, [0 | e_r], are set once above)
+                        i = free[r]
+                        for col in range(nz):
                             dks[stage, n + i, col] = D[i, 1 + col] if col >= nx else 0.0
                         for j in range(n):
                             jq, jv = D[i, 1 + j], D[i, 1 + n + j]
@@ -252,27 +267,48 @@ def rollout(kind, mode, params, free, known, inp, n, x0, u, block_len, substeps,
                 for i in range(nx):
                     ks[4, i] = xcur[i] + h / 6.0 * (ks[0, i] + 2.0 * ks[1, i] + 2.0 * ks[2, i] + ks[3, i])
                 if with_jac:
+                    # Phi = I + h/6 (dk_0 + 2 dk_1 + 2 dk_2 + dk_3): a free joint's rows whole, a known joint's
+                    # from the first column the update of Z below reads (its position row's velocity column,
+                    # its velocity row's input columns)
                     for i in range(nx):
-                        for col in range(nz):
+                        c0 = 0
+                        for r in range(nk):
+                            if i == known[r]:
+                                c0 = n + i
+                            elif i == n + known[r]:
+                                c0 = nx
+                        for col in range(c0, nz):
                             dks[4, i, col] = h / 6.0 * (dks[0, i, col] + 2.0 * dks[1, i, col]
                                                         + 2.0 * dks[2, i, col] + dks[3, i, col])
-                        dks[4, i, i] += 1.0
+                        if c0 == 0:
+                            dks[4, i, i] += 1.0
                 if not ok:
                     return False
                 for i in range(nx):
                     xcur[i] = ks[4, i]
                 if with_jac:
-                    # Z <- Phi_x Z + Phi_u E_b, with Phi = dks[4]
-                    for i in range(nx):
-                        for c in range(ncols):
-                            tmp[i, c] = 0.0
-                        for j in range(nx):
-                            phi = dks[4, i, j]
+                    # Z <- Phi_x Z + Phi_u E_b, with Phi = dks[4]. A known joint's rows of Phi_x are those of
+                    # a double integrator, [e_i + p e_{n+i}] and [e_{n+i}] (zero elsewhere, exactly): its
+                    # position row gains p times its velocity row, its velocity row stays (the sums below,
+                    # without their exact zeros). The free joints' rows first, from Z as it was.
+                    for r in range(nf):
+                        for i in (free[r], n + free[r]):
                             for c in range(ncols):
-                                tmp[i, c] += phi * Z[j, c]
-                    for i in range(nx):
+                                tmp[i, c] = 0.0
+                            for j in range(nx):
+                                phi = dks[4, i, j]
+                                for c in range(ncols):
+                                    tmp[i, c] += phi * Z[j, c]
+                    for r in range(nk):
+                        i = known[r]
+                        p = dks[4, i, n + i]
                         for c in range(ncols):
-                            Z[i, c] = tmp[i, c]
+                            Z[i, c] += p * Z[n + i, c]
+                    for r in range(nf):
+                        for i in (free[r], n + free[r]):
+                            for c in range(ncols):
+                                Z[i, c] = tmp[i, c]
+                    for i in range(nx):
                         for c in range(n_u):
                             Z[i, nx + b * n_u + c] += dks[4, i, nx + c]
             sample += 1
@@ -306,10 +342,10 @@ def inverse_dynamics(kind, params, n, x, qdd, tau, jx, mass):
     """``ID(q, q', q'') = M(q) q'' + c + g + d`` (all joints), its Jacobian ``jx = dID/dx`` (n, 2n) at
     fixed ``q''``, and ``mass = M(q)`` (n, n), which is ``dID/dq''``."""
     mats, vec, rhs, D = make_scratch(n, 1)
-    _mass_bias(kind, params, n, x, mats, vec)
+    _mass_bias(kind, params, n, x, mats, vec, 0)
     for i in range(n):
         D[i, 0] = qdd[i]
-    _id_jacobians(kind, params, n, x, mats, vec, D)
+    _id_jacobians(kind, params, n, x, mats, vec, D, 0)
     for i in range(n):
         s = vec[BIAS, i]
         for j in range(n):
@@ -360,7 +396,7 @@ def _residual(X, n_blocks, target, nx, e):
 
 @jit
 def regularized_solve(Z, c0, e, mu, out):
-    """``out = S^T (S S^T + mu^2 I)^{-1} e`` (eq. 10, 15) with ``S = Z[:, c0:]``, by Cholesky.
+    """``out = S^T (S S^T + mu^2 I)^{-1} e`` (eq. 10, 15) with ``S = Z[:, c0:]``, by LDL^T.
 
     The compiled twin of :func:`underact_cli.core.pseudoinverse.regularized_solve`
     (tested against it). ``e`` is a column (p, 1); ``out`` has ``Z.shape[1] - c0`` entries.
@@ -377,8 +413,8 @@ def regularized_solve(Z, c0, e, mu, out):
             SSt[0, j, i] = s
         SSt[0, i, i] += mu * mu
     w = e.copy()
-    cholesky_inplace(SSt, 0, p)
-    cholesky_solve_inplace(SSt, 0, p, w, 0, 1)
+    ldl_inplace(SSt, 0, p)
+    ldl_solve_inplace(SSt, 0, p, w, 0, 1)
     for c in range(nr):
         s = 0.0
         for i in range(p):

@@ -143,8 +143,8 @@ class CartPole(RigidBodyModel):
 
 # -- compiled inverse dynamics (scratch layout: see .scratch) ------------------------
 @inline
-def mass_bias(params, n, x, mats, vec):
-    """Cart-pole: q = [s, phi], phi from upright."""
+def mass_bias(params, n, x, mats, vec, first):
+    """Cart-pole: q = [s, phi], phi from upright (both rows, whatever ``first``)."""
     mc, mp, lc, Ip, g = params[5], params[6], params[7], params[8], params[9]
     c, s = np.cos(x[1]), np.sin(x[1])
     mats[MASS, 0, 0] = mc + mp
@@ -153,11 +153,11 @@ def mass_bias(params, n, x, mats, vec):
     mats[MASS, 1, 1] = mp * lc * lc + Ip
     vec[BIAS, 0] = -mp * lc * s * x[3] * x[3]
     vec[BIAS, 1] = -mp * g * lc * s
-    add_friction(params, 2, x, vec)
+    add_friction(params, 2, x, vec, 0)
 
 
 @inline
-def id_jacobians(params, n, x, mats, vec, D):
+def id_jacobians(params, n, x, mats, vec, D, first):
     mp, lc, g = params[6], params[7], params[9]
     c, s = np.cos(x[1]), np.sin(x[1])
     mats[JQ, 0, 0] = 0.0

@@ -247,23 +247,63 @@ class PlanarArm(RigidBodyModel):
 
 # -- compiled inverse dynamics (scratch layout: see .scratch) ------------------------
 @inline
-def _suffix_both(mats, a, n):
-    """mats[a] <- L^T mats[a] L in place, L the lower-triangular matrix of ones (suffix sums)."""
-    for j in range(n):
+def _suffix_both(mats, a, n, first):
+    """mats[a] <- L^T mats[a] L in place in rows ``first`` to ``n - 1``, L the lower-triangular matrix of ones
+    (suffix sums; those rows need only rows ``first`` to ``n - 1`` of mats[a])."""
+    for j in range(first, n):
         acc = 0.0
         for k in range(n - 1, -1, -1):
             acc += mats[a, j, k]
             mats[a, j, k] = acc
     for k in range(n):
         acc = 0.0
-        for j in range(n - 1, -1, -1):
+        for j in range(n - 1, first - 1, -1):
             acc += mats[a, j, k]
             mats[a, j, k] = acc
 
 
 @inline
-def mass_bias(params, n, x, mats, vec):
-    """Planar arm in absolute angles theta = L q:
+def _angle_differences(params, n, x, mats, vec, first):
+    """``CD[j, k] = cos(theta_j - theta_k)`` and ``SD[j, k] = sin(theta_j - theta_k)`` in rows ``first`` to
+    ``n - 1``, and, under gravity only, ``COS[j] = cos(theta_j)``, ``SIN[j] = sin(theta_j)``.
+
+    ``theta_j - theta_k`` is the sum of the relative angles ``q_{k+1} .. q_j``: the sines and cosines of the
+    relative angles (on the subdiagonal, one ``sin`` and ``cos`` each) give the rest by the angle-sum formulas,
+    with the diagonal exactly 1 and 0, and the absolute angles' from ``q_0``'s the same way. A horizontal arm
+    of n joints needs n - 1 of them.
+    """
+    og = 2 * n + 1 + n * n
+    oh = og + n + n * n
+    for i in range(1, n):
+        mats[CD, i, i - 1] = np.cos(x[i])
+        mats[SD, i, i - 1] = np.sin(x[i])
+    for j in range(first, n):
+        mats[CD, j, j] = 1.0
+        mats[SD, j, j] = 0.0
+        for k in range(j - 2, -1, -1):  # theta_j - theta_k = (theta_j - theta_{k+1}) + q_{k+1}
+            c, s = mats[CD, k + 1, k], mats[SD, k + 1, k]
+            mats[CD, j, k] = mats[CD, j, k + 1] * c - mats[SD, j, k + 1] * s
+            mats[SD, j, k] = mats[SD, j, k + 1] * c + mats[CD, j, k + 1] * s
+    for j in range(first, n):
+        for k in range(j + 1, n):
+            mats[CD, j, k] = mats[CD, k, j]
+            mats[SD, j, k] = -mats[SD, k, j]
+    gravity = False
+    for j in range(n):
+        gravity |= params[og + j] != 0.0 or params[oh + j] != 0.0
+    if gravity:
+        vec[COS, 0] = np.cos(x[0])
+        vec[SIN, 0] = np.sin(x[0])
+        for j in range(1, n):
+            c, s = mats[CD, j, j - 1], mats[SD, j, j - 1]
+            vec[COS, j] = vec[COS, j - 1] * c - vec[SIN, j - 1] * s
+            vec[SIN, j] = vec[SIN, j - 1] * c + vec[COS, j - 1] * s
+
+
+@inline
+def mass_bias(params, n, x, mats, vec, first):
+    """Planar arm in absolute angles theta = L q, the rows of joints ``first`` to ``n - 1`` (the rest of
+    ``MASS`` and ``BIAS`` are left as they were: forward dynamics needs only the free joints' rows):
 
     M = L^T (C o cos(theta_j - theta_k) + S o sin(theta_j - theta_k)) L + R,
     bias = L^T (C o sin(theta_j - theta_k) - S o cos(theta_j - theta_k)) omega^2
@@ -276,33 +316,26 @@ def mass_bias(params, n, x, mats, vec):
     os_ = og + n
     oh = os_ + n * n
     off_line = params[oh + n] != 0.0
-    theta = 0.0
     omega = 0.0
     for j in range(n):
-        theta += x[j]
         omega += x[n + j]
-        vec[COS, j] = np.cos(theta)
-        vec[SIN, j] = np.sin(theta)
         vec[OMEGA, j] = omega
-    for j in range(n):
+    _angle_differences(params, n, x, mats, vec, first)
+    for j in range(first, n):
         for k in range(n):
-            c = vec[COS, j] * vec[COS, k] + vec[SIN, j] * vec[SIN, k]  # cos(theta_j - theta_k)
-            s = vec[SIN, j] * vec[COS, k] - vec[COS, j] * vec[SIN, k]  # sin(theta_j - theta_k)
-            mats[CD, j, k] = c
-            mats[SD, j, k] = s
-            mats[MASS, j, k] = params[oc + j * n + k] * c
+            mats[MASS, j, k] = params[oc + j * n + k] * mats[CD, j, k]
     if off_line:
-        for j in range(n):
+        for j in range(first, n):
             for k in range(n):
                 mats[MASS, j, k] += params[os_ + j * n + k] * mats[SD, j, k]
-    _suffix_both(mats, MASS, n)
+    _suffix_both(mats, MASS, n, first)
     orr = oh + n + 1  # the rotors' flag, then R (n*n, row-major)
     if params[orr] != 0.0:
-        for j in range(n):
+        for j in range(first, n):
             for k in range(n):
                 mats[MASS, j, k] += params[orr + 1 + j * n + k]
     acc = 0.0
-    for j in range(n - 1, -1, -1):
+    for j in range(n - 1, first - 1, -1):
         s = params[og + j] * vec[COS, j]
         for k in range(n):
             s += params[oc + j * n + k] * mats[SD, j, k] * vec[OMEGA, k] * vec[OMEGA, k]
@@ -312,12 +345,13 @@ def mass_bias(params, n, x, mats, vec):
                 s -= params[os_ + j * n + k] * mats[CD, j, k] * vec[OMEGA, k] * vec[OMEGA, k]
         acc += s
         vec[BIAS, j] = acc
-    add_friction(params, n, x, vec)
+    add_friction(params, n, x, vec, first)
 
 
 @inline
-def id_jacobians(params, n, x, mats, vec, D):
-    """dID/dq and dID/dq' at fixed q'' (reuses the trig of mass_bias).
+def id_jacobians(params, n, x, mats, vec, D, first):
+    """dID/dq and dID/dq' at fixed q'' (reuses the trig of mass_bias), the rows of joints ``first`` to
+    ``n - 1`` (as mass_bias).
 
     With P_jk = C_jk (sin(theta_jk) alpha_k - cos(theta_jk) omega_k^2)
               - S_jk (cos(theta_jk) alpha_k + sin(theta_jk) omega_k^2):
@@ -334,7 +368,7 @@ def id_jacobians(params, n, x, mats, vec, D):
     for j in range(n):
         acc += D[j, 0]
         vec[ALPHA, j] = acc
-    for j in range(n):
+    for j in range(first, n):
         row = 0.0
         for k in range(n):
             cjk = params[oc + j * n + k]
@@ -354,9 +388,9 @@ def id_jacobians(params, n, x, mats, vec, D):
                 row += p
                 mats[JQD, j, k] -= 2.0 * sjk * cd * vec[OMEGA, k]
             mats[JQ, j, j] -= row + params[oh + j] * vec[COS, j]
-    _suffix_both(mats, JQ, n)
-    _suffix_both(mats, JQD, n)
-    for i in range(n):
+    _suffix_both(mats, JQ, n, first)
+    _suffix_both(mats, JQD, n, first)
+    for i in range(first, n):
         mats[JQD, i, i] += vec[DFRIC, i]
 
 

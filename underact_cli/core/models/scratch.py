@@ -76,19 +76,39 @@ def drop_stale_cache() -> None:
 drop_stale_cache()
 
 # layers of the matrix scratch ``mats`` (6, n, n): mass matrix, dID/dq, dID/dq',
-# Cholesky factor of M_FF, cos and sin of the absolute-angle differences
+# LDL^T factors of M_FF, cos and sin of the absolute-angle differences
 MASS, JQ, JQD, LF, CD, SD = 0, 1, 2, 3, 4, 5
 # rows of the per-joint vector scratch ``vec`` (6, n)
 COS, SIN, OMEGA, ALPHA, BIAS, DFRIC = 0, 1, 2, 3, 4, 5
 
+#: tanh's rational approximation on |x| <= 0.625 (Moshier's Cephes library): tanh(x) = x + x^3 P(x^2)/Q(x^2),
+#: relative error below 3e-16 there.
+TANH_P = (-1.61468768441708447952e3, -9.92877231001918586564e1, -9.64399179425052238628e-1)
+TANH_Q = (4.84406305325125486048e3, 2.23548839060100448583e3, 1.12811678491632931402e2)
 
 
 @inline
-def add_friction(params, n, x, vec):
-    """bias += b q' + c tanh(q'/eps), and its derivative d/dq' (diagonal)."""
+def tanh(x):
+    """tanh(x) within 2 ulp of libm's: beyond |x| = 0.625 as ``1 - 2 / (exp(2|x|) + 1)`` (one ``exp``, the
+    only call), within it the rational approximation :data:`TANH_P`, :data:`TANH_Q`, inline; 1 in magnitude
+    from |x| = 22. libm's own tanh goes through expm1 and costs the rollout about a fifth of its time (the
+    dry friction's tanh is on the path from one RK4 stage to the next)."""
+    a = abs(x)
+    if a > 0.625:
+        z = 1.0 if a >= 22.0 else 1.0 - 2.0 / (np.exp(2.0 * a) + 1.0)
+        return z if x > 0.0 else -z
+    s = x * x
+    p = TANH_P[0] + s * (TANH_P[1] + s * TANH_P[2])
+    q = TANH_Q[0] + s * (TANH_Q[1] + s * (TANH_Q[2] + s))
+    return x + x * s * (p / q)
+
+
+@inline
+def add_friction(params, n, x, vec, first):
+    """bias += b q' + c tanh(q'/eps), and its derivative d/dq' (diagonal), for joints ``first`` to ``n - 1``."""
     eps = params[2 * n]
-    for i in range(n):
-        t = np.tanh(x[n + i] / eps)
+    for i in range(first, n):
+        t = tanh(x[n + i] / eps)
         vec[BIAS, i] += params[i] * x[n + i] + params[n + i] * t
         vec[DFRIC, i] = params[i] + params[n + i] * (1.0 - t * t) / eps
 

@@ -21,6 +21,44 @@ static void suffix_both(double a[UA_N][UA_N])
     }
 }
 
+/* cos and sin of theta_j - theta_k (CD, SD) and, under gravity only, of theta_j (COS, SIN): the relative angles'
+ * on the subdiagonal, the rest by the angle-sum formulas, the diagonal exactly 1 and 0 (as _angle_differences of
+ * planar_arm.py). */
+static void angle_differences(const double *x, ua_workspace *w)
+{
+    const double *G = ua_params + 2 * UA_N + 1 + UA_N * UA_N, *H = G + UA_N + UA_N * UA_N;
+    int gravity = 0, i, j, k;
+    for (i = 1; i < UA_N; ++i) {
+        w->mats[L_CD][i][i - 1] = cos(x[i]);
+        w->mats[L_SD][i][i - 1] = sin(x[i]);
+    }
+    for (j = 0; j < UA_N; ++j) {
+        w->mats[L_CD][j][j] = 1.0;
+        w->mats[L_SD][j][j] = 0.0;
+        for (k = j - 2; k >= 0; --k) {
+            const double c = w->mats[L_CD][k + 1][k], s = w->mats[L_SD][k + 1][k];
+            w->mats[L_CD][j][k] = w->mats[L_CD][j][k + 1] * c - w->mats[L_SD][j][k + 1] * s;
+            w->mats[L_SD][j][k] = w->mats[L_SD][j][k + 1] * c + w->mats[L_CD][j][k + 1] * s;
+        }
+    }
+    for (j = 0; j < UA_N; ++j)
+        for (k = j + 1; k < UA_N; ++k) {
+            w->mats[L_CD][j][k] = w->mats[L_CD][k][j];
+            w->mats[L_SD][j][k] = -w->mats[L_SD][k][j];
+        }
+    for (j = 0; j < UA_N; ++j)
+        gravity |= G[j] != 0.0 || H[j] != 0.0;
+    if (gravity) {
+        w->vec[V_COS][0] = cos(x[0]);
+        w->vec[V_SIN][0] = sin(x[0]);
+        for (j = 1; j < UA_N; ++j) {
+            const double c = w->mats[L_CD][j][j - 1], s = w->mats[L_SD][j][j - 1];
+            w->vec[V_COS][j] = w->vec[V_COS][j - 1] * c - w->vec[V_SIN][j - 1] * s;
+            w->vec[V_SIN][j] = w->vec[V_SIN][j - 1] * c + w->vec[V_COS][j - 1] * s;
+        }
+    }
+}
+
 /* Planar arm in absolute angles theta = L q:
  * M = L^T (C o cos(theta_j - theta_k) + S o sin(theta_j - theta_k)) L,
  * bias = L^T (C o sin(theta_j - theta_k) - S o cos(theta_j - theta_k)) omega^2
@@ -32,24 +70,16 @@ static void mass_bias(const double *x, ua_workspace *w)
     const double *C = ua_params + 2 * UA_N + 1, *G = C + UA_N * UA_N, *S = G + UA_N, *H = S + UA_N * UA_N;
     const double *R = H + UA_N + 2;
     const int off_line = H[UA_N] != 0.0, rotors = H[UA_N + 1] != 0.0;
-    double theta = 0.0, omega = 0.0, acc = 0.0;
+    double omega = 0.0, acc = 0.0;
     int j, k;
     for (j = 0; j < UA_N; ++j) {
-        theta += x[j];
         omega += x[UA_N + j];
-        w->vec[V_COS][j] = cos(theta);
-        w->vec[V_SIN][j] = sin(theta);
         w->vec[V_OMEGA][j] = omega;
     }
-    for (j = 0; j < UA_N; ++j) {
-        for (k = 0; k < UA_N; ++k) {
-            const double c = w->vec[V_COS][j] * w->vec[V_COS][k] + w->vec[V_SIN][j] * w->vec[V_SIN][k];
-            const double s = w->vec[V_SIN][j] * w->vec[V_COS][k] - w->vec[V_COS][j] * w->vec[V_SIN][k];
-            w->mats[L_CD][j][k] = c;
-            w->mats[L_SD][j][k] = s;
-            w->mats[L_M][j][k] = C[j * UA_N + k] * c;
-        }
-    }
+    angle_differences(x, w);
+    for (j = 0; j < UA_N; ++j)
+        for (k = 0; k < UA_N; ++k)
+            w->mats[L_M][j][k] = C[j * UA_N + k] * w->mats[L_CD][j][k];
     if (off_line)
         for (j = 0; j < UA_N; ++j)
             for (k = 0; k < UA_N; ++k)

@@ -4,7 +4,7 @@
  *
  * The model below is written from the same equations as underact's compiled kernels
  * (underact_cli/core/kernels.py): the inverse dynamics M(q) q'' + c + g + d = B u, solved for the
- * free accelerations by Cholesky, differentiated implicitly; RK4 under zero-order hold with its
+ * free accelerations by LDL^T, differentiated implicitly; RK4 under zero-order hold with its
  * forward sensitivities, so A = d f^[m]/d x and S = d f^[m]/d u are those of the map computed.
  */
 #include "ua_controller.h"
@@ -29,13 +29,30 @@ enum { V_COS, V_SIN, V_OMEGA, V_ALPHA, V_BIAS, V_DFRIC }; /* rows of vec */
 
 /* ---- inverse dynamics: M(q), bias = c + g + d, dID/dq and dID/dq' ---- */
 
+/* tanh(x) as the kernels compute it (tanh in underact_cli/core/models/scratch.py): 1 - 2 / (exp(2|x|) + 1)
+ * beyond |x| = 0.625, Cephes' rational approximation within, 1 in magnitude from |x| = 22. */
+static double ua_tanh(double x)
+{
+    static const double P[3] = {-1.61468768441708447952e3, -9.92877231001918586564e1, -9.64399179425052238628e-1};
+    static const double Q[3] = {4.84406305325125486048e3, 2.23548839060100448583e3, 1.12811678491632931402e2};
+    const double a = fabs(x);
+    double s, z;
+    if (a > 0.625) {
+        z = a >= 22.0 ? 1.0 : 1.0 - 2.0 / (exp(2.0 * a) + 1.0);
+        return x > 0.0 ? z : -z;
+    }
+    s = x * x;
+    z = (P[0] + s * (P[1] + s * P[2])) / (Q[0] + s * (Q[1] + s * (Q[2] + s)));
+    return x + x * s * z;
+}
+
 /* bias += b q' + c tanh(q'/eps), and its derivative d/dq' (diagonal) */
 static void friction(const double *x, ua_workspace *w)
 {
     const double eps = ua_params[2 * UA_N];
     int i;
     for (i = 0; i < UA_N; ++i) {
-        const double t = tanh(x[UA_N + i] / eps);
+        const double t = ua_tanh(x[UA_N + i] / eps);
         w->vec[V_BIAS][i] += ua_params[i] * x[UA_N + i] + ua_params[UA_N + i] * t;
         w->vec[V_DFRIC][i] = ua_params[i] + ua_params[UA_N + i] * (1.0 - t * t) / eps;
     }
@@ -44,44 +61,44 @@ static void friction(const double *x, ua_workspace *w)
 ${dynamics}
 /* ---- small dense linear algebra ---- */
 
-/* Lower Cholesky factor of the SPD matrix A (n x n, row stride ld), in place; 0 if not SPD. */
-static int cholesky(double *A, int n, int ld)
+/* A = L D L^T in place for the SPD matrix A (n x n, row stride ld): the unit lower triangle of L below the
+ * diagonal, D^-1 on it (no square roots; a solve multiplies by it); 0 if not positive definite. */
+static int ldl(double *A, int n, int ld)
 {
     int i, j, k;
     for (j = 0; j < n; ++j) {
         double d = A[j * ld + j];
         for (k = 0; k < j; ++k)
-            d -= A[j * ld + k] * A[j * ld + k];
+            d -= A[j * ld + k] * A[j * ld + k] / A[k * ld + k];
         if (!(d > 0.0))
             return 0;
-        d = sqrt(d);
-        A[j * ld + j] = d;
+        A[j * ld + j] = 1.0 / d;
         for (i = j + 1; i < n; ++i) {
             double s = A[i * ld + j];
             for (k = 0; k < j; ++k)
-                s -= A[i * ld + k] * A[j * ld + k];
+                s -= A[i * ld + k] * A[j * ld + k] / A[k * ld + k];
             A[i * ld + j] = s / d;
         }
     }
     return 1;
 }
 
-/* Solve (L L^T) X = B[:n, c0:c1] in place (B with row stride ldb), L from cholesky. */
-static void cholesky_solve(const double *L, int n, int ld, double *B, int ldb, int c0, int c1)
+/* Solve (L D L^T) X = B[:n, c0:c1] in place (B with row stride ldb), L and D^-1 from ldl. */
+static void ldl_solve(const double *F, int n, int ld, double *B, int ldb, int c0, int c1)
 {
     int c, i, k;
     for (c = c0; c < c1; ++c) {
         for (i = 0; i < n; ++i) {
             double s = B[i * ldb + c];
             for (k = 0; k < i; ++k)
-                s -= L[i * ld + k] * B[k * ldb + c];
-            B[i * ldb + c] = s / L[i * ld + i];
+                s -= F[i * ld + k] * B[k * ldb + c];
+            B[i * ldb + c] = s;
         }
         for (i = n - 1; i >= 0; --i) {
-            double s = B[i * ldb + c];
+            double s = B[i * ldb + c] * F[i * ld + i];
             for (k = i + 1; k < n; ++k)
-                s -= L[k * ld + i] * B[k * ldb + c];
-            B[i * ldb + c] = s / L[i * ld + i];
+                s -= F[k * ld + i] * B[k * ldb + c];
+            B[i * ldb + c] = s;
         }
     }
 }
@@ -117,9 +134,9 @@ static int forward_dynamics(const double *x, const double *u, int with_jac, ua_w
         for (c = 0; c < UA_NF; ++c)
             w->mats[L_LF][r][c] = w->mats[L_M][i][ua_free[c]];
     }
-    if (!cholesky(&w->mats[L_LF][0][0], UA_NF, UA_N))
+    if (!ldl(&w->mats[L_LF][0][0], UA_NF, UA_N))
         return 0;
-    cholesky_solve(&w->mats[L_LF][0][0], UA_NF, UA_N, &w->rhs[0][0], UA_NC, 0, 1);
+    ldl_solve(&w->mats[L_LF][0][0], UA_NF, UA_N, &w->rhs[0][0], UA_NC, 0, 1);
     for (r = 0; r < UA_NF; ++r)
         w->D[ua_free[r]][0] = w->rhs[r][0];
     if (!with_jac)
@@ -141,7 +158,7 @@ static int forward_dynamics(const double *x, const double *u, int with_jac, ua_w
 #endif
         }
     }
-    cholesky_solve(&w->mats[L_LF][0][0], UA_NF, UA_N, &w->rhs[0][0], UA_NC, 1, UA_NC);
+    ldl_solve(&w->mats[L_LF][0][0], UA_NF, UA_N, &w->rhs[0][0], UA_NC, 1, UA_NC);
     for (r = 0; r < UA_NF; ++r)
         for (c = 1; c < UA_NC; ++c)
             w->D[ua_free[r]][c] = w->rhs[r][c];
@@ -274,8 +291,8 @@ static void damped_step(int len, const double *e, const double *r, double mu, do
         w->SSt[i][i] += mu * mu;
     }
     memcpy(v, e, sizeof v);
-    cholesky(&w->SSt[0][0], UA_NX, UA_NX);
-    cholesky_solve(&w->SSt[0][0], UA_NX, UA_NX, v, 1, 0, 1);
+    ldl(&w->SSt[0][0], UA_NX, UA_NX);
+    ldl_solve(&w->SSt[0][0], UA_NX, UA_NX, v, 1, 0, 1);
     for (c = 0; c < nr; ++c) {
         double s = 0.0;
         for (i = 0; i < UA_NX; ++i)

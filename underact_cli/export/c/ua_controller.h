@@ -35,7 +35,7 @@ enum {
 
 /* Scratch of the model, its sensitivities and the least-squares step. */
 typedef struct {
-    double mats[6][UA_N][UA_N];          /* M, dID/dq, dID/dq', Cholesky factor, cos and sin of angle differences */
+    double mats[6][UA_N][UA_N];          /* M, dID/dq, dID/dq', LDL^T factors, cos and sin of angle differences */
     double vec[6][UA_N];                 /* cos, sin, absolute velocities, accelerations, bias, friction slope */
     double rhs[UA_N][UA_NC];
     double D[UA_N][UA_NC];               /* q'' and its Jacobians */
@@ -43,7 +43,7 @@ typedef struct {
     double dks[5][UA_NX][UA_NX + UA_NU]; /* their derivatives; the step's Jacobian */
     double Z[UA_NX][UA_ZW];              /* [A | S] of the rollout */
     double tmp[UA_NX][UA_ZW];
-    double SSt[UA_NX][UA_NX];            /* S S^T + mu^2 I, then its Cholesky factor */
+    double SSt[UA_NX][UA_NX];            /* S S^T + mu^2 I, then its LDL^T factors */
     double r_try[UA_M_S * UA_NU];
 } ua_workspace;
 
