@@ -14,7 +14,9 @@
    under ``--quick``) run by ``underact sweep`` on 2 workers.
 
 Every comparison interleaves its methods over several rounds and gives the median; ratios are ours over
-theirs.
+theirs. The kernels' ratio is the median of the rounds' own ratios (15 rounds of 10,000 calls, each side's
+time per round the median of three), printed with their range: the machine's slow and fast phases then
+cancel within a round.
 
     python bench/bench_limits.py            # all three, as a table
     python bench/bench_limits.py --json     # the figures as one JSON object
@@ -48,6 +50,8 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = ROOT / "configs"
 PAPER = {"vi_b": CONFIGS / "paper_vi_b_2link.yaml", "vi_a": CONFIGS / "paper_vi_a_3link.yaml"}
 ROUNDS = 5
+#: Rounds of the kernel comparison (each a fraction of a second).
+KERNEL_ROUNDS = 15
 
 #: Times ``calls`` calls of the generated function on preallocated buffers; prints ns per call (median of
 #: ``rounds``) and the outputs, for the check against ours.
@@ -106,6 +110,12 @@ def _calls(rollout, kind, mode, params, free, known, inp, n, x0, u, substeps, h,
         rollout(kind, mode, params, free, known, inp, n, x0, u, np.int64(1), substeps, h, np.bool_(True), X, Z)
 
 
+def _microseconds(arguments: tuple, calls: int) -> float:
+    t0 = time.perf_counter()
+    _calls(*arguments, calls)
+    return (time.perf_counter() - t0) / calls * 1e6
+
+
 def clock_hz() -> float:
     """The processor's clock (Linux: the first core's current MHz), for the limit's estimate."""
     for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -154,14 +164,14 @@ def kernel(name: str, folder: Path, rounds: int, calls: int, optimisation: str =
                              check=True).stdout.split()
         theirs.append(float(out[0]) * 1e-3)
         for which, times in (("own", ours), ("general", general)):
-            t0 = time.perf_counter()
-            _calls(*arguments[which], calls)
-            times.append((time.perf_counter() - t0) / calls * 1e6)
+            times.append(np.median([_microseconds(arguments[which], calls) for _ in range(3)]))  # as the C does
     S_theirs = np.array(out[1:], dtype=float).reshape(nu, nx).T  # column-major
     assert np.allclose(S_theirs, Z[:, nx:], rtol=0, atol=1e-9 * np.abs(Z).max()), "CasADi's S differs from ours"
     per_cycle = operations(function) / clock_hz() * 1e6
+    ratios = np.array(ours) / np.array(theirs)  # round by round: the machine's slow and fast phases cancel
     return {"ours": float(np.median(ours)), "general": float(np.median(general)),
-            "casadi_c": float(np.median(theirs)), "per_cycle": per_cycle, "operations": operations(function)}
+            "casadi_c": float(np.median(theirs)), "per_cycle": per_cycle, "operations": operations(function),
+            "ratio": float(np.median(ratios)), "ratio_low": float(ratios.min()), "ratio_high": float(ratios.max())}
 
 
 def no_per_sample(name: str, folder: Path, rounds: int) -> dict[str, float]:
@@ -217,8 +227,8 @@ def main() -> None:
     rounds = out.pick(ROUNDS, 1)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        kernels = {name: kernel(name, folder, rounds, out.pick(2000, 200), "-O0" if out.quick else "-O3")
-                   for name in PAPER}
+        kernels = {name: kernel(name, folder, out.pick(KERNEL_ROUNDS, 1), out.pick(10_000, 200),
+                                "-O0" if out.quick else "-O3") for name in PAPER}
         nos = {}
         for name in PAPER:
             (folder / name).mkdir()
@@ -226,7 +236,9 @@ def main() -> None:
         loops = {name: closed_loop_ms(name, rounds) for name in PAPER}
         grid = None if out.args.no_grid else grid_seconds(folder, 3 if out.quick else None)
     for name in PAPER:
-        out.figure(f"kernel_vs_casadi_c_{name}", kernels[name]["ours"] / kernels[name]["casadi_c"])
+        out.figure(f"kernel_vs_casadi_c_{name}", kernels[name]["ratio"])
+        out.figure(f"kernel_vs_casadi_c_lowest_{name}", kernels[name]["ratio_low"])
+        out.figure(f"kernel_vs_casadi_c_highest_{name}", kernels[name]["ratio_high"])
         out.figure(f"kernel_vs_operations_per_cycle_{name}", kernels[name]["ours"] / kernels[name]["per_cycle"])
         out.figure(f"kernel_general_vs_own_{name}", kernels[name]["general"] / kernels[name]["ours"])
         out.figure(f"no_numba_vs_c_{name}", nos[name]["numba"] / nos[name]["c"])
@@ -235,13 +247,14 @@ def main() -> None:
     if grid is not None:
         out.figure("grid_points", grid[0])
         out.figure("grid_seconds", grid[1])
-    out.line(f"median of {rounds} interleaved rounds, ratios ours / theirs")
+    out.line(f"medians of interleaved rounds ({out.pick(KERNEL_ROUNDS, 1)} for the kernels, {rounds} else); ratios "
+             "ours / theirs, the kernels' the median of the rounds' ratios (their range in brackets)")
     out.line(f"1. f^[m_S], A, S [us per call]  {'ours':>6} {'general':>8} {'CasADi C':>9} {'ops/cycle':>10} "
-             f"{'ops':>7} {'ours/C':>7} {'general/ours':>12}")
+             f"{'ops':>7} {'ours/C':>18} {'general/ours':>12}")
     for name, k in kernels.items():
         out.line(f"   {name:<28} {k['ours']:>6.1f} {k['general']:>8.1f} {k['casadi_c']:>9.1f} "
-                 f"{k['per_cycle']:>10.1f} {k['operations']:>7} {k['ours'] / k['casadi_c']:>6.2f}x "
-                 f"{k['general'] / k['ours']:>11.2f}x")
+                 f"{k['per_cycle']:>10.1f} {k['operations']:>7} {k['ratio']:>5.2f}x "
+                 f"[{k['ratio_low']:.2f}-{k['ratio_high']:.2f}] {k['general'] / k['ours']:>11.2f}x")
     out.line(f"2. NO per sample, 10 LM steps [us] {'numba':>7} {'C':>8} {'numba/C':>8}")
     for name, t in nos.items():
         out.line(f"   {name:<31} {t['numba']:>7.0f} {t['c']:>8.0f} {t['numba'] / t['c']:>7.2f}x")
