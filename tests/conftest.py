@@ -18,7 +18,6 @@ import numpy as np
 import pytest
 
 from underact_cli.core.models import CartPole, Link, PlanarArm
-from underact_cli.core.sized_kernels import CHOICE
 from underact_cli.runtime.plan_cache import ENVIRONMENT
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,15 +49,6 @@ def cart_pole(input_mode: str = "torque") -> CartPole:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(12345)
-
-
-@pytest.fixture
-def general_kernels(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Every model on the general kernels (``UNDERACT_KERNELS=general``). The modules that check the models'
-    numerics on robots of many random structures take them, instead of compiling each structure's own kernels
-    (10-30 s each on a cold cache): tests/test_sized_kernels.py checks that a structure's own kernels compute
-    the general kernels' numbers to the last bit."""
-    monkeypatch.setenv(CHOICE, "general")
 
 
 @functools.cache

@@ -10,8 +10,6 @@ from underact_cli.core.models import PlanarArm
 
 from .conftest import cart_pole, random_arm
 
-pytestmark = pytest.mark.usefixtures("general_kernels")  # see conftest.general_kernels
-
 
 def central_differences(func, x: np.ndarray, eps: float = 1e-6) -> np.ndarray:
     cols = []

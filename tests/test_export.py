@@ -42,8 +42,6 @@ from .conftest import (
     random_arm,
 )
 
-pytestmark = pytest.mark.usefixtures("general_kernels")  # see conftest.general_kernels
-
 CC = shutil.which("cc")
 needs_cc = pytest.mark.skipif(CC is None, reason="no C compiler (cc) on this machine")
 #: The exported README's build flags, and no fused multiply-add (the default of cc -std=c99 on x86-64)

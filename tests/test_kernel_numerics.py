@@ -16,8 +16,6 @@ from underact_cli.core.models.scratch import CD, COS, SD, SIN, tanh
 
 from .conftest import random_arm
 
-pytestmark = pytest.mark.usefixtures("general_kernels")  # see conftest.general_kernels
-
 
 @njit
 def _tanh_all(x: np.ndarray) -> np.ndarray:

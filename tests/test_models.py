@@ -10,8 +10,6 @@ from underact_cli.core.models import Link, PlanarArm, forward_dynamics
 
 from .conftest import cart_pole, random_arm
 
-pytestmark = pytest.mark.usefixtures("general_kernels")  # see conftest.general_kernels
-
 
 def textbook_two_link(arm: PlanarArm, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """M and c of the 2-link planar arm as in Spong, Hutchinson & Vidyasagar, sec. 7.4."""

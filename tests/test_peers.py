@@ -24,8 +24,6 @@ from .conftest import (
 casadi = pytest.importorskip("casadi")
 from underact_cli.peers.casadi_model import SymbolicModel  # noqa: E402 (after the skip without casadi)
 
-pytestmark = pytest.mark.usefixtures("general_kernels")  # see conftest.general_kernels
-
 
 def _robots():
     rng = np.random.default_rng(2024)

@@ -15,8 +15,6 @@ from underact_cli.core.timing import Timing
 
 from .conftest import random_arm
 
-pytestmark = pytest.mark.usefixtures("general_kernels")  # see conftest.general_kernels
-
 #: The double-pendulum benchmark's arm (design C.1, model 1.0; inertias about the centres of mass) as a
 #: pendubot, in our angles: hanging is q1 = -90 deg.
 PENDUBOT = PlanarArm((Link(0.2, 0.5234602302310271, 0.2, 0.010948790382272026, active=True),
