@@ -16,6 +16,7 @@ at least that many times the internal plant's, whatever loop drives them.
 from __future__ import annotations
 
 import ctypes
+import functools
 import time
 from pathlib import Path
 from typing import Any
@@ -44,15 +45,14 @@ def outcome(run) -> str:
     return ", ".join(f"{e:.2f}" for e in np.degrees(run.final_error))
 
 
-def _c_step(mujoco: Any) -> Any:
-    """MuJoCo's ``mj_step(const mjModel*, mjData*)`` from its shared library, for compiled code."""
-    library = ctypes.CDLL(str(next(Path(mujoco.__file__).parent.glob("libmujoco.so*"))))
-    step = library.mj_step
-    step.argtypes, step.restype = [ctypes.c_void_p, ctypes.c_void_p], None
-    return step
+@functools.cache
+def _compiled_steps() -> Any:
+    """``steps(model_address, data_address, k)``: ``k`` calls of MuJoCo's ``mj_step(const mjModel*, mjData*)``
+    from its shared library, in compiled code (compiled once per process)."""
+    library = ctypes.CDLL(str(next(Path(load_mujoco().__file__).parent.glob("libmujoco.so*"))))
+    c_step = library.mj_step
+    c_step.argtypes, c_step.restype = [ctypes.c_void_p, ctypes.c_void_p], None
 
-
-def _compiled_steps(c_step: Any) -> Any:
     @numba.njit
     def steps(model: int, data: int, k: int) -> None:
         for _ in range(k):
@@ -69,7 +69,7 @@ def step_costs(name: str, steps: int, rounds: int) -> dict[str, float]:
     h = timing.T_S / config.perturbations.plant.substeps
     model = mujoco.MjModel.from_xml_string(arm_mjcf(arm, h))
     data = mujoco.MjData(model)
-    compiled = _compiled_steps(_c_step(mujoco))
+    compiled = _compiled_steps()
     internal = DiscreteModel(arm, h, 1)
     x0, torques = np.zeros(2 * arm.n), np.full((steps, arm.n_u), 0.1)
 
