@@ -1,8 +1,8 @@
 """Benchmark: NO's and LQR's compute per controller sample on the double-pendulum benchmark's swing-ups, against
 the sample time T_S.
 
-The shipped configs configs/benchmarks/{pendubot,acrobot}_swingup.yaml (T_S = 2 ms on the pendubot, 10 ms on the
-acrobot, the plant at the benchmark's 2 ms): NO tracks the swing-up and holds the goal (`no`), or LQR holds it
+The shipped configs configs/benchmarks/{pendubot,acrobot}_swingup.yaml (T_S = 2 ms, the plant's step at the
+benchmark's 2 ms): NO tracks the swing-up and holds the goal (`no`), or LQR holds it
 (`no+lqr`). NO's time is its own statistic (the compiled sample's clock), over the motion's samples and the
 hold's; LQR's is the wall time of its step (u = u_g - K (y - x_g), saturated) over the hold's measurements, the
 median of ROUNDS passes. Each on the ideal plant, where the plan is exact and NO's iterations stop at once, and

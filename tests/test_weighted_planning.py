@@ -218,3 +218,27 @@ def test_the_plan_report_names_the_objective_and_the_hold(tmp_path):
     assert f"J = {objective:.6g} (KKT stationarity" in proc.stdout and "first order" in proc.stdout
     paper = invoke("plan", str(VI_B), "-o", str(tmp_path / "paper.h5"))
     assert "min-norm stationarity" in paper.stdout and "J = " not in paper.stdout
+
+
+def test_the_hold_homotopy_reaches_the_goal_under_the_first_order_hold():
+    """From samples that reach the goal (the paper's zero-order hold) to values whose first-order hold does:
+    the stages' shifted samples are the hold's plus ``(1 - s)`` of the fit's remainder, so at ``s = 0`` they are
+    the search's own and reach the goal; the end, re-simulated under the hold alone, reaches it too."""
+    from underact_cli.core.planning.weighted import _hold_homotopy
+
+    config, paper = vi_b()
+    timing = replace(config.build_timing(), input_hold="first")
+    robot, settings = config.build_robot(), PlanningSettings()
+    wp = WeightedProblem(MotionProblem.rest_to_rest(robot, timing, config.q_start, config.q_goal), Weights(),
+                         InputLimits())
+    samples = config.build_timing().hold(paper.u_hat)
+    fit = wp.fitted(samples)
+    rest = samples - wp.samples(fit)
+    assert np.abs(rest).max() > 0.1 * np.abs(samples).max()  # the hold's fit is no plan by itself
+    assert wp.terminal(fit, rest).residual < 1e-9
+    assert wp.terminal(fit).residual > 1e-3
+    reached, iterations = _hold_homotopy(wp, fit, rest, settings)
+    assert reached is not None and iterations > 0
+    model = DiscreteModel(robot, timing.T_S, timing.substeps)
+    X = model.trajectory(wp.problem.x_start, timing.hold(reached.u, wp.u_after))
+    assert np.linalg.norm(X[-1] - wp.problem.x_goal) < 1e-9

@@ -7,9 +7,10 @@
 # Score a run with `underact score`; docs/benchmark.md compares ours with the published entries.
 name: acrobot_swingup
 description: >
-  Benchmark acrobot: swing-up in 2.5 s, held upright 7.5 s; the paper's minimum-norm feedforward at T = 50 ms
-  (the swing-up's length m T chosen for the best score; in 2 s planning finds none), NO tracking it, LQR (no+lqr) or NO
-  itself holding the goal.
+  Benchmark acrobot: swing-up in 2 s, held upright 8 s; a smooth feedforward (first-order hold with knots every
+  10 ms, weighted objective on the input, its rate and the joint velocities, from a search of 40 values; the
+  swing-up's length m T and the weights chosen for the best score), NO or EL tracking it at the plant's 2 ms, LQR
+  (no+lqr) or NO itself holding the goal.
 
 robot:
   kind: planar_arm
@@ -25,14 +26,24 @@ robot:
 motion:                          # degrees, rest to rest
   start: [-90, 0]                # hanging down
   goal: [90, 0]                  # upright
-  hold: 7.5                      # s after the motion: the run lasts the benchmark's 10 s
+  hold: 8.0                      # s after the motion: the run lasts the benchmark's 10 s
 
 timing:
-  T: 0.05                        # s: the feedforward's sample time
-  m: 50                          # the swing-up lasts m T = 2.5 s
+  T: 0.01                        # s: the feedforward's knots
+  m: 200                         # the swing-up lasts m T = 2 s
   a: 1
-  m_S: 5                         # T_S = 10 ms: the controllers' sample time
-  substeps: 5                    # RK4 steps of 2 ms in the controllers' model
+  m_S: 5                         # T_S = 2 ms: the controllers' sample time, the plant's step
+  substeps: 1                    # one RK4 step of 2 ms in the controllers' model
+  input_hold: first              # the input linear from knot to knot, the last to the upright's (zero) torque
+
+planning:                        # the objective sum (u'R u + du'R_d du + qdot'Q qdot) T_S; docs/benchmark.md
+  weight_input: 30.0             # R [1/(N^2 m^2 s)]: the benchmark's torque cost
+  weight_rate: 0.1               # R_d [s/(N^2 m^2)]: its torque smoothness
+  weight_velocity: 3.0           # Q [s/rad^2]: its velocity cost
+  search_values: 40              # the search plans 40 values held 50 ms each, the weighted problem the 200 knots
+  stall_decrease: 0              # no attempt stopped as stalled: the search's multiple-shooting attempts reach
+  max_iterations: 600            # the goal only in their later iterations (at the defaults none does in 2 s)
+  kkt_iterations: 300            # the search's minimum-norm iterations to a KKT point (the default 50 stop short)
 
 controllers:
   el:
@@ -45,14 +56,10 @@ controllers:
     q_velocity: 1.0
     r: 1.0
 
-planning:
-  kkt_iterations: 300            # the minimum-norm iterations a swing-up takes (the default 50 stop short of a
-                                 # KKT point: a plan of 1.6 times the norm, a score of 0.21 against 0.35)
-
 simulation:
   controllers: [ff, el, no, el+lqr, no+lqr]
   success: swingup               # the benchmark's rule: the end effector above 0.9 (l1 + l2) to the end
 
 perturbations:
   plant:
-    substeps: 5                  # RK4 steps of dt = 2 ms in the plant, as the benchmark's
+    substeps: 1                  # one RK4 step of dt = 2 ms per sample in the plant, as the benchmark's

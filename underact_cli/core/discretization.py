@@ -532,7 +532,7 @@ def end_input(robot: Robot, timing: Timing, x_goal: Array) -> Array | None:
 
 
 def feedforward_rollout(model: DiscreteModel, timing: Timing, x0: Array, u_hat: Array,
-                        u_end: Array | None = None, jacobians: bool = True) -> Rollout:
+                        u_end: Array | None = None, jacobians: bool = True, shift: Array | None = None) -> Rollout:
     """The motion's map ``f^[m](x0, u_hat)`` and its Jacobians by the state and by the ``m`` feedforward values.
 
     Under a zero-order hold this is :meth:`DiscreteModel.rollout` with each value held for ``a m_S`` samples;
@@ -553,15 +553,18 @@ def feedforward_rollout(model: DiscreteModel, timing: Timing, x0: Array, u_hat: 
         The first-order hold's last input (:func:`end_input`).
     jacobians : bool
         Compute ``A`` and ``S``.
+    shift : ndarray, shape (a m m_S, n_u), optional
+        Added to the samples' inputs (a homotopy from other samples to the hold's); ``S`` stays by the values.
 
     Returns
     -------
     Rollout
         ``S`` of shape (2n, m n_u).
     """
-    if timing.input_hold == "zero":
+    if timing.input_hold == "zero" and shift is None:
         return model.rollout(x0, u_hat, timing.samples_per_T, jacobians)
-    x, A, S = model.rollout(x0, timing.hold(u_hat, u_end), 1, jacobians)
+    samples = timing.hold(u_hat, u_end)
+    x, A, S = model.rollout(x0, samples if shift is None else samples + shift, 1, jacobians)
     if not jacobians:
         return Rollout(x, None, None)
     L, _ = timing.hold_weights()

@@ -105,12 +105,12 @@ class MotionProblem:
         """The same motion of another model (a stage of a continuation in the dry friction)."""
         return replace(self, robot=robot)
 
-    def terminal(self, u: Array, u_end: Array | None = None) -> Iterate | None:
+    def terminal(self, u: Array, u_end: Array | None = None, shift: Array | None = None) -> Iterate | None:
         """The terminal constraint ``f^[m](x_start, u) - x_goal`` and its Jacobian ``S`` at ``u``, shape (m, n_u),
-        under the timing's hold (a first-order hold runs to ``u_end``, :func:`~.discretization.end_input`); None
-        where the rollout fails."""
+        under the timing's hold (a first-order hold runs to ``u_end``, :func:`~.discretization.end_input`; the
+        samples' inputs plus ``shift`` where given); None where the rollout fails."""
         try:
-            xm, _, S = feedforward_rollout(self.model, self.timing, self.x_start, u, u_end)
+            xm, _, S = feedforward_rollout(self.model, self.timing, self.x_start, u, u_end, shift=shift)
         except RolloutError:
             return None
         if not np.all(np.isfinite(xm)):

@@ -19,8 +19,12 @@ velocities, so the solver is a Gauss-Newton SQP that stays on the solution set: 
 
 on the free inputs (the bounds by an active set), and the trial is taken back onto ``e(u) = 0`` by
 minimum-norm Newton corrections and accepted where it lowers ``J``. Its fixed points are the KKT points of the
-problem; :func:`weighted_stationarity` measures the distance from one. The sensitivities ``dx_i / du_hat`` of
-every sample come from the exact step Jacobians, ``P_{i+1} = A_i P_i + B_i (L_i kron I)``.
+problem; :func:`weighted_stationarity` measures the distance from one. Where the hold's least-squares fit of the
+search's samples is too far from them for Levenberg-Marquardt to reach the goal (a fine first-order hold of a
+coarse zero-order one on an unstable swing-up), a homotopy does: the samples ``hold(u_hat) + (1 - s) r``, ``r`` what
+the fit leaves of the search's samples, reach the goal at ``s = 0`` and are followed to ``s = 1`` in stages.
+The sensitivities ``dx_i / du_hat`` of every sample come from the exact step Jacobians,
+``P_{i+1} = A_i P_i + B_i (L_i kron I)``.
 """
 
 from __future__ import annotations
@@ -194,9 +198,10 @@ class WeightedProblem:
             return np.zeros((0, size)), np.zeros(0)
         return np.vstack(blocks), np.concatenate(offsets)
 
-    def terminal(self, v: Array) -> Iterate | None:
-        """The terminal constraint and ``S`` by the values under the hold, None where the rollout fails."""
-        return self.problem.terminal(np.asarray(v, float).reshape(self.shape), self.u_after)
+    def terminal(self, v: Array, shift: Array | None = None) -> Iterate | None:
+        """The terminal constraint and ``S`` by the values under the hold (the samples' inputs plus ``shift``
+        where given), None where the rollout fails."""
+        return self.problem.terminal(np.asarray(v, float).reshape(self.shape), self.u_after, shift)
 
     def evaluate(self, v: Array) -> Evaluation | None:
         """Everything at ``v`` (shape (m, n_u)); None where the rollout fails."""
@@ -307,12 +312,13 @@ def _project(wp: WeightedProblem, v: Array, fixed: Array, bounds: _Bounds, toler
 
 
 def weighted_solve(wp: WeightedProblem, samples: Array,
-                   settings: PlanningSettings) -> tuple[Evaluation, int, float]:
+                   settings: PlanningSettings) -> tuple[Evaluation, int, float, bool]:
     """A KKT point of the weighted problem from the controller samples' inputs ``samples`` (the search's plan,
-    :meth:`WeightedProblem.fitted` to the hold): Levenberg-Marquardt to the goal under the hold, then the
-    SQP iterations of the module docstring, at most :attr:`PlanningSettings.max_iterations` of them, until the
-    stationarity is below :attr:`PlanningSettings.stationarity_tolerance`; the end point, the iterations and its
-    stationarity (:func:`weighted_stationarity`).
+    :meth:`WeightedProblem.fitted` to the hold): Levenberg-Marquardt to the goal under the hold (where it stalls,
+    by the homotopy of :func:`_hold_homotopy` from the samples), then the SQP iterations of the module docstring,
+    at most :attr:`PlanningSettings.max_iterations` of them, until the stationarity is below
+    :attr:`PlanningSettings.stationarity_tolerance`; the end point, the iterations, its stationarity
+    (:func:`weighted_stationarity`) and whether the homotopy reached the goal.
 
     Raises
     ------
@@ -320,15 +326,21 @@ def weighted_solve(wp: WeightedProblem, samples: Array,
         Where the goal is not reached under the hold within the bounds.
     """
     bounds = _Bounds(wp.limits, wp.shape)
-    start = wp.terminal(bounds.clip(wp.fitted(samples).ravel()).reshape(wp.shape))
+    fit = bounds.clip(wp.fitted(samples).ravel()).reshape(wp.shape)
+    start = wp.terminal(fit)
     if start is None:
         raise PlanningError("the plan's rollout fails under the input's hold")
     reached, iterations = feasibility(wp, start, settings)
-    v = bounds.clip(reached.u.ravel())
-    ev = _project(wp, v, bounds.at(v) != 0, bounds, settings.tolerance)
+    ev = _feasible(wp, reached, bounds, settings)
+    homotopy = ev is None
+    if homotopy:  # the hold's fit too far from the samples: from them to the hold in stages
+        reached, more = _hold_homotopy(wp, fit, samples - wp.samples(fit), settings)
+        iterations += more
+        ev = None if reached is None else _feasible(wp, reached, bounds, settings)
     if ev is None:
         raise PlanningError(f"under the input's hold the plan reaches the goal only to "
-                            f"{reached.residual:.3g} (tolerance {settings.tolerance:.3g})")
+                            f"{start.residual if reached is None else reached.residual:.3g} "
+                            f"(tolerance {settings.tolerance:.3g})")
 
     def measured(ev: Evaluation) -> tuple[Array, float]:  # the bounds the point is at, and its stationarity
         sides = bounds.at(ev.it.u.ravel())
@@ -350,7 +362,44 @@ def weighted_solve(wp: WeightedProblem, samples: Array,
             break
         ev = accepted
         sides, stat = measured(ev)
-    return ev, iterations, stat
+    return ev, iterations, stat, homotopy
+
+
+def _feasible(wp: WeightedProblem, reached: Iterate, bounds: _Bounds, settings: PlanningSettings) -> Evaluation | None:
+    """``reached`` within the bounds and back on the solution set, None where it does not get there."""
+    v = bounds.clip(reached.u.ravel())
+    return _project(wp, v, bounds.at(v) != 0, bounds, settings.tolerance)
+
+
+@dataclass(frozen=True)
+class _Shifted:
+    """The weighted problem's terminal constraint with ``shift`` added to the samples' inputs."""
+
+    wp: WeightedProblem
+    shift: Array
+
+    def terminal(self, v: Array) -> Iterate | None:
+        return self.wp.terminal(v, self.shift)
+
+
+def _hold_homotopy(wp: WeightedProblem, fit: Array, rest: Array,
+                   settings: PlanningSettings) -> tuple[Iterate | None, int]:
+    """To the goal under the hold from samples that reach it, ``wp.samples(fit) + rest``: Levenberg-Marquardt on
+    the samples ``wp.samples(v) + (1 - s) rest`` for ``s`` stepped to 1 in
+    :attr:`PlanningSettings.continuation_stages`, each stage from the last's end (at ``s = 0`` ``fit`` reaches the
+    goal); the end (None where a stage does not reach the goal) and the iterations taken."""
+    v, iterations = fit, 0
+    for s in np.arange(1, settings.continuation_stages + 1) / settings.continuation_stages:
+        stage = _Shifted(wp, (1.0 - s) * rest)
+        start = stage.terminal(v)
+        if start is None:
+            return None, iterations
+        reached, taken = feasibility(stage, start, settings)
+        iterations += taken
+        if reached.residual >= settings.tolerance:
+            return None, iterations
+        v = reached.u
+    return reached, iterations
 
 
 def _line_search(wp: WeightedProblem, ev: Evaluation, d: Array, ends: Array, bounds: _Bounds,
@@ -449,9 +498,10 @@ def weighted_plan(wp: WeightedProblem, plan: FeedforwardPlan, settings: Planning
     FeedforwardPlan
     """
     searched = searched or replace(wp.problem.timing, input_hold="zero")
-    ev, iterations, stat = weighted_solve(wp, searched.hold(plan.u_hat), settings)
+    ev, iterations, stat, homotopy = weighted_solve(wp, searched.hold(plan.u_hat), settings)
     what = "weighted objective" if wp.weights.any else "minimum norm"
-    strategy = f"{what} under a {wp.problem.timing.input_hold}-order hold, from the {plan.strategy}"
+    strategy = f"{what} under a {wp.problem.timing.input_hold}-order hold, from the {plan.strategy}" + \
+        (" (reached under the hold by a homotopy from its samples)" if homotopy else "")
     attempt = Attempt("weighted objective", strategy, ev.it.u, ev.it.residual, iterations, True, stat)
     if searched.m != wp.shape[0]:  # the search's inputs in the motion's values (its samples fitted to them)
         plan = replace(plan, attempts=[replace(a, u=wp.fitted(searched.hold(a.u))) for a in plan.attempts],
