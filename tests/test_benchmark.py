@@ -21,12 +21,15 @@ from .conftest import CONFIGS, assert_one_line_error, invoke
 from .test_benchmark_controller import benchmark_loop
 
 PENDUBOT = CONFIGS / "benchmarks" / "pendubot_swingup.yaml"
+#: The best published v2 score of each robot's simulation leaderboard (History SAC on both).
+BEST_PUBLISHED = {"pendubot": 0.682, "acrobot": 0.655}
 LENGTHS = np.array([0.2, 0.3])
 
 
 @pytest.mark.slow
 @pytest.mark.long
-def test_the_shipped_pendubot_swings_up_balances_and_is_scored(tmp_path):
+@pytest.mark.parametrize("robot", ["pendubot", "acrobot"])
+def test_the_shipped_swingup_swings_up_balances_and_is_scored(tmp_path, robot):
     """One simulation of the shipped config, five checks:
 
     1. NO (holding itself, or with LQR holding) and EL with LQR end upright by the benchmark's rule, the run
@@ -35,13 +38,14 @@ def test_the_shipped_pendubot_swings_up_balances_and_is_scored(tmp_path):
        benchmark's angles, with the run's torques; its torque does not jump where LQR takes over.
     3. `underact score RESULT --controller no+lqr --csv OUT -f json` and `underact score OUT --robot CONFIG`
        agree to the last digit, both are the criteria computed here from the CSV read back, and its v2 score is
-       above every published entry's (History SAC's 0.682).
+       above every published entry's (History SAC's 0.682 on the pendubot, 0.655 on the acrobot).
     4. The CSV's torques replayed through the plant from its first state give its states.
     5. `ua.benchmark_controller`, called as the benchmark's simulator calls an entry, runs the same trajectory
        and gets the same score.
     """
-    out = tmp_path / "pendubot.h5"
-    proc = invoke("simulate", str(PENDUBOT), "-o", str(out))
+    config = CONFIGS / "benchmarks" / f"{robot}_swingup.yaml"
+    out = tmp_path / f"{robot}.h5"
+    proc = invoke("simulate", str(config), "-o", str(out))
     assert proc.returncode == 0, proc.stderr
     data = read_result(out)
     reached = {r for r in data.runs if outcome(data.config, data.runs[r]) == "reached"}
@@ -57,7 +61,8 @@ def test_the_shipped_pendubot_swings_up_balances_and_is_scored(tmp_path):
     stored = run.x.copy()
     stored[:, 0] += np.pi / 2
     np.testing.assert_allclose(tr.x[::cells], stored, rtol=0, atol=1e-12)
-    assert np.array_equal(tr.tau[:-1:cells, 0], run.u[:, 0]) and not tr.tau[:, 1].any()
+    (active,) = data.config.build_robot().active
+    assert np.array_equal(tr.tau[:-1:cells, active], run.u[:, 0]) and not tr.tau[:, 1 - active].any()
     handover = data.runs["no+lqr"].u[:, 0]
     k = round(data.config.timing.m * data.config.timing.T / data.config.build_timing().T_S)
     assert abs(handover[k] - handover[k - 1]) < 0.01 * np.max(np.abs(handover))
@@ -65,13 +70,13 @@ def test_the_shipped_pendubot_swings_up_balances_and_is_scored(tmp_path):
     csv_out = tmp_path / "no_lqr.csv"
     first = invoke("score", str(out), "--controller", "no+lqr", "--csv", str(csv_out), "-f", "json")
     assert first.returncode == 0, first.stderr
-    again = invoke("score", str(csv_out), "--robot", str(PENDUBOT), "-f", "json")
+    again = invoke("score", str(csv_out), "--robot", str(config), "-f", "json")
     a, b = json.loads(first.stdout)["runs"][0], json.loads(again.stdout)["runs"][0]
     assert {k: v for k, v in a.items() if k != "run"} == {k: v for k, v in b.items() if k != "run"}
     tr = read_trajectory(csv_out)
     c = lb.criteria(tr.t, tr.x, tr.tau, LENGTHS)
     assert a["score_v2"] == lb.score_v2(c, lb.SIMULATION_V2_WEIGHTS, lb.SIMULATION_V2_NORMALIZE)
-    assert a["success"] is True and 0.682 < a["score_v2"] < 1.0
+    assert a["success"] is True and BEST_PUBLISHED[robot] < a["score_v2"] < 1.0
     robot = data.config.build_robot()
     step = DiscreteModel(robot, tr.t[1] - tr.t[0], 1)
     replayed = tr.x[0] - np.array([np.pi / 2, 0, 0, 0])
@@ -79,7 +84,7 @@ def test_the_shipped_pendubot_swings_up_balances_and_is_scored(tmp_path):
         replayed = step.step(replayed, tr.tau[i][robot.active])
     np.testing.assert_allclose(replayed + np.array([np.pi / 2, 0, 0, 0]), tr.x[-1], rtol=0, atol=1e-9)
 
-    ctrl = ua.benchmark_controller(PENDUBOT, "no+lqr", plan_file=out)
+    ctrl = ua.benchmark_controller(config, "no+lqr", plan_file=out)
     t, x, tau = benchmark_loop(ctrl)
     np.testing.assert_allclose(x, tr.x, rtol=0, atol=1e-9)
     ours = lb.criteria(t, x, tau, LENGTHS)
@@ -88,7 +93,7 @@ def test_the_shipped_pendubot_swings_up_balances_and_is_scored(tmp_path):
     table = invoke("score", str(out))
     assert table.returncode == 0 and "no+lqr" in table.stdout and "RealAI v2" in table.stdout
     weights = {**lb.SIMULATION_V2_WEIGHTS, "energy": 0.0, "max_tau": 2.0}
-    custom = invoke("score", str(csv_out), "--robot", str(PENDUBOT), "-f", "json", "--weights", "energy=0,max_tau=2",
+    custom = invoke("score", str(csv_out), "--robot", str(config), "-f", "json", "--weights", "energy=0,max_tau=2",
                     "--normalize", "max_tau=6")
     assert json.loads(custom.stdout)["runs"][0]["score_v2"] == lb.score_v2(
         c, weights, {**lb.SIMULATION_V2_NORMALIZE, "max_tau": 6.0})
