@@ -1,8 +1,12 @@
 """Regenerate the figures of docs/figures from the shipped configs, with the command line as a user runs it.
 
-    python docs/make_figures.py
+    UNDERACT_LEADERBOARD_DATA=<data folder> python docs/make_figures.py
 
-Each figure is what ``underact report RESULT --plots DIR`` draws of a shipped experiment or sweep. The script
+Each figure is what ``underact report RESULT --plots DIR`` draws of a shipped experiment or sweep, and the
+swing-ups against the best published run of the double-pendulum leaderboard, what ``underact score RESULT
+--against CSV --plots DIR`` draws (``UNDERACT_LEADERBOARD_DATA``: the data folder of the leaderboard repository
+dfki-ric-underactuated-lab/real_ai_gym_leaderboard, where ``<robot>/simulation_v2/<entry>/sim_swingup.csv``
+are). The script
 also writes ``figure_code.sha256``, the hash of the code that drew them; the test suite checks it against the
 code as it is (tests/test_docs.py), so that no figure is older than the code that draws it.
 """
@@ -37,6 +41,8 @@ SOURCES = {
     "pendubot_swingup.gif": (["simulate", "benchmarks/pendubot_swingup"], "pendubot_swingup_simulation.h5",
                              "arm_motion.gif"),
 }
+#: The swing-ups drawn against a published run: the figure, the robot and the published entry.
+AGAINST = {f"{robot}_against_history_sac.png": (robot, "history_sac") for robot in ("pendubot", "acrobot")}
 
 
 def figure_code_hash() -> str:
@@ -54,6 +60,10 @@ def underact(*args: str, cwd: Path) -> None:
 
 
 def main() -> None:
+    data = os.environ.get("UNDERACT_LEADERBOARD_DATA")
+    if not data:
+        sys.exit("UNDERACT_LEADERBOARD_DATA: set it to the leaderboard repository's data folder (the figures against "
+                 "published runs read it)")
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         done: set[str] = set()
@@ -64,6 +74,16 @@ def main() -> None:
                 underact("report", f"results/{result}", "--plots", f"plots/{result}", *gif, cwd=work)
                 done.add(result)
             shutil.copyfile(work / "plots" / result / figure, FIGURES / target)
+            print(f"wrote docs/figures/{target}")
+        for target, (robot, entry) in AGAINST.items():
+            result = f"{robot}_swingup_simulation.h5"
+            if result not in done:
+                underact("simulate", f"benchmarks/{robot}_swingup", "-o", f"results/{result}", cwd=work)
+                done.add(result)
+            published = Path(data) / robot / "simulation_v2" / entry / "sim_swingup.csv"
+            underact("score", f"results/{result}", "--controller", "no+lqr", "--against", f"{entry}={published}",
+                     "--plots", f"plots/{target}", cwd=work)
+            shutil.copyfile(work / "plots" / target / "against_published.png", FIGURES / target)
             print(f"wrote docs/figures/{target}")
     STAMP.write_text(figure_code_hash() + "\n")
 

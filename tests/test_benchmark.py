@@ -5,6 +5,7 @@ command's bad inputs are one line each."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -156,3 +157,37 @@ def test_the_final_state_rule_takes_angles_within_a_turn_and_bounds_the_velociti
     rule = ua.load_config(PENDUBOT, ["simulation.success=final_state", *keys])
     plain = ua.load_config(PENDUBOT, ["simulation.success=final_error", *keys])
     assert succeeded(rule, run) is final_state and succeeded(plain, run) is final_error
+
+
+def test_a_run_is_scored_and_drawn_against_published_ones(tmp_path):
+    """`underact score CSV --against NAME=CSV --plots DIR`: the published run's row is the one its file scores
+    alone, and the figure's lines are the runs' driven torque and velocities as the files hold them."""
+    from underact_cli.analysis.figures.benchmark import against_published
+    from underact_cli.storage.leaderboard_csv import read_trajectory
+
+    data = Path(__file__).parent / "data" / "leaderboard"
+    ours, theirs = data / "pendubot_mcpilco_sim_v2.csv", data / "acrobot_ilqr_tvlqr_sim_v2.csv"
+    plots = tmp_path / "figs"
+    both = invoke("score", str(ours), "--robot", str(PENDUBOT), "--against", f"tvlqr={theirs}", "--plots",
+                  str(plots), "-f", "json")
+    assert both.returncode == 0, both.stderr
+    alone = invoke("score", str(theirs), "--robot", str(PENDUBOT), "-f", "json")
+    rows = json.loads(both.stdout)["runs"]
+    assert [r["run"] for r in rows] == ["pendubot_mcpilco_sim_v2", "tvlqr"]
+    assert {k: v for k, v in rows[1].items() if k != "run"} == \
+        {k: v for k, v in json.loads(alone.stdout)["runs"][0].items() if k != "run"}
+    assert (plots / "against_published.png").stat().st_size > 0
+    a, b = read_trajectory(ours), read_trajectory(theirs)
+    spec = against_published({"no": a}, {"tvlqr": b}, "t")
+    torque, v1, v2 = spec.axes
+    np.testing.assert_array_equal(torque.series[0].y, a.tau[:, 0])  # the pendubot's shoulder
+    np.testing.assert_array_equal(torque.series[1].y, b.tau[:, 1])  # the acrobot's elbow
+    for axes, column in ((v1, 2), (v2, 3)):
+        for s, tr in zip(axes.series, (a, b)):
+            np.testing.assert_array_equal(s.x, tr.t)
+            np.testing.assert_array_equal(s.y, tr.x[:, column])
+    assert_one_line_error(invoke("score", str(ours), "--robot", str(PENDUBOT), "--against", str(theirs),
+                                 "--against", f"{tmp_path}/x/{theirs.name}"), "--against",
+                          "two runs named 'acrobot_ilqr_tvlqr_sim_v2'")
+    assert_one_line_error(invoke("score", str(ours), "--robot", str(PENDUBOT), "--against",
+                                 str(tmp_path / "none.csv")), "none.csv")

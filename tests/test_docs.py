@@ -83,6 +83,6 @@ def test_every_figure_in_docs_is_made_by_one_command_and_not_older_than_the_code
     finally:
         sys.path.remove(str(ROOT / "docs"))
     figures = sorted(p.name for p in (ROOT / "docs" / "figures").iterdir() if p.suffix in (".png", ".gif"))
-    assert figures == sorted(make_figures.SOURCES)
+    assert figures == sorted([*make_figures.SOURCES, *make_figures.AGAINST])
     assert make_figures.STAMP.read_text().strip() == make_figures.figure_code_hash(), \
         "the figure code changed since docs/figures were drawn; python docs/make_figures.py redraws them"

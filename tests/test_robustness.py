@@ -41,6 +41,20 @@ def test_the_published_robustness_leaderboard_v2_is_reproduced_from_its_runs(rob
     assert round(overall, 3) == pytest.approx(entry["overall"], abs=1e-12)
 
 
+@pytest.mark.parametrize("robot", ["pendubot", "acrobot"])
+def test_the_published_scores_shown_beside_ours_are_those_of_their_runs(robot):
+    """``underact score SWEEP --published ROBOT``'s rows: each entry's groups as its runs' successes score them and
+    its overall score as the leaderboard's."""
+    from underact_cli.analysis.robustness import published_scores
+
+    shown = published_scores(robot)
+    assert set(shown) == {f"{name} (published)" for name in PUBLISHED[robot]["entries"]}
+    for name, entry in PUBLISHED[robot]["entries"].items():
+        groups, overall = shown[f"{name} (published)"]
+        scores, _ = rb.robustness_scores(_groups(entry["successes"]))
+        assert groups == pytest.approx(scores, rel=1e-15) and overall == entry["overall"]
+
+
 def test_a_value_passes_on_more_than_half_of_its_repetitions():
     assert rb.value_passes([True]) and not rb.value_passes([False])
     assert not rb.value_passes([True] * 5 + [False] * 5)  # half is not more than half
@@ -219,6 +233,21 @@ def test_underact_score_gives_a_sweeps_robustness_by_the_benchmarks_rules(tmp_pa
         groups = {"sensing": sum(sensing) / 3, "perturbations.motor.responsiveness": s[6:8].sum() / 2}
         assert scored[c] == {"groups": pytest.approx(groups), "robustness": pytest.approx(sum(groups.values()) / 2)}
     assert 0 < scored["el"]["robustness"] < scored["ff"]["robustness"] < 1  # EL misses the 5 deg start, as FF
+    # the robustness curves: per axis (the repeat's seed none), each value's share of runs that succeed
+    from underact_cli.analysis.figures import sweep_figure_specs
+    from underact_cli.storage import read_sweep
+
+    spec = next(s for s in sweep_figure_specs(read_sweep(out)) if s.name == "robustness")
+    assert len(spec.axes) == 2 * len(AXES_OF_A_SWEEP)
+    for series in spec.axes[0].series:  # the velocity noise: 0 and 300 deg/s, three runs each
+        s = success[series.label]
+        np.testing.assert_array_equal(series.x, [0.0, 300.0])
+        np.testing.assert_array_equal(series.y, [s[0:3].mean(), s[3:6].mean()])
+    proc = run_cli("score", str(out), "--published", "pendubot")  # its groups are not the leaderboard's
+    assert proc.returncode != 0 and "--published: " in proc.stderr and "not the leaderboard's" in proc.stderr
+    plots = tmp_path / "plots"
+    assert run_cli("report", str(out), "--plots", str(plots)).returncode == 0
+    assert (plots / "robustness.png").stat().st_size > 0
     table = run_cli("score", str(out), "--controller", "el")
     assert table.returncode == 0 and "robustness of robust" in table.stdout and "sensing [%]" in table.stdout
     for args, message in ((["--robot", VI_B], "--robot: "), (["--controller", "no"], "holds no run of 'no'")):

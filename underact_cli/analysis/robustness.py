@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -69,12 +70,42 @@ def render_robustness(scores: dict[str, tuple[dict[str, float], float]], fmt: st
     return table
 
 
-def score_sweep(path: Path, controller: str | None, fmt: str, ignored: dict[str, Any]) -> str | Table:
-    """``underact score SWEEP``: its rendered robustness scores; ``ignored`` the options that are a run's
-    (each given one is an error)."""
+#: The robots of the benchmark's robustness leaderboard v2 whose published entries ``--published`` adds.
+PUBLISHED_ROBOTS = ("pendubot", "acrobot")
+
+
+def published_scores(robot: str) -> dict[str, tuple[dict[str, float], float]]:
+    """The published entries of the benchmark's robustness leaderboard v2 for ``robot`` (pendubot or acrobot):
+    per entry its groups' scores and its robustness score, as the leaderboard publishes them
+    (``published_robustness.json``, its source named there).
+
+    Raises
+    ------
+    UnderactError
+        For another robot.
+    """
+    if robot not in PUBLISHED_ROBOTS:
+        raise UnderactError(f"--published: expected one of {', '.join(PUBLISHED_ROBOTS)} (got {robot!r})")
+    table = json.loads(resources.files(__package__).joinpath("published_robustness.json").read_text())
+    return {f"{entry} (published)": (scores["groups"], scores["robustness"])
+            for entry, scores in table[robot].items()}
+
+
+def score_sweep(path: Path, controller: str | None, fmt: str, ignored: dict[str, Any],
+                published: str | None = None) -> str | Table:
+    """``underact score SWEEP``: its rendered robustness scores, with ``published``'s entries
+    (:func:`published_scores`) below; ``ignored`` the options that are a run's (each given one is an error)."""
     given = [option for option, value in ignored.items() if value is not None]
     if given:
         raise UnderactError(f"{given[0]}: {path} is a sweep file, scored by the robustness rules; "
                             f"{given[0]} is for a run")
     data = read_sweep(path)
-    return render_robustness(sweep_scores(data, controller), fmt, f"robustness of {data.attrs.get('name', path.stem)}")
+    scores = sweep_scores(data, controller)
+    if published is not None:
+        theirs = published_scores(published)
+        groups = set(next(iter(scores.values()))[0])
+        if set(next(iter(theirs.values()))[0]) != groups:
+            raise UnderactError(f"--published: {path}'s groups ({', '.join(sorted(groups))}) are not the "
+                                "leaderboard's; --published is for the benchmark's own protocol")
+        scores |= theirs
+    return render_robustness(scores, fmt, f"robustness of {data.attrs.get('name', path.stem)}")

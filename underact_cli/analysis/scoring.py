@@ -11,7 +11,7 @@ from __future__ import annotations
 import csv
 import io
 import json
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -211,10 +211,14 @@ SCORE_FORMATS = ("table", "json", "csv")
 
 
 def score_file(path: Path, controller: str | None, robot: Path | None, weights: str | None,
-               normalize: str | None, fmt: str, csv_out: Path | None) -> str | Table:
-    """``underact score``: the rendered scores of a simulation file's runs or of a trajectory CSV, and with
-    ``csv_out`` the scored run written as a trajectory CSV; of a sweep file its robustness scores
-    (:mod:`.robustness_report`).
+               normalize: str | None, fmt: str, csv_out: Path | None, against: Iterable[str] = (),
+               draw: Callable[[dict[str, BenchmarkTrajectory], dict[str, BenchmarkTrajectory]], None] | None = None,
+               published: str | None = None) -> str | Table:
+    """``underact score``: the rendered scores of a simulation file's runs or of a trajectory CSV, with the runs
+    of the trajectory CSVs ``against`` (``NAME=CSV`` or ``CSV``, named by its stem) scored beside them; with
+    ``csv_out`` the scored run written as a trajectory CSV, and ``draw`` (``--plots``) called with the scored runs
+    and those (:func:`~.figures.benchmark.write_against_published`); of a sweep file its
+    robustness scores (:mod:`.robustness`), with ``published`` (pendubot or acrobot) the published entries'.
 
     Raises
     ------
@@ -227,22 +231,50 @@ def score_file(path: Path, controller: str | None, robot: Path | None, weights: 
 
     if fmt not in SCORE_FORMATS:
         raise UnderactError(f"--format: expected one of {', '.join(SCORE_FORMATS)} (got {fmt!r})")
+    against = list(against)
     if path.suffix.lower() != ".csv" and result_kind(path) == "sweep":
         return score_sweep(path, controller, fmt, {"--robot": robot, "--weights": weights, "--normalize": normalize,
-                                                   "--csv": csv_out})
+                                                   "--csv": csv_out, "--against": against or None,
+                                                   "--plots": draw}, published)
+    if published is not None:
+        raise UnderactError(f"--published: the published robustness scores go beside a sweep's; {path} is a run's "
+                            "file")
     w = parse_weights(weights, "--weights", lb.SIMULATION_V2_WEIGHTS)
     n = parse_weights(normalize, "--normalize", lb.SIMULATION_V2_NORMALIZE)
     if path.suffix.lower() == ".csv":
         trajectories, lengths, names = _csv_run(path, controller, robot)
     else:
         trajectories, lengths, names = _simulated_runs(path, controller, robot)
+    published = _published(against)
     if csv_out is not None:
         if len(names) != 1:
             raise UnderactError(f"--csv: {path} holds {len(names)} runs; choose one with --controller")
         write_trajectory(csv_out, trajectories[names[0]])
+    if draw is not None:
+        draw(trajectories, published)
     rows = [score_row(name, trajectories[name], lengths, w, n) if name in trajectories else diverged_row(name)
             for name in names]
+    rows += [score_row(name, tr, lengths, w, n) for name, tr in published.items()]
     return render_scores(rows, fmt, w, n)
+
+
+def _published(against: list[str]) -> dict[str, BenchmarkTrajectory]:
+    """The trajectory CSVs of ``--against`` (``NAME=CSV``, or ``CSV`` named by its stem), read and checked.
+
+    Raises
+    ------
+    UnderactError
+        For two runs of one name.
+    """
+    from ..storage.leaderboard_csv import read_trajectory
+
+    runs: dict[str, BenchmarkTrajectory] = {}
+    for item in against:
+        name, _, file = item.rpartition("=") if "=" in item else (Path(item).stem, "", item)
+        if name in runs:
+            raise UnderactError(f"--against: two runs named {name!r}; name them, NAME=CSV")
+        runs[name] = read_trajectory(file)
+    return runs
 
 
 def _csv_run(path: Path, controller: str | None,

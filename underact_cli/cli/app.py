@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import sys
-from contextlib import nullcontext
+from contextlib import ExitStack, nullcontext
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -305,16 +305,36 @@ def score(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=Fals
           = None, format_: Annotated[str, typer.Option("--format", "-f", metavar="table|json|csv")] = "table",
           csv_out: Annotated[Path | None, typer.Option("--csv", metavar="OUT", show_default=False,
                                                        help="Write the run as a leaderboard trajectory CSV.")]
-          = None) -> None:
+          = None,
+          against: Annotated[list[str] | None, typer.Option("--against", metavar="[NAME=]CSV", show_default=False,
+                                                            help="A published run (trajectory CSV) to score and "
+                                                                 "draw beside (repeatable).")] = None,
+          plots: PlotsOption = None,
+          published: Annotated[str | None, typer.Option("--published", metavar="pendubot|acrobot",
+                                                        show_default=False,
+                                                        help="A robustness sweep: the published entries' scores "
+                                                             "below ours.")] = None) -> None:
     """Score runs by the double-pendulum benchmark's leaderboard rules: success, swing-up time, energy,
     torques, smoothness, velocity cost, RealAI scores v1 and v2; a sweep by its robustness rules.
 
-    Example: underact score results/pendubot_swingup_simulation.h5 --controller no --csv no.csv
+    Example: underact score results/pendubot_swingup_simulation.h5 --controller no+lqr --against
+    history_sac=sim_swingup.csv --plots figures/
     """
     from ..analysis.scoring import score_file
 
-    with writing(csv_out) if csv_out is not None else nullcontext():  # checked and held before any work
-        rendered = score_file(file, controller, robot, weights, normalize, format_, csv_out)
+    outputs = [(csv_out, False), (plots, True)]
+    with ExitStack() as held:  # checked and held before any work
+        for out, directory in outputs:
+            if out is not None:
+                held.enter_context(writing(out, directory=directory))
+        draw = None
+        if plots is not None:
+            from ..analysis.figures.benchmark import write_against_published
+
+            def draw(ours: dict, theirs: dict) -> None:
+                write_against_published(ours, theirs, plots, file.stem)
+        rendered = score_file(file, controller, robot, weights, normalize, format_, csv_out, against or (), draw,
+                              published)
     if isinstance(rendered, str):
         write_stdout(rendered)
     else:

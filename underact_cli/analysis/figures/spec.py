@@ -14,9 +14,10 @@ from ...storage import ResultData
 Array = NDArray[np.float64]
 
 
-#: Lines of recorded data and of the models fitted to it (``underact identify``).
+#: Lines of recorded data and of the models fitted to it (``underact identify``), and of published runs.
 DATA_STYLES = {"measured": Style("-", "", "black"), "identified": Style("-", "", OKABE_ITO["blue"]),
-               "prior": Style("--", "", OKABE_ITO["vermillion"])}
+               "prior": Style("--", "", OKABE_ITO["vermillion"]),
+               "published": Style("-", "", "black"), "run": Style("-", "", OKABE_ITO["bluish green"])}
 
 
 def style(key: str) -> Style:

@@ -93,12 +93,14 @@ def _title(data: SweepData) -> str:
     return f"{data.attrs.get('name')} (on {data.base.name})"
 
 
-def _log_x(data: SweepData, axis: int = 0) -> bool:
-    """A logarithmic value axis for a ``logspace`` axis or positive values spanning two decades or more."""
-    x = data.values[:, axis]
+def _log_x(data: SweepData, column: int = 0) -> bool:
+    """A logarithmic value axis for a ``logspace`` axis or positive values spanning two decades or more (the
+    values of the sweep's key ``column``)."""
+    x = data.values[:, column]
     x = x[np.isfinite(x)]
     spans_decades = bool(x.size and np.all(x > 0) and x.max() >= 100 * x.min())
-    return data.sweep["axes"][axis].get("logspace") is not None or spans_decades
+    axis = next((a for a in data.sweep.get("axes") or [] if a.get("key") == data.keys[column]), {})
+    return axis.get("logspace") is not None or spans_decades
 
 
 def _error_over_value(data: SweepData) -> FigureSpec:
@@ -113,18 +115,24 @@ def _error_over_value(data: SweepData) -> FigureSpec:
 
 
 def _robustness(data: SweepData) -> FigureSpec:
-    """Robustness curves (``combine: each``): per axis, each controller's success and its max |final error|
-    against the axis's value (the other keys at the base's)."""
+    """Robustness curves (``combine: each``): per axis, each controller's share of runs that succeed at each of
+    the axis's values (its repeats pooled; the leaderboard's robustness plots) and its max |final error| per run
+    against the value (the other keys at the base's); a repeat's seed key is no axis of its own."""
     axes = []
+    swept = {a.get("key") for a in data.sweep.get("axes") or []}
     for j, key in enumerate(data.keys):
+        if key not in swept:
+            continue
         rows = np.flatnonzero(np.isfinite(data.values[:, j]) & data.done)
-        rows = rows[np.argsort(data.values[rows, j])]
+        rows = rows[np.argsort(data.values[rows, j], kind="stable")]
         x, label, log_x = data.values[rows, j], axis_label(key, data), _log_x(data, j)
-        success = AxesSpec("success", label, "reached (1) or not (0)", log_x=log_x, ylim=(-0.1, 1.1))
+        levels, level = np.unique(x, return_inverse=True)
+        success = AxesSpec("share of runs that succeed", label, "success", log_x=log_x, ylim=(-0.1, 1.1))
         error = AxesSpec("max |final error| (diverged runs not drawn)", label, "max |e| [deg]", log_y=True,
                          log_x=log_x, hlines=[(data.success_bound, "success bound")])
         for c, d in data.controllers.items():
-            success.series.append(Series(x, d["success"][rows].astype(float), c, c, markevery=1))
+            share = np.bincount(level, d["success"][rows].astype(float)) / np.bincount(level)
+            success.series.append(Series(levels, share, c, c, markevery=1))
             error.series.append(Series(x, max_abs_error(d["final_error"])[rows], c, c, markevery=1))
         axes += [success, error]
     return FigureSpec("robustness", f"{_title(data)}: success and final error, one perturbation at a "
