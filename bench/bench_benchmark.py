@@ -30,8 +30,9 @@ from underact_cli.runtime.experiment import controller_model
 CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "benchmarks"
 ROUNDS = 5
 NOISE = ["perturbations.noise.velocity=2.865", "perturbations.torque_noise=0.11", "perturbations.seed=1"]
-#: ``--quick``: an easier motion (the torque limit lifted) planned by the first attempts, 5 KKT iterations each.
-QUICK_PLANNING = [*FIRST_ATTEMPTS, "planning.kkt_iterations=5", "robot.input_limit=20"]
+#: ``--quick``: an easier motion (the torque limit lifted) planned by the first attempts, 5 KKT iterations each,
+#: to a terminal residual of 1e-8 (the acrobot's first attempts end at 5e-10).
+QUICK_PLANNING = [*FIRST_ATTEMPTS, "planning.kkt_iterations=5", "robot.input_limit=20", "planning.tolerance=1e-8"]
 
 
 def _lqr_step_times(config: ua.ExperimentConfig, plan: ua.MotionPlan, y: np.ndarray, rounds: int) -> np.ndarray:
