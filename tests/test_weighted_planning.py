@@ -242,3 +242,17 @@ def test_the_hold_homotopy_reaches_the_goal_under_the_first_order_hold():
     model = DiscreteModel(robot, timing.T_S, timing.substeps)
     X = model.trajectory(wp.problem.x_start, timing.hold(reached.u, wp.u_after))
     assert np.linalg.norm(X[-1] - wp.problem.x_goal) < 1e-9
+
+
+def test_a_hold_that_cannot_reach_the_goal_within_the_bounds_is_one_error():
+    """An input bound far below the search's plan: neither Levenberg-Marquardt from the hold's fit nor the homotopy
+    (whose stages are unbounded) ends within it; the error says so, with the direct attempt's residual."""
+    from underact_cli.core.planning.weighted import weighted_solve
+
+    config, paper = vi_b()
+    timing = replace(config.build_timing(), input_hold="first")
+    limit = InputLimits(input=np.array([0.05 * np.abs(paper.u_hat).max()]))
+    wp = WeightedProblem(MotionProblem.rest_to_rest(config.build_robot(), timing, config.q_start, config.q_goal),
+                         Weights(), limit)
+    with pytest.raises(PlanningError, match=r"reaches the goal only to .* nor by a homotopy from the search's samples"):
+        weighted_solve(wp, config.build_timing().hold(paper.u_hat), PlanningSettings())

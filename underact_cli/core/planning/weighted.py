@@ -330,17 +330,16 @@ def weighted_solve(wp: WeightedProblem, samples: Array,
     start = wp.terminal(fit)
     if start is None:
         raise PlanningError("the plan's rollout fails under the input's hold")
-    reached, iterations = feasibility(wp, start, settings)
-    ev = _feasible(wp, reached, bounds, settings)
+    direct, iterations = feasibility(wp, start, settings)
+    ev = _feasible(wp, direct, bounds, settings)
     homotopy = ev is None
     if homotopy:  # the hold's fit too far from the samples: from them to the hold in stages
         reached, more = _hold_homotopy(wp, fit, samples - wp.samples(fit), settings)
         iterations += more
         ev = None if reached is None else _feasible(wp, reached, bounds, settings)
     if ev is None:
-        raise PlanningError(f"under the input's hold the plan reaches the goal only to "
-                            f"{start.residual if reached is None else reached.residual:.3g} "
-                            f"(tolerance {settings.tolerance:.3g})")
+        raise PlanningError(f"under the input's hold the plan reaches the goal only to {direct.residual:.3g} "
+                            f"(tolerance {settings.tolerance:.3g}), nor by a homotopy from the search's samples")
 
     def measured(ev: Evaluation) -> tuple[Array, float]:  # the bounds the point is at, and its stationarity
         sides = bounds.at(ev.it.u.ravel())
