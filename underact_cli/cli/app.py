@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 from contextlib import ExitStack, nullcontext
+from functools import partial
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -327,12 +328,7 @@ def score(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=Fals
         for out, directory in outputs:
             if out is not None:
                 held.enter_context(writing(out, directory=directory))
-        draw = None
-        if plots is not None:
-            from ..analysis.figures.benchmark import write_against_published
-
-            def draw(ours: dict, theirs: dict) -> None:
-                write_against_published(ours, theirs, plots, file.stem)
+        draw = None if plots is None else partial(_draw_against_published, directory=plots, source=file.stem)
         rendered = score_file(file, controller, robot, weights, normalize, format_, csv_out, against or (), draw,
                               published)
     if isinstance(rendered, str):
@@ -341,6 +337,13 @@ def score(file: Annotated[Path, typer.Argument(metavar="FILE", show_default=Fals
         console.print(rendered)
     if csv_out is not None:
         err_console.print(f"written {escape(str(csv_out))}", highlight=False)
+
+
+def _draw_against_published(ours: dict, published: dict, directory: Path, source: str) -> None:
+    """``score --plots``: the scored runs against the published ones (the figures import only when drawing)."""
+    from ..analysis.figures.benchmark import write_against_published
+
+    write_against_published(ours, published, directory, source)
 
 
 app.command(name="identify")(one_line_errors(identify))
