@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import yaml
 
 from underact_cli import __version__
@@ -94,8 +96,13 @@ def test_flags_show_no_value_type_in_the_help():
 
 
 def test_shell_completion_is_offered_for_the_usual_shells():
-    proc = run_cli("--show-completion", "bash")  # it ends by SystemExit: in a process of its own
-    assert proc.returncode == 0 and "_underact_completion" in proc.stdout and "complete " in proc.stdout
+    """Each shell's script, the shell named (typer's switch off its detection from the parent processes, which
+    finds none where the tests run detached from a shell)."""
+    env = {**os.environ, "_TYPER_COMPLETE_TEST_DISABLE_SHELL_DETECTION": "1"}
+    for shell, mark in (("bash", "complete -o default -F _underact_completion underact"),
+                        ("zsh", "#compdef underact"), ("fish", "complete --command underact")):
+        proc = run_cli("--show-completion", shell, env=env)  # it ends by SystemExit: in a process of its own
+        assert proc.returncode == 0 and mark in proc.stdout, shell
     assert "--install-completion" in invoke("--help").stdout
 
 
