@@ -274,6 +274,28 @@ def test_staggered_pushes_are_drawn_as_the_benchmarks_pulses():
     assert 110 < first_on_joint_1 < 190  # half of 300, within 4.6 standard deviations
 
 
+@pytest.mark.parametrize("robot, driven", [("pendubot", 0), ("acrobot", 1)])
+def test_pushes_through_the_actuators_act_on_the_driven_joint_alone(robot, driven):
+    """The benchmark's plant passes every torque, its pulses too, through its actuator selection matrix
+    (``B = diag(1, 0)`` for the pendubot, ``diag(0, 1)`` for the acrobot): with ``pushes.on: actuators`` the
+    forces of the same draw are those on the driven joint, and none on the passive one."""
+    from underact_cli import load_config
+    from underact_cli.runtime.experiment import _pushes
+
+    config = BENCHMARK.with_name(f"{robot}_swingup.yaml")
+    draw = ["perturbations.pushes.count=3", "perturbations.pushes.placement=staggered",
+            "perturbations.pushes.shape=gaussian", "perturbations.pushes.width=[0.3, 0.6]",
+            "perturbations.pushes.amplitude=[0.5, 5.0]", "perturbations.pushes.spacing=1.0",
+            "perturbations.pushes.seed=7"]
+    every = _pushes(load_config(config, draw))
+    through = _pushes(load_config(config, [*draw, "perturbations.pushes.on=actuators"]))
+    assert np.count_nonzero(every[:, 1 - driven]) > 0 and np.all(through[:, 1 - driven] == 0.0)
+    np.testing.assert_array_equal(through[:, driven], every[:, driven])
+    passive_only = [f"perturbations.pushes.pulses=[{{joint: {2 - driven}, start: 4.0, width: 0.3, amplitude: 1.0}}]",
+                    "perturbations.pushes.on=actuators"]
+    assert _pushes(load_config(config, passive_only)) is None
+
+
 def test_staggered_pushes_that_cannot_fit_are_one_line():
     from underact_cli import load_config
     from underact_cli.errors import ConfigError

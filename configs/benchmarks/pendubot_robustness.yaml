@@ -56,4 +56,4 @@ axes:
     group: perturbations
     set: [perturbations.pushes.count=3, perturbations.pushes.placement=staggered, perturbations.pushes.shape=gaussian,
           "perturbations.pushes.width=[0.3, 0.6]", "perturbations.pushes.amplitude=[0.5, 5.0]",
-          perturbations.pushes.spacing=1.0]
+          perturbations.pushes.spacing=1.0, perturbations.pushes.on=actuators]

@@ -36,6 +36,7 @@ from ..core.limits import InputLimits
 from ..core.models import Robot
 from ..core.planning import MAX_ITERATION_STEPS, WEIGHT_SETTINGS, PlanningSettings, iteration_steps, search_timing
 from ..core.plant import joint_inertias, perturbed_robot
+from ..core.recovery import RecoverySettings
 from ..core.timing import Timing
 from ..errors import ConfigError
 from ..robots import KINDS, RobotConfig, RobotKind
@@ -43,6 +44,7 @@ from ..schema import Strict, dotted_keys
 from .controllers import CONTROLLERS, ControllerName
 from .estimator import EstimatorConfig
 from .perturbations import PerturbationsConfig
+from .recovery import RecoveryConfig
 from .yaml_input import apply_override, read_yaml, validation_message
 
 
@@ -178,6 +180,7 @@ class ExperimentConfig(Strict):
     planning: PlanningConfig = PlanningConfig()
     perturbations: PerturbationsConfig = PerturbationsConfig()
     estimator: EstimatorConfig = EstimatorConfig()
+    recovery: RecoveryConfig = RecoveryConfig()
     simulation: SimulationConfig = SimulationConfig()
     reference: ReferenceConfig | None = None
 
@@ -433,6 +436,13 @@ class ExperimentConfig(Strict):
         return EstimatorSettings(self.to_si(e.process_position), self.to_si(e.process_velocity),
                                  self.to_si(e.measurement_position), None, self.to_si(e.initial_position),
                                  self.to_si(e.initial_velocity), e.divergence)
+
+    def recovery_settings(self) -> RecoverySettings:
+        """The ``recovery`` section in SI units (:meth:`to_si`)."""
+        r = self.recovery
+        return RecoverySettings(self.to_si(r.angle), self.to_si(r.velocity),
+                                tuple(r.durations), r.starts, r.spread, r.iterations, r.retry, r.failures,
+                                max(1, round(r.horizon / self.build_timing().T_S)), r.check, r.seed)
 
     def run_span(self) -> str:
         """The run's length in words, for messages: ``the motion (m T = 3 s)`` or with a hold ``the run (m T +

@@ -129,6 +129,11 @@ class PushesConfig(Strict):
         "rectangle", description="every push's shape: rectangle, its amplitude over its width; gaussian, peaking "
                                  "at its amplitude in the middle of its width, sigma = width / 6 (the "
                                  "double-pendulum benchmark's pulses)")
+    on: Literal["joints", "actuators"] = Field(
+        "joints", description="what the pushes act on: joints, every joint they are drawn for, a passive one too "
+                              "(a hand on the arm); actuators, the driven joints alone, those drawn for a passive "
+                              "joint dropped (the double-pendulum benchmark's plant, which passes every torque, its "
+                              "pulses too, through its actuator selection matrix)")
 
     @property
     def magnitudes(self) -> tuple[float, float]:

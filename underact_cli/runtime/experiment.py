@@ -35,6 +35,7 @@ from ..core.planning import (
     weighted_plan,
 )
 from ..core.plant import Actuation, Plant, Sensing, make_noise, perturbed_robot
+from ..core.recovery import Recovering
 from ..core.simulation import RunResult, simulate
 from ..errors import ConfigError, PlanningError, UnderactError
 from .plan_cache import cached_feedforward
@@ -278,6 +279,9 @@ def _pushes(config: ExperimentConfig) -> Array | None:
     if any(counts):
         pulses += random_pulses([int(c) for c in counts], p.width, p.magnitudes, p.spacing, timing.duration,
                                 np.random.default_rng(p.seed), p.placement)
+    if p.on == "actuators":
+        driven = set(config.build_robot().active)
+        pulses = [q for q in pulses if q.joint in driven]
     if not pulses:
         return None
     substeps = config.perturbations.plant.substeps
@@ -332,10 +336,11 @@ def make_controller(name: str, config: ExperimentConfig, motion_plan: MotionPlan
     Controller
     """
     model = model or controller_model(config)
-    first, holder = parts(name)
-    controller = _bare(first, config, motion_plan, model)
-    if holder is not None:
-        controller = Sequenced(controller, _bare(holder, config, motion_plan, model), motion_plan.motion_samples, name)
+    first, _ = parts(name)
+    controller = _tracking(name, config, motion_plan, model)
+    if config.recovery.kind == "replan" and first != "ff":  # the feedforward measures nothing
+        controller = Recovering(controller, lambda plan: _tracking(name, config, plan, model), model,
+                                config.recovery_settings(), motion_plan.mu_EL, motion_plan.G)
     # the tracker's own assumed measurement delay, over the whole run (its holder's too: one prediction, fed by
     # every input sent); never the plant's perturbation
     settings = getattr(config.controllers, first, None)
@@ -345,6 +350,15 @@ def make_controller(name: str, config: ExperimentConfig, motion_plan: MotionPlan
     if config.estimator_kind == "ekf" and first != "ff":  # the feedforward measures nothing
         return Estimated(controller, model, config.estimator_settings(), motion_plan.x_hat[0])
     return controller
+
+
+def _tracking(name: str, config: ExperimentConfig, motion_plan: MotionPlan, model: DiscreteModel) -> Controller:
+    """The run's controller ``name`` (``no``, ``no+lqr``, ...) on ``motion_plan``, unwrapped."""
+    first, holder = parts(name)
+    controller = _bare(first, config, motion_plan, model)
+    if holder is None:
+        return controller
+    return Sequenced(controller, _bare(holder, config, motion_plan, model), motion_plan.motion_samples, name)
 
 
 def _bare(name: str, config: ExperimentConfig, motion_plan: MotionPlan, model: DiscreteModel) -> Controller:
