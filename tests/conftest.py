@@ -7,6 +7,7 @@ import functools
 import os
 import re
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -193,7 +194,13 @@ def pytest_configure(config: pytest.Config) -> None:
     """In the process that starts the run: the compiled kernels loaded (compiled on a fresh checkout, once,
     before the xdist workers start, instead of by each worker and each early command line at once), and one plan
     cache for the whole run (:mod:`underact_cli.runtime.plan_cache`), inherited by the workers and by every command line
-    a test starts, so each motion is planned once. A run in an environment that names a cache uses that one."""
+    a test starts, so each motion is planned once. A run in an environment that names a cache uses that one.
+
+    In every process (the workers too): a Ctrl-C interrupts, as in a terminal. A run started in the background
+    of a shell without job control inherits SIGINT ignored, and so would every command line a test starts and
+    then interrupts; a Python handler instead is reset to the default at their start."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
     if hasattr(config, "workerinput"):
         return
     _load_kernels()
