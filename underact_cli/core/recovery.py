@@ -113,7 +113,6 @@ class Recovering(Controller):
         self._angles = np.flatnonzero(model.robot.coordinate_is_angle)
         self._next_try = inner.plan.motion_samples
         N = len(inner.plan.u_samples)
-        self.replans: list[int] = []  # the samples at which a recovery plan took over
         self.failed = 0  # re-plans that found no motion
         self._stats = {"recovery_steps": np.zeros(N, dtype=np.int64), "recovery_time": np.zeros(N)}
 
@@ -190,7 +189,6 @@ class Recovering(Controller):
         else:
             self._clipped += self.active.clipped  # the samples the replaced controller clipped
             self.active, self.since, self._next_try = self.track(plan), k + 1, k + 1
-            self.replans.append(k + 1)
 
     def _plan(self, x_start: Array, samples: int) -> tuple[MotionPlan | None, int]:
         """A recovery plan from ``x_start`` over the run's remaining ``samples`` (the motion, then the goal
