@@ -34,6 +34,27 @@ from .shrinking_horizon import AFTER, BEFORE, PASSED, STEPS
 Array = NDArray[np.float64]
 
 
+def within_half_turn(e: Array, angles: Array) -> Array:
+    """A state deviation with each angle's entry (indices ``angles``) taken within half a turn, whole turns aside
+    (an arm a turn away from a goal that repeats every turn is at it).
+
+    Parameters
+    ----------
+    e : ndarray, shape (2n,)
+        The deviation [rad, rad/s; m, m/s for a cart].
+    angles : ndarray of int
+        The revolute joints' position entries.
+
+    Returns
+    -------
+    ndarray, shape (2n,)
+        A new array.
+    """
+    e = np.array(e, dtype=float)
+    e[angles] -= 2 * np.pi * np.round(e[angles] / (2 * np.pi))
+    return e
+
+
 class Controller(ABC):
     """One controller run over one motion.
 

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.linalg import solve_discrete_are
 
-from .controllers import Controller
+from .controllers import Controller, within_half_turn
 from .discretization import DiscreteModel, equilibrium_input
 from .motion_plan import MotionPlan
 
@@ -84,6 +84,4 @@ class LQR(Controller):
         self._angles = np.flatnonzero(model.robot.coordinate_is_angle)  # the revolute joints' positions
 
     def step(self, k: int, y: Array) -> Array:
-        e = y - self.x_goal
-        e[self._angles] -= 2 * np.pi * np.round(e[self._angles] / (2 * np.pi))  # within half a turn
-        return self._within_limits(self.u_goal - self.K @ e)
+        return self._within_limits(self.u_goal - self.K @ within_half_turn(y - self.x_goal, self._angles))

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .controllers import Controller
+from .controllers import Controller, within_half_turn
 from .discretization import DiscreteModel
 from .errors import RolloutError
 from .motion_plan import MotionPlan
@@ -158,20 +158,18 @@ class Recovering(Controller):
         holder run in closed loop on the model, its inputs within the limits)."""
         plan = self.active.plan
         ahead = copy.deepcopy(self.active, {id(plan): plan, id(self.model): self.model})
-        lower, upper = plan.limits.bounds(self.model.n_u)
         j = k - self.since + 1
         try:
             x = self.model.step(y, u)
             for i in range(j, min(j + self.settings.horizon, len(plan.u_samples))):
-                x = self.model.step(x, np.clip(ahead.step(i, x), lower, upper))
+                x = self.model.step(x, plan.limits.saturate(ahead.step(i, x)))
         except RolloutError:
             return False
         return not self._outside(self.x_goal, x)
 
     def _outside(self, reference: Array, y: Array) -> bool:
         """Whether ``y`` lies outside the box about ``reference`` (angles in their nearest turn)."""
-        e = y - reference
-        e[self._angles] -= 2 * np.pi * np.round(e[self._angles] / (2 * np.pi))
+        e = within_half_turn(y - reference, self._angles)
         n = len(e) // 2
         return bool(np.any(np.abs(e[:n]) > self.settings.angle) or np.any(np.abs(e[n:]) > self.settings.velocity))
 
