@@ -46,10 +46,15 @@ AGAINST = {f"{robot}_against_history_sac.png": (robot, "history_sac") for robot 
 
 
 def figure_code_hash() -> str:
-    """The hash of the code that draws the figures: the figures package and the registry's styles."""
+    """The hash of the code that draws the figures: the figures package and what the registry tells it of each
+    controller (its name, title, style and panels; not its settings)."""
+    sys.path.insert(0, str(ROOT))
+    from underact_cli.config.controllers import CONTROLLERS, DESIRED_STYLE
+
     package = ROOT / "underact_cli"
-    sources = [*sorted((package / "analysis" / "figures").glob("*.py")), package / "config" / "controllers.py"]
-    return hashlib.sha256(b"".join(p.read_bytes() for p in sources)).hexdigest()
+    sources = b"".join(p.read_bytes() for p in sorted((package / "analysis" / "figures").glob("*.py")))
+    drawn = repr([(e.name, e.title, e.style, e.panels) for e in CONTROLLERS.values()] + [DESIRED_STYLE])
+    return hashlib.sha256(sources + drawn.encode()).hexdigest()
 
 
 def underact(*args: str, cwd: Path) -> None:

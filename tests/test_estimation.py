@@ -39,10 +39,10 @@ class DoubleIntegrator:
         return _Step(self.A @ x + self.B * u[0, 0], self.A)
 
 
-def _linear_filter(x0: np.ndarray) -> KalmanFilter:
+def _linear_filter(x0: np.ndarray, count: int = 1) -> KalmanFilter:
     Q = np.diag([1e-6, 1e-4])
     R = np.array([[1e-4]])
-    return KalmanFilter(DoubleIntegrator(), Q, R, measurement_matrix(2, False), x0, np.diag([1e-2, 1.0]))
+    return KalmanFilter(DoubleIntegrator(), Q, R, measurement_matrix(2, False), x0, np.diag([1e-2, 1.0]), count)
 
 
 def test_on_a_linear_system_the_covariance_converges_to_the_riccati_equations():
@@ -170,10 +170,61 @@ def test_a_filter_that_loses_the_plant_says_so_and_hands_the_raw_measurement_on(
     ("estimator.kind=ukf", "estimator.kind: Input should be 'auto', 'ekf' or 'none'"),
     ("estimator.measurement_position=0", "estimator.measurement_position: Input should be greater than 0"),
     ("controllers.no.assumed_delay=0.01", "controllers.no.assumed_delay: not with an estimator"),
+    ("estimator.delays=[0, 0.01]", "estimator.delays: 0.01 s is not a whole number of controller samples"),
+    ("estimator.delays=[64]", "estimator.delays: 64 s is not shorter than the motion"),
+    ("estimator.delays=[]", "estimator.delays: List should have at least 1 item"),
 ])
 def test_an_estimator_the_config_cannot_have_is_one_line_naming_the_key(override, message):
     with pytest.raises(ua.UnderactError, match=message):
         ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", [*VI_B_LAB, override])
+
+
+def test_a_bank_of_filters_is_as_many_filters_each_fed_alone():
+    """Three filters in one bank, started apart and some of them predicted and corrected only at times: each is
+    the filter that alone saw its own sequence (no filter's numbers leak into another's)."""
+    starts = [np.zeros(2), np.array([0.5, -1.0]), np.array([-0.2, 0.3])]
+    bank = _linear_filter(starts[0], 3)
+    bank.xs[:] = starts
+    alone = [_linear_filter(x) for x in starts]
+    rng = np.random.default_rng(3)
+    for k in range(40):
+        y, u = rng.normal(size=1), rng.normal(size=(3, 1))
+        which = np.array([0, 2]) if k % 3 else np.arange(3)
+        bank.update(y, which)
+        bank.predict(u, which)
+        for i in which:
+            alone[i].update(y)
+            alone[i].predict(u[i])
+            np.testing.assert_allclose(bank.nis[i], alone[i].nis[0], rtol=1e-12)
+    for i in range(3):
+        np.testing.assert_allclose(bank.xs[i], alone[i].x, rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(bank.Ps[i], alone[i].P, rtol=1e-12, atol=1e-18)
+
+
+def test_a_delay_the_plant_does_not_tell_is_found_among_the_candidates_and_compensated():
+    """VI-B with its measurements two samples (64 ms) late, on an exact plant; the config's own plant has no delay,
+    so nothing tells the controller. NO on a filter that assumes none diverges; on a filter that assumes the
+    delay, or on a bank of 0 to 4 samples that finds it (from the first quarter of the run on, every sample picks
+    64 ms), it ends on the goal."""
+    from underact_cli.runtime.experiment import build_plant, initial_state, make_controller
+
+    _, plan = paper_plan("paper_vi_b_2link.yaml")
+    base = ["simulation.controllers=[no]", "estimator.kind=ekf"]
+    T_S = ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", base).build_timing().T_S
+    delayed = ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", [f"perturbations.delay.measurement={2 * T_S}"])
+
+    def run(delays: list[float]) -> tuple[ua.RunResult, Estimated]:
+        own = ua.load_config(CONFIGS / "paper_vi_b_2link.yaml", [*base, f"estimator.delays={delays}"])
+        controller = make_controller("no", own, plan)
+        assert isinstance(controller, Estimated)
+        return ua.simulate(plan, controller, build_plant(delayed), initial_state(delayed, plan)), controller
+
+    assert run([0.0])[0].diverged
+    known, _ = run([2 * T_S])
+    found, bank = run([i * T_S for i in range(5)])
+    for result in (known, found):
+        assert not result.diverged and np.abs(np.degrees(result.final_error)).max() < 0.01
+    np.testing.assert_allclose(bank.delay[len(bank.delay) // 4:], 2 * T_S)
 
 
 def test_a_large_initial_error_is_taken_from_the_first_measurement_not_counted_against_the_filter():
@@ -200,3 +251,28 @@ def test_a_run_whose_estimator_lost_the_plant_says_so_in_its_outcome(tmp_path):
                   "-o", str(tmp_path / "lost.h5"))
     assert proc.returncode == 0, proc.stderr
     assert "the estimator lost the plant at t = " in " ".join(proc.stdout.split())
+
+
+def test_the_bank_keeps_its_likeliest_delay_alone_from_the_motions_end(tmp_path):
+    """The pendubot balancing upright from 2 deg off, its measurements one sample late, a bank of 0 to 3 samples:
+    during the motion it finds the sample's delay; from the motion's end on one filter is left, and a push while
+    holding (which no delay explains) does not change the delay it assumes."""
+    from underact_cli.runtime.experiment import build_plant, initial_state, make_controller
+
+    from .test_lqr import balance_config
+
+    config = balance_config(tmp_path, "no+lqr", error=(0, 2))
+    T_S = config.build_timing().T_S
+    own = [f"estimator.delays=[{', '.join(str(i * T_S) for i in range(4))}]", "estimator.kind=ekf",
+           "estimator.prune=1e9"]  # none dropped by its score: the motion's end alone decides
+    lab = [f"perturbations.delay.measurement={T_S}",
+           "perturbations.pushes.pulses=[{joint: 1, start: 1.1, width: 0.05, amplitude: 0.3}]"]
+    path = tmp_path / "balance.yaml"
+    controller_config, plant_config = ua.load_config(path, own), ua.load_config(path, lab)
+    motion_plan = ua.plan(controller_config)
+    controller = make_controller("no+lqr", controller_config, motion_plan)
+    run = ua.simulate(motion_plan, controller, build_plant(plant_config), initial_state(plant_config, motion_plan))
+    end = motion_plan.motion_samples
+    assert not run.diverged and np.abs(np.degrees(run.final_error)).max() < 0.5
+    np.testing.assert_allclose(controller.delay[end // 2:], T_S)
+    assert len(controller.alive) == 1 and controller.lags[controller.alive[0]] == 1

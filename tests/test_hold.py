@@ -66,7 +66,8 @@ def test_a_holder_takes_the_run_over_at_the_motions_end(tmp_path):
     no, held = result.runs["no"], result.runs["no+lqr"]
     k = result.plan.motion_samples
     assert np.array_equal(no.u[:k], held.u[:k]) and np.array_equal(no.x[:k + 1], held.x[:k + 1])
-    lqr = LQR(result.plan, controller_model(config), **config.controllers.lqr.model_dump())
+    lqr = LQR(result.plan, controller_model(config),
+              **config.controllers.lqr.model_dump(include={"q_position", "q_velocity", "r"}))
     law = np.array([result.plan.limits.saturate(lqr.u_goal - lqr.K @ (y - lqr.x_goal)) for y in held.y[k:-1]])
     np.testing.assert_array_equal(held.u[k:], law)
     switch_error = np.abs(held.x[k, :2] - result.plan.x_hat[k, :2]).max()

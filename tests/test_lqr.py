@@ -100,3 +100,27 @@ def test_lqr_takes_each_angle_within_half_a_turn_of_the_goal(tmp_path, rng):
                                        rtol=1e-12, atol=1e-12)
     past = lqr.x_goal + np.r_[0.0, np.pi + 0.1, 0, 0]  # the elbow just past half a turn: the short way is -(pi - 0.1)
     np.testing.assert_allclose(lqr.step(0, past), lqr.step(0, lqr.x_goal + np.r_[0.0, 0.1 - np.pi, 0, 0]), rtol=1e-12)
+
+
+def test_a_catch_hands_over_to_lqr_at_the_first_sample_within_its_box(tmp_path):
+    """NO tracking the balance from 2 deg off, LQR allowed to take over from the motion's start where the state is
+    within 1 deg and 60 deg/s of upright: it does at the first measured state inside that box (found here from the
+    run's own measurements), NO's inputs before it are those of the run without a catch to the bit, and from it on
+    every input is LQR's law."""
+    from underact_cli.runtime.experiment import make_controller, plan, run_experiment
+
+    cfg = balance_config(tmp_path, "no+lqr", error=(0, 2))
+    caught = cfg.model_copy(update={"controllers": cfg.controllers.model_copy(update={
+        "lqr": cfg.controllers.lqr.model_copy(update={"catch_angle": 1.0, "catch_lead": 1.0})})})
+    motion_plan = plan(cfg)
+    plain, early = (run_experiment(c, motion_plan).runs["no+lqr"] for c in (cfg, caught))
+    lqr = make_controller("lqr", cfg, motion_plan)
+    deviation = np.abs(early.y[:-1] - lqr.x_goal)
+    inside = np.all(deviation[:, :2] <= np.radians(1.0), axis=1) & np.all(deviation[:, 2:] <= np.radians(60.0), axis=1)
+    k = int(np.argmax(inside))
+    assert 0 < k < motion_plan.motion_samples and early.statistics["holding"][k] == 1.0 > early.statistics[
+        "holding"][k - 1]
+    np.testing.assert_array_equal(early.u[:k], plain.u[:k])
+    assert not np.array_equal(early.u[k:motion_plan.motion_samples], plain.u[k:motion_plan.motion_samples])
+    np.testing.assert_allclose(early.u[k:], [lqr.step(0, y) for y in early.y[k:-1]], rtol=1e-12, atol=1e-12)
+    assert not early.diverged and np.abs(np.degrees(early.final_error)).max() < 0.01

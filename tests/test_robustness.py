@@ -182,7 +182,7 @@ def _write_sweep(tmp_path: Path, **body) -> Path:
     import yaml
 
     data = {"name": "robust", "base": VI_B, "controllers": ["ff", "el"], "combine": "each",
-            "axes": AXES_OF_A_SWEEP, "set": ["perturbations.initial_error=[0, 0]"], **body}
+            "axes": AXES_OF_A_SWEEP, "set": ["perturbations.initial_error=[0, 0]", "estimator.kind=none"], **body}
     path = tmp_path / "robust.yaml"
     path.write_text(yaml.safe_dump(data))
     return path

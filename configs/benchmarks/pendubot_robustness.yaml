@@ -11,9 +11,15 @@
 # plant's motors' rotors (the model has none); their velocity noise 0..0.5 rad/s in deg/s.
 name: pendubot_robustness
 base: pendubot_swingup.yaml
-controllers: [no+lqr, el+lqr, no]
+controllers: [no+lqr, el+lqr]
 combine: each
 set:
+  - estimator.kind=ekf                               # one estimator at every point, whatever its perturbation
+  - "estimator.delays=[0, 0.002, 0.004, 0.006, 0.008, 0.01, 0.012, 0.014, 0.016, 0.018, 0.02, 0.022, 0.024, 0.026, 0.028, 0.03, 0.032, 0.034, 0.036, 0.038, 0.04]"  # s: the delays it considers
+  - estimator.prune=50
+  - estimator.process_velocity=5                     # deg/s per sample: what the model misses (the torque noise)
+  - controllers.lqr.catch_angle=20                   # deg: LQR takes over from NO within 20 deg and 60 deg/s of
+                                                     # upright, from 0.5 s before the motion's end on
   - simulation.success=final_state
   - simulation.success_bound=20.053522829578812      # deg: 0.35 rad
   - simulation.success_velocity_bound=57.29577951308232  # deg/s: 1 rad/s

@@ -79,6 +79,13 @@ class LQRSettings(Strict):
     q_position: PositiveFloat = Field(100.0, description="weight per position deviation in Q [1/rad^2]")
     q_velocity: PositiveFloat = Field(1.0, description="weight per velocity deviation in Q [s^2/rad^2]")
     r: PositiveFloat = Field(1.0, description="weight per input deviation in R [1/(N m)^2; (s^2/rad)^2]")
+    catch_angle: NonNegativeFloat = Field(0.0, description="as a holder (no+lqr), it takes over before the "
+                                          "motion's end at the first sample within this of the goal on every "
+                                          "joint [deg, m] (and catch_velocity); 0: at the motion's end")
+    catch_velocity: PositiveFloat = Field(60.0, description="the velocity deviation the catch allows "
+                                                            "[deg/s, m/s]")
+    catch_lead: NonNegativeFloat = Field(0.5, description="the earliest the catch may take over, before the "
+                                                          "motion's end [s]")
 
 
 #: Okabe and Ito's colours, told apart by readers with any common colour-vision deficiency.

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, PositiveFloat
+from pydantic import Field, NonNegativeFloat, PositiveFloat
 
 from ..schema import Strict
 
@@ -27,3 +27,11 @@ class EstimatorConfig(Strict):
     initial_velocity: PositiveFloat = Field(5.0, description="the initial estimate's uncertainty [deg/s, m/s]")
     divergence: PositiveFloat = Field(1e4, description="a normalised innovation above this marks the estimator "
                                                        "diverged (the run goes on with the raw measurement)")
+    delays: list[NonNegativeFloat] = Field([0.0], min_length=1, description=(
+        "the measurement delays the estimator considers [s], whole multiples of T_S: one is a known delay (the "
+        "filter runs that far behind and predicts to the present with the inputs sent), several a bank that "
+        "picks the likeliest online; its own setting, never the plant's"))
+    memory: PositiveFloat = Field(0.1, description="the time constant over which the bank's likelihoods forget "
+                                                   "[s]")
+    prune: PositiveFloat = Field(200.0, description="a candidate delay whose score (-2 ln likelihood) exceeds the "
+                                                    "best's by this is dropped for the rest of the run")

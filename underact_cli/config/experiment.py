@@ -351,9 +351,17 @@ class ExperimentConfig(Strict):
             if assumed >= timing.duration:
                 raise ValueError(f"controllers.{name}.assumed_delay: {assumed:g} s is not shorter than "
                                  f"{self.run_span()}")
-            if assumed and self.estimator_kind == "ekf":
+            if assumed and self.estimator_kind == "ekf":  # the estimator's own delays carry it there
                 raise ValueError(f"controllers.{name}.assumed_delay: not with an estimator (estimator.kind "
-                                 f"{self.estimator.kind}): set estimator.kind: none, or the delay to 0")
+                                 f"{self.estimator.kind}): give the delay as estimator.delays, or set "
+                                 f"estimator.kind: none")
+        for delay in self.estimator.delays:
+            samples = delay / timing.T_S
+            if abs(samples - round(samples)) > 1e-6:
+                raise ValueError(f"estimator.delays: {delay:g} s is not a whole number of controller samples "
+                                 f"(T_S = {timing.T_S:g} s)")
+            if delay >= timing.duration:
+                raise ValueError(f"estimator.delays: {delay:g} s is not shorter than {self.run_span()}")
 
     def _physical_plant(self) -> None:
         """The perturbed plant's parameters are physical: masses and lengths positive, the rest non-negative."""
@@ -435,7 +443,8 @@ class ExperimentConfig(Strict):
         e = self.estimator
         return EstimatorSettings(self.to_si(e.process_position), self.to_si(e.process_velocity),
                                  self.to_si(e.measurement_position), None, self.to_si(e.initial_position),
-                                 self.to_si(e.initial_velocity), e.divergence)
+                                 self.to_si(e.initial_velocity), e.divergence, tuple(e.delays), e.memory,
+                                 e.prune)
 
     def recovery_settings(self) -> RecoverySettings:
         """The ``recovery`` section in SI units (:meth:`to_si`)."""

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import time
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
@@ -204,42 +205,80 @@ class Wrapped(Controller):
         return self.inner.statistics()
 
 
+@dataclass(frozen=True)
+class Catch:
+    """Where the holder of :class:`Sequenced` takes over before the motion's end: at the first sample from
+    ``earliest`` on whose measured state lies within ``box`` of the goal (each revolute joint's angle within half
+    a turn, whole turns aside), as a trajectory tracker hands over to a regulator once in its region.
+
+    Attributes
+    ----------
+    earliest : int
+        The first sample it may take over at.
+    box : ndarray, shape (2n,)
+        The largest deviation from the goal per coordinate [rad, rad/s; m, m/s].
+    goal : ndarray, shape (2n,)
+        The goal state.
+    angles : ndarray of int
+        The revolute joints' position entries.
+    """
+
+    earliest: int
+    box: Array
+    goal: Array
+    angles: Array
+
+    def within(self, k: int, y: Array) -> bool:
+        """Whether the holder takes over at sample ``k`` with measurement ``y``."""
+        return k >= self.earliest and bool(np.all(np.abs(within_half_turn(y - self.goal, self.angles)) <= self.box))
+
+
 class Sequenced(Controller):
     """One controller tracks the motion, another holds the goal after it (``no+lqr``): ``first`` gives the
     inputs of the samples before ``switch`` (the motion's, :attr:`MotionPlan.motion_samples`), ``holder`` those
-    from it on, from its measurement alone.
+    from it on, from its measurement alone; with ``catch``, from the sample before it where the state is
+    already within the holder's reach (:class:`Catch`) on.
 
     Parameters
     ----------
     first, holder : Controller
         Fresh controllers of the same plan.
     switch : int
-        The first sample the holder gives.
+        The first sample the holder gives (at the latest).
     name : str
         The run's name, ``FIRST+HOLDER``.
+    catch : Catch, optional
+        Where the holder takes over earlier.
     """
 
-    def __init__(self, first: Controller, holder: Controller, switch: int, name: str) -> None:
+    def __init__(self, first: Controller, holder: Controller, switch: int, name: str,
+                 catch: Catch | None = None) -> None:
         super().__init__(first.plan)
-        self.first, self.holder, self.switch, self.name = first, holder, switch, name
+        self.first, self.holder, self.switch, self.name, self.catch = first, holder, switch, name, catch
+        self.handover = switch  #: the first sample the holder gave
 
     def warm_up(self) -> None:
         self.first.warm_up()
         self.holder.warm_up()
 
     def step(self, k: int, y: Array) -> Array:
-        u = (self.first if k < self.switch else self.holder).step(k, y)
+        if k < self.handover and self.catch is not None and self.catch.within(k, y):
+            self.handover = k
+        u = (self.first if k < self.handover else self.holder).step(k, y)
         self.clipped = self.first.clipped + self.holder.clipped
         return u
 
     def statistics(self) -> dict[str, Array]:
         """The first's statistics over its samples (after them none: NaN, 0 for counts; NO prepares one sample
-        ahead, which the holder's input replaces)."""
+        ahead, which the holder's input replaces), and with a catch where the holder gave the input (``holding``,
+        1 from the handover on)."""
         out = {}
         for key, values in self.first.statistics().items():
             values = values.copy()
-            values[self.switch:] = np.nan if values.dtype.kind == "f" else 0
+            values[self.handover:] = np.nan if values.dtype.kind == "f" else 0
             out[key] = values
+        if self.catch is not None:
+            out["holding"] = (np.arange(len(self.plan.u_samples)) >= self.handover).astype(float)
         return out
 
 

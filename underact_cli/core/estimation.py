@@ -10,6 +10,13 @@ the sensors measure (the positions, and the velocities where a sensor gives them
 
 ``nu^T S^-1 nu`` (the normalised innovation, chi-square with ``len(y)`` degrees of freedom for a consistent
 filter) tells when the filter has lost the plant: :class:`Estimated` stops trusting it there and says so.
+
+A measurement that arrives ``d`` samples late is the state of ``k - d``: the filter then runs on that delayed
+timeline (it is corrected by the measurement of ``x_{k-d}`` and predicted under the input sent at ``k - d``),
+and its estimate is carried to the present through the inputs sent since, with the model. Where the delay is
+not known, a bank of such filters, one per candidate delay, runs side by side, and the estimate is that of the
+candidate whose innovations are the likeliest lately (multiple-model estimation): the score of each is its
+negative log-likelihood ``nu^T S^-1 nu + ln det S``, summed with exponential forgetting.
 On a linear model with Gaussian noises this is the Kalman filter, the minimum-variance estimator
 (tests/test_estimation.py checks its covariance against the Riccati equation's and against Monte Carlo).
 """
@@ -23,6 +30,8 @@ from numpy.typing import NDArray
 
 from .controllers import Controller, Wrapped
 from .discretization import DiscreteModel
+from .errors import ROLLOUT_FAILURE, RolloutError
+from .models.scratch import jit
 
 Array = NDArray[np.float64]
 
@@ -43,6 +52,16 @@ class EstimatorSettings:
         The initial state's uncertainty.
     divergence : float
         A normalised innovation above this (chi-square, far in its tail) marks the filter as diverged.
+    delays : tuple of float
+        The measurement delays the estimator considers [s], whole multiples of ``T_S``: one is a known delay,
+        several a bank that picks the likeliest online.
+    memory : float
+        The time constant [s] over which the bank's scores forget.
+    prune : float
+        A candidate whose score exceeds the best's by this (a likelihood ratio of ``exp(prune / 2)``) is
+        dropped for the rest of the run. The delay is taken as constant: at the motion's end the bank keeps its
+        likeliest candidate alone (at rest the candidates explain the measurements alike, and a push after the
+        motion, which no delay explains, must not choose one), so that it costs what one filter costs there.
     """
 
     process_position: float | Array = 1e-4
@@ -52,6 +71,9 @@ class EstimatorSettings:
     initial_position: float | Array = 1e-2
     initial_velocity: float | Array = 1e-1
     divergence: float = 1e4
+    delays: tuple[float, ...] = (0.0,)
+    memory: float = 0.1
+    prune: float = 200.0
 
 
 def measurement_matrix(nx: int, velocities: bool) -> Array:
@@ -61,21 +83,31 @@ def measurement_matrix(nx: int, velocities: bool) -> Array:
 
 
 class KalmanFilter:
-    """The extended Kalman filter of the module docstring on ``model``.
+    """The extended Kalman filter of the module docstring on ``model``; ``count`` of them side by side (a
+    bank: the same model and noises, each its own estimate and covariance, updated in one vectorised step).
 
     Parameters
     ----------
     model : DiscreteModel or object
         ``rollout(x, u[None, :])`` giving ``f(x, u)`` and ``A`` (any model with that method: a linear one in
-        the tests).
+        the tests); a :class:`DiscreteModel` is stepped through its compiled kernel directly.
     Q, R : ndarray, shape (nx, nx), (ny, ny)
         Process and measurement noise covariances, positive definite.
     H : ndarray, shape (ny, nx)
         What is measured.
     x0 : ndarray, shape (nx,)
-        The initial estimate.
+        The initial estimate (of every filter).
     P0 : ndarray, shape (nx, nx)
         Its covariance.
+    count : int
+        Filters in the bank.
+
+    Attributes
+    ----------
+    xs, Ps : ndarray, shape (count, nx), (count, nx, nx)
+        The estimates and their covariances; :attr:`x`, :attr:`P` the first's.
+    nis, log_det : ndarray, shape (count,)
+        Each filter's last normalised innovation ``nu^T S^-1 nu`` and ``ln det S``.
 
     Raises
     ------
@@ -83,45 +115,104 @@ class KalmanFilter:
         Naming the covariance that is not symmetric positive definite, or a shape that does not fit.
     """
 
-    def __init__(self, model: object, Q: Array, R: Array, H: Array, x0: Array, P0: Array) -> None:
+    def __init__(self, model: object, Q: Array, R: Array, H: Array, x0: Array, P0: Array, count: int = 1) -> None:
         nx = len(x0)
         for name, M, size in (("Q", Q, nx), ("R", R, H.shape[0]), ("P0", P0, nx)):
             positive_definite(name, M, size)
         if H.shape[1] != nx:
             raise ValueError(f"H: {H.shape[1]} columns for a state of {nx}")
         self.model, self.Q, self.R, self.H = model, np.asarray(Q, float), np.asarray(R, float), np.asarray(H, float)
-        self.x, self.P = np.array(x0, float), np.array(P0, float)
-        self.nis = 0.0
+        self.xs = np.tile(np.asarray(x0, float), (count, 1))
+        self.Ps = np.tile(np.asarray(P0, float), (count, 1, 1))
+        self.nis, self.log_det = np.zeros(count), np.zeros(count)
+        self._A = np.empty((count, nx, nx))
+        self._buffers = (np.empty((2, nx)), np.empty((nx, nx + model.n_u))) if isinstance(model, DiscreteModel) \
+            else None
 
-    def predict(self, u: Array) -> None:
-        """The estimate and its covariance one sample on.
+    @property
+    def x(self) -> Array:
+        """The first filter's estimate, shape (nx,) (a view: writing it writes the filter's)."""
+        return self.xs[0]
+
+    @property
+    def P(self) -> Array:
+        """The first filter's covariance, shape (nx, nx)."""
+        return self.Ps[0]
+
+    def _step(self, i: int, u: Array) -> None:
+        """Filter ``i``'s estimate one sample on under ``u``, and the Jacobian into ``_A[i]``."""
+        if self._buffers is None:
+            rollout = self.model.rollout(self.xs[i], u[None, :])  # type: ignore[attr-defined]
+            self.xs[i], self._A[i] = rollout.x, rollout.A
+            return
+        model, (X, Z) = self.model, self._buffers
+        assert isinstance(model, DiscreteModel)
+        if not model.kernels.rollout(*model.model_arguments, self.xs[i], u[None, :], 1, model.substeps, model.h,
+                                     True, X, Z):
+            raise RolloutError(ROLLOUT_FAILURE)
+        self.xs[i], self._A[i] = X[1], Z[:, :model.nx]
+
+    def predict(self, u: Array, which: Array | None = None) -> None:
+        """The estimates and their covariances one sample on.
 
         Parameters
         ----------
-        u : ndarray, shape (n_u,)
-            The input sent, held over the sample.
+        u : ndarray, shape (n_u,) or (count, n_u)
+            The input sent, held over the sample (one for all filters, or one each).
+        which : ndarray of int, optional
+            The filters to predict (the others stay); all by default.
         """
-        rollout = self.model.rollout(self.x, np.atleast_1d(np.asarray(u, float))[None, :])  # type: ignore[attr-defined]
-        A = rollout.A
-        self.x = np.asarray(rollout.x, float)
-        self.P = A @ self.P @ A.T + self.Q
+        count = len(self.xs)
+        u = np.ascontiguousarray(u, dtype=np.float64)
+        u = np.tile(u, (count, 1)) if u.ndim < 2 else u
+        which = np.arange(count) if which is None else np.asarray(which)
+        for i in which:
+            self._step(int(i), u[i])
+        _propagate(self.Ps, self._A, self.Q, which.astype(np.int64))
 
-    def update(self, y: Array) -> None:
-        """The estimate corrected by a measurement; sets :attr:`nis`, its normalised innovation.
+    def update(self, y: Array, which: Array | None = None) -> None:
+        """The estimates corrected by the same measurement; sets :attr:`nis` and :attr:`log_det` (NaN for a
+        filter not corrected).
 
         Parameters
         ----------
         y : ndarray, shape (ny,)
             What ``H`` measures of the state.
+        which : ndarray of int, optional
+            The filters to correct; all by default.
         """
-        H, P = self.H, self.P
-        nu = np.asarray(y, float) - H @ self.x
-        S = H @ P @ H.T + self.R
-        K = np.linalg.solve(S, H @ P).T  # P H^T S^-1 (S, P symmetric)
-        self.x = self.x + K @ nu
-        I_KH = np.eye(len(self.x)) - K @ H
-        self.P = I_KH @ P @ I_KH.T + K @ self.R @ K.T
-        self.nis = float(nu @ np.linalg.solve(S, nu))
+        count = len(self.xs)
+        which = np.arange(count) if which is None else np.asarray(which)
+        self.nis, self.log_det = np.full(count, np.nan), np.full(count, np.nan)  # new: a caller may keep the last
+        _update(self.xs, self.Ps, self.H, self.R, np.ascontiguousarray(y, dtype=np.float64), which.astype(np.int64),
+                self.nis, self.log_det)
+
+
+@jit
+def _propagate(Ps: Array, A: Array, Q: Array, which: Array) -> None:  # pragma: no cover (compiled)
+    """``P = A P A^T + Q`` of the filters ``which``, in place."""
+    for i in which:
+        Ps[i] = A[i] @ Ps[i] @ A[i].T + Q
+
+
+@jit
+def _update(xs: Array, Ps: Array, H: Array, R: Array, y: Array, which: Array, nis: Array,
+            log_det: Array) -> None:  # pragma: no cover (compiled)
+    """The update of the module docstring (Joseph form) of the filters ``which``, in place, and each one's
+    ``nu^T S^-1 nu`` and ``ln det S``."""
+    eye = np.eye(xs.shape[1])
+    for i in which:
+        P = Ps[i]
+        nu = y - H @ xs[i]
+        PHt = P @ H.T
+        S = H @ PHt + R
+        L = np.linalg.cholesky(S)
+        K = np.linalg.solve(S, PHt.T).T  # P H^T S^-1 (S, P symmetric)
+        xs[i] += K @ nu
+        I_KH = eye - K @ H
+        Ps[i] = I_KH @ P @ I_KH.T + K @ R @ K.T
+        nis[i] = nu @ np.linalg.solve(S, nu)
+        log_det[i] = 2.0 * np.log(np.diag(L)).sum()
 
 
 def positive_definite(name: str, M: Array, size: int) -> None:
@@ -144,8 +235,8 @@ def positive_definite(name: str, M: Array, size: int) -> None:
                          f"{np.linalg.eigvalsh(M).min():.3g})") from None
 
 
-def kalman_filter(model: DiscreteModel, settings: EstimatorSettings, x0: Array) -> KalmanFilter:
-    """The filter of ``settings`` on the controllers' ``model``, started at ``x0``."""
+def kalman_filter(model: DiscreteModel, settings: EstimatorSettings, x0: Array, count: int = 1) -> KalmanFilter:
+    """The filter of ``settings`` on the controllers' ``model``, started at ``x0``; ``count`` of them."""
     n = model.nx // 2
     velocities = settings.measurement_velocity is not None
 
@@ -156,14 +247,20 @@ def kalman_filter(model: DiscreteModel, settings: EstimatorSettings, x0: Array) 
     return KalmanFilter(model, variances(settings.process_position, settings.process_velocity),
                         variances(settings.measurement_position, settings.measurement_velocity),
                         measurement_matrix(model.nx, velocities), x0,
-                        variances(settings.initial_position, settings.initial_velocity))
+                        variances(settings.initial_position, settings.initial_velocity), count)
+
+
+#: The largest normalised innovation a sample adds to a candidate delay's score: beyond it, the measurement is
+#: an outlier of every candidate (a push, a slip: what no delay explains), not evidence for one of them.
+OUTLIER = 25.0
 
 
 class Estimated(Wrapped):
     """A controller fed the filter's estimate instead of the raw measurement: at each sample the measurement
     corrects the prediction, ``inner`` acts on the estimate, and the filter predicts the next sample under the
     input sent. Where the normalised innovation exceeds ``settings.divergence`` the filter is marked diverged
-    (:attr:`diverged_at`) and the raw measurement is passed on from there.
+    (:attr:`diverged_at`) and the raw measurement is passed on from there. With measurement delays among
+    ``settings.delays`` the filters run on the delayed timelines of the module docstring.
 
     Parameters
     ----------
@@ -172,7 +269,7 @@ class Estimated(Wrapped):
     model : DiscreteModel
         The controllers' model at ``T_S``.
     settings : EstimatorSettings
-        The filter's noise model.
+        The filter's noise model and the delays it considers.
     x0 : ndarray, shape (2n,)
         The state the filter starts from (the plan's start); its positions are replaced by the first
         measurement's.
@@ -180,36 +277,73 @@ class Estimated(Wrapped):
 
     def __init__(self, inner: Controller, model: DiscreteModel, settings: EstimatorSettings, x0: Array) -> None:
         super().__init__(inner)
-        self.filter = kalman_filter(model, settings, x0)
+        self.model = model
+        self.lags = np.array([round(d / model.dt) for d in settings.delays])  # each candidate's, in samples
+        self.filter = kalman_filter(model, settings, x0, len(self.lags))
+        self.scores = np.zeros(len(self.lags))
+        self.forget = float(np.exp(-model.dt / settings.memory))
+        self.prune = settings.prune
+        self.alive = np.arange(len(self.lags))  # the candidates not yet dropped
+        self.decided = inner.plan.motion_samples  # the sample from which one candidate is kept
         self.divergence = settings.divergence
         self.n = model.nx // 2
         samples = len(inner.plan.u_samples)
+        self.sent = np.zeros((samples, model.n_u))
         self.estimates = np.full((samples, model.nx), np.nan)
         self.nis = np.full(samples, np.nan)
+        self.delay = np.full(samples, np.nan)
         self.diverged_at = -1
 
     def statistics(self) -> dict[str, Array]:
-        """The inner controller's, with the estimate (``estimate_1`` ... ``estimate_2n``, the state's order) and
-        the normalised innovation (``estimator_nis``) per sample."""
+        """The inner controller's, with the estimate (``estimate_1`` ... ``estimate_2n``, the state's order),
+        the normalised innovation (``estimator_nis``) and the delay it assumes [s] (``estimator_delay``) per
+        sample."""
         out = dict(super().statistics())
         out.update({f"estimate_{i + 1}": self.estimates[:, i] for i in range(self.estimates.shape[1])})
         out["estimator_nis"] = self.nis
+        out["estimator_delay"] = self.delay
         return out
+
+    def _present(self, k: int, best: int) -> Array:
+        """Filter ``best``'s estimate carried from its timeline to ``t_k`` through the inputs sent since."""
+        first = max(k - int(self.lags[best]), 0)
+        x = self.filter.xs[best].copy()
+        return x if first == k else self.model.trajectory(x, self.sent[first:k])[-1]
+
+    def _correct(self, k: int, y: Array) -> int:
+        """Every candidate corrected by ``y``, the scores and the bank's dropped candidates updated; the
+        likeliest candidate."""
+        f, alive, scores = self.filter, self.alive, self.scores
+        f.update(y[:len(f.H)], alive)  # each filter's measurement of its timeline's present
+        surprise = np.minimum(f.nis[alive], OUTLIER) + f.log_det[alive]  # -2 ln(likelihood), outliers capped
+        scores[alive] = self.forget * scores[alive] + surprise
+        best = int(np.argmin(scores))
+        if len(alive) > 1:
+            dropped = scores > scores[best] + self.prune
+            if k >= self.decided:  # the motion has told the delays apart: the likeliest is kept from here on
+                dropped = np.arange(len(scores)) != best
+            scores[dropped] = np.inf
+            self.alive = np.flatnonzero(np.isfinite(scores))
+        return best
 
     def step(self, k: int, y: Array) -> Array:
         y = np.asarray(y, float)
+        f = self.filter
         if k == 0:  # the first measurement places the arm; its velocities are the start's (at rest)
-            self.filter.x[:self.n] = y[:self.n]
+            f.xs[:, :self.n] = y[:self.n]
+        best = 0
         if self.diverged_at < 0:
-            self.filter.update(y[:len(self.filter.H)])  # what the filter measures: the positions first
-            self.nis[k] = self.filter.nis
-            if not self.filter.nis <= self.divergence:
+            best = self._correct(k, y)
+            self.nis[k], self.delay[k] = f.nis[best], self.lags[best] * self.model.dt
+            if not f.nis[best] <= self.divergence:
                 self.diverged_at = k
-        x = self.filter.x.copy() if self.diverged_at < 0 else y
+        x = self._present(k, best) if self.diverged_at < 0 else y
         self.estimates[k] = x
         u = np.asarray(self.inner.step(k, x), dtype=float)
+        self.sent[k] = u
         if self.diverged_at < 0:
-            self.filter.predict(u)
+            moving = self.alive[k - self.lags[self.alive] >= 0]  # before the start the arm rests where it starts
+            f.predict(self.sent[np.maximum(k - self.lags, 0)], moving)
         return u
 
 

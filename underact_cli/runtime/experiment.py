@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from ..config.controllers import CONTROLLERS, parts
 from ..config.experiment import ExperimentConfig
-from ..core.controllers import Controller, Sequenced
+from ..core.controllers import Catch, Controller, Sequenced
 from ..core.discretization import DiscreteModel
 from ..core.estimation import Estimated
 from ..core.lab import DelayCompensated, Pulse, pulse_forces, random_pulses
@@ -358,7 +358,21 @@ def _tracking(name: str, config: ExperimentConfig, motion_plan: MotionPlan, mode
     controller = _bare(first, config, motion_plan, model)
     if holder is None:
         return controller
-    return Sequenced(controller, _bare(holder, config, motion_plan, model), motion_plan.motion_samples, name)
+    return Sequenced(controller, _bare(holder, config, motion_plan, model), motion_plan.motion_samples, name,
+                     _catch(holder, config, motion_plan, model))
+
+
+def _catch(holder: str, config: ExperimentConfig, motion_plan: MotionPlan, model: DiscreteModel) -> Catch | None:
+    """Where the LQR holding the goal takes over before the motion's end (``controllers.lqr.catch_*``)."""
+    s = config.controllers.lqr
+    if holder != "lqr" or s.catch_angle == 0:
+        return None
+    n = model.robot.n
+    lead = round(s.catch_lead / model.dt)
+    goal = np.concatenate([motion_plan.x_hat[-1, :n], np.zeros(n)])
+    box = np.concatenate([config.to_si(s.catch_angle), config.to_si(s.catch_velocity)])
+    return Catch(max(motion_plan.motion_samples - lead, 0), box, goal,
+                 np.flatnonzero(model.robot.coordinate_is_angle))
 
 
 def _bare(name: str, config: ExperimentConfig, motion_plan: MotionPlan, model: DiscreteModel) -> Controller:
