@@ -109,8 +109,8 @@ def test_random_samples_are_reproducible_for_a_seed(tmp_path):
                 "set": ["perturbations.velocity.estimate=filtered"]}]}, "an axis's set needs combine: each"),
     ({"axes": [{"key": "perturbations.velocity.cutoff", "values": [4, 20]}], "combine": "each"},
      "point 1: perturbations.velocity.cutoff: 20 Hz is not below the Nyquist frequency"),
-    ({"axes": [{"key": "perturbations.delay.measurement", "values": [0.0, 0.032]}]},
-     "estimator.kind: auto gives some points an estimator and others none"),
+    ({"axes": [{"key": "perturbations.delay.measurement", "values": [0.0, 0.032], "group": "delay"}],
+      "combine": "each"}, "estimator.kind: auto gives some points an estimator and others none"),
 ])
 def test_bad_sweeps_are_rejected_before_any_point_runs(tmp_path, body, message):
     path = write_sweep(tmp_path, **body)
@@ -489,8 +489,7 @@ def test_a_robustness_sweep_steps_each_axis_alone_and_draws_success_and_error_pe
     a success and an error panel per axis, with each controller's stored outcomes over the axis's values."""
     axes = [{"key": "perturbations.delay.measurement", "values": [0.0, 0.03]},
             {"key": "perturbations.encoder.counts_per_rev", "values": [100000, 64, 8]}]
-    sweep = load_sweep(write_sweep(tmp_path, controllers=["el", "no"], axes=axes, combine="each",
-                                   set=["estimator.kind=none"]))
+    sweep = load_sweep(write_sweep(tmp_path, controllers=["el", "no"], axes=axes, combine="each"))
     assert sweep.points == [{"perturbations.delay.measurement": 0.0}, {"perturbations.delay.measurement": 0.03},
                             {"perturbations.encoder.counts_per_rev": 100000},
                             {"perturbations.encoder.counts_per_rev": 64}, {"perturbations.encoder.counts_per_rev": 8}]

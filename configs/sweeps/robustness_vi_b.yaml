@@ -6,8 +6,6 @@ name: robustness_vi_b
 base: ../paper_vi_b_2link.yaml
 controllers: [el, no, nmpc]
 combine: each
-set:
-  - estimator.kind=ekf     # every point's controllers on the estimate, whether the point's sensing needs it or not
 axes:
   - key: perturbations.encoder.counts_per_rev   # counts per revolution
     values: [16, 64, 256, 1024, 4096, 16384]

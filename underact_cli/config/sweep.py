@@ -297,10 +297,11 @@ def load_sweep(path: str | Path, overrides: list[str] | tuple[str, ...] = ()) ->
             container, last = resolve_key(data, key, f"{path}: point {i}: override ", create=True)
             container[last] = json.loads(json.dumps(value))
         configs.append(validate_config(data, f"{path}: point {i}"))
-    if base.estimator.kind == "auto" and len({c.estimator_kind for c in configs}) > 1:
+    protocol = any(axis.group for axis in sweep.axes)  # a robustness protocol: its groups make one score
+    if protocol and base.estimator.kind == "auto" and len({c.estimator_kind for c in configs}) > 1:
         raise ConfigError(f"{path}: estimator.kind: auto gives some points an estimator and others none (it reads "
-                          f"each point's sensing from its perturbation); a sweep compares one controller "
-                          f"configuration: set estimator.kind to ekf or none")
+                          f"each point's sensing from its perturbation); a robustness score comes from one "
+                          f"controller configuration: set estimator.kind to ekf or none")
     return Sweep(path, sweep, base, points, configs)
 
 
