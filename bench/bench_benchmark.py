@@ -37,7 +37,8 @@ QUICK_PLANNING = [*FIRST_ATTEMPTS, "planning.kkt_iterations=5", "robot.input_lim
 
 def _lqr_step_times(config: ua.ExperimentConfig, plan: ua.MotionPlan, y: np.ndarray, rounds: int) -> np.ndarray:
     """Seconds of each of LQR's steps over the measurements ``y`` (the median of ``rounds`` passes)."""
-    lqr = LQR(plan, controller_model(config), **config.controllers.lqr.model_dump())
+    lqr = LQR(plan, controller_model(config),
+              **config.controllers.lqr.model_dump(include={"q_position", "q_velocity", "r"}))
     passes = np.empty((rounds, len(y)))
     for r in range(rounds):
         for k, measured in enumerate(y):
