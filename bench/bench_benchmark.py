@@ -24,7 +24,7 @@ import numpy as np
 from harness import FIRST_ATTEMPTS, Bench
 
 import underact_cli as ua
-from underact_cli.core.lqr import LQR
+from underact_cli.config.controllers import CONTROLLERS
 from underact_cli.runtime.experiment import controller_model
 
 CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "benchmarks"
@@ -37,8 +37,7 @@ QUICK_PLANNING = [*FIRST_ATTEMPTS, "planning.kkt_iterations=5", "robot.input_lim
 
 def _lqr_step_times(config: ua.ExperimentConfig, plan: ua.MotionPlan, y: np.ndarray, rounds: int) -> np.ndarray:
     """Seconds of each of LQR's steps over the measurements ``y`` (the median of ``rounds`` passes)."""
-    lqr = LQR(plan, controller_model(config),
-              **config.controllers.lqr.model_dump(include={"q_position", "q_velocity", "r"}))
+    lqr = CONTROLLERS["lqr"].build(plan, controller_model(config), config.controllers.lqr)
     passes = np.empty((rounds, len(y)))
     for r in range(rounds):
         for k, measured in enumerate(y):

@@ -4,8 +4,6 @@ nonlinear arm its errors are as large as it says (normalised errors of mean nx);
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 import pytest
 from scipy.linalg import solve_discrete_are
@@ -14,6 +12,7 @@ import underact_cli as ua
 from underact_cli.core.estimation import (
     Estimated,
     EstimatorSettings,
+    InputDisturbance,
     KalmanFilter,
     kalman_filter,
     measurement_matrix,
@@ -24,19 +23,16 @@ from .conftest import CONFIGS, paper_plan, random_arm
 DT = 0.01  # s
 
 
-class _Step(NamedTuple):
-    x: np.ndarray
-    A: np.ndarray
-
-
 class DoubleIntegrator:
     """A linear model with the filter's interface: ``x = [p, v]``, ``u`` an acceleration held over ``DT``."""
 
     A = np.array([[1.0, DT], [0.0, 1.0]])
     B = np.array([0.5 * DT**2, DT])
+    nx, n_u = 2, 1
 
-    def rollout(self, x: np.ndarray, u: np.ndarray) -> _Step:
-        return _Step(self.A @ x + self.B * u[0, 0], self.A)
+    def linearize_into(self, x: np.ndarray, u: np.ndarray, X: np.ndarray, Z: np.ndarray) -> None:
+        X[0], X[1] = x, self.A @ x + self.B * u[0]
+        Z[:, :2], Z[:, 2] = self.A, self.B
 
 
 def _linear_filter(x0: np.ndarray, count: int = 1) -> KalmanFilter:
@@ -173,6 +169,9 @@ def test_a_filter_that_loses_the_plant_says_so_and_hands_the_raw_measurement_on(
     ("estimator.delays=[0, 0.01]", "estimator.delays: 0.01 s is not a whole number of controller samples"),
     ("estimator.delays=[64]", "estimator.delays: 64 s is not shorter than the motion"),
     ("estimator.delays=[]", "estimator.delays: List should have at least 1 item"),
+    ("estimator.compensate=true", "estimator.compensate: needs estimator.disturbance > 0"),
+    ("estimator.disturbance=-0.1", "estimator.disturbance: Input should be greater than or equal to 0"),
+    ("estimator.measurement_velocity=0", "estimator.measurement_velocity: Input should be greater than 0"),
 ])
 def test_an_estimator_the_config_cannot_have_is_one_line_naming_the_key(override, message):
     with pytest.raises(ua.UnderactError, match=message):
@@ -276,3 +275,46 @@ def test_the_bank_keeps_its_likeliest_delay_alone_from_the_motions_end(tmp_path)
     assert not run.diverged and np.abs(np.degrees(run.final_error)).max() < 0.5
     np.testing.assert_allclose(controller.delay[end // 2:], T_S)
     assert len(controller.alive) == 1 and controller.lags[controller.alive[0]] == 1
+
+
+def test_the_disturbance_augmented_model_has_the_finite_difference_jacobian():
+    """``[x, d]+ = [f(x, u + d), d]`` on a 3-link arm with two inputs: its Jacobian in ``[x, d]`` and in ``u``
+    against central differences of the augmented map."""
+    rng = np.random.default_rng(4)
+    model = ua.DiscreteModel(random_arm(3, rng, gravity=9.81), DT, 2)
+    augmented = InputDisturbance(model)
+    z, u = rng.normal(size=augmented.nx), rng.normal(size=model.n_u)
+    X, Z = np.empty((2, augmented.nx)), np.empty((augmented.nx, augmented.nx + model.n_u))
+    augmented.linearize_into(z, u, X, Z)
+
+    def f(zu: np.ndarray) -> np.ndarray:
+        x, d, v = zu[:model.nx], zu[model.nx:augmented.nx], zu[augmented.nx:]
+        return np.r_[model.step(x, v + d), d]
+
+    zu, h = np.r_[z, u], 1e-6
+    numeric = np.array([(f(zu + h * e) - f(zu - h * e)) / (2 * h) for e in np.eye(len(zu))]).T
+    np.testing.assert_allclose(X[1], f(zu), rtol=1e-13)
+    np.testing.assert_allclose(Z, numeric, rtol=1e-6, atol=1e-8)
+
+
+def test_a_disturbance_observer_holds_a_pushed_arm_without_offset(tmp_path):
+    """The pendubot balancing upright under LQR, a constant 0.3 N m pushing its driven joint from 0.5 s to the
+    end: LQR on the raw state settles off upright (a proportional law), so does a filter that ignores the push
+    (it settles further off); one that estimates the disturbance finds 0.3 N m, and taking it off the torque
+    sent brings the arm back upright (the integral action of a disturbance observer)."""
+    from underact_cli.runtime.experiment import plan, run_experiment
+
+    from .test_lqr import balance_config
+
+    balance_config(tmp_path, "lqr", m=10, hold=1.0)
+    push = "perturbations.pushes.pulses=[{joint: 1, start: 0.5, width: 2.5, amplitude: 0.3}]"
+
+    def run(*estimator: str) -> ua.RunResult:
+        config = ua.load_config(tmp_path / "balance.yaml", [push, *estimator])
+        return run_experiment(config, plan(config)).runs["lqr"]
+
+    offsets = [np.abs(np.degrees(run(*e).final_error)).max() for e in (["estimator.kind=none"],
+                                                                        ["estimator.kind=ekf"])]
+    observed = run("estimator.kind=ekf", "estimator.disturbance=0.2", "estimator.compensate=true")
+    assert min(offsets) > 1.0 and np.abs(np.degrees(observed.final_error)).max() < 1e-3
+    np.testing.assert_allclose(observed.statistics["disturbance_1"][-1], 0.3, rtol=1e-3)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import underact_cli as ua
+from underact_cli.config.controllers import CONTROLLERS
 from underact_cli.core.lqr import LQR
 from underact_cli.core.motion_plan import MotionPlan
 from underact_cli.core.simulation import simulate
@@ -66,8 +67,8 @@ def test_a_holder_takes_the_run_over_at_the_motions_end(tmp_path):
     no, held = result.runs["no"], result.runs["no+lqr"]
     k = result.plan.motion_samples
     assert np.array_equal(no.u[:k], held.u[:k]) and np.array_equal(no.x[:k + 1], held.x[:k + 1])
-    lqr = LQR(result.plan, controller_model(config),
-              **config.controllers.lqr.model_dump(include={"q_position", "q_velocity", "r"}))
+    lqr = CONTROLLERS["lqr"].build(result.plan, controller_model(config), config.controllers.lqr)
+    assert isinstance(lqr, LQR)
     law = np.array([result.plan.limits.saturate(lqr.u_goal - lqr.K @ (y - lqr.x_goal)) for y in held.y[k:-1]])
     np.testing.assert_array_equal(held.u[k:], law)
     switch_error = np.abs(held.x[k, :2] - result.plan.x_hat[k, :2]).max()

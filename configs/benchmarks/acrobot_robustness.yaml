@@ -18,6 +18,9 @@ set:
   - "estimator.delays=[0, 0.002, 0.004, 0.006, 0.008, 0.01, 0.012, 0.014, 0.016, 0.018, 0.02, 0.022, 0.024, 0.026, 0.028, 0.03, 0.032, 0.034, 0.036, 0.038, 0.04]"  # s: the delays it considers
   - estimator.prune=50
   - estimator.process_velocity=5                     # deg/s per sample: what the model misses (the torque noise)
+  - estimator.disturbance=0.2                        # N m per sample: what adds to the driven joint's torque (a
+                                                     # pulse, a lagging motor, friction), estimated with the state
+  - estimator.compensate=true                        # and taken off the torque sent: a disturbance observer
   - simulation.success=final_state
   - simulation.success_bound=20.053522829578812      # deg: 0.35 rad
   - simulation.success_velocity_bound=57.29577951308232  # deg/s: 1 rad/s

@@ -23,6 +23,9 @@ class EstimatorConfig(Strict):
     process_velocity: PositiveFloat = Field(0.5, description="what the model misses per sample, velocities "
                                                              "[deg/s, m/s]")
     measurement_position: PositiveFloat = Field(0.05, description="the position sensor's noise [deg, m]")
+    measurement_velocity: PositiveFloat | None = Field(None, description=(
+        "the velocity sensor's noise [deg/s, m/s]; null: the measured velocities are not used, the filter "
+        "estimates them from the positions and the model"))
     initial_position: PositiveFloat = Field(0.5, description="the initial estimate's uncertainty [deg, m]")
     initial_velocity: PositiveFloat = Field(5.0, description="the initial estimate's uncertainty [deg/s, m/s]")
     divergence: PositiveFloat = Field(1e4, description="a normalised innovation above this marks the estimator "
@@ -35,3 +38,9 @@ class EstimatorConfig(Strict):
                                                    "[s]")
     prune: PositiveFloat = Field(200.0, description="a candidate delay whose score (-2 ln likelihood) exceeds the "
                                                     "best's by this is dropped for the rest of the run")
+    disturbance: NonNegativeFloat = Field(0.0, description=(
+        "the actuators' disturbance, what adds to the input sent (a push on a driven joint, unmodelled friction, a "
+        "motor that lags), estimated with the state as a random walk of this change per sample [N m, or the "
+        "input's unit]; 0: none"))
+    compensate: bool = Field(False, description="send the controller's input less the estimated disturbance (a "
+                                                "disturbance observer); needs estimator.disturbance")

@@ -362,6 +362,9 @@ class ExperimentConfig(Strict):
                                  f"(T_S = {timing.T_S:g} s)")
             if delay >= timing.duration:
                 raise ValueError(f"estimator.delays: {delay:g} s is not shorter than {self.run_span()}")
+        if self.estimator.compensate and not self.estimator.disturbance:
+            raise ValueError("estimator.compensate: needs estimator.disturbance > 0, the disturbance it takes off "
+                             "the input")
 
     def _physical_plant(self) -> None:
         """The perturbed plant's parameters are physical: masses and lengths positive, the rest non-negative."""
@@ -442,9 +445,11 @@ class ExperimentConfig(Strict):
         """The ``estimator`` section in SI units, per coordinate (:meth:`to_si`)."""
         e = self.estimator
         return EstimatorSettings(self.to_si(e.process_position), self.to_si(e.process_velocity),
-                                 self.to_si(e.measurement_position), None, self.to_si(e.initial_position),
+                                 self.to_si(e.measurement_position),
+                                 None if e.measurement_velocity is None else self.to_si(e.measurement_velocity),
+                                 self.to_si(e.initial_position),
                                  self.to_si(e.initial_velocity), e.divergence, tuple(e.delays), e.memory,
-                                 e.prune)
+                                 e.prune, e.disturbance, e.compensate)
 
     def recovery_settings(self) -> RecoverySettings:
         """The ``recovery`` section in SI units (:meth:`to_si`)."""

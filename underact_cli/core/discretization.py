@@ -247,6 +247,23 @@ class DiscreteModel:
         """
         return self.rollout(x, np.atleast_1d(np.asarray(u, float))[None, :], jacobians=False)[0]
 
+    def linearize_into(self, x: Array, u: Array, X: Array, Z: Array) -> None:
+        """One sample and its Jacobians into the caller's buffers, unchecked and allocating nothing (a filter's
+        inner loop).
+
+        Parameters
+        ----------
+        x : ndarray, shape (2n,)
+            State, C-contiguous float64.
+        u : ndarray, shape (n_u,)
+            Input, C-contiguous float64, held over the sample.
+        X : ndarray, shape (2, 2n)
+            Written: ``x`` and ``f(x, u)``.
+        Z : ndarray, shape (2n, 2n + n_u)
+            Written: ``[A, B]``, ``d f / d x`` and ``d f / d u`` (eq. 3).
+        """
+        self._kernel(x, u[None, :], 1, True, X, Z)
+
     def _run(self, x0: Array, u: Array, block_len: int, jacobians: bool) -> tuple[Array, Array]:
         if jacobians and self.passive_forces:
             raise ValueError("a model with forces on its passive joints integrates only (no Jacobians)")
@@ -256,10 +273,12 @@ class DiscreteModel:
             raise ValueError(f"state must have shape ({self.nx},), got {x0.shape}")
         X = np.empty((u.shape[0] * block_len + 1, self.nx))
         Z = np.empty((self.nx, self.nx + u.size) if jacobians else (1, 1))
-        ok = self._kernels.rollout(*self._kernel_args, x0, u, block_len, self.substeps, self.h, jacobians, X, Z)
-        if not ok:
-            raise RolloutError(ROLLOUT_FAILURE)
+        self._kernel(x0, u, block_len, jacobians, X, Z)
         return X, Z
+
+    def _kernel(self, x0: Array, u: Array, block_len: int, jacobians: bool, X: Array, Z: Array) -> None:
+        if not self._kernels.rollout(*self._kernel_args, x0, u, block_len, self.substeps, self.h, jacobians, X, Z):
+            raise RolloutError(ROLLOUT_FAILURE)
 
     @staticmethod
     def distance(x: Array, target: Array) -> float:

@@ -30,7 +30,6 @@ from numpy.typing import NDArray
 
 from .controllers import Controller, Wrapped
 from .discretization import DiscreteModel
-from .errors import ROLLOUT_FAILURE, RolloutError
 from .models.scratch import jit
 
 Array = NDArray[np.float64]
@@ -57,6 +56,13 @@ class EstimatorSettings:
         several a bank that picks the likeliest online.
     memory : float
         The time constant [s] over which the bank's scores forget.
+    disturbance : float
+        The actuators' disturbance, what adds to the input sent (a push on a driven joint, an unmodelled
+        friction, a motor that lags): a random walk of this standard deviation per sample [the input's unit,
+        N m], estimated with the state (:class:`InputDisturbance`); 0: none.
+    compensate : bool
+        Send the input less the estimated disturbance (a disturbance observer); else the estimate serves the
+        state's prediction alone.
     prune : float
         A candidate whose score exceeds the best's by this (a likelihood ratio of ``exp(prune / 2)``) is
         dropped for the rest of the run. The delay is taken as constant: at the motion's end the bank keeps its
@@ -74,6 +80,8 @@ class EstimatorSettings:
     delays: tuple[float, ...] = (0.0,)
     memory: float = 0.1
     prune: float = 200.0
+    disturbance: float = 0.0
+    compensate: bool = False
 
 
 def measurement_matrix(nx: int, velocities: bool) -> Array:
@@ -82,15 +90,45 @@ def measurement_matrix(nx: int, velocities: bool) -> Array:
     return np.eye(nx) if velocities else np.eye(nx)[:n]
 
 
+class InputDisturbance:
+    """``model`` with the actuators' disturbance ``d`` (shape (n_u,), the input's units) appended to its state:
+    a random walk that adds to the input sent, ``[x, d]+ = [f(x, u + d), d]``, of Jacobian ``[[A, B], [0, I]]``
+    and input Jacobian ``[B; 0]``.
+
+    Parameters
+    ----------
+    model : DiscreteModel
+        The controllers' model.
+    """
+
+    def __init__(self, model: DiscreteModel) -> None:
+        self.model, self.n_u = model, model.n_u
+        self.nx = model.nx + model.n_u
+        self._X, self._Z = np.empty((2, model.nx)), np.empty((model.nx, model.nx + model.n_u))
+        self._input = np.empty(model.n_u)
+        self._walk = np.eye(model.n_u)  # d d+ / d d
+
+    def linearize_into(self, x: Array, u: Array, X: Array, Z: Array) -> None:
+        """As :meth:`DiscreteModel.linearize_into`, on the augmented state ``[x, d]``: X (2, nx), Z (nx, nx +
+        n_u)."""
+        n, m = self.model.nx, self.n_u
+        np.add(u, x[n:], out=self._input)
+        self.model.linearize_into(x[:n], self._input, self._X, self._Z)
+        X[0], X[1, :n], X[1, n:] = x, self._X[1], x[n:]
+        Z[:n, :n], Z[:n, n:n + m], Z[:n, n + m:] = self._Z[:, :n], self._Z[:, n:], self._Z[:, n:]
+        Z[n:] = 0.0
+        Z[n:, n:n + m] = self._walk
+
+
 class KalmanFilter:
     """The extended Kalman filter of the module docstring on ``model``; ``count`` of them side by side (a
     bank: the same model and noises, each its own estimate and covariance, updated in one vectorised step).
 
     Parameters
     ----------
-    model : DiscreteModel or object
-        ``rollout(x, u[None, :])`` giving ``f(x, u)`` and ``A`` (any model with that method: a linear one in
-        the tests); a :class:`DiscreteModel` is stepped through its compiled kernel directly.
+    model : DiscreteModel, InputDisturbance or object
+        Any model with ``nx``, ``n_u`` and :meth:`DiscreteModel.linearize_into` (``f(x, u)`` and ``[A, B]``
+        into buffers; a linear one in the tests).
     Q, R : ndarray, shape (nx, nx), (ny, ny)
         Process and measurement noise covariances, positive definite.
     H : ndarray, shape (ny, nx)
@@ -126,8 +164,7 @@ class KalmanFilter:
         self.Ps = np.tile(np.asarray(P0, float), (count, 1, 1))
         self.nis, self.log_det = np.zeros(count), np.zeros(count)
         self._A = np.empty((count, nx, nx))
-        self._buffers = (np.empty((2, nx)), np.empty((nx, nx + model.n_u))) if isinstance(model, DiscreteModel) \
-            else None
+        self._X, self._Z = np.empty((2, nx)), np.empty((nx, nx + model.n_u))  # type: ignore[attr-defined]
 
     @property
     def x(self) -> Array:
@@ -141,16 +178,9 @@ class KalmanFilter:
 
     def _step(self, i: int, u: Array) -> None:
         """Filter ``i``'s estimate one sample on under ``u``, and the Jacobian into ``_A[i]``."""
-        if self._buffers is None:
-            rollout = self.model.rollout(self.xs[i], u[None, :])  # type: ignore[attr-defined]
-            self.xs[i], self._A[i] = rollout.x, rollout.A
-            return
-        model, (X, Z) = self.model, self._buffers
-        assert isinstance(model, DiscreteModel)
-        if not model.kernels.rollout(*model.model_arguments, self.xs[i], u[None, :], 1, model.substeps, model.h,
-                                     True, X, Z):
-            raise RolloutError(ROLLOUT_FAILURE)
-        self.xs[i], self._A[i] = X[1], Z[:, :model.nx]
+        X, Z = self._X, self._Z
+        self.model.linearize_into(self.xs[i], u, X, Z)  # type: ignore[attr-defined]
+        self.xs[i], self._A[i] = X[1], Z[:, :len(X[1])]
 
     def predict(self, u: Array, which: Array | None = None) -> None:
         """The estimates and their covariances one sample on.
@@ -165,10 +195,10 @@ class KalmanFilter:
         count = len(self.xs)
         u = np.ascontiguousarray(u, dtype=np.float64)
         u = np.tile(u, (count, 1)) if u.ndim < 2 else u
-        which = np.arange(count) if which is None else np.asarray(which)
+        which = np.arange(count) if which is None else np.asarray(which, dtype=np.int64)
         for i in which:
             self._step(int(i), u[i])
-        _propagate(self.Ps, self._A, self.Q, which.astype(np.int64))
+        _propagate(self.Ps, self._A, self.Q, which)
 
     def update(self, y: Array, which: Array | None = None) -> None:
         """The estimates corrected by the same measurement; sets :attr:`nis` and :attr:`log_det` (NaN for a
@@ -182,10 +212,10 @@ class KalmanFilter:
             The filters to correct; all by default.
         """
         count = len(self.xs)
-        which = np.arange(count) if which is None else np.asarray(which)
+        which = np.arange(count) if which is None else np.asarray(which, dtype=np.int64)
         self.nis, self.log_det = np.full(count, np.nan), np.full(count, np.nan)  # new: a caller may keep the last
-        _update(self.xs, self.Ps, self.H, self.R, np.ascontiguousarray(y, dtype=np.float64), which.astype(np.int64),
-                self.nis, self.log_det)
+        _update(self.xs, self.Ps, self.H, self.R, np.ascontiguousarray(y, dtype=np.float64), which, self.nis,
+                self.log_det)
 
 
 @jit
@@ -236,17 +266,22 @@ def positive_definite(name: str, M: Array, size: int) -> None:
 
 
 def kalman_filter(model: DiscreteModel, settings: EstimatorSettings, x0: Array, count: int = 1) -> KalmanFilter:
-    """The filter of ``settings`` on the controllers' ``model``, started at ``x0``; ``count`` of them."""
+    """The filter of ``settings`` on the controllers' ``model``, started at ``x0``; ``count`` of them. With
+    ``settings.disturbance`` its state is :class:`InputDisturbance`'s ``[x, d]``, ``d`` starting at 0 with the
+    uncertainty of one sample's walk."""
     n = model.nx // 2
     velocities = settings.measurement_velocity is not None
+    walk = [settings.disturbance] * model.n_u if settings.disturbance > 0 else []
 
-    def variances(*stds: float | Array | None) -> Array:
+    def variances(*stds: float | Array | None, extra: list[float] = walk) -> Array:
         return np.diag(np.concatenate([np.broadcast_to(np.asarray(s, float) ** 2, n) for s in stds
-                                       if s is not None]))
+                                       if s is not None] + [np.square(extra)]))
 
-    return KalmanFilter(model, variances(settings.process_position, settings.process_velocity),
-                        variances(settings.measurement_position, settings.measurement_velocity),
-                        measurement_matrix(model.nx, velocities), x0,
+    H = measurement_matrix(model.nx, velocities)
+    return KalmanFilter(InputDisturbance(model) if walk else model,
+                        variances(settings.process_position, settings.process_velocity),
+                        variances(settings.measurement_position, settings.measurement_velocity, extra=[]),
+                        np.hstack([H, np.zeros((len(H), len(walk)))]), np.r_[x0, np.zeros(len(walk))],
                         variances(settings.initial_position, settings.initial_velocity), count)
 
 
@@ -260,7 +295,9 @@ class Estimated(Wrapped):
     corrects the prediction, ``inner`` acts on the estimate, and the filter predicts the next sample under the
     input sent. Where the normalised innovation exceeds ``settings.divergence`` the filter is marked diverged
     (:attr:`diverged_at`) and the raw measurement is passed on from there. With measurement delays among
-    ``settings.delays`` the filters run on the delayed timelines of the module docstring.
+    ``settings.delays`` the filters run on the delayed timelines of the module docstring. With
+    ``settings.disturbance`` the filter estimates the actuators' disturbance too, and with
+    ``settings.compensate`` the input sent is ``inner``'s less that estimate (within the plan's limits).
 
     Parameters
     ----------
@@ -287,28 +324,35 @@ class Estimated(Wrapped):
         self.decided = inner.plan.motion_samples  # the sample from which one candidate is kept
         self.divergence = settings.divergence
         self.n = model.nx // 2
+        self.compensate = settings.compensate and settings.disturbance > 0
         samples = len(inner.plan.u_samples)
         self.sent = np.zeros((samples, model.n_u))
-        self.estimates = np.full((samples, model.nx), np.nan)
+        self.estimates = np.full((samples, self.filter.H.shape[1]), np.nan)  # [x, d]
         self.nis = np.full(samples, np.nan)
         self.delay = np.full(samples, np.nan)
         self.diverged_at = -1
 
     def statistics(self) -> dict[str, Array]:
         """The inner controller's, with the estimate (``estimate_1`` ... ``estimate_2n``, the state's order),
-        the normalised innovation (``estimator_nis``) and the delay it assumes [s] (``estimator_delay``) per
-        sample."""
+        the actuators' disturbance (``disturbance_1`` ... per input, where estimated), the normalised innovation
+        (``estimator_nis``) and the delay it assumes [s] (``estimator_delay``) per sample."""
         out = dict(super().statistics())
-        out.update({f"estimate_{i + 1}": self.estimates[:, i] for i in range(self.estimates.shape[1])})
+        nx = self.model.nx
+        out.update({f"estimate_{i + 1}": self.estimates[:, i] for i in range(nx)})
+        out.update({f"disturbance_{i + 1}": self.estimates[:, nx + i] for i in range(self.estimates.shape[1] - nx)})
         out["estimator_nis"] = self.nis
         out["estimator_delay"] = self.delay
         return out
 
     def _present(self, k: int, best: int) -> Array:
-        """Filter ``best``'s estimate carried from its timeline to ``t_k`` through the inputs sent since."""
-        first = max(k - int(self.lags[best]), 0)
-        x = self.filter.xs[best].copy()
-        return x if first == k else self.model.trajectory(x, self.sent[first:k])[-1]
+        """Filter ``best``'s estimate ``[x, d]`` carried from its timeline to ``t_k`` through the inputs sent
+        since (and the disturbance, held)."""
+        first, nx = max(k - int(self.lags[best]), 0), self.model.nx
+        z = self.filter.xs[best].copy()
+        if first < k:
+            d = z[nx:] if len(z) > nx else 0.0
+            z[:nx] = self.model.trajectory(z[:nx], self.sent[first:k] + d)[-1]
+        return z
 
     def _correct(self, k: int, y: Array) -> int:
         """Every candidate corrected by ``y``, the scores and the bank's dropped candidates updated; the
@@ -337,9 +381,12 @@ class Estimated(Wrapped):
             self.nis[k], self.delay[k] = f.nis[best], self.lags[best] * self.model.dt
             if not f.nis[best] <= self.divergence:
                 self.diverged_at = k
-        x = self._present(k, best) if self.diverged_at < 0 else y
-        self.estimates[k] = x
-        u = np.asarray(self.inner.step(k, x), dtype=float)
+        nx = self.model.nx
+        z = self._present(k, best) if self.diverged_at < 0 else np.r_[y, np.zeros(f.H.shape[1] - nx)]
+        self.estimates[k] = z
+        u = np.asarray(self.inner.step(k, z[:nx]), dtype=float)
+        if self.compensate and self.diverged_at < 0:
+            u = self.inner.plan.limits.saturate(u - z[nx:])
         self.sent[k] = u
         if self.diverged_at < 0:
             moving = self.alive[k - self.lags[self.alive] >= 0]  # before the start the arm rests where it starts
@@ -347,5 +394,5 @@ class Estimated(Wrapped):
         return u
 
 
-__all__ = ["Estimated", "EstimatorSettings", "KalmanFilter", "kalman_filter", "measurement_matrix",
+__all__ = ["Estimated", "EstimatorSettings", "InputDisturbance", "KalmanFilter", "kalman_filter", "measurement_matrix",
            "positive_definite"]

@@ -75,8 +75,9 @@ class InputLimits:
         -------
         ndarray, the shape of ``u``
         """
-        lower, upper = self.bounds(np.shape(u)[-1])
-        return np.clip(u, lower, upper)
+        if self.input is None:
+            return np.array(u, dtype=float)
+        return np.minimum(np.maximum(u, -self.input), self.input)  # np.clip's result, at a sample's cost
 
     def excess(self, u: Array) -> float:
         """The largest excess of ``|u|`` over the input limits, relative to the limit (0 within them).
