@@ -11,12 +11,17 @@ the sensors measure (the positions, and the velocities where a sensor gives them
 ``nu^T S^-1 nu`` (the normalised innovation, chi-square with ``len(y)`` degrees of freedom for a consistent
 filter) tells when the filter has lost the plant: :class:`Estimated` stops trusting it there and says so.
 
-A measurement that arrives ``d`` samples late is the state of ``k - d``: the filter then runs on that delayed
-timeline (it is corrected by the measurement of ``x_{k-d}`` and predicted under the input sent at ``k - d``),
+A measurement that arrives ``L`` samples late is the state of ``k - L``: the filter then runs on that delayed
+timeline (it is corrected by the measurement of ``x_{k-L}`` and predicted under the input sent at ``k - L``),
 and its estimate is carried to the present through the inputs sent since, with the model. Where the delay is
 not known, a bank of such filters, one per candidate delay, runs side by side, and the estimate is that of the
 candidate whose innovations are the likeliest lately (multiple-model estimation): the score of each is its
 negative log-likelihood ``nu^T S^-1 nu + ln det S``, summed with exponential forgetting.
+
+What adds to the input sent (a push on a driven joint, a motor that lags) can be estimated with the state, as a
+random walk ``d`` in the augmented state ``[x, d]`` predicted as ``[f(x, u + d), d]``
+(:class:`InputDisturbance`), and taken off the input sent: a disturbance observer, whose integral action holds
+an arm under a constant push without offset.
 On a linear model with Gaussian noises this is the Kalman filter, the minimum-variance estimator
 (tests/test_estimation.py checks its covariance against the Riccati equation's and against Monte Carlo).
 """
@@ -106,18 +111,30 @@ class InputDisturbance:
         self.nx = model.nx + model.n_u
         self._X, self._Z = np.empty((2, model.nx)), np.empty((model.nx, model.nx + model.n_u))
         self._input = np.empty(model.n_u)
-        self._walk = np.eye(model.n_u)  # d d+ / d d
 
     def linearize_into(self, x: Array, u: Array, X: Array, Z: Array) -> None:
         """As :meth:`DiscreteModel.linearize_into`, on the augmented state ``[x, d]``: X (2, nx), Z (nx, nx +
         n_u)."""
-        n, m = self.model.nx, self.n_u
+        n = self.model.nx
         np.add(u, x[n:], out=self._input)
         self.model.linearize_into(x[:n], self._input, self._X, self._Z)
-        X[0], X[1, :n], X[1, n:] = x, self._X[1], x[n:]
-        Z[:n, :n], Z[:n, n:n + m], Z[:n, n + m:] = self._Z[:, :n], self._Z[:, n:], self._Z[:, n:]
-        Z[n:] = 0.0
-        Z[n:, n:n + m] = self._walk
+        _augment(x, self._X, self._Z, X, Z)
+
+
+@jit
+def _augment(x: Array, X_model: Array, Z_model: Array, X: Array, Z: Array) -> None:  # pragma: no cover (compiled)
+    """:class:`InputDisturbance`'s ``X`` and ``Z`` from the model's, in place: ``[x, d]``, ``[f(x, u + d), d]``
+    and ``[[A, B, B], [0, I, 0]]``."""
+    n, m = X_model.shape[1], len(x) - X_model.shape[1]
+    X[0] = x
+    X[1, :n] = X_model[1]
+    X[1, n:] = x[n:]
+    Z[:n, :n] = Z_model[:, :n]
+    Z[:n, n:n + m] = Z_model[:, n:]
+    Z[:n, n + m:] = Z_model[:, n:]
+    Z[n:] = 0.0
+    for i in range(m):
+        Z[n + i, n + i] = 1.0
 
 
 class KalmanFilter:
