@@ -12,7 +12,6 @@ import underact_cli as ua
 from underact_cli.core.estimation import (
     Estimated,
     EstimatorSettings,
-    InputDisturbance,
     KalmanFilter,
     kalman_filter,
     measurement_matrix,
@@ -28,11 +27,10 @@ class DoubleIntegrator:
 
     A = np.array([[1.0, DT], [0.0, 1.0]])
     B = np.array([0.5 * DT**2, DT])
-    nx, n_u = 2, 1
 
-    def linearize_into(self, x: np.ndarray, u: np.ndarray, X: np.ndarray, Z: np.ndarray) -> None:
-        X[0], X[1] = x, self.A @ x + self.B * u[0]
-        Z[:, :2], Z[:, 2] = self.A, self.B
+    def step_states(self, xs: np.ndarray, us: np.ndarray, which: np.ndarray, A: np.ndarray) -> None:
+        for i in which:
+            xs[i], A[i] = self.A @ xs[i] + self.B * us[i, 0], self.A
 
 
 def _linear_filter(x0: np.ndarray, count: int = 1) -> KalmanFilter:
@@ -278,23 +276,40 @@ def test_the_bank_keeps_its_likeliest_delay_alone_from_the_motions_end(tmp_path)
 
 
 def test_the_disturbance_augmented_model_has_the_finite_difference_jacobian():
-    """``[x, d]+ = [f(x, u + d), d]`` on a 3-link arm with two inputs: its Jacobian in ``[x, d]`` and in ``u``
-    against central differences of the augmented map."""
+    """``[x, d]+ = [f(x, u + d), d]`` on a 3-link arm with two inputs, three states in a bank of which two step:
+    each stepped state and its Jacobian in ``[x, d]`` against central differences of the augmented map, the
+    state left out untouched."""
     rng = np.random.default_rng(4)
     model = ua.DiscreteModel(random_arm(3, rng, gravity=9.81), DT, 2)
-    augmented = InputDisturbance(model)
-    z, u = rng.normal(size=augmented.nx), rng.normal(size=model.n_u)
-    X, Z = np.empty((2, augmented.nx)), np.empty((augmented.nx, augmented.nx + model.n_u))
-    augmented.linearize_into(z, u, X, Z)
+    nz = model.nx + model.n_u
+    zs, us = rng.normal(size=(3, nz)), rng.normal(size=(3, model.n_u))
+    stepped, A = zs.copy(), np.full((3, nz, nz), np.nan)
+    model.step_states(stepped, us, np.array([0, 2]), A)
 
-    def f(zu: np.ndarray) -> np.ndarray:
-        x, d, v = zu[:model.nx], zu[model.nx:augmented.nx], zu[augmented.nx:]
-        return np.r_[model.step(x, v + d), d]
+    for i in (0, 2):
+        def f(z: np.ndarray, u: np.ndarray = us[i]) -> np.ndarray:
+            return np.r_[model.step(z[:model.nx], u + z[model.nx:]), z[model.nx:]]
 
-    zu, h = np.r_[z, u], 1e-6
-    numeric = np.array([(f(zu + h * e) - f(zu - h * e)) / (2 * h) for e in np.eye(len(zu))]).T
-    np.testing.assert_allclose(X[1], f(zu), rtol=1e-13)
-    np.testing.assert_allclose(Z, numeric, rtol=1e-6, atol=1e-8)
+        h = 1e-6
+        numeric = np.array([(f(zs[i] + h * e) - f(zs[i] - h * e)) / (2 * h) for e in np.eye(nz)]).T
+        np.testing.assert_allclose(stepped[i], f(zs[i]), rtol=1e-13)
+        np.testing.assert_allclose(A[i], numeric, rtol=1e-6, atol=1e-8)
+    np.testing.assert_array_equal(stepped[1], zs[1])
+    assert np.isnan(A[1]).all()
+
+
+def test_a_bank_step_without_the_disturbance_is_the_models_rollout():
+    """Without the disturbance's columns a state steps as :meth:`DiscreteModel.rollout` does, Jacobian and all,
+    to the last bit."""
+    rng = np.random.default_rng(5)
+    model = ua.DiscreteModel(random_arm(2, rng, gravity=9.81), DT, 3)
+    xs, us = rng.normal(size=(2, model.nx)), rng.normal(size=(2, model.n_u))
+    stepped, A = xs.copy(), np.empty((2, model.nx, model.nx))
+    model.step_states(stepped, us, np.array([0, 1]), A)
+    for i in range(2):
+        expected = model.rollout(xs[i], us[i][None, :])
+        np.testing.assert_array_equal(stepped[i], expected.x)
+        np.testing.assert_array_equal(A[i], expected.A)
 
 
 def test_a_disturbance_observer_holds_a_pushed_arm_without_offset(tmp_path):

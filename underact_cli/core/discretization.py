@@ -247,22 +247,29 @@ class DiscreteModel:
         """
         return self.rollout(x, np.atleast_1d(np.asarray(u, float))[None, :], jacobians=False)[0]
 
-    def linearize_into(self, x: Array, u: Array, X: Array, Z: Array) -> None:
-        """One sample and its Jacobians into the caller's buffers, unchecked and allocating nothing (a filter's
-        inner loop).
+    def step_states(self, xs: Array, us: Array, which: NDArray[np.int64], A: Array) -> None:
+        """One sample of each of the states ``xs[i]``, ``i`` in ``which``, in place, with its Jacobian, unchecked
+        (a filter bank's prediction: :func:`~.kernels.step_states`).
 
         Parameters
         ----------
-        x : ndarray, shape (2n,)
-            State, C-contiguous float64.
-        u : ndarray, shape (n_u,)
-            Input, C-contiguous float64, held over the sample.
-        X : ndarray, shape (2, 2n)
-            Written: ``x`` and ``f(x, u)``.
-        Z : ndarray, shape (2n, 2n + n_u)
-            Written: ``[A, B]``, ``d f / d x`` and ``d f / d u`` (eq. 3).
+        xs : ndarray, shape (count, 2n) or (count, 2n + n_u)
+            States, C-contiguous float64; with ``n_u`` more columns, each state's input disturbance ``d``:
+            ``[x, d] -> [f(x, u + d), d]``.
+        us : ndarray, shape (count, n_u)
+            Each state's input, C-contiguous float64, held over the sample.
+        which : ndarray of int64
+            The states to step.
+        A : ndarray, shape (count, nz, nz)
+            Written for the states stepped: ``d f / d x`` (eq. 3), or ``[[A, B], [0, I]]`` with the disturbance.
+
+        Raises
+        ------
+        RolloutError
+            Where a state became non-finite on the way.
         """
-        self._kernel(x, u[None, :], 1, True, X, Z)
+        if not self._kernels.step_states(*self._kernel_args, self.substeps, self.h, xs, us, which, A):
+            raise RolloutError(ROLLOUT_FAILURE)
 
     def _run(self, x0: Array, u: Array, block_len: int, jacobians: bool) -> tuple[Array, Array]:
         if jacobians and self.passive_forces:
@@ -273,12 +280,9 @@ class DiscreteModel:
             raise ValueError(f"state must have shape ({self.nx},), got {x0.shape}")
         X = np.empty((u.shape[0] * block_len + 1, self.nx))
         Z = np.empty((self.nx, self.nx + u.size) if jacobians else (1, 1))
-        self._kernel(x0, u, block_len, jacobians, X, Z)
-        return X, Z
-
-    def _kernel(self, x0: Array, u: Array, block_len: int, jacobians: bool, X: Array, Z: Array) -> None:
         if not self._kernels.rollout(*self._kernel_args, x0, u, block_len, self.substeps, self.h, jacobians, X, Z):
             raise RolloutError(ROLLOUT_FAILURE)
+        return X, Z
 
     @staticmethod
     def distance(x: Array, target: Array) -> float:

@@ -19,9 +19,9 @@ candidate whose innovations are the likeliest lately (multiple-model estimation)
 negative log-likelihood ``nu^T S^-1 nu + ln det S``, summed with exponential forgetting.
 
 What adds to the input sent (a push on a driven joint, a motor that lags) can be estimated with the state, as a
-random walk ``d`` in the augmented state ``[x, d]`` predicted as ``[f(x, u + d), d]``
-(:class:`InputDisturbance`), and taken off the input sent: a disturbance observer, whose integral action holds
-an arm under a constant push without offset.
+random walk ``d`` in the augmented state ``[x, d]``, predicted as ``[f(x, u + d), d]`` with the Jacobian
+``[[A, B], [0, I]]`` (:meth:`DiscreteModel.step_states`), and taken off the input sent: a disturbance
+observer, whose integral action holds an arm under a constant push without offset.
 On a linear model with Gaussian noises this is the Kalman filter, the minimum-variance estimator
 (tests/test_estimation.py checks its covariance against the Riccati equation's and against Monte Carlo).
 """
@@ -64,7 +64,7 @@ class EstimatorSettings:
     disturbance : float
         The actuators' disturbance, what adds to the input sent (a push on a driven joint, an unmodelled
         friction, a motor that lags): a random walk of this standard deviation per sample [the input's unit,
-        N m], estimated with the state (:class:`InputDisturbance`); 0: none.
+        N m], estimated with the state (the module docstring); 0: none.
     compensate : bool
         Send the input less the estimated disturbance (a disturbance observer); else the estimate serves the
         state's prediction alone.
@@ -95,57 +95,15 @@ def measurement_matrix(nx: int, velocities: bool) -> Array:
     return np.eye(nx) if velocities else np.eye(nx)[:n]
 
 
-class InputDisturbance:
-    """``model`` with the actuators' disturbance ``d`` (shape (n_u,), the input's units) appended to its state:
-    a random walk that adds to the input sent, ``[x, d]+ = [f(x, u + d), d]``, of Jacobian ``[[A, B], [0, I]]``
-    and input Jacobian ``[B; 0]``.
-
-    Parameters
-    ----------
-    model : DiscreteModel
-        The controllers' model.
-    """
-
-    def __init__(self, model: DiscreteModel) -> None:
-        self.model, self.n_u = model, model.n_u
-        self.nx = model.nx + model.n_u
-        self._X, self._Z = np.empty((2, model.nx)), np.empty((model.nx, model.nx + model.n_u))
-        self._input = np.empty(model.n_u)
-
-    def linearize_into(self, x: Array, u: Array, X: Array, Z: Array) -> None:
-        """As :meth:`DiscreteModel.linearize_into`, on the augmented state ``[x, d]``: X (2, nx), Z (nx, nx +
-        n_u)."""
-        n = self.model.nx
-        np.add(u, x[n:], out=self._input)
-        self.model.linearize_into(x[:n], self._input, self._X, self._Z)
-        _augment(x, self._X, self._Z, X, Z)
-
-
-@jit
-def _augment(x: Array, X_model: Array, Z_model: Array, X: Array, Z: Array) -> None:  # pragma: no cover (compiled)
-    """:class:`InputDisturbance`'s ``X`` and ``Z`` from the model's, in place: ``[x, d]``, ``[f(x, u + d), d]``
-    and ``[[A, B, B], [0, I, 0]]``."""
-    n, m = X_model.shape[1], len(x) - X_model.shape[1]
-    X[0] = x
-    X[1, :n] = X_model[1]
-    X[1, n:] = x[n:]
-    Z[:n, :n] = Z_model[:, :n]
-    Z[:n, n:n + m] = Z_model[:, n:]
-    Z[:n, n + m:] = Z_model[:, n:]
-    Z[n:] = 0.0
-    for i in range(m):
-        Z[n + i, n + i] = 1.0
-
-
 class KalmanFilter:
     """The extended Kalman filter of the module docstring on ``model``; ``count`` of them side by side (a
     bank: the same model and noises, each its own estimate and covariance, updated in one vectorised step).
 
     Parameters
     ----------
-    model : DiscreteModel, InputDisturbance or object
-        Any model with ``nx``, ``n_u`` and :meth:`DiscreteModel.linearize_into` (``f(x, u)`` and ``[A, B]``
-        into buffers; a linear one in the tests).
+    model : DiscreteModel or object
+        Any model with :meth:`DiscreteModel.step_states` (each filter's state one sample on, in place, with its
+        Jacobian; a linear model in the tests).
     Q, R : ndarray, shape (nx, nx), (ny, ny)
         Process and measurement noise covariances, positive definite.
     H : ndarray, shape (ny, nx)
@@ -181,7 +139,6 @@ class KalmanFilter:
         self.Ps = np.tile(np.asarray(P0, float), (count, 1, 1))
         self.nis, self.log_det = np.zeros(count), np.zeros(count)
         self._A = np.empty((count, nx, nx))
-        self._X, self._Z = np.empty((2, nx)), np.empty((nx, nx + model.n_u))  # type: ignore[attr-defined]
 
     @property
     def x(self) -> Array:
@@ -192,12 +149,6 @@ class KalmanFilter:
     def P(self) -> Array:
         """The first filter's covariance, shape (nx, nx)."""
         return self.Ps[0]
-
-    def _step(self, i: int, u: Array) -> None:
-        """Filter ``i``'s estimate one sample on under ``u``, and the Jacobian into ``_A[i]``."""
-        X, Z = self._X, self._Z
-        self.model.linearize_into(self.xs[i], u, X, Z)  # type: ignore[attr-defined]
-        self.xs[i], self._A[i] = X[1], Z[:, :len(X[1])]
 
     def predict(self, u: Array, which: Array | None = None) -> None:
         """The estimates and their covariances one sample on.
@@ -210,11 +161,10 @@ class KalmanFilter:
             The filters to predict (the others stay); all by default.
         """
         count = len(self.xs)
-        u = np.ascontiguousarray(u, dtype=np.float64)
-        u = np.tile(u, (count, 1)) if u.ndim < 2 else u
+        u = np.asarray(u, dtype=np.float64)
+        u = np.ascontiguousarray(np.tile(u, (count, 1)) if u.ndim < 2 else u)
         which = np.arange(count) if which is None else np.asarray(which, dtype=np.int64)
-        for i in which:
-            self._step(int(i), u[i])
+        self.model.step_states(self.xs, u, which, self._A)  # type: ignore[attr-defined]
         _propagate(self.Ps, self._A, self.Q, which)
 
     def update(self, y: Array, which: Array | None = None) -> None:
@@ -284,7 +234,7 @@ def positive_definite(name: str, M: Array, size: int) -> None:
 
 def kalman_filter(model: DiscreteModel, settings: EstimatorSettings, x0: Array, count: int = 1) -> KalmanFilter:
     """The filter of ``settings`` on the controllers' ``model``, started at ``x0``; ``count`` of them. With
-    ``settings.disturbance`` its state is :class:`InputDisturbance`'s ``[x, d]``, ``d`` starting at 0 with the
+    ``settings.disturbance`` its state is ``[x, d]`` (the module docstring), ``d`` starting at 0 with the
     uncertainty of one sample's walk."""
     n = model.nx // 2
     velocities = settings.measurement_velocity is not None
@@ -295,7 +245,7 @@ def kalman_filter(model: DiscreteModel, settings: EstimatorSettings, x0: Array, 
                                        if s is not None] + [np.square(extra)]))
 
     H = measurement_matrix(model.nx, velocities)
-    return KalmanFilter(InputDisturbance(model) if walk else model,
+    return KalmanFilter(model,
                         variances(settings.process_position, settings.process_velocity),
                         variances(settings.measurement_position, settings.measurement_velocity, extra=[]),
                         np.hstack([H, np.zeros((len(H), len(walk)))]), np.r_[x0, np.zeros(len(walk))],
@@ -305,6 +255,24 @@ def kalman_filter(model: DiscreteModel, settings: EstimatorSettings, x0: Array, 
 #: The largest normalised innovation a sample adds to a candidate delay's score: beyond it, the measurement is
 #: an outlier of every candidate (a push, a slip: what no delay explains), not evidence for one of them.
 OUTLIER = 25.0
+
+
+@jit
+def _scored(nis: Array, log_det: Array, alive: Array, scores: Array, forget: float, prune: float,
+            keep_one: bool) -> int:  # pragma: no cover (compiled)
+    """The candidates' scores updated in place, ``-2 ln(likelihood)`` of each sample summed with forgetting
+    (outliers capped at :data:`OUTLIER`), and the likeliest candidate; with several alive, those beyond
+    ``prune`` of the likeliest (all but it with ``keep_one``) dropped (an infinite score)."""
+    for i in alive:
+        surprise = nis[i] if not nis[i] > OUTLIER else OUTLIER  # np.minimum's: a NaN stays
+        scores[i] = forget * scores[i] + (surprise + log_det[i])
+    best = np.argmin(scores)
+    if len(alive) > 1:
+        bar = scores[best] + prune
+        for i in range(len(scores)):
+            if scores[i] > bar or (keep_one and i != best):
+                scores[i] = np.inf
+    return best
 
 
 class Estimated(Wrapped):
@@ -374,17 +342,11 @@ class Estimated(Wrapped):
     def _correct(self, k: int, y: Array) -> int:
         """Every candidate corrected by ``y``, the scores and the bank's dropped candidates updated; the
         likeliest candidate."""
-        f, alive, scores = self.filter, self.alive, self.scores
-        f.update(y[:len(f.H)], alive)  # each filter's measurement of its timeline's present
-        surprise = np.minimum(f.nis[alive], OUTLIER) + f.log_det[alive]  # -2 ln(likelihood), outliers capped
-        scores[alive] = self.forget * scores[alive] + surprise
-        best = int(np.argmin(scores))
-        if len(alive) > 1:
-            dropped = scores > scores[best] + self.prune
-            if k >= self.decided:  # the motion has told the delays apart: the likeliest is kept from here on
-                dropped = np.arange(len(scores)) != best
-            scores[dropped] = np.inf
-            self.alive = np.flatnonzero(np.isfinite(scores))
+        f = self.filter
+        f.update(y[:len(f.H)], self.alive)  # each filter's measurement of its timeline's present
+        best = _scored(f.nis, f.log_det, self.alive, self.scores, self.forget, self.prune, k >= self.decided)
+        if len(self.alive) > 1:
+            self.alive = np.flatnonzero(np.isfinite(self.scores))
         return best
 
     def step(self, k: int, y: Array) -> Array:
@@ -411,5 +373,5 @@ class Estimated(Wrapped):
         return u
 
 
-__all__ = ["Estimated", "EstimatorSettings", "InputDisturbance", "KalmanFilter", "kalman_filter", "measurement_matrix",
+__all__ = ["Estimated", "EstimatorSettings", "KalmanFilter", "kalman_filter", "measurement_matrix",
            "positive_definite"]

@@ -320,6 +320,46 @@ def rollout(kind, mode, params, free, known, inp, n, x0, u, block_len, substeps,
 
 
 @jit
+def step_states(kind, mode, params, free, known, inp, n, substeps, h, xs, us, which, A):
+    """One sample of each state ``xs[i]``, ``i`` in ``which``, in place, with its Jacobian into ``A[i]`` (a filter
+    bank's prediction, :mod:`underact_cli.core.estimation`).
+
+    Parameters
+    ----------
+    xs : (count, 2n + d) the states; with ``d = n_u`` columns after the state, the input disturbance ``d``
+        added to the input: ``[x, d] -> [f(x, u + d), d]``, of Jacobian ``[[A, B], [0, I]]`` (``d = 0``: ``x ->
+        f(x, u)``, of Jacobian ``A``).
+    us : (count, n_u) the input of each state, held over the sample.
+    which : (k,) int, the states to step.
+    A : (count, 2n + d, 2n + d) output, the Jacobians of the states stepped.
+
+    Returns
+    -------
+    bool : False if a rollout failed (see :func:`rollout`).
+    """
+    nx = 2 * n
+    n_u = us.shape[1]
+    nd = xs.shape[1] - nx
+    u = np.empty((1, n_u))
+    X = np.empty((2, nx))
+    Z = np.empty((nx, nx + n_u))
+    for i in which:
+        for c in range(n_u):
+            u[0, c] = us[i, c] + xs[i, nx + c] if nd > 0 else us[i, c]
+        if not rollout(kind, mode, params, free, known, inp, n, xs[i, :nx], u, np.int64(1), substeps, h,
+                       np.bool_(True), X, Z):
+            return False
+        for r in range(nx):
+            xs[i, r] = X[1, r]
+            for c in range(nx + nd):
+                A[i, r, c] = Z[r, c]  # the disturbance's columns: B, as the input's
+        for r in range(nd):
+            for c in range(nx + nd):
+                A[i, nx + r, c] = 1.0 if c == nx + r else 0.0
+    return True
+
+
+@jit
 def continuous(kind, mode, params, free, known, inp, n, x, u, xdot, fx, fu):
     """``x' = f_c(x, u)`` (eq. 1) and its exact Jacobians ``fx`` (2n, 2n), ``fu`` (2n, n_u)."""
     mats, vec, rhs, D = make_scratch(n, u.shape[0])

@@ -1,7 +1,7 @@
 """The hot kernels compiled for one model's structure: the loops of :mod:`.kernels` with its sizes constant.
 
-For a model of at most :data:`MAX_JOINTS` joints the rollout (``f^[m]``, ``A``, ``S``), the
-Levenberg-Marquardt iterations, NO's compiled sample and the compiled closed loop are generated from the
+For a model of at most :data:`MAX_JOINTS` joints the rollout (``f^[m]``, ``A``, ``S``), a filter bank's
+step, the Levenberg-Marquardt iterations, NO's compiled sample and the compiled closed loop are generated from the
 general kernels' own source with the model's structure (kind, input mode, the free, known and driven
 joints, ``n``, ``n_u``, ``2n``) compile-time constants and the dynamics and the RK4 step inlined into the
 rollout. The compiler then knows every loop's trip count and every scratch array's shape: it unrolls the
@@ -50,7 +50,7 @@ MAX_JOINTS = 4
 CHOICE = "UNDERACT_KERNELS"
 
 #: Functions copied into a model's module, by their module, in dependency order; the first is inlined.
-_COPIED = ((kernels, ("make_scratch", "rollout", "_residual", "regularized_solve",
+_COPIED = ((kernels, ("make_scratch", "rollout", "step_states", "_residual", "regularized_solve",
                       "_damped_step", "lm_solve")),
            (shrinking_horizon, ("_end_residual", "no_sample")),
            (closed_loop, ("_no_next", "closed_loop")))
@@ -65,13 +65,15 @@ _CONSTANTS = ("kind", "mode", "free", "known", "inp", "n", "n_u", "nx")
 
 
 class KernelSet(NamedTuple):
-    """The kernels a :class:`~.discretization.DiscreteModel`, NO's sample and the compiled closed loop call.
+    """The kernels a :class:`~.discretization.DiscreteModel` (its rollout, a filter bank's step), NO's sample and
+    the compiled closed loop call.
 
     Each takes the model arguments first, as the general kernels do (a model's own kernels ignore them
     but ``params``).
     """
 
     rollout: Any
+    step_states: Any
     lm_solve: Any
     no_sample: Any
     closed_loop: Any
@@ -155,7 +157,7 @@ def _compiled_once(module: Any, names: tuple[str, ...], prefix: str) -> list[_Co
 #: The general kernels; a closed loop is compiled per model structure only (the general kernels keep the
 #: Python loop: compiling the whole loop for every model of more joints would cost a minute once per machine
 #: for what the kernels already do there).
-GENERAL = KernelSet(*_compiled_once(kernels, ("rollout", "lm_solve"), "general"),
+GENERAL = KernelSet(*_compiled_once(kernels, ("rollout", "step_states", "lm_solve"), "general"),
                     _CompiledOnce(shrinking_horizon.no_sample, "general.no_sample"), None)
 
 
@@ -181,7 +183,8 @@ def kernels_for(kind: int, mode: int, free: Array, known: Array, inp: Array, n: 
 @functools.cache
 def _model_kernels(structure: Structure, folder: Path) -> KernelSet:
     module = _model_module(structure, folder)
-    return KernelSet(*_compiled_once(module, ("rollout", "lm_solve", "no_sample", "closed_loop"), structure.name),
+    return KernelSet(*_compiled_once(module, ("rollout", "step_states", "lm_solve", "no_sample", "closed_loop"),
+                                    structure.name),
                      structure)
 
 
