@@ -66,7 +66,7 @@ def _measure(k, source, noise, position_step, velocity, alpha, T_S, measured_q, 
 
 
 @jit
-def _within(u, lower, upper):
+def within(u, lower, upper):
     """``u`` clipped to ``[lower, upper]`` in place (as ``np.clip``); whether that changed it (a NaN counts)."""
     changed = False
     for c in range(u.shape[0]):
@@ -118,7 +118,7 @@ def _applied(k, commands, gain, responsiveness, lagged, lag_means, lag_ends, inp
             for c in range(width):
                 out[j, c] += torque_noise[k, c]
     for j in range(cells):
-        _within(out[j], lower, upper)
+        within(out[j], lower, upper)
 
 
 @jit
@@ -136,9 +136,10 @@ def _pushed(k, applied, forces, active, passive, torque, out):
 
 
 @jit
-def _diverged(x, x_hat, bound, info, err):
-    """Whether ``x`` has left the bounds about ``x_hat`` (as :func:`~underact_cli.core.simulation._divergence`),
-    recording why in ``info`` and the worst coordinate's error in ``err[0]``."""
+def diverged(x, x_hat, bound, info, err):
+    """Whether the state ``x`` has diverged from ``x_hat``: a non-finite value, or a position error beyond its
+    coordinate's ``bound`` (the Python loop's check too); why in ``info[REASON]``, the coordinate furthest beyond
+    its bound in ``info[WORST]`` and its error in ``err[0]``."""
     total = 0.0
     for i in range(x.shape[0]):
         total += x[i]
@@ -266,7 +267,7 @@ def closed_loop(kind, mode, params, free, known, inp, n, substeps, h, plant_para
                 gain_correction(gains[j], Y[k], x_hat[k], correction)
             for c in range(n_u):
                 u[c] = u_samples[k, c] + correction[i * n_u + c]
-            if _within(u, plan_lower, plan_upper):
+            if within(u, plan_lower, plan_upper):
                 info[CLIPPED] += 1
         elif controller == EL_INITIAL:
             if k == 0:  # eq. (4)-(9), once
@@ -275,7 +276,7 @@ def closed_loop(kind, mode, params, free, known, inp, n, substeps, h, plant_para
             corrected = b * n_u < initial_gain.shape[0]  # the correction spans the motion, not a hold after it
             for c in range(n_u):
                 u[c] = u_samples[k, c] + correction[b * n_u + c] if corrected else u_samples[k, c]
-            if _within(u, plan_lower, plan_upper):
+            if within(u, plan_lower, plan_upper):
                 info[CLIPPED] += 1
         else:  # NO: u_k was computed during the sample before, from the prediction (section V-B)
             if k == 0:
@@ -295,7 +296,7 @@ def closed_loop(kind, mode, params, free, known, inp, n, substeps, h, plant_para
         else:
             for c in range(n_u):
                 U[k, c] = u[c]
-            _within(U[k], plant_lower, plant_upper)
+            within(U[k], plant_lower, plant_upper)
             for c in range(n_u):
                 commands[k, c] = U[k, c]
                 held[0, c] = U[k, c]
@@ -320,7 +321,7 @@ def closed_loop(kind, mode, params, free, known, inp, n, substeps, h, plant_para
                         X[k + 1, i] = grid[(k + 1) * cells, i]
             if not ok:
                 info[REASON] = ROLLOUT_FAILED
-        if info[REASON] != NONE or _diverged(X[k + 1], x_hat[k + 1], bound, info, err):
+        if info[REASON] != NONE or diverged(X[k + 1], x_hat[k + 1], bound, info, err):
             info[DIVERGED_AT] = k + 1
             for i in range(nx):
                 X[k + 1, i] = np.nan

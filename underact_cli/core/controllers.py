@@ -27,8 +27,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .closed_loop import within
 from .discretization import DiscreteModel
 from .errors import ROLLOUT_FAILURE, RolloutError
+from .models.scratch import jit
 from .motion_plan import MotionPlan
 from .shrinking_horizon import AFTER, BEFORE, PASSED, STEPS
 
@@ -52,8 +54,15 @@ def within_half_turn(e: Array, angles: Array) -> Array:
         A new array.
     """
     e = np.array(e, dtype=float)
-    e[angles] -= 2 * np.pi * np.round(e[angles] / (2 * np.pi))
+    _wrap(e, np.asarray(angles, dtype=np.int64))
     return e
+
+
+@jit
+def _wrap(e: Array, angles: NDArray[np.int64]) -> None:  # pragma: no cover (compiled)
+    """``e``'s entries ``angles`` within half a turn, in place (rounding half to even, as numpy)."""
+    for i in angles:
+        e[i] -= 2 * np.pi * np.rint(e[i] / (2 * np.pi))
 
 
 class Controller(ABC):
@@ -72,11 +81,13 @@ class Controller(ABC):
         self.plan = plan
         #: samples whose input the controller clipped to the plan's actuator limits
         self.clipped = 0
+        self._bounds = plan.limits.bounds(plan.u_samples.shape[1])
 
     def _within_limits(self, u: Array) -> Array:
-        """``u`` saturated at the plan's actuator limits, counted in :attr:`clipped` where that changes it."""
-        limited = self.plan.limits.saturate(u)
-        if not np.array_equal(limited, u):
+        """``u`` saturated at the plan's actuator limits, counted in :attr:`clipped` where that changes it (a
+        NaN counts)."""
+        limited = np.array(u, dtype=np.float64)
+        if within(limited, *self._bounds):
             self.clipped += 1
         return limited
 

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from .closed_loop import within
 from .controllers import Controller, Wrapped
 from .discretization import DiscreteModel
 from .models.scratch import jit
@@ -301,6 +302,7 @@ class Estimated(Wrapped):
         super().__init__(inner)
         self.model = model
         self.lags = np.array([round(d / model.dt) for d in settings.delays])  # each candidate's, in samples
+        self._delays, self._longest = self.lags * model.dt, int(self.lags.max())
         self.filter = kalman_filter(model, settings, x0, len(self.lags))
         self.scores = np.zeros(len(self.lags))
         self.forget = float(np.exp(-model.dt / settings.memory))
@@ -357,19 +359,22 @@ class Estimated(Wrapped):
         best = 0
         if self.diverged_at < 0:
             best = self._correct(k, y)
-            self.nis[k], self.delay[k] = f.nis[best], self.lags[best] * self.model.dt
+            self.nis[k], self.delay[k] = f.nis[best], self._delays[best]
             if not f.nis[best] <= self.divergence:
                 self.diverged_at = k
-        nx = self.model.nx
-        z = self._present(k, best) if self.diverged_at < 0 else np.r_[y, np.zeros(f.H.shape[1] - nx)]
+        nx, tracking = self.model.nx, self.diverged_at < 0
+        z = self._present(k, best) if tracking else np.r_[y, np.zeros(len(self.estimates[k]) - nx)]
         self.estimates[k] = z
-        u = np.asarray(self.inner.step(k, z[:nx]), dtype=float)
-        if self.compensate and self.diverged_at < 0:
-            u = self.inner.plan.limits.saturate(u - z[nx:])
+        u = np.array(self.inner.step(k, z[:nx]), dtype=float)
+        if self.compensate and tracking:
+            u -= z[nx:]
+            within(u, *self._bounds)  # the plan's limits
         self.sent[k] = u
-        if self.diverged_at < 0:
-            moving = self.alive[k - self.lags[self.alive] >= 0]  # before the start the arm rests where it starts
-            f.predict(self.sent[np.maximum(k - self.lags, 0)], moving)
+        if tracking:  # before the start the arm rests where it starts
+            if k >= self._longest:
+                f.predict(self.sent[k - self.lags], self.alive)
+            else:
+                f.predict(self.sent[np.maximum(k - self.lags, 0)], self.alive[k - self.lags[self.alive] >= 0])
         return u
 
 

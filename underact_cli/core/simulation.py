@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass, field
 
@@ -74,19 +73,6 @@ class RunResult:
     clipped: int = 0
 
 
-def _divergence(x: Array, x_hat: Array, bound: Array, is_angle: NDArray[np.bool_]) -> str:
-    """Why the state ``x`` has diverged from ``x_hat`` ("" where it has not): a non-finite value, or the position
-    error of the coordinate furthest beyond its bound (rad; m for a cart), given in deg (m)."""
-    if not math.isfinite(float(x.sum())):  # a NaN or an infinity anywhere makes the sum non-finite
-        return "non-finite state"
-    n = len(bound)
-    excess = np.abs(x[:n] - x_hat[:n]) / bound
-    worst = int(np.argmax(excess))
-    if excess[worst] <= 1.0:
-        return ""
-    return _beyond_bound(abs(float(x[worst] - x_hat[worst])), bool(is_angle[worst]))
-
-
 def _beyond_bound(err: float, is_angle: bool) -> str:
     """The divergence message of a position error ``err`` [rad; m] beyond its bound, in deg (m)."""
     return (f"position error {np.degrees(err):.1f} deg beyond the bound" if is_angle else
@@ -137,6 +123,7 @@ def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
     run = PlantRun(plant, x0, N)
     controller.warm_up()
     diverged_at, reason = -1, ""
+    info, err = np.zeros(4, dtype=np.int64), np.zeros(1)  # the compiled loop's divergence check's
     for k in range(N):
         Y[k] = run.measure(k)
         try:
@@ -144,7 +131,8 @@ def simulate(plan: MotionPlan, controller: Controller, plant: Plant, x0: Array,
             X[k + 1] = run.advance(k, U[k])
         except RolloutError as exc:
             reason = str(exc)
-        reason = reason or _divergence(X[k + 1], plan.x_hat[k + 1], bound, is_angle)
+        if not reason and closed_loop.diverged(X[k + 1], plan.x_hat[k + 1], bound, info, err):
+            reason = _reason(int(info[closed_loop.REASON]), int(info[closed_loop.WORST]), float(err[0]), is_angle)
         if reason:
             diverged_at = k + 1
             X[k + 1] = np.nan
@@ -232,7 +220,9 @@ def _compiled_run(plan: MotionPlan, controller: Controller, plant: Plant, x0: Ar
 
 
 def _reason(code: int, worst: int, err: float, is_angle: NDArray[np.bool_]) -> str:
-    """The compiled loop's reason code as :func:`_divergence` and the rollout's error word it."""
+    """Why a run diverged, from the reason code of :func:`.closed_loop.diverged` and the worst coordinate's error:
+    a non-finite value, the rollout's failure, or the position error of the coordinate furthest beyond its
+    bound (rad; m for a cart), given in deg (m)."""
     if code == closed_loop.NONE:
         return ""
     if code == closed_loop.NON_FINITE:
