@@ -21,7 +21,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from harness import FIRST_ATTEMPTS, Bench
+from harness import QUICK_SWINGUP, Bench
 
 import underact_cli as ua
 from underact_cli.config.controllers import CONTROLLERS
@@ -30,9 +30,6 @@ from underact_cli.runtime.experiment import controller_model
 CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "benchmarks"
 ROUNDS = 5
 NOISE = ["perturbations.noise.velocity=2.865", "perturbations.torque_noise=0.11", "perturbations.seed=1"]
-#: ``--quick``: an easier motion (the torque limit lifted) planned by the first attempts, 5 KKT iterations each,
-#: to a terminal residual of 1e-8 (the acrobot's first attempts end at 5e-10).
-QUICK_PLANNING = [*FIRST_ATTEMPTS, "planning.kkt_iterations=5", "robot.input_limit=20", "planning.tolerance=1e-8"]
 
 
 def _lqr_step_times(config: ua.ExperimentConfig, plan: ua.MotionPlan, y: np.ndarray, rounds: int) -> np.ndarray:
@@ -63,7 +60,7 @@ def main() -> None:
     rounds = out.pick(ROUNDS, 1)
     out.line(f"{'config / controller / samples':<34} {'median us':>9} {'p99 us':>9} {'max us':>9} "
              f"{'T_S / max':>10} {'steps':>7}")
-    planning = QUICK_PLANNING if out.quick else []
+    planning = QUICK_SWINGUP if out.quick else []
     for robot in ("pendubot", "acrobot"):
         plan = ua.plan(ua.load_config(CONFIGS / f"{robot}_swingup.yaml", planning))
         for label, overrides in (("ideal", []), ("noisy", NOISE)):

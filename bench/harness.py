@@ -19,6 +19,10 @@ from pathlib import Path
 
 #: ``--quick`` planning: the planner's first attempts only (no random starts, no search for a lower norm).
 FIRST_ATTEMPTS = ["planning.search_rounds=0", "planning.random_starts=0"]
+#: ``--quick`` planning of the double-pendulum benchmark's swing-ups: an easier motion (the torque limit lifted)
+#: planned by the first attempts, 5 KKT iterations each, to a terminal residual of 1e-8 (the acrobot's first
+#: attempts end at 5e-10).
+QUICK_SWINGUP = [*FIRST_ATTEMPTS, "planning.kkt_iterations=5", "robot.input_limit=20", "planning.tolerance=1e-8"]
 
 
 def cpu() -> str:
