@@ -346,7 +346,8 @@ class Estimated(Wrapped):
         likeliest candidate."""
         f = self.filter
         f.update(y[:len(f.H)], self.alive)  # each filter's measurement of its timeline's present
-        best = _scored(f.nis, f.log_det, self.alive, self.scores, self.forget, self.prune, k >= self.decided)
+        decided = k >= self.decided  # the motion has told the delays apart: the likeliest is kept from here on
+        best = _scored(f.nis, f.log_det, self.alive, self.scores, self.forget, self.prune, decided)
         if len(self.alive) > 1:
             self.alive = np.flatnonzero(np.isfinite(self.scores))
         return best
@@ -370,11 +371,10 @@ class Estimated(Wrapped):
             u -= z[nx:]
             within(u, *self._bounds)  # the plan's limits
         self.sent[k] = u
-        if tracking:  # before the start the arm rests where it starts
-            if k >= self._longest:
-                f.predict(self.sent[k - self.lags], self.alive)
-            else:
-                f.predict(self.sent[np.maximum(k - self.lags, 0)], self.alive[k - self.lags[self.alive] >= 0])
+        if tracking and k >= self._longest:  # every candidate's timeline has started
+            f.predict(self.sent[k - self.lags], self.alive)
+        elif tracking:  # a timeline not yet started rests where the arm starts
+            f.predict(self.sent[np.maximum(k - self.lags, 0)], self.alive[k - self.lags[self.alive] >= 0])
         return u
 
 
